@@ -1,0 +1,115 @@
+"""Non-model-based sliding mode control (eq. 17) and its neuro version by reference compensation
+(eq. 20). Batched: e, ė, q_n are (B, n); gains are diagonal, stored as (n,) vectors."""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+
+import torch
+
+from neurosmc.control.gains import gain_vector
+
+
+def sliding_surface(e: torch.Tensor, ed: torch.Tensor, lam: torch.Tensor | float) -> torch.Tensor:
+    """s = ė + λ e (eq. 3). e, ed: (B, n) -> (B, n)."""
+    return ed + lam * e
+
+
+@dataclasses.dataclass(frozen=True)
+class ControlOutput:
+    """One control sample, all (B, n): the torque applied, the feedback part v = Kc s + Ks sgn(s)
+    (eq. 22, the training signal), the switching term Ks sgn(s) and the sliding surface s."""
+
+    tau: torch.Tensor
+    feedback: torch.Tensor
+    switching: torch.Tensor
+    surface: torch.Tensor
+
+
+class SlidingModeController:
+    """τ = Kc (ė + λ e) + Ks sgn(s) (eq. 17); sgn(0) = 0.
+
+    Args:
+        lam: λ of the sliding surface, positive.
+        Kc: diagonal of the linear feedback gain (scalar or per joint).
+        Ks: diagonal of the switching gain (scalar or per joint).
+    """
+
+    uses_network = False
+
+    def __init__(self, lam: float = 10.0, Kc: float | Sequence[float] = 1.0, Ks: float | Sequence[float] = 100.0):
+        if not lam > 0:
+            raise ValueError(f"lambda must be positive, got {lam}")
+        self.lam = float(lam)
+        self.Kc = Kc
+        self.Ks = Ks
+        self._gains: dict = {}
+
+    def gains(self, n: int, dtype, device) -> tuple[torch.Tensor, torch.Tensor]:
+        """(Kc, Ks) as (n,) tensors, cached per dtype and device."""
+        key = (n, dtype, str(device))
+        if key not in self._gains:
+            self._gains[key] = (
+                gain_vector(self.Kc, n, "Kc", dtype, device),
+                gain_vector(self.Ks, n, "Ks", dtype, device),
+            )
+        return self._gains[key]
+
+    def __call__(self, e: torch.Tensor, ed: torch.Tensor, q_n: torch.Tensor | None = None) -> ControlOutput:
+        """e = q_d − q, ed = q̇_d − q̇: (B, n). q_n must be None for plain SMC."""
+        if q_n is not None:
+            raise ValueError("SlidingModeController takes no network output; use NeuroSlidingModeController")
+        kc, ks = self.gains(e.shape[-1], e.dtype, e.device)
+        s = sliding_surface(e, ed, self.lam)
+        switching = ks * torch.sign(s)
+        feedback = kc * s + switching
+        return ControlOutput(tau=feedback, feedback=feedback, switching=switching, surface=s)
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}(lam={self.lam}, Kc={self.Kc}, Ks={self.Ks})"
+
+
+class NeuroSlidingModeController(SlidingModeController):
+    """Reference compensation (eq. 20): the network output q_n joins the position error inside the
+    linear term, τ = Kc (ė + λ (e + q_n)) + Ks sgn(s) = v + Kc λ q_n, with sgn on the unmodified s.
+
+    Args: as :class:`SlidingModeController`, plus
+        network_inputs: what the network sees: ``"trajectory"`` (q_d, q̇_d, q̈_d) or ``"error"`` (e, ė).
+    """
+
+    uses_network = True
+    INPUTS = ("trajectory", "error")
+
+    def __init__(
+        self,
+        lam: float = 10.0,
+        Kc: float | Sequence[float] = 1.0,
+        Ks: float | Sequence[float] = 100.0,
+        network_inputs: str = "trajectory",
+    ):
+        super().__init__(lam, Kc, Ks)
+        if network_inputs not in self.INPUTS:
+            raise ValueError(f"network_inputs must be one of {self.INPUTS}, got {network_inputs!r}")
+        self.network_inputs = network_inputs
+
+    def input_size(self, n: int) -> int:
+        return 3 * n if self.network_inputs == "trajectory" else 2 * n
+
+    def network_input(self, q_d, qd_d, qdd_d, e, ed) -> torch.Tensor:
+        """The network's input u: (B, 3n) for ``trajectory``, (B, 2n) for ``error``."""
+        if self.network_inputs == "trajectory":
+            return torch.cat([q_d, qd_d, qdd_d], dim=-1)
+        return torch.cat([e, ed], dim=-1)
+
+    def __call__(self, e: torch.Tensor, ed: torch.Tensor, q_n: torch.Tensor | None = None) -> ControlOutput:
+        if q_n is None:
+            raise ValueError("NeuroSlidingModeController needs the network output q_n")
+        kc, ks = self.gains(e.shape[-1], e.dtype, e.device)
+        s = sliding_surface(e, ed, self.lam)
+        switching = ks * torch.sign(s)
+        feedback = kc * s + switching  # v, eq. (22)
+        return ControlOutput(tau=feedback + kc * self.lam * q_n, feedback=feedback, switching=switching, surface=s)
+
+    def __repr__(self) -> str:
+        return f"{super().__repr__()[:-1]}, network_inputs={self.network_inputs!r})"

@@ -1,0 +1,5 @@
+"""Online update rules for the compensator network."""
+
+from neurosmc.learning.momentum import MomentumFeedbackLearning
+
+__all__ = ["MomentumFeedbackLearning"]

@@ -1,0 +1,66 @@
+"""Per-seed tracking metrics, accumulated online (memory stays flat with run length)."""
+
+from __future__ import annotations
+
+import torch
+
+from neurosmc.metrics.statistics import summarize
+from neurosmc.simulation import Sample
+
+
+class TrackingMetrics:
+    """An observer of the closed loop that accumulates, per seed:
+
+    - RMS joint error per joint over the run (the paper's Table 2);
+    - Cartesian error ‖x_d − FK(q)‖ as RMS and as max (Table 1; the paper does not say which);
+    - max |τ| per joint; chattering = mean |τ_k − τ_{k−1}| per sample, per joint.
+
+    Diverged seeds stop accumulating at the sample they diverge and are reported as invalid.
+    """
+
+    def start(self, num_samples: int, batch: int, n_joints: int) -> None:
+        self.count = torch.zeros(batch, dtype=torch.float64)
+        self.sq_joint = torch.zeros(batch, n_joints, dtype=torch.float64)
+        self.sq_cart = torch.zeros(batch, dtype=torch.float64)
+        self.max_cart = torch.zeros(batch, dtype=torch.float64)
+        self.max_tau = torch.zeros(batch, n_joints, dtype=torch.float64)
+        self.abs_dtau = torch.zeros(batch, n_joints, dtype=torch.float64)
+        self.dtau_count = torch.zeros(batch, dtype=torch.float64)
+        self._prev_tau: torch.Tensor | None = None
+        self.active = torch.ones(batch, dtype=torch.bool)
+        self.has_cartesian = False
+
+    def on_sample(self, s: Sample) -> None:
+        w = s.active.to(self.count.dtype).cpu()
+        self.active = s.active.cpu().clone()
+        tau = s.control.tau.detach().double().cpu()
+        self.count += w
+        self.sq_joint += w[:, None] * s.e.double().cpu().square()
+        if s.position_d is not None:
+            self.has_cartesian = True
+            err = (s.position_d - s.position).double().cpu().norm(dim=-1)
+            self.sq_cart += w * err.square()
+            self.max_cart = torch.maximum(self.max_cart, w * err)
+        self.max_tau = torch.maximum(self.max_tau, w[:, None] * tau.abs())
+        if self._prev_tau is not None:
+            self.abs_dtau += w[:, None] * (tau - self._prev_tau).abs()
+            self.dtau_count += w
+        self._prev_tau = tau
+
+    def per_seed(self) -> dict[str, torch.Tensor]:
+        """Per-seed values: (B, n) or (B,) tensors."""
+        count = self.count.clamp_min(1.0)
+        out = {
+            "rms_joint_error": (self.sq_joint / count[:, None]).sqrt(),
+            "max_abs_torque": self.max_tau.clone(),
+            "chattering": self.abs_dtau / self.dtau_count.clamp_min(1.0)[:, None],
+        }
+        if self.has_cartesian:
+            out["rms_cartesian_error"] = (self.sq_cart / count).sqrt()
+            out["max_cartesian_error"] = self.max_cart.clone()
+        return out
+
+    def summary(self, valid: torch.Tensor | None = None) -> dict:
+        """JSON-ready aggregates over the valid seeds (default: those that never diverged)."""
+        valid = self.active if valid is None else valid.cpu()
+        return {name: summarize(value, valid) for name, value in self.per_seed().items()}

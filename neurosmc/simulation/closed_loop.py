@@ -1,0 +1,197 @@
+"""The batched closed loop: B seeds stepped as one tensor program.
+
+At every control sample k (t = k dt):
+  1. errors e = q_d − q, ė = q̇_d − q̇ (eq. 2);
+  2. the network (if any) maps its input to q_n;
+  3. the controller computes τ (eq. 17 or 20), held over the sample (zero-order hold);
+  4. the learning rule updates the network once (eqs. 22–26), never inside integrator stages;
+  5. observers see the sample;
+  6. the plant is integrated over dt in ``substeps`` steps;
+  7. seeds whose state is not finite or too fast are marked diverged and frozen.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from collections.abc import Callable, Sequence
+from typing import Protocol
+
+import torch
+from torch import nn
+
+from neurosmc.control import ControlOutput, SlidingModeController
+from neurosmc.learning import MomentumFeedbackLearning
+from neurosmc.simulation.integrators import INTEGRATORS
+from neurosmc.simulation.plant import Plant
+from neurosmc.simulation.settings import SimulationSettings
+from neurosmc.trajectories import JointReference
+
+
+@dataclasses.dataclass(frozen=True)
+class Sample:
+    """What observers see at control sample k (tensors (B, n) unless noted).
+
+    time: t_k in seconds; q, qd: state; q_d, qd_d: desired; e, ed: errors; control: the
+    controller's output (τ, v, switching term, s); q_n: network output or None;
+    position: (B, 3) end effector; position_d: (3,) desired end effector or None;
+    active: (B,) bool, False for diverged seeds; update_norm: (B,) norm of Δw or None.
+    """
+
+    index: int
+    time: float
+    q: torch.Tensor
+    qd: torch.Tensor
+    q_d: torch.Tensor
+    qd_d: torch.Tensor
+    e: torch.Tensor
+    ed: torch.Tensor
+    control: ControlOutput
+    q_n: torch.Tensor | None
+    position: torch.Tensor
+    position_d: torch.Tensor | None
+    active: torch.Tensor
+    update_norm: torch.Tensor | None
+
+
+class Observer(Protocol):
+    """Sees every control sample; must not modify the tensors it is given."""
+
+    def start(self, num_samples: int, batch: int, n_joints: int) -> None: ...
+    def on_sample(self, sample: Sample) -> None: ...
+
+
+@dataclasses.dataclass
+class SimulationResult:
+    """q, qd: (B, n) final state; diverged: (B,) bool; diverged_at: (B,) sample index or -1;
+    num_samples: control samples run; wall_time_s: seconds spent in the loop."""
+
+    q: torch.Tensor
+    qd: torch.Tensor
+    diverged: torch.Tensor
+    diverged_at: torch.Tensor
+    num_samples: int
+    wall_time_s: float
+
+
+def _initial_state(value: torch.Tensor, batch: int, n: int, dtype, device) -> torch.Tensor:
+    value = torch.as_tensor(value, dtype=dtype, device=device)
+    if value.shape == (n,):
+        value = value.expand(batch, n)
+    if value.shape != (batch, n):
+        raise ValueError(f"initial state must have shape ({n},) or ({batch}, {n}), got {tuple(value.shape)}")
+    return value.clone()
+
+
+def simulate(
+    plant: Plant,
+    reference: JointReference,
+    controller: SlidingModeController,
+    settings: SimulationSettings,
+    q0: torch.Tensor,
+    qd0: torch.Tensor | None = None,
+    batch: int | None = None,
+    network: nn.Module | None = None,
+    learning: MomentumFeedbackLearning | None = None,
+    observers: Sequence[Observer] = (),
+    progress: Callable[[int, int], None] | None = None,
+) -> SimulationResult:
+    """Run the closed loop for ``settings.num_samples`` control samples.
+
+    Args:
+        plant: robot dynamics and friction.
+        reference: desired trajectory with at least ``settings.num_samples`` samples.
+        controller: SMC or neuro-SMC; neuro-SMC needs ``network``.
+        settings: timing.
+        q0, qd0: initial state, (n,) shared or (B, n) per seed; qd0 defaults to zero.
+        batch: B; defaults to the network's seed count, or q0's leading size, or 1.
+        network: the compensator (parameters with leading dimension B), for neuro-SMC.
+        learning: the online rule; None keeps the network fixed.
+        observers: see every sample (metrics, recorders, loggers).
+        progress: called as progress(k, num_samples) about a hundred times over the run.
+    """
+    robot = plant.robot
+    n, dtype, device = robot.n_joints, robot.dtype, robot.device
+    if controller.uses_network and network is None:
+        raise ValueError(f"{type(controller).__name__} needs a network")
+    if learning is not None and network is None:
+        raise ValueError("a learning rule needs a network")
+    if batch is None:
+        if network is not None:
+            batch = next(network.parameters()).shape[0]
+        elif torch.as_tensor(q0).dim() == 2:
+            batch = torch.as_tensor(q0).shape[0]
+        else:
+            batch = 1
+    num_samples = settings.num_samples
+    if reference.num_samples < num_samples:
+        raise ValueError(f"the reference has {reference.num_samples} samples, the run needs {num_samples}")
+    reference = reference.to(dtype=dtype, device=device)
+    q = _initial_state(q0, batch, n, dtype, device)
+    qd = _initial_state(torch.zeros(n) if qd0 is None else qd0, batch, n, dtype, device)
+    use_network = network is not None and controller.uses_network
+    if learning is not None and use_network:
+        learning.reset(network)
+
+    step = INTEGRATORS[settings.integrator]
+    h = settings.plant_dt
+    substeps = settings.substeps
+    limit = settings.divergence_velocity
+    active = torch.ones(batch, dtype=torch.bool, device=device)
+    diverged_at = torch.full((batch,), -1, dtype=torch.long, device=device)
+    for obs in observers:
+        obs.start(num_samples, batch, n)
+    report_every = max(1, num_samples // 100)
+
+    start = time.perf_counter()
+    with torch.no_grad():
+        for k in range(num_samples):
+            q_d, qd_d = reference.q[k], reference.qd[k]
+            e, ed = q_d - q, qd_d - qd
+            q_n = update_norm = None
+            if use_network:
+                u = controller.network_input(q_d.expand(batch, n), qd_d.expand(batch, n),
+                                             reference.qdd[k].expand(batch, n), e, ed)
+                with torch.enable_grad():
+                    q_n_graph = network(u)
+                q_n = q_n_graph.detach()
+                out = controller(e, ed, q_n)
+                if learning is not None:
+                    kc, _ = controller.gains(n, dtype, device)
+                    with torch.enable_grad():
+                        learning.step(network, q_n_graph, kc * out.feedback, active)
+                    update_norm = learning.last_update_norm
+            else:
+                out = controller(e, ed)
+            tau = out.tau
+            if observers:
+                sample = Sample(
+                    index=k, time=k * settings.dt, q=q, qd=qd, q_d=q_d, qd_d=qd_d, e=e, ed=ed, control=out,
+                    q_n=q_n, position=plant.end_effector_position(q),
+                    position_d=None if reference.position is None else reference.position[k],
+                    active=active, update_norm=update_norm,
+                )
+                for obs in observers:
+                    obs.on_sample(sample)
+
+            def accel(qq, qqd, tau=tau):
+                return plant.acceleration(qq, qqd, tau)
+
+            q_next, qd_next = q, qd
+            for _ in range(substeps):
+                q_next, qd_next = step(accel, q_next, qd_next, h)
+            healthy = (
+                torch.isfinite(q_next).all(-1) & torch.isfinite(qd_next).all(-1) & (qd_next.abs() <= limit).all(-1)
+            )
+            newly = active & ~healthy
+            if bool(newly.any()):
+                diverged_at[newly] = k
+                active = active & healthy
+            keep = active[:, None]
+            q = torch.where(keep, q_next, q)
+            qd = torch.where(keep, qd_next, qd)
+            if progress is not None and (k % report_every == 0 or k == num_samples - 1):
+                progress(k + 1, num_samples)
+    wall = time.perf_counter() - start
+    return SimulationResult(q=q, qd=qd, diverged=~active, diverged_at=diverged_at, num_samples=num_samples,
+                            wall_time_s=wall)
