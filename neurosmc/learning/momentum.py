@@ -19,16 +19,19 @@ class MomentumFeedbackLearning:
 
     Args:
         learning_rate: η' (default 0.002 = η λ with the paper's η = 0.0002 and λ = 10;
-            0.0002 is the literal reading of the paper's "learning rate of 0.0002").
+            0.0002 is the literal reading of the paper's "learning rate of 0.0002"). A (B,) tensor
+            gives every seed its own rate (configurations batched in one run; 0 keeps a seed's
+            network at its initial weights).
         momentum: α (default 0.9).
     """
 
-    def __init__(self, learning_rate: float = 0.002, momentum: float = 0.9):
-        if not learning_rate >= 0:
-            raise ValueError(f"learning_rate must be non-negative, got {learning_rate}")
+    def __init__(self, learning_rate: float | torch.Tensor = 0.002, momentum: float = 0.9):
+        rate = torch.as_tensor(learning_rate, dtype=torch.float64)
+        if not bool(torch.isfinite(rate).all()) or bool((rate < 0).any()):
+            raise ValueError(f"learning_rate must be finite and non-negative, got {learning_rate}")
         if not 0 <= momentum < 1:
             raise ValueError(f"momentum must be in [0, 1), got {momentum}")
-        self.learning_rate = float(learning_rate)
+        self.learning_rate = float(rate) if rate.dim() == 0 else rate
         self.momentum = float(momentum)
         self._previous: list[torch.Tensor] | None = None
         self.last_update_norm: torch.Tensor | None = None
@@ -59,7 +62,7 @@ class MomentumFeedbackLearning:
         norm_sq = torch.zeros(q_n.shape[0], dtype=q_n.dtype, device=q_n.device)
         with torch.no_grad():
             for i, (p, g) in enumerate(zip(params, grads, strict=True)):
-                delta = self.learning_rate * g  # Δw(t), eq. (25)
+                delta = self._rate(g) * g  # Δw(t), eq. (25)
                 increment = delta + self.momentum * self._previous[i]  # eq. (26)
                 if active is not None:
                     keep = active.view(-1, *([1] * (delta.dim() - 1)))
@@ -68,6 +71,13 @@ class MomentumFeedbackLearning:
                 self._previous[i] = delta
                 norm_sq += delta.flatten(1).square().sum(-1)
         self.last_update_norm = norm_sq.sqrt()
+
+    def _rate(self, like: torch.Tensor):
+        if isinstance(self.learning_rate, float):
+            return self.learning_rate
+        if self.learning_rate.shape[0] != like.shape[0]:
+            raise ValueError(f"{self.learning_rate.shape[0]} learning rates for {like.shape[0]} seeds")
+        return self.learning_rate.to(like).view(-1, *([1] * (like.dim() - 1)))
 
     def __repr__(self) -> str:
         return f"MomentumFeedbackLearning(learning_rate={self.learning_rate}, momentum={self.momentum})"

@@ -60,7 +60,9 @@ class TrackingMetrics:
             out["max_cartesian_error"] = self.max_cart.clone()
         return out
 
-    def summary(self, valid: torch.Tensor | None = None) -> dict:
-        """JSON-ready aggregates over the valid seeds (default: those that never diverged)."""
-        valid = self.active if valid is None else valid.cpu()
-        return {name: summarize(value, valid) for name, value in self.per_seed().items()}
+    def summary(self, seeds: slice | torch.Tensor | None = None) -> dict:
+        """JSON-ready aggregates over the seeds that never diverged, restricted to ``seeds``
+        (indices or a slice of the batch; default all)."""
+        pick = slice(None) if seeds is None else seeds
+        valid = self.active[pick]
+        return {name: summarize(value[pick], valid) for name, value in self.per_seed().items()}

@@ -1,12 +1,23 @@
-"""State, integrators, timing and the batched closed loop."""
+"""State, integrators, timing, perturbations and the batched closed loop."""
 
 from neurosmc.simulation.closed_loop import Observer, Sample, SimulationResult, simulate
 from neurosmc.simulation.integrators import INTEGRATORS, rk4_step, semi_implicit_euler_step
+from neurosmc.simulation.perturbations import SeedPerturbations, draw_perturbations
 from neurosmc.simulation.plant import Plant
 from neurosmc.simulation.recording import TrajectoryRecorder
 from neurosmc.simulation.settings import SimulationSettings
 
 __all__ = [
-    "INTEGRATORS", "Observer", "Plant", "Sample", "SimulationResult", "SimulationSettings", "rk4_step",
-    "semi_implicit_euler_step", "simulate", "TrajectoryRecorder",
+    "INTEGRATORS",
+    "Observer",
+    "Plant",
+    "Sample",
+    "SeedPerturbations",
+    "SimulationResult",
+    "SimulationSettings",
+    "TrajectoryRecorder",
+    "draw_perturbations",
+    "rk4_step",
+    "semi_implicit_euler_step",
+    "simulate",
 ]

@@ -28,7 +28,9 @@ class SimulationSettings:
 
     def __post_init__(self):
         if not (self.dt > 0 and self.plant_dt > 0 and self.duration > 0):
-            raise ValueError(f"dt, plant_dt and duration must be positive (got {self.dt}, {self.plant_dt}, {self.duration})")
+            raise ValueError(
+                f"dt, plant_dt and duration must be positive (got {self.dt}, {self.plant_dt}, {self.duration})"
+            )
         if self.integrator not in INTEGRATORS:
             raise ValueError(f"integrator must be one of {sorted(INTEGRATORS)}, got {self.integrator!r}")
         ratio = self.dt / self.plant_dt

@@ -1,0 +1,6 @@
+# Neuro-sliding mode control by reference compensation, eq. (20): tau = Kc (de + lam (e + q_n)) + Ks sgn(s).
+_target_: neurosmc.control.NeuroSlidingModeController
+lam: 10.0
+Kc: 1.0
+Ks: 100.0
+network_inputs: trajectory   # trajectory (q_d, dq_d, ddq_d) | error (e, de)

@@ -1,0 +1,5 @@
+# Non-model-based sliding mode control, eq. (17): tau = Kc (de + lam e) + Ks sgn(s).
+_target_: neurosmc.control.SlidingModeController
+lam: 10.0
+Kc: 1.0      # scalar for diag(Kc, Kc, Kc), or one value per joint
+Ks: 100.0

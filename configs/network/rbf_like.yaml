@@ -1,0 +1,5 @@
+# The paper's RBF-like network, eqs. (6)-(7); seeds, sizes, dtype and device are filled in at run time.
+_target_: neurosmc.networks.RBFLikeNetwork
+_partial_: true
+hidden_units: 6
+hidden_map: random   # random (V, c ~ N(0,1) per seed) | offset (c spread over [-2, 2]) | identical (literal)

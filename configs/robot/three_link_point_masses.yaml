@@ -1,0 +1,10 @@
+# The paper's three-link rotary arm, links 2 and 3 as point masses at their far ends (the other reading).
+model:
+  _target_: neurosmc.robot.RigidBodyRobot.from_urdf
+  path: three_link_point_masses.urdf  # a shipped asset name or a path to any URDF
+  end_effector: ee_link
+friction:                      # eq. (41): f = sign(x) (k1 |x| + k2)
+  _target_: neurosmc.robot.JointFriction
+  k1: 1.0
+  k2: 1.0
+  argument: velocity           # velocity (physical) | position (eq. 41 as printed)

@@ -1,0 +1,25 @@
+# One configuration over sim.num_seeds seeds: python experiments/run.py controller=smc sim.num_seeds=8
+defaults:
+  - robot: three_link_rods
+  - trajectory: slanted_circle
+  - controller: nsmc
+  - network: rbf_like
+  - learning: momentum
+  - sim: default
+  - _self_
+
+seed: 0                     # seeds seed .. seed + num_seeds - 1
+perturbation:               # per-seed plant perturbations, off by default
+  friction_scale_std: 0.0   # k1, k2 scaled by 1 + std * N(0, 1)
+  payload_mass_max: 0.0     # kg, U(0, max) at the end effector
+figures: true
+record_every: 1             # samples between recorded points of seed 0 (figures)
+
+hydra:
+  run:
+    dir: outputs/run/${now:%Y-%m-%d_%H-%M-%S}
+  sweep:
+    dir: outputs/multirun/${now:%Y-%m-%d_%H-%M-%S}
+    subdir: ${hydra.job.num}
+  job:
+    chdir: false

@@ -1,0 +1,9 @@
+dt: 0.001                  # control period (zero-order hold)
+duration: 10.0             # simulated seconds
+plant_dt: 0.0005           # plant step: RK4 with 2 substeps per control sample
+integrator: rk4            # rk4 | semi_implicit_euler
+divergence_velocity: 1000.0
+num_seeds: 32              # seeds batched in one tensor program
+dtype: float64             # float64 | float32
+device: cpu                # cpu | cuda
+num_threads: 1             # torch intra-op threads; tiny per-seed ops are fastest on one

@@ -1,0 +1,58 @@
+"""The paper reproduction: Tables 1-2 (SMC against neuro-SMC) and Figures 4-7.
+
+    python experiments/reproduce.py                 # 32 seeds, 10 s, the paper's gains
+    python experiments/reproduce.py sim.num_seeds=8 robot=three_link_point_masses
+
+Writes tables.md, metrics.json ({"smc", "nsmc", "paper"}), run_info.json and fig4..fig7 PNGs to
+the Hydra run directory, and prints the tables.
+"""
+
+from __future__ import annotations
+
+import hydra
+from omegaconf import DictConfig
+from wiring import build_components, guarded, log, run_dir, run_info, write_json, write_text
+
+from neurosmc.control import NeuroSlidingModeController
+from neurosmc.experiment import run_comparison
+from neurosmc.metrics.tables import comparison_tables
+from neurosmc.paper import paper_values
+from neurosmc.plots import figure_compensation, figure_desired_trajectory, figure_tracking
+from neurosmc.progress import Progress
+
+
+def reproduce(cfg: DictConfig) -> dict:
+    out_dir = run_dir()
+    parts = build_components(cfg)
+    c = cfg.controller
+    controller = NeuroSlidingModeController(lam=c.lam, Kc=c.Kc, Ks=c.Ks,
+                                            network_inputs=c.get("network_inputs", "trajectory"))
+    settings, seeds = parts["settings"], parts["seeds"]
+    log.info("SMC and neuro-SMC on %d seeds each (one batch of %d), %.3g s, output %s", len(seeds),
+             2 * len(seeds), settings.duration, out_dir)
+    smc, nsmc = run_comparison(
+        parts["plant_for"], parts["reference"], controller, settings, parts["q0"], seeds,
+        parts["network_factory"], parts["learning"], progress=Progress("SMC + neuro-SMC", settings.duration),
+    )
+    tables = comparison_tables(smc.metrics, nsmc.metrics)
+    write_json(out_dir / "run_info.json", run_info(cfg))
+    if cfg.figures:
+        figure_desired_trajectory(parts["robot"], parts["q0"], parts["reference"].position, out_dir / "fig4_trajectory.png")
+        figure_tracking(smc.recording, "Fig. 5: sliding mode control", out_dir / "fig5_smc.png")
+        figure_tracking(nsmc.recording, "Fig. 6: neuro-sliding mode control", out_dir / "fig6_nsmc.png")
+        figure_compensation(nsmc.recording, out_dir / "fig7_compensation.png")
+    write_text(out_dir / "tables.md", tables)
+    document = {"smc": smc.metrics, "nsmc": nsmc.metrics, "paper": paper_values()}
+    write_json(out_dir / "metrics.json", document)
+    print(tables)
+    print(f"Written to {out_dir}")
+    return document
+
+
+@hydra.main(version_base="1.3", config_path="../configs", config_name="reproduce")
+def main(cfg: DictConfig) -> None:
+    guarded(lambda: reproduce(cfg))
+
+
+if __name__ == "__main__":
+    main()

@@ -1,0 +1,117 @@
+"""Shared wiring of the entry scripts: Hydra config -> neurosmc components; files of a run.
+
+The only module besides the entry scripts that knows about Hydra.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import torch
+from hydra.core.hydra_config import HydraConfig
+from hydra.errors import InstantiationException
+from hydra.utils import instantiate
+from omegaconf import DictConfig, OmegaConf
+
+from neurosmc.experiment import build_plant, build_reference, seed_list
+from neurosmc.simulation import SimulationSettings
+
+log = logging.getLogger("neurosmc")
+
+DTYPES = {"float64": torch.float64, "float32": torch.float32}
+
+
+class ConfigError(ValueError):
+    """A bad value in the configuration: reported as one line, exit status 2."""
+
+
+def run_dir() -> Path:
+    """The Hydra run directory of this job (entry scripts only)."""
+    return Path(HydraConfig.get().runtime.output_dir)
+
+
+def settings_from(cfg: DictConfig) -> SimulationSettings:
+    sim = cfg.sim
+    return SimulationSettings(dt=float(sim.dt), duration=float(sim.duration), plant_dt=float(sim.plant_dt),
+                              integrator=str(sim.integrator), divergence_velocity=float(sim.divergence_velocity))
+
+
+def setup_torch(cfg: DictConfig) -> tuple[torch.dtype, str]:
+    if cfg.sim.dtype not in DTYPES:
+        raise ConfigError(f"sim.dtype must be one of {sorted(DTYPES)}, got {cfg.sim.dtype!r}")
+    device = str(cfg.sim.device)
+    if device.startswith("cuda") and not torch.cuda.is_available():
+        raise ConfigError(f"sim.device={device} but no CUDA device is available")
+    torch.set_num_threads(int(cfg.sim.num_threads))
+    return DTYPES[cfg.sim.dtype], device
+
+
+def build_components(cfg: DictConfig) -> dict:
+    """Everything a run needs, instantiated from the config."""
+    dtype, device = setup_torch(cfg)
+    settings = settings_from(cfg)
+    robot = instantiate(cfg.robot.model, dtype=dtype, device=device)
+    friction = instantiate(cfg.robot.friction) if cfg.robot.get("friction") is not None else None
+    path = instantiate(cfg.trajectory.path)
+    q0 = torch.tensor(list(cfg.trajectory.q0), dtype=dtype, device=device)
+    if q0.shape != (robot.n_joints,):
+        raise ConfigError(f"trajectory.q0 has {q0.numel()} entries, the arm has {robot.n_joints} joints")
+    reference = build_reference(robot, path, settings, q0)
+    seeds = seed_list(int(cfg.seed), int(cfg.sim.num_seeds))
+    perturbation = cfg.get("perturbation", {})
+
+    def plant_for(seed_values):
+        return build_plant(robot, friction, seed_values, float(perturbation.get("friction_scale_std", 0.0)),
+                           float(perturbation.get("payload_mass_max", 0.0)))
+
+    return {
+        "robot": robot, "settings": settings, "reference": reference, "seeds": seeds, "q0": q0,
+        "plant_for": plant_for, "network_factory": instantiate(cfg.network), "learning": instantiate(cfg.learning),
+    }
+
+
+def git_commit() -> str | None:
+    try:
+        out = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5,
+                             cwd=Path(__file__).resolve().parent)
+        return out.stdout.strip() or None if out.returncode == 0 else None
+    except (OSError, subprocess.SubprocessError):
+        return None
+
+
+def write_json(path: Path, document: dict) -> Path:
+    """Write atomically: a temporary file renamed over the target, never a half-written file."""
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(json.dumps(document, indent=2, allow_nan=False) + "\n")
+    os.replace(tmp, path)
+    return path
+
+
+def write_text(path: Path, text: str) -> Path:
+    path = Path(path)
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+    return path
+
+
+def run_info(cfg: DictConfig) -> dict:
+    """Provenance written beside the metrics: resolved config, commit, command line."""
+    return {"config": OmegaConf.to_container(cfg, resolve=True), "git_commit": git_commit(), "argv": sys.argv}
+
+
+def guarded(main_body):
+    """Run ``main_body``; bad input becomes one line on stderr and exit status 2, no traceback."""
+    try:
+        return main_body()
+    except (ConfigError, ValueError, FileNotFoundError, InstantiationException) as exc:
+        cause = exc.__cause__ if isinstance(exc, InstantiationException) and exc.__cause__ else exc
+        message = " ".join(str(cause).split())
+        print(f"error: {message}", file=sys.stderr)
+        sys.exit(2)

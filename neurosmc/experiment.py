@@ -1,0 +1,150 @@
+"""Runs of one configuration over B seeds, and the paper's SMC-against-neuro-SMC comparison.
+
+Components come in already built (the entry scripts in ``experiments/`` build them from Hydra
+configs); nothing here reads global state, the working directory or Hydra's run directory.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Callable, Sequence
+
+import torch
+
+from neurosmc.control import NeuroSlidingModeController, SlidingModeController
+from neurosmc.learning import MomentumFeedbackLearning
+from neurosmc.metrics import TrackingMetrics
+from neurosmc.robot import JointFriction, RigidBodyRobot
+from neurosmc.simulation import (
+    Plant,
+    SimulationResult,
+    SimulationSettings,
+    TrajectoryRecorder,
+    draw_perturbations,
+    simulate,
+)
+from neurosmc.trajectories import CartesianPath, JointReference, joint_reference_from_cartesian
+
+NetworkFactory = Callable[..., torch.nn.Module]  # (seeds=, n_inputs=, n_outputs=, dtype=, device=) -> module
+
+
+def seed_list(seed: int, num_seeds: int) -> list[int]:
+    """Seeds seed, seed+1, ..., seed+B-1: seed b of a B-seed run is a one-seed run with seed+b."""
+    if num_seeds < 1:
+        raise ValueError(f"num_seeds must be at least 1, got {num_seeds}")
+    return [int(seed) + b for b in range(num_seeds)]
+
+
+def build_reference(robot: RigidBodyRobot, path: CartesianPath, settings: SimulationSettings, q0) -> JointReference:
+    """The desired trajectory on the control grid, on the IK branch of q0."""
+    return joint_reference_from_cartesian(robot, path, settings.control_times(), torch.as_tensor(q0))
+
+
+def build_plant(
+    robot: RigidBodyRobot,
+    friction: JointFriction | None,
+    seeds: Sequence[int],
+    friction_scale_std: float = 0.0,
+    payload_mass_max: float = 0.0,
+) -> Plant:
+    """The plant, with per-seed friction scale and payload when those are switched on."""
+    perturb = draw_perturbations(seeds, friction_scale_std, payload_mass_max)
+    if perturb is not None:
+        if payload_mass_max > 0:
+            robot = robot.with_payload(perturb.payload_mass)
+        if friction is not None and friction_scale_std > 0:
+            friction = friction.scaled(perturb.friction_scale.to(robot.dtype))
+    return Plant(robot, friction)
+
+
+@dataclasses.dataclass
+class RunOutput:
+    """metrics: JSON-ready document (see :func:`metrics_document`); recording: recorder data of
+    the recorded seeds; result: the simulation's final state and divergence."""
+
+    metrics: dict
+    recording: dict[str, torch.Tensor]
+    result: SimulationResult
+
+
+def metrics_document(summary: dict, diverged: torch.Tensor, wall_time_s: float) -> dict:
+    return {"num_seeds": int(diverged.numel()), "diverged": int(diverged.sum()), **summary, "wall_time_s": wall_time_s}
+
+
+def make_network(factory: NetworkFactory, controller, seeds: Sequence[int], robot: RigidBodyRobot) -> torch.nn.Module:
+    n = robot.n_joints
+    return factory(seeds=list(seeds), n_inputs=controller.input_size(n), n_outputs=n, dtype=robot.dtype,
+                   device=robot.device)
+
+
+def run_configuration(
+    plant: Plant,
+    reference: JointReference,
+    controller: SlidingModeController,
+    settings: SimulationSettings,
+    q0,
+    seeds: Sequence[int],
+    network_factory: NetworkFactory | None = None,
+    learning: MomentumFeedbackLearning | None = None,
+    record_seeds: Sequence[int] = (0,),
+    observers: Sequence = (),
+    progress: Callable[[int, int], None] | None = None,
+) -> RunOutput:
+    """One configuration over len(seeds) seeds in one batched simulation."""
+    network = None
+    if controller.uses_network:
+        if network_factory is None:
+            raise ValueError(f"{type(controller).__name__} needs a network")
+        network = make_network(network_factory, controller, seeds, plant.robot)
+    metrics = TrackingMetrics()
+    recorder = TrajectoryRecorder(record_seeds)
+    result = simulate(
+        plant, reference, controller, settings, q0, batch=len(seeds), network=network,
+        learning=learning if network is not None else None, observers=[metrics, recorder, *observers],
+        progress=progress,
+    )
+    doc = metrics_document(metrics.summary(), result.diverged, result.wall_time_s)
+    return RunOutput(doc, recorder.data, result)
+
+
+def run_comparison(
+    plant_for: Callable[[Sequence[int]], Plant],
+    reference: JointReference,
+    controller: NeuroSlidingModeController,
+    settings: SimulationSettings,
+    q0,
+    seeds: Sequence[int],
+    network_factory: NetworkFactory,
+    learning: MomentumFeedbackLearning,
+    progress: Callable[[int, int], None] | None = None,
+) -> tuple[RunOutput, RunOutput]:
+    """SMC and neuro-SMC on the same seeds, stepped as one tensor program of 2B seeds.
+
+    The first B seeds run the neuro-SMC law with a learning rate of zero: their weights stay at
+    their initial zeros, so q_n = 0 exactly and τ = Kc s + Ks sgn(s), the plain SMC of eq. (17)
+    (a test checks it against :class:`SlidingModeController`). The last B seeds learn.
+
+    Returns (smc, nsmc) outputs; each recording holds that half's first seed.
+    """
+    seeds = list(seeds)
+    batch = len(seeds)
+    plant = plant_for(seeds + seeds)
+    rates = torch.cat([torch.zeros(batch), torch.full((batch,), float(learning.learning_rate))])
+    both_learning = MomentumFeedbackLearning(rates, learning.momentum)
+    network = make_network(network_factory, controller, seeds + seeds, plant.robot)
+    metrics = TrackingMetrics()
+    recorder = TrajectoryRecorder((0, batch))
+    result = simulate(
+        plant, reference, controller, settings, q0, batch=2 * batch, network=network, learning=both_learning,
+        observers=[metrics, recorder], progress=progress,
+    )
+    data = recorder.data
+    outputs = []
+    for half, column in ((slice(0, batch), 0), (slice(batch, 2 * batch), 1)):
+        doc = metrics_document(metrics.summary(half), result.diverged[half], result.wall_time_s)
+        recording = {k: (v[:, column : column + 1] if v.dim() > 1 and k not in ("position_d",) else v)
+                     for k, v in data.items()}
+        if half.start == 0:
+            recording.pop("q_n", None)
+        outputs.append(RunOutput(doc, recording, result))
+    return outputs[0], outputs[1]
