@@ -37,7 +37,8 @@ def reproduce(cfg: DictConfig) -> dict:
     tables = comparison_tables(smc.metrics, nsmc.metrics)
     write_json(out_dir / "run_info.json", run_info(cfg))
     if cfg.figures:
-        figure_desired_trajectory(parts["robot"], parts["q0"], parts["reference"].position, out_dir / "fig4_trajectory.png")
+        figure_desired_trajectory(parts["robot"], parts["q0"], parts["reference"].position,
+                                  out_dir / "fig4_trajectory.png")
         figure_tracking(smc.recording, "Fig. 5: sliding mode control", out_dir / "fig5_smc.png")
         figure_tracking(nsmc.recording, "Fig. 6: neuro-sliding mode control", out_dir / "fig6_nsmc.png")
         figure_compensation(nsmc.recording, out_dir / "fig7_compensation.png")

@@ -1,0 +1,103 @@
+"""The Hydra entry scripts end to end, at tiny size, into a temporary directory."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+TINY = ["sim.duration=0.02", "sim.num_seeds=3"]
+
+
+def _run(script: str, out: Path, *overrides: str) -> subprocess.CompletedProcess:
+    cmd = [sys.executable, str(ROOT / "experiments" / script), f"hydra.run.dir={out}", *overrides]
+    return subprocess.run(cmd, capture_output=True, text=True, timeout=300, cwd=out.parent)
+
+
+def _check_stat(stat: dict, num_seeds: int, width: int | None):
+    assert set(stat) == {"mean", "std", "ci95", "per_seed"}
+    assert len(stat["per_seed"]) == num_seeds
+    if width is None:
+        assert isinstance(stat["mean"], float) and stat["mean"] > 0
+    else:
+        assert len(stat["mean"]) == width and all(x > 0 for x in stat["mean"])
+        assert all(len(row) == width for row in stat["per_seed"])
+
+
+def _check_run_metrics(doc: dict, num_seeds: int):
+    assert doc["num_seeds"] == num_seeds and doc["diverged"] == 0
+    _check_stat(doc["rms_joint_error"], num_seeds, 3)
+    _check_stat(doc["rms_cartesian_error"], num_seeds, None)
+    _check_stat(doc["max_cartesian_error"], num_seeds, None)
+    _check_stat(doc["max_abs_torque"], num_seeds, 3)
+    _check_stat(doc["chattering"], num_seeds, 3)
+    assert doc["wall_time_s"] > 0
+    assert doc["max_cartesian_error"]["mean"] >= doc["rms_cartesian_error"]["mean"]
+
+
+@pytest.mark.parametrize("controller", ["smc", "nsmc"])
+def test_run_writes_metrics(tmp_path, controller):
+    out = tmp_path / controller
+    proc = _run("run.py", out, f"controller={controller}", *TINY)
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads((out / "metrics.json").read_text())
+    _check_run_metrics(doc, 3)
+    assert (out / "tracking.png").stat().st_size > 10_000
+    assert (out / "compensation.png").exists() == (controller == "nsmc")
+    info = json.loads((out / "run_info.json").read_text())
+    assert info["config"]["sim"]["num_seeds"] == 3
+    if controller == "smc":  # without randomness every seed is the same run
+        assert doc["rms_joint_error"]["std"] == [0.0, 0.0, 0.0]
+    else:  # each seed draws its own hidden map
+        assert min(doc["rms_joint_error"]["std"]) > 0
+
+
+def test_run_with_the_documented_overrides(tmp_path):
+    out = tmp_path / "overrides"
+    proc = _run("run.py", out, "controller=smc", "robot=three_link_point_masses", "controller.Ks=50",
+                "robot.friction.k1=0.5", "robot.friction.k2=2", "sim.dt=0.002", "sim.plant_dt=0.001",
+                "sim.duration=0.02", "sim.num_seeds=2", "seed=7", "figures=false")
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads((out / "metrics.json").read_text())
+    _check_run_metrics(doc, 2)
+    cfg = json.loads((out / "run_info.json").read_text())["config"]
+    assert cfg["controller"]["Ks"] == 50 and cfg["robot"]["model"]["path"] == "three_link_point_masses.urdf"
+
+
+def test_reproduce_writes_tables_metrics_and_figures(tmp_path):
+    out = tmp_path / "reproduce"
+    proc = _run("reproduce.py", out, *TINY)
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads((out / "metrics.json").read_text())
+    assert set(doc) == {"smc", "nsmc", "paper"}
+    _check_run_metrics(doc["smc"], 3)
+    _check_run_metrics(doc["nsmc"], 3)
+    assert doc["paper"]["table2_rms_joint_error_rad"]["smc"] == [4.9740e-04, 0.0048, 0.0046]
+    tables = (out / "tables.md").read_text()
+    assert "Table 1" in tables and "Table 2" in tables and tables in proc.stdout
+    for name in ("fig4_trajectory", "fig5_smc", "fig6_nsmc", "fig7_compensation"):
+        assert (out / f"{name}.png").stat().st_size > 10_000
+
+
+@pytest.mark.parametrize(
+    "override, words",
+    [
+        ("sim.plant_dt=0.0003", "integer multiple"),
+        ("controller.lam=-1", "lambda must be positive"),
+        ("robot.model.path=missing.urdf", "URDF file not found"),
+        ("sim.num_seeds=0", "num_seeds"),
+        ("sim.dtype=float16", "sim.dtype"),
+    ],
+)
+def test_bad_input_is_one_line_and_nonzero_exit(tmp_path, override, words):
+    out = tmp_path / "bad"
+    proc = _run("run.py", out, "sim.duration=0.01", "sim.num_seeds=1", override)
+    assert proc.returncode != 0
+    assert "Traceback" not in proc.stderr
+    errors = [line for line in proc.stderr.splitlines() if line.startswith("error:")]
+    assert len(errors) == 1 and words in errors[0], proc.stderr
+    assert not (out / "metrics.json").exists()

@@ -1,0 +1,133 @@
+"""The batched closed loop: per-seed independence, divergence isolation, the learning cadence,
+the batched SMC half of the comparison, and settings validation."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+from conftest import PAPER_Q0
+
+from neurosmc.control import NeuroSlidingModeController, SlidingModeController
+from neurosmc.experiment import build_plant, build_reference, run_comparison, run_configuration
+from neurosmc.learning import MomentumFeedbackLearning
+from neurosmc.networks import RBFLikeNetwork
+from neurosmc.robot import JointFriction
+from neurosmc.simulation import Plant, SimulationSettings, simulate
+from neurosmc.trajectories import SlantedCircle
+
+SHORT = SimulationSettings(dt=1e-3, duration=0.03, plant_dt=5e-4)
+
+
+@pytest.fixture(scope="module")
+def reference(paper_arm):
+    return build_reference(paper_arm, SlantedCircle(), SHORT, torch.tensor(PAPER_Q0))
+
+
+def _nsmc_run(paper_arm, reference, seeds, settings=SHORT, perturb=True):
+    plant = build_plant(paper_arm, JointFriction(1.0, 1.0), seeds, friction_scale_std=0.3 if perturb else 0.0,
+                        payload_mass_max=2.0 if perturb else 0.0)
+    return run_configuration(plant, reference, NeuroSlidingModeController(), settings, torch.tensor(PAPER_Q0), seeds,
+                             network_factory=RBFLikeNetwork, learning=MomentumFeedbackLearning(), record_seeds=())
+
+
+def test_seed_b_of_a_batch_equals_the_one_seed_run(paper_arm, reference):
+    batch = _nsmc_run(paper_arm, reference, [5, 6, 7])
+    for b, seed in enumerate([5, 6, 7]):
+        single = _nsmc_run(paper_arm, reference, [seed])
+        torch.testing.assert_close(batch.result.q[b], single.result.q[0], rtol=0, atol=1e-12)
+        torch.testing.assert_close(batch.result.qd[b], single.result.qd[0], rtol=0, atol=1e-12)
+        for key in ("rms_joint_error", "max_abs_torque", "chattering"):
+            torch.testing.assert_close(torch.tensor(batch.metrics[key]["per_seed"][b]),
+                                       torch.tensor(single.metrics[key]["per_seed"][0]), rtol=1e-12, atol=0)
+    # the seeds really differ (perturbations and hidden maps), so the check above has teeth
+    assert (batch.result.q[0] - batch.result.q[1]).abs().max() > 1e-9
+
+
+def test_same_seed_twice_is_identical(paper_arm, reference):
+    a = _nsmc_run(paper_arm, reference, [3, 4])
+    b = _nsmc_run(paper_arm, reference, [3, 4])
+    assert torch.equal(a.result.q, b.result.q) and torch.equal(a.result.qd, b.result.qd)
+
+
+def test_a_diverging_seed_is_frozen_and_the_others_go_on(paper_arm, reference):
+    q0 = torch.tensor(PAPER_Q0)
+    # seed 1 has strongly negative viscous friction: it pumps energy in and blows up
+    k1 = torch.tensor([[1.0], [-3000.0], [1.0]], dtype=torch.float64)
+    settings = SimulationSettings(dt=1e-3, duration=0.03, plant_dt=5e-4)
+    plant = Plant(paper_arm, JointFriction(k1, 1.0))
+    out = run_configuration(plant, reference, SlidingModeController(), settings, q0, [0, 1, 2], record_seeds=())
+    assert out.result.diverged.tolist() == [False, True, False]
+    assert out.metrics["diverged"] == 1
+    assert out.result.diverged_at[1] >= 0 and out.result.diverged_at[0] == -1
+    assert out.metrics["rms_joint_error"]["per_seed"][1] is None
+    assert torch.isfinite(out.result.q).all() and torch.isfinite(out.result.qd).all()  # frozen at a finite state
+    healthy = run_configuration(Plant(paper_arm, JointFriction(1.0, 1.0)), reference, SlidingModeController(),
+                                settings, q0, [0, 1], record_seeds=())
+    torch.testing.assert_close(out.result.q[[0, 2]], healthy.result.q, rtol=0, atol=1e-12)
+    assert out.metrics["rms_joint_error"]["mean"] == pytest.approx(healthy.metrics["rms_joint_error"]["mean"],
+                                                                 rel=1e-12)
+
+
+class _CountingLearning(MomentumFeedbackLearning):
+    calls = 0
+
+    def step(self, *args, **kwargs):
+        type(self).calls += 1
+        return super().step(*args, **kwargs)
+
+
+class _CountingPlant(Plant):
+    calls = 0
+
+    def acceleration(self, q, qd, tau):
+        type(self).calls += 1
+        return super().acceleration(q, qd, tau)
+
+
+def test_learning_once_per_sample_and_rk4_substeps(paper_arm, reference):
+    settings = SimulationSettings(dt=1e-3, duration=0.01, plant_dt=5e-4)
+    controller = NeuroSlidingModeController()
+    net = RBFLikeNetwork([0, 1], controller.input_size(3), 3)
+    _CountingLearning.calls = _CountingPlant.calls = 0
+    simulate(_CountingPlant(paper_arm, JointFriction()), reference, controller, settings, torch.tensor(PAPER_Q0),
+             network=net, learning=_CountingLearning())
+    assert _CountingLearning.calls == settings.num_samples == 10
+    assert _CountingPlant.calls == settings.num_samples * 2 * 4  # 2 RK4 substeps of 4 stages
+
+
+def test_smc_half_of_the_batched_comparison_is_plain_smc(paper_arm, reference):
+    q0 = torch.tensor(PAPER_Q0)
+    seeds = [0, 1]
+
+    def plant_for(s):
+        return build_plant(paper_arm, JointFriction(1.0, 1.0), s)
+
+    smc, nsmc = run_comparison(plant_for, reference, NeuroSlidingModeController(), SHORT, q0, seeds,
+                               RBFLikeNetwork, MomentumFeedbackLearning())
+    plain = run_configuration(plant_for(seeds), reference, SlidingModeController(), SHORT, q0, seeds)
+    torch.testing.assert_close(smc.result.q[:2], plain.result.q, rtol=0, atol=1e-13)
+    for key in ("rms_joint_error", "rms_cartesian_error", "max_abs_torque", "chattering"):
+        assert smc.metrics[key]["mean"] == pytest.approx(plain.metrics[key]["mean"], rel=1e-12)
+    # the neuro half learns, so it is not the same run
+    assert nsmc.metrics["rms_joint_error"]["mean"] != pytest.approx(plain.metrics["rms_joint_error"]["mean"],
+                                                                    rel=1e-6)
+    assert "q_n" in nsmc.recording and "q_n" not in smc.recording
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        ({"dt": 1e-3, "plant_dt": 3e-4}, "integer multiple"),
+        ({"dt": 1e-3, "duration": 0.0105}, "whole number"),
+        ({"dt": -1e-3}, "positive"),
+        ({"integrator": "leapfrog"}, "integrator"),
+    ],
+)
+def test_bad_settings_are_clear_errors(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        SimulationSettings(**kwargs)
+
+
+def test_neuro_controller_without_network_is_an_error(paper_arm, reference):
+    with pytest.raises(ValueError, match="needs a network"):
+        simulate(Plant(paper_arm), reference, NeuroSlidingModeController(), SHORT, torch.tensor(PAPER_Q0))
