@@ -28,7 +28,8 @@ def summarize(per_seed: torch.Tensor, valid: torch.Tensor) -> dict:
 
     per_seed: (B,) or (B, n); valid: (B,) bool.
     Returns {"mean", "std", "ci95", "per_seed"} as JSON-ready lists or floats; invalid seeds are
-    ``None`` in ``per_seed``; ``ci95`` is the half-width t·std/√N (None below two valid seeds).
+    ``None`` in ``per_seed``; ``std`` (sample, ddof = 1) and ``ci95``, the half-width t·std/√N,
+    are None below two valid seeds.
     """
     x = per_seed.detach().double().cpu()
     valid = valid.cpu()
@@ -36,7 +37,7 @@ def summarize(per_seed: torch.Tensor, valid: torch.Tensor) -> dict:
     count = int(good.shape[0])
     nan = torch.full(x.shape[1:], math.nan, dtype=torch.float64)
     mean = good.mean(0) if count else nan
-    std = good.std(0, unbiased=True) if count > 1 else torch.zeros_like(mean)
+    std = good.std(0, unbiased=True) if count > 1 else None
     ci = t_quantile_975(count - 1) * std / math.sqrt(count) if count > 1 else None
 
     def plain(t):

@@ -56,7 +56,8 @@ def figure_tracking(data: dict[str, torch.Tensor], title: str, path: Path) -> Pa
     """Figs. 5–6: (a) Cartesian tracking in 3D, (b) joint angles against desired, (c) joint errors."""
     t = data["time"].numpy()
     q, q_d, e = data["q"][:, 0].numpy(), data["q_d"][:, 0].numpy(), data["e"][:, 0].numpy()
-    fig = plt.figure(figsize=(15, 4.4))
+    fig = plt.figure(figsize=(17, 4.6))
+    fig.subplots_adjust(wspace=0.3)
     ax = fig.add_subplot(1, 3, 1, projection="3d")
     x = data["position"][:, 0].numpy()
     if "position_d" in data:
