@@ -232,6 +232,7 @@ def chain_model_from_urdf(path: str | Path, end_effector: str | None = None) -> 
     inertials: list[list[tuple[float, np.ndarray, np.ndarray]]] = []
     pending = np.eye(4)  # transform from the current body frame to the frame being walked
     ee_body, ee_pose = -1, np.eye(4)
+    _collect_welded(root, pending, links, child_joints, on_path, [])  # branches off the base: fixed only
     for joint in path_joints:
         if joint.type not in _MOVABLE + ("fixed",):
             raise ValueError(f"joint {joint.name!r} is {joint.type}; only revolute chains are supported")
@@ -248,8 +249,8 @@ def chain_model_from_urdf(path: str | Path, end_effector: str | None = None) -> 
             names.append(joint.name)
             inertials.append([])
             pending = np.eye(4)
-        if inertials:  # links welded to the world before the first joint carry no dynamics
-            _collect_welded(joint.child, pending, links, child_joints, on_path, inertials[-1])
+        # links welded to the world before the first joint carry no dynamics (but are checked)
+        _collect_welded(joint.child, pending, links, child_joints, on_path, inertials[-1] if inertials else [])
         if joint.child == end_effector:
             ee_body, ee_pose = len(names) - 1, pending
     if not names:
