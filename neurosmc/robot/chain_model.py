@@ -57,19 +57,25 @@ class ChainModel:
         return self.axis.shape[0]
 
     @functools.cached_property
-    def joint_motion_terms(self) -> torch.Tensor:
-        """(3, n, 3, 3) matrices (P, P K, P K²) with P the joint placement and K = [axis]×, so that
-        the joint's rotation in its parent body is P + sin(q) P K + (1 − cos(q)) P K² (Rodrigues)."""
+    def base_position(self) -> torch.Tensor:
+        """(3,) world position of the first joint."""
+        return self.joint_position[0].clone()
+
+    @functools.cached_property
+    def joint_motion_terms(self) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """(P, P K, P K²), each (n, 3, 3), with P the joint placement and K = [axis]×, so that the
+        joint's rotation in its parent body is P + sin(q) P K + (1 − cos(q)) P K² (Rodrigues)."""
         zero = torch.zeros_like(self.axis[:, 0])
         x, y, z = self.axis.unbind(-1)
         k = torch.stack([zero, -z, y, z, zero, -x, -y, x, zero], dim=-1).reshape(-1, 3, 3)
         p = self.joint_rotation
-        return torch.stack([p, p @ k, p @ k @ k])
+        return p, p @ k, p @ k @ k
 
     @functools.cached_property
     def body_vectors(self) -> torch.Tensor:
-        """(..., n, 3, 3) body-fixed vectors as columns: joint axis, centre of mass, and the next
-        joint's origin (for the last body: the end effector when welded to it)."""
+        """(..., n, 3, 6) body-fixed vectors as columns: joint axis, centre of mass, the next
+        joint's origin (for the last body: the end effector when welded to it), and the three
+        principal axes of inertia Q."""
         following = torch.zeros_like(self.joint_position)
         following[:-1] = self.joint_position[1:]
         if self.ee_body == self.n_joints - 1:
@@ -77,7 +83,18 @@ class ChainModel:
         axis, following = torch.broadcast_tensors(self.axis, following)
         axis = axis.expand_as(self.com)
         following = following.expand_as(self.com)
-        return torch.stack([axis, self.com, following], dim=-1)
+        vectors = torch.stack([axis, self.com, following], dim=-1)
+        return torch.cat([vectors, self._principal[1]], dim=-1)  # (..., n, 3, 6)
+
+    @functools.cached_property
+    def _principal(self) -> tuple[torch.Tensor, torch.Tensor]:
+        moments, axes = torch.linalg.eigh(self.inertia_com)
+        return moments, axes
+
+    @functools.cached_property
+    def principal_moments(self) -> torch.Tensor:
+        """(..., n, 3) principal moments d of I = Q diag(d) Qᵀ (about the centre of mass)."""
+        return self._principal[0]
 
     @functools.cached_property
     def composite_mass(self) -> torch.Tensor:

@@ -33,7 +33,9 @@ class ChainKinematics:
     """World-frame placement of every body for one batch of configurations.
 
     rotation: (B, n, 3, 3) body orientations; origin: (B, n, 3) joint origins (= body origins);
-    axis: (B, n, 3) joint axes; com: (B, n, 3) centres of mass; end_effector: (B, 3).
+    axis: (B, n, 3) joint axes; com: (B, n, 3) centres of mass; end_effector: (B, 3);
+    com_offset: (B, n, 3) com − origin; step: (B, n, 3) from each origin to the next (the last
+    body: to the end effector when welded to it, else zero).
     """
 
     rotation: torch.Tensor
@@ -41,29 +43,33 @@ class ChainKinematics:
     axis: torch.Tensor
     com: torch.Tensor
     end_effector: torch.Tensor
+    com_offset: torch.Tensor
+    step: torch.Tensor
+    principal_axes: torch.Tensor
 
 
 def kinematics(model: ChainModel, q: torch.Tensor) -> ChainKinematics:
     """Forward kinematics of every body. q: (B, n)."""
-    terms = model.joint_motion_terms  # (3, n, 3, 3)
+    placement, linear, quadratic = model.joint_motion_terms  # each (n, 3, 3)
     s, c = torch.sin(q)[..., None, None], torch.cos(q)[..., None, None]
-    local = terms[0] + s * terms[1] + (1.0 - c) * terms[2]  # (B, n, 3, 3) body i in body i-1
+    local = (placement + quadratic) + s * linear - c * quadratic  # (B, n, 3, 3) body i in body i-1
     local_i = local.unbind(1)
     rotations = [local_i[0]]
     for i in range(1, model.n_joints):
         rotations.append(rotations[-1] @ local_i[i])
     rotation = torch.stack(rotations, dim=1)  # (B, n, 3, 3)
     # body-fixed vectors (axis, com, next joint / end effector) rotated at once: (B, n, 3, 3)
-    rotated = rotation @ model.body_vectors
-    axis, com_offset, step = rotated.unbind(-1)  # each (B, n, 3)
+    rotated = rotation @ model.body_vectors  # (B, n, 3, 6)
+    axis, com_offset, step = rotated[..., :3].unbind(-1)  # each (B, n, 3)
+    principal = rotated[..., 3:]  # (B, n, 3, 3) principal axes of inertia, world frame
     # p_{i+1} = p_i + R_i p0_{i+1}; the first placement is already in the world frame
-    reach = step.cumsum(1) + model.joint_position[0]  # (B, n, 3): p_2, ..., p_n, p_ee
-    origin = torch.cat([model.joint_position[:1].expand(q.shape[0], 1, 3), reach[:, :-1]], dim=1)
+    reach = step.cumsum(1) + model.base_position  # (B, n, 3): p_2, ..., p_n, p_ee
+    origin = reach - step  # p_1, ..., p_n
     if model.ee_body == model.n_joints - 1:
         end_effector = reach[:, -1]
     else:
         end_effector = origin[:, model.ee_body] + (rotation[:, model.ee_body] @ model.ee_position)
-    return ChainKinematics(rotation, origin, axis, origin + com_offset, end_effector)
+    return ChainKinematics(rotation, origin, axis, origin + com_offset, end_effector, com_offset, step, principal)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -79,11 +85,11 @@ class _WorldInertia:
 
 
 def _world_inertia(model: ChainModel, kin: ChainKinematics) -> _WorldInertia:
-    rot = kin.rotation
     c = kin.com
-    inertia_com = rot @ model.inertia_com @ rot.transpose(-1, -2)  # (B, n, 3, 3)
+    axes = kin.principal_axes  # R I Rᵀ = (R Q) diag(d) (R Q)ᵀ with I = Q diag(d) Qᵀ
+    inertia_com = (axes * model.principal_moments[..., None, :]) @ axes.transpose(-1, -2)  # (B, n, 3, 3)
     outer = c[..., :, None] * c[..., None, :]  # c cᵀ
-    parallel = torch.diagonal(outer, dim1=-2, dim2=-1).sum(-1)[..., None, None] * model.eye3 - outer
+    parallel = (c * c).sum(-1)[..., None, None] * model.eye3 - outer
     mass = model.mass
     subspace = torch.cat([kin.axis, torch.linalg.cross(kin.origin, kin.axis, dim=-1)], dim=-1)
     return _WorldInertia(mass, mass[..., None] * c, inertia_com + mass[..., None, None] * parallel, subspace)
@@ -117,7 +123,7 @@ def _cross_force(velocity, force):
 
 def _suffix_sum(model: ChainModel, x: torch.Tensor) -> torch.Tensor:
     """x: (B, n, k) -> sum over links i..n-1 for each i: (B, n, k)."""
-    return model.suffix_ones @ x
+    return x.flip(1).cumsum(1).flip(1)
 
 
 def mass_matrix_from(model: ChainModel, kin: ChainKinematics, inertia: _WorldInertia | None = None) -> torch.Tensor:

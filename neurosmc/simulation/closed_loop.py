@@ -144,7 +144,9 @@ def simulate(
     report_every = max(1, num_samples // 100)
 
     start = time.perf_counter()
-    with torch.no_grad():
+    # The plant and controller run in inference mode (cheaper per op); only the network's forward
+    # pass and its update leave it, on plain copies of their inputs.
+    with torch.inference_mode():
         for k in range(num_samples):
             q_d, qd_d = reference.q[k], reference.qd[k]
             e, ed = q_d - q, qd_d - qd
@@ -152,14 +154,14 @@ def simulate(
             if use_network:
                 u = controller.network_input(q_d.expand(batch, n), qd_d.expand(batch, n),
                                              reference.qdd[k].expand(batch, n), e, ed)
-                with torch.enable_grad():
-                    q_n_graph = network(u)
-                q_n = q_n_graph.detach()
+                with torch.inference_mode(False), torch.enable_grad():
+                    q_n_graph = network(u.clone())
+                    q_n = q_n_graph.detach()
                 out = controller(e, ed, q_n)
                 if learning is not None:
                     kc, _ = controller.gains(n, dtype, device)
-                    with torch.enable_grad():
-                        learning.step(network, q_n_graph, kc * out.feedback, active)
+                    with torch.inference_mode(False):
+                        learning.step(network, q_n_graph, (kc * out.feedback).clone(), active.clone())
                     update_norm = learning.last_update_norm
             else:
                 out = controller(e, ed)
@@ -193,5 +195,6 @@ def simulate(
             if progress is not None and (k % report_every == 0 or k == num_samples - 1):
                 progress(k + 1, num_samples)
     wall = time.perf_counter() - start
-    return SimulationResult(q=q, qd=qd, diverged=~active, diverged_at=diverged_at, num_samples=num_samples,
-                            wall_time_s=wall)
+    # clones outside inference mode: ordinary tensors for the caller
+    return SimulationResult(q=q.clone(), qd=qd.clone(), diverged=~active.clone(), diverged_at=diverged_at.clone(),
+                            num_samples=num_samples, wall_time_s=wall)
