@@ -9,6 +9,8 @@ the Hydra run directory, and prints the tables.
 
 from __future__ import annotations
 
+import functools
+
 import hydra
 from omegaconf import DictConfig
 from wiring import build_components, guarded, log, run_dir, run_info, write_json, write_text
@@ -32,19 +34,20 @@ def reproduce(cfg: DictConfig) -> dict:
              2 * len(seeds), settings.duration, out_dir)
     smc, nsmc = run_comparison(
         parts["plant_for"], parts["reference"], controller, settings, parts["q0"], seeds,
-        parts["network_factory"], parts["learning"], progress=Progress("SMC + neuro-SMC", settings.duration),
+        parts["network_factory"], parts["learning"], record_every=int(cfg.record_every),
+        progress_for=functools.partial(Progress, duration=settings.duration),
     )
     tables = comparison_tables(smc.metrics, nsmc.metrics)
+    document = {"smc": smc.metrics, "nsmc": nsmc.metrics, "paper": paper_values()}
     write_json(out_dir / "run_info.json", run_info(cfg))
+    write_json(out_dir / "metrics.json", document)  # before the figures: a finished run keeps its numbers
+    write_text(out_dir / "tables.md", tables)
     if cfg.figures:
         figure_desired_trajectory(parts["robot"], parts["q0"], parts["reference"].position,
                                   out_dir / "fig4_trajectory.png")
         figure_tracking(smc.recording, "Fig. 5: sliding mode control", out_dir / "fig5_smc.png")
         figure_tracking(nsmc.recording, "Fig. 6: neuro-sliding mode control", out_dir / "fig6_nsmc.png")
         figure_compensation(nsmc.recording, out_dir / "fig7_compensation.png")
-    write_text(out_dir / "tables.md", tables)
-    document = {"smc": smc.metrics, "nsmc": nsmc.metrics, "paper": paper_values()}
-    write_json(out_dir / "metrics.json", document)
     print(tables)
     print(f"Written to {out_dir}")
     return document

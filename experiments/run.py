@@ -24,19 +24,20 @@ def run(cfg: DictConfig) -> dict:
              settings.dt, out_dir)
     output = run_configuration(
         parts["plant_for"](seeds), parts["reference"], controller, settings, parts["q0"], seeds,
-        network_factory=parts["network_factory"], learning=parts["learning"],
+        network_factory=parts["network_factory"], learning=parts["learning"], record_every=int(cfg.record_every),
         progress=Progress(type(controller).__name__, settings.duration),
     )
     document = {"controller": cfg.controller._target_.rsplit(".", 1)[-1], **output.metrics}
     write_json(out_dir / "run_info.json", run_info(cfg))
+    write_json(out_dir / "metrics.json", document)  # before the figures: a finished run keeps its numbers
     if cfg.figures:
         figure_tracking(output.recording, f"{document['controller']} (seed {seeds[0]})", out_dir / "tracking.png")
         if "q_n" in output.recording:
             figure_compensation(output.recording, out_dir / "compensation.png")
-    write_json(out_dir / "metrics.json", document)
     rms = document["rms_joint_error"]["mean"]
-    log.info("RMS joint error %s rad, diverged %d/%d, %.1f s wall", [f"{x:.3g}" for x in rms] if rms else rms,
-             document["diverged"], document["num_seeds"], document["wall_time_s"])
+    shown = [f"{x:.3g}" if x is not None else "n/a" for x in rms] if isinstance(rms, list) else "n/a"
+    log.info("RMS joint error %s rad, diverged %d/%d, %.1f s wall", shown, document["diverged"],
+             document["num_seeds"], document["wall_time_s"])
     return document
 
 

@@ -37,7 +37,10 @@ def run_dir() -> Path:
 
 def settings_from(cfg: DictConfig) -> SimulationSettings:
     sim = cfg.sim
-    return SimulationSettings(dt=float(sim.dt), duration=float(sim.duration), plant_dt=float(sim.plant_dt),
+    plant_dt = sim.get("plant_dt")
+    return SimulationSettings(dt=float(sim.dt), duration=float(sim.duration),
+                              plant_dt=None if plant_dt is None else float(plant_dt),
+                              substeps=sim.get("substeps") if plant_dt is None else None,
                               integrator=str(sim.integrator), divergence_velocity=float(sim.divergence_velocity))
 
 

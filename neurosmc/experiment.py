@@ -36,8 +36,15 @@ def seed_list(seed: int, num_seeds: int) -> list[int]:
 
 
 def build_reference(robot: RigidBodyRobot, path: CartesianPath, settings: SimulationSettings, q0) -> JointReference:
-    """The desired trajectory on the control grid, on the IK branch of q0."""
-    return joint_reference_from_cartesian(robot, path, settings.control_times(), torch.as_tensor(q0))
+    """The desired trajectory on the control grid, on the IK branch of q0.
+
+    Always solved in float64 on the CPU (inverse kinematics to 1e-12 needs it); the simulation
+    casts the reference to the run's dtype and device.
+    """
+    if robot.dtype != torch.float64 or robot.device.type != "cpu":
+        robot = RigidBodyRobot.from_urdf(robot.urdf_path, torch.float64, "cpu", robot.model.end_effector)
+    q0 = torch.as_tensor(q0).detach().to(dtype=torch.float64, device="cpu")
+    return joint_reference_from_cartesian(robot, path, settings.control_times(), q0)
 
 
 def build_plant(
@@ -53,7 +60,7 @@ def build_plant(
         if payload_mass_max > 0:
             robot = robot.with_payload(perturb.payload_mass)
         if friction is not None and friction_scale_std > 0:
-            friction = friction.scaled(perturb.friction_scale.to(robot.dtype))
+            friction = friction.scaled(perturb.friction_scale.to(dtype=robot.dtype, device=robot.device))
     return Plant(robot, friction)
 
 
@@ -87,6 +94,7 @@ def run_configuration(
     network_factory: NetworkFactory | None = None,
     learning: MomentumFeedbackLearning | None = None,
     record_seeds: Sequence[int] = (0,),
+    record_every: int = 1,
     observers: Sequence = (),
     progress: Callable[[int, int], None] | None = None,
 ) -> RunOutput:
@@ -97,7 +105,7 @@ def run_configuration(
             raise ValueError(f"{type(controller).__name__} needs a network")
         network = make_network(network_factory, controller, seeds, plant.robot)
     metrics = TrackingMetrics()
-    recorder = TrajectoryRecorder(record_seeds)
+    recorder = TrajectoryRecorder(record_seeds, record_every)
     result = simulate(
         plant, reference, controller, settings, q0, batch=len(seeds), network=network,
         learning=learning if network is not None else None, observers=[metrics, recorder, *observers],
@@ -105,6 +113,9 @@ def run_configuration(
     )
     doc = metrics_document(metrics.summary(), result.diverged, result.wall_time_s)
     return RunOutput(doc, recorder.data, result)
+
+
+ProgressFactory = Callable[[str], Callable[[int, int], None]]  # label -> progress(k, total)
 
 
 def run_comparison(
@@ -116,14 +127,17 @@ def run_comparison(
     seeds: Sequence[int],
     network_factory: NetworkFactory,
     learning: MomentumFeedbackLearning,
-    progress: Callable[[int, int], None] | None = None,
+    record_every: int = 1,
+    progress_for: ProgressFactory | None = None,
 ) -> tuple[RunOutput, RunOutput]:
-    """SMC and neuro-SMC on the same seeds, stepped as one tensor program of 2B seeds.
+    """SMC and neuro-SMC with the same gains on the same seeds, as one tensor program of 2B seeds.
 
     The first B seeds run the neuro-SMC law with a learning rate of zero: their weights stay at
     their initial zeros, so q_n = 0 exactly and τ = Kc s + Ks sgn(s), the plain SMC of eq. (17)
-    (a test checks it against :class:`SlidingModeController`). The last B seeds learn.
+    (a test checks it against :class:`SlidingModeController`). The last B seeds learn. Seed b of
+    each half sees the same plant. Both halves report the wall time of the joint run.
 
+    Args: as :func:`run_configuration`; ``progress_for(label)`` makes the progress callback.
     Returns (smc, nsmc) outputs; each recording holds that half's first seed.
     """
     seeds = list(seeds)
@@ -133,17 +147,17 @@ def run_comparison(
     both_learning = MomentumFeedbackLearning(rates, learning.momentum)
     network = make_network(network_factory, controller, seeds + seeds, plant.robot)
     metrics = TrackingMetrics()
-    recorder = TrajectoryRecorder((0, batch))
+    recorder = TrajectoryRecorder((0, batch), record_every)
     result = simulate(
         plant, reference, controller, settings, q0, batch=2 * batch, network=network, learning=both_learning,
-        observers=[metrics, recorder], progress=progress,
+        observers=[metrics, recorder], progress=progress_for("SMC + neuro-SMC") if progress_for else None,
     )
     data = recorder.data
     outputs = []
     for half, column in ((slice(0, batch), 0), (slice(batch, 2 * batch), 1)):
         doc = metrics_document(metrics.summary(half), result.diverged[half], result.wall_time_s)
-        recording = {k: (v[:, column : column + 1] if v.dim() > 1 and k not in ("position_d",) else v)
-                     for k, v in data.items()}
+        shared = ("time", "q_d", "position_d")  # the same for every seed
+        recording = {k: (v if k in shared else v[:, column : column + 1]) for k, v in data.items()}
         if half.start == 0:
             recording.pop("q_n", None)
         outputs.append(RunOutput(doc, recording, result))

@@ -13,20 +13,37 @@ class Progress:
     Args:
         label: what is running.
         duration: simulated seconds of the whole run (shown as simulated time).
-        stream: where to write (default stderr).
+        stream: where to write (default: stderr at the first report).
         every_fraction: when not a terminal, a line every this fraction of the run.
+        plain: force plain lines (True) or a bar (False); default: a bar on a terminal only.
+
+    Picklable until its first report, so a worker process can carry one.
     """
 
-    def __init__(self, label: str, duration: float, stream: TextIO | None = None, every_fraction: float = 0.1):
+    def __init__(self, label: str, duration: float, stream: TextIO | None = None, every_fraction: float = 0.1,
+                 plain: bool | None = None):
         self.label = label
         self.duration = duration
-        self.stream = stream if stream is not None else sys.stderr
-        self.is_tty = bool(getattr(self.stream, "isatty", lambda: False)())
+        self.stream = stream
+        self.plain = plain
         self.every = every_fraction
         self._next = every_fraction
+        self._start: float | None = None
+
+    def _begin(self) -> None:
+        if self.stream is None:
+            self.stream = sys.stderr
+        if self.plain is None:
+            self.plain = not bool(getattr(self.stream, "isatty", lambda: False)())
         self._start = time.perf_counter()
 
+    @property
+    def is_tty(self) -> bool:
+        return not self.plain
+
     def __call__(self, k: int, total: int) -> None:
+        if self._start is None:
+            self._begin()
         frac = k / total
         elapsed = time.perf_counter() - self._start
         eta = elapsed / frac - elapsed if frac > 0 else float("nan")

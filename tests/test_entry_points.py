@@ -101,3 +101,20 @@ def test_bad_input_is_one_line_and_nonzero_exit(tmp_path, override, words):
     errors = [line for line in proc.stderr.splitlines() if line.startswith("error:")]
     assert len(errors) == 1 and words in errors[0], proc.stderr
     assert not (out / "metrics.json").exists()
+
+
+def test_float32_run(tmp_path):
+    out = tmp_path / "f32"
+    proc = _run("run.py", out, "sim.dtype=float32", *TINY, "figures=false")
+    assert proc.returncode == 0, proc.stderr
+    _check_run_metrics(json.loads((out / "metrics.json").read_text()), 3)
+
+
+def test_every_seed_diverging_still_writes_metrics(tmp_path):
+    out = tmp_path / "diverged"
+    proc = _run("run.py", out, "sim.divergence_velocity=1e-9", *TINY)
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads((out / "metrics.json").read_text())
+    assert doc["diverged"] == doc["num_seeds"] == 3
+    assert doc["rms_joint_error"]["per_seed"] == [None, None, None]
+    assert doc["rms_joint_error"]["mean"] == [None, None, None]

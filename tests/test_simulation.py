@@ -85,7 +85,7 @@ class _CountingPlant(Plant):
 
 
 def test_learning_once_per_sample_and_rk4_substeps(paper_arm, reference):
-    settings = SimulationSettings(dt=1e-3, duration=0.01, plant_dt=5e-4)
+    settings = SimulationSettings(dt=1e-3, duration=0.01, plant_dt=5e-4, trace_plant=False)  # count live calls
     controller = NeuroSlidingModeController()
     net = RBFLikeNetwork([0, 1], controller.input_size(3), 3)
     _CountingLearning.calls = _CountingPlant.calls = 0
@@ -114,6 +114,25 @@ def test_smc_half_of_the_batched_comparison_is_plain_smc(paper_arm, reference):
     assert "q_n" in nsmc.recording and "q_n" not in smc.recording
 
 
+def test_traced_plant_step_equals_the_eager_one(paper_arm, reference):
+    q0 = torch.tensor(PAPER_Q0)
+    runs = []
+    for trace in (False, True):
+        settings = SimulationSettings(dt=1e-3, duration=0.03, substeps=2, trace_plant=trace)
+        plant = build_plant(paper_arm, JointFriction(1.0, 1.0), [0, 1, 2], friction_scale_std=0.3, payload_mass_max=1.0)
+        runs.append(run_configuration(plant, reference, NeuroSlidingModeController(), settings, q0, [0, 1, 2],
+                                      RBFLikeNetwork, MomentumFeedbackLearning(), record_seeds=()))
+    torch.testing.assert_close(runs[1].result.q, runs[0].result.q, rtol=0, atol=1e-12)
+    torch.testing.assert_close(runs[1].result.qd, runs[0].result.qd, rtol=0, atol=1e-12)
+
+
+def test_substeps_or_plant_step():
+    assert SimulationSettings(dt=2e-3).substeps == 2 and SimulationSettings(dt=2e-3).plant_dt == 1e-3
+    assert SimulationSettings(dt=1e-3, plant_dt=2.5e-4).substeps == 4
+    with pytest.raises(ValueError, match="disagrees"):
+        SimulationSettings(dt=1e-3, plant_dt=5e-4, substeps=3)
+
+
 @pytest.mark.parametrize(
     "kwargs, message",
     [
@@ -131,3 +150,4 @@ def test_bad_settings_are_clear_errors(kwargs, message):
 def test_neuro_controller_without_network_is_an_error(paper_arm, reference):
     with pytest.raises(ValueError, match="needs a network"):
         simulate(Plant(paper_arm), reference, NeuroSlidingModeController(), SHORT, torch.tensor(PAPER_Q0))
+

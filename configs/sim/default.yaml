@@ -1,6 +1,7 @@
 dt: 0.001                  # control period (zero-order hold)
 duration: 10.0             # simulated seconds
-plant_dt: 0.0005           # plant step: RK4 with 2 substeps per control sample
+substeps: 2                # plant steps per control sample (RK4 with 2 substeps)
+plant_dt: null             # the plant step instead of substeps (takes precedence); sim.dt must be a whole multiple
 integrator: rk4            # rk4 | semi_implicit_euler
 divergence_velocity: 1000.0
 num_seeds: 32              # seeds batched in one tensor program

@@ -31,8 +31,8 @@ def arm_points(robot, q: torch.Tensor) -> torch.Tensor:
     """(n + 2, 3) polyline of the arm at q: base, joint origins, end effector. q: (n,)."""
     from neurosmc.robot import dynamics
 
-    kin = dynamics.kinematics(robot.model, q[None].to(robot.dtype))
-    base = torch.zeros(1, 3, dtype=kin.origin.dtype)
+    kin = dynamics.kinematics(robot.model, q[None].to(dtype=robot.dtype, device=robot.device))
+    base = torch.zeros(1, 3, dtype=kin.origin.dtype, device=kin.origin.device)
     return torch.cat([base, kin.origin[0], kin.end_effector]).cpu()
 
 
@@ -55,7 +55,7 @@ def figure_desired_trajectory(robot, q0: torch.Tensor, position_d: torch.Tensor,
 def figure_tracking(data: dict[str, torch.Tensor], title: str, path: Path) -> Path:
     """Figs. 5–6: (a) Cartesian tracking in 3D, (b) joint angles against desired, (c) joint errors."""
     t = data["time"].numpy()
-    q, q_d, e = data["q"][:, 0].numpy(), data["q_d"][:, 0].numpy(), data["e"][:, 0].numpy()
+    q, q_d, e = data["q"][:, 0].numpy(), data["q_d"].numpy(), data["e"][:, 0].numpy()
     fig = plt.figure(figsize=(17, 4.6))
     fig.subplots_adjust(wspace=0.3)
     ax = fig.add_subplot(1, 3, 1, projection="3d")

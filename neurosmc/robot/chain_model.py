@@ -54,7 +54,7 @@ class ChainModel:
 
     @property
     def n_joints(self) -> int:
-        return self.axis.shape[0]
+        return len(self.joint_names)  # a plain int, also while a graph is being traced
 
     @functools.cached_property
     def base_position(self) -> torch.Tensor:

@@ -14,6 +14,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
+import warnings
 from collections.abc import Callable, Sequence
 from typing import Protocol
 
@@ -83,6 +84,29 @@ def _initial_state(value: torch.Tensor, batch: int, n: int, dtype, device) -> to
     return value.clone()
 
 
+def _plant_integrator(plant: Plant, settings: SimulationSettings, q: torch.Tensor, qd: torch.Tensor):
+    """(q, qd, tau) -> (q, qd) after one control period with tau held: ``substeps`` steps of the
+    integrator. Traced into a TorchScript graph when ``settings.trace_plant`` (shapes fixed for the
+    run; the plant's parameters become constants of the graph)."""
+    step = INTEGRATORS[settings.integrator]
+    h, substeps = settings.plant_dt, settings.substeps
+
+    def integrate(q, qd, tau):
+        def accel(qq, qqd):
+            return plant.acceleration(qq, qqd, tau)
+
+        for _ in range(substeps):
+            q, qd = step(accel, q, qd, h)
+        return q, qd
+
+    if not settings.trace_plant or not hasattr(torch.jit, "trace"):
+        return integrate
+    plant.acceleration(q, qd, torch.zeros_like(q))  # fill the model's cached constants outside the trace
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the tracer's deprecation notice
+        return torch.jit.trace(integrate, (q, qd, torch.zeros_like(q)), check_trace=False)
+
+
 def simulate(
     plant: Plant,
     reference: JointReference,
@@ -133,9 +157,6 @@ def simulate(
     if learning is not None and use_network:
         learning.reset(network)
 
-    step = INTEGRATORS[settings.integrator]
-    h = settings.plant_dt
-    substeps = settings.substeps
     limit = settings.divergence_velocity
     active = torch.ones(batch, dtype=torch.bool, device=device)
     diverged_at = torch.full((batch,), -1, dtype=torch.long, device=device)
@@ -144,6 +165,8 @@ def simulate(
     report_every = max(1, num_samples // 100)
 
     start = time.perf_counter()
+    with torch.inference_mode():
+        integrate = _plant_integrator(plant, settings, q, qd)
     # The plant and controller run in inference mode (cheaper per op); only the network's forward
     # pass and its update leave it, on plain copies of their inputs.
     with torch.inference_mode():
@@ -176,12 +199,7 @@ def simulate(
                 for obs in observers:
                     obs.on_sample(sample)
 
-            def accel(qq, qqd, tau=tau):
-                return plant.acceleration(qq, qqd, tau)
-
-            q_next, qd_next = q, qd
-            for _ in range(substeps):
-                q_next, qd_next = step(accel, q_next, qd_next, h)
+            q_next, qd_next = integrate(q, qd, tau)
             healthy = (
                 torch.isfinite(q_next).all(-1) & torch.isfinite(qd_next).all(-1) & (qd_next.abs() <= limit).all(-1)
             )

@@ -14,19 +14,31 @@ class SimulationSettings:
     """Args:
         dt: control period in seconds (zero-order hold on τ).
         duration: simulated time T; must be a whole number of control periods.
-        plant_dt: plant integration step; dt must be an integer multiple of it.
+        substeps: plant integration steps per control period (default 2).
+        plant_dt: the plant step instead (dt must be an integer multiple of it); give one of
+            ``substeps`` and ``plant_dt``, or both when they agree.
         integrator: ``rk4`` or ``semi_implicit_euler``.
         divergence_velocity: a seed whose |q̇| exceeds this (rad/s), or whose state is not
             finite, is marked diverged and frozen.
+        trace_plant: record the plant's integration over one control period once per run as a
+            TorchScript graph and replay it (the same ops, about 1.4x faster on small batches:
+            less Python and dispatch overhead); False runs it op by op.
     """
 
     dt: float = 1e-3
     duration: float = 10.0
-    plant_dt: float = 5e-4
+    plant_dt: float | None = None
     integrator: str = "rk4"
     divergence_velocity: float = 1e3
+    substeps: int | None = None
+    trace_plant: bool = True
 
     def __post_init__(self):
+        if self.substeps is not None and (int(self.substeps) != self.substeps or self.substeps < 1):
+            raise ValueError(f"substeps must be a positive integer, got {self.substeps}")
+        if self.plant_dt is None:
+            object.__setattr__(self, "substeps", int(self.substeps or 2))
+            object.__setattr__(self, "plant_dt", self.dt / self.substeps if self.dt > 0 else 0.0)
         if not (self.dt > 0 and self.plant_dt > 0 and self.duration > 0):
             raise ValueError(
                 f"dt, plant_dt and duration must be positive (got {self.dt}, {self.plant_dt}, {self.duration})"
@@ -36,13 +48,12 @@ class SimulationSettings:
         ratio = self.dt / self.plant_dt
         if abs(ratio - round(ratio)) > 1e-9 * ratio or round(ratio) < 1:
             raise ValueError(f"the control period dt={self.dt} is not an integer multiple of plant_dt={self.plant_dt}")
+        if self.substeps is not None and self.substeps != round(ratio):
+            raise ValueError(f"substeps={self.substeps} disagrees with dt/plant_dt = {self.dt}/{self.plant_dt}")
+        object.__setattr__(self, "substeps", round(ratio))
         samples = self.duration / self.dt
         if abs(samples - round(samples)) > 1e-6 * samples:
             raise ValueError(f"duration={self.duration} is not a whole number of control periods dt={self.dt}")
-
-    @property
-    def substeps(self) -> int:
-        return round(self.dt / self.plant_dt)
 
     @property
     def num_samples(self) -> int:
