@@ -14,33 +14,13 @@ Shapes: B batch, n joints; q, q̇, τ: (B, n); M, Ṁ, C: (B, n, n); E: (B,).
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
-import pytest
 import torch
-from conftest import PAPER_Q0
+from conftest import PAPER_Q0, batch_sizes, robots
 
 from neurosmc.robot import JointFriction, RigidBodyRobot
 from neurosmc.simulation import Plant
 from neurosmc.simulation.integrators import rk4_step
-
-SEVEN_DOF_URDF = Path(__file__).resolve().parent / "assets" / "seven_dof_arm.urdf"
-ROBOTS = ("paper_arm", "seven_dof_arm")
-BATCH_SIZES = (1, 3, 7)
-
-
-@pytest.fixture(scope="module")
-def seven_dof_arm() -> RigidBodyRobot:
-    return RigidBodyRobot.from_urdf(SEVEN_DOF_URDF)
-
-
-@pytest.fixture
-def robot(request, paper_arm, seven_dof_arm) -> RigidBodyRobot:
-    return {"paper_arm": paper_arm, "seven_dof_arm": seven_dof_arm}[request.param]
-
-
-robots = pytest.mark.parametrize("robot", ROBOTS, indirect=True)
-batch_sizes = pytest.mark.parametrize("batch", BATCH_SIZES)
 
 
 def _state(n: int, batch: int, seed: int, speed: float = 1.0) -> tuple[torch.Tensor, torch.Tensor]:

@@ -7,32 +7,11 @@ Shapes: q (B, n); positions (B, 3); Jacobian (B, 6, n) with the linear rows firs
 from __future__ import annotations
 
 import math
-from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
-from conftest import PAPER_Q0
-
-from neurosmc.robot import RigidBodyRobot
-
-SEVEN_DOF_URDF = Path(__file__).resolve().parent / "assets" / "seven_dof_arm.urdf"
-ROBOTS = ("paper_arm", "seven_dof_arm")
-BATCH_SIZES = (1, 3, 7)
-
-
-@pytest.fixture(scope="module")
-def seven_dof_arm() -> RigidBodyRobot:
-    return RigidBodyRobot.from_urdf(SEVEN_DOF_URDF)
-
-
-@pytest.fixture
-def robot(request, paper_arm, seven_dof_arm) -> RigidBodyRobot:
-    return {"paper_arm": paper_arm, "seven_dof_arm": seven_dof_arm}[request.param]
-
-
-robots = pytest.mark.parametrize("robot", ROBOTS, indirect=True)
-batch_sizes = pytest.mark.parametrize("batch", BATCH_SIZES)
+from conftest import PAPER_Q0, batch_sizes, robots
 
 
 def _configurations(n: int, batch: int, seed: int) -> torch.Tensor:
