@@ -1,5 +1,6 @@
 # One configuration over sim.num_seeds seeds: python experiments/run.py controller=smc sim.num_seeds=8
 defaults:
+  - run_schema
   - robot: three_link_rods
   - trajectory: slanted_circle
   - controller: nsmc

@@ -13,17 +13,29 @@ import sys
 from pathlib import Path
 
 import torch
+from hydra.core.config_store import ConfigStore
 from hydra.core.hydra_config import HydraConfig
 from hydra.errors import InstantiationException
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
+from neurosmc.config_schema import SCHEMAS
 from neurosmc.experiment import build_plant, build_reference, seed_list
 from neurosmc.simulation import SimulationSettings
 
 log = logging.getLogger("neurosmc")
 
 DTYPES = {"float64": torch.float64, "float32": torch.float32}
+
+
+def register_schemas() -> None:
+    """Typed schemas the config files extend: unknown keys and wrong types fail at composition."""
+    store = ConfigStore.instance()
+    for group, name, node in SCHEMAS:
+        store.store(group=group, name=name, node=node)
+
+
+register_schemas()
 
 
 class ConfigError(ValueError):

@@ -1,4 +1,8 @@
 # Neuro-sliding mode control by reference compensation, eq. (20): tau = Kc (de + lam (e + q_n)) + Ks sgn(s).
+defaults:
+  - nsmc_schema
+  - _self_
+
 _target_: neurosmc.control.NeuroSlidingModeController
 lam: 10.0
 Kc: 1.0

@@ -1,4 +1,8 @@
 # The paper's RBF-like network, eqs. (6)-(7); seeds, sizes, dtype and device are filled in at run time.
+defaults:
+  - rbf_like_schema
+  - _self_
+
 _target_: neurosmc.networks.RBFLikeNetwork
 _partial_: true
 hidden_units: 6

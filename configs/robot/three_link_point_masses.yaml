@@ -1,4 +1,8 @@
 # The paper's three-link rotary arm, links 2 and 3 as point masses at their far ends (the other reading).
+defaults:
+  - robot_schema
+  - _self_
+
 model:
   _target_: neurosmc.robot.RigidBodyRobot.from_urdf
   path: three_link_point_masses.urdf  # a shipped asset name or a path to any URDF

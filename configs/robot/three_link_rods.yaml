@@ -1,4 +1,8 @@
 # The paper's three-link rotary arm, links 2 and 3 as uniform slender rods (default reading).
+defaults:
+  - robot_schema
+  - _self_
+
 model:
   _target_: neurosmc.robot.RigidBodyRobot.from_urdf
   path: three_link_rods.urdf   # a shipped asset name or a path to any URDF

@@ -1,3 +1,7 @@
+defaults:
+  - sim_schema
+  - _self_
+
 dt: 0.001                  # control period (zero-order hold)
 duration: 10.0             # simulated seconds
 substeps: 2                # plant steps per control sample (RK4 with 2 substeps)

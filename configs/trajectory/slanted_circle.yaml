@@ -1,4 +1,8 @@
 # Eq. (40): a circle of radius 0.2 m slanted by 45 degrees, one revolution every 2*pi seconds.
+defaults:
+  - slanted_circle_schema
+  - _self_
+
 path:
   _target_: neurosmc.trajectories.SlantedCircle
   center: [0.408, 0.408, 0.66]

@@ -1,0 +1,133 @@
+"""Typed schemas of the configuration, one dataclass per component.
+
+Plain dataclasses: the entry scripts register them with Hydra's ConfigStore, and the YAML options
+in ``configs/`` extend them, so a wrong type or an unknown key fails when the config is composed,
+with a message naming the key. Nothing here imports Hydra.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from typing import Any
+
+MISSING = "???"  # OmegaConf's marker of a required value
+
+
+@dataclasses.dataclass
+class RobotModelConfig:
+    _target_: str = "neurosmc.robot.RigidBodyRobot.from_urdf"
+    path: str = MISSING  # a shipped asset name or the path of any URDF
+    end_effector: str | None = None  # default: the deepest link
+
+
+@dataclasses.dataclass
+class FrictionConfig:
+    _target_: str = "neurosmc.robot.JointFriction"
+    k1: float = 1.0
+    k2: float = 1.0
+    argument: str = "velocity"
+
+
+@dataclasses.dataclass
+class RobotConfig:
+    model: RobotModelConfig = dataclasses.field(default_factory=RobotModelConfig)
+    friction: FrictionConfig | None = dataclasses.field(default_factory=FrictionConfig)
+
+
+@dataclasses.dataclass
+class SlantedCircleConfig:
+    _target_: str = "neurosmc.trajectories.SlantedCircle"
+    center: list[float] = dataclasses.field(default_factory=lambda: [0.408, 0.408, 0.66])
+    radius: float = 0.2
+    tilt: float = -0.7853981633974483
+    angular_rate: float = 1.0
+
+
+@dataclasses.dataclass
+class TrajectoryConfig:
+    path: Any = MISSING  # the path's own schema is checked by its option file
+    q0: list[float] = dataclasses.field(default_factory=lambda: [0.6378, 0.8260, -1.2445])
+
+
+@dataclasses.dataclass
+class SlantedCircleTrajectoryConfig(TrajectoryConfig):
+    path: SlantedCircleConfig = dataclasses.field(default_factory=SlantedCircleConfig)
+
+
+@dataclasses.dataclass
+class SlidingModeConfig:
+    _target_: str = "neurosmc.control.SlidingModeController"
+    lam: float = 10.0
+    Kc: Any = 1.0  # a float, or one float per joint
+    Ks: Any = 100.0
+
+
+@dataclasses.dataclass
+class NeuroSlidingModeConfig(SlidingModeConfig):
+    _target_: str = "neurosmc.control.NeuroSlidingModeController"
+    network_inputs: str = "trajectory"
+
+
+@dataclasses.dataclass
+class RBFLikeNetworkConfig:
+    _target_: str = "neurosmc.networks.RBFLikeNetwork"
+    _partial_: bool = True
+    hidden_units: int = 6
+    hidden_map: str = "random"
+
+
+@dataclasses.dataclass
+class MomentumLearningConfig:
+    _target_: str = "neurosmc.learning.MomentumFeedbackLearning"
+    learning_rate: float = 0.002
+    momentum: float = 0.9
+
+
+@dataclasses.dataclass
+class SimConfig:
+    dt: float = 1e-3
+    duration: float = 10.0
+    substeps: int | None = 2
+    plant_dt: float | None = None
+    integrator: str = "rk4"
+    divergence_velocity: float = 1e3
+    num_seeds: int = 32
+    dtype: str = "float64"
+    device: str = "cpu"
+    num_threads: int = 1
+    trace_plant: bool = True
+
+
+@dataclasses.dataclass
+class PerturbationConfig:
+    friction_scale_std: float = 0.0
+    payload_mass_max: float = 0.0
+
+
+@dataclasses.dataclass
+class RunConfig:
+    """The top level; the groups are filled in by the defaults list."""
+
+    robot: RobotConfig = MISSING  # type: ignore[assignment]
+    trajectory: TrajectoryConfig = MISSING  # type: ignore[assignment]
+    controller: SlidingModeConfig = MISSING  # type: ignore[assignment]
+    network: RBFLikeNetworkConfig = MISSING  # type: ignore[assignment]
+    learning: MomentumLearningConfig = MISSING  # type: ignore[assignment]
+    sim: SimConfig = MISSING  # type: ignore[assignment]
+    seed: int = 0
+    perturbation: PerturbationConfig = dataclasses.field(default_factory=PerturbationConfig)
+    figures: bool = True
+    record_every: int = 1
+
+
+# (group, schema name, dataclass): the option files of each group extend these
+SCHEMAS = (
+    ("robot", "robot_schema", RobotConfig),
+    ("trajectory", "slanted_circle_schema", SlantedCircleTrajectoryConfig),
+    ("controller", "smc_schema", SlidingModeConfig),
+    ("controller", "nsmc_schema", NeuroSlidingModeConfig),
+    ("network", "rbf_like_schema", RBFLikeNetworkConfig),
+    ("learning", "momentum_schema", MomentumLearningConfig),
+    ("sim", "sim_schema", SimConfig),
+    (None, "run_schema", RunConfig),
+)

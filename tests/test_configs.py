@@ -1,0 +1,87 @@
+"""Every option of every config group composes against its schema and instantiates."""
+
+from __future__ import annotations
+
+import importlib.util
+from pathlib import Path
+
+import pytest
+import torch
+from hydra import compose, initialize_config_dir
+from hydra.errors import ConfigCompositionException
+from hydra.utils import instantiate
+from omegaconf.errors import ConfigAttributeError, ConfigKeyError, ValidationError
+
+from neurosmc.control import NeuroSlidingModeController, SlidingModeController
+from neurosmc.learning import MomentumFeedbackLearning
+from neurosmc.networks import RBFLikeNetwork
+from neurosmc.robot import JointFriction, RigidBodyRobot
+
+ROOT = Path(__file__).resolve().parent.parent
+CONFIGS = ROOT / "configs"
+
+
+def _load_wiring():
+    """The entry scripts' wiring module (it registers the schemas with Hydra's ConfigStore)."""
+    spec = importlib.util.spec_from_file_location("neurosmc_wiring", ROOT / "experiments" / "wiring.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+WIRING = _load_wiring()
+GROUPS = {g.name: sorted(p.stem for p in g.glob("*.yaml")) for g in CONFIGS.iterdir() if g.is_dir()}
+
+
+def _compose(*overrides: str, name: str = "run"):
+    with initialize_config_dir(config_dir=str(CONFIGS), version_base="1.3"):
+        return compose(config_name=name, overrides=list(overrides))
+
+
+def test_every_group_has_options():
+    assert {"robot", "trajectory", "controller", "network", "learning", "sim"} <= set(GROUPS)
+    assert all(GROUPS[g] for g in GROUPS)
+
+
+@pytest.mark.parametrize("group, option", [(g, o) for g, opts in GROUPS.items() for o in opts])
+def test_every_option_composes_and_instantiates(group, option):
+    cfg = _compose(f"{group}={option}", "sim.duration=0.01", "sim.num_seeds=2")
+    if group == "robot":
+        robot = instantiate(cfg.robot.model, dtype=torch.float64)
+        assert isinstance(robot, RigidBodyRobot) and robot.n_joints == 3
+        assert isinstance(instantiate(cfg.robot.friction), JointFriction)
+    elif group == "controller":
+        controller = instantiate(cfg.controller)
+        assert isinstance(controller, SlidingModeController)
+        assert isinstance(controller, NeuroSlidingModeController) == (option == "nsmc")
+    elif group == "network":
+        net = instantiate(cfg.network)(seeds=[0, 1], n_inputs=9, n_outputs=3)
+        assert isinstance(net, RBFLikeNetwork) and net.weight.shape == (2, cfg.network.hidden_units, 3)
+    elif group == "learning":
+        assert isinstance(instantiate(cfg.learning), MomentumFeedbackLearning)
+    # whatever the group, the whole run wires up
+    parts = WIRING.build_components(cfg)
+    assert parts["reference"].num_samples == 10 and len(parts["seeds"]) == 2
+
+
+def test_reproduce_config_composes():
+    cfg = _compose(name="reproduce")
+    assert cfg.sim.num_seeds == 32 and cfg.controller.Ks == 100.0
+
+
+@pytest.mark.parametrize(
+    "override, error",
+    [
+        ("controller.Kx=1", ConfigCompositionException),  # unknown key
+        ("sim.dt=abc", ConfigCompositionException),  # wrong type
+        ("sim.num_seeds=2.5", ConfigCompositionException),
+        ("network.hidden_units=many", ConfigCompositionException),
+    ],
+)
+def test_unknown_keys_and_wrong_types_fail_at_composition(override, error):
+    with pytest.raises(error) as info:
+        _compose(override)
+    cause = info.value.__cause__
+    assert cause is None or isinstance(cause, (ConfigAttributeError, ConfigKeyError, ValidationError))
+    key = override.split("=")[0].split(".")[-1]
+    assert key in str(info.value) + str(cause)
