@@ -8,6 +8,7 @@ defaults:
   - learning: momentum
   - sim: default
   - _self_
+  - experiment: null        # experiment=<name>: a file of configs/experiment/ that only overrides
 
 seed: 0                     # seeds seed .. seed + num_seeds - 1
 perturbation:               # per-seed plant perturbations, off by default

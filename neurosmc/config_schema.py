@@ -44,6 +44,22 @@ class SlantedCircleConfig:
 
 
 @dataclasses.dataclass
+class FigureEightConfig:
+    _target_: str = "neurosmc.trajectories.FigureEight"
+    center: list[float] = dataclasses.field(default_factory=lambda: [0.5494213562373095, 0.408, 0.8014213562373095])
+    amplitude: float = 0.1
+    tilt: float = -0.7853981633974483
+    angular_rate: float = 1.0
+
+
+@dataclasses.dataclass
+class JointSinusoidConfig:
+    _target_: str = "neurosmc.trajectories.JointSinusoid"
+    amplitude: Any = 0.3  # rad, a float or one per joint
+    angular_rate: Any = 1.0  # rad/s, a float or one per joint
+
+
+@dataclasses.dataclass
 class TrajectoryConfig:
     path: Any = MISSING  # the path's own schema is checked by its option file
     q0: list[float] = dataclasses.field(default_factory=lambda: [0.6378, 0.8260, -1.2445])
@@ -52,6 +68,16 @@ class TrajectoryConfig:
 @dataclasses.dataclass
 class SlantedCircleTrajectoryConfig(TrajectoryConfig):
     path: SlantedCircleConfig = dataclasses.field(default_factory=SlantedCircleConfig)
+
+
+@dataclasses.dataclass
+class FigureEightTrajectoryConfig(TrajectoryConfig):
+    path: FigureEightConfig = dataclasses.field(default_factory=FigureEightConfig)
+
+
+@dataclasses.dataclass
+class JointSinusoidTrajectoryConfig(TrajectoryConfig):
+    path: JointSinusoidConfig = dataclasses.field(default_factory=JointSinusoidConfig)
 
 
 @dataclasses.dataclass
@@ -124,6 +150,8 @@ class RunConfig:
 SCHEMAS = (
     ("robot", "robot_schema", RobotConfig),
     ("trajectory", "slanted_circle_schema", SlantedCircleTrajectoryConfig),
+    ("trajectory", "figure_eight_schema", FigureEightTrajectoryConfig),
+    ("trajectory", "joint_sinusoid_schema", JointSinusoidTrajectoryConfig),
     ("controller", "smc_schema", SlidingModeConfig),
     ("controller", "nsmc_schema", NeuroSlidingModeConfig),
     ("network", "rbf_like_schema", RBFLikeNetworkConfig),

@@ -36,15 +36,21 @@ def seed_list(seed: int, num_seeds: int) -> list[int]:
 
 
 def build_reference(robot: RigidBodyRobot, path: CartesianPath, settings: SimulationSettings, q0) -> JointReference:
-    """The desired trajectory on the control grid, on the IK branch of q0.
+    """The desired trajectory on the control grid.
 
-    Always solved in float64 on the CPU (inverse kinematics to 1e-12 needs it); the simulation
+    A Cartesian path is mapped by inverse kinematics on the branch of q0; a joint-space one (with a
+    ``joint_motion(t, q0)`` method) is taken as is, its end-effector path by forward kinematics.
+    Always computed in float64 on the CPU (inverse kinematics to 1e-12 needs it); the simulation
     casts the reference to the run's dtype and device.
     """
     if robot.dtype != torch.float64 or robot.device.type != "cpu":
         robot = RigidBodyRobot.from_urdf(robot.urdf_path, torch.float64, "cpu", robot.model.end_effector)
     q0 = torch.as_tensor(q0).detach().to(dtype=torch.float64, device="cpu")
-    return joint_reference_from_cartesian(robot, path, settings.control_times(), q0)
+    time = settings.control_times()
+    if hasattr(path, "joint_motion"):
+        q, qd, qdd = path.joint_motion(time, q0)
+        return JointReference(time=time, q=q, qd=qd, qdd=qdd, position=robot.end_effector_position(q))
+    return joint_reference_from_cartesian(robot, path, time, q0)
 
 
 def build_plant(

@@ -39,7 +39,7 @@ def _compose(*overrides: str, name: str = "run"):
 
 
 def test_every_group_has_options():
-    assert {"robot", "trajectory", "controller", "network", "learning", "sim"} <= set(GROUPS)
+    assert {"robot", "trajectory", "controller", "network", "learning", "sim", "experiment"} <= set(GROUPS)
     assert all(GROUPS[g] for g in GROUPS)
 
 

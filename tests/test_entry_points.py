@@ -118,3 +118,11 @@ def test_every_seed_diverging_still_writes_metrics(tmp_path):
     assert doc["diverged"] == doc["num_seeds"] == 3
     assert doc["rms_joint_error"]["per_seed"] == [None, None, None]
     assert doc["rms_joint_error"]["mean"] == [None, None, None]
+
+
+@pytest.mark.parametrize("experiment", sorted(p.stem for p in (ROOT / "configs" / "experiment").glob("*.yaml")))
+def test_every_experiment_file_runs(tmp_path, experiment):
+    out = tmp_path / experiment
+    proc = _run("run.py", out, f"experiment={experiment}", *TINY, "figures=false")
+    assert proc.returncode == 0, proc.stderr
+    _check_run_metrics(json.loads((out / "metrics.json").read_text()), 3)

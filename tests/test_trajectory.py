@@ -165,3 +165,49 @@ def test_path_leaving_the_workspace_is_rejected(paper_arm):
     torch.testing.assert_close(big.position(torch.zeros(1, dtype=torch.float64))[0], x0)
     with pytest.raises(ValueError, match="leaves the arm's workspace"):
         joint_reference_from_cartesian(paper_arm, big, _grid(100, 1e-2), q0)
+
+
+def _central_difference(f, t, h=1e-5):
+    return (f(t + h) - f(t - h)) / (2 * h)
+
+
+def test_figure_eight_derivatives_and_start():
+    from neurosmc.trajectories import FigureEight
+
+    path = FigureEight(amplitude=0.12, angular_rate=1.7)
+    t = torch.linspace(0.0, 6.0, 31, dtype=torch.float64)
+    torch.testing.assert_close(path.velocity(t), _central_difference(path.position, t), rtol=0, atol=1e-8)
+    torch.testing.assert_close(path.acceleration(t), _central_difference(path.velocity, t), rtol=0, atol=1e-8)
+    torch.testing.assert_close(path.position(t[:1])[0], torch.tensor(path.center, dtype=torch.float64))
+    # it crosses itself: back at the centre after half a period, moving the other way along u
+    half = torch.tensor([math.pi / 1.7], dtype=torch.float64)
+    torch.testing.assert_close(path.position(half)[0], torch.tensor(path.center, dtype=torch.float64))
+    with pytest.raises(ValueError, match="amplitude"):
+        FigureEight(amplitude=0.0)
+
+
+def test_figure_eight_maps_to_joints_from_the_paper_start(paper_arm):
+    from neurosmc.trajectories import FigureEight
+
+    time = torch.arange(2000, dtype=torch.float64) * 1e-3
+    ref = joint_reference_from_cartesian(paper_arm, FigureEight(), time, torch.tensor(PAPER_Q0))
+    assert (paper_arm.end_effector_position(ref.q) - ref.position).norm(dim=-1).max() < 1e-9
+    assert (ref.q[:, 2] < 0).all()
+
+
+def test_joint_sinusoid_reference(paper_arm):
+    from neurosmc.experiment import build_reference
+    from neurosmc.simulation import SimulationSettings
+    from neurosmc.trajectories import JointSinusoid
+
+    settings = SimulationSettings(duration=2.0)
+    path = JointSinusoid(amplitude=[0.3, 0.2, 0.1], angular_rate=[1.0, 2.0, 0.5])
+    q0 = torch.tensor(PAPER_Q0, dtype=torch.float64)
+    ref = build_reference(paper_arm, path, settings, q0)
+    dt = settings.dt
+    torch.testing.assert_close(ref.q[0], q0)
+    torch.testing.assert_close((ref.q[2:] - ref.q[:-2]) / (2 * dt), ref.qd[1:-1], rtol=0, atol=1e-6)
+    torch.testing.assert_close((ref.qd[2:] - ref.qd[:-2]) / (2 * dt), ref.qdd[1:-1], rtol=0, atol=1e-6)
+    torch.testing.assert_close(ref.position, paper_arm.end_effector_position(ref.q))
+    expected = PAPER_Q0[1] + 0.2 * math.sin(2.0 * 1.5)
+    assert ref.q[1500, 1].item() == pytest.approx(expected, abs=1e-12)
