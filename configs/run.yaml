@@ -7,6 +7,7 @@ defaults:
   - network: rbf_like
   - learning: momentum
   - sim: default
+  - logger: tensorboard
   - _self_
   - experiment: null        # experiment=<name>: a file of configs/experiment/ that only overrides
 

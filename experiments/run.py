@@ -7,11 +7,22 @@ from __future__ import annotations
 
 import hydra
 from omegaconf import DictConfig
-from wiring import build_components, guarded, log, run_dir, run_info, write_json
+from wiring import build_components, build_logger, guarded, job_overrides, log, run_dir, run_info, write_json
 
 from neurosmc.experiment import run_configuration
 from neurosmc.plots import figure_compensation, figure_tracking
 from neurosmc.progress import Progress
+
+
+def headline_metrics(document: dict) -> dict[str, float | None]:
+    """The final numbers a sweep compares, flat (mean over seeds)."""
+    out = {"final/diverged": float(document["diverged"])}
+    for key in ("rms_cartesian_error", "max_cartesian_error"):
+        if key in document:
+            out[f"final/{key}"] = document[key]["mean"]
+    for j, value in enumerate(document["rms_joint_error"]["mean"] or []):
+        out[f"final/rms_joint_error/joint{j + 1}"] = value
+    return out
 
 
 def run(cfg: DictConfig) -> dict:
@@ -22,18 +33,30 @@ def run(cfg: DictConfig) -> dict:
     settings, seeds = parts["settings"], parts["seeds"]
     log.info("%s on %d seeds, %.3g s at dt=%g, output %s", controller, len(seeds), settings.duration,
              settings.dt, out_dir)
-    output = run_configuration(
-        parts["plant_for"](seeds), parts["reference"], controller, settings, parts["q0"], seeds,
-        network_factory=parts["network_factory"], learning=parts["learning"], record_every=int(cfg.record_every),
-        progress=Progress(type(controller).__name__, settings.duration),
-    )
-    document = {"controller": cfg.controller._target_.rsplit(".", 1)[-1], **output.metrics}
-    write_json(out_dir / "run_info.json", run_info(cfg))
-    write_json(out_dir / "metrics.json", document)  # before the figures: a finished run keeps its numbers
-    if cfg.figures:
-        figure_tracking(output.recording, f"{document['controller']} (seed {seeds[0]})", out_dir / "tracking.png")
-        if "q_n" in output.recording:
-            figure_compensation(output.recording, out_dir / "compensation.png")
+    logger = build_logger(cfg, out_dir)
+    try:
+        output = run_configuration(
+            parts["plant_for"](seeds), parts["reference"], controller, settings, parts["q0"], seeds,
+            network_factory=parts["network_factory"], learning=parts["learning"],
+            record_every=int(cfg.record_every), observers=[logger] if logger else [],
+            progress=Progress(type(controller).__name__, settings.duration),
+        )
+        document = {"controller": cfg.controller._target_.rsplit(".", 1)[-1], **output.metrics}
+        write_json(out_dir / "run_info.json", run_info(cfg))
+        write_json(out_dir / "metrics.json", document)  # before the figures: a finished run keeps its numbers
+        figures = {}
+        if cfg.figures:
+            figures["tracking"] = figure_tracking(output.recording, f"{document['controller']} (seed {seeds[0]})",
+                                                  out_dir / "tracking.png")
+            if "q_n" in output.recording:
+                figures["compensation"] = figure_compensation(output.recording, out_dir / "compensation.png")
+        if logger is not None:
+            logger.log_figures(figures)
+            logger.log_hparams({"controller": document["controller"], "num_seeds": len(seeds), **job_overrides()},
+                               headline_metrics(document))
+    finally:
+        if logger is not None:
+            logger.close()
     rms = document["rms_joint_error"]["mean"]
     shown = [f"{x:.3g}" if x is not None else "n/a" for x in rms] if isinstance(rms, list) else "n/a"
     log.info("RMS joint error %s rad, diverged %d/%d, %.1f s wall", shown, document["diverged"],

@@ -47,6 +47,22 @@ def run_dir() -> Path:
     return Path(HydraConfig.get().runtime.output_dir)
 
 
+def job_overrides() -> dict[str, str]:
+    """This job's command-line overrides as {key: value} (the swept parameters of a multirun)."""
+    out = {}
+    for item in HydraConfig.get().overrides.task:
+        key, _, value = item.partition("=")
+        out[key.lstrip("+~")] = value
+    return out
+
+
+def build_logger(cfg: DictConfig, out_dir: Path):
+    """The configured logger writing into ``out_dir``, or None (``logger=none``)."""
+    if cfg.get("logger") is None or cfg.logger.get("_target_") is None:
+        return None
+    return instantiate(cfg.logger)(log_dir=out_dir)
+
+
 def settings_from(cfg: DictConfig) -> SimulationSettings:
     sim = cfg.sim
     plant_dt = sim.get("plant_dt")

@@ -125,6 +125,14 @@ class SimConfig:
 
 
 @dataclasses.dataclass
+class LoggerConfig:
+    _target_: str | None = "neurosmc.loggers.TensorBoardLogger"  # null: no logger
+    _partial_: bool = True
+    every: int = 10  # log every k-th control sample
+    seeds_shown: list[int] = dataclasses.field(default_factory=lambda: [0, 1, 2])
+
+
+@dataclasses.dataclass
 class PerturbationConfig:
     friction_scale_std: float = 0.0
     payload_mass_max: float = 0.0
@@ -140,6 +148,7 @@ class RunConfig:
     network: RBFLikeNetworkConfig = MISSING  # type: ignore[assignment]
     learning: MomentumLearningConfig = MISSING  # type: ignore[assignment]
     sim: SimConfig = MISSING  # type: ignore[assignment]
+    logger: LoggerConfig = MISSING  # type: ignore[assignment]
     seed: int = 0
     perturbation: PerturbationConfig = dataclasses.field(default_factory=PerturbationConfig)
     figures: bool = True
@@ -157,5 +166,6 @@ SCHEMAS = (
     ("network", "rbf_like_schema", RBFLikeNetworkConfig),
     ("learning", "momentum_schema", MomentumLearningConfig),
     ("sim", "sim_schema", SimConfig),
+    ("logger", "logger_schema", LoggerConfig),
     (None, "run_schema", RunConfig),
 )

@@ -34,7 +34,8 @@ class MomentumFeedbackLearning:
         self.learning_rate = float(rate) if rate.dim() == 0 else rate
         self.momentum = float(momentum)
         self._previous: list[torch.Tensor] | None = None
-        self.last_update_norm: torch.Tensor | None = None
+        self.last_update_norm: torch.Tensor | None = None  # (B,) ‖Δw(t)‖ of the last step
+        self.last_weight_norm: torch.Tensor | None = None  # (B,) ‖w(t+1)‖ after the last step
 
     def reset(self, network: nn.Module) -> None:
         """Forget Δw(t−1) (zeros, as at the start of a run)."""
@@ -60,6 +61,7 @@ class MomentumFeedbackLearning:
             self.reset(network)
         grads = torch.autograd.grad(q_n, params, grad_outputs=error_signal.detach())
         norm_sq = torch.zeros(q_n.shape[0], dtype=q_n.dtype, device=q_n.device)
+        weight_sq = torch.zeros_like(norm_sq)
         with torch.no_grad():
             for i, (p, g) in enumerate(zip(params, grads, strict=True)):
                 delta = self._rate(g) * g  # Δw(t), eq. (25)
@@ -70,7 +72,9 @@ class MomentumFeedbackLearning:
                 p.add_(increment)
                 self._previous[i] = delta
                 norm_sq += delta.flatten(1).square().sum(-1)
+                weight_sq += p.detach().flatten(1).square().sum(-1)
         self.last_update_norm = norm_sq.sqrt()
+        self.last_weight_norm = weight_sq.sqrt()
 
     def _rate(self, like: torch.Tensor):
         if isinstance(self.learning_rate, float):

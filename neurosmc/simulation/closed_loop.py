@@ -36,7 +36,8 @@ class Sample:
     time: t_k in seconds; q, qd: state; q_d, qd_d: desired; e, ed: errors; control: the
     controller's output (τ, v, switching term, s); q_n: network output or None;
     position: (B, 3) end effector; position_d: (3,) desired end effector or None;
-    active: (B,) bool, False for diverged seeds; update_norm: (B,) norm of Δw or None.
+    active: (B,) bool, False for diverged seeds; update_norm, weight_norm: (B,) norms of Δw and
+    of the weights after this sample's update, or None without learning.
     """
 
     index: int
@@ -53,6 +54,7 @@ class Sample:
     position_d: torch.Tensor | None
     active: torch.Tensor
     update_norm: torch.Tensor | None
+    weight_norm: torch.Tensor | None = None
 
 
 class Observer(Protocol):
@@ -173,7 +175,7 @@ def simulate(
         for k in range(num_samples):
             q_d, qd_d = reference.q[k], reference.qd[k]
             e, ed = q_d - q, qd_d - qd
-            q_n = update_norm = None
+            q_n = update_norm = weight_norm = None
             if use_network:
                 u = controller.network_input(q_d.expand(batch, n), qd_d.expand(batch, n),
                                              reference.qdd[k].expand(batch, n), e, ed)
@@ -185,7 +187,7 @@ def simulate(
                     kc, _ = controller.gains(n, dtype, device)
                     with torch.inference_mode(False):
                         learning.step(network, q_n_graph, (kc * out.feedback).clone(), active.clone())
-                    update_norm = learning.last_update_norm
+                    update_norm, weight_norm = learning.last_update_norm, learning.last_weight_norm
             else:
                 out = controller(e, ed)
             tau = out.tau
@@ -194,7 +196,7 @@ def simulate(
                     index=k, time=k * settings.dt, q=q, qd=qd, q_d=q_d, qd_d=qd_d, e=e, ed=ed, control=out,
                     q_n=q_n, position=plant.end_effector_position(q),
                     position_d=None if reference.position is None else reference.position[k],
-                    active=active, update_norm=update_norm,
+                    active=active, update_norm=update_norm, weight_norm=weight_norm,
                 )
                 for obs in observers:
                     obs.on_sample(sample)

@@ -1,0 +1,10 @@
+# TensorBoard event files in the run directory: tracking/..., control/..., network/... scalars
+# (mean, 5-95% band, a few seeds), the figures, and hparams for the HParams dashboard.
+defaults:
+  - logger_schema
+  - _self_
+
+_target_: neurosmc.loggers.TensorBoardLogger
+_partial_: true
+every: 10             # log every k-th control sample
+seeds_shown: [0, 1, 2]

@@ -1,0 +1,14 @@
+"""TensorBoard tag names, defined once. Per-joint tags end in ``joint<j>`` (1-based)."""
+
+JOINT_ERROR = "tracking/joint_error/joint{j}"
+CARTESIAN_ERROR = "tracking/cartesian_error"
+TORQUE = "control/tau/joint{j}"
+SWITCHING = "control/switching/joint{j}"
+SURFACE = "control/s/joint{j}"
+COMPENSATION = "network/q_n/joint{j}"
+UPDATE_NORM = "network/update_norm"
+WEIGHT_NORM = "network/weight_norm"
+DIVERGED = "tracking/diverged"
+
+# suffixes of a statistic over seeds; individual seeds are ``seed<b>``
+MEAN, LOW, HIGH = "mean", "p05", "p95"

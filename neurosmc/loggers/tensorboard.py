@@ -1,0 +1,109 @@
+"""A TensorBoard observer of the closed loop: scalars over simulated time, figures, hparams.
+
+Each logged quantity q (over the seeds) becomes the scalars ``<tag>/mean``, ``<tag>/p05`` and
+``<tag>/p95`` (a 5–95% band) and ``<tag>/seed<b>`` for a few individual seeds; the step is the
+control-sample index. Everything goes into the one directory given (the run's own), so the
+HParams dashboard compares the jobs of a sweep when pointed at the sweep directory.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import torch
+from torch.utils.tensorboard import SummaryWriter
+from torch.utils.tensorboard.summary import hparams as hparams_summary
+
+from neurosmc.loggers import tags
+from neurosmc.simulation import Sample
+
+
+class TensorBoardLogger:
+    """Args:
+        log_dir: the run directory to write event files into.
+        every: log every k-th control sample.
+        seeds_shown: batch indices of the seeds logged individually.
+    """
+
+    def __init__(self, log_dir: str | Path, every: int = 10, seeds_shown: Sequence[int] = (0, 1, 2)):
+        if int(every) < 1:
+            raise ValueError(f"logger every must be a positive number of samples, got {every}")
+        self.log_dir = Path(log_dir)
+        self.every = int(every)
+        self.seeds_shown = list(seeds_shown)
+        self.writer: SummaryWriter | None = None
+
+    def start(self, num_samples: int, batch: int, n_joints: int) -> None:
+        self.log_dir.mkdir(parents=True, exist_ok=True)
+        if self.writer is None:
+            self.writer = SummaryWriter(log_dir=str(self.log_dir))
+        self._shown = [b for b in self.seeds_shown if 0 <= b < batch]
+        self._quantiles = None
+
+    def _stats(self, values: torch.Tensor, active: torch.Tensor) -> torch.Tensor:
+        """values: (B, k) -> (3 + len(shown), k): mean, p05, p95 over active seeds, then the shown seeds."""
+        good = values[active] if bool(active.any()) else values
+        if self._quantiles is None or self._quantiles.dtype != values.dtype or self._quantiles.device != values.device:
+            self._quantiles = torch.tensor([0.05, 0.95], dtype=values.dtype, device=values.device)
+        band = torch.quantile(good, self._quantiles, dim=0)
+        return torch.cat([good.mean(0, keepdim=True), band, values[self._shown]], dim=0)
+
+    def on_sample(self, s: Sample) -> None:
+        if s.index % self.every:
+            return
+        n = s.q.shape[1]
+        blocks = {
+            tags.JOINT_ERROR: s.e.abs(),
+            tags.TORQUE: s.control.tau,
+            tags.SWITCHING: s.control.switching,
+            tags.SURFACE: s.control.surface,
+        }
+        if s.q_n is not None:
+            blocks[tags.COMPENSATION] = s.q_n
+        singles = {}
+        if s.position_d is not None:
+            singles[tags.CARTESIAN_ERROR] = (s.position_d - s.position).norm(dim=-1)
+        if s.update_norm is not None:
+            singles[tags.UPDATE_NORM] = s.update_norm
+        if s.weight_norm is not None:
+            singles[tags.WEIGHT_NORM] = s.weight_norm
+        columns = [v for v in blocks.values()] + [v[:, None] for v in singles.values()]
+        table = self._stats(torch.cat(columns, dim=1).to(torch.float64), s.active).cpu().tolist()  # one sync
+        labels = [tags.MEAN, tags.LOW, tags.HIGH] + [f"seed{b}" for b in self._shown]
+        col = 0
+        for template in blocks:
+            for j in range(n):
+                name = template.format(j=j + 1)
+                for row, label in enumerate(labels):
+                    self.writer.add_scalar(f"{name}/{label}", table[row][col], s.index)
+                col += 1
+        for name in singles:
+            for row, label in enumerate(labels):
+                self.writer.add_scalar(f"{name}/{label}", table[row][col], s.index)
+            col += 1
+        self.writer.add_scalar(tags.DIVERGED, float((~s.active).sum()), s.index)
+
+    def log_figures(self, figures: dict[str, Path]) -> None:
+        """PNG files as images, tagged ``figures/<name>``."""
+        import matplotlib.image as mpimg
+
+        for name, path in figures.items():
+            image = torch.from_numpy(mpimg.imread(str(path))[..., :3].copy())  # (H, W, 3) floats in [0, 1]
+            self.writer.add_image(f"figures/{name}", image, dataformats="HWC")
+
+    def log_hparams(self, hparams: dict, metrics: dict[str, float]) -> None:
+        """The job's hyperparameters and final metrics, in this run's own directory."""
+        clean = {k: (v if isinstance(v, (int, float, str, bool)) else str(v)) for k, v in hparams.items()}
+        finite = {k: float(v) for k, v in metrics.items() if v is not None}
+        exp, ssi, sei = hparams_summary(clean, finite)
+        file_writer = self.writer.file_writer
+        for summary in (exp, ssi, sei):
+            file_writer.add_summary(summary)
+        for k, v in finite.items():
+            self.writer.add_scalar(k, v)
+
+    def close(self) -> None:
+        if self.writer is not None:
+            self.writer.flush()
+            self.writer.close()
