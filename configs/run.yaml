@@ -19,6 +19,9 @@ figures: true
 record_every: 1             # samples between recorded points of seed 0 (figures)
 
 hydra:
+  callbacks:
+    sweep_summary:            # summary.csv / summary.md / sweep_<param>.png at the end of a multirun
+      _target_: experiments.sweep.SweepSummary
   run:
     dir: outputs/run/${now:%Y-%m-%d_%H-%M-%S}
   sweep:

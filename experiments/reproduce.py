@@ -13,8 +13,8 @@ import functools
 
 import hydra
 from omegaconf import DictConfig
-from wiring import build_components, guarded, log, run_dir, run_info, write_json, write_text
 
+from experiments.wiring import build_components, guarded, log, run_dir, run_info, write_json, write_text
 from neurosmc.control import NeuroSlidingModeController
 from neurosmc.experiment import run_comparison
 from neurosmc.metrics.tables import comparison_tables

@@ -7,8 +7,17 @@ from __future__ import annotations
 
 import hydra
 from omegaconf import DictConfig
-from wiring import build_components, build_logger, guarded, job_overrides, log, run_dir, run_info, write_json
 
+from experiments.wiring import (
+    build_components,
+    build_logger,
+    guarded,
+    job_overrides,
+    log,
+    run_dir,
+    run_info,
+    write_json,
+)
 from neurosmc.experiment import run_configuration
 from neurosmc.plots import figure_compensation, figure_tracking
 from neurosmc.progress import Progress
@@ -67,8 +76,9 @@ def run(cfg: DictConfig) -> dict:
 @hydra.main(version_base="1.3", config_path="../configs", config_name="run")
 def main(cfg: DictConfig) -> float | None:
     document = guarded(lambda: run(cfg))
-    cart = document.get("rms_cartesian_error", {}).get("mean")
-    return cart  # the swept metric for Hydra multirun
+    if document is None:  # a failed job of a multirun
+        return None
+    return document.get("rms_cartesian_error", {}).get("mean")  # the swept metric for Hydra multirun
 
 
 if __name__ == "__main__":

@@ -16,6 +16,7 @@ import torch
 from hydra.core.config_store import ConfigStore
 from hydra.core.hydra_config import HydraConfig
 from hydra.errors import InstantiationException
+from hydra.types import RunMode
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 
@@ -138,11 +139,18 @@ def run_info(cfg: DictConfig) -> dict:
 
 
 def guarded(main_body):
-    """Run ``main_body``; bad input becomes one line on stderr and exit status 2, no traceback."""
+    """Run ``main_body``; bad input becomes one line on stderr and exit status 2, no traceback.
+
+    In a multirun the job leaves its message in ``error.txt`` of its directory and returns, so the
+    sweep goes on; the sweep summary reports the job as failed and the sweep exits non-zero.
+    """
     try:
         return main_body()
     except (ConfigError, ValueError, FileNotFoundError, InstantiationException) as exc:
         cause = exc.__cause__ if isinstance(exc, InstantiationException) and exc.__cause__ else exc
         message = " ".join(str(cause).split())
         print(f"error: {message}", file=sys.stderr)
+        if HydraConfig.initialized() and HydraConfig.get().mode == RunMode.MULTIRUN:
+            write_text(run_dir() / "error.txt", message + "\n")
+            return None
         sys.exit(2)

@@ -2,7 +2,6 @@
 
 from __future__ import annotations
 
-import importlib.util
 from pathlib import Path
 
 import pytest
@@ -12,6 +11,7 @@ from hydra.errors import ConfigCompositionException
 from hydra.utils import instantiate
 from omegaconf.errors import ConfigAttributeError, ConfigKeyError, ValidationError
 
+from experiments import wiring as WIRING  # importing it registers the schemas with Hydra's ConfigStore
 from neurosmc.control import NeuroSlidingModeController, SlidingModeController
 from neurosmc.learning import MomentumFeedbackLearning
 from neurosmc.networks import RBFLikeNetwork
@@ -20,16 +20,6 @@ from neurosmc.robot import JointFriction, RigidBodyRobot
 ROOT = Path(__file__).resolve().parent.parent
 CONFIGS = ROOT / "configs"
 
-
-def _load_wiring():
-    """The entry scripts' wiring module (it registers the schemas with Hydra's ConfigStore)."""
-    spec = importlib.util.spec_from_file_location("neurosmc_wiring", ROOT / "experiments" / "wiring.py")
-    module = importlib.util.module_from_spec(spec)
-    spec.loader.exec_module(module)
-    return module
-
-
-WIRING = _load_wiring()
 GROUPS = {g.name: sorted(p.stem for p in g.glob("*.yaml")) for g in CONFIGS.iterdir() if g.is_dir()}
 
 

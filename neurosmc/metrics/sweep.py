@@ -1,0 +1,119 @@
+"""The summary of a sweep: one row per job of a Hydra multirun directory.
+
+Reads what each job left in its directory (``.hydra/overrides.yaml``, ``metrics.json`` or
+``error.txt``); writes ``summary.csv`` and ``summary.md``. No Hydra import: plain files in, files out.
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import json
+import os
+from pathlib import Path
+
+HEADLINES = ("rms_cartesian_error", "max_cartesian_error")
+
+
+def _overrides(job_dir: Path) -> dict[str, str]:
+    path = job_dir / ".hydra" / "overrides.yaml"
+    out = {}
+    for line in path.read_text().splitlines():  # a YAML list of "- key=value"
+        item = line.strip()
+        if item.startswith("- "):
+            key, _, value = item[2:].strip().strip("'\"").partition("=")
+            out[key.lstrip("+~")] = value
+    return out
+
+
+def collect_jobs(sweep_dir: str | Path) -> list[dict]:
+    """One dict per job directory (sorted by job number): job, status, overrides, metrics."""
+    rows = []
+    dirs = [p for p in Path(sweep_dir).iterdir() if p.is_dir() and (p / ".hydra" / "overrides.yaml").is_file()]
+    for job_dir in sorted(dirs, key=lambda p: (not p.name.isdigit(), int(p.name) if p.name.isdigit() else p.name)):
+        row = {"job": job_dir.name, "overrides": _overrides(job_dir), "status": "ok", "metrics": None}
+        metrics = job_dir / "metrics.json"
+        if metrics.is_file():
+            row["metrics"] = json.loads(metrics.read_text())
+            if row["metrics"].get("diverged") == row["metrics"].get("num_seeds"):
+                row["status"] = "all seeds diverged"
+        else:
+            error = job_dir / "error.txt"
+            reason = error.read_text().strip() if error.is_file() else "no metrics.json (crashed or still running)"
+            row["status"] = f"failed: {reason}"
+        rows.append(row)
+    return rows
+
+
+def swept_keys(rows: list[dict]) -> list[str]:
+    """Override keys whose value differs between jobs, in first-seen order."""
+    keys: list[str] = []
+    for row in rows:
+        keys.extend(k for k in row["overrides"] if k not in keys)
+    return [k for k in keys if len({r["overrides"].get(k) for r in rows}) > 1]
+
+
+def _headline_columns(rows: list[dict]) -> list[tuple[str, str, int | None]]:
+    """(column name, metric key, joint index or None) for the metrics present."""
+    cols = [(key, key, None) for key in HEADLINES if any(r["metrics"] and key in r["metrics"] for r in rows)]
+    joints = max((len(r["metrics"]["rms_joint_error"]["mean"] or []) for r in rows if r["metrics"]), default=0)
+    cols += [(f"rms_joint_error_{j + 1}", "rms_joint_error", j) for j in range(joints)]
+    return cols
+
+
+def _value(metrics: dict | None, key: str, index: int | None, field: str):
+    if not metrics or key not in metrics:
+        return None
+    value = metrics[key][field]
+    if index is not None and value is not None:
+        value = value[index]
+    return value
+
+
+def summary_table(rows: list[dict]) -> tuple[list[str], list[list]]:
+    """Header and rows: job, the swept overrides, each headline metric's mean and ci95, diverged, status."""
+    keys = swept_keys(rows)
+    cols = _headline_columns(rows)
+    header = ["job", *keys]
+    for name, _, _ in cols:
+        header += [f"{name}_mean", f"{name}_ci95"]
+    header += ["diverged", "num_seeds", "status"]
+    table = []
+    for row in rows:
+        m = row["metrics"]
+        line = [row["job"], *(row["overrides"].get(k) for k in keys)]
+        for _, key, index in cols:
+            line += [_value(m, key, index, "mean"), _value(m, key, index, "ci95")]
+        line += [m["diverged"] if m else None, m["num_seeds"] if m else None, row["status"]]
+        table.append(line)
+    return header, table
+
+
+def _atomic_write(path: Path, text: str) -> None:
+    tmp = path.with_name(path.name + ".tmp")
+    tmp.write_text(text)
+    os.replace(tmp, path)
+
+
+def write_summary(sweep_dir: str | Path, rows: list[dict]) -> tuple[Path, Path]:
+    """summary.csv and summary.md in the sweep directory; returns their paths."""
+    sweep_dir = Path(sweep_dir)
+    header, table = summary_table(rows)
+    buf = io.StringIO()
+    writer = csv.writer(buf)
+    writer.writerow(header)
+    writer.writerows([["" if v is None else v for v in line] for line in table])
+    _atomic_write(sweep_dir / "summary.csv", buf.getvalue())
+
+    def cell(v):
+        if v is None:
+            return "—"
+        return f"{v:.3e}" if isinstance(v, float) else str(v)
+
+    failed = sum(1 for r in rows if r["status"].startswith("failed"))
+    lines = [f"# Sweep summary: {len(rows)} jobs, {failed} failed", "",
+             "Metrics: mean over seeds and the 95% CI half-width; errors in m (Cartesian) and rad (joints).", "",
+             "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    lines += ["| " + " | ".join(cell(v) for v in line) + " |" for line in table]
+    _atomic_write(sweep_dir / "summary.md", "\n".join(lines) + "\n")
+    return sweep_dir / "summary.csv", sweep_dir / "summary.md"

@@ -1,0 +1,50 @@
+"""Figures of a sweep: a headline metric against each swept numeric parameter."""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+from neurosmc.metrics.sweep import swept_keys
+from neurosmc.plots.paper_figures import JOINT_COLORS, _save, plt
+
+
+def _number(value: str | None) -> float | None:
+    try:
+        return float(value)
+    except (TypeError, ValueError):
+        return None
+
+
+def numeric_swept_keys(rows: list[dict]) -> list[str]:
+    """Swept override keys whose every value is a number."""
+    return [k for k in swept_keys(rows) if all(_number(r["overrides"].get(k)) is not None for r in rows)]
+
+
+def figure_sweep(rows: list[dict], param: str, path: Path, metric: str = "rms_cartesian_error") -> Path:
+    """``metric`` (mean over seeds, 95% CI band) against ``param``, one line per combination of
+    the other swept parameters; failed jobs are left out."""
+    others = [k for k in swept_keys(rows) if k != param]
+    lines: dict[str, list[tuple[float, float, float]]] = {}
+    for row in rows:
+        m = row["metrics"]
+        if not m or metric not in m or m[metric]["mean"] is None:
+            continue
+        label = ", ".join(f"{k}={row['overrides'].get(k)}" for k in others) or metric
+        ci = m[metric]["ci95"] or 0.0
+        lines.setdefault(label, []).append((float(row["overrides"][param]), m[metric]["mean"], ci))
+    fig, ax = plt.subplots(figsize=(6.5, 4))
+    for i, (label, points) in enumerate(sorted(lines.items())):
+        points.sort()
+        x = [p[0] for p in points]
+        y = [p[1] for p in points]
+        lo = [p[1] - p[2] for p in points]
+        hi = [p[1] + p[2] for p in points]
+        color = JOINT_COLORS[i % len(JOINT_COLORS)]
+        ax.plot(x, y, "-o", color=color, label=label)
+        ax.fill_between(x, lo, hi, color=color, alpha=0.2)
+    ax.set_xlabel(param)
+    ax.set_ylabel(f"{metric} (mean, 95% CI)")
+    ax.set_title(f"{metric} against {param}")
+    if lines:
+        ax.legend(fontsize=8)
+    return _save(fig, path)

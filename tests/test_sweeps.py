@@ -1,0 +1,39 @@
+"""Multirun sweeps through a real Hydra launcher, and the sweep summary written at the end."""
+
+from __future__ import annotations
+
+import csv
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+def test_submitit_local_sweep_writes_a_summary_with_a_failed_row(tmp_path):
+    sweep = tmp_path / "sweep"
+    cmd = [sys.executable, str(ROOT / "experiments" / "run.py"), "--multirun", "hydra/launcher=submitit_local",
+           "controller=smc,nsmc", "controller.Ks=-1,50", "sim.duration=0.01", "sim.num_seeds=2", "figures=false",
+           "logger=none", f"hydra.sweep.dir={sweep}"]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600, cwd=tmp_path)
+    # the jobs with Ks = -1 fail on bad input: the sweep says so and exits non-zero, the others are kept
+    assert proc.returncode == 1, proc.stderr
+    assert "error: 2 of 4 jobs failed" in proc.stderr
+    with open(sweep / "summary.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert [(r["controller"], r["controller.Ks"]) for r in rows] == [
+        ("smc", "-1"), ("smc", "50"), ("nsmc", "-1"), ("nsmc", "50")]
+    for row in rows:
+        if row["controller.Ks"] == "-1":
+            assert row["status"].startswith("failed: gain Ks must be finite and non-negative")
+            assert row["rms_cartesian_error_mean"] == ""
+        else:
+            assert row["status"] == "ok" and float(row["rms_cartesian_error_mean"]) > 0
+            assert float(row["rms_joint_error_2_mean"]) > 0 and row["num_seeds"] == "2"
+    smc, nsmc = (float(r["rms_cartesian_error_ci95"]) for r in rows if r["controller.Ks"] == "50")
+    assert smc == 0.0 and nsmc > 0.0  # SMC seeds are all the same run; the networks differ per seed
+    md = (sweep / "summary.md").read_text()
+    assert "4 jobs, 2 failed" in md and md.count("\n| ") == 5
+    assert (sweep / "sweep_controller.Ks.png").stat().st_size > 5_000
+    for job in ("1", "3"):
+        assert (sweep / job / "metrics.json").is_file()
