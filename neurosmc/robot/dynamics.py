@@ -121,7 +121,7 @@ def _cross_force(velocity, force):
     return both.flatten(-2) + torch.cat([torch.linalg.cross(v, force[..., 3:], dim=-1), torch.zeros_like(v)], -1)
 
 
-def _suffix_sum(model: ChainModel, x: torch.Tensor) -> torch.Tensor:
+def _suffix_sum(x: torch.Tensor) -> torch.Tensor:
     """x: (B, n, k) -> sum over links i..n-1 for each i: (B, n, k)."""
     return x.flip(1).cumsum(1).flip(1)
 
@@ -132,7 +132,7 @@ def mass_matrix_from(model: ChainModel, kin: ChainKinematics, inertia: _WorldIne
     batch, n = kin.com.shape[:2]
     # composites of bodies i..n-1: first moment and rotational inertia summed in one matmul
     packed = torch.cat([w.first_moment, w.rot_inertia.reshape(batch, n, 9)], dim=-1)  # (B, n, 12)
-    composite = _suffix_sum(model, packed)
+    composite = _suffix_sum(packed)
     comp_h, comp_inertia = composite[..., :3], composite[..., 3:].reshape(batch, n, 3, 3)
     force = _apply_inertia(model.composite_mass, comp_h, comp_inertia, w.subspace[:, :, None])[:, :, 0]
     a = w.subspace @ force.transpose(-1, -2)  # a[j, i] = S_j · I^c_i S_i, used for j <= i
@@ -164,7 +164,7 @@ def inverse_dynamics_from(
     else:  # I A + V ×* (I V), both inertia products in one pass
         both = _apply_inertia(w.mass, w.first_moment, w.rot_inertia, torch.stack([acc, velocity], dim=2))
         force = both[:, :, 0] + _cross_force(velocity, both[:, :, 1])
-    transmitted = _suffix_sum(model, force)  # (B, n, 6): force across joint i
+    transmitted = _suffix_sum(force)  # (B, n, 6): force across joint i
     return (subspace * transmitted).sum(-1)
 
 
