@@ -12,6 +12,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import torch
+from tensorboard.compat.proto.summary_pb2 import Summary
 from torch.utils.tensorboard import SummaryWriter
 from torch.utils.tensorboard.summary import hparams as hparams_summary
 
@@ -70,19 +71,18 @@ class TensorBoardLogger:
             singles[tags.WEIGHT_NORM] = s.weight_norm
         columns = [v for v in blocks.values()] + [v[:, None] for v in singles.values()]
         table = self._stats(torch.cat(columns, dim=1).to(torch.float64), s.active).cpu().tolist()  # one sync
-        labels = [tags.MEAN, tags.LOW, tags.HIGH] + [f"seed{b}" for b in self._shown]
-        col = 0
-        for template in blocks:
-            for j in range(n):
-                name = template.format(j=j + 1)
-                for row, label in enumerate(labels):
-                    self.writer.add_scalar(f"{name}/{label}", table[row][col], s.index)
-                col += 1
-        for name in singles:
-            for row, label in enumerate(labels):
-                self.writer.add_scalar(f"{name}/{label}", table[row][col], s.index)
-            col += 1
-        self.writer.add_scalar(tags.DIVERGED, float((~s.active).sum()), s.index)
+        names = [template.format(j=j + 1) for template in blocks for j in range(n)] + list(singles)
+        key = tuple(names)
+        if key != getattr(self, "_tag_key", None):  # the full tag list, built once per layout
+            labels = [tags.MEAN, tags.LOW, tags.HIGH] + [f"seed{b}" for b in self._shown]
+            self._tag_key = key
+            self._tags = [[f"{name}/{label}" for name in names] for label in labels]
+        values = [Summary.Value(tag=tag, simple_value=value)
+                  for row_tags, row in zip(self._tags, table, strict=True)
+                  for tag, value in zip(row_tags, row, strict=True)]
+        values.append(Summary.Value(tag=tags.DIVERGED, simple_value=float((~s.active).sum())))
+        # one event per logged sample carrying every scalar: far cheaper than one event per scalar
+        self.writer.file_writer.add_summary(Summary(value=values), s.index)
 
     def log_figures(self, figures: dict[str, Path]) -> None:
         """PNG files as images, tagged ``figures/<name>``."""
