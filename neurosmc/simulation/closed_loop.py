@@ -167,11 +167,10 @@ def simulate(
     report_every = max(1, num_samples // 100)
 
     start = time.perf_counter()
-    with torch.inference_mode():
-        integrate = _plant_integrator(plant, settings, q, qd)
     # The plant and controller run in inference mode (cheaper per op); only the network's forward
     # pass and its update leave it, on plain copies of their inputs.
     with torch.inference_mode():
+        integrate = _plant_integrator(plant, settings, q, qd)
         for k in range(num_samples):
             q_d, qd_d = reference.q[k], reference.qd[k]
             e, ed = q_d - q, qd_d - qd
