@@ -14,7 +14,7 @@ import functools
 import hydra
 from omegaconf import DictConfig
 
-from experiments.wiring import build_components, guarded, log, run_dir, run_info, write_json, write_text
+from experiments.wiring import build_components, guarded, log, preflight, run_dir, run_info, write_json, write_text
 from neurosmc.control import NeuroSlidingModeController
 from neurosmc.experiment import run_comparison
 from neurosmc.metrics.tables import comparison_tables
@@ -59,4 +59,5 @@ def main(cfg: DictConfig) -> None:
 
 
 if __name__ == "__main__":
+    preflight("reproduce")
     main()

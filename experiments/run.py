@@ -14,6 +14,7 @@ from experiments.wiring import (
     guarded,
     job_overrides,
     log,
+    preflight,
     run_dir,
     run_info,
     write_json,
@@ -82,4 +83,5 @@ def main(cfg: DictConfig) -> float | None:
 
 
 if __name__ == "__main__":
+    preflight("run")
     main()

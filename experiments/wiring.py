@@ -13,12 +13,14 @@ import sys
 from pathlib import Path
 
 import torch
+from hydra import compose, initialize_config_dir
 from hydra.core.config_store import ConfigStore
 from hydra.core.hydra_config import HydraConfig
-from hydra.errors import InstantiationException
+from hydra.errors import HydraException, InstantiationException
 from hydra.types import RunMode
 from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
+from omegaconf.errors import OmegaConfBaseException
 
 from neurosmc.config_schema import SCHEMAS
 from neurosmc.experiment import build_plant, build_reference, seed_list
@@ -27,6 +29,7 @@ from neurosmc.simulation import SimulationSettings
 log = logging.getLogger("neurosmc")
 
 DTYPES = {"float64": torch.float64, "float32": torch.float32}
+CONFIG_DIR = Path(__file__).resolve().parent.parent / "configs"
 
 
 def register_schemas() -> None:
@@ -136,6 +139,30 @@ def write_text(path: Path, text: str) -> Path:
 def run_info(cfg: DictConfig) -> dict:
     """Provenance written beside the metrics: resolved config, commit, command line."""
     return {"config": OmegaConf.to_container(cfg, resolve=True), "git_commit": git_commit(), "argv": sys.argv}
+
+
+def _one_line(exc: BaseException) -> str:
+    """The first line of a config error and of its cause, e.g. "Could not override 'controller.Kx'.
+    Key 'Kx' not in 'NeuroSlidingModeConfig'"."""
+    parts = [str(exc).strip().splitlines()[0]] if str(exc).strip() else [type(exc).__name__]
+    if exc.__cause__ is not None and str(exc.__cause__).strip():
+        parts.append(str(exc.__cause__).strip().splitlines()[0])
+    return " ".join(parts)
+
+
+def preflight(config_name: str, argv: list[str] | None = None) -> None:
+    """Compose the config of a plain run before Hydra does, so that a wrong key, type or option is
+    one ``error:`` line and exit status 2. Runs with Hydra flags (--multirun, --cfg, ...) are left
+    to Hydra's own reporting."""
+    args = sys.argv[1:] if argv is None else argv
+    if any(a.startswith("-") for a in args):
+        return
+    try:
+        with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base="1.3"):
+            compose(config_name=config_name, overrides=list(args), return_hydra_config=True)
+    except (HydraException, OmegaConfBaseException) as exc:
+        print(f"error: {_one_line(exc)}", file=sys.stderr)
+        sys.exit(2)
 
 
 def guarded(main_body):

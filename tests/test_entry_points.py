@@ -86,6 +86,9 @@ def test_reproduce_writes_tables_metrics_and_figures(tmp_path):
 @pytest.mark.parametrize(
     "override, words",
     [
+        ("controller.Kx=1", "Key 'Kx' not in 'NeuroSlidingModeConfig'"),  # unknown key: the schema says no
+        ("sim.dt=abc", "could not be converted to Float"),  # wrong type
+        ("controller=foo", "Could not find 'controller/foo'"),  # no such option
         ("sim.plant_dt=0.0003", "integer multiple"),
         ("controller.lam=-1", "lambda must be positive"),
         ("robot.model.path=missing.urdf", "URDF file not found"),
