@@ -6,6 +6,8 @@ import math
 
 import torch
 
+from neurosmc.trajectories.slanted_circle import tilted_plane_axes
+
 
 class FigureEight:
     """x_d(t) = centre + a sin(ωt) u + (a/2) sin(2ωt) v, with u = (cos θ, 0, −sin θ), v = (0, 1, 0).
@@ -30,8 +32,7 @@ class FigureEight:
         self.angular_rate = float(angular_rate)
 
     def _frame(self, t: torch.Tensor):
-        u = torch.tensor([math.cos(self.tilt), 0.0, -math.sin(self.tilt)], dtype=t.dtype, device=t.device)
-        v = torch.tensor([0.0, 1.0, 0.0], dtype=t.dtype, device=t.device)
+        u, v = tilted_plane_axes(self.tilt, t)
         return u, v, self.angular_rate * t[:, None]
 
     def position(self, t: torch.Tensor) -> torch.Tensor:

@@ -7,6 +7,14 @@ import math
 import torch
 
 
+def tilted_plane_axes(tilt: float, like: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """In-plane unit axes u = (cos θ, 0, −sin θ) and v = (0, 1, 0) of the plane through the y axis
+    tilted by θ about it; dtype and device of ``like``. (3,) each."""
+    u = torch.tensor([math.cos(tilt), 0.0, -math.sin(tilt)], dtype=like.dtype, device=like.device)
+    v = torch.tensor([0.0, 1.0, 0.0], dtype=like.dtype, device=like.device)
+    return u, v
+
+
 class SlantedCircle:
     """x_d(t) = centre + r cos(ωt) (cos θ, 0, −sin θ) + r sin(ωt) (0, 1, 0), θ = tilt.
 
@@ -29,9 +37,7 @@ class SlantedCircle:
         self.angular_rate = float(angular_rate)
 
     def _axes(self, t: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        u = torch.tensor([math.cos(self.tilt), 0.0, -math.sin(self.tilt)], dtype=t.dtype, device=t.device)
-        v = torch.tensor([0.0, 1.0, 0.0], dtype=t.dtype, device=t.device)
-        return u, v
+        return tilted_plane_axes(self.tilt, t)
 
     def position(self, t: torch.Tensor) -> torch.Tensor:
         u, v = self._axes(t)
