@@ -5,8 +5,10 @@ The only module besides the entry scripts that knows about Hydra.
 
 from __future__ import annotations
 
+import itertools
 import json
 import logging
+import math
 import os
 import subprocess
 import sys
@@ -16,6 +18,7 @@ import torch
 from hydra import compose, initialize_config_dir
 from hydra.core.config_store import ConfigStore
 from hydra.core.hydra_config import HydraConfig
+from hydra.core.override_parser.overrides_parser import OverridesParser
 from hydra.errors import HydraException, InstantiationException
 from hydra.types import RunMode
 from hydra.utils import instantiate
@@ -150,16 +153,31 @@ def _one_line(exc: BaseException) -> str:
     return " ".join(parts)
 
 
+def _expanded_overrides(args: list[str], limit: int = 256) -> list[list[str]] | None:
+    """The override lists of the jobs a multirun would launch (sweeps such as ``a=1,2`` or
+    ``range(0,3)`` expanded); None past ``limit`` jobs, where checking each is not worth its time."""
+    parsed = OverridesParser.create().parse_overrides(args)
+    choices = [[f"{o.input_line.split('=', 1)[0]}={value}" for value in o.sweep_string_iterator()]
+               if o.is_sweep_override() else [o.input_line] for o in parsed]
+    if math.prod(len(c) for c in choices) > limit:
+        return None
+    return [list(job) for job in itertools.product(*choices)]
+
+
 def preflight(config_name: str, argv: list[str] | None = None) -> None:
-    """Compose the config of a plain run before Hydra does, so that a wrong key, type or option is
-    one ``error:`` line and exit status 2. Runs with Hydra flags (--multirun, --cfg, ...) are left
-    to Hydra's own reporting."""
+    """Compose the config of every job before Hydra does, so that a wrong key, type or option is
+    one ``error:`` line and exit status 2, for a plain run and for each job of a ``--multirun``
+    (before any job starts). Runs with other Hydra flags (--cfg, --help, ...) are left to Hydra."""
     args = sys.argv[1:] if argv is None else argv
-    if any(a.startswith("-") for a in args):
+    multirun = any(a in ("-m", "--multirun") for a in args)
+    overrides = [a for a in args if a not in ("-m", "--multirun")]
+    if any(a.startswith("-") for a in overrides):
         return
     try:
+        jobs = _expanded_overrides(overrides) if multirun else [overrides]
         with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base="1.3"):
-            compose(config_name=config_name, overrides=list(args), return_hydra_config=True)
+            for job in jobs or []:
+                compose(config_name=config_name, overrides=job, return_hydra_config=True)
     except (HydraException, OmegaConfBaseException) as exc:
         print(f"error: {_one_line(exc)}", file=sys.stderr)
         sys.exit(2)

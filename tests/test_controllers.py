@@ -112,12 +112,12 @@ def test_gain_errors():
         SlidingModeController(Kc=[1.0, 2.0])(e, e)
     with pytest.raises(ValueError):
         SlidingModeController(Ks=[1.0, 2.0, 3.0, 4.0])(e, e)
-    with pytest.raises(ValueError):
-        SlidingModeController(Kc=[1.0, -2.0, 3.0])(e, e)
-    with pytest.raises(ValueError):
-        NeuroSlidingModeController(Ks=-1.0)(e, e, e)
-    with pytest.raises(ValueError):
-        SlidingModeController(Kc=float("nan"))(e, e)
+    # a bad value stops the construction, before any run starts
+    for bad in ([1.0, -2.0, 3.0], float("nan"), "abc", [], [1.0, "x", 2.0]):
+        with pytest.raises(ValueError, match="gain Kc"):
+            SlidingModeController(Kc=bad)
+        with pytest.raises(ValueError, match="gain Ks"):
+            NeuroSlidingModeController(Ks=bad)
     for lam in (0.0, -1.0):
         with pytest.raises(ValueError):
             SlidingModeController(lam=lam)

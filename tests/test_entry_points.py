@@ -94,6 +94,7 @@ def test_reproduce_writes_tables_metrics_and_figures(tmp_path):
         ("robot.model.path=missing.urdf", "URDF file not found"),
         ("sim.num_seeds=0", "num_seeds"),
         ("sim.dtype=float16", "sim.dtype"),
+        ("controller.Ks=abc", "gain Ks must be a number"),
     ],
 )
 def test_bad_input_is_one_line_and_nonzero_exit(tmp_path, override, words):
@@ -104,6 +105,27 @@ def test_bad_input_is_one_line_and_nonzero_exit(tmp_path, override, words):
     errors = [line for line in proc.stderr.splitlines() if line.startswith("error:")]
     assert len(errors) == 1 and words in errors[0], proc.stderr
     assert not (out / "metrics.json").exists()
+
+
+@pytest.mark.parametrize(
+    "sweep, words",
+    [
+        (["controller=smc,nsmc", "controller.Kx=1"], "Key 'Kx' not in 'SlidingModeConfig'"),
+        (["controller.Ks=20,50", "sim.num_seeds=1,x"], "'x' of type 'str' could not be converted to Integer"),
+        (["hydra/launcher=joblib", "controller=smc,nsmcx"], "Could not find 'controller/nsmcx'"),
+    ],
+)
+def test_bad_sweep_is_one_line_before_any_job_starts(tmp_path, sweep, words):
+    """Every job of a multirun is composed first: one bad combination stops the sweep at once."""
+    sweep_dir = tmp_path / "sweep"
+    cmd = [sys.executable, str(ROOT / "experiments" / "run.py"), "--multirun", f"hydra.sweep.dir={sweep_dir}",
+           "sim.duration=0.01", *sweep]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    assert proc.returncode == 2
+    assert "Traceback" not in proc.stderr
+    errors = [line for line in proc.stderr.splitlines() if line.startswith("error:")]
+    assert len(errors) == 1 and words in errors[0], proc.stderr
+    assert not sweep_dir.exists()
 
 
 def test_float32_run(tmp_path):

@@ -167,6 +167,14 @@ def test_path_leaving_the_workspace_is_rejected(paper_arm):
         joint_reference_from_cartesian(paper_arm, big, _grid(100, 1e-2), q0)
 
 
+def test_single_sample_reference(paper_arm):
+    """A run of one control sample (duration = dt) still has its reference: FK(q_d) on the path."""
+    ref = joint_reference_from_cartesian(paper_arm, SlantedCircle(), _grid(1), torch.tensor(PAPER_Q0))
+    assert ref.q.shape == (1, 3)
+    expected = SlantedCircle().position(_grid(1))
+    torch.testing.assert_close(paper_arm.end_effector_position(ref.q), expected, atol=1e-12, rtol=0)
+
+
 def _central_difference(f, t, h=1e-5):
     return (f(t + h) - f(t - h)) / (2 * h)
 

@@ -8,7 +8,7 @@ from collections.abc import Sequence
 
 import torch
 
-from neurosmc.control.gains import gain_vector
+from neurosmc.control.gains import checked_gain, gain_vector
 
 
 def sliding_surface(e: torch.Tensor, ed: torch.Tensor, lam: torch.Tensor | float) -> torch.Tensor:
@@ -42,8 +42,8 @@ class SlidingModeController:
         if not lam > 0:
             raise ValueError(f"lambda must be positive, got {lam}")
         self.lam = float(lam)
-        self.Kc = Kc
-        self.Ks = Ks
+        self.Kc = checked_gain(Kc, "Kc")
+        self.Ks = checked_gain(Ks, "Ks")
         self._gains: dict = {}
 
     def gains(self, n: int, dtype, device) -> tuple[torch.Tensor, torch.Tensor]:

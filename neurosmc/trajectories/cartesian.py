@@ -60,6 +60,8 @@ def solve_path(
         q = _newton(robot, q, targets[k : k + 1], iterations=50, tol=tol)
         waypoints.append(q[0])
     waypoints = torch.stack(waypoints)  # (W, n)
+    if len(idx) == 1:  # a single target: its waypoint is the solution
+        return waypoints
     knots = torch.tensor(idx, dtype=targets.dtype, device=targets.device)
     rows = torch.arange(num, dtype=targets.dtype, device=targets.device)
     seg = (torch.searchsorted(knots, rows, right=True) - 1).clamp(0, len(idx) - 2)
