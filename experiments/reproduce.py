@@ -4,7 +4,8 @@
     python experiments/reproduce.py sim.num_seeds=8 robot=three_link_point_masses
 
 Writes tables.md, metrics.json ({"smc", "nsmc", "paper"}), run_info.json and fig4..fig7 PNGs to
-the Hydra run directory, and prints the tables.
+the Hydra run directory, TensorBoard events of each half into its tensorboard/smc and
+tensorboard/nsmc (``logger=none`` to skip), and prints the tables.
 """
 
 from __future__ import annotations
@@ -14,7 +15,19 @@ import functools
 import hydra
 from omegaconf import DictConfig
 
-from experiments.wiring import build_components, guarded, log, preflight, run_dir, run_info, write_json, write_text
+from experiments.wiring import (
+    build_components,
+    build_logger,
+    guarded,
+    headline_metrics,
+    job_overrides,
+    log,
+    preflight,
+    run_dir,
+    run_info,
+    write_json,
+    write_text,
+)
 from neurosmc.control import NeuroSlidingModeController
 from neurosmc.experiment import run_comparison
 from neurosmc.metrics.tables import comparison_tables
@@ -32,22 +45,39 @@ def reproduce(cfg: DictConfig) -> dict:
     settings, seeds = parts["settings"], parts["seeds"]
     log.info("SMC and neuro-SMC on %d seeds each (one batch of %d), %.3g s, output %s", len(seeds),
              2 * len(seeds), settings.duration, out_dir)
-    smc, nsmc = run_comparison(
-        parts["plant_for"], parts["reference"], controller, settings, parts["q0"], seeds,
-        parts["network_factory"], parts["learning"], record_every=int(cfg.record_every),
-        progress_for=functools.partial(Progress, duration=settings.duration),
-    )
-    tables = comparison_tables(smc.metrics, nsmc.metrics)
-    document = {"smc": smc.metrics, "nsmc": nsmc.metrics, "paper": paper_values()}
-    write_json(out_dir / "run_info.json", run_info(cfg))
-    write_json(out_dir / "metrics.json", document)  # before the figures: a finished run keeps its numbers
-    write_text(out_dir / "tables.md", tables)
-    if cfg.figures:
-        figure_desired_trajectory(parts["robot"], parts["q0"], parts["reference"].position,
-                                  out_dir / "fig4_trajectory.png")
-        figure_tracking(smc.recording, "Fig. 5: sliding mode control", out_dir / "fig5_smc.png")
-        figure_tracking(nsmc.recording, "Fig. 6: neuro-sliding mode control", out_dir / "fig6_nsmc.png")
-        figure_compensation(nsmc.recording, out_dir / "fig7_compensation.png")
+    loggers = {half: build_logger(cfg, out_dir / "tensorboard" / half) for half in ("smc", "nsmc")}
+    try:
+        smc, nsmc = run_comparison(
+            parts["plant_for"], parts["reference"], controller, settings, parts["q0"], seeds,
+            parts["network_factory"], parts["learning"], record_every=int(cfg.record_every),
+            progress_for=functools.partial(Progress, duration=settings.duration),
+            smc_observers=[loggers["smc"]] if loggers["smc"] else [],
+            nsmc_observers=[loggers["nsmc"]] if loggers["nsmc"] else [],
+        )
+        tables = comparison_tables(smc.metrics, nsmc.metrics)
+        document = {"smc": smc.metrics, "nsmc": nsmc.metrics, "paper": paper_values()}
+        write_json(out_dir / "run_info.json", run_info(cfg))
+        write_json(out_dir / "metrics.json", document)  # before the figures: a finished run keeps its numbers
+        write_text(out_dir / "tables.md", tables)
+        figures = {"smc": {}, "nsmc": {}}
+        if cfg.figures:
+            figures["smc"]["fig4_trajectory"] = figure_desired_trajectory(
+                parts["robot"], parts["q0"], parts["reference"].position, out_dir / "fig4_trajectory.png")
+            figures["smc"]["fig5_smc"] = figure_tracking(smc.recording, "Fig. 5: sliding mode control",
+                                                         out_dir / "fig5_smc.png")
+            figures["nsmc"]["fig6_nsmc"] = figure_tracking(nsmc.recording, "Fig. 6: neuro-sliding mode control",
+                                                           out_dir / "fig6_nsmc.png")
+            figures["nsmc"]["fig7_compensation"] = figure_compensation(nsmc.recording,
+                                                                       out_dir / "fig7_compensation.png")
+        for half, logger in loggers.items():
+            if logger is not None:
+                logger.log_figures(figures[half])
+                logger.log_hparams({"controller": half, "num_seeds": len(seeds), **job_overrides()},
+                                   headline_metrics(document[half]))
+    finally:
+        for logger in loggers.values():
+            if logger is not None:
+                logger.close()
     print(tables)
     print(f"Written to {out_dir}")
     return document

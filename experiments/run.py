@@ -12,6 +12,7 @@ from experiments.wiring import (
     build_components,
     build_logger,
     guarded,
+    headline_metrics,
     job_overrides,
     log,
     preflight,
@@ -22,17 +23,6 @@ from experiments.wiring import (
 from neurosmc.experiment import run_configuration
 from neurosmc.plots import figure_compensation, figure_tracking
 from neurosmc.progress import Progress
-
-
-def headline_metrics(document: dict) -> dict[str, float | None]:
-    """The final numbers a sweep compares, flat (mean over seeds)."""
-    out = {"final/diverged": float(document["diverged"])}
-    for key in ("rms_cartesian_error", "max_cartesian_error"):
-        if key in document:
-            out[f"final/{key}"] = document[key]["mean"]
-    for j, value in enumerate(document["rms_joint_error"]["mean"] or []):
-        out[f"final/rms_joint_error/joint{j + 1}"] = value
-    return out
 
 
 def run(cfg: DictConfig) -> dict:

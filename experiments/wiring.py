@@ -113,6 +113,17 @@ def build_components(cfg: DictConfig) -> dict:
     }
 
 
+def headline_metrics(document: dict) -> dict[str, float | None]:
+    """The final numbers a sweep compares, flat (mean over seeds)."""
+    out = {"final/diverged": float(document["diverged"])}
+    for key in ("rms_cartesian_error", "max_cartesian_error"):
+        if key in document:
+            out[f"final/{key}"] = document[key]["mean"]
+    for j, value in enumerate(document["rms_joint_error"]["mean"] or []):
+        out[f"final/rms_joint_error/joint{j + 1}"] = value
+    return out
+
+
 def git_commit() -> str | None:
     try:
         out = subprocess.run(["git", "rev-parse", "HEAD"], capture_output=True, text=True, timeout=5,

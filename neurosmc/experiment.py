@@ -16,7 +16,9 @@ from neurosmc.learning import MomentumFeedbackLearning
 from neurosmc.metrics import TrackingMetrics
 from neurosmc.robot import JointFriction, RigidBodyRobot
 from neurosmc.simulation import (
+    Observer,
     Plant,
+    SeedSubset,
     SimulationResult,
     SimulationSettings,
     TrajectoryRecorder,
@@ -135,6 +137,8 @@ def run_comparison(
     learning: MomentumFeedbackLearning,
     record_every: int = 1,
     progress_for: ProgressFactory | None = None,
+    smc_observers: Sequence[Observer] = (),
+    nsmc_observers: Sequence[Observer] = (),
 ) -> tuple[RunOutput, RunOutput]:
     """SMC and neuro-SMC with the same gains on the same seeds, as one tensor program of 2B seeds.
 
@@ -143,20 +147,25 @@ def run_comparison(
     (a test checks it against :class:`SlidingModeController`). The last B seeds learn. Seed b of
     each half sees the same plant. Both halves report the wall time of the joint run.
 
-    Args: as :func:`run_configuration`; ``progress_for(label)`` makes the progress callback.
+    Args: as :func:`run_configuration`; ``progress_for(label)`` makes the progress callback;
+    ``smc_observers`` and ``nsmc_observers`` see their half of the batch only (as B seeds; the SMC
+    half without network quantities).
     Returns (smc, nsmc) outputs; each recording holds that half's first seed.
     """
     seeds = list(seeds)
     batch = len(seeds)
     plant = plant_for(seeds + seeds)
-    rates = torch.cat([torch.zeros(batch), torch.full((batch,), float(learning.learning_rate))])
+    rates = torch.cat([torch.zeros(batch, dtype=torch.float64),  # float64: a float32 η' would round 0.002
+                       torch.full((batch,), float(learning.learning_rate), dtype=torch.float64)])
     both_learning = MomentumFeedbackLearning(rates, learning.momentum)
     network = make_network(network_factory, controller, seeds + seeds, plant.robot)
     metrics = TrackingMetrics()
     recorder = TrajectoryRecorder((0, batch), record_every)
     result = simulate(
         plant, reference, controller, settings, q0, batch=2 * batch, network=network, learning=both_learning,
-        observers=[metrics, recorder], progress=progress_for("SMC + neuro-SMC") if progress_for else None,
+        observers=[metrics, recorder, *(SeedSubset(o, slice(0, batch), network=False) for o in smc_observers),
+                   *(SeedSubset(o, slice(batch, 2 * batch)) for o in nsmc_observers)],
+        progress=progress_for("SMC + neuro-SMC") if progress_for else None,
     )
     data = recorder.data
     outputs = []

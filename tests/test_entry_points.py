@@ -81,6 +81,21 @@ def test_reproduce_writes_tables_metrics_and_figures(tmp_path):
     assert "Table 1" in tables and "Table 2" in tables and tables in proc.stdout
     for name in ("fig4_trajectory", "fig5_smc", "fig6_nsmc", "fig7_compensation"):
         assert (out / f"{name}.png").stat().st_size > 10_000
+    # each half has its own TensorBoard run; the final scalars are that half's metrics
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    for half in ("smc", "nsmc"):
+        acc = EventAccumulator(str(out / "tensorboard" / half))
+        acc.Reload()
+        scalars = set(acc.Tags()["scalars"])
+        assert "tracking/cartesian_error/mean" in scalars and "control/tau/joint1/p95" in scalars
+        assert ("network/q_n/joint1/mean" in scalars) == (half == "nsmc")
+        final = acc.Scalars("final/rms_cartesian_error")[-1].value
+        assert final == pytest.approx(doc[half]["rms_cartesian_error"]["mean"], rel=1e-6)
+    images = {half: set(EventAccumulator(str(out / "tensorboard" / half)).Reload().Tags()["images"])
+              for half in ("smc", "nsmc")}
+    assert images == {"smc": {"figures/fig4_trajectory", "figures/fig5_smc"},
+                      "nsmc": {"figures/fig6_nsmc", "figures/fig7_compensation"}}
 
 
 @pytest.mark.parametrize(

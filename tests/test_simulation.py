@@ -114,6 +114,41 @@ def test_smc_half_of_the_batched_comparison_is_plain_smc(paper_arm, reference):
     assert "q_n" in nsmc.recording and "q_n" not in smc.recording
 
 
+class _Collect:
+    """Keeps the batch size it was started with and each sample's e and q_n."""
+
+    def start(self, num_samples, batch, n_joints):
+        self.batch, self.e, self.q_n = batch, [], []
+
+    def on_sample(self, s):
+        self.e.append(s.e.clone())
+        self.q_n.append(None if s.q_n is None else s.q_n.clone())
+
+
+def test_half_observers_of_the_comparison_see_their_half_only(paper_arm, reference):
+    """The SMC half's observer sees what an observer of a plain SMC run sees; the neuro half's sees
+    its own seeds with their network output."""
+    q0 = torch.tensor(PAPER_Q0)
+    seeds = [0, 1]
+
+    def plant_for(s):
+        return build_plant(paper_arm, JointFriction(1.0, 1.0), s)
+
+    smc_view, nsmc_view, plain_view, full_view = _Collect(), _Collect(), _Collect(), _Collect()
+    run_comparison(plant_for, reference, NeuroSlidingModeController(), SHORT, q0, seeds, RBFLikeNetwork,
+                   MomentumFeedbackLearning(), smc_observers=[smc_view], nsmc_observers=[nsmc_view])
+    run_configuration(plant_for(seeds), reference, SlidingModeController(), SHORT, q0, seeds,
+                      observers=[plain_view])
+    run_configuration(plant_for(seeds), reference, NeuroSlidingModeController(), SHORT, q0, seeds,
+                      RBFLikeNetwork, MomentumFeedbackLearning(), observers=[full_view])
+    assert smc_view.batch == nsmc_view.batch == 2 and len(smc_view.e) == SHORT.num_samples
+    torch.testing.assert_close(torch.stack(smc_view.e), torch.stack(plain_view.e), rtol=0, atol=1e-13)
+    assert all(q_n is None for q_n in smc_view.q_n)
+    torch.testing.assert_close(torch.stack(nsmc_view.e), torch.stack(full_view.e), rtol=0, atol=1e-13)
+    torch.testing.assert_close(torch.stack(nsmc_view.q_n), torch.stack(full_view.q_n), rtol=0, atol=1e-13)
+    assert torch.stack(nsmc_view.q_n).abs().max() > 0
+
+
 def test_traced_plant_step_equals_the_eager_one(paper_arm, reference):
     q0 = torch.tensor(PAPER_Q0)
     runs = []

@@ -5,6 +5,7 @@ from neurosmc.simulation.integrators import INTEGRATORS, rk4_step, semi_implicit
 from neurosmc.simulation.perturbations import SeedPerturbations, draw_perturbations
 from neurosmc.simulation.plant import Plant
 from neurosmc.simulation.recording import TrajectoryRecorder
+from neurosmc.simulation.seed_subset import SeedSubset
 from neurosmc.simulation.settings import SimulationSettings
 
 __all__ = [
@@ -13,6 +14,7 @@ __all__ = [
     "Plant",
     "Sample",
     "SeedPerturbations",
+    "SeedSubset",
     "SimulationResult",
     "SimulationSettings",
     "TrajectoryRecorder",
