@@ -10,6 +10,7 @@ import json
 import logging
 import math
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -184,6 +185,10 @@ def preflight(config_name: str, argv: list[str] | None = None) -> None:
     overrides = [a for a in args if a not in ("-m", "--multirun")]
     if any(a.startswith("-") for a in overrides):
         return
+    if multirun and "hydra/launcher=submitit_slurm" in overrides and shutil.which("srun") is None:
+        print("error: hydra/launcher=submitit_slurm submits to a SLURM cluster, and no srun command was found "
+              "on this machine (hydra/launcher=submitit_local runs the same jobs as local processes)", file=sys.stderr)
+        sys.exit(2)
     try:
         jobs = _expanded_overrides(overrides) if multirun else [overrides]
         with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base="1.3"):

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import os
 import subprocess
 import sys
 from pathlib import Path
@@ -141,6 +142,15 @@ def test_bad_sweep_is_one_line_before_any_job_starts(tmp_path, sweep, words):
     errors = [line for line in proc.stderr.splitlines() if line.startswith("error:")]
     assert len(errors) == 1 and words in errors[0], proc.stderr
     assert not sweep_dir.exists()
+
+
+def test_slurm_launcher_without_slurm_is_one_line(tmp_path):
+    env = {**os.environ, "PATH": str(Path(sys.executable).parent)}  # no srun on this PATH
+    cmd = [sys.executable, str(ROOT / "experiments" / "run.py"), "--multirun", "hydra/launcher=submitit_slurm",
+           f"hydra.sweep.dir={tmp_path / 'sweep'}", "controller=smc,nsmc"]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300, cwd=tmp_path, env=env)
+    assert proc.returncode == 2 and "Traceback" not in proc.stderr
+    assert proc.stderr.strip().splitlines() == [proc.stderr.strip()] and "no srun command" in proc.stderr
 
 
 def test_float32_run(tmp_path):
