@@ -77,7 +77,8 @@ def settings_from(cfg: DictConfig) -> SimulationSettings:
     return SimulationSettings(dt=float(sim.dt), duration=float(sim.duration),
                               plant_dt=None if plant_dt is None else float(plant_dt),
                               substeps=sim.get("substeps") if plant_dt is None else None,
-                              integrator=str(sim.integrator), divergence_velocity=float(sim.divergence_velocity))
+                              integrator=str(sim.integrator), divergence_velocity=float(sim.divergence_velocity),
+                              trace_plant=bool(sim.trace_plant), fast=bool(sim.fast))
 
 
 def setup_torch(cfg: DictConfig) -> tuple[torch.dtype, str]:

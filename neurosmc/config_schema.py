@@ -122,6 +122,7 @@ class SimConfig:
     device: str = "cpu"
     num_threads: int = 1
     trace_plant: bool = True
+    fast: bool = False
 
 
 @dataclasses.dataclass

@@ -237,3 +237,37 @@ def test_float32_agrees_loosely(name):
     assert tuple(bias.shape) == (batch, robot.n_joints), tuple(bias.shape)
     _assert_each(name, "float32 mass matrix", _np(M), ref["M"], rtol=RTOL32, atol=ATOL32)
     _assert_each(name, "float32 bias forces", _np(bias), ref["bias"], rtol=RTOL32, atol=ATOL32)
+
+
+# --- the fast path's entry-by-entry dynamics (neurosmc.robot.unrolled) against the same oracle ----
+
+
+@robot_names
+@batch_sizes
+def test_unrolled_dynamics(name, batch):
+    from neurosmc.robot import unrolled
+
+    q, qd, qdd, tau = _samples(name, batch)
+    ref = _oracle(name, q, qd, qdd, tau)
+    model = _robot(name, torch.float64).model
+    _assert_each(name, "unrolled mass matrix", _np(unrolled.mass_matrix(model, _t(q))), ref["M"])
+    _assert_each(name, "unrolled bias forces", _np(unrolled.bias_forces(model, _t(q), _t(qd))), ref["bias"])
+    _assert_each(name, "unrolled forward dynamics", _np(unrolled.forward_dynamics(model, _t(q), _t(qd), _t(tau))),
+                 ref["fd"])
+    _assert_each(name, "unrolled end effector", _np(unrolled.end_effector_position(model, _t(q))), ref["ee"])
+
+
+@robot_names
+def test_unrolled_dynamics_with_per_seed_payloads(name):
+    """Per-seed inertial parameters are (B,) tensors inside the unrolled code, not constants."""
+    from neurosmc.robot import unrolled
+
+    batch = 5
+    q, qd, _, tau = _samples(name, batch)
+    loaded = _robot(name, torch.float64).with_payload(torch.tensor([0.0, 0.5, 1.0, 2.0, 4.0], dtype=torch.float64))
+    ours = unrolled.forward_dynamics(loaded.model, _t(q), _t(qd), _t(tau))
+    reference = loaded.forward_dynamics(_t(q), _t(qd), _t(tau))  # itself checked against Pinocchio
+    torch.testing.assert_close(ours, reference, rtol=1e-10, atol=1e-9)
+    bare = unrolled.forward_dynamics(_robot(name, torch.float64).model, _t(q), _t(qd), _t(tau))
+    assert (ours[1:] - bare[1:]).abs().max() > 1e-3  # teeth: the payloads change it
+    torch.testing.assert_close(ours[0], bare[0], rtol=0, atol=1e-12)

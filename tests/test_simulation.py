@@ -161,6 +161,26 @@ def test_traced_plant_step_equals_the_eager_one(paper_arm, reference):
     torch.testing.assert_close(runs[1].result.qd, runs[0].result.qd, rtol=0, atol=1e-12)
 
 
+def test_fast_path_equals_the_eager_one(paper_arm, reference):
+    """The compiled plant on the entry-by-entry dynamics against the eager reference, with per-seed
+    payloads and friction (so per-seed parameters flow through the compiled loop), to 1e-12."""
+    q0 = torch.tensor(PAPER_Q0)
+    runs = []
+    for fast in (False, True):
+        settings = SimulationSettings(dt=1e-3, duration=0.03, substeps=2, fast=fast)
+        plant = build_plant(paper_arm, JointFriction(1.0, 1.0), [0, 1, 2], friction_scale_std=0.3, payload_mass_max=1.0)
+        runs.append(run_configuration(plant, reference, NeuroSlidingModeController(), settings, q0, [0, 1, 2],
+                                      RBFLikeNetwork, MomentumFeedbackLearning(), record_seeds=()))
+    eager, fast = runs
+    torch.testing.assert_close(fast.result.q, eager.result.q, rtol=0, atol=1e-12)
+    torch.testing.assert_close(fast.result.qd, eager.result.qd, rtol=0, atol=1e-12)
+    for key in ("rms_joint_error", "rms_cartesian_error", "max_abs_torque"):
+        torch.testing.assert_close(torch.tensor(fast.metrics[key]["per_seed"]),
+                                   torch.tensor(eager.metrics[key]["per_seed"]), rtol=1e-12, atol=1e-15)
+    assert fast.result.setup_time_s > 0  # it compiled, outside the timed loop
+    assert (eager.result.q[0] - eager.result.q[1]).abs().max() > 1e-9  # the seeds differ
+
+
 def test_substeps_or_plant_step():
     assert SimulationSettings(dt=2e-3).substeps == 2 and SimulationSettings(dt=2e-3).plant_dt == 1e-3
     assert SimulationSettings(dt=1e-3, plant_dt=2.5e-4).substeps == 4

@@ -23,6 +23,7 @@ from torch import nn
 
 from neurosmc.control import ControlOutput, SlidingModeController
 from neurosmc.learning import MomentumFeedbackLearning
+from neurosmc.simulation.compiled_plant import CompiledPlantIntegrator
 from neurosmc.simulation.integrators import INTEGRATORS
 from neurosmc.simulation.plant import Plant
 from neurosmc.simulation.settings import SimulationSettings
@@ -67,7 +68,8 @@ class Observer(Protocol):
 @dataclasses.dataclass
 class SimulationResult:
     """q, qd: (B, n) final state; diverged: (B,) bool; diverged_at: (B,) sample index or -1;
-    num_samples: control samples run; wall_time_s: seconds spent in the loop."""
+    num_samples: control samples run; wall_time_s: seconds spent in the loop; setup_time_s:
+    seconds spent before it preparing the plant (tracing it, or compiling it on the fast path)."""
 
     q: torch.Tensor
     qd: torch.Tensor
@@ -75,6 +77,7 @@ class SimulationResult:
     diverged_at: torch.Tensor
     num_samples: int
     wall_time_s: float
+    setup_time_s: float = 0.0
 
 
 def _initial_state(value: torch.Tensor, batch: int, n: int, dtype, device) -> torch.Tensor:
@@ -90,6 +93,8 @@ def _plant_integrator(plant: Plant, settings: SimulationSettings, q: torch.Tenso
     """(q, qd, tau) -> (q, qd) after one control period with tau held: ``substeps`` steps of the
     integrator. Traced into a TorchScript graph when ``settings.trace_plant`` (shapes fixed for the
     run; the plant's parameters become constants of the graph)."""
+    if settings.fast:
+        return CompiledPlantIntegrator(plant, settings, q.shape[0])
     step = INTEGRATORS[settings.integrator]
     h, substeps = settings.plant_dt, settings.substeps
 
@@ -166,11 +171,13 @@ def simulate(
         obs.start(num_samples, batch, n)
     report_every = max(1, num_samples // 100)
 
+    setup = time.perf_counter()
+    with torch.inference_mode():
+        integrate = _plant_integrator(plant, settings, q, qd)
     start = time.perf_counter()
     # The plant and controller run in inference mode (cheaper per op); only the network's forward
     # pass and its update leave it, on plain copies of their inputs.
     with torch.inference_mode():
-        integrate = _plant_integrator(plant, settings, q, qd)
         for k in range(num_samples):
             q_d, qd_d = reference.q[k], reference.qd[k]
             e, ed = q_d - q, qd_d - qd
@@ -216,4 +223,4 @@ def simulate(
     wall = time.perf_counter() - start
     # clones outside inference mode: ordinary tensors for the caller
     return SimulationResult(q=q.clone(), qd=qd.clone(), diverged=~active.clone(), diverged_at=diverged_at.clone(),
-                            num_samples=num_samples, wall_time_s=wall)
+                            num_samples=num_samples, wall_time_s=wall, setup_time_s=start - setup)

@@ -23,6 +23,9 @@ class SimulationSettings:
         trace_plant: record the plant's integration over one control period once per run as a
             TorchScript graph and replay it (the same ops, about 1.4x faster on small batches:
             less Python and dispatch overhead); False runs it op by op.
+        fast: the fast path: the plant's acceleration on the entry-by-entry dynamics
+            (:mod:`neurosmc.robot.unrolled`), compiled by ``torch.compile`` into one loop over
+            the batch (see :mod:`neurosmc.simulation.compiled_plant`); overrides ``trace_plant``.
     """
 
     dt: float = 1e-3
@@ -32,6 +35,7 @@ class SimulationSettings:
     divergence_velocity: float = 1e3
     substeps: int | None = None
     trace_plant: bool = True
+    fast: bool = False
 
     def __post_init__(self):
         if self.substeps is not None and (int(self.substeps) != self.substeps or self.substeps < 1):

@@ -1,0 +1,83 @@
+"""The fast path of the plant: one control period on the entry-by-entry dynamics, compiled.
+
+The plant's acceleration (friction of eq. 41, then the forward dynamics of
+:mod:`neurosmc.robot.unrolled`, the same algorithms as :mod:`neurosmc.robot.dynamics`) is compiled
+once per run by ``torch.compile`` into a single loop over the batch. The state travels batch-last,
+(n, B), so that every joint's column is contiguous and the loop vectorises. The integrator's own
+arithmetic is the same :mod:`neurosmc.simulation.integrators` code the eager path runs: it is
+elementwise, so it does not care about the layout.
+
+Compilation takes seconds to tens of seconds the first time for a given arm, batch size and dtype;
+``torch.compile`` keeps its result in its on-disk cache, so later runs of the same shape start fast.
+"""
+
+from __future__ import annotations
+
+import time
+
+import torch
+
+from neurosmc.robot import unrolled
+from neurosmc.simulation.integrators import INTEGRATORS
+from neurosmc.simulation.plant import Plant
+from neurosmc.simulation.settings import SimulationSettings
+
+
+def _batch_last(value, batch: int, n: int, like: torch.Tensor):
+    """A friction coefficient (float, (n,), (B, 1) or (B, n)) as a float or as n rows of (B,)."""
+    if not isinstance(value, torch.Tensor):
+        return [float(value)] * n
+    rows = torch.broadcast_to(value.to(like), (batch, n)).t().contiguous()
+    return list(rows.unbind(0))
+
+
+class CompiledPlantIntegrator:
+    """(q, q̇, τ) -> (q, q̇) after one control period with τ held, like the eager integrator.
+
+    Args:
+        plant: the arm (possibly with per-seed payloads) and its friction.
+        settings: the integrator, the plant step and the number of substeps.
+        batch: B, fixed for the run (the compiled loop is specialised to it).
+
+    Shapes: q, qd, tau: (B, n) in and out.
+    """
+
+    def __init__(self, plant: Plant, settings: SimulationSettings, batch: int):
+        robot = plant.robot
+        self.model, self.n, self.batch = robot.model, robot.n_joints, batch
+        self.step = INTEGRATORS[settings.integrator]
+        self.h, self.substeps = settings.plant_dt, settings.substeps
+        like = torch.zeros((), dtype=robot.dtype, device=robot.device)
+        friction = plant.friction
+        if friction is None:
+            self._friction = None
+        else:
+            self._friction = (_batch_last(friction.k1, batch, self.n, like),
+                              _batch_last(friction.k2, batch, self.n, like), friction.argument)
+        unrolled.model_constants(self.model)  # read the model's numbers now, outside the compiled region
+        self._accel = torch.compile(self._acceleration, fullgraph=True, dynamic=False)
+        start = time.perf_counter()
+        with torch.inference_mode():  # compile now, for the tensors the closed loop will pass
+            self._accel(*(torch.zeros(self.n, batch, dtype=robot.dtype, device=robot.device) for _ in range(3)))
+        self.compile_time_s = time.perf_counter() - start
+
+    def _acceleration(self, q: torch.Tensor, qd: torch.Tensor, tau: torch.Tensor) -> torch.Tensor:
+        """q, qd, tau: (n, B) -> q̈: (n, B)."""
+        q_rows, qd_rows, tau_rows = list(q.unbind(0)), list(qd.unbind(0)), list(tau.unbind(0))
+        if self._friction is not None:
+            k1, k2, argument = self._friction
+            x_rows = qd_rows if argument == "velocity" else q_rows
+            tau_rows = [t - torch.sign(x) * (a * x.abs() + b)  # eq. (41), as JointFriction
+                        for t, x, a, b in zip(tau_rows, x_rows, k1, k2, strict=True)]
+        return torch.stack(unrolled.forward_dynamics_rows(self.model, q_rows, qd_rows, tau_rows), 0)
+
+    def __call__(self, q: torch.Tensor, qd: torch.Tensor, tau: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        # fresh batch-last copies: (n, B) contiguous, and inference tensors like those compiled for
+        q, qd, tau = (x.t().clone(memory_format=torch.contiguous_format) for x in (q, qd, tau))
+
+        def accel(qq, qqd):
+            return self._accel(qq, qqd, tau)
+
+        for _ in range(self.substeps):
+            q, qd = self.step(accel, q, qd, self.h)
+        return q.t(), qd.t()
