@@ -1,18 +1,25 @@
-"""Benchmarks, printed as a table (and written as markdown and JSON). Timings are medians over
-repeats run side by side, alternating the variants, so a noisy machine affects them alike.
+"""Benchmarks, printed as tables (and written as markdown, JSON and a figure).
 
-    python experiments/benchmark.py                      # all sections
+    python experiments/benchmark.py                                  # all sections
+    python experiments/benchmark.py --section throughput --batch-sizes 1 64 1024
     python experiments/benchmark.py --section logging --repeats 5 --duration 1.0
 
 Sections:
-  logging  the closed loop with and without the TensorBoard logger at its default cadence
-           (the cost of logging as a fraction of the run's wall time).
+  throughput  control samples per second (seeds × samples / wall time) of the full closed loop
+              for each batch size: neurosmc SMC and neuro-SMC, eager and on the fast path, float64
+              and float32, against MuJoCo (threaded RK4 rollout, open loop; SMC driven from Python),
+              Pinocchio (abaInParallel in the same SMC loop) and a one-seed Python/NumPy loop. Each
+              rate is the median over chunks of one run after its first chunk; compilation time is
+              reported on its own. Peers need the ``bench`` extra (mujoco, pin).
+  logging     the closed loop with and without the TensorBoard logger at its default cadence
+              (the cost of logging as a fraction of the run's wall time).
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import statistics
 import sys
 import tempfile
@@ -21,6 +28,7 @@ from pathlib import Path
 
 import torch
 
+from experiments.wiring import write_text
 from neurosmc.control import NeuroSlidingModeController
 from neurosmc.experiment import build_plant, build_reference, run_configuration
 from neurosmc.learning import MomentumFeedbackLearning
@@ -65,7 +73,140 @@ def logging_overhead(duration: float, num_seeds: int, repeats: int, every: int) 
     }
 
 
+SHARED_THREADS_FROM = 4096  # batch size from which neurosmc runs on all --threads
+
+
+def neurosmc_variants(dtypes: list[str]) -> list[tuple[str, bool, str]]:
+    return [(c, fast, dtype) for dtype in dtypes for fast in (True, False) for c in ("nsmc", "smc")]
+
+
+def _label(controller: str, fast: bool, dtype: str) -> str:
+    return f"neurosmc {'neuro-SMC' if controller == 'nsmc' else 'SMC'} {'fast' if fast else 'eager'} {dtype}"
+
+
+def _samples_for(rate: float, batch: int, seconds: float, minimum: int, maximum: int) -> int:
+    return int(min(maximum, max(minimum, seconds * rate / batch)))
+
+
+def throughput(batch_sizes: list[int], seconds: float, threads: int, max_python_seeds: int,
+               peers: bool = True, dtypes: tuple[str, ...] = ("float64", "float32"), echo=print) -> dict:
+    """Every method at every batch size; rows as dicts (see the module docstring)."""
+    from experiments import throughput as tp
+
+    rows = []
+    torch_dtypes = {"float64": torch.float64, "float32": torch.float32}
+    _, reference = tp.reference_arrays(20000)
+    check = None
+    if peers:
+        try:
+            check = tp.mujoco_matches()
+        except ImportError:
+            check = None
+    for batch in batch_sizes:
+        # a short eager probe sizes every run at this B to about `seconds` of wall time
+        torch.set_num_threads(1 if batch < SHARED_THREADS_FROM else threads)
+        probe = tp.neurosmc_rate("nsmc", False, torch.float64, batch, 4)["samples_per_s"]
+        n = _samples_for(probe, batch, seconds, 12, 5000)
+        # below a few thousand seeds a step's loops are too short to share between threads: one thread
+        torch.set_num_threads(1 if batch < SHARED_THREADS_FROM else threads)
+        for controller, fast, dtype in neurosmc_variants(list(dtypes)):
+            result = tp.neurosmc_rate(controller, fast, torch_dtypes[dtype], batch, n)
+            result["note"] = f"{torch.get_num_threads()} thread{'s' if torch.get_num_threads() > 1 else ''}"
+            rows.append({"batch": batch, "method": _label(controller, fast, dtype), "samples": n, **result})
+            echo(_row_line(rows[-1]))
+        if not peers:
+            continue
+        peer_runs = [  # (label, function, arguments)
+            ("MuJoCo rollout RK4 (open loop)", tp.mujoco_rollout_rate, (batch, n, threads)),
+            ("MuJoCo + Python SMC", tp.mujoco_python_smc_rate, (batch, min(n, 2000), reference, max_python_seeds)),
+            ("Pinocchio abaInParallel + NumPy SMC", tp.pinocchio_rate, (batch, n, reference, threads)),
+            ("Python/NumPy one seed", tp.numpy_one_seed_rate, (min(n * batch, 500), reference)),
+        ]
+        for label, function, arguments in peer_runs:
+            try:
+                result = function(*arguments)
+            except ImportError as exc:
+                result = {"samples_per_s": None, "compile_s": 0.0, "memory_per_seed_bytes": 0.0, "seeds_run": 0,
+                          "note": f"not installed ({exc.name}); pip install -e '.[bench]'"}
+            rows.append({"batch": batch, "method": label, "samples": n, **result})
+            echo(_row_line(rows[-1]))
+    for batch in batch_sizes:
+        best = max(r["samples_per_s"] for r in rows if r["batch"] == batch and r["method"].startswith("neurosmc")
+                   and "float64" in r["method"])
+        for r in rows:
+            if r["batch"] == batch:
+                r["ratio_to_best_neurosmc_f64"] = None if r["samples_per_s"] is None else r["samples_per_s"] / best
+    return {"section": "throughput",
+            "setup": {"batch_sizes": batch_sizes, "seconds_per_run": seconds, "threads": threads,
+                      "cpu": _cpu_name(), "torch": torch.__version__},
+            "mujoco_check": check, "rows": rows}
+
+
+def _row_line(r: dict) -> str:
+    rate = "—" if r["samples_per_s"] is None else f"{r['samples_per_s']:.3g}"
+    return f"  B={r['batch']:<6} {r['method']:<40} {rate:>10} samples/s  {r['note']}"
+
+
+def _cpu_name() -> str:
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("model name"):
+                return line.split(":", 1)[1].strip() + f" ({os.cpu_count()} logical CPUs)"
+    except OSError:
+        pass
+    return f"{os.cpu_count()} logical CPUs"
+
+
+def throughput_markdown(result: dict) -> str:
+    setup = result["setup"]
+    lines = [f"### throughput (control samples/s; {setup['cpu']}, {setup['threads']} threads, torch {setup['torch']})",
+             ""]
+    if result.get("mujoco_check"):
+        c = result["mujoco_check"]
+        lines += [f"MuJoCo's model against ours: max |ΔM| = {c['max_mass_matrix_difference']:.1e}, "
+                  f"max |Δ(C q̇ + G)| = {c['max_bias_difference']:.1e} at 16 random states.", ""]
+    lines += ["| B | method | samples/s | ratio to best neurosmc f64 | compile (s) | memory/seed | note |",
+              "|---|---|---|---|---|---|---|"]
+    for r in result["rows"]:
+        rate = "—" if r["samples_per_s"] is None else f"{r['samples_per_s']:.3g}"
+        ratio = "—" if r.get("ratio_to_best_neurosmc_f64") is None else f"{r['ratio_to_best_neurosmc_f64']:.3g}"
+        compile_s = f"{r['compile_s']:.1f}" if r["compile_s"] else ""
+        memory = f"{r['memory_per_seed_bytes'] / 1024:.1f} KiB" if r["memory_per_seed_bytes"] else ""
+        lines.append(f"| {r['batch']} | {r['method']} | {rate} | {ratio} | {compile_s} | {memory} | {r['note']} |")
+    return "\n".join(lines) + "\n"
+
+
+def throughput_figure(result: dict, path: Path) -> Path:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(8, 5.5))
+    methods = list(dict.fromkeys(r["method"] for r in result["rows"]))
+    for method in methods:
+        points = [(r["batch"], r["samples_per_s"]) for r in result["rows"]
+                  if r["method"] == method and r["samples_per_s"]]
+        if points:
+            xs, ys = zip(*points, strict=True)
+            style = "-" if method.startswith("neurosmc") else "--"
+            ax.plot(xs, ys, style, marker="o", label=method)
+    ax.set_xscale("log")
+    ax.set_yscale("log")
+    ax.set_xlabel("batch size B (seeds)")
+    ax.set_ylabel("control samples / s")
+    ax.set_title("Closed-loop throughput (RK4 × 2 per 1 ms sample)")
+    ax.grid(True, which="both", alpha=0.3)
+    ax.legend(fontsize=7, loc="upper left")
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path
+
+
 def to_markdown(result: dict) -> str:
+    if result["section"] == "throughput":
+        return throughput_markdown(result)
     setup = ", ".join(f"{k}={v}" for k, v in result["setup"].items())
     lines = [f"### {result['section']} ({setup})", "", "| variant | median wall time (s) | overhead |", "|---|---|---|"]
     for row in result["rows"]:
@@ -75,23 +216,47 @@ def to_markdown(result: dict) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--section", choices=["logging", "all"], default="all")
+    parser.add_argument("--section", choices=["throughput", "logging", "all"], default="all")
+    parser.add_argument("--batch-sizes", type=int, nargs="+", default=[1, 64, 1024, 16384, 65536])
+    parser.add_argument("--seconds", type=float, default=2.0, help="about how long each throughput run takes")
+    parser.add_argument("--threads", type=int, default=2, help="torch, MuJoCo and Pinocchio threads")
+    parser.add_argument("--max-python-seeds", type=int, default=64,
+                        help="seeds the sequential MuJoCo + Python loop runs (its rate does not depend on B)")
+    parser.add_argument("--no-peers", action="store_true", help="neurosmc only")
+    parser.add_argument("--dtypes", nargs="+", choices=["float64", "float32"], default=["float64", "float32"])
     parser.add_argument("--duration", type=float, default=1.0, help="simulated seconds per run")
     parser.add_argument("--num-seeds", type=int, default=32)
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--every", type=int, default=10, help="logger cadence (samples)")
     parser.add_argument("--out", type=Path, default=Path("outputs/benchmark"))
     args = parser.parse_args(argv)
-    if args.duration <= 0 or args.num_seeds < 1 or args.repeats < 1 or args.every < 1:
-        print("error: --duration, --num-seeds, --repeats and --every must be positive", file=sys.stderr)
+    numbers = [args.duration, args.num_seeds, args.repeats, args.every, args.seconds, args.threads,
+               args.max_python_seeds, *args.batch_sizes]
+    if any(x <= 0 for x in numbers):
+        print("error: --duration, --num-seeds, --repeats, --every, --seconds, --threads, --max-python-seeds and "
+              "--batch-sizes must be positive", file=sys.stderr)
         return 2
-    torch.set_num_threads(1)
-    results = [logging_overhead(args.duration, args.num_seeds, args.repeats, args.every)]
+    results = []
+    if args.section in ("throughput", "all"):
+        # one compiled plant per batch size and dtype, all in this process: more than torch.compile's default 8
+        torch._dynamo.config.recompile_limit = max(torch._dynamo.config.recompile_limit, 64)
+        torch.set_num_threads(args.threads)
+        print(f"throughput at B = {args.batch_sizes} ({args.threads} threads); compiling the fast path takes "
+              "a few seconds per batch size and dtype", flush=True)
+        results.append(throughput(sorted(args.batch_sizes), args.seconds, args.threads, args.max_python_seeds,
+                                  peers=not args.no_peers, dtypes=tuple(args.dtypes),
+                                  echo=lambda line: print(line, flush=True)))
+    if args.section in ("logging", "all"):
+        torch.set_num_threads(1)
+        results.append(logging_overhead(args.duration, args.num_seeds, args.repeats, args.every))
     text = "\n".join(to_markdown(r) for r in results)
     print(text)
     args.out.mkdir(parents=True, exist_ok=True)
-    (args.out / "benchmark.md").write_text(text)
-    (args.out / "benchmark.json").write_text(json.dumps(results, indent=2) + "\n")
+    write_text(args.out / "benchmark.md", text)
+    write_text(args.out / "benchmark.json", json.dumps(results, indent=2) + "\n")
+    for r in results:
+        if r["section"] == "throughput":
+            throughput_figure(r, args.out / "throughput.png")
     print(f"Written to {args.out}")
     return 0
 

@@ -4,6 +4,8 @@ from __future__ import annotations
 
 import json
 
+import pytest
+
 from experiments import benchmark
 
 
@@ -22,3 +24,38 @@ def test_benchmark_logging_section_writes_table(tmp_path, capsys):
 def test_benchmark_rejects_bad_arguments(tmp_path, capsys):
     assert benchmark.main(["--repeats", "0", "--out", str(tmp_path)]) == 2
     assert capsys.readouterr().err.startswith("error:")
+
+
+def test_mujoco_model_from_the_same_urdf_matches_ours():
+    """The benchmark's MuJoCo peer simulates the same arm: its M(q) and C q̇ + G agree with ours
+    (and so with Pinocchio) up to the 1e-9 kg m² MuJoCo needs for a slender rod's axial moment."""
+    pytest.importorskip("mujoco")
+    from experiments import throughput
+
+    check = throughput.mujoco_matches(samples=8)
+    assert check["max_mass_matrix_difference"] < 1e-7
+    assert check["max_bias_difference"] < 1e-6
+
+
+def test_benchmark_throughput_section_fills_every_row(tmp_path, capsys):
+    pytest.importorskip("mujoco")
+    code = benchmark.main(["--section", "throughput", "--batch-sizes", "2", "--seconds", "0.02", "--dtypes", "float64",
+                           "--max-python-seeds", "2", "--out", str(tmp_path)])
+    assert code == 0
+    (result,) = json.loads((tmp_path / "benchmark.json").read_text())
+    rows = result["rows"]
+    methods = [r["method"] for r in rows]
+    assert len(methods) == 4 + 4  # neurosmc: (SMC, neuro-SMC) x (fast, eager); four peers
+    assert {"MuJoCo rollout RK4 (open loop)", "MuJoCo + Python SMC", "Pinocchio abaInParallel + NumPy SMC",
+            "Python/NumPy one seed"} <= set(methods)
+    assert all(r["samples_per_s"] > 0 for r in rows)
+    best = max(r["samples_per_s"] for r in rows if r["method"].startswith("neurosmc"))
+    assert max(r["ratio_to_best_neurosmc_f64"] for r in rows if r["method"].startswith("neurosmc")) == 1.0
+    for r in rows:
+        assert r["ratio_to_best_neurosmc_f64"] == pytest.approx(r["samples_per_s"] / best)
+    fast = [r for r in rows if "fast" in r["method"]]
+    assert any(r["compile_s"] > 0 for r in fast)  # compiled once, reported on its own
+    table = (tmp_path / "benchmark.md").read_text()
+    assert table.count("\n| 2 |") == len(rows) and "MuJoCo's model against ours" in table
+    assert (tmp_path / "throughput.png").stat().st_size > 10_000
+    assert "samples/s" in capsys.readouterr().out

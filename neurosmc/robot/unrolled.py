@@ -3,14 +3,15 @@
 The same algorithms on the same :class:`ChainModel` (forward kinematics, the composite rigid body
 algorithm, recursive Newton–Euler and a Cholesky solve), for any serial revolute chain, with every
 small dimension (links, Cartesian components, 6-vector entries) unrolled in Python. Each value is
-a Python float (a model constant) or a tensor of shape (B,): the whole evaluation is a sequence of
-elementwise operations on (B,) tensors, which ``torch.compile`` fuses into one loop over the batch,
-vectorised, with every intermediate in registers. Constants stay Python floats, so exact zeros and
-ones of the model (joint axes, placements, symmetric inertias) drop out of the arithmetic: the
+a Python float (a model constant, or a state for one seed without torch) or a tensor of shape (B,):
+the whole evaluation is a sequence of elementwise operations on (B,) tensors, which
+``torch.compile`` fuses into one loop over the batch, vectorised, with every intermediate in
+registers. Constants stay Python floats, so exact zeros and ones of the model (joint axes,
+placements, symmetric inertias) drop out of the arithmetic: the
 structure of a particular arm is exploited without deriving anything by hand.
 
-:mod:`neurosmc.robot.dynamics` stays the reference; a test holds the two to 1e-12, and both are
-checked against Pinocchio.
+:mod:`neurosmc.robot.dynamics` stays the reference. Both are checked against Pinocchio, and a
+closed-loop run on this one (the fast path) equals the eager one to 1e-12.
 
 Shapes: q, qd, tau: (B, n) at the public functions; inside, a vector is a list of 3 scalars, a
 3×3 matrix a list of 3 rows, a spatial 6-vector a pair of 3-vectors (angular, linear).
@@ -191,7 +192,8 @@ def _kinematics(m: UnrolledModel, q: list):
     origin = list(m.base_position)
     end_effector = None
     for i in range(m.n):
-        s, c = torch.sin(q[i]), torch.cos(q[i])
+        trig = torch if isinstance(q[i], torch.Tensor) else math  # floats: one seed without torch
+        s, c = trig.sin(q[i]), trig.cos(q[i])
         # the joint's rotation in its parent body, (P + P K²) + sin q P K − cos q P K² (Rodrigues)
         local = [[sub(add(m.placement[i][r][k], mul(s, m.linear[i][r][k])), mul(c, m.quadratic[i][r][k]))
                   for k in range(3)] for r in range(3)]
