@@ -192,7 +192,7 @@ def _kinematics(m: UnrolledModel, q: list):
     origin = list(m.base_position)
     end_effector = None
     for i in range(m.n):
-        trig = torch if isinstance(q[i], torch.Tensor) else math  # floats: one seed without torch
+        trig = math if isinstance(q[i], float) else torch  # floats: one seed without torch
         s, c = trig.sin(q[i]), trig.cos(q[i])
         # the joint's rotation in its parent body, (P + P K²) + sin q P K − cos q P K² (Rodrigues)
         local = [[sub(add(m.placement[i][r][k], mul(s, m.linear[i][r][k])), mul(c, m.quadratic[i][r][k]))
@@ -298,7 +298,7 @@ def cholesky_solve(mass: list, rhs: list) -> list:
     low = [[0.0] * n for _ in range(n)]
     for j in range(n):
         diagonal = sub(mass[j][j], total(mul(low[j][k], low[j][k]) for k in range(j)))
-        low[j][j] = torch.sqrt(diagonal) if isinstance(diagonal, torch.Tensor) else math.sqrt(diagonal)
+        low[j][j] = math.sqrt(diagonal) if isinstance(diagonal, float) else torch.sqrt(diagonal)
         for i in range(j + 1, n):
             low[i][j] = sub(mass[i][j], total(mul(low[i][k], low[j][k]) for k in range(j))) / low[j][j]
     y = []
