@@ -40,3 +40,17 @@ def test_closed_loop_on_cuda_matches_cpu(paper_arm):
         outputs.append(run_configuration(plant, reference, NeuroSlidingModeController(), settings, q0, [0, 1],
                                          RBFLikeNetwork, MomentumFeedbackLearning()))
     torch.testing.assert_close(outputs[1].result.q.cpu(), outputs[0].result.q, rtol=0, atol=1e-9)
+
+
+def test_fast_path_on_cuda_matches_cpu_eager(paper_arm):
+    pytest.importorskip("triton")
+    q0 = torch.tensor(PAPER_Q0)
+    reference = build_reference(paper_arm, SlantedCircle(), SimulationSettings(duration=0.02), q0)
+    outputs = []
+    for device, fast in (("cpu", False), ("cuda", True)):
+        settings = SimulationSettings(duration=0.02, fast=fast)
+        robot = RigidBodyRobot.from_urdf(asset_path("three_link_rods.urdf"), device=device)
+        plant = build_plant(robot, JointFriction(), [0, 1], friction_scale_std=0.2, payload_mass_max=1.0)
+        outputs.append(run_configuration(plant, reference, NeuroSlidingModeController(), settings, q0, [0, 1],
+                                         RBFLikeNetwork, MomentumFeedbackLearning()))
+    torch.testing.assert_close(outputs[1].result.q.cpu(), outputs[0].result.q, rtol=0, atol=1e-9)

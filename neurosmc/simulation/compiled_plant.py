@@ -13,6 +13,7 @@ Compilation takes seconds to tens of seconds the first time for a given arm, bat
 
 from __future__ import annotations
 
+import importlib.util
 import time
 
 import torch
@@ -44,6 +45,9 @@ class CompiledPlantIntegrator:
 
     def __init__(self, plant: Plant, settings: SimulationSettings, batch: int):
         robot = plant.robot
+        if robot.device.type == "cuda" and importlib.util.find_spec("triton") is None:
+            raise ValueError("sim.fast on a CUDA device needs Triton (torch.compile's GPU code generator); "
+                             "install a torch build with it, or run with sim.fast=false")
         self.model, self.n, self.batch = robot.model, robot.n_joints, batch
         self.step = INTEGRATORS[settings.integrator]
         self.h, self.substeps = settings.plant_dt, settings.substeps
