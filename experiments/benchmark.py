@@ -41,10 +41,11 @@ from neurosmc.trajectories import SlantedCircle
 PAPER_Q0 = (0.6378, 0.8260, -1.2445)
 
 
-def logging_overhead(duration: float, num_seeds: int, repeats: int, every: int) -> dict:
-    """Wall time of the neuro-SMC loop without a logger and with TensorBoardLogger(every)."""
+def logging_overhead(duration: float, num_seeds: int, repeats: int, every: int, fast: bool = False) -> dict:
+    """Wall time of the neuro-SMC loop without a logger and with TensorBoardLogger(every); the
+    loop's own time (compilation on the fast path left out)."""
     robot = RigidBodyRobot.from_urdf(asset_path("three_link_rods.urdf"))
-    settings = SimulationSettings(duration=duration)
+    settings = SimulationSettings(duration=duration, fast=fast)
     q0 = torch.tensor(PAPER_Q0)
     reference = build_reference(robot, SlantedCircle(), settings, q0)
     seeds = list(range(num_seeds))
@@ -57,18 +58,19 @@ def logging_overhead(duration: float, num_seeds: int, repeats: int, every: int) 
                 if label != "no logger":
                     observers = [TensorBoardLogger(Path(tmp) / f"r{rep}", every=every)]
                 start = time.perf_counter()
-                run_configuration(plant, reference, NeuroSlidingModeController(), settings, q0, seeds,
-                                  RBFLikeNetwork, MomentumFeedbackLearning(), record_seeds=(), observers=observers)
+                output = run_configuration(plant, reference, NeuroSlidingModeController(), settings, q0, seeds,
+                                           RBFLikeNetwork, MomentumFeedbackLearning(), record_seeds=(),
+                                           observers=observers)
                 for obs in observers:
                     obs.close()
                 if rep:
-                    times[label].append(time.perf_counter() - start)
+                    times[label].append(time.perf_counter() - start - output.result.setup_time_s)
     medians = {k: statistics.median(v) for k, v in times.items()}
     base = medians["no logger"]
     return {
         "section": "logging",
         "setup": {"duration_s": duration, "num_seeds": num_seeds, "repeats": repeats, "every": every,
-                  "threads": torch.get_num_threads()},
+                  "threads": torch.get_num_threads(), "path": "fast" if fast else "eager"},
         "rows": [{"variant": k, "median_s": m, "overhead": m / base - 1.0} for k, m in medians.items()],
     }
 
@@ -228,6 +230,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--num-seeds", type=int, default=32)
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--every", type=int, default=10, help="logger cadence (samples)")
+    parser.add_argument("--fast", action="store_true", help="logging: run the loop on the fast path")
     parser.add_argument("--out", type=Path, default=Path("outputs/benchmark"))
     args = parser.parse_args(argv)
     numbers = [args.duration, args.num_seeds, args.repeats, args.every, args.seconds, args.threads,
@@ -248,7 +251,7 @@ def main(argv: list[str] | None = None) -> int:
                                   echo=lambda line: print(line, flush=True)))
     if args.section in ("logging", "all"):
         torch.set_num_threads(1)
-        results.append(logging_overhead(args.duration, args.num_seeds, args.repeats, args.every))
+        results.append(logging_overhead(args.duration, args.num_seeds, args.repeats, args.every, args.fast))
     text = "\n".join(to_markdown(r) for r in results)
     print(text)
     args.out.mkdir(parents=True, exist_ok=True)
