@@ -8,9 +8,11 @@ Sections:
   throughput  control samples per second (seeds × samples / wall time) of the full closed loop
               for each batch size: neurosmc SMC and neuro-SMC, eager and on the fast path, float64
               and float32, against MuJoCo (threaded RK4 rollout, open loop; SMC driven from Python),
-              Pinocchio (abaInParallel in the same SMC loop) and a one-seed Python/NumPy loop. Each
-              rate is the median over chunks of one run after its first chunk; compilation time is
-              reported on its own. Peers need the ``bench`` extra (mujoco, pin).
+              Pinocchio (abaInParallel in the same SMC loop) and a one-seed Python/NumPy loop. A
+              neurosmc rate is the median over chunks of one run after its first chunk (compilation
+              reported on its own); a peer's is its whole run (MuJoCo's rollout: the median of 2
+              after a warm-up). Ratios are to the best neurosmc float64 rate at the same B (to the
+              best neurosmc rate when float64 is not run). Peers need the ``bench`` extra.
   logging     the closed loop with and without the TensorBoard logger at its default cadence
               (the cost of logging as a fraction of the run's wall time).
 """
@@ -133,8 +135,8 @@ def throughput(batch_sizes: list[int], seconds: float, threads: int, max_python_
             rows.append({"batch": batch, "method": label, "samples": n, **result})
             echo(_row_line(rows[-1]))
     for batch in batch_sizes:
-        best = max(r["samples_per_s"] for r in rows if r["batch"] == batch and r["method"].startswith("neurosmc")
-                   and "float64" in r["method"])
+        ours = [r for r in rows if r["batch"] == batch and r["method"].startswith("neurosmc")]
+        best = max(r["samples_per_s"] for r in ([r for r in ours if "float64" in r["method"]] or ours))
         for r in rows:
             if r["batch"] == batch:
                 r["ratio_to_best_neurosmc_f64"] = None if r["samples_per_s"] is None else r["samples_per_s"] / best

@@ -10,7 +10,9 @@ arm and the same loop: RK4 with 2 substeps per 1 ms sample, the friction of eq. 
 - a one-seed loop in plain Python/NumPy (a MATLAB-style baseline), on the same entry-by-entry
   dynamics as the fast path, evaluated on floats.
 
-Each function returns {"samples_per_s", "compile_s", "memory_per_seed_bytes", "seeds_run", "note"}.
+Each function returns {"samples_per_s", "compile_s", "memory_per_seed_bytes", "seeds_run", "note",
+"final_q"} (final_q: the first seed's joint angles at the end, so a test can check that the loops agree;
+the rollout, open loop, has none).
 """
 
 from __future__ import annotations
@@ -98,7 +100,8 @@ def neurosmc_rate(controller: str, fast: bool, dtype: torch.dtype, batch: int, n
     if bool(result.diverged.any()):
         raise RuntimeError(f"{controller} diverged in the benchmark run (B={batch})")
     return {"samples_per_s": timer.median_rate(batch), "compile_s": result.setup_time_s if fast else 0.0,
-            "memory_per_seed_bytes": timer.memory_per_seed(batch), "seeds_run": batch, "note": ""}
+            "memory_per_seed_bytes": timer.memory_per_seed(batch), "seeds_run": batch, "note": "",
+            "final_q": result.q[0].tolist()}
 
 
 # --- the SMC law and friction in NumPy, shared by the peers ------------------------------------------
@@ -158,8 +161,8 @@ def mujoco_matches(samples: int = 16) -> dict:
 
 
 def mujoco_rollout_rate(batch: int, num_samples: int, threads: int) -> dict:
-    """MuJoCo's threaded RK4 rollout, open loop: torques precomputed (the SMC torque of the
-    initial state held), so it runs no controller; its best case."""
+    """MuJoCo's threaded RK4 rollout, open loop: a precomputed constant torque of 1 N·m per joint,
+    no friction and no controller; its best case (the throughput does not depend on the values)."""
     import mujoco
     from mujoco import rollout
 
@@ -189,10 +192,13 @@ def mujoco_rollout_rate(batch: int, num_samples: int, threads: int) -> dict:
 
 
 def mujoco_python_smc_rate(batch: int, num_samples: int, reference, max_seeds: int) -> dict:
-    """The SMC loop a MuJoCo user writes: per seed, per sample, τ in NumPy, two mj_step calls."""
+    """The SMC loop a MuJoCo user writes: per seed, per sample, τ in NumPy, then one mj_step per
+    plant step. The viscous friction is MuJoCo's joint damping (inside every RK4 stage, like ours);
+    the Coulomb part goes into qfrc_applied, updated every plant step (ours: every RK4 stage)."""
     import mujoco
 
     model = mujoco_model()
+    model.dof_damping[:] = K1
     seeds = min(batch, max_seeds)
     q_ref, qd_ref = reference.q.numpy(), reference.qd.numpy()
     datas = [mujoco.MjData(model) for _ in range(seeds)]
@@ -202,11 +208,12 @@ def mujoco_python_smc_rate(batch: int, num_samples: int, reference, max_seeds: i
     for k in range(num_samples):
         for d in datas:
             tau = _smc_torque(d.qpos, d.qvel, q_ref[k], qd_ref[k])
-            d.qfrc_applied[:] = tau - _friction(d.qvel)  # friction held over the sample, like τ
-            mujoco.mj_step(model, d, SUBSTEPS)
+            for _ in range(SUBSTEPS):
+                d.qfrc_applied[:] = tau - K2 * np.sign(d.qvel)
+                mujoco.mj_step(model, d)
     wall = time.perf_counter() - start
     return {"samples_per_s": seeds * num_samples / wall, "compile_s": 0.0, "memory_per_seed_bytes": 0.0,
-            "seeds_run": seeds,
+            "seeds_run": seeds, "final_q": datas[0].qpos.tolist(),
             "note": "sequential over seeds" + (f" (rate of {seeds} seeds)" if seeds < batch else "")}
 
 
@@ -247,7 +254,7 @@ def pinocchio_rate(batch: int, num_samples: int, reference, threads: int) -> dic
     wall = time.perf_counter() - start
     return {"samples_per_s": batch * num_samples / wall, "compile_s": 0.0,
             "memory_per_seed_bytes": max(0, _rss_bytes() - before) / batch, "seeds_run": batch,
-            "note": f"{threads} threads"}
+            "note": f"{threads} threads", "final_q": q[:, 0].tolist()}
 
 
 # --- one seed in plain Python / NumPy -----------------------------------------------------------
@@ -278,4 +285,4 @@ def numpy_one_seed_rate(num_samples: int, reference) -> dict:
             q, qd = q + h / 6 * (qd + 2 * qd2 + 2 * qd3 + qd4), qd + h / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
     wall = time.perf_counter() - start
     return {"samples_per_s": num_samples / wall, "compile_s": 0.0, "memory_per_seed_bytes": 0.0, "seeds_run": 1,
-            "note": "one seed"}
+            "note": "one seed", "final_q": q.tolist()}

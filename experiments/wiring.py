@@ -166,15 +166,29 @@ def _one_line(exc: BaseException) -> str:
     return " ".join(parts)
 
 
-def _expanded_overrides(args: list[str], limit: int = 256) -> list[list[str]] | None:
+def _expanded_overrides(args: list[str], limit: int = 256) -> list[list[str]]:
     """The override lists of the jobs a multirun would launch (sweeps such as ``a=1,2`` or
-    ``range(0,3)`` expanded); None past ``limit`` jobs, where checking each is not worth its time."""
+    ``range(0,3)`` expanded). Past ``limit`` jobs, every swept value once (the other overrides at
+    their first value) instead of every combination. Sweeps Hydra expands only with its config
+    loader (``glob``) are left out: Hydra checks those jobs itself."""
     parsed = OverridesParser.create().parse_overrides(args)
-    choices = [[f"{o.input_line.split('=', 1)[0]}={value}" for value in o.sweep_string_iterator()]
-               if o.is_sweep_override() else [o.input_line] for o in parsed]
-    if math.prod(len(c) for c in choices) > limit:
-        return None
-    return [list(job) for job in itertools.product(*choices)]
+    choices = []
+    for o in parsed:
+        if not o.is_sweep_override():
+            choices.append([o.input_line])
+            continue
+        try:
+            values = list(o.sweep_string_iterator())
+        except HydraException:
+            return []
+        choices.append([f"{o.input_line.split('=', 1)[0]}={value}" for value in values])
+    if math.prod(len(c) for c in choices) <= limit:
+        return [list(job) for job in itertools.product(*choices)]
+    firsts = [c[0] for c in choices]
+    jobs = [firsts]
+    for i, c in enumerate(choices):
+        jobs.extend(firsts[:i] + [value] + firsts[i + 1:] for value in c[1:])
+    return jobs
 
 
 def preflight(config_name: str, argv: list[str] | None = None) -> None:
@@ -193,7 +207,7 @@ def preflight(config_name: str, argv: list[str] | None = None) -> None:
     try:
         jobs = _expanded_overrides(overrides) if multirun else [overrides]
         with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base="1.3"):
-            for job in jobs or []:
+            for job in jobs:
                 compose(config_name=config_name, overrides=job, return_hydra_config=True)
     except (HydraException, OmegaConfBaseException) as exc:
         print(f"error: {_one_line(exc)}", file=sys.stderr)

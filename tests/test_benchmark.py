@@ -59,3 +59,29 @@ def test_benchmark_throughput_section_fills_every_row(tmp_path, capsys):
     assert table.count("\n| 2 |") == len(rows) and "MuJoCo's model against ours" in table
     assert (tmp_path / "throughput.png").stat().st_size > 10_000
     assert "samples/s" in capsys.readouterr().out
+
+
+def test_peer_loops_run_the_same_closed_loop(monkeypatch):
+    """The Pinocchio and one-seed NumPy loops end where neurosmc's SMC does after 40 samples; MuJoCo's
+    Python loop does too once friction is off (with friction its Coulomb term is updated once per
+    plant step rather than at every RK4 stage, which sliding mode amplifies)."""
+    pytest.importorskip("mujoco")
+    import numpy as np
+    import torch
+
+    from experiments import throughput
+
+    num_samples = 40
+    _, reference = throughput.reference_arrays(num_samples)
+    ours = np.array(throughput.neurosmc_rate("smc", False, torch.float64, 2, num_samples)["final_q"])
+    assert np.abs(ours - throughput.PAPER_Q0).max() > 1e-3  # the arm moved: the comparison has teeth
+    pin = throughput.pinocchio_rate(2, num_samples, reference, 1)["final_q"]
+    one_seed = throughput.numpy_one_seed_rate(num_samples, reference)["final_q"]
+    np.testing.assert_allclose(pin, ours, rtol=0, atol=1e-9)
+    np.testing.assert_allclose(one_seed, ours, rtol=0, atol=1e-9)
+    monkeypatch.setattr(throughput, "K1", 0.0)
+    monkeypatch.setattr(throughput, "K2", 0.0)
+    pin_frictionless = throughput.pinocchio_rate(2, num_samples, reference, 1)["final_q"]
+    mujoco_frictionless = throughput.mujoco_python_smc_rate(2, num_samples, reference, 2)["final_q"]
+    np.testing.assert_allclose(mujoco_frictionless, pin_frictionless, rtol=0, atol=1e-9)
+    assert np.abs(np.array(pin_frictionless) - pin).max() > 1e-6  # friction did matter above

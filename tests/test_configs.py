@@ -75,3 +75,19 @@ def test_unknown_keys_and_wrong_types_fail_at_composition(override, error):
     assert cause is None or isinstance(cause, (ConfigAttributeError, ConfigKeyError, ValidationError))
     key = override.split("=")[0].split(".")[-1]
     assert key in str(info.value) + str(cause)
+
+
+def test_simulation_settings_follow_the_config():
+    default = WIRING.settings_from(_compose())
+    assert (default.fast, default.trace_plant, default.substeps) == (False, True, 2)
+    chosen = WIRING.settings_from(_compose("sim.fast=true", "sim.trace_plant=false", "sim.substeps=4"))
+    assert (chosen.fast, chosen.trace_plant, chosen.substeps) == (True, False, 4)
+
+
+def test_multirun_check_expands_sweeps():
+    jobs = WIRING._expanded_overrides(["controller=smc,nsmc", "controller.Ks=20,50,100", "seed=3"])
+    assert len(jobs) == 6 and ["controller=nsmc", "controller.Ks=50", "seed=3"] in jobs
+    # past the limit, every swept value once, the others at their first value
+    many = WIRING._expanded_overrides(["controller=smc,nsmc", "seed=range(0,300)"], limit=256)
+    assert len(many) == 1 + 1 + 299 and ["controller=nsmc", "seed=0"] in many and ["controller=smc", "seed=299"] in many
+    assert WIRING._expanded_overrides(["controller=glob(*)"]) == []  # left to Hydra, which has the config loader

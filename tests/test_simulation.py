@@ -159,6 +159,7 @@ def test_traced_plant_step_equals_the_eager_one(paper_arm, reference):
                                       RBFLikeNetwork, MomentumFeedbackLearning(), record_seeds=()))
     torch.testing.assert_close(runs[1].result.q, runs[0].result.q, rtol=0, atol=1e-12)
     torch.testing.assert_close(runs[1].result.qd, runs[0].result.qd, rtol=0, atol=1e-12)
+    assert [r.result.plant_path for r in runs] == ["eager", "traced"]
 
 
 def test_fast_path_equals_the_eager_one(paper_arm, reference):
@@ -177,7 +178,7 @@ def test_fast_path_equals_the_eager_one(paper_arm, reference):
     for key in ("rms_joint_error", "rms_cartesian_error", "max_abs_torque"):
         torch.testing.assert_close(torch.tensor(fast.metrics[key]["per_seed"]),
                                    torch.tensor(eager.metrics[key]["per_seed"]), rtol=1e-12, atol=1e-15)
-    assert fast.result.setup_time_s > 0  # it compiled, outside the timed loop
+    assert (eager.result.plant_path, fast.result.plant_path) == ("traced", "compiled")
     assert (eager.result.q[0] - eager.result.q[1]).abs().max() > 1e-9  # the seeds differ
 
 

@@ -69,7 +69,8 @@ class Observer(Protocol):
 class SimulationResult:
     """q, qd: (B, n) final state; diverged: (B,) bool; diverged_at: (B,) sample index or -1;
     num_samples: control samples run; wall_time_s: seconds spent in the loop; setup_time_s:
-    seconds spent before it preparing the plant (tracing it, or compiling it on the fast path)."""
+    seconds spent before it preparing the plant (tracing it, or compiling it on the fast path);
+    plant_path: how the plant ran, ``eager``, ``traced`` or ``compiled`` (the fast path)."""
 
     q: torch.Tensor
     qd: torch.Tensor
@@ -78,6 +79,7 @@ class SimulationResult:
     num_samples: int
     wall_time_s: float
     setup_time_s: float = 0.0
+    plant_path: str = "eager"
 
 
 def _initial_state(value: torch.Tensor, batch: int, n: int, dtype, device) -> torch.Tensor:
@@ -94,7 +96,7 @@ def _plant_integrator(plant: Plant, settings: SimulationSettings, q: torch.Tenso
     integrator. Traced into a TorchScript graph when ``settings.trace_plant`` (shapes fixed for the
     run; the plant's parameters become constants of the graph)."""
     if settings.fast:
-        return CompiledPlantIntegrator(plant, settings, q.shape[0])
+        return CompiledPlantIntegrator(plant, settings, q.shape[0]), "compiled"
     step = INTEGRATORS[settings.integrator]
     h, substeps = settings.plant_dt, settings.substeps
 
@@ -107,11 +109,11 @@ def _plant_integrator(plant: Plant, settings: SimulationSettings, q: torch.Tenso
         return q, qd
 
     if not settings.trace_plant or not hasattr(torch.jit, "trace"):
-        return integrate
+        return integrate, "eager"
     plant.acceleration(q, qd, torch.zeros_like(q))  # fill the model's cached constants outside the trace
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the tracer's deprecation notice
-        return torch.jit.trace(integrate, (q, qd, torch.zeros_like(q)), check_trace=False)
+        return torch.jit.trace(integrate, (q, qd, torch.zeros_like(q)), check_trace=False), "traced"
 
 
 def simulate(
@@ -173,7 +175,7 @@ def simulate(
 
     setup = time.perf_counter()
     with torch.inference_mode():
-        integrate = _plant_integrator(plant, settings, q, qd)
+        integrate, plant_path = _plant_integrator(plant, settings, q, qd)
     start = time.perf_counter()
     # The plant and controller run in inference mode (cheaper per op); only the network's forward
     # pass and its update leave it, on plain copies of their inputs.
@@ -223,4 +225,5 @@ def simulate(
     wall = time.perf_counter() - start
     # clones outside inference mode: ordinary tensors for the caller
     return SimulationResult(q=q.clone(), qd=qd.clone(), diverged=~active.clone(), diverged_at=diverged_at.clone(),
-                            num_samples=num_samples, wall_time_s=wall, setup_time_s=start - setup)
+                            num_samples=num_samples, wall_time_s=wall, setup_time_s=start - setup,
+                            plant_path=plant_path)

@@ -59,6 +59,9 @@ class CompiledPlantIntegrator:
             self._friction = (_batch_last(friction.k1, batch, self.n, like),
                               _batch_last(friction.k2, batch, self.n, like), friction.argument)
         unrolled.model_constants(self.model)  # read the model's numbers now, outside the compiled region
+        # torch.compile counts the versions of one function per process (8 by default, then fails with
+        # fullgraph=True); a sweep in one process compiles one per batch size, dtype and arm
+        torch._dynamo.config.recompile_limit = max(torch._dynamo.config.recompile_limit, 256)
         self._accel = torch.compile(self._acceleration, fullgraph=True, dynamic=False)
         start = time.perf_counter()
         with torch.inference_mode():  # compile now, for the tensors the closed loop will pass

@@ -60,14 +60,19 @@ def solve_path(
         q = _newton(robot, q, targets[k : k + 1], iterations=50, tol=tol)
         waypoints.append(q[0])
     waypoints = torch.stack(waypoints)  # (W, n)
-    if len(idx) == 1:  # a single target: its waypoint is the solution
-        return waypoints
+    if len(idx) == 1:  # a single target: its waypoint is the solution (checked below)
+        return _checked(robot, waypoints, targets)
     knots = torch.tensor(idx, dtype=targets.dtype, device=targets.device)
     rows = torch.arange(num, dtype=targets.dtype, device=targets.device)
     seg = (torch.searchsorted(knots, rows, right=True) - 1).clamp(0, len(idx) - 2)
     frac = ((rows - knots[seg]) / (knots[seg + 1] - knots[seg]))[:, None]
     guess = waypoints[seg] + frac * (waypoints[seg + 1] - waypoints[seg])
     q = _newton(robot, guess, targets, iterations=30, tol=tol)
+    return _checked(robot, q, targets)
+
+
+def _checked(robot, q: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
+    """q unchanged if FK(q) reaches every target (T, 3) to 1e-9 m, else a clear ValueError."""
     worst = (targets - robot.end_effector_position(q)).norm(dim=-1).max().item()
     if not worst < 1e-9:
         raise ValueError(f"the path leaves the arm's workspace: inverse kinematics residual {worst:.3g} m")
