@@ -107,14 +107,13 @@ def throughput(batch_sizes: list[int], seconds: float, threads: int, max_python_
         except ImportError:
             check = None
     for batch in batch_sizes:
-        # a short eager probe sizes every run at this B to about `seconds` of wall time
-        torch.set_num_threads(1 if batch < SHARED_THREADS_FROM else threads)
-        probe = tp.neurosmc_rate("nsmc", False, torch.float64, batch, 4)["samples_per_s"]
-        n = _samples_for(probe, batch, seconds, 12, 5000)
         # below a few thousand seeds a step's loops are too short to share between threads: one thread
         torch.set_num_threads(1 if batch < SHARED_THREADS_FROM else threads)
+        # a short eager probe sizes every run at this B to about `seconds` of wall time
+        probe = tp.neurosmc_rate("nsmc", False, torch.float64, batch, 4, reference)["samples_per_s"]
+        n = _samples_for(probe, batch, seconds, 12, 5000)
         for controller, fast, dtype in neurosmc_variants(list(dtypes)):
-            result = tp.neurosmc_rate(controller, fast, torch_dtypes[dtype], batch, n)
+            result = tp.neurosmc_rate(controller, fast, torch_dtypes[dtype], batch, n, reference)
             result["note"] = f"{torch.get_num_threads()} thread{'s' if torch.get_num_threads() > 1 else ''}"
             rows.append({"batch": batch, "method": _label(controller, fast, dtype), "samples": n, **result})
             echo(_row_line(rows[-1]))

@@ -31,7 +31,7 @@ from neurosmc.experiment import build_plant, build_reference, make_network
 from neurosmc.learning import MomentumFeedbackLearning
 from neurosmc.networks import RBFLikeNetwork
 from neurosmc.robot import JointFriction, RigidBodyRobot, asset_path, unrolled
-from neurosmc.simulation import SimulationSettings, simulate
+from neurosmc.simulation import SimulationSettings, rk4_step, simulate
 from neurosmc.trajectories import SlantedCircle
 
 PAPER_Q0 = (0.6378, 0.8260, -1.2445)
@@ -79,9 +79,12 @@ def reference_arrays(num_samples: int):
     return robot, build_reference(robot, SlantedCircle(), settings, torch.tensor(PAPER_Q0))
 
 
-def neurosmc_rate(controller: str, fast: bool, dtype: torch.dtype, batch: int, num_samples: int) -> dict:
-    """The full closed loop of :func:`neurosmc.simulation.simulate` (no observers)."""
-    robot64, reference = reference_arrays(num_samples)
+def neurosmc_rate(controller: str, fast: bool, dtype: torch.dtype, batch: int, num_samples: int,
+                  reference=None) -> dict:
+    """The full closed loop of :func:`neurosmc.simulation.simulate` (no observers); ``reference``
+    (at least ``num_samples`` long) is computed when not given."""
+    if reference is None:
+        reference = reference_arrays(num_samples)[1]
     robot = RigidBodyRobot.from_urdf(URDF, dtype=dtype)
     settings = SimulationSettings(dt=DT, duration=num_samples * DT, substeps=SUBSTEPS, fast=fast)
     seeds = list(range(batch))
@@ -233,24 +236,18 @@ def pinocchio_rate(batch: int, num_samples: int, reference, threads: int) -> dic
     q_ref, qd_ref = reference.q.numpy(), reference.qd.numpy()
     h = DT / SUBSTEPS
 
-    def accel(qq, vv, tt):
-        pin.abaInParallel(threads, pool, np.asfortranarray(qq), np.asfortranarray(vv), np.asfortranarray(tt), acc)
-        return acc.copy()
-
     before = _rss_bytes()
     start = time.perf_counter()
     for k in range(num_samples):
         tau = _smc_torque(q, qd, q_ref[k][:, None], qd_ref[k][:, None])
-        for _ in range(SUBSTEPS):
-            def f(qq, vv, tau=tau):
-                return accel(qq, vv, tau - _friction(vv))
 
-            a1 = f(q, qd)
-            a2 = f(q + 0.5 * h * qd, qd + 0.5 * h * a1)
-            a3 = f(q + 0.5 * h * (qd + 0.5 * h * a1), qd + 0.5 * h * a2)
-            a4 = f(q + h * (qd + 0.5 * h * a2), qd + h * a3)
-            qd2, qd3, qd4 = qd + 0.5 * h * a1, qd + 0.5 * h * a2, qd + h * a3
-            q, qd = q + h / 6 * (qd + 2 * qd2 + 2 * qd3 + qd4), qd + h / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
+        def accel(qq, vv, tau=tau):
+            tt = tau - _friction(vv)
+            pin.abaInParallel(threads, pool, np.asfortranarray(qq), np.asfortranarray(vv), np.asfortranarray(tt), acc)
+            return acc.copy()
+
+        for _ in range(SUBSTEPS):
+            q, qd = rk4_step(accel, q, qd, h)  # neurosmc's RK4: elementwise, so NumPy arrays work
     wall = time.perf_counter() - start
     return {"samples_per_s": batch * num_samples / wall, "compile_s": 0.0,
             "memory_per_seed_bytes": max(0, _rss_bytes() - before) / batch, "seeds_run": batch,
@@ -268,21 +265,16 @@ def numpy_one_seed_rate(num_samples: int, reference) -> dict:
     q_ref, qd_ref = reference.q.numpy(), reference.qd.numpy()
     h = DT / SUBSTEPS
 
-    def f(qq, vv, tau):
-        return np.array(unrolled.forward_dynamics_rows(model, qq.tolist(), vv.tolist(), (tau - _friction(vv)).tolist()))
-
     start = time.perf_counter()
     for k in range(num_samples):
         tau = _smc_torque(q, qd, q_ref[k], qd_ref[k])
+
+        def accel(qq, vv, tau=tau):
+            tt = (tau - _friction(vv)).tolist()
+            return np.array(unrolled.forward_dynamics_rows(model, qq.tolist(), vv.tolist(), tt))
+
         for _ in range(SUBSTEPS):
-            a1 = f(q, qd, tau)
-            qd2 = qd + 0.5 * h * a1
-            a2 = f(q + 0.5 * h * qd, qd2, tau)
-            qd3 = qd + 0.5 * h * a2
-            a3 = f(q + 0.5 * h * qd2, qd3, tau)
-            qd4 = qd + h * a3
-            a4 = f(q + h * qd3, qd4, tau)
-            q, qd = q + h / 6 * (qd + 2 * qd2 + 2 * qd3 + qd4), qd + h / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
+            q, qd = rk4_step(accel, q, qd, h)
     wall = time.perf_counter() - start
     return {"samples_per_s": num_samples / wall, "compile_s": 0.0, "memory_per_seed_bytes": 0.0, "seeds_run": 1,
             "note": "one seed", "final_q": q.tolist()}

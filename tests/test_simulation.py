@@ -149,14 +149,21 @@ def test_half_observers_of_the_comparison_see_their_half_only(paper_arm, referen
     assert torch.stack(nsmc_view.q_n).abs().max() > 0
 
 
-def test_traced_plant_step_equals_the_eager_one(paper_arm, reference):
-    q0 = torch.tensor(PAPER_Q0)
+def _perturbed_runs(paper_arm, reference, **variants):
+    """Neuro-SMC on 3 perturbed seeds for 30 samples, once per settings variant, e.g. fast=(False, True)."""
+    (name, values), = variants.items()
     runs = []
-    for trace in (False, True):
-        settings = SimulationSettings(dt=1e-3, duration=0.03, substeps=2, trace_plant=trace)
+    for value in values:
+        settings = SimulationSettings(dt=1e-3, duration=0.03, substeps=2, **{name: value})
         plant = build_plant(paper_arm, JointFriction(1.0, 1.0), [0, 1, 2], friction_scale_std=0.3, payload_mass_max=1.0)
-        runs.append(run_configuration(plant, reference, NeuroSlidingModeController(), settings, q0, [0, 1, 2],
-                                      RBFLikeNetwork, MomentumFeedbackLearning(), record_seeds=()))
+        runs.append(run_configuration(plant, reference, NeuroSlidingModeController(), settings,
+                                      torch.tensor(PAPER_Q0), [0, 1, 2], RBFLikeNetwork, MomentumFeedbackLearning(),
+                                      record_seeds=()))
+    return runs
+
+
+def test_traced_plant_step_equals_the_eager_one(paper_arm, reference):
+    runs = _perturbed_runs(paper_arm, reference, trace_plant=(False, True))
     torch.testing.assert_close(runs[1].result.q, runs[0].result.q, rtol=0, atol=1e-12)
     torch.testing.assert_close(runs[1].result.qd, runs[0].result.qd, rtol=0, atol=1e-12)
     assert [r.result.plant_path for r in runs] == ["eager", "traced"]
@@ -165,14 +172,7 @@ def test_traced_plant_step_equals_the_eager_one(paper_arm, reference):
 def test_fast_path_equals_the_eager_one(paper_arm, reference):
     """The compiled plant on the entry-by-entry dynamics against the eager reference, with per-seed
     payloads and friction (so per-seed parameters flow through the compiled loop), to 1e-12."""
-    q0 = torch.tensor(PAPER_Q0)
-    runs = []
-    for fast in (False, True):
-        settings = SimulationSettings(dt=1e-3, duration=0.03, substeps=2, fast=fast)
-        plant = build_plant(paper_arm, JointFriction(1.0, 1.0), [0, 1, 2], friction_scale_std=0.3, payload_mass_max=1.0)
-        runs.append(run_configuration(plant, reference, NeuroSlidingModeController(), settings, q0, [0, 1, 2],
-                                      RBFLikeNetwork, MomentumFeedbackLearning(), record_seeds=()))
-    eager, fast = runs
+    eager, fast = _perturbed_runs(paper_arm, reference, fast=(False, True))
     torch.testing.assert_close(fast.result.q, eager.result.q, rtol=0, atol=1e-12)
     torch.testing.assert_close(fast.result.qd, eager.result.qd, rtol=0, atol=1e-12)
     for key in ("rms_joint_error", "rms_cartesian_error", "max_abs_torque"):
