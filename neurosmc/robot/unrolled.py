@@ -68,6 +68,19 @@ def mul(a: Scalar, b: Scalar) -> Scalar:
     return a * b
 
 
+def sin(x: Scalar) -> Scalar:
+    """math.sin for floats (one seed without torch), the value's own .sin() otherwise."""
+    return math.sin(x) if isinstance(x, float) else x.sin()
+
+
+def cos(x: Scalar) -> Scalar:
+    return math.cos(x) if isinstance(x, float) else x.cos()
+
+
+def sqrt(x: Scalar) -> Scalar:
+    return math.sqrt(x) if isinstance(x, float) else x.sqrt()
+
+
 def total(terms) -> Scalar:
     out: Scalar = 0.0
     for t in terms:
@@ -192,8 +205,7 @@ def _kinematics(m: UnrolledModel, q: list):
     origin = list(m.base_position)
     end_effector = None
     for i in range(m.n):
-        trig = math if isinstance(q[i], float) else torch  # floats: one seed without torch
-        s, c = trig.sin(q[i]), trig.cos(q[i])
+        s, c = sin(q[i]), cos(q[i])
         # the joint's rotation in its parent body, (P + P K²) + sin q P K − cos q P K² (Rodrigues)
         local = [[sub(add(m.placement[i][r][k], mul(s, m.linear[i][r][k])), mul(c, m.quadratic[i][r][k]))
                   for k in range(3)] for r in range(3)]
@@ -291,27 +303,36 @@ def _bias(m: UnrolledModel, subspace, first, rot, qd: list) -> list:
 
 
 def cholesky_solve(mass: list, rhs: list) -> list:
-    """x solving M x = rhs, M symmetric positive definite as n × n nested scalars; Cholesky
-    M = L Lᵀ, forward and back substitution. A seed whose M is not positive definite gets
-    non-finite entries; nothing raises."""
+    """x solving M x = rhs, M symmetric positive definite as n × n nested scalars: the square-root
+    free Cholesky M = L D Lᵀ (L unit lower triangular), forward substitution, scaling by D⁻¹, back
+    substitution. One division per pivot (1 / D_j) and no square roots: divisions and roots are
+    the slowest vector operations. Nothing raises; a seed with a non-finite M or rhs gets a
+    non-finite x."""
     n = len(rhs)
     low = [[0.0] * n for _ in range(n)]
+    pivots, inverse_pivot = [0.0] * n, [0.0] * n
+    scaled = [[0.0] * n for _ in range(n)]  # L_jk D_k, reused by the later rows
     for j in range(n):
-        diagonal = sub(mass[j][j], total(mul(low[j][k], low[j][k]) for k in range(j)))
-        low[j][j] = math.sqrt(diagonal) if isinstance(diagonal, float) else torch.sqrt(diagonal)
+        for k in range(j):
+            scaled[j][k] = mul(low[j][k], pivots[k])
+        pivots[j] = sub(mass[j][j], total(mul(low[j][k], scaled[j][k]) for k in range(j)))
+        inverse_pivot[j] = 1.0 / pivots[j]
         for i in range(j + 1, n):
-            low[i][j] = sub(mass[i][j], total(mul(low[i][k], low[j][k]) for k in range(j))) / low[j][j]
+            low[i][j] = mul(sub(mass[i][j], total(mul(low[i][k], scaled[j][k]) for k in range(j))), inverse_pivot[j])
     y = []
     for i in range(n):
-        y.append(sub(rhs[i], total(mul(low[i][k], y[k]) for k in range(i))) / low[i][i])
+        y.append(sub(rhs[i], total(mul(low[i][k], y[k]) for k in range(i))))
     x = [0.0] * n
     for i in reversed(range(n)):
-        x[i] = sub(y[i], total(mul(low[k][i], x[k]) for k in range(i + 1, n))) / low[i][i]
+        x[i] = sub(mul(y[i], inverse_pivot[i]), total(mul(low[k][i], x[k]) for k in range(i + 1, n)))
     return x
 
 
 def _terms(model: ChainModel, q: list):
-    m = model_constants(model)
+    return _terms_of(model_constants(model), q)
+
+
+def _terms_of(m: UnrolledModel, q: list):
     axes, origins, coms, principal, end_effector = _kinematics(m, q)
     subspace = [(axes[i], cross(origins[i], axes[i])) for i in range(m.n)]
     first, rot = _body_inertias(m, coms, principal)
@@ -320,7 +341,12 @@ def _terms(model: ChainModel, q: list):
 
 def forward_dynamics_rows(model: ChainModel, q: list, qd: list, tau: list) -> list:
     """q̈ from n scalars each of q, q̇ and τ (floats or (B,) tensors): n scalars."""
-    m, subspace, first, rot, _ = _terms(model, q)
+    return forward_dynamics_of(model_constants(model), q, qd, tau)
+
+
+def forward_dynamics_of(m: UnrolledModel, q: list, qd: list, tau: list) -> list:
+    """As :func:`forward_dynamics_rows`, on given constants (for instance symbolic ones)."""
+    m, subspace, first, rot, _ = _terms_of(m, q)
     mass = _mass_matrix(m, subspace, first, rot)
     bias = _bias(m, subspace, first, rot, qd)
     return cholesky_solve(mass, [sub(t, b) for t, b in zip(tau, bias, strict=True)])
