@@ -1,0 +1,1 @@
+"""Code generation: library code run on symbolic values, emitted as vectorised C++."""

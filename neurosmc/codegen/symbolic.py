@@ -1,0 +1,246 @@
+"""Symbolic scalars that record the arithmetic done on them as vectorised C++.
+
+A :class:`Var` stands for one value per seed. Library code that works on Python floats and (B,)
+tensors with ``+ - * /``, unary minus and the methods ``sin cos sqrt abs tanh sign`` (for
+instance :mod:`neurosmc.robot.unrolled`) runs unchanged on Vars; every operation appends one
+statement to its :class:`Function`, on ``V``, the CPU's SIMD vector of doubles (or floats), so
+the statement acts on as many seeds at once as the vector holds. Python floats stay constants.
+
+    f = Function("double")
+    x, y = f.argument("x", 0), f.argument("x", 1)
+    z = (x * y).sin() + 1.0         # records: V t0 = x[0] * x[1]; V t1 = t0.sin(); V t2 = t1 + c0;
+
+Comparisons give masks (all bits set where true) for :meth:`Function.select`. Values are
+immutable; ``Function.lines`` is the straight-line body, in program order.
+"""
+
+from __future__ import annotations
+
+import math
+from fractions import Fraction
+
+CTYPES = ("double", "float")
+
+# π to 50 digits, for splitting π/2 into parts that each fit the element type
+_PI = Fraction("3.14159265358979323846264338327950288419716939937510")
+
+
+def _split(value: Fraction, parts: int, ctype: str) -> list[float]:
+    """value ≈ sum of ``parts`` numbers each exact in ``ctype`` (each the rounded remainder)."""
+    import struct
+
+    out = []
+    for _ in range(parts):
+        part = float(value)
+        if ctype == "float":
+            part = struct.unpack("f", struct.pack("f", part))[0]
+        out.append(part)
+        value -= Fraction(part)
+    return out
+
+
+def helpers_source(ctype: str) -> str:
+    """C++ helpers the generated statements call, for ``V`` of ``ctype``: ``sincos_v(x, out)``
+    puts sin x and cos x in out[0], out[1], sharing one range reduction. x − n π/2 with
+    n = round(2x/π) (π/2 in three parts, fused multiply-adds), then the Taylor polynomials of sin
+    and cos to degree 17 and 18 on |r| ≤ π/4 (truncation below 1e-19 relative), then the quadrant.
+    Accurate to an ulp or two for |x| well past any joint angle (tested against torch.sin/cos);
+    NaN and ±inf give NaN."""
+    if ctype not in CTYPES:
+        raise ValueError(f"ctype must be one of {CTYPES}, got {ctype!r}")
+    p1, p2, p3 = _split(_PI / 2, 3, ctype)
+    two_over_pi = float(2 / _PI)
+    sin_terms = [(-1) ** k / math.factorial(2 * k + 1) for k in range(1, 9)]  # r³ .. r¹⁷
+    cos_terms = [(-1) ** k / math.factorial(2 * k) for k in range(1, 10)]  # r² .. r¹⁸
+
+    def horner(terms, z):
+        expr = f"V(static_cast<{ctype}>({terms[-1]!r}))"
+        for t in reversed(terms[:-1]):
+            expr = f"at::vec::fmadd({expr}, {z}, V(static_cast<{ctype}>({t!r})))"
+        return expr
+
+    return f"""
+static inline void sincos_v(const V& x, V* out) {{
+    const V zero(static_cast<{ctype}>(0)), one(static_cast<{ctype}>(1));
+    const V n = (x * V(static_cast<{ctype}>({two_over_pi!r}))).round();
+    V r = at::vec::fmadd(n.neg(), V(static_cast<{ctype}>({p1!r})), x);
+    r = at::vec::fmadd(n.neg(), V(static_cast<{ctype}>({p2!r})), r);
+    r = at::vec::fmadd(n.neg(), V(static_cast<{ctype}>({p3!r})), r);
+    const V z = r * r;
+    const V s = at::vec::fmadd(r * z, {horner(sin_terms, "z")}, r);
+    const V c = at::vec::fmadd(z, {horner(cos_terms, "z")}, one);
+    const V quadrant = n - V(static_cast<{ctype}>(4)) * (n * V(static_cast<{ctype}>(0.25))).floor();  // n mod 4
+    const V two(static_cast<{ctype}>(2)), three(static_cast<{ctype}>(3));
+    const V odd = (quadrant == one) | (quadrant == three);
+    const V sin_x = V::blendv(s, c, odd), cos_x = V::blendv(c, s, odd);
+    out[0] = V::blendv(sin_x, sin_x.neg(), quadrant >= two);
+    out[1] = V::blendv(cos_x, cos_x.neg(), (quadrant == one) | (quadrant == two));
+}}
+"""
+
+
+class Function:
+    """The body of one generated C++ function (or loop body) over SIMD vectors ``V``.
+
+    Args:
+        ctype: ``double`` or ``float``, the element type of ``V``.
+    """
+
+    def __init__(self, ctype: str = "double"):
+        if ctype not in CTYPES:
+            raise ValueError(f"ctype must be one of {CTYPES}, got {ctype!r}")
+        self.ctype = ctype
+        self.lines: list[str] = []
+        self._constants: dict[str, str] = {}  # repr of the value (exact, keeps −0.0) -> name
+        self._sincos: dict[str, list[Var]] = {}  # argument name -> [sin, cos]
+        self._count = 0
+
+    def emit(self, expression: str) -> Var:
+        """A new value ``V t<i> = expression;``."""
+        name = f"t{self._count}"
+        self._count += 1
+        self.lines.append(f"V {name} = {expression};")
+        return Var(self, name)
+
+    def statement(self, text: str) -> None:
+        """A statement with no value (a store, an assignment)."""
+        self.lines.append(text)
+
+    def argument(self, array: str, index: int) -> Var:
+        """The value ``array[index]`` of a ``V`` array the generated code provides."""
+        return Var(self, f"{array}[{index}]")
+
+    def broadcast(self, expression: str) -> Var:
+        """A scalar C++ expression (one value for every seed) as a vector."""
+        return self.emit(f"V(static_cast<{self.ctype}>({expression}))")
+
+    def constant(self, value: float) -> str:
+        """The name of a vector holding ``value`` in every lane (declared once per function)."""
+        value = float(value)
+        if not math.isfinite(value):
+            raise ValueError(f"a generated constant must be finite, got {value}")
+        key = repr(value)
+        if key not in self._constants:
+            self._constants[key] = f"c{len(self._constants)}"
+        return self._constants[key]
+
+    def constant_lines(self) -> list[str]:
+        return [f"const V {name}(static_cast<{self.ctype}>({value}));"
+                for value, name in self._constants.items()]
+
+    def call(self, function: str, inputs: list, outputs: int, *extra: str) -> list[Var]:
+        """``function(in, *extra, out)`` on a generated helper: in, the inputs as a V array; out,
+        a fresh V array of ``outputs`` values, returned as Vars."""
+        name = f"t{self._count}"
+        self._count += 1
+        args = ", ".join(self.operand(x) for x in inputs)
+        passed = ", ".join([*extra, name])
+        self.lines.append(f"V {name}[{outputs}]; "
+                          f"{{ const V in[{len(inputs)}] = {{{args}}}; {function}(in, {passed}); }}")
+        return [Var(self, f"{name}[{i}]") for i in range(outputs)]
+
+    def sincos(self, x: Var) -> list[Var]:
+        """[sin x, cos x] from one call of the ``sincos_v`` helper (made once per argument)."""
+        if x.name not in self._sincos:
+            name = f"t{self._count}"
+            self._count += 1
+            self.lines.append(f"V {name}[2]; sincos_v({x.name}, {name});")
+            self._sincos[x.name] = [Var(self, f"{name}[0]"), Var(self, f"{name}[1]")]
+        return self._sincos[x.name]
+
+    def select(self, mask: Var, if_true: Scalar, if_false: Scalar) -> Var:
+        """Lane by lane, ``if_true`` where ``mask`` is set, else ``if_false``."""
+        return self.emit(f"V::blendv({self.operand(if_false)}, {self.operand(if_true)}, {mask.name})")
+
+    def operand(self, x) -> str:
+        if isinstance(x, Var):
+            if x.function is not self:
+                raise ValueError("a value of one generated function used in another")
+            return x.name
+        if isinstance(x, (int, float)) and not isinstance(x, bool):
+            return self.constant(x)
+        raise TypeError(f"cannot use {type(x).__name__} in generated code")
+
+
+class Var:
+    """One value per seed inside a :class:`Function`; arithmetic records statements."""
+
+    __slots__ = ("function", "name")
+
+    def __init__(self, function: Function, name: str):
+        self.function, self.name = function, name
+
+    def _binary(self, other, op: str, reverse: bool = False) -> Var:
+        if not isinstance(other, (Var, int, float)) or isinstance(other, bool):
+            return NotImplemented
+        a, b = self.function.operand(self), self.function.operand(other)
+        return self.function.emit(f"{b} {op} {a}" if reverse else f"{a} {op} {b}")
+
+    def __add__(self, other): return self._binary(other, "+")
+    def __radd__(self, other): return self._binary(other, "+", True)
+    def __sub__(self, other): return self._binary(other, "-")
+    def __rsub__(self, other): return self._binary(other, "-", True)
+    def __mul__(self, other): return self._binary(other, "*")
+    def __rmul__(self, other): return self._binary(other, "*", True)
+    def __truediv__(self, other): return self._binary(other, "/")
+    def __rtruediv__(self, other): return self._binary(other, "/", True)
+
+    # comparisons: masks with all bits set where true (IEEE: false wherever a NaN is involved)
+    def __lt__(self, other): return self._binary(other, "<")
+    def __le__(self, other): return self._binary(other, "<=")
+    def __gt__(self, other): return self._binary(other, ">")
+    def __ge__(self, other): return self._binary(other, ">=")
+    def __and__(self, other): return self._binary(other, "&")
+    def __or__(self, other): return self._binary(other, "|")
+
+    def __neg__(self): return self.function.emit(f"{self.name}.neg()")
+    def sin(self): return self.function.sincos(self)[0]
+    def cos(self): return self.function.sincos(self)[1]
+    def sqrt(self): return self.function.emit(f"{self.name}.sqrt()")
+    def abs(self): return self.function.emit(f"{self.name}.abs()")
+    def tanh(self): return self.function.emit(f"{self.name}.tanh()")
+
+    def sign(self) -> Var:
+        """−1, 0 or 1 as torch.sign (0 at 0)."""
+        f = self.function
+        zero, one = f.constant(0.0), f.constant(1.0)
+        positive = f"V::blendv({zero}, {one}, {zero} < {self.name})"
+        return f.emit(f"{positive} - V::blendv({zero}, {one}, {self.name} < {zero})")
+
+    def is_finite(self) -> Var:
+        """A mask: set where the value is neither infinite nor NaN (x − x is 0 exactly then)."""
+        return (self - self) == 0.0
+
+    def __eq__(self, other):  # a mask, like the other comparisons (Vars are not hashable)
+        return self._binary(other, "==")
+
+    __hash__ = None
+
+    def __bool__(self):
+        raise TypeError("a generated value has no truth value while the code is generated; use Function.select")
+
+    def __repr__(self) -> str:
+        return f"Var({self.name})"
+
+
+Scalar = Var | float
+
+
+class Lanes(list):
+    """A list of scalars with elementwise + − and scaling, so that code written for (B, n)
+    tensors (the integrators) runs on n symbolic joints: ``qd + 0.5 * h * a``."""
+
+    def _zip(self, other, op):
+        if isinstance(other, list):
+            if len(other) != len(self):
+                raise ValueError(f"{len(self)} lanes combined with {len(other)}")
+            return Lanes(op(a, b) for a, b in zip(self, other, strict=True))
+        return Lanes(op(a, other) for a in self)
+
+    def __add__(self, other): return self._zip(other, lambda a, b: a + b)
+    def __radd__(self, other): return self._zip(other, lambda a, b: b + a)
+    def __sub__(self, other): return self._zip(other, lambda a, b: a - b)
+    def __rsub__(self, other): return self._zip(other, lambda a, b: b - a)
+    def __mul__(self, other): return self._zip(other, lambda a, b: a * b)
+    def __rmul__(self, other): return self._zip(other, lambda a, b: b * a)
+    def __neg__(self): return Lanes(-a for a in self)
