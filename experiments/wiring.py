@@ -78,7 +78,7 @@ def settings_from(cfg: DictConfig) -> SimulationSettings:
                               plant_dt=None if plant_dt is None else float(plant_dt),
                               substeps=sim.get("substeps") if plant_dt is None else None,
                               integrator=str(sim.integrator), divergence_velocity=float(sim.divergence_velocity),
-                              trace_plant=bool(sim.trace_plant), fast=bool(sim.fast))
+                              trace_plant=bool(sim.trace_plant), fast=bool(sim.fast), fuse=bool(sim.fuse))
 
 
 def setup_torch(cfg: DictConfig) -> tuple[torch.dtype, str]:

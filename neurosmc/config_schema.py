@@ -123,6 +123,7 @@ class SimConfig:
     num_threads: int = 1
     trace_plant: bool = True
     fast: bool = False
+    fuse: bool = True
 
 
 @dataclasses.dataclass

@@ -154,7 +154,8 @@ def _perturbed_runs(paper_arm, reference, **variants):
     (name, values), = variants.items()
     runs = []
     for value in values:
-        settings = SimulationSettings(dt=1e-3, duration=0.03, substeps=2, **{name: value})
+        # fuse=False: the fast path here is the compiled plant (tests/test_fused_loop.py has the fused one)
+        settings = SimulationSettings(dt=1e-3, duration=0.03, substeps=2, fuse=False, **{name: value})
         plant = build_plant(paper_arm, JointFriction(1.0, 1.0), [0, 1, 2], friction_scale_std=0.3, payload_mass_max=1.0)
         runs.append(run_configuration(plant, reference, NeuroSlidingModeController(), settings,
                                       torch.tensor(PAPER_Q0), [0, 1, 2], RBFLikeNetwork, MomentumFeedbackLearning(),

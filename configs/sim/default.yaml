@@ -13,4 +13,5 @@ dtype: float64             # float64 | float32
 device: cpu                # cpu | cuda
 num_threads: 1             # torch intra-op threads; tiny per-seed ops are fastest on one
 trace_plant: true          # replay the plant step as a TorchScript graph (same ops, less overhead)
-fast: false                # the fast path: the plant compiled by torch.compile (one loop over the batch)
+fast: false                # the fast path: the whole loop as one generated C++ kernel (see fuse)
+fuse: true                 # fast path: fuse the whole loop (CPU, paper components); false: torch.compile the plant only

@@ -76,6 +76,17 @@ class MomentumFeedbackLearning:
         self.last_update_norm = norm_sq.sqrt()
         self.last_weight_norm = weight_sq.sqrt()
 
+    def restore(self, network: nn.Module, previous: list[torch.Tensor]) -> None:
+        """Take up the rule where a run outside this object (the fused loop) left it: Δw(t−1), one
+        tensor per parameter of ``network``, shapes as the parameters; the last norms follow."""
+        params = list(network.parameters())
+        if [p.shape for p in previous] != [p.shape for p in params]:
+            raise ValueError("previous updates must match the network's parameters")
+        self._previous = [p.detach().clone() for p in previous]
+        with torch.no_grad():
+            self.last_update_norm = sum(p.flatten(1).square().sum(-1) for p in previous).sqrt()
+            self.last_weight_norm = sum(p.flatten(1).square().sum(-1) for p in params).sqrt()
+
     def _rate(self, like: torch.Tensor):
         if isinstance(self.learning_rate, float):
             return self.learning_rate

@@ -23,6 +23,7 @@ from torch import nn
 
 from neurosmc.control import ControlOutput, SlidingModeController
 from neurosmc.learning import MomentumFeedbackLearning
+from neurosmc.simulation import fused_loop
 from neurosmc.simulation.compiled_plant import CompiledPlantIntegrator
 from neurosmc.simulation.integrators import INTEGRATORS
 from neurosmc.simulation.plant import Plant
@@ -70,7 +71,9 @@ class SimulationResult:
     """q, qd: (B, n) final state; diverged: (B,) bool; diverged_at: (B,) sample index or -1;
     num_samples: control samples run; wall_time_s: seconds spent in the loop; setup_time_s:
     seconds spent before it preparing the plant (tracing it, or compiling it on the fast path);
-    plant_path: how the plant ran, ``eager``, ``traced`` or ``compiled`` (the fast path)."""
+    plant_path: how the plant ran, ``eager``, ``traced``, or on the fast path ``fused`` (the whole
+    loop as one generated kernel) or ``compiled`` (the plant alone, for components the fused loop
+    does not know)."""
 
     q: torch.Tensor
     qd: torch.Tensor
@@ -174,6 +177,11 @@ def simulate(
     report_every = max(1, num_samples // 100)
 
     setup = time.perf_counter()
+    if settings.fast and settings.fuse and fused_loop.unsupported(plant, controller, network if use_network else None,
+                                                learning if use_network else None) is None:
+        loop = fused_loop.FusedClosedLoop(plant, reference, controller, settings, q, qd,
+                                          network if use_network else None, learning if use_network else None)
+        return _run_fused(loop, plant, reference, settings, observers, progress, setup)
     with torch.inference_mode():
         integrate, plant_path = _plant_integrator(plant, settings, q, qd)
     start = time.perf_counter()
@@ -227,3 +235,40 @@ def simulate(
     return SimulationResult(q=q.clone(), qd=qd.clone(), diverged=~active.clone(), diverged_at=diverged_at.clone(),
                             num_samples=num_samples, wall_time_s=wall, setup_time_s=start - setup,
                             plant_path=plant_path)
+
+
+def _run_fused(loop: fused_loop.FusedClosedLoop, plant: Plant, reference: JointReference,
+               settings: SimulationSettings, observers: Sequence[Observer], progress, setup: float) -> SimulationResult:
+    """The loop of :func:`simulate` on the fused kernel: one call per sample when observers
+    watch (each sees what the kernel recorded), else one call per progress report."""
+    num_samples = settings.num_samples
+    report_every = max(1, num_samples // 100)
+    start = time.perf_counter()
+    k = 0
+    with torch.inference_mode():
+        while k < num_samples:
+            if observers:
+                out = loop.run(k, 1, record=True)
+                control = ControlOutput(tau=out.tau, feedback=out.feedback, switching=out.switching,
+                                        surface=out.surface)
+                sample = Sample(
+                    index=k, time=k * settings.dt, q=out.q, qd=out.qd, q_d=reference.q[k], qd_d=reference.qd[k],
+                    e=out.e, ed=out.ed, control=control, q_n=out.q_n, position=plant.end_effector_position(out.q),
+                    position_d=None if reference.position is None else reference.position[k],
+                    active=out.active, update_norm=out.update_norm, weight_norm=out.weight_norm,
+                )
+                for obs in observers:
+                    obs.on_sample(sample)
+                count = 1
+            else:  # up to the next sample at which simulate reports progress (1, 1 + every, ..., T)
+                count = min(report_every - (k - 1) % report_every if k else 1, num_samples - k)
+                loop.run(k, count)
+            k += count
+            if progress is not None and ((k - 1) % report_every == 0 or k == num_samples):
+                progress(k, num_samples)
+    wall = time.perf_counter() - start
+    loop.write_back()
+    active = loop.active
+    return SimulationResult(q=loop.q, qd=loop.qd, diverged=~active, diverged_at=loop.diverged_at,
+                            num_samples=num_samples, wall_time_s=wall, setup_time_s=start - setup,
+                            plant_path="fused")

@@ -23,9 +23,13 @@ class SimulationSettings:
         trace_plant: record the plant's integration over one control period once per run as a
             TorchScript graph and replay it (the same ops, about 1.4x faster on small batches:
             less Python and dispatch overhead); False runs it op by op.
-        fast: the fast path: the plant's acceleration on the entry-by-entry dynamics
-            (:mod:`neurosmc.robot.unrolled`), compiled by ``torch.compile`` into one loop over
-            the batch (see :mod:`neurosmc.simulation.compiled_plant`); overrides ``trace_plant``.
+        fast: the fast path, on the entry-by-entry dynamics (:mod:`neurosmc.robot.unrolled`);
+            overrides ``trace_plant``. With ``fuse`` (and components the fused loop knows, on the
+            CPU) the whole loop is one generated kernel (:mod:`neurosmc.simulation.fused_loop`);
+            otherwise the plant's acceleration alone is compiled by ``torch.compile`` into one
+            loop over the batch (:mod:`neurosmc.simulation.compiled_plant`).
+        fuse: on the fast path, fuse the whole loop when the components allow (default); False
+            compiles the plant alone.
     """
 
     dt: float = 1e-3
@@ -36,6 +40,7 @@ class SimulationSettings:
     substeps: int | None = None
     trace_plant: bool = True
     fast: bool = False
+    fuse: bool = True
 
     def __post_init__(self):
         if self.substeps is not None and (int(self.substeps) != self.substeps or self.substeps < 1):
