@@ -77,15 +77,20 @@ def logging_overhead(duration: float, num_seeds: int, repeats: int, every: int, 
     }
 
 
+REFERENCE_SAMPLES = 20000
 SHARED_THREADS_FROM = 4096  # batch size from which neurosmc runs on all --threads
 
 
-def neurosmc_variants(dtypes: list[str]) -> list[tuple[str, bool, str]]:
-    return [(c, fast, dtype) for dtype in dtypes for fast in (True, False) for c in ("nsmc", "smc")]
+PATHS = ("fast", "eager", "compiled plant")  # fused kernel; op by op; torch.compile of the plant alone
+FAST_SAMPLES_FACTOR = 20  # the fast paths run this many times the samples the eager probe sizes
 
 
-def _label(controller: str, fast: bool, dtype: str) -> str:
-    return f"neurosmc {'neuro-SMC' if controller == 'nsmc' else 'SMC'} {'fast' if fast else 'eager'} {dtype}"
+def neurosmc_variants(dtypes: list[str], paths: tuple[str, ...] = ("fast", "eager")) -> list[tuple[str, str, str]]:
+    return [(c, path, dtype) for dtype in dtypes for path in paths for c in ("nsmc", "smc")]
+
+
+def _label(controller: str, path: str, dtype: str) -> str:
+    return f"neurosmc {'neuro-SMC' if controller == 'nsmc' else 'SMC'} {path} {dtype}"
 
 
 def _samples_for(rate: float, batch: int, seconds: float, minimum: int, maximum: int) -> int:
@@ -93,13 +98,14 @@ def _samples_for(rate: float, batch: int, seconds: float, minimum: int, maximum:
 
 
 def throughput(batch_sizes: list[int], seconds: float, threads: int, max_python_seeds: int,
-               peers: bool = True, dtypes: tuple[str, ...] = ("float64", "float32"), echo=print) -> dict:
+               peers: bool = True, dtypes: tuple[str, ...] = ("float64", "float32"),
+               paths: tuple[str, ...] = ("fast", "eager"), echo=print) -> dict:
     """Every method at every batch size; rows as dicts (see the module docstring)."""
     from experiments import throughput as tp
 
     rows = []
     torch_dtypes = {"float64": torch.float64, "float32": torch.float32}
-    _, reference = tp.reference_arrays(20000)
+    _, reference = tp.reference_arrays(REFERENCE_SAMPLES)
     check = None
     if peers:
         try:
@@ -112,10 +118,12 @@ def throughput(batch_sizes: list[int], seconds: float, threads: int, max_python_
         # a short eager probe sizes every run at this B to about `seconds` of wall time
         probe = tp.neurosmc_rate("nsmc", False, torch.float64, batch, 4, reference)["samples_per_s"]
         n = _samples_for(probe, batch, seconds, 12, 5000)
-        for controller, fast, dtype in neurosmc_variants(list(dtypes)):
-            result = tp.neurosmc_rate(controller, fast, torch_dtypes[dtype], batch, n, reference)
+        for controller, path, dtype in neurosmc_variants(list(dtypes), paths):
+            samples = n if path == "eager" else min(REFERENCE_SAMPLES, FAST_SAMPLES_FACTOR * n)
+            result = tp.neurosmc_rate(controller, path != "eager", torch_dtypes[dtype], batch, samples, reference,
+                                      fuse=path == "fast")
             result["note"] = f"{torch.get_num_threads()} thread{'s' if torch.get_num_threads() > 1 else ''}"
-            rows.append({"batch": batch, "method": _label(controller, fast, dtype), "samples": n, **result})
+            rows.append({"batch": batch, "method": _label(controller, path, dtype), "samples": samples, **result})
             echo(_row_line(rows[-1]))
         if not peers:
             continue
@@ -232,6 +240,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--every", type=int, default=10, help="logger cadence (samples)")
     parser.add_argument("--fast", action="store_true", help="logging: run the loop on the fast path")
+    parser.add_argument("--compiled-plant", action="store_true",
+                        help="throughput: also run the fast path with fuse=false (torch.compile of the plant alone)")
     parser.add_argument("--out", type=Path, default=Path("outputs/benchmark"))
     args = parser.parse_args(argv)
     numbers = [args.duration, args.num_seeds, args.repeats, args.every, args.seconds, args.threads,
@@ -249,6 +259,7 @@ def main(argv: list[str] | None = None) -> int:
               "a few seconds per batch size and dtype", flush=True)
         results.append(throughput(sorted(args.batch_sizes), args.seconds, args.threads, args.max_python_seeds,
                                   peers=not args.no_peers, dtypes=tuple(args.dtypes),
+                                  paths=PATHS if args.compiled_plant else PATHS[:2],
                                   echo=lambda line: print(line, flush=True)))
     if args.section in ("logging", "all"):
         torch.set_num_threads(1)

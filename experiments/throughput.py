@@ -80,13 +80,14 @@ def reference_arrays(num_samples: int):
 
 
 def neurosmc_rate(controller: str, fast: bool, dtype: torch.dtype, batch: int, num_samples: int,
-                  reference=None) -> dict:
+                  reference=None, fuse: bool = True) -> dict:
     """The full closed loop of :func:`neurosmc.simulation.simulate` (no observers); ``reference``
-    (at least ``num_samples`` long) is computed when not given."""
+    (at least ``num_samples`` long) is computed when not given. ``fast`` with ``fuse``: the fused
+    kernel; without: the compiled plant."""
     if reference is None:
         reference = reference_arrays(num_samples)[1]
     robot = RigidBodyRobot.from_urdf(URDF, dtype=dtype)
-    settings = SimulationSettings(dt=DT, duration=num_samples * DT, substeps=SUBSTEPS, fast=fast)
+    settings = SimulationSettings(dt=DT, duration=num_samples * DT, substeps=SUBSTEPS, fast=fast, fuse=fuse)
     seeds = list(range(batch))
     plant = build_plant(robot, JointFriction(K1, K2), seeds)
     q0 = torch.tensor(PAPER_Q0, dtype=dtype)
