@@ -82,7 +82,6 @@ SHARED_THREADS_FROM = 4096  # batch size from which neurosmc runs on all --threa
 
 
 PATHS = ("fast", "eager", "compiled plant")  # fused kernel; op by op; torch.compile of the plant alone
-FAST_SAMPLES_FACTOR = 20  # the fast paths run this many times the samples the eager probe sizes
 
 
 def neurosmc_variants(dtypes: list[str], paths: tuple[str, ...] = ("fast", "eager")) -> list[tuple[str, str, str]]:
@@ -115,11 +114,14 @@ def throughput(batch_sizes: list[int], seconds: float, threads: int, max_python_
     for batch in batch_sizes:
         # below a few thousand seeds a step's loops are too short to share between threads: one thread
         torch.set_num_threads(1 if batch < SHARED_THREADS_FROM else threads)
-        # a short eager probe sizes every run at this B to about `seconds` of wall time
+        # short probes size every run at this B to about `seconds` of wall time (eager, and fast: the
+        # fast path's calls then run several samples each, as a long run's do)
         probe = tp.neurosmc_rate("nsmc", False, torch.float64, batch, 4, reference)["samples_per_s"]
         n = _samples_for(probe, batch, seconds, 12, 5000)
+        fast_probe = tp.neurosmc_rate("nsmc", True, torch.float64, batch, 50, reference)["samples_per_s"]
+        n_fast = _samples_for(fast_probe, batch, seconds, 100, REFERENCE_SAMPLES)
         for controller, path, dtype in neurosmc_variants(list(dtypes), paths):
-            samples = n if path == "eager" else min(REFERENCE_SAMPLES, FAST_SAMPLES_FACTOR * n)
+            samples = n if path == "eager" else n_fast
             result = tp.neurosmc_rate(controller, path != "eager", torch_dtypes[dtype], batch, samples, reference,
                                       fuse=path == "fast")
             result["note"] = f"{torch.get_num_threads()} thread{'s' if torch.get_num_threads() > 1 else ''}"

@@ -240,7 +240,8 @@ def simulate(
 def _run_fused(loop: fused_loop.FusedClosedLoop, plant: Plant, reference: JointReference,
                settings: SimulationSettings, observers: Sequence[Observer], progress, setup: float) -> SimulationResult:
     """The loop of :func:`simulate` on the fused kernel: one call per sample when observers
-    watch (each sees what the kernel recorded), else one call per progress report."""
+    watch (each sees what the kernel recorded), else one call per progress report, or one call
+    for the whole run without a progress callback."""
     num_samples = settings.num_samples
     report_every = max(1, num_samples // 100)
     start = time.perf_counter()
@@ -260,6 +261,9 @@ def _run_fused(loop: fused_loop.FusedClosedLoop, plant: Plant, reference: JointR
                 for obs in observers:
                     obs.on_sample(sample)
                 count = 1
+            elif progress is None:
+                count = num_samples
+                loop.run(k, count)
             else:  # up to the next sample at which simulate reports progress (1, 1 + every, ..., T)
                 count = min(report_every - (k - 1) % report_every if k else 1, num_samples - k)
                 loop.run(k, count)

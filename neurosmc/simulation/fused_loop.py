@@ -270,8 +270,9 @@ class FusedClosedLoop:
                     delta, increment = f.select(active, delta, 0.0), f.select(active, increment, 0.0)
                     deltas.append(delta)
                     updated.append(p + increment)
-                recorded["update_norm"] = [_sum_of_squares(deltas).sqrt()]
-                recorded["weight_norm"] = [_sum_of_squares(updated).sqrt()]
+                # only a recorded sample needs the norms: computed inside its branch, below
+                recorded["update_norm"] = lambda deltas=deltas: [_sum_of_squares(deltas).sqrt()]
+                recorded["weight_norm"] = lambda updated=updated: [_sum_of_squares(updated).sqrt()]
                 new_state["weight"] = updated[: hidden * outputs]
                 new_state["bias"] = updated[hidden * outputs:]
                 new_state["previous_weight"] = deltas[: hidden * outputs]
@@ -301,6 +302,7 @@ class FusedClosedLoop:
         # outputs of a recorded sample, then the state for the next sample
         f.statement("if (record) {")
         for name, values in recorded.items():
+            values = values() if callable(values) else values
             first = self._out.add(name, [None] * len(values))
             for i, v in enumerate(values):
                 f.statement(f"    {f.operand(v)}.store(out + {first + i} * padded + b);")
