@@ -80,10 +80,12 @@ def reference_arrays(num_samples: int):
 
 
 def neurosmc_rate(controller: str, fast: bool, dtype: torch.dtype, batch: int, num_samples: int,
-                  reference=None, fuse: bool = True) -> dict:
+                  reference=None, fuse: bool = True, repeats: int = 3) -> dict:
     """The full closed loop of :func:`neurosmc.simulation.simulate` (no observers); ``reference``
     (at least ``num_samples`` long) is computed when not given. ``fast`` with ``fuse``: the fused
-    kernel; without: the compiled plant."""
+    kernel, timed as the median of ``repeats`` whole runs without a progress callback (one kernel
+    call each, as an unwatched run makes); otherwise the median over the chunks between progress
+    reports of one run, after the first (``fast`` without ``fuse``: the compiled plant)."""
     if reference is None:
         reference = reference_arrays(num_samples)[1]
     robot = RigidBodyRobot.from_urdf(URDF, dtype=dtype)
@@ -98,14 +100,25 @@ def neurosmc_rate(controller: str, fast: bool, dtype: torch.dtype, batch: int, n
         learning = MomentumFeedbackLearning()
     else:
         law = SlidingModeController(lam=LAM, Kc=KC, Ks=KS)
-    timer = _Timer()
-    result = simulate(plant, reference, law, settings, q0, batch=batch, network=network, learning=learning,
-                      progress=timer)
+    if fast and fuse:
+        rates, growth, setup = [], 0, []
+        for _ in range(repeats):
+            before = _rss_bytes()
+            result = simulate(plant, reference, law, settings, q0, batch=batch, network=network, learning=learning)
+            growth = max(growth, _rss_bytes() - before)
+            rates.append(batch * num_samples / result.wall_time_s)
+            setup.append(result.setup_time_s)
+        rate, compile_s, memory = statistics.median(rates), setup[0], max(0, growth) / batch
+    else:
+        timer = _Timer()
+        result = simulate(plant, reference, law, settings, q0, batch=batch, network=network, learning=learning,
+                          progress=timer)
+        rate, compile_s = timer.median_rate(batch), result.setup_time_s if fast else 0.0
+        memory = timer.memory_per_seed(batch)
     if bool(result.diverged.any()):
         raise RuntimeError(f"{controller} diverged in the benchmark run (B={batch})")
-    return {"samples_per_s": timer.median_rate(batch), "compile_s": result.setup_time_s if fast else 0.0,
-            "memory_per_seed_bytes": timer.memory_per_seed(batch), "seeds_run": batch, "note": "",
-            "final_q": result.q[0].tolist()}
+    return {"samples_per_s": rate, "compile_s": compile_s, "memory_per_seed_bytes": memory, "seeds_run": batch,
+            "note": "", "final_q": result.q[0].tolist()}
 
 
 # --- the SMC law and friction in NumPy, shared by the peers ------------------------------------------

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import itertools
 import math
 
 import torch
@@ -84,6 +85,10 @@ class _Rows:
         self.index[name] = len(self.rows)
         self.rows.extend(values)
         return self.index[name]
+
+    def reserve(self, name: str, count: int) -> int:
+        """``count`` rows under ``name`` that the kernel fills (outputs); the first row's index."""
+        return self.add(name, [None] * count)
 
     def packed(self, batch: int, padded: int, dtype) -> torch.Tensor:
         if not self.rows:
@@ -154,7 +159,6 @@ class FusedClosedLoop:
         self._reference = torch.cat([reference.q, reference.qd, reference.qdd], 1).to(self.dtype).contiguous()
         self._state_rows = self._initial_state(q, qd)
         self._state_table = self._state_rows.packed(self.batch, self.padded, self.dtype)
-        self._threads = 1
 
     # --- the generated code ---------------------------------------------------------------------
 
@@ -177,7 +181,7 @@ class FusedClosedLoop:
             x = qd if friction.argument == "velocity" else q
             tau = [t - xi.sign() * (a * xi.abs() + b) for t, xi, a, b in zip(tau, x, k1, k2, strict=True)]
         constants = unrolled.model_constants(plant.robot.model)
-        counter = iter(range(10**9))
+        counter = itertools.count()
 
         def symbolic(value):
             if isinstance(value, torch.Tensor):
@@ -303,7 +307,7 @@ class FusedClosedLoop:
         f.statement("if (record) {")
         for name, values in recorded.items():
             values = values() if callable(values) else values
-            first = self._out.add(name, [None] * len(values))
+            first = self._out.reserve(name, len(values))
             for i, v in enumerate(values):
                 f.statement(f"    {f.operand(v)}.store(out + {first + i} * padded + b);")
         f.statement("}")
