@@ -352,6 +352,11 @@ def forward_dynamics_of(m: UnrolledModel, q: list, qd: list, tau: list) -> list:
     return cholesky_solve(mass, [sub(t, b) for t, b in zip(tau, bias, strict=True)])
 
 
+def end_effector_of(m: UnrolledModel, q: list) -> Vec:
+    """The end-effector position from n scalars of q, on given constants: 3 scalars."""
+    return _kinematics(m, q)[-1]
+
+
 def _columns(x: torch.Tensor) -> list:
     return list(x.unbind(-1))
 

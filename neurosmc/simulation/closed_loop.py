@@ -254,7 +254,7 @@ def _run_fused(loop: fused_loop.FusedClosedLoop, plant: Plant, reference: JointR
                                         surface=out.surface)
                 sample = Sample(
                     index=k, time=k * settings.dt, q=out.q, qd=out.qd, q_d=reference.q[k], qd_d=reference.qd[k],
-                    e=out.e, ed=out.ed, control=control, q_n=out.q_n, position=plant.end_effector_position(out.q),
+                    e=out.e, ed=out.ed, control=control, q_n=out.q_n, position=out.position,
                     position_d=None if reference.position is None else reference.position[k],
                     active=out.active, update_norm=out.update_norm, weight_norm=out.weight_norm,
                 )

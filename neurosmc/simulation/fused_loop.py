@@ -117,6 +117,7 @@ class FusedOutput:
     feedback: torch.Tensor
     switching: torch.Tensor
     surface: torch.Tensor
+    position: torch.Tensor  # (B, 3) end effector at q
     active: torch.Tensor  # (B,) bool
     q_n: torch.Tensor | None
     update_norm: torch.Tensor | None  # (B,)
@@ -151,7 +152,7 @@ class FusedClosedLoop:
         self.padded = math.ceil(self.batch / width) * width
         self._params, self._state, self._out = _Rows(), _Rows(), _Rows()
         acceleration = self._acceleration_function(plant)
-        body = self._sample_function(controller, settings)
+        body = self._sample_function(plant, controller, settings)
         self._source = self._source_code(acceleration, body, width)
         types = [f"{self.ctype}*", f"const {self.ctype}*", f"const {self.ctype}*", f"{self.ctype}*"] + ["int64_t"] * 5
         self._kernel, self.build_time_s = cpu_kernel.build(self._source, types, ["-ffp-contract=fast"])
@@ -180,6 +181,14 @@ class FusedClosedLoop:
             k2 = self._friction_rows(f, "k2", friction.k2)
             x = qd if friction.argument == "velocity" else q
             tau = [t - xi.sign() * (a * xi.abs() + b) for t, xi, a, b in zip(tau, x, k1, k2, strict=True)]
+        accel = unrolled.forward_dynamics_of(self._model(f, plant), q, qd, tau)
+        for i, a in enumerate(accel):
+            f.statement(f"out[{i}] = {f.operand(a)};")
+        return f
+
+    def _model(self, f: Function, plant: Plant) -> unrolled.UnrolledModel:
+        """The arm's unrolled constants for ``f``: per-seed ones (payloads) as P rows, named by their
+        place in the model so that every function reads the same rows."""
         constants = unrolled.model_constants(plant.robot.model)
         counter = itertools.count()
 
@@ -190,12 +199,8 @@ class FusedClosedLoop:
                 return type(value)(symbolic(v) for v in value)
             return value
 
-        symbolic_constants = dataclasses.replace(constants, **{
+        return dataclasses.replace(constants, **{
             field.name: symbolic(getattr(constants, field.name)) for field in dataclasses.fields(constants)})
-        accel = unrolled.forward_dynamics_of(symbolic_constants, q, qd, tau)
-        for i, a in enumerate(accel):
-            f.statement(f"out[{i}] = {f.operand(a)};")
-        return f
 
     def _friction_rows(self, f: Function, name: str, value) -> list:
         if not isinstance(value, torch.Tensor):
@@ -203,7 +208,8 @@ class FusedClosedLoop:
         full = torch.broadcast_to(value.detach(), (self.batch, self.n))
         return [self._param(f, f"friction_{name}{i}", full[:, i]) for i in range(self.n)]
 
-    def _sample_function(self, controller: SlidingModeController, settings: SimulationSettings) -> Function:
+    def _sample_function(self, plant: Plant, controller: SlidingModeController,
+                         settings: SimulationSettings) -> Function:
         """One control sample of one seed group, reading S (state), P (constants), r (reference)."""
         f, n, network, learning = Function(self.ctype), self.n, self.network, self.learning
         st = self._state.index
@@ -230,7 +236,8 @@ class FusedClosedLoop:
         active = state("active", 1)[0] > 0.5
         q_d, qd_d, qdd_d = (Lanes(f.broadcast(f"r[{j * n + i}]") for i in range(n)) for j in range(3))
         e, ed = q_d - q, qd_d - qd  # eq. (2)
-        recorded = {"q": q, "qd": qd, "e": e, "ed": ed}
+        recorded = {"q": q, "qd": qd, "e": e, "ed": ed,  # and the end effector, for observers only:
+                    "position": lambda: unrolled.end_effector_of(self._model(f, plant), list(q))}
         kc, ks = (g.tolist() for g in controller.gains(n, self.dtype, "cpu"))
         lam = controller.lam
         s = ed + lam * e  # eq. (3), as sliding_surface
@@ -386,14 +393,16 @@ extern "C" void kernel({c}* state, const {c}* params, const {c}* reference, {c}*
         if not record:
             return None
         o = self._out.index
+        table = out[:, : self.batch].t().contiguous()  # (B, R): each output's seeds in rows, as eager's
 
         def rows(name, size=self.n):
-            return out[o[name]: o[name] + size, : self.batch].t()
+            return table[:, o[name]: o[name] + size]
 
         learn = "update_norm" in o
         return FusedOutput(
             q=rows("q"), qd=rows("qd"), e=rows("e"), ed=rows("ed"), tau=rows("tau"), feedback=rows("feedback"),
-            switching=rows("switching"), surface=rows("surface"), active=rows("active", 1)[:, 0] > 0.5,
+            switching=rows("switching"), surface=rows("surface"), position=rows("position", 3),
+            active=rows("active", 1)[:, 0] > 0.5,
             q_n=rows("q_n") if "q_n" in o else None,
             update_norm=rows("update_norm", 1)[:, 0] if learn else None,
             weight_norm=rows("weight_norm", 1)[:, 0] if learn else None,
