@@ -90,3 +90,18 @@ def test_hparams_are_in_the_run_directory_itself(logged_run):
     assert "_hparams_/experiment" in plugins and "_hparams_/session_start_info" in plugins
     start = plugins["_hparams_/session_start_info"]
     assert b"logger.every" in start and b"controller" in start
+
+
+def test_fast_checksums_equal_tensorboards_own():
+    """The C CRC-32C the logger hands tensorboard's record writer gives its pure-Python checksums."""
+    from tensorboard.compat.tensorflow_stub.pywrap_tensorflow import masked_crc32c
+    from tensorboard.summary.writer import record_writer
+
+    from neurosmc.loggers import tensorboard as tb
+
+    pytest.importorskip("google_crc32c")
+    for size in (0, 1, 12, 1000, 5000):
+        data = os.urandom(size)
+        assert tb._masked_crc32c(data) == masked_crc32c(data)
+    assert tb.use_fast_checksums() is True
+    assert record_writer.masked_crc32c is tb._masked_crc32c

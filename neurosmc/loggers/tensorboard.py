@@ -4,6 +4,12 @@ Each logged quantity q (over the seeds) becomes the scalars ``<tag>/mean``, ``<t
 ``<tag>/p95`` (a 5–95% band) and ``<tag>/seed<b>`` for a few individual seeds; the step is the
 control-sample index. Everything goes into the one directory given (the run's own), so the
 HParams dashboard compares the jobs of a sweep when pointed at the sweep directory.
+
+Without TensorFlow, tensorboard's record writer checksums every record (CRC-32C) in pure Python:
+about 0.8 ms for one logged sample's event of some 140 scalars, more than the fast path spends on
+ten samples of a thousand seeds. When the ``google-crc32c`` C extension is installed (a dependency),
+:func:`use_fast_checksums` points the record writer at it: the same checksums (tested), the same
+files, a thousand times faster.
 """
 
 from __future__ import annotations
@@ -19,6 +25,29 @@ from torch.utils.tensorboard.summary import hparams as hparams_summary
 
 from neurosmc.loggers import tags
 from neurosmc.simulation import Sample
+
+
+def _masked_crc32c(data: bytes) -> int:
+    """The masked CRC-32C of a TFRecord (as tensorboard's own), on the C implementation."""
+    import google_crc32c
+
+    x = google_crc32c.value(data)
+    return ((((x >> 15) | (x << 17)) & 0xFFFFFFFF) + 0xA282EAD8) & 0xFFFFFFFF
+
+
+def use_fast_checksums() -> bool:
+    """Make tensorboard's record writer checksum with google-crc32c's C code (process-wide, once);
+    False (and nothing changed) without the C extension."""
+    try:
+        import google_crc32c
+    except ImportError:
+        return False
+    if google_crc32c.implementation != "c":
+        return False
+    from tensorboard.summary.writer import record_writer
+
+    record_writer.masked_crc32c = _masked_crc32c
+    return True
 
 
 class TensorBoardLogger:
@@ -38,6 +67,7 @@ class TensorBoardLogger:
 
     def start(self, num_samples: int, batch: int, n_joints: int) -> None:
         self.log_dir.mkdir(parents=True, exist_ok=True)
+        use_fast_checksums()
         if self.writer is None:
             self.writer = SummaryWriter(log_dir=str(self.log_dir))
         self._shown = [b for b in self.seeds_shown if 0 <= b < batch]
