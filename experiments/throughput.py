@@ -103,6 +103,8 @@ def neurosmc_rate(controller: str, fast: bool, dtype: torch.dtype, batch: int, n
     if fast and fuse:
         rates, growth, setup = [], 0, []
         for _ in range(repeats):
+            if network is not None:  # each repeat learns from zero weights, as the first one
+                network, learning = make_network(RBFLikeNetwork, law, seeds, robot), MomentumFeedbackLearning()
             before = _rss_bytes()
             result = simulate(plant, reference, law, settings, q0, batch=batch, network=network, learning=learning)
             growth = max(growth, _rss_bytes() - before)

@@ -26,6 +26,7 @@ from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
+from neurosmc.codegen.cpu_kernel import KernelBuildError
 from neurosmc.config_schema import SCHEMAS
 from neurosmc.experiment import build_plant, build_reference, seed_list
 from neurosmc.simulation import SimulationSettings
@@ -222,7 +223,7 @@ def guarded(main_body):
     """
     try:
         return main_body()
-    except (ConfigError, ValueError, FileNotFoundError, InstantiationException) as exc:
+    except (ConfigError, ValueError, FileNotFoundError, InstantiationException, KernelBuildError) as exc:
         cause = exc.__cause__ if isinstance(exc, InstantiationException) and exc.__cause__ else exc
         message = " ".join(str(cause).split())
         print(f"error: {message}", file=sys.stderr)

@@ -89,22 +89,73 @@ def test_fused_neuro_smc_equals_the_eager_loop(paper_arm, reference):
     assert (fast[0].q[0] - fast[0].q[1]).abs().max() > 1e-9  # the seeds differ
 
 
-def test_unobserved_runs_many_samples_per_call_and_agree(paper_arm, reference):
-    """Without observers the kernel runs between progress reports; same numbers as one per call."""
+@pytest.fixture(scope="module")
+def long_reference(paper_arm):
+    return build_reference(paper_arm, SlantedCircle(), SimulationSettings(duration=0.3), torch.tensor(PAPER_Q0))
+
+
+def test_unobserved_runs_many_samples_per_call_and_agree(paper_arm, long_reference):
+    """Without observers the kernel runs from one progress report to the next (3 samples a call over
+    300 samples), or the whole run in one call without a progress callback: the same numbers, bit
+    for bit, as one call per sample, and the same learned weights; and the eager loop's to 1e-12."""
     plant = _perturbed_plant(paper_arm)
-    reports = []
-    settings = SimulationSettings(dt=1e-3, duration=0.03, substeps=2, fast=True)
-    network = RBFLikeNetwork(SEEDS, 9, 3)
-    chunked = simulate(plant, reference, NeuroSlidingModeController(), settings, torch.tensor(PAPER_Q0),
-                       network=network, learning=MomentumFeedbackLearning(),
-                       progress=lambda k, total: reports.append(k))
-    observed = _run(plant, reference, NeuroSlidingModeController(), True, learning=False)
-    assert reports == list(range(1, 31))  # the same reports as the eager loop: every sample for T = 30
-    stepwise = simulate(plant, reference, NeuroSlidingModeController(), settings, torch.tensor(PAPER_Q0),
-                        network=RBFLikeNetwork(SEEDS, 9, 3), learning=MomentumFeedbackLearning(),
-                        observers=[_Samples()])
-    assert torch.equal(chunked.q, stepwise.q) and torch.equal(chunked.qd, stepwise.qd)
-    assert not torch.equal(observed[0].q, chunked.q)  # learning changed the run
+    settings = SimulationSettings(dt=1e-3, duration=0.3, substeps=2, fast=True)
+    runs, reports = {}, []
+    for mode in ("chunked", "one call", "stepwise", "eager"):
+        network, rule = RBFLikeNetwork(SEEDS, 9, 3), MomentumFeedbackLearning()
+        options = {"progress": lambda k, total: reports.append(k)} if mode == "chunked" else {}
+        if mode == "stepwise":
+            options["observers"] = [_Samples()]
+        run_settings = SimulationSettings(dt=1e-3, duration=0.3, substeps=2) if mode == "eager" else settings
+        result = simulate(plant, long_reference, NeuroSlidingModeController(), run_settings,
+                          torch.tensor(PAPER_Q0), network=network, learning=rule, **options)
+        runs[mode] = (result, network, rule)
+    assert reports == [1, *range(4, 301, 3), 300]  # where the eager loop reports too
+    reference_run = runs["stepwise"]
+    for mode in ("chunked", "one call"):
+        result, network, rule = runs[mode]
+        assert torch.equal(result.q, reference_run[0].q) and torch.equal(result.qd, reference_run[0].qd)
+        assert torch.equal(network.weight, reference_run[1].weight)
+        assert torch.equal(rule._previous[0], reference_run[2]._previous[0])
+    eager, fused = runs["eager"], runs["one call"]
+    torch.testing.assert_close(fused[0].q, eager[0].q, rtol=0, atol=1e-12)
+    torch.testing.assert_close(fused[1].weight, eager[1].weight, rtol=0, atol=1e-12)
+    assert fused[1].weight.abs().max() > 1e-3  # it learned
+
+
+def test_threads_split_the_seeds_without_changing_a_number(paper_arm, reference):
+    seeds = list(range(200))
+    plant = build_plant(paper_arm, JointFriction(1.0, 1.0), seeds, friction_scale_std=0.3, payload_mass_max=1.0)
+    settings = SimulationSettings(dt=1e-3, duration=0.02, substeps=2, fast=True)
+    results, before = [], torch.get_num_threads()
+    try:
+        for threads in (1, 2):
+            torch.set_num_threads(threads)
+            results.append(simulate(plant, reference, NeuroSlidingModeController(), settings,
+                                    torch.tensor(PAPER_Q0), network=RBFLikeNetwork(seeds, 9, 3),
+                                    learning=MomentumFeedbackLearning()))
+    finally:
+        torch.set_num_threads(before)
+    assert torch.equal(results[0].q, results[1].q) and torch.equal(results[0].qd, results[1].qd)
+
+
+def test_bad_shapes_are_clear_errors(paper_arm, reference):
+    settings = SimulationSettings(duration=0.005, fast=True)
+    plant = Plant(paper_arm, JointFriction())
+    with pytest.raises(ValueError, match="takes 9 inputs, the controller gives 6"):
+        simulate(plant, reference, NeuroSlidingModeController(network_inputs="error"), settings,
+                 torch.tensor(PAPER_Q0), network=RBFLikeNetwork(SEEDS, 9, 3))
+    with pytest.raises(ValueError, match="2 learning rates for 3 seeds"):
+        simulate(plant, reference, NeuroSlidingModeController(), settings, torch.tensor(PAPER_Q0),
+                 network=RBFLikeNetwork(SEEDS, 9, 3), learning=MomentumFeedbackLearning(torch.tensor([0.1, 0.2])))
+
+
+def test_a_kernel_that_does_not_build_is_one_clear_line():
+    with pytest.raises(cpu_kernel.KernelBuildError) as caught:
+        cpu_kernel.build('extern "C" void kernel(double* x) { undefined_function(x); }', ["double*"])
+    message = str(caught.value)
+    assert "\n" not in message and "did not build" in message and "sim.fuse=false" in message
+    assert "undefined_function" in caught.value.compiler_output
 
 
 @pytest.mark.parametrize("case", ["smc", "fixed_network", "error_inputs", "euler", "position_friction"])
@@ -137,6 +188,7 @@ def test_a_diverging_seed_is_caught_at_the_same_sample(paper_arm, reference):
 
 
 def test_float32_fused_loop_tracks_the_eager_float32_loop(paper_arm, reference):
+    """Every observed sample and the learned weights, to float32 round-off."""
     arm = type(paper_arm).from_urdf(paper_arm.urdf_path, dtype=torch.float32)
     plant = Plant(arm, JointFriction(1.0, 1.0))
     ref = reference.to(dtype=torch.float32)
@@ -144,6 +196,9 @@ def test_float32_fused_loop_tracks_the_eager_float32_loop(paper_arm, reference):
     eager = _run(plant, ref, NeuroSlidingModeController(), False)
     assert fast[0].plant_path == "fused" and fast[0].q.dtype == torch.float32
     torch.testing.assert_close(fast[0].q, eager[0].q, rtol=0, atol=1e-5)
+    torch.testing.assert_close(torch.stack(fast[1].rows), torch.stack(eager[1].rows), rtol=1e-3, atol=1e-3)
+    torch.testing.assert_close(fast[2].weight, eager[2].weight, rtol=1e-3, atol=1e-6)
+    assert fast[2].weight.abs().max() > 1e-4
 
 
 def test_seven_joint_arm_runs_fused(seven_dof_arm):
@@ -180,8 +235,9 @@ def test_other_components_fall_back_to_the_compiled_plant(paper_arm, reference):
     arm32 = type(paper_arm).from_urdf(paper_arm.urdf_path, dtype=torch.float16)
     assert "float16" in fused_loop.unsupported(Plant(arm32), controller, None, None)
     settings = SimulationSettings(duration=0.005, fast=True)
-    result = simulate(Plant(paper_arm, JointFriction()), reference, controller, settings, torch.tensor(PAPER_Q0),
-                      network=Scaled(SEEDS, 9, 3), learning=MomentumFeedbackLearning())
+    with pytest.warns(UserWarning, match="knows RBFLikeNetwork, not Scaled; the plant alone is compiled"):
+        result = simulate(Plant(paper_arm, JointFriction()), reference, controller, settings,
+                          torch.tensor(PAPER_Q0), network=Scaled(SEEDS, 9, 3), learning=MomentumFeedbackLearning())
     assert result.plant_path == "compiled"  # (fuse=False: tests/test_simulation.py)
 
 

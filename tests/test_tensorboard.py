@@ -99,7 +99,9 @@ def test_fast_checksums_equal_tensorboards_own():
 
     from neurosmc.loggers import tensorboard as tb
 
-    pytest.importorskip("google_crc32c")
+    crc = pytest.importorskip("google_crc32c")
+    if crc.implementation != "c":
+        pytest.skip("google-crc32c without its C extension: the logger keeps tensorboard's own")
     for size in (0, 1, 12, 1000, 5000):
         data = os.urandom(size)
         assert tb._masked_crc32c(data) == masked_crc32c(data)

@@ -43,7 +43,11 @@ def build(source: str, argument_types: Sequence[str], extra_flags: Sequence[str]
     try:
         kernel = CppPythonBindingsCodeCache.load_pybinding(list(argument_types), PRELUDE + source,
                                                        extra_flags=tuple(extra_flags))
-    except Exception as exc:  # the compiler's output is long; keep its last lines
-        tail = "\n".join(str(exc).strip().splitlines()[-20:])
-        raise KernelBuildError(f"the generated kernel did not build:\n{tail}") from exc
+    except Exception as exc:  # the compiler's output is long: its first error line, the rest kept
+        lines = str(exc).strip().splitlines()
+        first = next((line.strip() for line in lines if "error" in line.lower()), lines[-1] if lines else "")
+        error = KernelBuildError(f"the generated kernel did not build ({first}); sim.fuse=false runs the "
+                                 "fast path without it")
+        error.compiler_output = str(exc)
+        raise error from exc
     return kernel, time.perf_counter() - start

@@ -139,6 +139,16 @@ class Function:
                           f"{{ const V in[{len(inputs)}] = {{{args}}}; {function}(in, {passed}); }}")
         return [Var(self, f"{name}[{i}]") for i in range(outputs)]
 
+    def open_scope(self) -> None:
+        """A C++ block starts (``if (...) {``): values made inside it die at its end, so the
+        sin/cos memo must not hand them out afterwards (nor earlier ones be assumed inside)."""
+        self._sincos_outside = self._sincos
+        self._sincos = dict(self._sincos)
+
+    def close_scope(self) -> None:
+        """The block opened by :meth:`open_scope` ends."""
+        self._sincos = self._sincos_outside
+
     def sincos(self, x: Var) -> list[Var]:
         """[sin x, cos x] from one call of the ``sincos_v`` helper (made once per argument)."""
         if x.name not in self._sincos:

@@ -307,7 +307,9 @@ def cholesky_solve(mass: list, rhs: list) -> list:
     free Cholesky M = L D Lᵀ (L unit lower triangular), forward substitution, scaling by D⁻¹, back
     substitution. One division per pivot (1 / D_j) and no square roots: divisions and roots are
     the slowest vector operations. Nothing raises; a seed with a non-finite M or rhs gets a
-    non-finite x."""
+    non-finite x. A seed whose M is not positive definite (impossible for the composite rigid body
+    M of positive masses and inertias) gets a finite but meaningless x: with no square root there
+    is nothing to fail, so such a seed is caught only by the divergence check."""
     n = len(rhs)
     low = [[0.0] * n for _ in range(n)]
     pivots, inverse_pivot = [0.0] * n, [0.0] * n

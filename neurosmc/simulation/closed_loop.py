@@ -177,11 +177,14 @@ def simulate(
     report_every = max(1, num_samples // 100)
 
     setup = time.perf_counter()
-    if settings.fast and settings.fuse and fused_loop.unsupported(plant, controller, network if use_network else None,
-                                                learning if use_network else None) is None:
-        loop = fused_loop.FusedClosedLoop(plant, reference, controller, settings, q, qd,
-                                          network if use_network else None, learning if use_network else None)
-        return _run_fused(loop, plant, reference, settings, observers, progress, setup)
+    if settings.fast and settings.fuse:
+        used_network, used_learning = (network, learning) if use_network else (None, None)
+        reason = fused_loop.unsupported(plant, controller, used_network, used_learning)
+        if reason is None:
+            loop = fused_loop.FusedClosedLoop(plant, reference, controller, settings, q, qd, used_network,
+                                              used_learning)
+            return _run_fused(loop, plant, reference, settings, observers, progress, setup)
+        warnings.warn(f"sim.fast: {reason}; the plant alone is compiled, the rest runs eagerly", stacklevel=2)
     with torch.inference_mode():
         integrate, plant_path = _plant_integrator(plant, settings, q, qd)
     start = time.perf_counter()
@@ -245,6 +248,19 @@ def _run_fused(loop: fused_loop.FusedClosedLoop, plant: Plant, reference: JointR
     num_samples = settings.num_samples
     report_every = max(1, num_samples // 100)
     start = time.perf_counter()
+    try:
+        _fused_samples(loop, plant, reference, settings, observers, progress, num_samples, report_every)
+    finally:  # the weights learned so far reach the network even if an observer raises
+        loop.write_back()
+    wall = time.perf_counter() - start
+    active = loop.active
+    return SimulationResult(q=loop.q, qd=loop.qd, diverged=~active, diverged_at=loop.diverged_at,
+                            num_samples=num_samples, wall_time_s=wall, setup_time_s=start - setup,
+                            plant_path="fused")
+
+
+def _fused_samples(loop, plant, reference, settings, observers, progress, num_samples: int, report_every: int):
+    """Advance the kernel over the run, building each observed sample from what it recorded."""
     k = 0
     with torch.inference_mode():
         while k < num_samples:
@@ -270,9 +286,3 @@ def _run_fused(loop: fused_loop.FusedClosedLoop, plant: Plant, reference: JointR
             k += count
             if progress is not None and ((k - 1) % report_every == 0 or k == num_samples):
                 progress(k, num_samples)
-    wall = time.perf_counter() - start
-    loop.write_back()
-    active = loop.active
-    return SimulationResult(q=loop.q, qd=loop.qd, diverged=~active, diverged_at=loop.diverged_at,
-                            num_samples=num_samples, wall_time_s=wall, setup_time_s=start - setup,
-                            plant_path="fused")

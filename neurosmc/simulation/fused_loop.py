@@ -99,6 +99,23 @@ class _Rows:
         return table.contiguous()
 
 
+def _check_shapes(controller, network, learning, batch: int, n: int) -> None:
+    """One-line errors where the eager loop would raise (or the kernel silently misread)."""
+    if network is not None:
+        seeds, _, outputs = network.weight.shape
+        if seeds != batch:
+            raise ValueError(f"the network has {seeds} seeds, the run {batch}")
+        inputs, expected = network.input_weight.shape[-1], controller.input_size(n)
+        if inputs != expected:
+            raise ValueError(f"the network takes {inputs} inputs, the controller gives {expected} "
+                             f"(network_inputs={controller.network_inputs!r})")
+        if outputs != n:
+            raise ValueError(f"the network has {outputs} outputs for {n} joints")
+    rate = getattr(learning, "learning_rate", None)
+    if isinstance(rate, torch.Tensor) and tuple(rate.shape) != (batch,):
+        raise ValueError(f"{rate.shape[0] if rate.dim() else 1} learning rates for {batch} seeds")
+
+
 def _rows_of(t: torch.Tensor, batch: int) -> list[torch.Tensor]:
     """(B, ...) -> its trailing entries as rows of (B,), row-major."""
     return list(t.detach().reshape(batch, -1).t().unbind(0))
@@ -145,6 +162,7 @@ class FusedClosedLoop:
             raise ValueError(reason)
         robot = plant.robot
         self.batch, self.n = q.shape
+        _check_shapes(controller, network, learning, self.batch, self.n)
         self.dtype = robot.dtype
         self.network, self.learning = network, learning
         self.ctype = _CTYPES[self.dtype]
@@ -312,11 +330,13 @@ class FusedClosedLoop:
 
         # outputs of a recorded sample, then the state for the next sample
         f.statement("if (record) {")
+        f.open_scope()
         for name, values in recorded.items():
             values = values() if callable(values) else values
             first = self._out.reserve(name, len(values))
             for i, v in enumerate(values):
                 f.statement(f"    {f.operand(v)}.store(out + {first + i} * padded + b);")
+        f.close_scope()
         f.statement("}")
         staged = [(st[name] + i, f.emit(f.operand(v)))
                   for name, values in new_state.items() for i, v in enumerate(values)]
@@ -376,7 +396,8 @@ extern "C" void kernel({c}* state, const {c}* params, const {c}* reference, {c}*
             if self.learning is not None:
                 rows.add("previous_weight", _rows_of(torch.zeros_like(self.network.weight), b))
                 rows.add("previous_bias", _rows_of(torch.zeros_like(self.network.bias), b))
-        assert [rows.index[k] for k in rows.index] == [self._state.index[k] for k in rows.index]
+        if rows.index != self._state.index:  # the packing and the generated code must agree
+            raise RuntimeError(f"state rows {rows.index} differ from the generated code's {self._state.index}")
         return rows
 
     def run(self, first: int, count: int, record: bool = False, threads: int | None = None) -> FusedOutput | None:
