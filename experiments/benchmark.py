@@ -13,6 +13,8 @@ Sections:
               reported on its own); a peer's is its whole run (MuJoCo's rollout: the median of 2
               after a warm-up). Ratios are to the best neurosmc float64 rate at the same B (to the
               best neurosmc rate when float64 is not run). Peers need the ``bench`` extra.
+              With a GPU (``--gpu``, on by default when there is one) neurosmc's rows are run there
+              too, eager and on the fast path (the compiled plant on a GPU; it needs Triton).
   logging     the closed loop with and without the TensorBoard logger at its default cadence
               (the cost of logging as a fraction of the run's wall time).
 """
@@ -98,7 +100,8 @@ def _samples_for(rate: float, batch: int, seconds: float, minimum: int, maximum:
 
 def throughput(batch_sizes: list[int], seconds: float, threads: int, max_python_seeds: int,
                peers: bool = True, dtypes: tuple[str, ...] = ("float64", "float32"),
-               paths: tuple[str, ...] = ("fast", "eager"), echo=print) -> dict:
+               paths: tuple[str, ...] = ("fast", "eager"), devices: tuple[str, ...] = ("cpu",),
+               echo=print) -> dict:
     """Every method at every batch size; rows as dicts (see the module docstring)."""
     from experiments import throughput as tp
 
@@ -127,6 +130,16 @@ def throughput(batch_sizes: list[int], seconds: float, threads: int, max_python_
             result["note"] = f"{torch.get_num_threads()} thread{'s' if torch.get_num_threads() > 1 else ''}"
             rows.append({"batch": batch, "method": _label(controller, path, dtype), "samples": samples, **result})
             echo(_row_line(rows[-1]))
+        if "cuda" in devices:  # the same loop on the GPU: eager, and the fast path (the compiled plant there)
+            probe = tp.neurosmc_rate("nsmc", False, torch.float64, batch, 4, reference, device="cuda")
+            n_gpu = _samples_for(probe["samples_per_s"], batch, seconds, 12, 5000)
+            for controller, path, dtype in neurosmc_variants(list(dtypes), ("fast", "eager")):
+                result = tp.neurosmc_rate(controller, path != "eager", torch_dtypes[dtype], batch, n_gpu, reference,
+                                          device="cuda")
+                result["note"] = torch.cuda.get_device_name()
+                rows.append({"batch": batch, "method": _label(controller, path, dtype) + " cuda", "samples": n_gpu,
+                             **result})
+                echo(_row_line(rows[-1]))
         if not peers:
             continue
         peer_runs = [  # (label, function, arguments)
@@ -244,6 +257,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--fast", action="store_true", help="logging: run the loop on the fast path")
     parser.add_argument("--compiled-plant", action="store_true",
                         help="throughput: also run the fast path with fuse=false (torch.compile of the plant alone)")
+    parser.add_argument("--gpu", choices=["auto", "yes", "no"], default="auto",
+                        help="throughput: also run neurosmc on the GPU (auto: when there is one)")
     parser.add_argument("--out", type=Path, default=Path("outputs/benchmark"))
     args = parser.parse_args(argv)
     numbers = [args.duration, args.num_seeds, args.repeats, args.every, args.seconds, args.threads,
@@ -252,6 +267,11 @@ def main(argv: list[str] | None = None) -> int:
         print("error: --duration, --num-seeds, --repeats, --every, --seconds, --threads, --max-python-seeds and "
               "--batch-sizes must be positive", file=sys.stderr)
         return 2
+    if args.gpu == "yes" and not torch.cuda.is_available():
+        print("error: --gpu yes: this machine has no CUDA device (or torch was built without CUDA)", file=sys.stderr)
+        return 2
+    gpu = args.gpu == "yes" or (args.gpu == "auto" and torch.cuda.is_available())
+    devices = ("cpu", "cuda") if gpu else ("cpu",)
     results = []
     if args.section in ("throughput", "all"):
         # one compiled plant per batch size and dtype, all in this process: more than torch.compile's default 8
@@ -261,7 +281,7 @@ def main(argv: list[str] | None = None) -> int:
               "a few seconds per batch size and dtype", flush=True)
         results.append(throughput(sorted(args.batch_sizes), args.seconds, args.threads, args.max_python_seeds,
                                   peers=not args.no_peers, dtypes=tuple(args.dtypes),
-                                  paths=PATHS if args.compiled_plant else PATHS[:2],
+                                  paths=PATHS if args.compiled_plant else PATHS[:2], devices=devices,
                                   echo=lambda line: print(line, flush=True)))
     if args.section in ("logging", "all"):
         torch.set_num_threads(1)

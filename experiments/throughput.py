@@ -80,19 +80,21 @@ def reference_arrays(num_samples: int):
 
 
 def neurosmc_rate(controller: str, fast: bool, dtype: torch.dtype, batch: int, num_samples: int,
-                  reference=None, fuse: bool = True, repeats: int = 3) -> dict:
+                  reference=None, fuse: bool = True, repeats: int = 3, device: str = "cpu") -> dict:
     """The full closed loop of :func:`neurosmc.simulation.simulate` (no observers); ``reference``
     (at least ``num_samples`` long) is computed when not given. ``fast`` with ``fuse``: the fused
     kernel, timed as the median of ``repeats`` whole runs without a progress callback (one kernel
     call each, as an unwatched run makes); otherwise the median over the chunks between progress
-    reports of one run, after the first (``fast`` without ``fuse``: the compiled plant)."""
+    reports of one run, after the first (``fast`` without ``fuse``: the compiled plant; on a GPU,
+    ``device="cuda"``, the fast path is the compiled plant too)."""
     if reference is None:
         reference = reference_arrays(num_samples)[1]
-    robot = RigidBodyRobot.from_urdf(URDF, dtype=dtype)
+    robot = RigidBodyRobot.from_urdf(URDF, dtype=dtype, device=device)
     settings = SimulationSettings(dt=DT, duration=num_samples * DT, substeps=SUBSTEPS, fast=fast, fuse=fuse)
     seeds = list(range(batch))
     plant = build_plant(robot, JointFriction(K1, K2), seeds)
-    q0 = torch.tensor(PAPER_Q0, dtype=dtype)
+    q0 = torch.tensor(PAPER_Q0, dtype=dtype, device=device)
+    fuse = fuse and device == "cpu"  # the fused kernel is CPU code
     network = learning = None
     if controller == "nsmc":
         law = NeuroSlidingModeController(lam=LAM, Kc=KC, Ks=KS)

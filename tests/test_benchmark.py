@@ -85,3 +85,14 @@ def test_peer_loops_run_the_same_closed_loop(monkeypatch):
     mujoco_frictionless = throughput.mujoco_python_smc_rate(2, num_samples, reference, 2)["final_q"]
     np.testing.assert_allclose(mujoco_frictionless, pin_frictionless, rtol=0, atol=1e-9)
     assert np.abs(np.array(pin_frictionless) - pin).max() > 1e-6  # friction did matter above
+
+
+def test_benchmark_gpu_without_a_gpu_is_one_error_line(tmp_path, capsys):
+    import torch
+
+    if torch.cuda.is_available():
+        pytest.skip("this machine has a GPU")
+    assert benchmark.main(["--section", "throughput", "--gpu", "yes", "--out", str(tmp_path)]) == 2
+    err = capsys.readouterr().err
+    assert err.startswith("error: --gpu yes") and err.count("\n") == 1
+    assert not (tmp_path / "benchmark.md").exists()
