@@ -11,7 +11,8 @@ placements, symmetric inertias) drop out of the arithmetic: the
 structure of a particular arm is exploited without deriving anything by hand.
 
 :mod:`neurosmc.robot.dynamics` stays the reference. Both are checked against Pinocchio, and a
-closed-loop run on this one (the fast path) equals the eager one to 1e-12.
+closed-loop run on this one (the fast path: compiled by ``torch.compile``, or run symbolically into
+the fused loop's generated kernel) equals the eager one to 1e-12.
 
 Shapes: q, qd, tau: (B, n) at the public functions; inside, a vector is a list of 3 scalars, a
 3×3 matrix a list of 3 rows, a spatial 6-vector a pair of 3-vectors (angular, linear).

@@ -1,4 +1,8 @@
-"""The fast path of the plant: one control period on the entry-by-entry dynamics, compiled.
+"""The plant alone on the fast path: one control period on the entry-by-entry dynamics, compiled.
+
+Used where the fused loop (:mod:`neurosmc.simulation.fused_loop`) cannot run: on a GPU, for
+components it does not know, or with ``sim.fuse=false``; the controller, network and learning rule
+then run eagerly around it.
 
 The plant's acceleration (friction of eq. 41, then the forward dynamics of
 :mod:`neurosmc.robot.unrolled`, the same algorithms as :mod:`neurosmc.robot.dynamics`) is compiled
