@@ -7,7 +7,7 @@ HParams dashboard compares the jobs of a sweep when pointed at the sweep directo
 
 Without TensorFlow, tensorboard's record writer checksums every record (CRC-32C) in pure Python:
 about 0.8 ms for one logged sample's event of some 140 scalars, more than the fast path spends on
-ten samples of a thousand seeds. When the ``google-crc32c`` C extension is installed (a dependency),
+a whole sample of a thousand seeds. When the ``google-crc32c`` C extension is installed (a dependency),
 :func:`use_fast_checksums` points the record writer at it: the same checksums (tested), the same
 files, a thousand times faster.
 """
@@ -72,12 +72,15 @@ class TensorBoardLogger:
             self.writer = SummaryWriter(log_dir=str(self.log_dir))
         self._shown = [b for b in self.seeds_shown if 0 <= b < batch]
 
-    def _stats(self, values: torch.Tensor, active: torch.Tensor) -> torch.Tensor:
-        """values: (B, k) -> (3 + len(shown), k): mean, p05, p95 over active seeds, then the shown seeds."""
-        good = values[active] if bool(active.any()) else values
-        # NumPy's quantile (the same linear interpolation as torch's) is 4-5x faster on the CPU
-        band = torch.from_numpy(np.quantile(good.cpu().numpy(), (0.05, 0.95), axis=0)).to(values)
-        return torch.cat([good.mean(0, keepdim=True), band, values[self._shown]], dim=0)
+    def _stats(self, values: torch.Tensor, active: torch.Tensor) -> list[list[float]]:
+        """values: (B, k) -> 3 + len(shown) rows of k: mean, p05, p95 over the active seeds (all
+        seeds when none is), then the shown seeds. In NumPy on the host: its quantile (the same
+        linear interpolation as torch's) is 4-5x faster than torch's on the CPU."""
+        table = values.detach().to("cpu", torch.float64).numpy()
+        mask = active.cpu().numpy()
+        good = table if mask.all() or not mask.any() else table[mask]
+        band = np.quantile(good, (0.05, 0.95), axis=0)
+        return np.concatenate([good.mean(0, keepdims=True), band, table[self._shown]], axis=0).tolist()
 
     def on_sample(self, s: Sample) -> None:
         if s.index % self.every:
@@ -99,7 +102,7 @@ class TensorBoardLogger:
         if s.weight_norm is not None:
             singles[tags.WEIGHT_NORM] = s.weight_norm
         columns = [v for v in blocks.values()] + [v[:, None] for v in singles.values()]
-        table = self._stats(torch.cat(columns, dim=1).to(torch.float64), s.active).cpu().tolist()  # one sync
+        table = self._stats(torch.cat(columns, dim=1), s.active)  # one copy to the host
         names = [template.format(j=j + 1) for template in blocks for j in range(n)] + list(singles)
         key = tuple(names)
         if key != getattr(self, "_tag_key", None):  # the full tag list, built once per layout
