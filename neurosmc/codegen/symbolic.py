@@ -95,10 +95,13 @@ class Function:
         self._sincos: dict[str, list[Var]] = {}  # argument name -> [sin, cos]
         self._count = 0
 
+    def _fresh_name(self) -> str:
+        self._count += 1
+        return f"t{self._count - 1}"
+
     def emit(self, expression: str) -> Var:
         """A new value ``V t<i> = expression;``."""
-        name = f"t{self._count}"
-        self._count += 1
+        name = self._fresh_name()
         self.lines.append(f"V {name} = {expression};")
         return Var(self, name)
 
@@ -131,8 +134,7 @@ class Function:
     def call(self, function: str, inputs: list, outputs: int, *extra: str) -> list[Var]:
         """``function(in, *extra, out)`` on a generated helper: in, the inputs as a V array; out,
         a fresh V array of ``outputs`` values, returned as Vars."""
-        name = f"t{self._count}"
-        self._count += 1
+        name = self._fresh_name()
         args = ", ".join(self.operand(x) for x in inputs)
         passed = ", ".join([*extra, name])
         self.lines.append(f"V {name}[{outputs}]; "
@@ -152,8 +154,7 @@ class Function:
     def sincos(self, x: Var) -> list[Var]:
         """[sin x, cos x] from one call of the ``sincos_v`` helper (made once per argument)."""
         if x.name not in self._sincos:
-            name = f"t{self._count}"
-            self._count += 1
+            name = self._fresh_name()
             self.lines.append(f"V {name}[2]; sincos_v({x.name}, {name});")
             self._sincos[x.name] = [Var(self, f"{name}[0]"), Var(self, f"{name}[1]")]
         return self._sincos[x.name]

@@ -60,8 +60,6 @@ class MomentumFeedbackLearning:
         if self._previous is None:
             self.reset(network)
         grads = torch.autograd.grad(q_n, params, grad_outputs=error_signal.detach())
-        norm_sq = torch.zeros(q_n.shape[0], dtype=q_n.dtype, device=q_n.device)
-        weight_sq = torch.zeros_like(norm_sq)
         with torch.no_grad():
             for i, (p, g) in enumerate(zip(params, grads, strict=True)):
                 delta = self._rate(g) * g  # Δw(t), eq. (25)
@@ -71,10 +69,7 @@ class MomentumFeedbackLearning:
                     delta, increment = delta * keep, increment * keep
                 p.add_(increment)
                 self._previous[i] = delta
-                norm_sq += delta.flatten(1).square().sum(-1)
-                weight_sq += p.detach().flatten(1).square().sum(-1)
-        self.last_update_norm = norm_sq.sqrt()
-        self.last_weight_norm = weight_sq.sqrt()
+        self._set_norms(params)
 
     def restore(self, network: nn.Module, previous: list[torch.Tensor]) -> None:
         """Take up the rule where a run outside this object (the fused loop) left it: Δw(t−1), one
@@ -83,9 +78,13 @@ class MomentumFeedbackLearning:
         if [p.shape for p in previous] != [p.shape for p in params]:
             raise ValueError("previous updates must match the network's parameters")
         self._previous = [p.detach().clone() for p in previous]
+        self._set_norms(params)
+
+    def _set_norms(self, params: list[torch.Tensor]) -> None:
+        """(B,) ‖Δw(t)‖ over every parameter's last step and ‖w(t+1)‖ over the parameters."""
         with torch.no_grad():
-            self.last_update_norm = sum(p.flatten(1).square().sum(-1) for p in previous).sqrt()
-            self.last_weight_norm = sum(p.flatten(1).square().sum(-1) for p in params).sqrt()
+            self.last_update_norm = _squared_norm(self._previous).sqrt()
+            self.last_weight_norm = _squared_norm(params).sqrt()
 
     def _rate(self, like: torch.Tensor):
         if isinstance(self.learning_rate, float):
@@ -96,3 +95,8 @@ class MomentumFeedbackLearning:
 
     def __repr__(self) -> str:
         return f"MomentumFeedbackLearning(learning_rate={self.learning_rate}, momentum={self.momentum})"
+
+
+def _squared_norm(tensors: list[torch.Tensor]) -> torch.Tensor:
+    """(B,) sum of squares over every entry of tensors with a leading seed dimension."""
+    return sum(t.detach().flatten(1).square().sum(-1) for t in tensors)

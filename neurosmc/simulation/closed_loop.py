@@ -183,7 +183,7 @@ def simulate(
         if reason is None:
             loop = fused_loop.FusedClosedLoop(plant, reference, controller, settings, q, qd, used_network,
                                               used_learning)
-            return _run_fused(loop, plant, reference, settings, observers, progress, setup)
+            return _run_fused(loop, reference, settings, observers, progress, report_every, setup)
         warnings.warn(f"sim.fast: {reason}; the plant alone is compiled, the rest runs eagerly", stacklevel=2)
     with torch.inference_mode():
         integrate, plant_path = _plant_integrator(plant, settings, q, qd)
@@ -240,16 +240,15 @@ def simulate(
                             plant_path=plant_path)
 
 
-def _run_fused(loop: fused_loop.FusedClosedLoop, plant: Plant, reference: JointReference,
-               settings: SimulationSettings, observers: Sequence[Observer], progress, setup: float) -> SimulationResult:
+def _run_fused(loop: fused_loop.FusedClosedLoop, reference: JointReference, settings: SimulationSettings,
+               observers: Sequence[Observer], progress, report_every: int, setup: float) -> SimulationResult:
     """The loop of :func:`simulate` on the fused kernel: one call per sample when observers
     watch (each sees what the kernel recorded), else one call per progress report, or one call
     for the whole run without a progress callback."""
     num_samples = settings.num_samples
-    report_every = max(1, num_samples // 100)
     start = time.perf_counter()
     try:
-        _fused_samples(loop, plant, reference, settings, observers, progress, num_samples, report_every)
+        _fused_samples(loop, reference, settings, observers, progress, num_samples, report_every)
     finally:  # the weights learned so far reach the network even if an observer raises
         loop.write_back()
     wall = time.perf_counter() - start
@@ -259,7 +258,7 @@ def _run_fused(loop: fused_loop.FusedClosedLoop, plant: Plant, reference: JointR
                             plant_path="fused")
 
 
-def _fused_samples(loop, plant, reference, settings, observers, progress, num_samples: int, report_every: int):
+def _fused_samples(loop, reference, settings, observers, progress, num_samples: int, report_every: int):
     """Advance the kernel over the run, building each observed sample from what it recorded."""
     k = 0
     with torch.inference_mode():

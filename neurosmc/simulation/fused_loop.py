@@ -168,7 +168,8 @@ class FusedClosedLoop:
         self.ctype = _CTYPES[self.dtype]
         width = vector_width(self.ctype)
         self.padded = math.ceil(self.batch / width) * width
-        self._params, self._state, self._out = _Rows(), _Rows(), _Rows()
+        self._params, self._out = _Rows(), _Rows()
+        self._state = self._initial_state(q, qd)  # its row index is the generated code's layout
         acceleration = self._acceleration_function(plant)
         body = self._sample_function(plant, controller, settings)
         self._source = self._source_code(acceleration, body, width)
@@ -176,8 +177,7 @@ class FusedClosedLoop:
         self._kernel, self.build_time_s = cpu_kernel.build(self._source, types, ["-ffp-contract=fast"])
         self._params_table = self._params.packed(self.batch, self.padded, self.dtype)
         self._reference = torch.cat([reference.q, reference.qd, reference.qdd], 1).to(self.dtype).contiguous()
-        self._state_rows = self._initial_state(q, qd)
-        self._state_table = self._state_rows.packed(self.batch, self.padded, self.dtype)
+        self._state_table = self._state.packed(self.batch, self.padded, self.dtype)
 
     # --- the generated code ---------------------------------------------------------------------
 
@@ -231,21 +231,6 @@ class FusedClosedLoop:
         """One control sample of one seed group, reading S (state), P (constants), r (reference)."""
         f, n, network, learning = Function(self.ctype), self.n, self.network, self.learning
         st = self._state.index
-        # the state rows, in the order _initial_state packs them
-        rows = ["q", "qd", "active", "diverged_at"]
-        sizes = {"q": n, "qd": n, "active": 1, "diverged_at": 1}
-        if network is not None:
-            hidden, outputs = network.weight.shape[1:]
-            sizes.update(weight=hidden * outputs, bias=outputs)
-            rows += ["weight", "bias"]
-            if learning is not None:
-                sizes.update(previous_weight=hidden * outputs, previous_bias=outputs)
-                rows += ["previous_weight", "previous_bias"]
-        offset = 0
-        for name in rows:
-            st[name] = offset
-            offset += sizes[name]
-        self._state_size = offset
 
         def state(name, count):
             return Lanes(f.argument("S", st[name] + i) for i in range(count))
@@ -256,7 +241,8 @@ class FusedClosedLoop:
         e, ed = q_d - q, qd_d - qd  # eq. (2)
         recorded = {"q": q, "qd": qd, "e": e, "ed": ed,  # and the end effector, for observers only:
                     "position": lambda: unrolled.end_effector_of(self._model(f, plant), list(q))}
-        kc, ks = (g.tolist() for g in controller.gains(n, self.dtype, "cpu"))
+        gains = controller.gains(n, self.dtype, "cpu")
+        kc, ks = (g.tolist() for g in gains)
         lam = controller.lam
         s = ed + lam * e  # eq. (3), as sliding_surface
         switching = Lanes(k * si.sign() for k, si in zip(ks, s, strict=True))
@@ -270,20 +256,12 @@ class FusedClosedLoop:
             weight, bias = state("weight", hidden * outputs), state("bias", outputs)
             psi = []
             for h in range(hidden):  # eq. (6), as RBFLikeNetwork.hidden
-                x = None
-                for i, ui in enumerate(u):
-                    term = self._param(f, f"input_weight{h}_{i}", network.input_weight[:, h, i]) * ui
-                    x = term if x is None else x + term
-                x = x + self._param(f, f"input_offset{h}", network.input_offset[:, h])
+                row = [self._param(f, f"input_weight{h}_{i}", network.input_weight[:, h, i]) for i in range(len(u))]
+                x = unrolled.dot(row, u) + self._param(f, f"input_offset{h}", network.input_offset[:, h])
                 psi.append((0.5 * x).tanh())
-            q_n = Lanes()
-            for k in range(outputs):  # eq. (7)
-                y = None
-                for h in range(hidden):
-                    term = psi[h] * weight[h * outputs + k]
-                    y = term if y is None else y + term
-                q_n.append(y + bias[k])
-            kc_lam = (controller.gains(n, self.dtype, "cpu")[0] * lam).tolist()
+            q_n = Lanes(unrolled.dot(psi, [weight[h * outputs + k] for h in range(hidden)]) + bias[k]
+                        for k in range(outputs))  # eq. (7)
+            kc_lam = (gains[0] * lam).tolist()
             tau = feedback + Lanes(c * qn for c, qn in zip(kc_lam, q_n, strict=True))  # eq. (20)
             recorded["q_n"] = q_n
             if learning is not None:
@@ -300,8 +278,8 @@ class FusedClosedLoop:
                     deltas.append(delta)
                     updated.append(p + increment)
                 # only a recorded sample needs the norms: computed inside its branch, below
-                recorded["update_norm"] = lambda deltas=deltas: [_sum_of_squares(deltas).sqrt()]
-                recorded["weight_norm"] = lambda updated=updated: [_sum_of_squares(updated).sqrt()]
+                recorded["update_norm"] = lambda deltas=deltas: [unrolled.dot(deltas, deltas).sqrt()]
+                recorded["weight_norm"] = lambda updated=updated: [unrolled.dot(updated, updated).sqrt()]
                 new_state["weight"] = updated[: hidden * outputs]
                 new_state["bias"] = updated[hidden * outputs:]
                 new_state["previous_weight"] = deltas[: hidden * outputs]
@@ -346,7 +324,7 @@ class FusedClosedLoop:
 
     def _source_code(self, acceleration: Function, body: Function, width: int) -> str:
         c, n = self.ctype, self.n
-        n_params = max(1, len(self._params.rows))
+        n_params, n_state = max(1, len(self._params.rows)), len(self._state.rows)
 
         def block(lines, indent):
             return "\n".join(" " * indent + line for line in lines)
@@ -370,13 +348,13 @@ extern "C" void kernel({c}* state, const {c}* params, const {c}* reference, {c}*
     for (int64_t b = 0; b < padded; b += W) {{
         V P[{n_params}];
         for (int64_t j = 0; j < {n_params}; ++j) P[j] = V::loadu(params + j * padded + b);
-        V S[{self._state_size}];
-        for (int64_t j = 0; j < {self._state_size}; ++j) S[j] = V::loadu(state + j * padded + b);
+        V S[{n_state}];
+        for (int64_t j = 0; j < {n_state}; ++j) S[j] = V::loadu(state + j * padded + b);
         for (int64_t k = first; k < first + count; ++k) {{
             const {c}* r = reference + k * {3 * n};
 {block(body.lines, 12)}
         }}
-        for (int64_t j = 0; j < {self._state_size}; ++j) S[j].store(state + j * padded + b);
+        for (int64_t j = 0; j < {n_state}; ++j) S[j].store(state + j * padded + b);
     }}
 }}
 """
@@ -396,8 +374,6 @@ extern "C" void kernel({c}* state, const {c}* params, const {c}* reference, {c}*
             if self.learning is not None:
                 rows.add("previous_weight", _rows_of(torch.zeros_like(self.network.weight), b))
                 rows.add("previous_bias", _rows_of(torch.zeros_like(self.network.bias), b))
-        if rows.index != self._state.index:  # the packing and the generated code must agree
-            raise RuntimeError(f"state rows {rows.index} differ from the generated code's {self._state.index}")
         return rows
 
     def run(self, first: int, count: int, record: bool = False, threads: int | None = None) -> FusedOutput | None:
@@ -472,9 +448,3 @@ extern "C" void kernel({c}* state, const {c}* params, const {c}* reference, {c}*
                         self.state("previous_bias", bias.shape[1])]
             self.learning.restore(self.network, previous)
 
-
-def _sum_of_squares(values: list):
-    total = None
-    for v in values:
-        total = v * v if total is None else total + v * v
-    return total
