@@ -33,6 +33,7 @@ from pathlib import Path
 import torch
 
 from experiments.wiring import write_text
+from neurosmc.codegen import torch_api
 from neurosmc.control import NeuroSlidingModeController
 from neurosmc.experiment import build_plant, build_reference, run_configuration
 from neurosmc.learning import MomentumFeedbackLearning
@@ -275,7 +276,7 @@ def main(argv: list[str] | None = None) -> int:
     results = []
     if args.section in ("throughput", "all"):
         # one compiled plant per batch size and dtype, all in this process: more than torch.compile's default 8
-        torch._dynamo.config.recompile_limit = max(torch._dynamo.config.recompile_limit, 64)
+        torch_api.raise_recompile_limit(64)
         torch.set_num_threads(args.threads)
         print(f"throughput at B = {args.batch_sizes} ({args.threads} threads); compiling the fast path takes "
               "a few seconds per batch size and dtype", flush=True)

@@ -13,6 +13,7 @@ import os
 import shutil
 import subprocess
 import sys
+import warnings
 from pathlib import Path
 
 import torch
@@ -29,7 +30,7 @@ from omegaconf.errors import OmegaConfBaseException
 from neurosmc.codegen.cpu_kernel import KernelBuildError
 from neurosmc.config_schema import SCHEMAS
 from neurosmc.experiment import build_plant, build_reference, seed_list
-from neurosmc.simulation import SimulationSettings
+from neurosmc.simulation import FastPathFallback, SimulationSettings
 
 log = logging.getLogger("neurosmc")
 
@@ -72,24 +73,54 @@ def build_logger(cfg: DictConfig, out_dir: Path):
     return instantiate(cfg.logger)(log_dir=out_dir)
 
 
+def _threads(value) -> int | None:
+    """sim.num_threads: ``auto`` (None: the loop picks what the batch can use) or a positive integer."""
+    if str(value).lower() == "auto":
+        return None
+    try:
+        threads = int(value)
+    except (TypeError, ValueError):
+        threads = 0
+    if threads < 1 or str(threads) != str(value).strip():
+        raise ConfigError(f"sim.num_threads must be auto or a positive integer, got {value!r}")
+    return threads
+
+
 def settings_from(cfg: DictConfig) -> SimulationSettings:
     sim = cfg.sim
     plant_dt = sim.get("plant_dt")
+    fast = sim.fast if isinstance(sim.fast, bool) else str(sim.fast)
     return SimulationSettings(dt=float(sim.dt), duration=float(sim.duration),
                               plant_dt=None if plant_dt is None else float(plant_dt),
                               substeps=sim.get("substeps") if plant_dt is None else None,
                               integrator=str(sim.integrator), divergence_velocity=float(sim.divergence_velocity),
-                              trace_plant=bool(sim.trace_plant), fast=bool(sim.fast), fuse=bool(sim.fuse))
+                              trace_plant=bool(sim.trace_plant), fast=fast, fuse=bool(sim.fuse),
+                              num_threads=_threads(sim.num_threads))
 
 
 def setup_torch(cfg: DictConfig) -> tuple[torch.dtype, str]:
+    """The run's dtype and device. torch's own threads (for the work around the loop: inverse
+    kinematics, figures) are one, or sim.num_threads when given; the loop sets its own."""
     if cfg.sim.dtype not in DTYPES:
         raise ConfigError(f"sim.dtype must be one of {sorted(DTYPES)}, got {cfg.sim.dtype!r}")
     device = str(cfg.sim.device)
     if device.startswith("cuda") and not torch.cuda.is_available():
         raise ConfigError(f"sim.device={device} but no CUDA device is available")
-    torch.set_num_threads(int(cfg.sim.num_threads))
+    torch.set_num_threads(_threads(cfg.sim.num_threads) or 1)
     return DTYPES[cfg.sim.dtype], device
+
+
+def one_line_notices() -> None:
+    """A fast-path fallback is one ``notice:`` line on stderr (not Python's two-line warning)."""
+    default = warnings.showwarning
+
+    def show(message, category, filename, lineno, file=None, line=None):
+        if issubclass(category, FastPathFallback):
+            print(f"notice: {message}", file=sys.stderr, flush=True)
+        else:
+            default(message, category, filename, lineno, file, line)
+
+    warnings.showwarning = show
 
 
 def build_components(cfg: DictConfig) -> dict:
@@ -197,6 +228,7 @@ def preflight(config_name: str, argv: list[str] | None = None) -> None:
     one ``error:`` line and exit status 2, for a plain run and for each job of a ``--multirun``
     (before any job starts). Runs with other Hydra flags (--cfg, --help, ...) are left to Hydra."""
     args = sys.argv[1:] if argv is None else argv
+    one_line_notices()
     multirun = any(a in ("-m", "--multirun") for a in args)
     overrides = [a for a in args if a not in ("-m", "--multirun")]
     if any(a.startswith("-") for a in overrides):

@@ -120,9 +120,9 @@ class SimConfig:
     num_seeds: int = 32
     dtype: str = "float64"
     device: str = "cpu"
-    num_threads: int = 1
+    num_threads: Any = "auto"  # auto or a positive integer
     trace_plant: bool = True
-    fast: bool = False
+    fast: Any = "auto"  # auto, true or false
     fuse: bool = True
 
 

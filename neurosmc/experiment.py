@@ -82,8 +82,20 @@ class RunOutput:
     result: SimulationResult
 
 
-def metrics_document(summary: dict, diverged: torch.Tensor, wall_time_s: float) -> dict:
-    return {"num_seeds": int(diverged.numel()), "diverged": int(diverged.sum()), **summary, "wall_time_s": wall_time_s}
+def execution(result: SimulationResult) -> dict:
+    """How a run executed: the path (``fused``, ``compiled`` or ``eager``), the loop's threads and
+    the seconds spent building the fused kernel (capturing, generating and compiling it, or
+    loading it from the cache), or tracing or compiling the plant; ``fallback`` says why
+    ``fast="auto"`` ran the eager loop."""
+    out = {"path": result.path, "threads": result.threads, "build_s": round(result.setup_time_s, 4)}
+    if result.fallback is not None:
+        out["fallback"] = result.fallback
+    return out
+
+
+def metrics_document(summary: dict, diverged: torch.Tensor, result: SimulationResult) -> dict:
+    return {"num_seeds": int(diverged.numel()), "diverged": int(diverged.sum()), **summary,
+            "wall_time_s": result.wall_time_s, "execution": execution(result)}
 
 
 def make_network(factory: NetworkFactory, controller, seeds: Sequence[int], robot: RigidBodyRobot) -> torch.nn.Module:
@@ -119,7 +131,7 @@ def run_configuration(
         learning=learning if network is not None else None, observers=[metrics, recorder, *observers],
         progress=progress,
     )
-    doc = metrics_document(metrics.summary(), result.diverged, result.wall_time_s)
+    doc = metrics_document(metrics.summary(), result.diverged, result)
     return RunOutput(doc, recorder.data, result)
 
 
@@ -170,7 +182,7 @@ def run_comparison(
     data = recorder.data
     outputs = []
     for half, column in ((slice(0, batch), 0), (slice(batch, 2 * batch), 1)):
-        doc = metrics_document(metrics.summary(half), result.diverged[half], result.wall_time_s)
+        doc = metrics_document(metrics.summary(half), result.diverged[half], result)
         shared = ("time", "q_d", "position_d")  # the same for every seed
         recording = {k: (v if k in shared else v[:, column : column + 1]) for k, v in data.items()}
         if half.start == 0:

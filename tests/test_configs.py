@@ -79,9 +79,16 @@ def test_unknown_keys_and_wrong_types_fail_at_composition(override, error):
 
 def test_simulation_settings_follow_the_config():
     default = WIRING.settings_from(_compose())
-    assert (default.fast, default.trace_plant, default.substeps) == (False, True, 2)
-    chosen = WIRING.settings_from(_compose("sim.fast=true", "sim.trace_plant=false", "sim.substeps=4"))
-    assert (chosen.fast, chosen.trace_plant, chosen.substeps) == (True, False, 4)
+    assert (default.fast, default.trace_plant, default.substeps, default.num_threads) == ("auto", True, 2, None)
+    chosen = WIRING.settings_from(_compose("sim.fast=true", "sim.trace_plant=false", "sim.substeps=4",
+                                           "sim.num_threads=2"))
+    assert (chosen.fast, chosen.trace_plant, chosen.substeps, chosen.num_threads) == (True, False, 4, 2)
+    assert WIRING.settings_from(_compose("sim.fast=false")).fast is False
+    for bad in ("sim.num_threads=0", "sim.num_threads=two", "sim.num_threads=1.5"):
+        with pytest.raises(WIRING.ConfigError, match="sim.num_threads must be auto or a positive integer"):
+            WIRING.settings_from(_compose(bad))
+    with pytest.raises(ValueError, match="fast must be auto, true or false"):
+        WIRING.settings_from(_compose("sim.fast=sometimes"))
 
 
 def test_multirun_check_expands_sweeps():

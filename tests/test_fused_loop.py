@@ -1,25 +1,40 @@
-"""The fused loop (sim.fast with fuse): the whole closed loop as one generated kernel, against the
-eager loop on the same seeds: final state, every observed sample, divergence, the learned weights."""
+"""The fused loop (the fast path): the whole closed loop as one kernel generated from the
+components' own torch code, against the eager loop on the same seeds: final state, every observed
+sample, the metrics, the records, divergence, the learned weights and the rule's memory.
+
+Batches span three SIMD vectors of seeds plus a remainder, so lanes, groups and padding are all
+exercised."""
 
 from __future__ import annotations
 
 import math
+import warnings
 
 import pytest
 import torch
 from conftest import PAPER_Q0
 
-from neurosmc.codegen import cpu_kernel
+from neurosmc.codegen import cpu_kernel, torch_api
 from neurosmc.codegen.symbolic import helpers_source
 from neurosmc.control import NeuroSlidingModeController, SlidingModeController
-from neurosmc.experiment import build_plant, build_reference
+from neurosmc.experiment import build_plant, build_reference, run_configuration
 from neurosmc.learning import MomentumFeedbackLearning
+from neurosmc.metrics import TrackingMetrics
 from neurosmc.networks import RBFLikeNetwork
 from neurosmc.robot import JointFriction
-from neurosmc.simulation import Plant, SimulationSettings, fused_loop, simulate
+from neurosmc.simulation import (
+    FastPathError,
+    FastPathFallback,
+    Plant,
+    SimulationSettings,
+    TrajectoryRecorder,
+    fused_loop,
+    simulate,
+)
 from neurosmc.trajectories import JointSinusoid, SlantedCircle
 
-SEEDS = [0, 1, 2]  # not a multiple of the vector width: the padding is exercised
+WIDTH = fused_loop.vector_width("double")
+SEEDS = list(range(3 * WIDTH + 3))  # three vector groups and a remainder
 
 
 @pytest.fixture(scope="module")
@@ -28,7 +43,7 @@ def reference(paper_arm):
 
 
 class _Samples:
-    """Keeps copies of what observers see."""
+    """An ``on_sample`` observer: keeps a copy of every field of every sample."""
 
     def start(self, num_samples, batch, n):
         self.rows = []
@@ -43,122 +58,79 @@ class _Samples:
         self.rows.append(torch.cat(values, 1).clone())
 
 
-def _run(plant, reference, controller, fast, duration=0.03, learning=True, observe=True, dtype=None, **settings):
+def _rates(batch):
+    """Per-seed learning rates, one of them 0 (that seed's network stays at its initial weights)."""
+    rates = torch.full((batch,), 0.002, dtype=torch.float64)
+    rates[1::3] = 0.004
+    rates[2] = 0.0
+    return rates
+
+
+def _run(plant, reference, controller, fast, duration=0.03, learning=True, observe=True, seeds=SEEDS,
+         network_factory=RBFLikeNetwork, rule=None, progress=None, **settings):
     settings = SimulationSettings(dt=1e-3, duration=duration, substeps=2, fast=fast, **settings)
     robot = plant.robot
     network = None
     if controller.uses_network:
-        network = RBFLikeNetwork(SEEDS, controller.input_size(3), 3, dtype=robot.dtype)
-    rule = MomentumFeedbackLearning(learning_rate=torch.tensor([0.002, 0.004, 0.0])) if learning and network else None
-    samples = _Samples()
-    result = simulate(plant, reference, controller, settings, torch.tensor(PAPER_Q0, dtype=robot.dtype),
-                      batch=len(SEEDS), network=network, learning=rule, observers=[samples] if observe else [])
-    return result, samples, network, rule
+        network = network_factory(seeds=seeds, n_inputs=controller.input_size(robot.n_joints),
+                                  n_outputs=robot.n_joints, dtype=robot.dtype, device="cpu")
+    if rule is None and learning and network is not None:
+        rule = MomentumFeedbackLearning(learning_rate=_rates(len(seeds)))
+    observers = [_Samples(), TrackingMetrics(), TrajectoryRecorder((0, len(seeds) - 1), every=3)] if observe else []
+    q0 = torch.tensor(PAPER_Q0, dtype=robot.dtype) if robot.n_joints == 3 else torch.linspace(-0.5, 0.5, 7)
+    result = simulate(plant, reference, controller, settings, q0.to(robot.dtype), batch=len(seeds), network=network,
+                      learning=rule if network is not None else None, observers=observers, progress=progress)
+    return result, observers, network, rule
 
 
-def _perturbed_plant(paper_arm):
-    return build_plant(paper_arm, JointFriction(1.0, 1.0), SEEDS, friction_scale_std=0.3, payload_mass_max=1.0)
+def _perturbed_plant(paper_arm, seeds=SEEDS):
+    return build_plant(paper_arm, JointFriction(1.0, 1.0), seeds, friction_scale_std=0.3, payload_mass_max=1.0)
 
 
 def _assert_same_run(fast, eager, atol=1e-12):
-    (r_fast, s_fast, net_fast, rule_fast), (r_eager, s_eager, net_eager, rule_eager) = fast, eager
-    assert (r_fast.plant_path, r_eager.plant_path) == ("fused", "traced")
+    (r_fast, o_fast, net_fast, rule_fast), (r_eager, o_eager, net_eager, rule_eager) = fast, eager
+    assert (r_fast.path, r_eager.path) == ("fused", "eager")
     torch.testing.assert_close(r_fast.q, r_eager.q, rtol=0, atol=atol)
     torch.testing.assert_close(r_fast.qd, r_eager.qd, rtol=0, atol=atol)
     assert torch.equal(r_fast.diverged_at, r_eager.diverged_at)
-    if s_eager.rows:
-        torch.testing.assert_close(torch.stack(s_fast.rows), torch.stack(s_eager.rows), rtol=atol, atol=atol)
+    if o_eager:
+        samples_fast, metrics_fast, recorder_fast = o_fast
+        samples_eager, metrics_eager, recorder_eager = o_eager
+        torch.testing.assert_close(torch.stack(samples_fast.rows), torch.stack(samples_eager.rows), rtol=atol,
+                                   atol=atol)
+        for name, value in metrics_eager.per_seed().items():
+            torch.testing.assert_close(metrics_fast.per_seed()[name], value, rtol=atol, atol=atol)
+        assert recorder_fast.data.keys() == recorder_eager.data.keys()
+        for name, value in recorder_eager.data.items():
+            torch.testing.assert_close(recorder_fast.data[name], value, rtol=atol, atol=atol)
     if net_eager is not None:
-        torch.testing.assert_close(net_fast.weight, net_eager.weight, rtol=0, atol=atol)
-        torch.testing.assert_close(net_fast.bias, net_eager.bias, rtol=0, atol=atol)
+        for (name, p_fast), p_eager in zip(net_fast.named_parameters(), net_eager.parameters(), strict=True):
+            torch.testing.assert_close(p_fast, p_eager, rtol=0, atol=atol, msg=name)
     if rule_eager is not None:
-        for a, b in zip(rule_fast._previous, rule_eager._previous, strict=True):
-            torch.testing.assert_close(a, b, rtol=0, atol=atol)
+        for name, m in rule_eager.memory.items():
+            torch.testing.assert_close(rule_fast.memory[name], m, rtol=0, atol=atol)
         torch.testing.assert_close(rule_fast.last_update_norm, rule_eager.last_update_norm, rtol=1e-9, atol=atol)
         torch.testing.assert_close(rule_fast.last_weight_norm, rule_eager.last_weight_norm, rtol=1e-9, atol=atol)
 
 
 def test_fused_neuro_smc_equals_the_eager_loop(paper_arm, reference):
     """Per-seed payloads, friction and learning rates (one rate 0: that seed's weights stay), every
-    observed sample and the learned weights, to 1e-12."""
+    observed sample, the metrics, the records and the learned weights, to 1e-12."""
     plant = _perturbed_plant(paper_arm)
-    fast = _run(plant, reference, NeuroSlidingModeController(), True)
+    reports = []
+    # with progress reports the kernel runs one sample a call, most calls holding no recorded sample
+    fast = _run(plant, reference, NeuroSlidingModeController(), True, progress=lambda k, total: reports.append(k))
     eager = _run(plant, reference, NeuroSlidingModeController(), False)
+    assert reports == list(range(1, 31))
     _assert_same_run(fast, eager)
-    assert fast[2].weight.abs().amax((1, 2)).tolist()[2] == 0.0 < fast[2].weight.abs().max()  # rate 0 stays put
+    weight = fast[2].weight
+    assert weight[2].abs().max() == 0.0 < weight.abs().max()  # rate 0 stays put, the others learn
     assert (fast[0].q[0] - fast[0].q[1]).abs().max() > 1e-9  # the seeds differ
+    assert fast[1][2].data["q"].shape == (10, 2, 3)  # every 3rd of 30 samples, seeds 0 and B-1
 
 
-@pytest.fixture(scope="module")
-def long_reference(paper_arm):
-    return build_reference(paper_arm, SlantedCircle(), SimulationSettings(duration=0.3), torch.tensor(PAPER_Q0))
-
-
-def test_unobserved_runs_many_samples_per_call_and_agree(paper_arm, long_reference):
-    """Without observers the kernel runs from one progress report to the next (3 samples a call over
-    300 samples), or the whole run in one call without a progress callback: the same numbers, bit
-    for bit, as one call per sample, and the same learned weights; and the eager loop's to 1e-12."""
-    plant = _perturbed_plant(paper_arm)
-    settings = SimulationSettings(dt=1e-3, duration=0.3, substeps=2, fast=True)
-    runs, reports = {}, []
-    for mode in ("chunked", "one call", "stepwise", "eager"):
-        network, rule = RBFLikeNetwork(SEEDS, 9, 3), MomentumFeedbackLearning()
-        options = {"progress": lambda k, total: reports.append(k)} if mode == "chunked" else {}
-        if mode == "stepwise":
-            options["observers"] = [_Samples()]
-        run_settings = SimulationSettings(dt=1e-3, duration=0.3, substeps=2) if mode == "eager" else settings
-        result = simulate(plant, long_reference, NeuroSlidingModeController(), run_settings,
-                          torch.tensor(PAPER_Q0), network=network, learning=rule, **options)
-        runs[mode] = (result, network, rule)
-    assert reports == [1, *range(4, 301, 3), 300]  # where the eager loop reports too
-    reference_run = runs["stepwise"]
-    for mode in ("chunked", "one call"):
-        result, network, rule = runs[mode]
-        assert torch.equal(result.q, reference_run[0].q) and torch.equal(result.qd, reference_run[0].qd)
-        assert torch.equal(network.weight, reference_run[1].weight)
-        assert torch.equal(rule._previous[0], reference_run[2]._previous[0])
-    eager, fused = runs["eager"], runs["one call"]
-    torch.testing.assert_close(fused[0].q, eager[0].q, rtol=0, atol=1e-12)
-    torch.testing.assert_close(fused[1].weight, eager[1].weight, rtol=0, atol=1e-12)
-    assert fused[1].weight.abs().max() > 1e-3  # it learned
-
-
-def test_threads_split_the_seeds_without_changing_a_number(paper_arm, reference):
-    seeds = list(range(200))
-    plant = build_plant(paper_arm, JointFriction(1.0, 1.0), seeds, friction_scale_std=0.3, payload_mass_max=1.0)
-    settings = SimulationSettings(dt=1e-3, duration=0.02, substeps=2, fast=True)
-    results, before = [], torch.get_num_threads()
-    try:
-        for threads in (1, 2):
-            torch.set_num_threads(threads)
-            results.append(simulate(plant, reference, NeuroSlidingModeController(), settings,
-                                    torch.tensor(PAPER_Q0), network=RBFLikeNetwork(seeds, 9, 3),
-                                    learning=MomentumFeedbackLearning()))
-    finally:
-        torch.set_num_threads(before)
-    assert torch.equal(results[0].q, results[1].q) and torch.equal(results[0].qd, results[1].qd)
-
-
-def test_bad_shapes_are_clear_errors(paper_arm, reference):
-    settings = SimulationSettings(duration=0.005, fast=True)
-    plant = Plant(paper_arm, JointFriction())
-    with pytest.raises(ValueError, match="takes 9 inputs, the controller gives 6"):
-        simulate(plant, reference, NeuroSlidingModeController(network_inputs="error"), settings,
-                 torch.tensor(PAPER_Q0), network=RBFLikeNetwork(SEEDS, 9, 3))
-    with pytest.raises(ValueError, match="2 learning rates for 3 seeds"):
-        simulate(plant, reference, NeuroSlidingModeController(), settings, torch.tensor(PAPER_Q0),
-                 network=RBFLikeNetwork(SEEDS, 9, 3), learning=MomentumFeedbackLearning(torch.tensor([0.1, 0.2])))
-
-
-def test_a_kernel_that_does_not_build_is_one_clear_line():
-    with pytest.raises(cpu_kernel.KernelBuildError) as caught:
-        cpu_kernel.build('extern "C" void kernel(double* x) { undefined_function(x); }', ["double*"])
-    message = str(caught.value)
-    assert "\n" not in message and "did not build" in message and "sim.fuse=false" in message
-    assert "undefined_function" in caught.value.compiler_output
-
-
-@pytest.mark.parametrize("case", ["smc", "fixed_network", "error_inputs", "euler", "position_friction"])
+@pytest.mark.parametrize("case", ["smc", "fixed_network", "error_inputs", "euler", "position_friction",
+                                  "no_friction", "momentum_zero"])
 def test_fused_variants_equal_the_eager_loop(paper_arm, reference, case):
     plant = _perturbed_plant(paper_arm)
     controller, kwargs = NeuroSlidingModeController(), {}
@@ -170,33 +142,72 @@ def test_fused_variants_equal_the_eager_loop(paper_arm, reference, case):
         controller = NeuroSlidingModeController(network_inputs="error")
     elif case == "euler":
         kwargs["integrator"] = "semi_implicit_euler"
-    else:
+    elif case == "position_friction":
         plant = Plant(paper_arm, JointFriction(0.5, torch.tensor([0.2, 0.4, 0.6], dtype=torch.float64), "position"))
+    elif case == "no_friction":
+        plant = Plant(paper_arm, None)
+    else:
+        kwargs["rule"] = MomentumFeedbackLearning(0.003, momentum=0.0)
     fast = _run(plant, reference, controller, True, **kwargs)
     eager = _run(plant, reference, controller, False, **kwargs)
     _assert_same_run(fast, eager)
 
 
+class GaussianRBF(torch.nn.Module):
+    """An architecture nobody else uses: Gaussian units exp(−‖u − c‖² / 2σ²) whose centres and
+    widths learn with the output layer, a tanh output stage and a sigmoid gate. It follows the
+    documented network protocol and is not known to the fused loop by name."""
+
+    def __init__(self, seeds, n_inputs, n_outputs, dtype=torch.float64, device="cpu", hidden=5):
+        super().__init__()
+        draws = torch.stack([torch.randn(hidden, n_inputs, generator=torch.Generator().manual_seed(s),
+                                         dtype=torch.float64) for s in seeds])
+        self.centres = torch.nn.Parameter(draws.to(dtype))  # (B, H, I)
+        self.log_width = torch.nn.Parameter(torch.zeros(len(seeds), hidden, dtype=dtype))  # (B, H)
+        self.weight = torch.nn.Parameter(torch.full((len(seeds), hidden, n_outputs), 0.01, dtype=dtype))
+        self.register_buffer("gate", torch.linspace(-1, 1, len(seeds), dtype=dtype)[:, None])  # (B, 1) fixed
+
+    def forward(self, u):
+        distance = (u[:, None, :] - self.centres).pow(2).sum(-1)  # (B, H)
+        phi = torch.exp(-distance / (2 * torch.exp(self.log_width) ** 2))
+        out = torch.einsum("bh,bhk->bk", phi, self.weight)
+        return torch.tanh(out) * torch.sigmoid(self.gate)
+
+
+def test_an_architecture_nobody_else_uses_runs_fused(paper_arm, reference):
+    plant = _perturbed_plant(paper_arm)
+    fast = _run(plant, reference, NeuroSlidingModeController(), True, network_factory=GaussianRBF)
+    eager = _run(plant, reference, NeuroSlidingModeController(), False, network_factory=GaussianRBF)
+    _assert_same_run(fast, eager)
+    start = GaussianRBF(SEEDS, 9, 3)
+    assert (fast[2].centres - start.centres).abs().max() > 1e-9  # the inside weights learned too
+    assert (fast[2].log_width - start.log_width).abs().max() > 1e-12
+
+
 def test_a_diverging_seed_is_caught_at_the_same_sample(paper_arm, reference):
-    k1 = torch.tensor([[1.0], [-3000.0], [1.0]], dtype=torch.float64)  # seed 1 pumps energy in
+    k1 = torch.ones(len(SEEDS), 1, dtype=torch.float64)
+    k1[WIDTH + 1] = -3000.0  # a seed of the second vector pumps energy in
     plant = Plant(paper_arm, JointFriction(k1, 1.0))
     fast = _run(plant, reference, NeuroSlidingModeController(), True)
     eager = _run(plant, reference, NeuroSlidingModeController(), False)
-    assert fast[0].diverged.tolist() == [False, True, False]
-    assert fast[0].diverged_at[1] >= 0
+    assert fast[0].diverged.nonzero().flatten().tolist() == [WIDTH + 1]
+    assert fast[0].diverged_at[WIDTH + 1] >= 0
     _assert_same_run(fast, eager)
 
 
-def test_float32_fused_loop_tracks_the_eager_float32_loop(paper_arm, reference):
-    """Every observed sample and the learned weights, to float32 round-off."""
+def test_float32_with_payloads_tracks_the_eager_float32_loop(paper_arm, reference):
+    """Every observed sample, the metrics and the learned weights, to float32 round-off."""
     arm = type(paper_arm).from_urdf(paper_arm.urdf_path, dtype=torch.float32)
-    plant = Plant(arm, JointFriction(1.0, 1.0))
+    seeds = list(range(3 * fused_loop.vector_width("float") + 5))
+    plant = build_plant(arm, JointFriction(1.0, 1.0), seeds, friction_scale_std=0.3, payload_mass_max=1.0)
     ref = reference.to(dtype=torch.float32)
-    fast = _run(plant, ref, NeuroSlidingModeController(), True)
-    eager = _run(plant, ref, NeuroSlidingModeController(), False)
-    assert fast[0].plant_path == "fused" and fast[0].q.dtype == torch.float32
-    torch.testing.assert_close(fast[0].q, eager[0].q, rtol=0, atol=1e-5)
-    torch.testing.assert_close(torch.stack(fast[1].rows), torch.stack(eager[1].rows), rtol=1e-3, atol=1e-3)
+    fast = _run(plant, ref, NeuroSlidingModeController(), True, seeds=seeds)
+    eager = _run(plant, ref, NeuroSlidingModeController(), False, seeds=seeds)
+    assert fast[0].path == "fused" and fast[0].q.dtype == torch.float32
+    torch.testing.assert_close(fast[0].q, eager[0].q, rtol=0, atol=2e-5)
+    torch.testing.assert_close(torch.stack(fast[1][0].rows), torch.stack(eager[1][0].rows), rtol=1e-3, atol=1e-3)
+    for name, value in eager[1][1].per_seed().items():
+        torch.testing.assert_close(fast[1][1].per_seed()[name], value, rtol=1e-3, atol=1e-5)
     torch.testing.assert_close(fast[2].weight, eager[2].weight, rtol=1e-3, atol=1e-6)
     assert fast[2].weight.abs().max() > 1e-4
 
@@ -207,38 +218,141 @@ def test_seven_joint_arm_runs_fused(seven_dof_arm):
     q0 = torch.linspace(-0.5, 0.5, 7, dtype=torch.float64)
     ref = build_reference(seven_dof_arm, JointSinusoid(), settings, q0)
     plant = Plant(seven_dof_arm, JointFriction(0.5, 0.5))
-    runs = []
-    for fast in (True, False):
-        runs.append(simulate(plant, ref, SlidingModeController(), SimulationSettings(duration=0.02, fast=fast), q0,
-                             batch=5))
-    assert runs[0].plant_path == "fused"
-    torch.testing.assert_close(runs[0].q, runs[1].q, rtol=1e-12, atol=1e-12)
-    torch.testing.assert_close(runs[0].qd, runs[1].qd, rtol=1e-12, atol=1e-12)  # |q̇| reaches 20 rad/s
+    fast = _run(plant, ref, SlidingModeController(), True, duration=0.02, seeds=SEEDS[:WIDTH + 3])
+    eager = _run(plant, ref, SlidingModeController(), False, duration=0.02, seeds=SEEDS[:WIDTH + 3])
+    _assert_same_run(fast, eager)
 
 
-def test_other_components_fall_back_to_the_compiled_plant(paper_arm, reference):
-    class Scaled(RBFLikeNetwork):
-        pass
+@pytest.fixture(scope="module")
+def long_reference(paper_arm):
+    return build_reference(paper_arm, SlantedCircle(), SimulationSettings(duration=0.3), torch.tensor(PAPER_Q0))
 
-    controller = NeuroSlidingModeController()
-    assert "RBFLikeNetwork" in fused_loop.unsupported(Plant(paper_arm), controller, Scaled(SEEDS, 9, 3), None)
-    assert fused_loop.unsupported(Plant(paper_arm), controller, RBFLikeNetwork(SEEDS, 9, 3), None) is None
 
-    class Counting(Plant):
-        pass
+def test_calls_between_progress_reports_and_one_call_agree_bit_for_bit(paper_arm, long_reference):
+    """With a progress callback the kernel runs from one report to the next (3 samples a call over
+    300 samples); without, the whole run in one call; with an every-sample observer, every sample
+    recorded: the same numbers bit for bit, and the eager loop's to 1e-12."""
+    plant = _perturbed_plant(paper_arm, SEEDS[:5])
+    runs, reports = {}, []
+    for mode in ("chunked", "one call", "every sample", "eager"):
+        network, rule = RBFLikeNetwork(SEEDS[:5], 9, 3), MomentumFeedbackLearning()
+        options = {"progress": lambda k, total: reports.append(k)} if mode == "chunked" else {}
+        if mode == "every sample":
+            options["observers"] = [_Samples()]
+        settings = SimulationSettings(dt=1e-3, duration=0.3, substeps=2, fast=mode != "eager")
+        result = simulate(plant, long_reference, NeuroSlidingModeController(), settings, torch.tensor(PAPER_Q0),
+                          network=network, learning=rule, **options)
+        runs[mode] = (result, network, rule)
+    assert reports == [1, *range(4, 301, 3), 300]  # where the eager loop reports too
+    reference_run = runs["every sample"]
+    for mode in ("chunked", "one call"):
+        result, network, rule = runs[mode]
+        assert result.path == "fused"
+        assert torch.equal(result.q, reference_run[0].q) and torch.equal(result.qd, reference_run[0].qd)
+        assert torch.equal(network.weight, reference_run[1].weight)
+        assert torch.equal(rule.memory["weight"], reference_run[2].memory["weight"])
+    eager, fused = runs["eager"], runs["one call"]
+    torch.testing.assert_close(fused[0].q, eager[0].q, rtol=0, atol=1e-12)
+    torch.testing.assert_close(fused[1].weight, eager[1].weight, rtol=0, atol=1e-12)
+    assert fused[1].weight.abs().max() > 1e-3  # it learned
 
-    class Rule(MomentumFeedbackLearning):
-        pass
 
-    assert "Counting" in fused_loop.unsupported(Counting(paper_arm), controller, None, None)
-    assert "Rule" in fused_loop.unsupported(Plant(paper_arm), controller, RBFLikeNetwork(SEEDS, 9, 3), Rule())
-    arm32 = type(paper_arm).from_urdf(paper_arm.urdf_path, dtype=torch.float16)
-    assert "float16" in fused_loop.unsupported(Plant(arm32), controller, None, None)
+def test_threads_split_the_seeds_without_changing_a_number(paper_arm, reference):
+    seeds = list(range(200))
+    plant = build_plant(paper_arm, JointFriction(1.0, 1.0), seeds, friction_scale_std=0.3, payload_mass_max=1.0)
+    results = []
+    for threads in (1, 2):
+        settings = SimulationSettings(dt=1e-3, duration=0.02, substeps=2, fast=True, num_threads=threads)
+        results.append(simulate(plant, reference, NeuroSlidingModeController(), settings, torch.tensor(PAPER_Q0),
+                                network=RBFLikeNetwork(seeds, 9, 3), learning=MomentumFeedbackLearning()))
+    assert [r.threads for r in results] == [1, 2]
+    assert torch.equal(results[0].q, results[1].q) and torch.equal(results[0].qd, results[1].qd)
+
+
+def test_a_gain_sweep_builds_one_kernel(paper_arm, reference):
+    """Gains, λ, friction coefficients and the learning rate are run-time data of the kernel: a
+    new value is the same source (a cache hit), and the kernel still computes with the new value."""
+    settings = SimulationSettings(duration=0.01, fast=True)
+    loops = []
+    for ks, lam, k1, rate in ((100.0, 10.0, 1.0, 0.002), (40.0, 6.0, 0.3, 0.01)):
+        network = RBFLikeNetwork(SEEDS[:3], 9, 3)
+        controller = NeuroSlidingModeController(lam=lam, Ks=ks)
+        loops.append(fused_loop.FusedClosedLoop(
+            Plant(paper_arm, JointFriction(k1, 1.0)), reference, controller, settings,
+            torch.tensor(PAPER_Q0).expand(3, 3).double(), torch.zeros(3, 3, dtype=torch.float64), network,
+            MomentumFeedbackLearning(rate)))
+    assert loops[0].source == loops[1].source
+    plant = Plant(paper_arm, JointFriction(0.3, 1.0))
+    fast = _run(plant, reference, NeuroSlidingModeController(lam=6.0, Ks=40.0), True, seeds=SEEDS[:3],
+                rule=MomentumFeedbackLearning(0.01))
+    eager = _run(plant, reference, NeuroSlidingModeController(lam=6.0, Ks=40.0), False, seeds=SEEDS[:3],
+                 rule=MomentumFeedbackLearning(0.01))
+    _assert_same_run(fast, eager)
+
+
+class _Unlowerable(RBFLikeNetwork):
+    def forward(self, u):
+        return torch.special.erfcx(super().forward(u))  # an operation the lowering does not know
+
+
+def test_an_unsupported_operation_falls_back_with_one_line_naming_it(paper_arm, reference):
+    plant = Plant(paper_arm, JointFriction())
+    settings = SimulationSettings(duration=0.005)  # fast="auto"
+    with pytest.warns(FastPathFallback) as caught:
+        result = simulate(plant, reference, NeuroSlidingModeController(), settings, torch.tensor(PAPER_Q0),
+                          network=_Unlowerable(SEEDS[:3], 9, 3), learning=MomentumFeedbackLearning())
+    message = str(caught[0].message)
+    assert result.path == "eager" and "erfcx" in message and "_Unlowerable" in message and "\n" not in message
+    assert result.fallback in message
+    with pytest.raises(FastPathError, match="erfcx"):
+        simulate(plant, reference, NeuroSlidingModeController(), SimulationSettings(duration=0.005, fast=True),
+                 torch.tensor(PAPER_Q0), network=_Unlowerable(SEEDS[:3], 9, 3), learning=MomentumFeedbackLearning())
+
+
+class _MixesSeeds(RBFLikeNetwork):
+    def forward(self, u):
+        return super().forward(u) + super().forward(u).mean(0)  # reads the other seeds: not per seed
+
+
+def test_a_network_that_mixes_seeds_is_not_fused(paper_arm, reference):
+    with pytest.warns(FastPathFallback, match="mixes seeds"):
+        result = simulate(Plant(paper_arm), reference, NeuroSlidingModeController(),
+                          SimulationSettings(duration=0.005), torch.tensor(PAPER_Q0),
+                          network=_MixesSeeds(SEEDS[:3], 9, 3))
+    assert result.path == "eager"
+
+
+def test_bad_shapes_are_clear_errors(paper_arm, reference):
     settings = SimulationSettings(duration=0.005, fast=True)
-    with pytest.warns(UserWarning, match="knows RBFLikeNetwork, not Scaled; the plant alone is compiled"):
-        result = simulate(Plant(paper_arm, JointFriction()), reference, controller, settings,
-                          torch.tensor(PAPER_Q0), network=Scaled(SEEDS, 9, 3), learning=MomentumFeedbackLearning())
-    assert result.plant_path == "compiled"  # (fuse=False: tests/test_simulation.py)
+    plant = Plant(paper_arm, JointFriction())
+    with pytest.raises(ValueError, match="does not take the controller's 6 inputs"):
+        simulate(plant, reference, NeuroSlidingModeController(network_inputs="error"), settings,
+                 torch.tensor(PAPER_Q0), network=RBFLikeNetwork(SEEDS[:3], 9, 3))
+    with pytest.raises(ValueError, match="2 learning rates for 3 seeds"):
+        simulate(plant, reference, NeuroSlidingModeController(), settings, torch.tensor(PAPER_Q0),
+                 network=RBFLikeNetwork(SEEDS[:3], 9, 3), learning=MomentumFeedbackLearning(torch.tensor([0.1, 0.2])))
+
+
+def test_a_kernel_that_does_not_build_reports_the_compilers_first_error():
+    with pytest.raises(cpu_kernel.KernelBuildError) as caught:
+        cpu_kernel.build('extern "C" void kernel(double* x) { undefined_function(x); }', ["double*"])
+    message = str(caught.value)
+    assert "\n" not in message and "did not build" in message
+    assert "error: " in message and "undefined_function" in message and "was not declared" in message
+    assert "C++ compile error" not in message  # the tool chain's banner is not the error
+    assert "only sim.fast=false runs" in message
+    assert "Command:" in caught.value.compiler_output
+
+
+def test_first_compiler_error_without_a_compiler():
+    assert torch_api.first_compiler_error("C++ compile error\n\nCommand:\ng++ x.cpp\n\nOutput:\n"
+                                          "/bin/sh: 1: g++: not found\n") == "/bin/sh: 1: g++: not found"
+
+
+def test_run_configuration_records_how_it_ran(paper_arm, reference):
+    out = run_configuration(Plant(paper_arm, JointFriction()), reference, SlidingModeController(),
+                            SimulationSettings(duration=0.01), torch.tensor(PAPER_Q0), SEEDS[:4])
+    assert out.result.path == "fused" and out.result.threads >= 1 and out.result.setup_time_s > 0
 
 
 @pytest.mark.parametrize("ctype, dtype, ulps", [("double", torch.float64, 2), ("float", torch.float32, 2)])
@@ -272,3 +386,11 @@ extern "C" void kernel(const {ctype}* x, {ctype}* s, {ctype}* c, int64_t count) 
     special = torch.tensor([float("nan"), float("inf"), -float("inf")] + [0.0] * 61, dtype=dtype)
     kernel(special, s[:64], c[:64], 64)
     assert torch.isnan(s[:3]).all() and torch.isnan(c[:3]).all()
+
+
+def test_no_warning_on_the_fused_path(paper_arm, reference):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        result = simulate(Plant(paper_arm, JointFriction()), reference, SlidingModeController(),
+                          SimulationSettings(duration=0.005), torch.tensor(PAPER_Q0), batch=2)
+    assert result.path == "fused"

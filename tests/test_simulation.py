@@ -71,9 +71,9 @@ def test_a_diverging_seed_is_frozen_and_the_others_go_on(paper_arm, reference):
 class _CountingLearning(MomentumFeedbackLearning):
     calls = 0
 
-    def step(self, *args, **kwargs):
+    def update(self, *args, **kwargs):
         type(self).calls += 1
-        return super().step(*args, **kwargs)
+        return super().update(*args, **kwargs)
 
 
 class _CountingPlant(Plant):
@@ -85,7 +85,8 @@ class _CountingPlant(Plant):
 
 
 def test_learning_once_per_sample_and_rk4_substeps(paper_arm, reference):
-    settings = SimulationSettings(dt=1e-3, duration=0.01, plant_dt=5e-4, trace_plant=False)  # count live calls
+    # the eager loop, op by op: count live calls
+    settings = SimulationSettings(dt=1e-3, duration=0.01, plant_dt=5e-4, trace_plant=False, fast=False)
     controller = NeuroSlidingModeController()
     net = RBFLikeNetwork([0, 1], controller.input_size(3), 3)
     _CountingLearning.calls = _CountingPlant.calls = 0
@@ -155,7 +156,8 @@ def _perturbed_runs(paper_arm, reference, **variants):
     runs = []
     for value in values:
         # fuse=False: the fast path here is the compiled plant (tests/test_fused_loop.py has the fused one)
-        settings = SimulationSettings(dt=1e-3, duration=0.03, substeps=2, fuse=False, **{name: value})
+        options = {"fast": False, name: value}
+        settings = SimulationSettings(dt=1e-3, duration=0.03, substeps=2, fuse=False, **options)
         plant = build_plant(paper_arm, JointFriction(1.0, 1.0), [0, 1, 2], friction_scale_std=0.3, payload_mass_max=1.0)
         runs.append(run_configuration(plant, reference, NeuroSlidingModeController(), settings,
                                       torch.tensor(PAPER_Q0), [0, 1, 2], RBFLikeNetwork, MomentumFeedbackLearning(),

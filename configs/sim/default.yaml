@@ -11,7 +11,8 @@ divergence_velocity: 1000.0
 num_seeds: 32              # seeds batched in one tensor program
 dtype: float64             # float64 | float32
 device: cpu                # cpu | cuda
-num_threads: 1             # torch intra-op threads; tiny per-seed ops are fastest on one
-trace_plant: true          # replay the plant step as a TorchScript graph (same ops, less overhead)
-fast: false                # the fast path: the whole loop as one generated C++ kernel (see fuse)
-fuse: true                 # fast path: fuse the whole loop (CPU, paper components); false: torch.compile the plant only
+num_threads: auto          # CPU threads of the loop: auto = what the batch can use; or a number
+trace_plant: true          # eager loop: replay the plant step as a TorchScript graph (same ops, less overhead)
+fast: auto                 # auto: the whole loop as one generated C++ kernel when it builds, else the eager loop
+                           #   (with a notice why); true: insist (an error when it cannot); false: the eager loop
+fuse: true                 # with fast=true, false compiles the plant alone with torch.compile (the rest eager)

@@ -1,17 +1,20 @@
 """Symbolic scalars that record the arithmetic done on them as vectorised C++.
 
 A :class:`Var` stands for one value per seed. Library code that works on Python floats and (B,)
-tensors with ``+ - * /``, unary minus and the methods ``sin cos sqrt abs tanh sign`` (for
-instance :mod:`neurosmc.robot.unrolled`) runs unchanged on Vars; every operation appends one
-statement to its :class:`Function`, on ``V``, the CPU's SIMD vector of doubles (or floats), so
-the statement acts on as many seeds at once as the vector holds. Python floats stay constants.
+tensors with ``+ - * /``, unary minus and the methods ``sin cos sqrt abs tanh sign exp log ...``
+(for instance :mod:`neurosmc.robot.unrolled`, or an aten graph through
+:mod:`neurosmc.codegen.lowering`) runs unchanged on Vars; every operation appends one statement to
+its :class:`Function`, on ``V``, the CPU's SIMD vector of doubles (or floats), so the statement
+acts on as many seeds at once as the vector holds. Python floats stay constants, and arithmetic
+with an exact 0 or 1 folds away (x + 0, x * 1, x * 0) as it does in the unrolled dynamics.
 
     f = Function("double")
     x, y = f.argument("x", 0), f.argument("x", 1)
     z = (x * y).sin() + 1.0         # records: V t0 = x[0] * x[1]; V t1 = t0.sin(); V t2 = t1 + c0;
 
-Comparisons give masks (all bits set where true) for :meth:`Function.select`. Values are
-immutable; ``Function.lines`` is the straight-line body, in program order.
+Comparisons give :class:`Mask` values (all bits set where true) for :meth:`Function.select`,
+combined with ``& | ~``. Values are immutable; ``Function.lines`` is the straight-line body, in
+program order.
 """
 
 from __future__ import annotations
@@ -119,10 +122,7 @@ class Function:
 
     def constant(self, value: float) -> str:
         """The name of a vector holding ``value`` in every lane (declared once per function)."""
-        value = float(value)
-        if not math.isfinite(value):
-            raise ValueError(f"a generated constant must be finite, got {value}")
-        key = repr(value)
+        key = _literal(float(value))
         if key not in self._constants:
             self._constants[key] = f"c{len(self._constants)}"
         return self._constants[key]
@@ -159,9 +159,28 @@ class Function:
             self._sincos[x.name] = [Var(self, f"{name}[0]"), Var(self, f"{name}[1]")]
         return self._sincos[x.name]
 
-    def select(self, mask: Var, if_true: Scalar, if_false: Scalar) -> Var:
-        """Lane by lane, ``if_true`` where ``mask`` is set, else ``if_false``."""
+    def select(self, mask: Var | bool, if_true: Scalar, if_false: Scalar) -> Scalar:
+        """Lane by lane, ``if_true`` where ``mask`` is set, else ``if_false`` (a Mask when both are)."""
+        if isinstance(mask, bool):
+            return if_true if mask else if_false
+        if isinstance(if_true, Mask | bool) and isinstance(if_false, Mask | bool):
+            return self.emit_mask(f"V::blendv({self.mask_operand(if_false)}, {self.mask_operand(if_true)}, "
+                                  f"{mask.name})")
         return self.emit(f"V::blendv({self.operand(if_false)}, {self.operand(if_true)}, {mask.name})")
+
+    def emit_mask(self, expression: str) -> Mask:
+        """A new mask ``V t<i> = expression;``."""
+        name = self._fresh_name()
+        self.lines.append(f"V {name} = {expression};")
+        return Mask(self, name)
+
+    def mask_operand(self, x) -> str:
+        """A mask, or a Python bool as the all-ones (NaN bits) or all-zeros vector."""
+        if isinstance(x, bool):
+            return self.constant(math.nan if x else 0.0)
+        if isinstance(x, Mask):
+            return self.operand(x)
+        raise TypeError(f"{x!r} is not a mask")
 
     def operand(self, x) -> str:
         if isinstance(x, Var):
@@ -173,6 +192,19 @@ class Function:
         raise TypeError(f"cannot use {type(x).__name__} in generated code")
 
 
+def _literal(value: float) -> str:
+    """A C++ literal of ``value`` (exact: repr round-trips; keeps −0.0); inf and NaN by macro."""
+    if math.isnan(value):
+        return "NAN"
+    if math.isinf(value):
+        return "INFINITY" if value > 0 else "-INFINITY"
+    return repr(value)
+
+
+def _is(x, value: float) -> bool:
+    return isinstance(x, float | int) and not isinstance(x, bool) and x == value
+
+
 class Var:
     """One value per seed inside a :class:`Function`; arithmetic records statements."""
 
@@ -181,35 +213,76 @@ class Var:
     def __init__(self, function: Function, name: str):
         self.function, self.name = function, name
 
-    def _binary(self, other, op: str, reverse: bool = False) -> Var:
+    def _binary(self, other, op: str, reverse: bool = False, result: type | None = None) -> Var:
         if not isinstance(other, (Var, int, float)) or isinstance(other, bool):
             return NotImplemented
         a, b = self.function.operand(self), self.function.operand(other)
-        return self.function.emit(f"{b} {op} {a}" if reverse else f"{a} {op} {b}")
+        text = f"{b} {op} {a}" if reverse else f"{a} {op} {b}"
+        return self.function.emit_mask(text) if result is Mask else self.function.emit(text)
 
-    def __add__(self, other): return self._binary(other, "+")
-    def __radd__(self, other): return self._binary(other, "+", True)
-    def __sub__(self, other): return self._binary(other, "-")
-    def __rsub__(self, other): return self._binary(other, "-", True)
-    def __mul__(self, other): return self._binary(other, "*")
-    def __rmul__(self, other): return self._binary(other, "*", True)
-    def __truediv__(self, other): return self._binary(other, "/")
+    # arithmetic; an exact 0 or 1 on either side folds away (x * 0 -> 0 as in the unrolled dynamics)
+    def __add__(self, other):
+        return self if _is(other, 0.0) else self._binary(other, "+")
+
+    def __radd__(self, other):
+        return self if _is(other, 0.0) else self._binary(other, "+", True)
+
+    def __sub__(self, other):
+        return self if _is(other, 0.0) else self._binary(other, "-")
+
+    def __rsub__(self, other):
+        return -self if _is(other, 0.0) else self._binary(other, "-", True)
+
+    def __mul__(self, other):
+        if _is(other, 0.0):
+            return 0.0
+        return self if _is(other, 1.0) else -self if _is(other, -1.0) else self._binary(other, "*")
+
+    def __rmul__(self, other):
+        if _is(other, 0.0):
+            return 0.0
+        return self if _is(other, 1.0) else -self if _is(other, -1.0) else self._binary(other, "*", True)
+
+    def __truediv__(self, other):
+        return self if _is(other, 1.0) else self._binary(other, "/")
+
     def __rtruediv__(self, other): return self._binary(other, "/", True)
 
     # comparisons: masks with all bits set where true (IEEE: false wherever a NaN is involved)
-    def __lt__(self, other): return self._binary(other, "<")
-    def __le__(self, other): return self._binary(other, "<=")
-    def __gt__(self, other): return self._binary(other, ">")
-    def __ge__(self, other): return self._binary(other, ">=")
-    def __and__(self, other): return self._binary(other, "&")
-    def __or__(self, other): return self._binary(other, "|")
+    def __lt__(self, other): return self._binary(other, "<", result=Mask)
+    def __le__(self, other): return self._binary(other, "<=", result=Mask)
+    def __gt__(self, other): return self._binary(other, ">", result=Mask)
+    def __ge__(self, other): return self._binary(other, ">=", result=Mask)
+    def __ne__(self, other): return self._binary(other, "!=", result=Mask)
 
-    def __neg__(self): return self.function.emit(f"{self.name}.neg()")
+    def _method(self, name: str) -> Var:
+        return self.function.emit(f"{self.name}.{name}()")
+
+    def __neg__(self): return self._method("neg")
     def sin(self): return self.function.sincos(self)[0]
     def cos(self): return self.function.sincos(self)[1]
-    def sqrt(self): return self.function.emit(f"{self.name}.sqrt()")
-    def abs(self): return self.function.emit(f"{self.name}.abs()")
-    def tanh(self): return self.function.emit(f"{self.name}.tanh()")
+    def sqrt(self): return self._method("sqrt")
+    def rsqrt(self): return self._method("rsqrt")
+    def reciprocal(self): return self._method("reciprocal")
+    def abs(self): return self._method("abs")
+    def tanh(self): return self._method("tanh")
+    def exp(self): return self._method("exp")
+    def expm1(self): return self._method("expm1")
+    def log(self): return self._method("log")
+    def log1p(self): return self._method("log1p")
+
+    def sigmoid(self) -> Var:
+        """1 / (1 + e^{−x}), as torch's vectorised CPU kernel computes it."""
+        return (1.0 + (-self).exp()).reciprocal()
+
+    def maximum(self, other) -> Var:
+        """The larger of the two lane by lane; NaN if either is NaN (torch.maximum)."""
+        f = self.function
+        return f.emit(f"at::vec::maximum({f.operand(self)}, {f.operand(other)})")
+
+    def minimum(self, other) -> Var:
+        f = self.function
+        return f.emit(f"at::vec::minimum({f.operand(self)}, {f.operand(other)})")
 
     def sign(self) -> Var:
         """−1, 0 or 1 as torch.sign (0 at 0)."""
@@ -218,12 +291,12 @@ class Var:
         positive = f"V::blendv({zero}, {one}, {zero} < {self.name})"
         return f.emit(f"{positive} - V::blendv({zero}, {one}, {self.name} < {zero})")
 
-    def is_finite(self) -> Var:
+    def is_finite(self) -> Mask:
         """A mask: set where the value is neither infinite nor NaN (x − x is 0 exactly then)."""
         return (self - self) == 0.0
 
     def __eq__(self, other):  # a mask, like the other comparisons (Vars are not hashable)
-        return self._binary(other, "==")
+        return self._binary(other, "==", result=Mask)
 
     __hash__ = None
 
@@ -232,6 +305,43 @@ class Var:
 
     def __repr__(self) -> str:
         return f"Var({self.name})"
+
+
+class Mask(Var):
+    """A per-seed truth value: all bits set in a lane where true. ``& | ^ ~`` combine masks (and
+    Python bools); :meth:`value` is 1.0 or 0.0."""
+
+    __slots__ = ()
+
+    def _logical(self, other, op: str) -> Mask | bool:
+        f = self.function
+        if isinstance(other, bool):
+            if op == "&":
+                return self if other else False
+            if op == "|":
+                return True if other else self
+            return ~self if other else self
+        if not isinstance(other, Mask):
+            return NotImplemented
+        return f.emit_mask(f"{self.name} {op} {other.name}")
+
+    def __and__(self, other): return self._logical(other, "&")
+    __rand__ = __and__
+    def __or__(self, other): return self._logical(other, "|")
+    __ror__ = __or__
+    def __xor__(self, other): return self._logical(other, "^")
+    __rxor__ = __xor__
+
+    def __invert__(self) -> Mask:
+        # the all-ones pattern is a NaN, which compares unequal to 0; the all-zeros pattern is 0.0
+        return self.function.emit_mask(f"{self.name} == {self.function.constant(0.0)}")
+
+    def value(self) -> Var:
+        """1.0 where set, else 0.0."""
+        return self.function.select(self, 1.0, 0.0)
+
+    def __repr__(self) -> str:
+        return f"Mask({self.name})"
 
 
 Scalar = Var | float

@@ -5,6 +5,7 @@ from neurosmc.control.sliding_mode import (
     NeuroSlidingModeController,
     SlidingModeController,
     sliding_surface,
+    tracking_errors,
 )
 
-__all__ = ["ControlOutput", "NeuroSlidingModeController", "SlidingModeController", "sliding_surface"]
+__all__ = ["ControlOutput", "NeuroSlidingModeController", "SlidingModeController", "sliding_surface", "tracking_errors"]

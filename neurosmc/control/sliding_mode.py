@@ -1,5 +1,16 @@
 """Non-model-based sliding mode control (eq. 17) and its neuro version by reference compensation
-(eq. 20). Batched: e, ė, q_n are (B, n); gains are diagonal, stored as (n,) vectors."""
+(eq. 20). Batched: e, ė, q_n are (B, n); gains are diagonal, stored as (n,) vectors.
+
+The laws are ordinary torch code; the fused kernel of the fast path is generated from this same
+code (captured as a graph for one seed). Gains and λ are held as tensors, so the kernel takes them
+as run-time data: a sweep over a gain reuses one kernel. The controller protocol (any class the
+loop can run, eagerly or fused):
+
+- ``uses_network``: whether ``__call__`` takes the network output q_n;
+- ``__call__(e, ed[, q_n]) -> ControlOutput``: torch code on (B, n) tensors;
+- with a network: ``input_size(n)`` and ``network_input(q_d, qd_d, qdd_d, e, ed) -> (B, I)``, and
+  a ``training_signal`` in its output (what the learning rule's VJP is driven by).
+"""
 
 from __future__ import annotations
 
@@ -11,6 +22,12 @@ import torch
 from neurosmc.control.gains import checked_gain, gain_vector
 
 
+def tracking_errors(q_d: torch.Tensor, qd_d: torch.Tensor, q: torch.Tensor,
+                    qd: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """e = q_d − q, ė = q̇_d − q̇ (eq. 2). q_d, qd_d: (n,) or (B, n); q, qd: (B, n) -> (B, n) each."""
+    return q_d - q, qd_d - qd
+
+
 def sliding_surface(e: torch.Tensor, ed: torch.Tensor, lam: torch.Tensor | float) -> torch.Tensor:
     """s = ė + λ e (eq. 3). e, ed: (B, n) -> (B, n)."""
     return ed + lam * e
@@ -19,12 +36,14 @@ def sliding_surface(e: torch.Tensor, ed: torch.Tensor, lam: torch.Tensor | float
 @dataclasses.dataclass(frozen=True)
 class ControlOutput:
     """One control sample, all (B, n): the torque applied, the feedback part v = Kc s + Ks sgn(s)
-    (eq. 22, the training signal), the switching term Ks sgn(s) and the sliding surface s."""
+    (eq. 22), the switching term Ks sgn(s), the sliding surface s, and the signal the network's
+    learning rule is driven by (Kc v for reference compensation, eq. 25; None without a network)."""
 
     tau: torch.Tensor
     feedback: torch.Tensor
     switching: torch.Tensor
     surface: torch.Tensor
+    training_signal: torch.Tensor | None = None
 
 
 class SlidingModeController:
@@ -46,13 +65,14 @@ class SlidingModeController:
         self.Ks = checked_gain(Ks, "Ks")
         self._gains: dict = {}
 
-    def gains(self, n: int, dtype, device) -> tuple[torch.Tensor, torch.Tensor]:
-        """(Kc, Ks) as (n,) tensors, cached per dtype and device."""
+    def gains(self, n: int, dtype, device) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
+        """(Kc, Ks) as (n,) tensors and λ as a 0-d tensor, cached per dtype and device."""
         key = (n, dtype, str(device))
         if key not in self._gains:
             self._gains[key] = (
                 gain_vector(self.Kc, n, "Kc", dtype, device),
                 gain_vector(self.Ks, n, "Ks", dtype, device),
+                torch.tensor(self.lam, dtype=dtype, device=device),
             )
         return self._gains[key]
 
@@ -60,10 +80,10 @@ class SlidingModeController:
         """e = q_d − q, ed = q̇_d − q̇: (B, n). q_n must be None for plain SMC."""
         if q_n is not None:
             raise ValueError("SlidingModeController takes no network output; use NeuroSlidingModeController")
-        kc, ks = self.gains(e.shape[-1], e.dtype, e.device)
-        s = sliding_surface(e, ed, self.lam)
+        kc, ks, lam = self.gains(e.shape[-1], e.dtype, e.device)
+        s = sliding_surface(e, ed, lam)
         switching = ks * torch.sign(s)
-        feedback = kc * s + switching
+        feedback = kc * s + switching  # eq. (17)
         return ControlOutput(tau=feedback, feedback=feedback, switching=switching, surface=s)
 
     def __repr__(self) -> str:
@@ -105,11 +125,12 @@ class NeuroSlidingModeController(SlidingModeController):
     def __call__(self, e: torch.Tensor, ed: torch.Tensor, q_n: torch.Tensor | None = None) -> ControlOutput:
         if q_n is None:
             raise ValueError("NeuroSlidingModeController needs the network output q_n")
-        kc, ks = self.gains(e.shape[-1], e.dtype, e.device)
-        s = sliding_surface(e, ed, self.lam)
+        kc, ks, lam = self.gains(e.shape[-1], e.dtype, e.device)
+        s = sliding_surface(e, ed, lam)
         switching = ks * torch.sign(s)
         feedback = kc * s + switching  # v, eq. (22)
-        return ControlOutput(tau=feedback + kc * self.lam * q_n, feedback=feedback, switching=switching, surface=s)
+        return ControlOutput(tau=feedback + kc * lam * q_n, feedback=feedback, switching=switching, surface=s,
+                             training_signal=kc * feedback)  # eq. (20); Kc v drives eq. (25)
 
     def __repr__(self) -> str:
         return f"{super().__repr__()[:-1]}, network_inputs={self.network_inputs!r})"

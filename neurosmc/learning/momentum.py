@@ -1,11 +1,23 @@
-"""The paper's online learning rule (eqs. 22–26), applied by hand every control sample.
+"""The paper's online learning rule (eqs. 22–26), applied every control sample.
 
 Δw(t) = η' (∂q_n/∂w)ᵀ Kc v       (eq. 25; v = Kc s + Ks sgn(s), eq. 22; η' = η λ)
 w(t+1) = w(t) + Δw(t) + α Δw(t−1) (eq. 26; the momentum term reuses the previous raw step)
 
-The vector–Jacobian product is taken by torch autograd through whatever network produced q_n, so
-every architecture learns by the same rule. Each seed's q_n depends only on its own weights, so
-one VJP over the batch gives every seed its own gradient. No ``torch.optim``.
+The vector–Jacobian product (∂q_n/∂w)ᵀ Kc v is taken by torch autograd through whatever network
+produced q_n, so every architecture learns by the same rule; each seed's q_n depends only on its
+own weights, so one VJP over the batch gives every seed its own gradient. No ``torch.optim``.
+
+The rule is written as pure functions of explicit state (the learning-rule protocol, which the
+closed loop runs eagerly and the fused kernel is generated from):
+
+- ``signal(control) -> (B, K)``: what the VJP is driven by (the controller's training signal, Kc v);
+- ``initial_memory(params) -> memory``: the rule's state at the start of a run;
+- ``update(params, grads, memory, active) -> (params, memory)``: one step, ordinary torch code;
+- ``norms(params, memory) -> (update_norm, weight_norm)``: (B,) each, for observers.
+
+``params``, ``grads`` and ``memory`` are dicts of (B, ...) tensors keyed by parameter name. Tensors
+the rule holds are run-time data of the fused kernel: a per-seed learning rate (a (B,) buffer) and
+the shared rate and momentum (0-d tensors), so a sweep over them reuses one kernel.
 """
 
 from __future__ import annotations
@@ -13,8 +25,12 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from neurosmc.control import ControlOutput
 
-class MomentumFeedbackLearning:
+Tensors = dict[str, torch.Tensor]
+
+
+class MomentumFeedbackLearning(nn.Module):
     """Eqs. (25)–(26) for a network whose parameters all have a leading seed dimension B.
 
     Args:
@@ -25,30 +41,74 @@ class MomentumFeedbackLearning:
         momentum: α (default 0.9).
     """
 
-    def __init__(self, learning_rate: float | torch.Tensor = 0.002, momentum: float = 0.9):
-        rate = torch.as_tensor(learning_rate, dtype=torch.float64)
-        if not bool(torch.isfinite(rate).all()) or bool((rate < 0).any()):
-            raise ValueError(f"learning_rate must be finite and non-negative, got {learning_rate}")
-        if not 0 <= momentum < 1:
+    def __init__(self, learning_rate: float | torch.Tensor = 0.002, momentum: float | torch.Tensor = 0.9):
+        super().__init__()
+        rate = torch.as_tensor(learning_rate, dtype=torch.float64).detach().clone()
+        if rate.dim() > 1 or not bool(torch.isfinite(rate).all()) or bool((rate < 0).any()):
+            raise ValueError(f"learning_rate must be finite and non-negative (a number or one per seed), "
+                             f"got {learning_rate}")
+        alpha = float(momentum)
+        if not 0 <= alpha < 1:
             raise ValueError(f"momentum must be in [0, 1), got {momentum}")
-        self.learning_rate = float(rate) if rate.dim() == 0 else rate
-        self.momentum = float(momentum)
-        self._previous: list[torch.Tensor] | None = None
+        if rate.dim() == 1:
+            self.register_buffer("learning_rate", rate)  # per seed: (B,)
+        else:
+            self.learning_rate = rate  # shared: 0-d
+        self.momentum = torch.tensor(alpha, dtype=torch.float64)
+        self._memory: Tensors | None = None
         self.last_update_norm: torch.Tensor | None = None  # (B,) ‖Δw(t)‖ of the last step
         self.last_weight_norm: torch.Tensor | None = None  # (B,) ‖w(t+1)‖ after the last step
 
+    # --- the protocol: pure functions ------------------------------------------------------------
+
+    def signal(self, control: ControlOutput) -> torch.Tensor:
+        """(B, K) Kc v of eq. (25), as the controller gives it."""
+        if control.training_signal is None:
+            raise ValueError("the controller gives no training signal for the network")
+        return control.training_signal
+
+    def initial_memory(self, params: Tensors) -> Tensors:
+        """Δw(t−1) = 0 for every parameter."""
+        return {name: torch.zeros_like(p) for name, p in params.items()}
+
+    def update(self, params: Tensors, grads: Tensors, memory: Tensors,
+               active: torch.Tensor | None = None) -> tuple[Tensors, Tensors]:
+        """One step of eqs. (25)–(26). ``grads`` = (∂q_n/∂w)ᵀ Kc v per parameter; ``active``: (B,)
+        bool, seeds marked False keep their weights and forget their step (diverged seeds)."""
+        new_params, new_memory = {}, {}
+        for name, p in params.items():
+            g = grads[name]
+            delta = self._rate(g) * g  # Δw(t), eq. (25)
+            increment = delta + self.momentum.to(g) * memory[name]  # eq. (26)
+            if active is not None:
+                keep = active.view(-1, *([1] * (g.dim() - 1)))
+                delta = torch.where(keep, delta, torch.zeros_like(delta))
+                increment = torch.where(keep, increment, torch.zeros_like(increment))
+            new_params[name] = p + increment
+            new_memory[name] = delta
+        return new_params, new_memory
+
+    def norms(self, params: Tensors, memory: Tensors) -> tuple[torch.Tensor, torch.Tensor]:
+        """(B,) ‖Δw(t)‖ over every parameter's last step and (B,) ‖w(t+1)‖ over the parameters."""
+        return _squared_norm(memory.values()).sqrt(), _squared_norm(params.values()).sqrt()
+
+    def _rate(self, like: torch.Tensor) -> torch.Tensor:
+        rate = self.learning_rate.to(like)
+        if rate.dim() == 0:
+            return rate
+        if rate.shape[0] != like.shape[0]:
+            raise ValueError(f"{rate.shape[0]} learning rates for {like.shape[0]} seeds")
+        return rate.view(-1, *([1] * (like.dim() - 1)))
+
+    # --- in place on a network, for use outside the closed loop ------------------------------------
+
     def reset(self, network: nn.Module) -> None:
         """Forget Δw(t−1) (zeros, as at the start of a run)."""
-        self._previous = [torch.zeros_like(p) for p in network.parameters()]
+        self._memory = self.initial_memory(dict(network.named_parameters()))
 
-    def step(
-        self,
-        network: nn.Module,
-        q_n: torch.Tensor,
-        error_signal: torch.Tensor,
-        active: torch.Tensor | None = None,
-    ) -> None:
-        """Update the network in place.
+    def step(self, network: nn.Module, q_n: torch.Tensor, error_signal: torch.Tensor,
+             active: torch.Tensor | None = None) -> None:
+        """Update ``network`` in place from one output.
 
         Args:
             network: the network that produced ``q_n`` (its graph must still be alive).
@@ -56,47 +116,43 @@ class MomentumFeedbackLearning:
             error_signal: (B, K) Kc v of this sample (no graph).
             active: (B,) bool; seeds marked False keep their weights (diverged seeds).
         """
-        params = list(network.parameters())
-        if self._previous is None:
+        names, params = zip(*network.named_parameters(), strict=True)
+        if self._memory is None:
             self.reset(network)
         grads = torch.autograd.grad(q_n, params, grad_outputs=error_signal.detach())
         with torch.no_grad():
-            for i, (p, g) in enumerate(zip(params, grads, strict=True)):
-                delta = self._rate(g) * g  # Δw(t), eq. (25)
-                increment = delta + self.momentum * self._previous[i]  # eq. (26)
-                if active is not None:
-                    keep = active.view(-1, *([1] * (delta.dim() - 1)))
-                    delta, increment = delta * keep, increment * keep
-                p.add_(increment)
-                self._previous[i] = delta
-        self._set_norms(params)
+            current = {n: p.detach() for n, p in zip(names, params, strict=True)}
+            updated, self._memory = self.update(current, dict(zip(names, grads, strict=True)), self._memory, active)
+            for name, p in zip(names, params, strict=True):
+                p.copy_(updated[name])
+        self.last_update_norm, self.last_weight_norm = self.norms(updated, self._memory)
 
-    def restore(self, network: nn.Module, previous: list[torch.Tensor]) -> None:
-        """Take up the rule where a run outside this object (the fused loop) left it: Δw(t−1), one
-        tensor per parameter of ``network``, shapes as the parameters; the last norms follow."""
-        params = list(network.parameters())
-        if [p.shape for p in previous] != [p.shape for p in params]:
+    def restore(self, network: nn.Module, memory: Tensors) -> None:
+        """Take up the rule where a run outside this object (the closed loop) left it: Δw(t−1) per
+        parameter of ``network``, shapes as the parameters; the last norms follow."""
+        params = dict(network.named_parameters())
+        if {n: m.shape for n, m in memory.items()} != {n: p.shape for n, p in params.items()}:
             raise ValueError("previous updates must match the network's parameters")
-        self._previous = [p.detach().clone() for p in previous]
-        self._set_norms(params)
-
-    def _set_norms(self, params: list[torch.Tensor]) -> None:
-        """(B,) ‖Δw(t)‖ over every parameter's last step and ‖w(t+1)‖ over the parameters."""
+        self._memory = {n: m.detach().clone() for n, m in memory.items()}
         with torch.no_grad():
-            self.last_update_norm = _squared_norm(self._previous).sqrt()
-            self.last_weight_norm = _squared_norm(params).sqrt()
+            self.last_update_norm, self.last_weight_norm = self.norms(
+                {n: p.detach() for n, p in params.items()}, self._memory)
 
-    def _rate(self, like: torch.Tensor):
-        if isinstance(self.learning_rate, float):
-            return self.learning_rate
-        if self.learning_rate.shape[0] != like.shape[0]:
-            raise ValueError(f"{self.learning_rate.shape[0]} learning rates for {like.shape[0]} seeds")
-        return self.learning_rate.to(like).view(-1, *([1] * (like.dim() - 1)))
+    @property
+    def memory(self) -> Tensors | None:
+        """Δw(t−1) per parameter after the last step (None before any)."""
+        return self._memory
 
-    def __repr__(self) -> str:
-        return f"MomentumFeedbackLearning(learning_rate={self.learning_rate}, momentum={self.momentum})"
+    def extra_repr(self) -> str:
+        rate = self.learning_rate
+        shown = float(rate) if rate.dim() == 0 else f"per seed ({rate.shape[0]})"
+        return f"learning_rate={shown}, momentum={float(self.momentum)}"
 
 
-def _squared_norm(tensors: list[torch.Tensor]) -> torch.Tensor:
+def _squared_norm(tensors) -> torch.Tensor:
     """(B,) sum of squares over every entry of tensors with a leading seed dimension."""
-    return sum(t.detach().flatten(1).square().sum(-1) for t in tensors)
+    total = None
+    for t in tensors:
+        part = t.flatten(1).square().sum(-1)
+        total = part if total is None else total + part
+    return total

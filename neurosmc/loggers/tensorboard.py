@@ -24,7 +24,7 @@ from torch.utils.tensorboard import SummaryWriter
 from torch.utils.tensorboard.summary import hparams as hparams_summary
 
 from neurosmc.loggers import tags
-from neurosmc.simulation import Sample
+from neurosmc.simulation.observers import Tap
 
 
 def _masked_crc32c(data: bytes) -> int:
@@ -50,8 +50,15 @@ def use_fast_checksums() -> bool:
     return True
 
 
+_FIELDS = ("e", "tau", "switching", "surface", "q_n", "position", "position_d", "update_norm", "weight_norm",
+           "active")
+
+
 class TensorBoardLogger:
-    """Args:
+    """A tap observer of the closed loop (:mod:`neurosmc.simulation.observers`): every ``every``-th
+    sample of every seed, handed over in blocks (by the fused kernel, without one call per sample).
+
+    Args:
         log_dir: the run directory to write event files into.
         every: log every k-th control sample.
         seeds_shown: batch indices of the seeds logged individually.
@@ -72,49 +79,58 @@ class TensorBoardLogger:
             self.writer = SummaryWriter(log_dir=str(self.log_dir))
         self._shown = [b for b in self.seeds_shown if 0 <= b < batch]
 
-    def _stats(self, values: torch.Tensor, active: torch.Tensor) -> list[list[float]]:
-        """values: (B, k) -> 3 + len(shown) rows of k: mean, p05, p95 over the active seeds (all
-        seeds when none is), then the shown seeds. In NumPy on the host: its quantile (the same
-        linear interpolation as torch's) is 4-5x faster than torch's on the CPU."""
-        table = values.detach().to("cpu", torch.float64).numpy()
-        mask = active.cpu().numpy()
-        good = table if mask.all() or not mask.any() else table[mask]
-        band = np.quantile(good, (0.05, 0.95), axis=0)
-        return np.concatenate([good.mean(0, keepdims=True), band, table[self._shown]], axis=0).tolist()
+    def tap(self) -> Tap:
+        return Tap(fields=_FIELDS, every=self.every)
 
-    def on_sample(self, s: Sample) -> None:
-        if s.index % self.every:
-            return
-        n = s.q.shape[1]
-        blocks = {
-            tags.JOINT_ERROR: s.e.abs(),
-            tags.TORQUE: s.control.tau,
-            tags.SWITCHING: s.control.switching,
-            tags.SURFACE: s.control.surface,
-        }
-        if s.q_n is not None:
-            blocks[tags.COMPENSATION] = s.q_n
+    def _table(self, records: dict) -> tuple[np.ndarray, list[str]]:
+        """(R, S, C) values of the logged quantities for R samples and S seeds, and their names."""
+        n = records["e"].shape[-1]
+        blocks = {tags.JOINT_ERROR: records["e"].abs(), tags.TORQUE: records["tau"],
+                  tags.SWITCHING: records["switching"], tags.SURFACE: records["surface"]}
+        if "q_n" in records:
+            blocks[tags.COMPENSATION] = records["q_n"]
         singles = {}
-        if s.position_d is not None:
-            singles[tags.CARTESIAN_ERROR] = (s.position_d - s.position).norm(dim=-1)
-        if s.update_norm is not None:
-            singles[tags.UPDATE_NORM] = s.update_norm
-        if s.weight_norm is not None:
-            singles[tags.WEIGHT_NORM] = s.weight_norm
-        columns = [v for v in blocks.values()] + [v[:, None] for v in singles.values()]
-        table = self._stats(torch.cat(columns, dim=1), s.active)  # one copy to the host
+        if "position_d" in records:
+            singles[tags.CARTESIAN_ERROR] = (records["position_d"][:, None, :] - records["position"]).norm(dim=-1)
+        for tag, name in ((tags.UPDATE_NORM, "update_norm"), (tags.WEIGHT_NORM, "weight_norm")):
+            if name in records:
+                singles[tag] = records[name]
+        columns = list(blocks.values()) + [v[..., None] for v in singles.values()]
+        table = torch.cat(columns, dim=-1).detach().to("cpu", torch.float64).numpy()  # one copy to the host
         names = [template.format(j=j + 1) for template in blocks for j in range(n)] + list(singles)
+        return table, names
+
+    def _stats(self, table: np.ndarray, active: np.ndarray) -> np.ndarray:
+        """table: (R, S, C), active: (R, S) -> (R, 3 + shown, C): mean, p05, p95 over the active
+        seeds (all seeds when none is), then the shown seeds. NumPy's quantile (the same linear
+        interpolation as torch's) over a whole block at once."""
+        rows = []
+        if active.all():
+            band = np.quantile(table, (0.05, 0.95), axis=1)  # (2, R, C)
+            return np.concatenate([table.mean(1)[:, None], band.transpose(1, 0, 2), table[:, self._shown]], axis=1)
+        for values, mask in zip(table, active, strict=True):
+            good = values if mask.all() or not mask.any() else values[mask]
+            band = np.quantile(good, (0.05, 0.95), axis=0)
+            rows.append(np.concatenate([good.mean(0, keepdims=True), band, values[self._shown]], axis=0))
+        return np.stack(rows)
+
+    def on_records(self, records: dict) -> None:
+        table, names = self._table(records)
+        active = records["active"].cpu().numpy()
+        stats = self._stats(table, active)
         key = tuple(names)
         if key != getattr(self, "_tag_key", None):  # the full tag list, built once per layout
             labels = [tags.MEAN, tags.LOW, tags.HIGH] + [f"seed{b}" for b in self._shown]
             self._tag_key = key
-            self._tags = [[f"{name}/{label}" for name in names] for label in labels]
-        values = [Summary.Value(tag=tag, simple_value=value)
-                  for row_tags, row in zip(self._tags, table, strict=True)
-                  for tag, value in zip(row_tags, row, strict=True)]
-        values.append(Summary.Value(tag=tags.DIVERGED, simple_value=float((~s.active).sum())))
-        # one event per logged sample carrying every scalar: far cheaper than one event per scalar
-        self.writer.file_writer.add_summary(Summary(value=values), s.index)
+            self._tags = [f"{name}/{label}" for label in labels for name in names]
+        diverged = (~active).sum(1).tolist()
+        file_writer = self.writer.file_writer
+        for index, row, lost in zip(records["index"].tolist(), stats.reshape(stats.shape[0], -1).tolist(), diverged,
+                                    strict=True):
+            values = [Summary.Value(tag=tag, simple_value=value) for tag, value in zip(self._tags, row, strict=True)]
+            values.append(Summary.Value(tag=tags.DIVERGED, simple_value=float(lost)))
+            # one event per logged sample carrying every scalar: far cheaper than one event per scalar
+            file_writer.add_summary(Summary(value=values), index)
 
     def log_figures(self, figures: dict[str, Path]) -> None:
         """PNG files as images, tagged ``figures/<name>``."""

@@ -7,70 +7,85 @@ import torch
 from neurosmc.metrics.statistics import summarize
 from neurosmc.simulation import Sample
 
+State = dict[str, torch.Tensor]
+
 
 class TrackingMetrics:
-    """An observer of the closed loop that accumulates, per seed:
+    """An accumulating observer of the closed loop (see :mod:`neurosmc.simulation.observers`), per seed:
 
     - RMS joint error per joint over the run (the paper's Table 2);
     - Cartesian error ‖x_d − FK(q)‖ as RMS and as max (Table 1; the paper does not say which);
     - max |τ| per joint; chattering = mean |τ_k − τ_{k−1}| per sample, per joint.
 
     Diverged seeds stop accumulating at the sample they diverge and are reported as invalid.
-    Accumulators live on the run's device in float64; nothing leaves it until :meth:`per_seed`.
+    :meth:`accumulate` is the one definition of the per-sample update: the eager loop calls it,
+    and the fused kernel is generated from it and keeps the state inside (float64 here, the run's
+    dtype in a float32 kernel).
     """
 
     def start(self, num_samples: int, batch: int, n_joints: int) -> None:
         self.batch, self.n_joints = batch, n_joints
-        self._prev_tau: torch.Tensor | None = None
-        self.has_cartesian = False
-        self.count = None  # allocated on the first sample, on its device
+        self.state: State | None = None
 
-    def _allocate(self, device) -> None:
+    def initial_state(self, batch: int, n_joints: int, dtype=torch.float64, device="cpu") -> State:
+        """The accumulators before the first sample: (B,) or (B, n) float64 tensors."""
         def zeros(*shape):
-            return torch.zeros(*shape, dtype=torch.float64, device=device)
+            return torch.zeros(batch, *shape, dtype=torch.float64, device=device)
 
-        b, n = self.batch, self.n_joints
-        self.count, self.sq_cart, self.max_cart, self.dtau_count = zeros(b), zeros(b), zeros(b), zeros(b)
-        self.sq_joint, self.max_tau, self.abs_dtau = zeros(b, n), zeros(b, n), zeros(b, n)
-        self.active = torch.ones(b, dtype=torch.bool, device=device)
+        return {"samples": zeros(), "count": zeros(), "active": zeros(), "cartesian": zeros(),
+                "sq_joint": zeros(n_joints), "max_tau": zeros(n_joints), "prev_tau": zeros(n_joints),
+                "abs_dtau": zeros(n_joints), "dtau_count": zeros(), "sq_cart": zeros(), "max_cart": zeros()}
+
+    def accumulate(self, state: State, s: Sample) -> State:
+        """The accumulators after sample ``s`` (pure: ``state`` is not modified)."""
+        w = s.active.to(torch.float64)
+        tau = s.control.tau.to(torch.float64)
+        later = (state["samples"] > 0).to(torch.float64) * w  # a previous torque to difference against
+        out = dict(state)
+        out["samples"] = state["samples"] + 1.0
+        out["count"] = state["count"] + w
+        out["active"] = w
+        out["sq_joint"] = state["sq_joint"] + w[:, None] * s.e.to(torch.float64).square()
+        out["max_tau"] = torch.maximum(state["max_tau"], w[:, None] * tau.abs())
+        out["abs_dtau"] = state["abs_dtau"] + later[:, None] * (tau - state["prev_tau"]).abs()
+        out["dtau_count"] = state["dtau_count"] + later
+        out["prev_tau"] = tau
+        if s.position_d is not None:
+            err = (s.position_d - s.position).to(torch.float64).norm(dim=-1)
+            out["cartesian"] = torch.ones_like(w)
+            out["sq_cart"] = state["sq_cart"] + w * err.square()
+            out["max_cart"] = torch.maximum(state["max_cart"], w * err)
+        return out
 
     def on_sample(self, s: Sample) -> None:
-        if self.count is None:
-            self._allocate(s.q.device)
-        w = s.active.to(torch.float64)
-        self.active = s.active
-        tau = s.control.tau.detach().to(torch.float64)
-        self.count += w
-        self.sq_joint += w[:, None] * s.e.to(torch.float64).square()
-        if s.position_d is not None:
-            self.has_cartesian = True
-            err = (s.position_d - s.position).to(torch.float64).norm(dim=-1)
-            self.sq_cart += w * err.square()
-            self.max_cart = torch.maximum(self.max_cart, w * err)
-        self.max_tau = torch.maximum(self.max_tau, w[:, None] * tau.abs())
-        if self._prev_tau is not None:
-            self.abs_dtau += w[:, None] * (tau - self._prev_tau).abs()
-            self.dtau_count += w
-        self._prev_tau = tau
+        """The eager update (what :meth:`accumulate` does, kept in ``state``)."""
+        if self.state is None:
+            self.state = self.initial_state(s.q.shape[0], s.q.shape[1], device=s.q.device)
+        self.state = self.accumulate(self.state, s)
+
+    def finish(self, state: State) -> None:
+        """Take the final accumulators of a run that kept them elsewhere (the fused kernel)."""
+        self.state = state
 
     def per_seed(self) -> dict[str, torch.Tensor]:
         """Per-seed values on the CPU: (B, n) or (B,) tensors."""
-        if self.count is None:
+        if self.state is None or not bool((self.state["samples"] > 0).any()):
             raise ValueError("no sample was observed")
-        count = self.count.clamp_min(1.0)
+        st = self.state
+        count = st["count"].clamp_min(1.0)
         out = {
-            "rms_joint_error": (self.sq_joint / count[:, None]).sqrt(),
-            "max_abs_torque": self.max_tau.clone(),
-            "chattering": self.abs_dtau / self.dtau_count.clamp_min(1.0)[:, None],
+            "rms_joint_error": (st["sq_joint"] / count[:, None]).sqrt(),
+            "max_abs_torque": st["max_tau"].clone(),
+            "chattering": st["abs_dtau"] / st["dtau_count"].clamp_min(1.0)[:, None],
         }
-        if self.has_cartesian:
-            out["rms_cartesian_error"] = (self.sq_cart / count).sqrt()
-            out["max_cartesian_error"] = self.max_cart.clone()
+        if bool(st["cartesian"].any()):
+            out["rms_cartesian_error"] = (st["sq_cart"] / count).sqrt()
+            out["max_cartesian_error"] = st["max_cart"].clone()
         return {k: v.cpu() for k, v in out.items()}
 
     def summary(self, seeds: slice | torch.Tensor | None = None) -> dict:
-        """JSON-ready aggregates over the seeds that never diverged, restricted to ``seeds``
+        """JSON-ready aggregates over the seeds active at the last sample, restricted to ``seeds``
         (indices or a slice of the batch; default all)."""
         pick = slice(None) if seeds is None else seeds
-        valid = self.active.cpu()[pick]
+        valid = (self.state["active"] > 0.5).cpu()[pick]
         return {name: summarize(value[pick], valid) for name, value in self.per_seed().items()}

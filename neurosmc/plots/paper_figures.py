@@ -77,14 +77,14 @@ def figure_tracking(data: dict[str, torch.Tensor], title: str, path: Path) -> Pa
     ax.set_xlabel("time (s)")
     ax.set_ylabel("angle (rad)")
     ax.set_title("(b) joint angles (dashed: desired)")
-    ax.legend()
+    ax.legend(loc="upper right")  # an explicit place: "best" searches every point of every line
     ax = fig.add_subplot(1, 3, 3)
     for j in range(e.shape[1]):
         ax.plot(t, e[:, j], color=JOINT_COLORS[j % len(JOINT_COLORS)], lw=1, label=f"$e_{j + 1}$")
     ax.set_xlabel("time (s)")
     ax.set_ylabel("error (rad)")
     ax.set_title("(c) joint errors")
-    ax.legend()
+    ax.legend(loc="upper right")  # an explicit place: "best" searches every point of every line
     fig.suptitle(title)
     return _save(fig, path)
 
@@ -99,5 +99,5 @@ def figure_compensation(data: dict[str, torch.Tensor], path: Path) -> Path:
     ax.set_xlabel("time (s)")
     ax.set_ylabel("$q_n$ (rad)")
     ax.set_title("Fig. 7: NN compensating signals")
-    ax.legend()
+    ax.legend(loc="upper right")  # an explicit place: "best" searches every point of every line
     return _save(fig, path)

@@ -1,7 +1,8 @@
-"""State, integrators, timing, perturbations and the batched closed loop."""
+"""State, integrators, timing, perturbations, observers and the batched closed loop."""
 
-from neurosmc.simulation.closed_loop import Observer, Sample, SimulationResult, simulate
+from neurosmc.simulation.closed_loop import FastPathError, FastPathFallback, SimulationResult, simulate
 from neurosmc.simulation.integrators import INTEGRATORS, rk4_step, semi_implicit_euler_step
+from neurosmc.simulation.observers import Observer, Sample, Tap
 from neurosmc.simulation.perturbations import SeedPerturbations, draw_perturbations
 from neurosmc.simulation.plant import Plant
 from neurosmc.simulation.recording import TrajectoryRecorder
@@ -10,6 +11,8 @@ from neurosmc.simulation.settings import SimulationSettings
 
 __all__ = [
     "INTEGRATORS",
+    "FastPathError",
+    "FastPathFallback",
     "Observer",
     "Plant",
     "Sample",
@@ -17,6 +20,7 @@ __all__ = [
     "SeedSubset",
     "SimulationResult",
     "SimulationSettings",
+    "Tap",
     "TrajectoryRecorder",
     "draw_perturbations",
     "rk4_step",

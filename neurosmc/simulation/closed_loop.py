@@ -8,6 +8,11 @@ At every control sample k (t = k dt):
   5. observers see the sample;
   6. the plant is integrated over dt in ``substeps`` steps;
   7. seeds whose state is not finite or too fast are marked diverged and frozen.
+
+Steps 1–4 and 7 are :mod:`neurosmc.simulation.control_sample`, written once. The run executes on
+one of three paths (``SimulationSettings.fast``): ``fused``, the whole loop as one generated kernel
+(:mod:`neurosmc.simulation.fused_loop`); ``compiled``, the plant alone compiled by torch.compile;
+``eager``, op by op in torch.
 """
 
 from __future__ import annotations
@@ -16,64 +21,41 @@ import dataclasses
 import time
 import warnings
 from collections.abc import Callable, Sequence
-from typing import Protocol
 
 import torch
 from torch import nn
 
-from neurosmc.control import ControlOutput, SlidingModeController
-from neurosmc.learning import MomentumFeedbackLearning
+from neurosmc.codegen import torch_api
 from neurosmc.simulation import fused_loop
+from neurosmc.simulation import observers as obs
 from neurosmc.simulation.compiled_plant import CompiledPlantIntegrator
+from neurosmc.simulation.control_sample import advance, control_sample
 from neurosmc.simulation.integrators import INTEGRATORS
+from neurosmc.simulation.observers import Observer, Sample
 from neurosmc.simulation.plant import Plant
 from neurosmc.simulation.settings import SimulationSettings
 from neurosmc.trajectories import JointReference
 
-
-@dataclasses.dataclass(frozen=True)
-class Sample:
-    """What observers see at control sample k (tensors (B, n) unless noted).
-
-    time: t_k in seconds; q, qd: state; q_d, qd_d: desired; e, ed: errors; control: the
-    controller's output (τ, v, switching term, s); q_n: network output or None;
-    position: (B, 3) end effector; position_d: (3,) desired end effector or None;
-    active: (B,) bool, False for diverged seeds; update_norm, weight_norm: (B,) norms of Δw and
-    of the weights after this sample's update, or None without learning.
-    """
-
-    index: int
-    time: float
-    q: torch.Tensor
-    qd: torch.Tensor
-    q_d: torch.Tensor
-    qd_d: torch.Tensor
-    e: torch.Tensor
-    ed: torch.Tensor
-    control: ControlOutput
-    q_n: torch.Tensor | None
-    position: torch.Tensor
-    position_d: torch.Tensor | None
-    active: torch.Tensor
-    update_norm: torch.Tensor | None
-    weight_norm: torch.Tensor | None = None
+__all__ = ["FastPathError", "FastPathFallback", "Observer", "Sample", "SimulationResult", "simulate"]
 
 
-class Observer(Protocol):
-    """Sees every control sample; must not modify the tensors it is given."""
+class FastPathError(ValueError):
+    """``fast=True`` and the fused kernel cannot be built for these components (one line: why)."""
 
-    def start(self, num_samples: int, batch: int, n_joints: int) -> None: ...
-    def on_sample(self, sample: Sample) -> None: ...
+
+class FastPathFallback(UserWarning):
+    """``fast="auto"`` runs the eager loop because the fused kernel cannot be built (the message says why)."""
 
 
 @dataclasses.dataclass
 class SimulationResult:
     """q, qd: (B, n) final state; diverged: (B,) bool; diverged_at: (B,) sample index or -1;
     num_samples: control samples run; wall_time_s: seconds spent in the loop; setup_time_s:
-    seconds spent before it preparing the plant (tracing it, or compiling it on the fast path);
-    plant_path: how the plant ran, ``eager``, ``traced``, or on the fast path ``fused`` (the whole
-    loop as one generated kernel) or ``compiled`` (the plant alone, for components the fused loop
-    does not know)."""
+    seconds spent before it (capturing, generating and compiling the fused kernel, or tracing or
+    compiling the plant); path: how the loop ran, ``fused``, ``compiled`` or ``eager``;
+    plant_path: how the plant ran (``fused``, ``compiled``, and on the eager loop ``traced`` or
+    ``eager``); threads: CPU threads used; fallback: why the fused kernel did not run (None when
+    it did or was not asked for)."""
 
     q: torch.Tensor
     qd: torch.Tensor
@@ -83,6 +65,9 @@ class SimulationResult:
     wall_time_s: float
     setup_time_s: float = 0.0
     plant_path: str = "eager"
+    path: str = "eager"
+    threads: int = 1
+    fallback: str | None = None
 
 
 def _initial_state(value: torch.Tensor, batch: int, n: int, dtype, device) -> torch.Tensor:
@@ -98,7 +83,7 @@ def _plant_integrator(plant: Plant, settings: SimulationSettings, q: torch.Tenso
     """(q, qd, tau) -> (q, qd) after one control period with tau held: ``substeps`` steps of the
     integrator. Traced into a TorchScript graph when ``settings.trace_plant`` (shapes fixed for the
     run; the plant's parameters become constants of the graph)."""
-    if settings.fast:
+    if settings.fast is True:
         return CompiledPlantIntegrator(plant, settings, q.shape[0]), "compiled"
     step = INTEGRATORS[settings.integrator]
     h, substeps = settings.plant_dt, settings.substeps
@@ -119,17 +104,23 @@ def _plant_integrator(plant: Plant, settings: SimulationSettings, q: torch.Tenso
         return torch.jit.trace(integrate, (q, qd, torch.zeros_like(q)), check_trace=False), "traced"
 
 
+def eager_threads(batch: int) -> int:
+    """Threads for the eager loop: one below 4096 seeds (tiny tensor operations are slower on two
+    threads than on one when the other core is busy), the available cores from there."""
+    return 1 if batch < 4096 else fused_loop.available_cores()
+
+
 def simulate(
     plant: Plant,
     reference: JointReference,
-    controller: SlidingModeController,
+    controller,
     settings: SimulationSettings,
     q0: torch.Tensor,
     qd0: torch.Tensor | None = None,
     batch: int | None = None,
     network: nn.Module | None = None,
-    learning: MomentumFeedbackLearning | None = None,
-    observers: Sequence[Observer] = (),
+    learning=None,
+    observers: Sequence = (),
     progress: Callable[[int, int], None] | None = None,
 ) -> SimulationResult:
     """Run the closed loop for ``settings.num_samples`` control samples.
@@ -137,14 +128,16 @@ def simulate(
     Args:
         plant: robot dynamics and friction.
         reference: desired trajectory with at least ``settings.num_samples`` samples.
-        controller: SMC or neuro-SMC; neuro-SMC needs ``network``.
-        settings: timing.
+        controller: SMC or neuro-SMC (any controller of the protocol in :mod:`neurosmc.control`).
+        settings: timing and the execution path.
         q0, qd0: initial state, (n,) shared or (B, n) per seed; qd0 defaults to zero.
         batch: B; defaults to the network's seed count, or q0's leading size, or 1.
-        network: the compensator (parameters with leading dimension B), for neuro-SMC.
+        network: the compensator (parameters and buffers with leading dimension B).
         learning: the online rule; None keeps the network fixed.
-        observers: see every sample (metrics, recorders, loggers).
+        observers: see the samples (metrics, recorders, loggers; see :mod:`neurosmc.simulation.observers`).
         progress: called as progress(k, num_samples) about a hundred times over the run.
+
+    The network's parameters and the rule's memory after the run are written back into them.
     """
     robot = plant.robot
     n, dtype, device = robot.n_joints, robot.dtype, robot.device
@@ -165,123 +158,115 @@ def simulate(
     reference = reference.to(dtype=dtype, device=device)
     q = _initial_state(q0, batch, n, dtype, device)
     qd = _initial_state(torch.zeros(n) if qd0 is None else qd0, batch, n, dtype, device)
-    use_network = network is not None and controller.uses_network
-    if learning is not None and use_network:
-        learning.reset(network)
-
-    limit = settings.divergence_velocity
-    active = torch.ones(batch, dtype=torch.bool, device=device)
-    diverged_at = torch.full((batch,), -1, dtype=torch.long, device=device)
-    for obs in observers:
-        obs.start(num_samples, batch, n)
+    if not controller.uses_network:
+        network = learning = None
+    for observer in observers:
+        observer.start(num_samples, batch, n)
     report_every = max(1, num_samples // 100)
 
     setup = time.perf_counter()
-    if settings.fast and settings.fuse:
-        used_network, used_learning = (network, learning) if use_network else (None, None)
-        reason = fused_loop.unsupported(plant, controller, used_network, used_learning)
-        if reason is None:
-            loop = fused_loop.FusedClosedLoop(plant, reference, controller, settings, q, qd, used_network,
-                                              used_learning)
-            return _run_fused(loop, reference, settings, observers, progress, report_every, setup)
-        warnings.warn(f"sim.fast: {reason}; the plant alone is compiled, the rest runs eagerly", stacklevel=2)
-    with torch.inference_mode():
-        integrate, plant_path = _plant_integrator(plant, settings, q, qd)
-    start = time.perf_counter()
-    # The plant and controller run in inference mode (cheaper per op); only the network's forward
-    # pass and its update leave it, on plain copies of their inputs.
-    with torch.inference_mode():
-        for k in range(num_samples):
-            q_d, qd_d = reference.q[k], reference.qd[k]
-            e, ed = q_d - q, qd_d - qd
-            q_n = update_norm = weight_norm = None
-            if use_network:
-                u = controller.network_input(q_d.expand(batch, n), qd_d.expand(batch, n),
-                                             reference.qdd[k].expand(batch, n), e, ed)
-                with torch.inference_mode(False), torch.enable_grad():
-                    q_n_graph = network(u.clone())
-                    q_n = q_n_graph.detach()
-                out = controller(e, ed, q_n)
-                if learning is not None:
-                    kc, _ = controller.gains(n, dtype, device)
-                    with torch.inference_mode(False):
-                        learning.step(network, q_n_graph, (kc * out.feedback).clone(), active.clone())
-                    update_norm, weight_norm = learning.last_update_norm, learning.last_weight_norm
-            else:
-                out = controller(e, ed)
-            tau = out.tau
-            if observers:
-                sample = Sample(
-                    index=k, time=k * settings.dt, q=q, qd=qd, q_d=q_d, qd_d=qd_d, e=e, ed=ed, control=out,
-                    q_n=q_n, position=plant.end_effector_position(q),
-                    position_d=None if reference.position is None else reference.position[k],
-                    active=active, update_norm=update_norm, weight_norm=weight_norm,
-                )
-                for obs in observers:
-                    obs.on_sample(sample)
-
-            q_next, qd_next = integrate(q, qd, tau)
-            healthy = (
-                torch.isfinite(q_next).all(-1) & torch.isfinite(qd_next).all(-1) & (qd_next.abs() <= limit).all(-1)
-            )
-            newly = active & ~healthy
-            if bool(newly.any()):
-                diverged_at[newly] = k
-                active = active & healthy
-            keep = active[:, None]
-            q = torch.where(keep, q_next, q)
-            qd = torch.where(keep, qd_next, qd)
-            if progress is not None and (k % report_every == 0 or k == num_samples - 1):
-                progress(k + 1, num_samples)
-    wall = time.perf_counter() - start
-    # clones outside inference mode: ordinary tensors for the caller
-    return SimulationResult(q=q.clone(), qd=qd.clone(), diverged=~active.clone(), diverged_at=diverged_at.clone(),
-                            num_samples=num_samples, wall_time_s=wall, setup_time_s=start - setup,
-                            plant_path=plant_path)
+    fallback = None
+    if settings.fast == "auto" or (settings.fast is True and settings.fuse):
+        fallback = torch_api.missing() or fused_loop.unsupported(plant, settings)
+        loop = None
+        if fallback is None:
+            try:
+                loop = fused_loop.FusedClosedLoop(plant, reference, controller, settings, q, qd, network, learning,
+                                                  observers)
+            except (fused_loop.NotFusable, torch_api.KernelBuildError) as exc:
+                fallback = str(exc)
+        if loop is not None:
+            return _run_fused(loop, settings, progress, report_every, setup)
+        if settings.fast is True:
+            raise FastPathError(f"sim.fast=true: {fallback} (sim.fast=auto runs the eager loop instead)")
+        warnings.warn(f"sim.fast=auto: {fallback}; running the eager loop", FastPathFallback, stacklevel=2)
+    return _run_eager(plant, reference, controller, settings, q, qd, network, learning, observers, progress,
+                      report_every, setup, fallback)
 
 
-def _run_fused(loop: fused_loop.FusedClosedLoop, reference: JointReference, settings: SimulationSettings,
-               observers: Sequence[Observer], progress, report_every: int, setup: float) -> SimulationResult:
-    """The loop of :func:`simulate` on the fused kernel: one call per sample when observers
-    watch (each sees what the kernel recorded), else one call per progress report, or one call
-    for the whole run without a progress callback."""
-    num_samples = settings.num_samples
+def _run_fused(loop: fused_loop.FusedClosedLoop, settings: SimulationSettings, progress, report_every: int,
+               setup: float) -> SimulationResult:
+    threads = settings.num_threads or loop.threads()
     start = time.perf_counter()
     try:
-        _fused_samples(loop, reference, settings, observers, progress, num_samples, report_every)
+        loop.run(progress, report_every, threads)
     finally:  # the weights learned so far reach the network even if an observer raises
         loop.write_back()
     wall = time.perf_counter() - start
     active = loop.active
     return SimulationResult(q=loop.q, qd=loop.qd, diverged=~active, diverged_at=loop.diverged_at,
-                            num_samples=num_samples, wall_time_s=wall, setup_time_s=start - setup,
-                            plant_path="fused")
+                            num_samples=settings.num_samples, wall_time_s=wall, setup_time_s=start - setup,
+                            plant_path="fused", path="fused", threads=threads)
 
 
-def _fused_samples(loop, reference, settings, observers, progress, num_samples: int, report_every: int):
-    """Advance the kernel over the run, building each observed sample from what it recorded."""
-    k = 0
-    with torch.inference_mode():
-        while k < num_samples:
-            if observers:
-                out = loop.run(k, 1, record=True)
-                control = ControlOutput(tau=out.tau, feedback=out.feedback, switching=out.switching,
-                                        surface=out.surface)
-                sample = Sample(
-                    index=k, time=k * settings.dt, q=out.q, qd=out.qd, q_d=reference.q[k], qd_d=reference.qd[k],
-                    e=out.e, ed=out.ed, control=control, q_n=out.q_n, position=out.position,
-                    position_d=None if reference.position is None else reference.position[k],
-                    active=out.active, update_norm=out.update_norm, weight_norm=out.weight_norm,
-                )
-                for obs in observers:
-                    obs.on_sample(sample)
-                count = 1
-            elif progress is None:
-                count = num_samples
-                loop.run(k, count)
-            else:  # up to the next sample at which simulate reports progress (1, 1 + every, ..., T)
-                count = min(report_every - (k - 1) % report_every if k else 1, num_samples - k)
-                loop.run(k, count)
-            k += count
-            if progress is not None and ((k - 1) % report_every == 0 or k == num_samples):
-                progress(k, num_samples)
+class _Threads:
+    """torch's thread count set for the duration of the eager loop, then restored."""
+
+    def __init__(self, threads: int):
+        self.threads = threads
+
+    def __enter__(self):
+        self.before = torch.get_num_threads()
+        if self.threads != self.before:
+            torch.set_num_threads(self.threads)
+        return self
+
+    def __exit__(self, *exc):
+        if torch.get_num_threads() != self.before:
+            torch.set_num_threads(self.before)
+
+
+def _run_eager(plant, reference, controller, settings, q, qd, network, learning, observers, progress,
+               report_every, setup, fallback) -> SimulationResult:
+    batch, n = q.shape
+    threads = settings.num_threads or eager_threads(batch)
+    accumulators = [o for o in observers if obs.kind(o) == "accumulator"]
+    taps = [(o, o.tap()) for o in observers if obs.kind(o) == "tap"]
+    watchers = [o for o in observers if obs.kind(o) == "sample"]
+    sums = [o.initial_state(batch, n, dtype=torch.float64, device=q.device) for o in accumulators]
+    params = {} if network is None else {k: p.detach().clone() for k, p in network.named_parameters()}
+    memory = {} if learning is None else learning.initial_memory(params)
+    active = torch.ones(batch, dtype=torch.bool, device=q.device)
+    diverged_at = torch.full((batch,), -1, dtype=torch.long, device=q.device)
+    with torch.no_grad(), _Threads(threads):
+        integrate, plant_path = _plant_integrator(plant, settings, q, qd)
+        start = time.perf_counter()
+        try:
+            for k in range(settings.num_samples):
+                q_d, qd_d = reference.q[k], reference.qd[k]
+                out = control_sample(controller, network, learning, q, qd, q_d, qd_d, reference.qdd[k], params,
+                                     memory, active)
+                if observers:
+                    norms = (None, None) if learning is None else learning.norms(out.params, out.memory)
+                    sample = Sample(
+                        index=k, time=k * settings.dt, q=q, qd=qd, q_d=q_d, qd_d=qd_d, e=out.e, ed=out.ed,
+                        control=out.control, q_n=out.q_n, position=plant.end_effector_position(q),
+                        position_d=None if reference.position is None else reference.position[k],
+                        active=active, update_norm=norms[0], weight_norm=norms[1],
+                    )
+                    for i, observer in enumerate(accumulators):
+                        sums[i] = observer.accumulate(sums[i], sample)
+                    for observer, tap in taps:
+                        if k % tap.every == 0:
+                            observer.on_records(obs.records_from_sample(sample, tap, settings.dt))
+                    for observer in watchers:
+                        observer.on_sample(sample)
+                params, memory = out.params, out.memory
+                q_next, qd_next = integrate(q, qd, out.control.tau)
+                q, qd, active, diverged_at = advance(q, qd, q_next, qd_next, active, diverged_at, k,
+                                                     settings.divergence_velocity)
+                if progress is not None and (k % report_every == 0 or k == settings.num_samples - 1):
+                    progress(k + 1, settings.num_samples)
+        finally:  # what was learned and accumulated so far reaches its owners even if an observer raises
+            for observer, state in zip(accumulators, sums, strict=True):
+                observer.finish(state)
+            if network is not None:
+                for name, p in network.named_parameters():
+                    p.copy_(params[name])
+                if learning is not None:
+                    learning.restore(network, memory)
+    wall = time.perf_counter() - start
+    return SimulationResult(q=q.clone(), qd=qd.clone(), diverged=~active, diverged_at=diverged_at,
+                            num_samples=settings.num_samples, wall_time_s=wall, setup_time_s=start - setup,
+                            plant_path=plant_path, path="compiled" if plant_path == "compiled" else "eager",
+                            threads=threads, fallback=fallback)

@@ -4,7 +4,7 @@ Used where the fused loop (:mod:`neurosmc.simulation.fused_loop`) cannot run: on
 components it does not know, or with ``sim.fuse=false``; the controller, network and learning rule
 then run eagerly around it.
 
-The plant's acceleration (friction of eq. 41, then the forward dynamics of
+The plant's acceleration (its friction module, then the forward dynamics of
 :mod:`neurosmc.robot.unrolled`, the same algorithms as :mod:`neurosmc.robot.dynamics`) is compiled
 once per run by ``torch.compile`` into a single loop over the batch. The state travels batch-last,
 (n, B), so that every joint's column is contiguous and the loop vectorises. The integrator's own
@@ -22,18 +22,11 @@ import time
 
 import torch
 
+from neurosmc.codegen import torch_api
 from neurosmc.robot import unrolled
 from neurosmc.simulation.integrators import INTEGRATORS
 from neurosmc.simulation.plant import Plant
 from neurosmc.simulation.settings import SimulationSettings
-
-
-def _batch_last(value, batch: int, n: int, like: torch.Tensor):
-    """A friction coefficient (float, (n,), (B, 1) or (B, n)) as a float or as n rows of (B,)."""
-    if not isinstance(value, torch.Tensor):
-        return [float(value)] * n
-    rows = torch.broadcast_to(value.to(like), (batch, n)).t().contiguous()
-    return list(rows.unbind(0))
 
 
 class CompiledPlantIntegrator:
@@ -55,35 +48,26 @@ class CompiledPlantIntegrator:
         self.model, self.n, self.batch = robot.model, robot.n_joints, batch
         self.step = INTEGRATORS[settings.integrator]
         self.h, self.substeps = settings.plant_dt, settings.substeps
-        like = torch.zeros((), dtype=robot.dtype, device=robot.device)
-        friction = plant.friction
-        if friction is None:
-            self._friction = None
-        else:
-            self._friction = (_batch_last(friction.k1, batch, self.n, like),
-                              _batch_last(friction.k2, batch, self.n, like), friction.argument)
+        self.friction = plant.friction
         unrolled.model_constants(self.model)  # read the model's numbers now, outside the compiled region
         # torch.compile counts the versions of one function per process (8 by default, then fails with
         # fullgraph=True); a sweep in one process compiles one per batch size, dtype and arm
-        torch._dynamo.config.recompile_limit = max(torch._dynamo.config.recompile_limit, 256)
+        torch_api.raise_recompile_limit(256)
         self._accel = torch.compile(self._acceleration, fullgraph=True, dynamic=False)
         start = time.perf_counter()
-        with torch.inference_mode():  # compile now, for the tensors the closed loop will pass
+        with torch.no_grad():  # compile now, for the tensors the closed loop will pass
             self._accel(*(torch.zeros(self.n, batch, dtype=robot.dtype, device=robot.device) for _ in range(3)))
         self.compile_time_s = time.perf_counter() - start
 
     def _acceleration(self, q: torch.Tensor, qd: torch.Tensor, tau: torch.Tensor) -> torch.Tensor:
         """q, qd, tau: (n, B) -> q̈: (n, B)."""
+        if self.friction is not None:  # the friction module's own code, on the (B, n) views
+            tau = tau - self.friction(q.t(), qd.t()).t()
         q_rows, qd_rows, tau_rows = list(q.unbind(0)), list(qd.unbind(0)), list(tau.unbind(0))
-        if self._friction is not None:
-            k1, k2, argument = self._friction
-            x_rows = qd_rows if argument == "velocity" else q_rows
-            tau_rows = [t - torch.sign(x) * (a * x.abs() + b)  # eq. (41), as JointFriction
-                        for t, x, a, b in zip(tau_rows, x_rows, k1, k2, strict=True)]
         return torch.stack(unrolled.forward_dynamics_rows(self.model, q_rows, qd_rows, tau_rows), 0)
 
     def __call__(self, q: torch.Tensor, qd: torch.Tensor, tau: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
-        # fresh batch-last copies: (n, B) contiguous, and inference tensors like those compiled for
+        # fresh batch-last copies: (n, B) contiguous
         q, qd, tau = (x.t().clone(memory_format=torch.contiguous_format) for x in (q, qd, tau))
 
         def accel(qq, qqd):

@@ -1,144 +1,171 @@
 """The fused closed loop: every control sample of every seed in one generated C++ loop.
 
-For the paper's components (SMC or neuro-SMC of :mod:`neurosmc.control`, the RBF-like network,
-the momentum rule, joint friction and the entry-by-entry dynamics of :mod:`neurosmc.robot.unrolled`)
-the whole control sample (errors, network forward pass, controller, learning update, RK4 over the
-substeps, divergence check) is recorded once by running the library's own code on symbolic values
-(:mod:`neurosmc.codegen.symbolic`): the dynamics are the same ``unrolled`` functions, the
-integrator the same ``rk4_step``. The record becomes one C++ kernel over SIMD vectors of seeds:
-a seed group's state, weights and constants stay in registers (or L1) for as many samples as a
-call asks for, and a call costs about a microsecond, so neither the batch size nor the per-op
-overhead of torch sets the pace.
+Nothing here re-derives an equation. The kernel is composed from the same code the eager loop
+runs, captured for one seed (:mod:`neurosmc.codegen.capture`) and lowered onto SIMD lanes
+(:mod:`neurosmc.codegen.lowering`):
 
-The kernel keeps its own batch-last copy of the state (rows of ``padded`` seeds, a multiple of the
-vector width; the padding repeats the last seed) and writes the network's weights and the learning
-rule's memory back when the run ends.
+- steps 1–4 of a sample, :func:`~neurosmc.simulation.control_sample.control_sample`: the errors,
+  the network's forward pass and its VJP as torch autograd computes it, the controller, the
+  learning rule's update (and its norms, only where an observer records them);
+- the plant's friction (its module's own torch code) and the entry-by-entry dynamics of
+  :mod:`neurosmc.robot.unrolled` (run directly on symbolic values), integrated by the same
+  ``rk4_step``; the end effector from the same unrolled kinematics;
+- step 7, :func:`~neurosmc.simulation.control_sample.advance` (divergence);
+- the accumulating observers' ``accumulate`` (the metrics), whose state lives in the kernel;
+- the tap observers' records, written at their cadence into buffers handed over in blocks.
 
-Shapes: q, qd: (B, n) at the public methods; rows: (R, padded) inside.
+A seed group (one SIMD vector of seeds) keeps its state, weights and constants in registers or
+L1 for as many samples as a call runs; a call runs from one progress report to the next (or the
+whole run) and costs about a microsecond. Tensors the components hold are run-time data (rows of
+the kernel's parameter table): the per-seed ones (a network's buffers, per-seed friction or
+learning rates, payloads) and the shared ones (gains, λ, the learning rate), so a sweep over them
+builds one kernel. Python numbers in the code are compiled in.
+
+Shapes: q, qd: (B, n) at the public methods; tables: (R, padded) inside, padded a multiple of the
+vector width (the padding repeats the last seed).
 """
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import functools
-import itertools
 import math
+import time
+from collections.abc import Callable, Sequence
 
+import numpy as np
 import torch
 from torch import nn
 
 from neurosmc.codegen import cpu_kernel
+from neurosmc.codegen.capture import Captured, capture, one_seed
+from neurosmc.codegen.lowering import Lowering, UnsupportedOperation, as_array
 from neurosmc.codegen.symbolic import Function, Lanes, helpers_source
-from neurosmc.control import NeuroSlidingModeController, SlidingModeController
-from neurosmc.learning import MomentumFeedbackLearning
-from neurosmc.networks import RBFLikeNetwork
-from neurosmc.robot import JointFriction, unrolled
+from neurosmc.control import ControlOutput
+from neurosmc.robot import unrolled
+from neurosmc.simulation import observers as obs
+from neurosmc.simulation.control_sample import advance, control_sample, network_forward
 from neurosmc.simulation.integrators import INTEGRATORS
 from neurosmc.simulation.plant import Plant
 from neurosmc.simulation.settings import SimulationSettings
 from neurosmc.trajectories import JointReference
 
-_CTYPES = {torch.float64: "double", torch.float32: "float"}
+CTYPES = {torch.float64: "double", torch.float32: "float"}
+RECORD_BYTES = 64 << 20  # the tap buffers of one call, at most (a call then runs fewer samples)
 
 
-def unsupported(plant: Plant, controller, network: nn.Module | None, learning) -> str | None:
-    """Why these components cannot run fused (None when they can). ``network`` and ``learning``
-    are those the controller actually uses (None for plain SMC)."""
+class NotFusable(Exception):
+    """These components cannot run in the fused kernel; the message says which part and why."""
+
+
+def unsupported(plant: Plant, settings: SimulationSettings | None = None) -> str | None:
+    """Why the fused loop cannot run this plant on this machine at all (None when it may: whether
+    the components' code lowers is known only when it is captured)."""
     robot = plant.robot
-    if type(plant) is not Plant:
-        return f"the fused loop runs Plant's own dynamics, not those of {type(plant).__name__}"
     if robot.device.type != "cpu":
-        return f"the fused loop runs on the CPU (the device is {robot.device})"
-    if robot.dtype not in _CTYPES:
-        return f"the fused loop runs in float64 or float32 (the robot is {robot.dtype})"
-    if type(controller) not in (SlidingModeController, NeuroSlidingModeController):
-        return ("the fused loop knows SlidingModeController and NeuroSlidingModeController, "
-                f"not {type(controller).__name__}")
-    if network is not None and type(network) is not RBFLikeNetwork:
-        return f"the fused loop knows RBFLikeNetwork, not {type(network).__name__}"
-    if learning is not None and type(learning) is not MomentumFeedbackLearning:
-        return f"the fused loop knows MomentumFeedbackLearning, not {type(learning).__name__}"
-    if plant.friction is not None and type(plant.friction) is not JointFriction:
-        return f"the fused loop knows JointFriction, not {type(plant.friction).__name__}"
+        return f"the fused kernel runs on the CPU (the device is {robot.device})"
+    if robot.dtype not in CTYPES:
+        return f"the fused kernel runs in float64 or float32 (the robot is {robot.dtype})"
+    if type(plant).acceleration is not Plant.acceleration:
+        return (f"{type(plant).__name__} overrides Plant.acceleration, and the fused kernel runs Plant's own "
+                "dynamics")
     return None
 
 
 @functools.cache
 def vector_width(ctype: str) -> int:
     """Seeds per SIMD vector of the generated code on this machine (8 doubles with AVX-512)."""
-    source = (f"extern \"C\" void kernel(int64_t* out) {{ out[0] = at::vec::Vectorized<{ctype}>::size(); }}\n")
+    source = f'extern "C" void kernel(int64_t* out) {{ out[0] = at::vec::Vectorized<{ctype}>::size(); }}\n'
     kernel, _ = cpu_kernel.build(source, ["int64_t*"])
     out = torch.zeros(1, dtype=torch.int64)
     kernel(out)
     return int(out.item())
 
 
-class _Rows:
-    """Named rows of (B,) values, packed into one (R, padded) tensor."""
+class _Table:
+    """Named blocks of rows of (B,) values, packed into one (R, padded) tensor."""
 
     def __init__(self):
-        self.rows: list[torch.Tensor] = []
-        self.index: dict[str, int] = {}
+        self.rows: list[torch.Tensor | None] = []
+        self.blocks: dict[str, tuple[int, tuple[int, ...]]] = {}  # name -> (first row, per-seed shape)
 
-    def add(self, name: str, values: list[torch.Tensor]) -> int:
-        """Rows for ``values`` (each (B,)) under ``name``; returns the first row's index."""
-        self.index[name] = len(self.rows)
-        self.rows.extend(values)
-        return self.index[name]
-
-    def reserve(self, name: str, count: int) -> int:
-        """``count`` rows under ``name`` that the kernel fills (outputs); the first row's index."""
-        return self.add(name, [None] * count)
+    def add(self, name: str, values: torch.Tensor, batch: int, per_seed: bool = True) -> int:
+        """Rows for ``values``: (B, ...) per seed, or any shape shared by every seed (each entry
+        a row of B equal values). Returns the first row."""
+        values = values.detach()
+        shape = tuple(values.shape[1:]) if per_seed else tuple(values.shape)
+        flat = values.reshape(batch, -1) if per_seed else values.reshape(1, -1).expand(batch, -1)
+        first = len(self.rows)
+        self.blocks[name] = (first, shape)
+        self.rows.extend(flat.t().unbind(0))
+        return first
 
     def packed(self, batch: int, padded: int, dtype) -> torch.Tensor:
         if not self.rows:
             return torch.zeros(1, padded, dtype=dtype)
-        table = torch.stack([r.to(dtype).reshape(batch) for r in self.rows])
+        table = torch.stack([r.to(dtype) for r in self.rows])
         if padded > batch:  # the padding repeats the last seed: finite, harmless work
             table = torch.cat([table, table[:, -1:].expand(-1, padded - batch)], 1)
         return table.contiguous()
 
 
-def _check_shapes(controller, network, learning, batch: int, n: int) -> None:
-    """One-line errors where the eager loop would raise (or the kernel silently misread)."""
-    if network is not None:
-        seeds, _, outputs = network.weight.shape
-        if seeds != batch:
-            raise ValueError(f"the network has {seeds} seeds, the run {batch}")
-        inputs, expected = network.input_weight.shape[-1], controller.input_size(n)
-        if inputs != expected:
-            raise ValueError(f"the network takes {inputs} inputs, the controller gives {expected} "
-                             f"(network_inputs={controller.network_inputs!r})")
-        if outputs != n:
-            raise ValueError(f"the network has {outputs} outputs for {n} joints")
-    rate = getattr(learning, "learning_rate", None)
-    if isinstance(rate, torch.Tensor) and tuple(rate.shape) != (batch,):
-        raise ValueError(f"{rate.shape[0] if rate.dim() else 1} learning rates for {batch} seeds")
+class _Values:
+    """Values of the generated sample by name, made on first use: in the scope they are first
+    used in (a recorded sample's branch), and forgotten when it closes."""
+
+    def __init__(self, f: Function):
+        self.f, self.makers, self.made = f, {}, {}
+
+    def define(self, names: tuple[str, ...], maker: Callable[[], dict[str, np.ndarray]]) -> None:
+        """``maker()`` gives every one of ``names`` at once (made when the first is asked for)."""
+        for name in names:
+            self.makers[name] = (names, maker)
+
+    def set(self, name: str, value) -> None:
+        self.makers[name] = None
+        self.made[name] = as_array(value)
+
+    def __contains__(self, name: str) -> bool:
+        return name in self.makers
+
+    def get(self, name: str) -> np.ndarray:
+        if name not in self.made:
+            names, maker = self.makers[name]
+            made = maker()
+            for key in names:
+                self.made[key] = as_array(made[key])
+        return self.made[name]
+
+    @contextlib.contextmanager
+    def scope(self):
+        saved = dict(self.made)
+        self.f.open_scope()
+        try:
+            yield
+        finally:
+            self.f.close_scope()
+            self.made = saved
 
 
-def _rows_of(t: torch.Tensor, batch: int) -> list[torch.Tensor]:
-    """(B, ...) -> its trailing entries as rows of (B,), row-major."""
-    return list(t.detach().reshape(batch, -1).t().unbind(0))
+def _lanes(array: np.ndarray) -> Lanes:
+    return Lanes(array.reshape(-1).tolist())
+
+
+def _array(values, shape) -> np.ndarray:
+    out = np.empty(math.prod(shape), dtype=object)
+    for i, v in enumerate(values):
+        out[i] = v
+    return out.reshape(shape)
 
 
 @dataclasses.dataclass
-class FusedOutput:
-    """One recorded sample, (B, n) unless noted: the state it started from and what the loop
-    computed from it (see :class:`neurosmc.simulation.closed_loop.Sample`)."""
-
-    q: torch.Tensor
-    qd: torch.Tensor
-    e: torch.Tensor
-    ed: torch.Tensor
-    tau: torch.Tensor
-    feedback: torch.Tensor
-    switching: torch.Tensor
-    surface: torch.Tensor
-    position: torch.Tensor  # (B, 3) end effector at q
-    active: torch.Tensor  # (B,) bool
-    q_n: torch.Tensor | None
-    update_norm: torch.Tensor | None  # (B,)
-    weight_norm: torch.Tensor | None  # (B,)
+class _TapPlan:
+    observer: object
+    tap: obs.Tap
+    fields: list[tuple[str, int]]  # per-seed fields recorded, with their sizes per seed
+    groups: list[int]  # the seed groups whose lanes are stored
+    slots: torch.Tensor  # (groups,) long: where each group's lanes go, or −1
 
 
 class FusedClosedLoop:
@@ -147,192 +174,404 @@ class FusedClosedLoop:
     Args:
         plant, reference, controller, settings: as for ``simulate``.
         q, qd: (B, n) initial state.
-        network: the compensator the controller uses (RBFLikeNetwork), or None.
-        learning: its momentum rule, or None for a fixed network.
+        network: the compensator the controller uses, or None.
+        learning: its rule, or None for a fixed network.
+        observers: the run's observers (already started).
 
-    ``build_time_s`` is the time spent generating and compiling (a fraction of a second when the
-    kernel is in the on-disk cache).
+    Raises :class:`NotFusable` (naming the component and the operation) when some code cannot be
+    lowered, :class:`~neurosmc.codegen.cpu_kernel.KernelBuildError` when the kernel does not build.
+    ``build_time_s``: seconds spent capturing, generating and compiling (a fraction of a second
+    when the kernel is in the on-disk cache); ``source``: the generated C++.
     """
 
-    def __init__(self, plant: Plant, reference: JointReference, controller: SlidingModeController,
-                 settings: SimulationSettings, q: torch.Tensor, qd: torch.Tensor,
-                 network: RBFLikeNetwork | None = None, learning: MomentumFeedbackLearning | None = None):
-        reason = unsupported(plant, controller, network, learning)
+    def __init__(self, plant: Plant, reference: JointReference, controller, settings: SimulationSettings,
+                 q: torch.Tensor, qd: torch.Tensor, network: nn.Module | None = None, learning=None,
+                 observers: Sequence = ()):
+        start = time.perf_counter()
+        reason = unsupported(plant)
         if reason is not None:
-            raise ValueError(reason)
-        robot = plant.robot
-        self.batch, self.n = q.shape
-        _check_shapes(controller, network, learning, self.batch, self.n)
-        self.dtype = robot.dtype
+            raise NotFusable(reason)
+        self.plant, self.controller, self.settings = plant, controller, settings
         self.network, self.learning = network, learning
-        self.ctype = _CTYPES[self.dtype]
-        width = vector_width(self.ctype)
-        self.padded = math.ceil(self.batch / width) * width
-        self._params, self._out = _Rows(), _Rows()
-        self._state = self._initial_state(q, qd)  # its row index is the generated code's layout
-        acceleration = self._acceleration_function(plant)
-        body = self._sample_function(plant, controller, settings)
-        self._source = self._source_code(acceleration, body, width)
-        types = [f"{self.ctype}*", f"const {self.ctype}*", f"const {self.ctype}*", f"{self.ctype}*"] + ["int64_t"] * 5
-        self._kernel, self.build_time_s = cpu_kernel.build(self._source, types, ["-ffp-contract=fast"])
+        self.batch, self.n = q.shape
+        self.dtype = plant.robot.dtype
+        self.ctype = CTYPES[self.dtype]
+        self.width = vector_width(self.ctype)
+        self.padded = math.ceil(self.batch / self.width) * self.width
+        self.num_samples = settings.num_samples
+        self.reference = reference
+        self._check_shapes()
+        self.params = {} if network is None else {k: p.detach().clone() for k, p in network.named_parameters()}
+        self.memory = {} if learning is None else learning.initial_memory(self.params)
+        self.accumulators = [o for o in observers if obs.kind(o) == "accumulator"]
+        plans = [self._plan(o, o.tap() if obs.kind(o) == "tap" else obs.every_field())
+                 for o in observers if obs.kind(o) != "accumulator"]
+        self._plans = [p for p in plans if p.groups]  # a tap of no seed records nothing
+        self._params, self._state = _Table(), _Table()
+        self._initial_state(q, qd)
+        self._row_of: dict[int, int] = {}  # id of a data tensor -> its first P row
+        self._data_keep: list[torch.Tensor] = []
+        self._acc_keys: list[dict[str, tuple[int, ...]]] = []  # each accumulator's state: key -> per-seed shape
+        self._captures = self._capture_components()
+        acceleration = self._acceleration_function()
+        body = self._sample_function()
+        self.source = self._source_code(acceleration, body)
+        types = [f"{self.ctype}*", f"const {self.ctype}*", f"const {self.ctype}*"] + ["int64_t"] * 4
+        types += [f"{self.ctype}*", "int64_t", "const int64_t*", "int64_t"] * len(self._plans)
+        self._kernel, _ = cpu_kernel.build(self.source, types, ["-ffp-contract=fast"])
         self._params_table = self._params.packed(self.batch, self.padded, self.dtype)
-        self._reference = torch.cat([reference.q, reference.qd, reference.qdd], 1).to(self.dtype).contiguous()
         self._state_table = self._state.packed(self.batch, self.padded, self.dtype)
+        parts = [reference.q, reference.qd, reference.qdd] + ([reference.position] if self._cartesian else [])
+        self._reference = torch.cat(parts, 1).to(self.dtype).contiguous()
+        self.build_time_s = time.perf_counter() - start
 
-    # --- the generated code ---------------------------------------------------------------------
+    # --- checks and plans -------------------------------------------------------------------------
 
-    def _param(self, f: Function, name: str, values: torch.Tensor | float):
-        """A per-seed value as P[row] (a (B,) or broadcastable tensor), a float as a constant."""
-        if not isinstance(values, torch.Tensor):
-            return float(values)
-        if name not in self._params.index:
-            self._params.add(name, [torch.broadcast_to(values.detach(), (self.batch,))])
-        return f.argument("P", self._params.index[name])
+    def _check_shapes(self) -> None:
+        """One-line errors where the eager loop would raise (or the kernel silently misread)."""
+        network, batch, n = self.network, self.batch, self.n
+        if network is None:
+            return
+        for name, t in [*network.named_parameters(), *network.named_buffers()]:
+            if t.dim() == 0 or t.shape[0] != batch:
+                raise ValueError(f"the network's {name} has shape {tuple(t.shape)}: every parameter and buffer "
+                                 f"needs the seed dimension ({batch}) first")
+        u = torch.zeros(batch, self.controller.input_size(n), dtype=self.dtype)
+        try:
+            out = network_forward(network, dict(network.named_parameters()), u)
+        except RuntimeError as exc:
+            raise ValueError(f"the network does not take the controller's {u.shape[1]} inputs "
+                             f"({str(exc).splitlines()[0]})") from None
+        if tuple(out.shape) != (batch, n):
+            raise ValueError(f"the network gives outputs of shape {tuple(out.shape)}, the loop needs ({batch}, {n})")
+        rate = getattr(self.learning, "learning_rate", None)
+        if isinstance(rate, torch.Tensor) and rate.dim() == 1 and rate.shape[0] != batch:
+            raise ValueError(f"{rate.shape[0]} learning rates for {batch} seeds")
+        if batch >= 2:
+            self._check_seed_independence()
 
-    def _acceleration_function(self, plant: Plant) -> Function:
-        """q̈ from x = (q, q̇, τ): the plant's friction (eq. 41) and the unrolled forward dynamics."""
+    def _check_seed_independence(self) -> None:
+        """The network protocol: seed b's output depends on seed b's tensors only (the kernel
+        computes each seed alone). Checked on two seeds against each alone."""
+        network = self.network
+
+        def varied(t):  # distinct values per seed, so that zero weights cannot hide a mixing
+            if not t.dtype.is_floating_point:
+                return t.detach()
+            pattern = torch.linspace(0.5, 1.5, t[:2].numel(), dtype=t.dtype).reshape(t[:2].shape)
+            return t.detach()[:2] + 0.1 * pattern
+
+        tensors = {k: varied(t) for k, t in [*network.named_parameters(), *network.named_buffers()]}
+        inputs = self.controller.input_size(self.n)
+        u = torch.linspace(-1.0, 1.0, 2 * inputs, dtype=self.dtype).reshape(2, inputs)
+
+        def forward(part):
+            return torch.func.functional_call(network, {k: t[part] for k, t in tensors.items()}, (u[part],))
+
+        together, alone = forward(slice(0, 2)), torch.cat([forward(slice(0, 1)), forward(slice(1, 2))])
+        if not torch.allclose(together, alone, rtol=1e-12, atol=1e-12):
+            raise NotFusable(f"{type(network).__name__} mixes seeds (seed 0's output changes with seed 1's "
+                             "tensors), and the fused kernel computes every seed alone")
+
+    def _plan(self, observer, tap: obs.Tap) -> _TapPlan:
+        sizes = {"q": self.n, "qd": self.n, "e": self.n, "ed": self.n, "tau": self.n, "feedback": self.n,
+                 "switching": self.n, "surface": self.n, "position": 3, "active": 1}
+        if self.network is not None:
+            sizes["q_n"] = self.n
+            if self.learning is not None:
+                sizes.update(update_norm=1, weight_norm=1)
+        fields = [(f, sizes[f]) for f in tap.fields if f in sizes]
+        seeds = range(self.batch) if tap.seeds is None else tap.seeds
+        bad = [s for s in seeds if not 0 <= s < self.batch]
+        if bad:
+            raise ValueError(f"an observer taps seeds {bad} of a {self.batch}-seed run")
+        groups = sorted({s // self.width for s in seeds})
+        slots = torch.full((self.padded // self.width,), -1, dtype=torch.long)
+        slots[groups] = torch.arange(len(groups))
+        return _TapPlan(observer, tap, fields, groups, slots)
+
+    # --- capture -------------------------------------------------------------------------------
+
+    @property
+    def _cartesian(self) -> bool:
+        return self.reference.position is not None
+
+    def _modules(self, **candidates) -> dict[str, nn.Module]:
+        return {k: m for k, m in candidates.items() if isinstance(m, nn.Module)}
+
+    def _capture_components(self) -> dict[str, Captured]:
+        n, dtype = self.n, self.dtype
+        row = torch.zeros(1, n, dtype=dtype)
+        shared = torch.zeros(n, dtype=dtype)
+        active = torch.ones(1, dtype=torch.bool)
+        state = {f"param.{k}": one_seed(v) for k, v in self.params.items()}
+        state.update({f"memory.{k}": one_seed(v) for k, v in self.memory.items()})
+        controller, network, learning = self.controller, self.network, self.learning
+        captures = {}
+        what = type(network).__name__ if network is not None else type(controller).__name__
+
+        def control(q, qd, q_d, qd_d, qdd_d, active, **tensors):
+            params = {k[6:]: v for k, v in tensors.items() if k.startswith("param.")}
+            memory = {k[7:]: v for k, v in tensors.items() if k.startswith("memory.")}
+            out = control_sample(controller, network, learning, q, qd, q_d, qd_d, qdd_d, params, memory, active)
+            c = out.control
+            return {"e": out.e, "ed": out.ed, "tau": c.tau, "feedback": c.feedback, "switching": c.switching,
+                    "surface": c.surface, "q_n": out.q_n, **{f"param.{k}": v for k, v in out.params.items()},
+                    **{f"memory.{k}": v for k, v in out.memory.items()}}
+
+        q0 = self._state_example("q")
+        captures["control"] = self._capture(
+            control, {"q": q0, "qd": self._state_example("qd"), "q_d": self.reference.q[0].to(dtype),
+                      "qd_d": self.reference.qd[0].to(dtype), "qdd_d": self.reference.qdd[0].to(dtype),
+                      "active": active, **state},
+            self._modules(network=network, learning=learning, controller=controller),
+            f"the controller ({type(controller).__name__}) with {what}" if network is not None
+            else f"the controller ({type(controller).__name__})")
+        if learning is not None:
+            def norms(**tensors):
+                params = {k[6:]: v for k, v in tensors.items() if k.startswith("param.")}
+                memory = {k[7:]: v for k, v in tensors.items() if k.startswith("memory.")}
+                update, weight = learning.norms(params, memory)
+                return {"update_norm": update, "weight_norm": weight}
+
+            captures["norms"] = self._capture(norms, state, self._modules(learning=learning),
+                                              f"the learning rule ({type(learning).__name__})")
+        friction = self.plant.friction
+        if friction is not None:
+            captures["friction"] = self._capture(lambda q, qd: {"friction": friction(q, qd)}, {"q": row, "qd": row},
+                                                 self._modules(friction=friction),
+                                                 f"the friction model ({type(friction).__name__})")
+        limit = self.settings.divergence_velocity
+        captures["advance"] = self._capture(
+            lambda q, qd, q_next, qd_next, active, diverged_at, k: dict(zip(
+                ("q", "qd", "active", "diverged_at"), advance(q, qd, q_next, qd_next, active, diverged_at, k, limit),
+                strict=True)),
+            {"q": row, "qd": row, "q_next": row, "qd_next": row, "active": active,
+             "diverged_at": torch.full((1,), -1, dtype=torch.long), "k": torch.tensor(0)},
+            {}, "the divergence check")
+        sample_example = {"q": row, "qd": row, "e": row, "ed": row, "tau": row, "feedback": row, "switching": row,
+                          "surface": row, "position": torch.zeros(1, 3, dtype=dtype), "active": active,
+                          "q_d": shared, "qd_d": shared, "index": torch.tensor(0), "time": torch.tensor(0.0)}
+        if self._cartesian:
+            sample_example["position_d"] = torch.zeros(3, dtype=dtype)
+        if network is not None:
+            sample_example["q_n"] = row
+            if learning is not None:
+                sample_example.update(update_norm=torch.zeros(1, dtype=dtype), weight_norm=torch.zeros(1, dtype=dtype))
+        for i, observer in enumerate(self.accumulators):
+            initial = observer.initial_state(self.batch, n, dtype=torch.float64, device="cpu")
+
+            def accumulate(observer=observer, keys=tuple(initial), **values):
+                state = {k: values[f"acc.{k}"] for k in keys}
+                control = ControlOutput(tau=values["tau"], feedback=values["feedback"],
+                                        switching=values["switching"], surface=values["surface"])
+                sample = obs.Sample(index=values["index"], time=values["time"], q=values["q"], qd=values["qd"],
+                                    q_d=values["q_d"], qd_d=values["qd_d"], e=values["e"], ed=values["ed"],
+                                    control=control, q_n=values.get("q_n"), position=values["position"],
+                                    position_d=values.get("position_d"), active=values["active"],
+                                    update_norm=values.get("update_norm"), weight_norm=values.get("weight_norm"))
+                return {f"acc.{k}": v for k, v in observer.accumulate(state, sample).items()}
+
+            example = {f"acc.{k}": one_seed(v) for k, v in initial.items()}
+            captures[f"acc{i}"] = self._capture(accumulate, {**example, **sample_example},
+                                                self._modules(observer=observer),
+                                                f"the observer {type(observer).__name__}")
+            self._state.add(f"acc{i}", _flat_state(initial), self.batch)
+            self._acc_keys.append({k: tuple(v.shape[1:]) for k, v in initial.items()})
+        return captures
+
+    def _state_example(self, name: str) -> torch.Tensor:
+        first, shape = self._state.blocks[name]
+        return torch.stack([r[:1] for r in self._state.rows[first: first + math.prod(shape)]], 1).reshape(
+            1, *shape).to(self.dtype)
+
+    def _capture(self, function, arguments, modules, component: str) -> Captured:
+        try:
+            return capture(function, arguments, modules, component)
+        except Exception as exc:  # a capture error or an error in the component's own code
+            raise NotFusable(str(exc).splitlines()[0]) from exc
+
+    # --- the generated code --------------------------------------------------------------------
+
+    def _data(self, f: Function, tensor: torch.Tensor, per_seed: bool) -> np.ndarray:
+        """A tensor as rows of the parameter table, read as P[row] in ``f``: per seed (B first; the
+        array has the one-seed shape) or shared (the same value for every seed)."""
+        key = id(tensor)
+        if key not in self._row_of:
+            self._data_keep.append(tensor)  # keeps id() unique while the table is built
+            values = tensor.to(torch.float64) if tensor.dtype == torch.bool else tensor
+            self._row_of[key] = self._params.add(f"data{len(self._row_of)}", values, self.batch, per_seed)
+        first = self._row_of[key]
+        shape = (1, *tensor.shape[1:]) if per_seed else tuple(tensor.shape)
+        return _array([f.argument("P", first + i) for i in range(math.prod(shape))], shape)
+
+    def _lower(self, f: Function, name: str, resolve: Callable[[str], object]) -> dict[str, np.ndarray]:
+        captured = self._captures[name]
+        component = name
+        lowering = Lowering(component, constant=lambda t: self._data(f, t, per_seed=False))
+        inputs = [(lambda key=key: resolve(key)) for key in captured.inputs]
+        try:
+            outputs = lowering.run(captured.graph, inputs)
+        except UnsupportedOperation as exc:
+            raise NotFusable(str(exc).replace(f"{component} uses", f"{self._component_name(name)} uses")) from exc
+        return dict(zip(captured.outputs, outputs, strict=True))
+
+    def _component_name(self, name: str) -> str:
+        if name in ("control", "norms"):
+            parts = [type(self.controller).__name__]
+            if self.network is not None:
+                parts.append(type(self.network).__name__)
+            if self.learning is not None:
+                parts.append(type(self.learning).__name__)
+            return " / ".join(parts) if name == "control" else type(self.learning).__name__
+        if name == "friction":
+            return type(self.plant.friction).__name__
+        if name.startswith("acc"):
+            return type(self.accumulators[int(name[3:])]).__name__
+        return "the divergence check"
+
+    def _module_tensor(self, f: Function, key: str):
+        prefix, _, attribute = key.partition(".")
+        module = {"network": self.network, "learning": self.learning, "controller": self.controller,
+                  "friction": self.plant.friction}.get(prefix)
+        if prefix == "observer":
+            raise NotFusable("an accumulating observer holds per-seed tensors, which the fused kernel does not take")
+        tensor = dict([*module.named_parameters(), *module.named_buffers()])[attribute]
+        return self._data(f, tensor, per_seed=True)
+
+    def _acceleration_function(self) -> Function:
+        """q̈ from x = (q, q̇, τ): the plant's friction and the unrolled forward dynamics."""
         f, n = Function(self.ctype), self.n
         q, qd, tau = ([f.argument("x", j * n + i) for i in range(n)] for j in range(3))
-        if plant.friction is not None:
-            friction = plant.friction
-            k1 = self._friction_rows(f, "k1", friction.k1)
-            k2 = self._friction_rows(f, "k2", friction.k2)
-            x = qd if friction.argument == "velocity" else q
-            tau = [t - xi.sign() * (a * xi.abs() + b) for t, xi, a, b in zip(tau, x, k1, k2, strict=True)]
-        accel = unrolled.forward_dynamics_of(self._model(f, plant), q, qd, tau)
+        if self.plant.friction is not None:
+            given = {"q": _array(q, (1, n)), "qd": _array(qd, (1, n))}
+            friction = self._lower(f, "friction", lambda key: given[key] if key in given
+                                   else self._module_tensor(f, key))["friction"]
+            tau = [t - fr for t, fr in zip(tau, friction.reshape(-1), strict=True)]  # τ − f (Plant.acceleration)
+        accel = unrolled.forward_dynamics_of(self._model(f), q, qd, tau)
         for i, a in enumerate(accel):
             f.statement(f"out[{i}] = {f.operand(a)};")
         return f
 
-    def _model(self, f: Function, plant: Plant) -> unrolled.UnrolledModel:
-        """The arm's unrolled constants for ``f``: per-seed ones (payloads) as P rows, named by their
-        place in the model so that every function reads the same rows."""
-        constants = unrolled.model_constants(plant.robot.model)
-        counter = itertools.count()
+    def _model(self, f: Function) -> unrolled.UnrolledModel:
+        """The arm's unrolled constants for ``f``: per-seed ones (payloads) as P rows."""
+        constants = unrolled.model_constants(self.plant.robot.model)
 
         def symbolic(value):
-            if isinstance(value, torch.Tensor):
-                return self._param(f, f"model{next(counter)}", value)
-            if isinstance(value, (list, tuple)):
+            if isinstance(value, torch.Tensor):  # (B,): one number per seed
+                return self._data(f, value, per_seed=True).reshape(-1)[0]
+            if isinstance(value, list | tuple):
                 return type(value)(symbolic(v) for v in value)
             return value
 
         return dataclasses.replace(constants, **{
             field.name: symbolic(getattr(constants, field.name)) for field in dataclasses.fields(constants)})
 
-    def _friction_rows(self, f: Function, name: str, value) -> list:
-        if not isinstance(value, torch.Tensor):
-            return [float(value)] * self.n
-        full = torch.broadcast_to(value.detach(), (self.batch, self.n))
-        return [self._param(f, f"friction_{name}{i}", full[:, i]) for i in range(self.n)]
+    def _state_array(self, f: Function, name: str) -> np.ndarray:
+        first, shape = self._state.blocks[name]
+        return _array([f.argument("S", first + i) for i in range(math.prod(shape))], (1, *shape))
 
-    def _sample_function(self, plant: Plant, controller: SlidingModeController,
-                         settings: SimulationSettings) -> Function:
-        """One control sample of one seed group, reading S (state), P (constants), r (reference)."""
-        f, n, network, learning = Function(self.ctype), self.n, self.network, self.learning
-        st = self._state.index
+    def _sample_function(self) -> Function:
+        """One control sample of one seed group, reading S (state), P (data), r (the reference)."""
+        f, n = Function(self.ctype), self.n
+        values = _Values(f)
+        state = {name: self._state_array(f, name) for name in self._state.blocks}
+        active = _array([state["active"].reshape(-1)[0] > 0.5], (1,))
+        reference = {name: _array([f.broadcast(f"r[{j * n + i}]") for i in range(n)], (n,))
+                     for j, name in enumerate(("q_d", "qd_d", "qdd_d"))}
+        if self._cartesian:
+            reference["position_d"] = _array([f.broadcast(f"r[{3 * n + i}]") for i in range(3)], (3,))
+        k = as_array(f.broadcast("k"))
+        dt = self.settings.dt
+        given = {"q": state["q"], "qd": state["qd"], "active": active, **reference, "k": k,
+                 "index": k, "time": as_array(f.broadcast(f"k * {dt!r}"))}
+        given.update({key: value for key, value in state.items() if key.startswith(("param.", "memory."))})
 
-        def state(name, count):
-            return Lanes(f.argument("S", st[name] + i) for i in range(count))
+        def resolve(key):
+            if key in given:
+                return given[key]
+            if key in values:
+                return values.get(key)
+            return self._module_tensor(f, key)
 
-        q, qd = state("q", n), state("qd", n)
-        active = state("active", 1)[0] > 0.5
-        q_d, qd_d, qdd_d = (Lanes(f.broadcast(f"r[{j * n + i}]") for i in range(n)) for j in range(3))
-        e, ed = q_d - q, qd_d - qd  # eq. (2)
-        recorded = {"q": q, "qd": qd, "e": e, "ed": ed,  # and the end effector, for observers only:
-                    "position": lambda: unrolled.end_effector_of(self._model(f, plant), list(q))}
-        gains = controller.gains(n, self.dtype, "cpu")
-        kc, ks = (g.tolist() for g in gains)
-        lam = controller.lam
-        s = ed + lam * e  # eq. (3), as sliding_surface
-        switching = Lanes(k * si.sign() for k, si in zip(ks, s, strict=True))
-        feedback = Lanes(k * si for k, si in zip(kc, s, strict=True)) + switching  # v, eq. (22)
-        tau = feedback
-        new_state = {}
-        if network is not None:
-            trajectory = controller.network_inputs == "trajectory"  # the order of network_input
-            u = list(q_d) + list(qd_d) + list(qdd_d) if trajectory else list(e) + list(ed)
-            hidden, outputs = network.weight.shape[1:]
-            weight, bias = state("weight", hidden * outputs), state("bias", outputs)
-            psi = []
-            for h in range(hidden):  # eq. (6), as RBFLikeNetwork.hidden
-                row = [self._param(f, f"input_weight{h}_{i}", network.input_weight[:, h, i]) for i in range(len(u))]
-                x = unrolled.dot(row, u) + self._param(f, f"input_offset{h}", network.input_offset[:, h])
-                psi.append((0.5 * x).tanh())
-            q_n = Lanes(unrolled.dot(psi, [weight[h * outputs + k] for h in range(hidden)]) + bias[k]
-                        for k in range(outputs))  # eq. (7)
-            kc_lam = (gains[0] * lam).tolist()
-            tau = feedback + Lanes(c * qn for c, qn in zip(kc_lam, q_n, strict=True))  # eq. (20)
-            recorded["q_n"] = q_n
-            if learning is not None:
-                signal = [k * v for k, v in zip(kc, feedback, strict=True)]  # Kc v
-                rate = self._param(f, "learning_rate", learning.learning_rate)
-                gradients = [psi[h] * signal[k] for h in range(hidden) for k in range(outputs)] + signal
-                params = list(weight) + list(bias)
-                previous = list(state("previous_weight", hidden * outputs)) + list(state("previous_bias", outputs))
-                deltas, updated = [], []
-                for g, p, prev in zip(gradients, params, previous, strict=True):
-                    delta = rate * g  # eq. (25)
-                    increment = delta + learning.momentum * prev  # eq. (26)
-                    delta, increment = f.select(active, delta, 0.0), f.select(active, increment, 0.0)
-                    deltas.append(delta)
-                    updated.append(p + increment)
-                # only a recorded sample needs the norms: computed inside its branch, below
-                recorded["update_norm"] = lambda deltas=deltas: [unrolled.dot(deltas, deltas).sqrt()]
-                recorded["weight_norm"] = lambda updated=updated: [unrolled.dot(updated, updated).sqrt()]
-                new_state["weight"] = updated[: hidden * outputs]
-                new_state["bias"] = updated[hidden * outputs:]
-                new_state["previous_weight"] = deltas[: hidden * outputs]
-                new_state["previous_bias"] = deltas[hidden * outputs:]
-        recorded.update(tau=tau, feedback=feedback, switching=switching, surface=s)
-        recorded["active"] = [f.select(active, 1.0, 0.0)]
-
-        step = INTEGRATORS[settings.integrator]
+        out = self._lower(f, "control", resolve)  # steps 1-4
+        for key in ("e", "ed", "tau", "feedback", "switching", "surface", "q_n"):
+            if key in out:
+                values.set(key, out[key])
+        for key in ("q", "qd", "active"):
+            values.set(key, given[key])
+        values.define(("position",), lambda: {"position": _array(
+            unrolled.end_effector_of(self._model(f), _lanes(state["q"])), (1, 3))})
+        if self.learning is not None:
+            updated = {key: value for key, value in out.items() if key.startswith(("param.", "memory."))}
+            values.define(("update_norm", "weight_norm"),
+                          lambda: self._lower(f, "norms", lambda name: updated[name]))
+        new_state = {key: value for key, value in out.items() if key.startswith(("param.", "memory."))}
+        for i in range(len(self.accumulators)):  # the metrics, every sample
+            acc_given = {f"acc.{key}": value for key, value in _split(state[f"acc{i}"], self._acc_keys[i]).items()}
+            result = self._lower(f, f"acc{i}", lambda key, g=acc_given: g[key] if key in g else resolve(key))
+            new_state[f"acc{i}"] = _join(result, self._acc_keys[i])
+        for t, plan in enumerate(self._plans):  # records at each tap's cadence
+            self._tap_code(f, values, t, plan)
+        # the plant over the control period, tau held: the library's integrator on the lanes
+        step = INTEGRATORS[self.settings.integrator]
+        tau = _lanes(values.get("tau"))
 
         def accel(qq, qqd):
             return Lanes(f.call("acceleration", list(qq) + list(qqd) + list(tau), n, "P"))
 
-        q_next, qd_next = q, qd
-        for _ in range(settings.substeps):
-            q_next, qd_next = step(accel, q_next, qd_next, settings.plant_dt)
-        healthy = None
-        for qi, qdi in zip(q_next, qd_next, strict=True):
-            ok = qi.is_finite() & qdi.is_finite() & (qdi.abs() <= settings.divergence_velocity)
-            healthy = ok if healthy is None else healthy & ok
-        still = active & healthy
-        diverged_at = state("diverged_at", 1)[0]
-        new_state["diverged_at"] = [f.select(active, f.select(healthy, diverged_at, f.broadcast("k")), diverged_at)]
-        new_state["active"] = [f.select(still, 1.0, 0.0)]
-        new_state["q"] = [f.select(still, a, b) for a, b in zip(q_next, q, strict=True)]
-        new_state["qd"] = [f.select(still, a, b) for a, b in zip(qd_next, qd, strict=True)]
-
-        # outputs of a recorded sample, then the state for the next sample
-        f.statement("if (record) {")
-        f.open_scope()
-        for name, values in recorded.items():
-            values = values() if callable(values) else values
-            first = self._out.reserve(name, len(values))
-            for i, v in enumerate(values):
-                f.statement(f"    {f.operand(v)}.store(out + {first + i} * padded + b);")
-        f.close_scope()
-        f.statement("}")
-        staged = [(st[name] + i, f.emit(f.operand(v)))
-                  for name, values in new_state.items() for i, v in enumerate(values)]
+        q_next, qd_next = _lanes(state["q"]), _lanes(state["qd"])
+        for _ in range(self.settings.substeps):
+            q_next, qd_next = step(accel, q_next, qd_next, self.settings.plant_dt)
+        moved = {"q_next": _array(q_next, (1, n)), "qd_next": _array(qd_next, (1, n)),
+                 "diverged_at": state["diverged_at"].reshape(1)}
+        after = self._lower(f, "advance", lambda key: moved[key] if key in moved else given[key])  # step 7
+        new_state.update(q=after["q"], qd=after["qd"], diverged_at=after["diverged_at"],
+                         active=_array([f.select(after["active"].reshape(-1)[0], 1.0, 0.0)], (1,)))
+        staged = []
+        for name, value in new_state.items():
+            first, _ = self._state.blocks[name]
+            staged.extend((first + i, f.emit(f.operand(v))) for i, v in enumerate(value.reshape(-1)))
         for row, value in staged:
             f.statement(f"S[{row}] = {value.name};")
         return f
 
-    def _source_code(self, acceleration: Function, body: Function, width: int) -> str:
+    def _tap_code(self, f: Function, values: _Values, t: int, plan: _TapPlan) -> None:
+        f.statement(f"if (k % every{t} == 0) {{ const int64_t slot{t} = slots{t}[b / W]; if (slot{t} >= 0) {{")
+        f.statement(f"    {self.ctype}* o{t} = tap{t} + (k / every{t} - row0_{t}) * {self._tap_rows(plan)} * lanes{t} "
+                    f"+ slot{t} * W;")
+        with values.scope():
+            row = 0
+            for name, size in plan.fields:
+                value = values.get(name).reshape(-1)
+                for i in range(size):
+                    element = value[i]
+                    if name == "active":
+                        element = f.select(element, 1.0, 0.0)
+                    f.statement(f"    {f.operand(element)}.store(o{t} + {row} * lanes{t});")
+                    row += 1
+        f.statement("} }")
+
+    @staticmethod
+    def _tap_rows(plan: _TapPlan) -> int:
+        return max(1, sum(size for _, size in plan.fields))
+
+    def _source_code(self, acceleration: Function, body: Function) -> str:
         c, n = self.ctype, self.n
         n_params, n_state = max(1, len(self._params.rows)), len(self._state.rows)
+        stride = 3 * n + (3 if self._cartesian else 0)
 
         def block(lines, indent):
             return "\n".join(" " * indent + line for line in lines)
 
+        tap_arguments = "".join(f", {c}* tap{t}, int64_t every{t}, const int64_t* slots{t}, int64_t lanes{t}"
+                                for t in range(len(self._plans)))
+        tap_rows = "\n".join(f"    const int64_t row0_{t} = (first + every{t} - 1) / every{t};"
+                             for t in range(len(self._plans)))
         return f"""
 using V = at::vec::Vectorized<{c}>;
 static constexpr int64_t W = V::size();
-static_assert(W == {width}, "the vector width changed since the kernel was generated");
+static_assert(W == {self.width}, "the vector width changed since the kernel was generated");
 {helpers_source(c)}
 // q̈ = M(q)⁻¹ (τ − f − C(q, q̇) q̇ − G(q)) for one vector of seeds; x = (q, q̇, τ)
 __attribute__((noinline)) static void acceleration(const V* x, const V* P, V* out) {{
@@ -340,10 +579,11 @@ __attribute__((noinline)) static void acceleration(const V* x, const V* P, V* ou
 {block(acceleration.lines, 4)}
 }}
 
-// samples first .. first + count − 1 of every seed; a recorded call (count 1) writes its outputs
-extern "C" void kernel({c}* state, const {c}* params, const {c}* reference, {c}* out,
-                       int64_t padded, int64_t first, int64_t count, int64_t record, int64_t threads) {{
+// samples first .. first + count − 1 of every seed; taps record their fields at their cadence
+extern "C" void kernel({c}* state, const {c}* params, const {c}* reference, int64_t padded, int64_t first,
+                       int64_t count, int64_t threads{tap_arguments}) {{
 {block(body.constant_lines(), 4)}
+{tap_rows}
     #pragma omp parallel for num_threads(threads) schedule(static)
     for (int64_t b = 0; b < padded; b += W) {{
         V P[{n_params}];
@@ -351,7 +591,7 @@ extern "C" void kernel({c}* state, const {c}* params, const {c}* reference, {c}*
         V S[{n_state}];
         for (int64_t j = 0; j < {n_state}; ++j) S[j] = V::loadu(state + j * padded + b);
         for (int64_t k = first; k < first + count; ++k) {{
-            const {c}* r = reference + k * {3 * n};
+            const {c}* r = reference + k * {stride};
 {block(body.lines, 12)}
         }}
         for (int64_t j = 0; j < {n_state}; ++j) S[j].store(state + j * padded + b);
@@ -361,90 +601,169 @@ extern "C" void kernel({c}* state, const {c}* params, const {c}* reference, {c}*
 
     # --- state ------------------------------------------------------------------------------------
 
-    def _initial_state(self, q: torch.Tensor, qd: torch.Tensor) -> _Rows:
-        rows, b = _Rows(), self.batch
-        ones = torch.ones(b, dtype=self.dtype)
-        rows.add("q", _rows_of(q, b))
-        rows.add("qd", _rows_of(qd, b))
-        rows.add("active", [ones])
-        rows.add("diverged_at", [-ones])
-        if self.network is not None:
-            rows.add("weight", _rows_of(self.network.weight, b))
-            rows.add("bias", _rows_of(self.network.bias, b))
-            if self.learning is not None:
-                rows.add("previous_weight", _rows_of(torch.zeros_like(self.network.weight), b))
-                rows.add("previous_bias", _rows_of(torch.zeros_like(self.network.bias), b))
-        return rows
+    def _initial_state(self, q: torch.Tensor, qd: torch.Tensor) -> None:
+        b, table = self.batch, self._state
+        ones = torch.ones(b, dtype=torch.float64)
+        table.add("q", q, b)
+        table.add("qd", qd, b)
+        table.add("active", ones, b)
+        table.add("diverged_at", -ones, b)
+        for name, value in self.params.items():
+            table.add(f"param.{name}", value, b)
+        for name, value in self.memory.items():
+            table.add(f"memory.{name}", value, b)
 
-    def run(self, first: int, count: int, record: bool = False, threads: int | None = None) -> FusedOutput | None:
-        """Advance every seed over samples ``first`` .. ``first + count − 1``; with ``record``
-        (count 1) return what that sample computed."""
-        if record and count != 1:
-            raise ValueError("a recorded call runs one sample")
-        if first < 0 or first + count > self._reference.shape[0]:
-            raise ValueError(f"samples {first}..{first + count - 1} are outside the reference")
+    def _chunks(self, report_every: int, progress: bool):
+        """(first, count) of each call: to the next progress report (at samples 1, 1 + every, ...,
+        T, where the eager loop reports), or the whole run; fewer when the taps' buffers would
+        pass :data:`RECORD_BYTES`."""
+        per_sample = sum(self._tap_rows(p) * len(p.groups) * self.width / p.tap.every for p in self._plans)
+        most = max(1, int(RECORD_BYTES / (per_sample * self._state_table.element_size()))) if per_sample else None
+        k, total = 0, self.num_samples
+        while k < total:
+            count = total - k
+            if progress:
+                count = min(report_every - (k - 1) % report_every if k else 1, count)
+            if most is not None:
+                count = min(count, most)
+            yield k, count
+            k += count
+
+    def run(self, progress: Callable[[int, int], None] | None = None, report_every: int = 1,
+            threads: int | None = None) -> None:
+        """Advance every seed over the whole run, handing the taps their records after each call."""
         threads = threads if threads is not None else self.threads()
-        out = torch.empty(len(self._out.rows) if record else 1, self.padded, dtype=self.dtype)
-        self._kernel(self._state_table, self._params_table, self._reference, out, self.padded, first, count,
-                     int(record), threads)
-        if not record:
-            return None
-        o = self._out.index
-        table = out[:, : self.batch].t().contiguous()  # (B, R): each output's seeds in rows, as eager's
+        total = self.num_samples
+        for first, count in self._chunks(report_every, progress is not None):
+            buffers = []
+            for plan in self._plans:
+                rows = len(range(-(-first // plan.tap.every) * plan.tap.every, first + count, plan.tap.every))
+                buffers.append(torch.empty(max(rows, 1), self._tap_rows(plan), len(plan.groups) * self.width,
+                                           dtype=self.dtype))
+            arguments = [self._state_table, self._params_table, self._reference, self.padded, first, count, threads]
+            for plan, buffer in zip(self._plans, buffers, strict=True):
+                arguments += [buffer, plan.tap.every, plan.slots, len(plan.groups) * self.width]
+            self._kernel(*arguments)
+            for plan, buffer in zip(self._plans, buffers, strict=True):
+                self._hand_over(plan, buffer, first, count)
+            done = first + count
+            if progress is not None and ((done - 1) % report_every == 0 or done == total):
+                progress(done, total)
 
-        def rows(name, size=self.n):
-            return table[:, o[name]: o[name] + size]
-
-        learn = "update_norm" in o
-        return FusedOutput(
-            q=rows("q"), qd=rows("qd"), e=rows("e"), ed=rows("ed"), tau=rows("tau"), feedback=rows("feedback"),
-            switching=rows("switching"), surface=rows("surface"), position=rows("position", 3),
-            active=rows("active", 1)[:, 0] > 0.5,
-            q_n=rows("q_n") if "q_n" in o else None,
-            update_norm=rows("update_norm", 1)[:, 0] if learn else None,
-            weight_norm=rows("weight_norm", 1)[:, 0] if learn else None,
-        )
+    def _hand_over(self, plan: _TapPlan, buffer: torch.Tensor, first: int, count: int) -> None:
+        every = plan.tap.every
+        start = -(-first // every) * every  # the first multiple of every from first on
+        if start >= first + count:
+            return
+        index = torch.arange(start, first + count, every)
+        seeds = list(range(self.batch)) if plan.tap.seeds is None else list(plan.tap.seeds)
+        position = {g: i for i, g in enumerate(plan.groups)}
+        columns = torch.tensor([position[s // self.width] * self.width + s % self.width for s in seeds])
+        table = buffer[: index.numel()].index_select(2, columns)  # (R, fields, S)
+        records = {"index": index, "time": index.to(torch.float64) * self.settings.dt}
+        row = 0
+        for name, size in plan.fields:
+            value = table[:, row: row + size].transpose(1, 2)  # (R, S, size)
+            row += size
+            if name == "active":
+                records[name] = value[..., 0] > 0.5
+            elif name in ("update_norm", "weight_norm"):
+                records[name] = value[..., 0]
+            else:
+                records[name] = value
+        for name in obs.SHARED_FIELDS:
+            if name in plan.tap.fields:
+                source = {"q_d": self.reference.q, "qd_d": self.reference.qd, "position_d": self.reference.position}
+                if source[name] is not None:
+                    records[name] = source[name].index_select(0, index).to(self.dtype)
+        if obs.kind(plan.observer) == "tap":
+            plan.observer.on_records(records)
+        else:
+            for sample in obs.samples_from_records(records):
+                plan.observer.on_sample(sample)
 
     def threads(self) -> int:
-        """torch's thread count, but at least 8 vectors of seeds per thread."""
-        groups = self.padded // vector_width(self.ctype)
-        return max(1, min(torch.get_num_threads(), groups // 8))
+        """The cores this process may use, but at least 8 vectors of seeds per thread."""
+        groups = self.padded // self.width
+        return max(1, min(available_cores(), groups // 8))
 
     # --- results ------------------------------------------------------------------------------------
 
-    def state(self, name: str, count: int) -> torch.Tensor:
-        """(B, count) copy of the state rows ``name`` (q, qd, active, diverged_at, weight, ...)."""
-        first = self._state.index[name]
-        return self._state_table[first: first + count, : self.batch].t().clone()
+    def state(self, name: str) -> torch.Tensor:
+        """(B, ...) copy of the state block ``name`` (q, qd, active, diverged_at, param.<p>, ...)."""
+        first, shape = self._state.blocks[name]
+        rows = self._state_table[first: first + math.prod(shape), : self.batch]
+        return rows.t().reshape(self.batch, *shape).clone()
 
     @property
     def q(self) -> torch.Tensor:
-        return self.state("q", self.n)
+        return self.state("q")
 
     @property
     def qd(self) -> torch.Tensor:
-        return self.state("qd", self.n)
+        return self.state("qd")
 
     @property
     def active(self) -> torch.Tensor:
         """(B,) bool."""
-        return self.state("active", 1)[:, 0] > 0.5
+        return self.state("active") > 0.5
 
     @property
     def diverged_at(self) -> torch.Tensor:
         """(B,) long: the sample at which a seed diverged, −1 if it did not."""
-        return self.state("diverged_at", 1)[:, 0].round().long()
+        return self.state("diverged_at").round().long()
 
     def write_back(self) -> None:
-        """Put the learned weights into the network and Δw(t−1) and the last norms into the rule."""
+        """Put the learned weights into the network, the rule's memory into the rule and the final
+        accumulators into their observers."""
+        for i, observer in enumerate(self.accumulators):
+            flat = self.state(f"acc{i}")
+            observer.finish({k: v.to(torch.float64) for k, v in _unflatten(flat, self._acc_keys[i]).items()})
         if self.network is None:
             return
-        weight, bias = self.network.weight, self.network.bias
         with torch.no_grad():
-            weight.copy_(self.state("weight", weight[0].numel()).reshape(weight.shape))
-            bias.copy_(self.state("bias", bias.shape[1]))
+            for name, p in self.network.named_parameters():
+                p.copy_(self.state(f"param.{name}"))
         if self.learning is not None:
-            previous = [self.state("previous_weight", weight[0].numel()).reshape(weight.shape),
-                        self.state("previous_bias", bias.shape[1])]
-            self.learning.restore(self.network, previous)
+            self.learning.restore(self.network, {name: self.state(f"memory.{name}").to(p.dtype)
+                                                 for name, p in self.network.named_parameters()})
+
+
+def _flat_state(state: dict[str, torch.Tensor]) -> torch.Tensor:
+    """(B, ...) tensors -> (B, total) in key order."""
+    return torch.cat([v.reshape(v.shape[0], -1) for v in state.values()], 1)
+
+
+def _unflatten(flat: torch.Tensor, shapes: dict) -> dict[str, torch.Tensor]:
+    out, start = {}, 0
+    for key, shape in shapes.items():
+        size = math.prod(shape)
+        out[key] = flat[:, start: start + size].reshape(flat.shape[0], *shape)
+        start += size
+    return out
+
+
+def _split(array: np.ndarray, shapes: dict) -> dict[str, np.ndarray]:
+    """A one-seed (1, total) state array -> one-seed arrays by key."""
+    flat, out, start = array.reshape(-1), {}, 0
+    for key, shape in shapes.items():
+        size = math.prod(shape)
+        out[key] = flat[start: start + size].reshape(1, *shape)
+        start += size
+    return out
+
+
+def _join(arrays: dict[str, np.ndarray], shapes: dict) -> np.ndarray:
+    return np.concatenate([as_array(arrays[f"acc.{key}"]).reshape(-1) for key in shapes])
+
+
+@functools.cache
+def available_cores() -> int:
+    """CPUs this process may run on."""
+    import os
+
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1
 

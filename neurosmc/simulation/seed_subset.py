@@ -5,11 +5,14 @@ from __future__ import annotations
 import dataclasses
 
 from neurosmc.control.sliding_mode import ControlOutput
-from neurosmc.simulation.closed_loop import Observer, Sample
+from neurosmc.simulation.observers import NETWORK_FIELDS, PER_SEED_FIELDS, Observer, Sample, Tap, kind
 
 
 class SeedSubset:
     """Shows ``observer`` the seeds ``seeds`` (a slice of the batch) as if they were the whole batch.
+
+    A tap observer stays a tap (its seeds mapped into the slice), so it keeps the fused kernel's
+    speed; any other observer sees every sample, sliced.
 
     Args:
         observer: any :class:`~neurosmc.simulation.Observer`.
@@ -24,23 +27,36 @@ class SeedSubset:
         self.observer = observer
         self.seeds = seeds
         self.network = network
+        if kind(observer) == "tap":  # only then does this view offer the tap protocol
+            self.tap = self._tap
+            self.on_records = self._on_records
 
     def start(self, num_samples: int, batch: int, n_joints: int) -> None:
-        self.observer.start(num_samples, len(range(batch)[self.seeds]), n_joints)
+        self._indices = range(batch)[self.seeds]
+        self.observer.start(num_samples, len(self._indices), n_joints)
+
+    def _tap(self) -> Tap:
+        inner = self.observer.tap()
+        seeds = range(len(self._indices)) if inner.seeds is None else inner.seeds
+        fields = tuple(f for f in inner.fields if self.network or f not in NETWORK_FIELDS)
+        return Tap(fields=fields, every=inner.every, seeds=tuple(self._indices[s] for s in seeds))
+
+    def _on_records(self, records: dict) -> None:
+        self.observer.on_records({k: v for k, v in records.items() if self.network or k not in NETWORK_FIELDS})
 
     def on_sample(self, sample: Sample) -> None:
         sl = self.seeds
-        control = ControlOutput(*(getattr(sample.control, f.name)[sl] for f in dataclasses.fields(ControlOutput)))
+        control = ControlOutput(*(None if getattr(sample.control, f.name) is None else getattr(sample.control,
+                                                                                               f.name)[sl]
+                                  for f in dataclasses.fields(ControlOutput)))
 
         def part(value):
             return None if value is None else value[sl]
 
+        hidden = {name: None for name in NETWORK_FIELDS} if not self.network else {}
         self.observer.on_sample(dataclasses.replace(
-            sample, q=sample.q[sl], qd=sample.qd[sl], e=sample.e[sl], ed=sample.ed[sl], control=control,
-            q_d=sample.q_d if sample.q_d.dim() == 1 else sample.q_d[sl],
-            qd_d=sample.qd_d if sample.qd_d.dim() == 1 else sample.qd_d[sl],
-            position=sample.position[sl], active=sample.active[sl],
-            q_n=part(sample.q_n) if self.network else None,
-            update_norm=part(sample.update_norm) if self.network else None,
-            weight_norm=part(sample.weight_norm) if self.network else None,
+            sample, control=control,
+            **{name: part(getattr(sample, name)) for name in PER_SEED_FIELDS
+               if name not in ("tau", "feedback", "switching", "surface") and name not in hidden},
+            **hidden,
         ))

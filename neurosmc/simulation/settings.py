@@ -20,16 +20,18 @@ class SimulationSettings:
         integrator: ``rk4`` or ``semi_implicit_euler``.
         divergence_velocity: a seed whose |q̇| exceeds this (rad/s), or whose state is not
             finite, is marked diverged and frozen.
-        trace_plant: record the plant's integration over one control period once per run as a
-            TorchScript graph and replay it (the same ops, about 1.4x faster on small batches:
-            less Python and dispatch overhead); False runs it op by op.
-        fast: the fast path, on the entry-by-entry dynamics (:mod:`neurosmc.robot.unrolled`);
-            overrides ``trace_plant``. With ``fuse`` (and components the fused loop knows, on the
-            CPU) the whole loop is one generated kernel (:mod:`neurosmc.simulation.fused_loop`);
-            otherwise the plant's acceleration alone is compiled by ``torch.compile`` into one
-            loop over the batch (:mod:`neurosmc.simulation.compiled_plant`).
-        fuse: on the fast path, fuse the whole loop when the components allow (default); False
-            compiles the plant alone.
+        trace_plant: on the eager loop, record the plant's integration over one control period
+            once per run as a TorchScript graph and replay it (the same ops, about 1.4x faster on
+            small batches: less Python and dispatch overhead); False runs it op by op.
+        fast: ``"auto"`` (default): the whole loop as one generated kernel
+            (:mod:`neurosmc.simulation.fused_loop`) whenever it can be built, else the eager loop
+            with a notice saying why; ``True`` insists (an error when it cannot be built);
+            ``False``: the eager loop.
+        fuse: with ``fast=True``, False compiles the plant's acceleration alone by
+            ``torch.compile`` (:mod:`neurosmc.simulation.compiled_plant`) and runs the rest eagerly.
+        num_threads: CPU threads; None (default) picks what the batch can use (the fused kernel:
+            up to the available cores, at least 8 vectors of seeds each; the eager loop: one below
+            4096 seeds, where tiny tensor operations are faster on one thread).
     """
 
     dt: float = 1e-3
@@ -39,10 +41,18 @@ class SimulationSettings:
     divergence_velocity: float = 1e3
     substeps: int | None = None
     trace_plant: bool = True
-    fast: bool = False
+    fast: bool | str = "auto"
     fuse: bool = True
+    num_threads: int | None = None
 
     def __post_init__(self):
+        fast = self.fast.lower() if isinstance(self.fast, str) else self.fast
+        fast = {"auto": "auto", "true": True, "false": False, True: True, False: False}.get(fast)
+        if fast is None:
+            raise ValueError(f"fast must be auto, true or false, got {self.fast!r}")
+        object.__setattr__(self, "fast", fast)
+        if self.num_threads is not None and (int(self.num_threads) != self.num_threads or self.num_threads < 1):
+            raise ValueError(f"num_threads must be a positive integer or auto, got {self.num_threads}")
         if self.substeps is not None and (int(self.substeps) != self.substeps or self.substeps < 1):
             raise ValueError(f"substeps must be a positive integer, got {self.substeps}")
         if self.plant_dt is None:
@@ -75,5 +85,5 @@ class SimulationSettings:
     def __repr__(self) -> str:
         return (
             f"SimulationSettings(dt={self.dt}, duration={self.duration}, substeps={self.substeps}, "
-            f"integrator={self.integrator!r})"
+            f"integrator={self.integrator!r}, fast={self.fast!r})"
         )

@@ -3,7 +3,9 @@
 q_d:   Newton iterations on FK(q) = x_d, continued along the path from a starting configuration so
        the solution stays on that configuration's elbow branch;
 q̇_d:  J⁻¹ ẋ_d;
-q̈_d:  J⁻¹ (ẍ_d − J̇ q̇_d), with J̇ q̇_d a forward-mode derivative of the Jacobian along q̇_d.
+q̈_d:  J⁻¹ (ẍ_d − J̇ q̇_d), with J̇ q̇_d = d²/dε² FK(q + ε q̇_d) at ε = 0, the second
+       forward-mode derivative of the forward kinematics along q̇_d (four times cheaper than a
+       forward-mode derivative of the Jacobian, and the same to round-off).
 """
 
 from __future__ import annotations
@@ -42,7 +44,7 @@ def solve_path(
     robot: RigidBodyRobot,
     targets: torch.Tensor,
     q_start: torch.Tensor,
-    waypoint_every: int = 50,
+    waypoint_every: int = 250,
     tol: float = 1e-12,
 ) -> torch.Tensor:
     """Joint angles (T, n) reaching each target (T, 3), on the branch of q_start (n,).
@@ -110,9 +112,9 @@ def joint_reference_from_cartesian(
     jac = _position_jacobian(robot, q)
     qd = torch.linalg.solve(jac, xd)
 
-    def jacobian_times_qd(qq: torch.Tensor) -> torch.Tensor:
-        return (_position_jacobian(robot, qq) @ qd[..., None])[..., 0]
+    def velocity(qq: torch.Tensor) -> torch.Tensor:  # J(qq) q̇, as a directional derivative of FK
+        return torch.func.jvp(robot.end_effector_position, (qq,), (qd,))[1]
 
-    _, jdot_qd = torch.func.jvp(jacobian_times_qd, (q,), (qd,))  # J̇ q̇ = d/dε J(q + ε q̇) q̇
+    _, jdot_qd = torch.func.jvp(velocity, (q,), (qd,))  # J̇ q̇ = d/dε J(q + ε q̇) q̇
     qdd = torch.linalg.solve(jac, xdd - jdot_qd)
     return JointReference(time=time, q=q, qd=qd, qdd=qdd, position=x)

@@ -1,0 +1,595 @@
+"""Lower an aten graph (captured from ordinary torch code) onto symbolic per-seed scalars.
+
+A graph captured for ONE seed (:mod:`neurosmc.codegen.capture`) is interpreted node by node on
+NumPy object arrays of the same shapes as torch's tensors, whose elements are Python numbers
+(constants) or :class:`~neurosmc.codegen.symbolic.Var` values (one per seed: a SIMD lane each).
+NumPy's broadcasting, ``matmul``, reshapes, transposes and reductions work on object arrays as they
+do on numbers, so shapes follow torch's exactly and each element operation records one statement.
+A node whose inputs are all constants is evaluated by torch itself (constant folding with torch's
+own semantics). Tensor constants of a floating type held by the traced code (a controller's gains,
+say) are handed to a ``constant`` callback, which may turn them into run-time data so that a new
+value does not mean a new kernel; Python numbers in the graph are compiled in.
+
+:data:`SUPPORTED` lists the aten operations; anything else raises :class:`UnsupportedOperation`
+naming the operation and the component, which the fast path turns into a fallback.
+
+Element kinds: a floating or integer tensor holds numbers and Vars, a bool tensor holds Python
+bools and :class:`~neurosmc.codegen.symbolic.Mask` values. The generated code computes in one
+floating type (the run's), so conversions between floating types are the identity there and
+integers are held exactly as floating values (below 2^53 in float64, 2^24 in float32).
+"""
+
+from __future__ import annotations
+
+import math
+import operator
+from collections.abc import Callable, Sequence
+
+import numpy as np
+import torch
+from torch import fx
+
+from neurosmc.codegen.symbolic import Mask, Var
+
+
+class UnsupportedOperation(Exception):
+    """An operation of a captured graph that the lowering does not know (or cannot lower here)."""
+
+    def __init__(self, operation: str, component: str, detail: str = ""):
+        self.operation, self.component = operation, component
+        super().__init__(f"{component} uses {operation}, which the fused kernel does not support"
+                         + (f" ({detail})" if detail else ""))
+
+
+# --- element-level operations: numbers (folded by Python) or symbolic values -------------------
+
+
+def _value(x):
+    """A bool or mask as the number 1/0; numbers and Vars unchanged."""
+    if isinstance(x, bool):
+        return float(x)
+    if isinstance(x, Mask):
+        return x.value()
+    return x
+
+
+def _truth(x):
+    """A number or Var as a truth value (x ≠ 0); bools and masks unchanged."""
+    if isinstance(x, bool | Mask):
+        return x
+    if isinstance(x, int | float):
+        return x != 0
+    return x != 0.0
+
+
+def _symbolic(x) -> bool:
+    return isinstance(x, Var)
+
+
+def _unary(number: Callable, symbolic: Callable) -> Callable:
+    def apply(x):
+        x = _value(x)
+        return symbolic(x) if _symbolic(x) else number(x)
+    return apply
+
+
+def _sign(x):
+    return x.sign() if _symbolic(x) else float((x > 0) - (x < 0)) if x == x else 0.0
+
+
+def _maximum(a, b):
+    a, b = _value(a), _value(b)
+    if _symbolic(a):
+        return a.maximum(b)
+    if _symbolic(b):
+        return b.maximum(a)
+    return a if (a != a or a >= b) else b  # NaN propagates, like torch.maximum
+
+
+def _minimum(a, b):
+    a, b = _value(a), _value(b)
+    if _symbolic(a):
+        return a.minimum(b)
+    if _symbolic(b):
+        return b.minimum(a)
+    return a if (a != a or a <= b) else b
+
+
+def _where(condition, a, b):
+    condition = _truth(condition)
+    if isinstance(condition, bool):
+        return a if condition else b
+    if isinstance(a, bool | Mask) and isinstance(b, bool | Mask):
+        return condition.function.select(condition, a, b)
+    return condition.function.select(condition, _value(a), _value(b))
+
+
+def _compare(op: Callable):
+    def apply(a, b):
+        a, b = _value(a), _value(b)
+        if _symbolic(a) or _symbolic(b):
+            if not _symbolic(a):  # a number on the left: swap the comparison
+                flipped = {operator.lt: operator.gt, operator.le: operator.ge, operator.gt: operator.lt,
+                           operator.ge: operator.le}.get(op, op)
+                return flipped(b, a)
+            return op(a, b)
+        return bool(op(a, b))
+    return apply
+
+
+def _logical(op: str):
+    def apply(a, b):
+        a, b = _truth(a), _truth(b)
+        if isinstance(a, bool) and isinstance(b, bool):
+            return {"and": a and b, "or": a or b, "xor": a != b}[op]
+        if isinstance(a, bool):
+            a, b = b, a
+        return {"and": operator.and_, "or": operator.or_, "xor": operator.xor}[op](a, b)
+    return apply
+
+
+def _equal(a, b):
+    if isinstance(a, bool | Mask) or isinstance(b, bool | Mask):  # bools: equal where they do not differ
+        return _not(_logical("xor")(a, b))
+    return _compare(operator.eq)(a, b)
+
+
+def _not(a):
+    a = _truth(a)
+    return (not a) if isinstance(a, bool) else ~a
+
+
+def _pow(x, exponent: float):
+    """x ** c for a constant c, as torch's CPU kernel special-cases it."""
+    x = _value(x)
+    if not _symbolic(x):
+        return float(x) ** exponent
+    if exponent == 2:
+        return x * x
+    if exponent == 3:
+        return x * x * x
+    if exponent == 1:
+        return x
+    if exponent == 0:
+        return 1.0
+    if exponent == 0.5:
+        return x.sqrt()
+    if exponent == -0.5:
+        return x.rsqrt()
+    if exponent == -1:
+        return x.reciprocal()
+    if exponent == -2:
+        return (x * x).reciprocal()
+    raise UnsupportedOperation("aten.pow", "", f"exponent {exponent}: 2, 3, 1, 0, ±0.5, -1 and -2 are supported")
+
+
+def _softplus(x, beta, threshold):
+    x = _value(x)
+    scaled = x * beta
+    if not _symbolic(x):
+        return x if scaled > threshold else math.log1p(math.exp(scaled)) / beta
+    soft = (scaled.exp() if _symbolic(scaled) else math.exp(scaled))
+    soft = soft.log1p() / beta
+    return x.function.select(scaled > threshold, x, soft)
+
+
+def _softplus_backward(grad, x, beta, threshold):
+    grad, x = _value(grad), _value(x)
+    scaled = x * beta
+    if not (_symbolic(x) or _symbolic(grad)):
+        z = math.exp(scaled)
+        return grad if scaled > threshold else grad * z / (z + 1.0)
+    z = scaled.exp() if _symbolic(scaled) else math.exp(scaled)
+    soft = grad * z / (z + 1.0)
+    if not _symbolic(scaled):
+        return grad if scaled > threshold else soft
+    return scaled.function.select(scaled > threshold, grad, soft)
+
+
+_NUMBER_UNARY = {
+    "exp": math.exp, "expm1": math.expm1, "log": math.log, "log1p": math.log1p, "tanh": math.tanh,
+    "sqrt": math.sqrt, "sin": math.sin, "cos": math.cos, "abs": abs,
+    "sigmoid": lambda x: 1.0 / (1.0 + math.exp(-x)), "rsqrt": lambda x: 1.0 / math.sqrt(x),
+    "reciprocal": lambda x: 1.0 / x, "neg": operator.neg,
+}
+UNARY = {name: _unary(number, (lambda x, m=name: getattr(x, m)()) if name != "neg" else operator.neg)
+         for name, number in _NUMBER_UNARY.items()}
+UNARY["sign"] = UNARY["sgn"] = lambda x: _sign(_value(x))
+UNARY["relu"] = lambda x: _maximum(x, 0.0)
+
+
+# --- arrays ----------------------------------------------------------------------------------
+
+
+def as_array(values) -> np.ndarray:
+    """An object array of ``values`` (nested lists or an array), elements kept as they are."""
+    if isinstance(values, np.ndarray) and values.dtype == object:
+        return values
+    if isinstance(values, np.ndarray):
+        return _objects(values.tolist(), values.shape)
+    out = np.empty((), dtype=object)
+    out[()] = values
+    return out
+
+
+def _objects(nested, shape) -> np.ndarray:
+    out = np.empty(shape, dtype=object)
+    if out.ndim == 0:
+        out[()] = nested
+        return out
+    flat = out.reshape(-1)
+    for i, x in enumerate(np.array(nested, dtype=object).reshape(-1)):
+        flat[i] = x
+    return out
+
+
+def from_tensor(t: torch.Tensor) -> np.ndarray:
+    """A tensor's values as an object array of Python numbers (bools for a bool tensor)."""
+    t = t.detach().cpu()
+    return _objects(t.tolist(), tuple(t.shape))
+
+
+def is_constant(array) -> bool:
+    if not isinstance(array, np.ndarray):
+        return not isinstance(array, Var)
+    return not any(isinstance(x, Var) for x in array.reshape(-1))
+
+
+def _map(fn: Callable, *arrays) -> np.ndarray:
+    """Elementwise ``fn`` with NumPy broadcasting; Python numbers broadcast as scalars."""
+    ufunc = np.frompyfunc(fn, len(arrays), 1)
+    return as_array(np.asarray(ufunc(*arrays), dtype=object))
+
+
+def _dims(dims, ndim: int) -> tuple[int, ...]:
+    if dims is None or (isinstance(dims, Sequence) and len(dims) == 0):
+        return tuple(range(ndim))
+    if isinstance(dims, int):
+        dims = [dims]
+    return tuple(sorted(d % ndim if ndim else 0 for d in dims))
+
+
+def _reduce(array: np.ndarray, dims, keepdim: bool, combine: Callable) -> np.ndarray:
+    dims = _dims(dims, array.ndim)
+    if array.ndim == 0:
+        return array
+    moved = np.moveaxis(array, dims, range(array.ndim - len(dims), array.ndim))
+    kept_shape = moved.shape[: array.ndim - len(dims)]
+    flat = moved.reshape(*kept_shape, -1)
+    out = np.empty(kept_shape, dtype=object)
+    for index in np.ndindex(*kept_shape):
+        items = list(flat[index])
+        acc = items[0]
+        for item in items[1:]:
+            acc = combine(acc, item)
+        out[index] = acc
+    if keepdim:
+        out = out.reshape([1 if d in dims else s for d, s in enumerate(array.shape)])
+    return as_array(out)
+
+
+def _add(a, b):
+    a, b = _value(a), _value(b)
+    if _is_zero(a):
+        return b
+    return a + b
+
+
+def _is_zero(x) -> bool:
+    return isinstance(x, int | float) and not isinstance(x, bool) and x == 0
+
+
+def _matmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    return as_array(np.asarray(np.matmul(_map(_value, a), _map(_value, b)), dtype=object))
+
+
+def _norm(x: np.ndarray, order, dims, keepdim: bool) -> np.ndarray:
+    if order == 2:
+        squares = _map(lambda v: _value(v) * _value(v), x)
+        return _map(UNARY["sqrt"], _reduce(squares, dims, keepdim, _add))
+    if order == 1:
+        return _reduce(_map(UNARY["abs"], x), dims, keepdim, _add)
+    if order == math.inf:
+        return _reduce(_map(UNARY["abs"], x), dims, keepdim, _maximum)
+    raise UnsupportedOperation("aten.linalg_vector_norm", "", f"ord={order}: 1, 2 and inf are supported")
+
+
+def _shape(shape: Sequence[int], numel: int) -> list[int]:
+    shape = list(shape)
+    if -1 in shape:
+        known = math.prod(s for s in shape if s != -1)
+        shape[shape.index(-1)] = numel // known if known else 0
+    return shape
+
+
+def _slice(x: np.ndarray, dim: int = 0, start=None, end=None, step: int = 1) -> np.ndarray:
+    index = [slice(None)] * x.ndim
+    size = x.shape[dim]
+    start = 0 if start is None else start
+    end = size if end is None else min(end, size)
+    index[dim] = slice(start, end, step)
+    return x[tuple(index)]
+
+
+def _expand(x: np.ndarray, shape: Sequence[int]) -> np.ndarray:
+    lead = len(shape) - x.ndim
+    target = [s if s != -1 else x.shape[i - lead] for i, s in enumerate(shape)]
+    return np.broadcast_to(x, target)
+
+
+def _squeeze(x: np.ndarray, dims=None) -> np.ndarray:
+    if dims is None:
+        return x.squeeze()
+    dims = [dims] if isinstance(dims, int) else dims
+    dims = tuple(d % x.ndim for d in dims if x.shape[d % x.ndim] == 1) if x.ndim else ()
+    return x.squeeze(axis=dims) if dims else x
+
+
+def _clamp(x, low=None, high=None):
+    if low is not None:
+        x = _map(_maximum, x, low)
+    if high is not None:
+        x = _map(_minimum, x, high)
+    return x
+
+
+def _elementwise(fn: Callable) -> Callable:
+    return lambda node, *args, **kwargs: _map(fn, *args)
+
+
+def _binary_arith(op: str) -> Callable:
+    def apply(node, a, b, alpha=1, **_):
+        boolean = _dtype(node) == torch.bool
+        if op == "mul":
+            return _map(_logical("and") if boolean else (lambda x, y: _value(x) * _value(y)), a, b)
+        if op == "add":
+            if boolean:
+                return _map(_logical("or"), a, b)
+            return _map(lambda x, y: _add(x, _value(y) * alpha if alpha != 1 else y), a, b)
+        if op == "sub":
+            return _map(lambda x, y: _value(x) - (_value(y) * alpha if alpha != 1 else _value(y)), a, b)
+        if op == "rsub":
+            return _map(lambda x, y: _value(y) - (_value(x) * alpha if alpha != 1 else _value(x)), a, b)
+        if op == "div":
+            return _map(lambda x, y: _value(x) / _value(y), a, b)
+        raise AssertionError(op)
+    return apply
+
+
+def _dtype(node: fx.Node):
+    value = node.meta.get("val")
+    return getattr(value, "dtype", None)
+
+
+def _to_copy(node, x, dtype=None, **_):
+    if dtype == torch.bool:
+        return _map(_truth, x)
+    if dtype is not None and not dtype.is_floating_point and dtype != torch.bool:
+        if dtype in (torch.int64, torch.int32, torch.int16, torch.int8, torch.uint8):
+            if not is_constant(x):
+                raise UnsupportedOperation("aten._to_copy", "", f"a per-seed value converted to {dtype}")
+    return _map(_value, x) if (dtype is not None and dtype.is_floating_point) else x
+
+
+def _index(node, x, indices):
+    if not all(i is None or is_constant(i) for i in indices):
+        raise UnsupportedOperation("aten.index", "", "indices that depend on the seed")
+    key = tuple(slice(None) if i is None else np.asarray(i.tolist(), dtype=np.int64) for i in indices)
+    return as_array(x[key])
+
+
+def _identity(node, x, *args, **kwargs):
+    return x
+
+
+def _shape_only(node, *args, **kwargs):
+    """An operation whose result depends on its input's shape and type only (``zeros_like``):
+    torch evaluates it on a stand-in of that shape."""
+    def stand_in(spec, value):
+        if isinstance(spec, fx.Node) and isinstance(value, np.ndarray):
+            meta = spec.meta["val"]
+            return torch.zeros(meta.shape, dtype=meta.dtype)
+        return value
+
+    call_args = [stand_in(spec, value) for spec, value in zip(node.args, args, strict=True)]
+    return from_tensor(node.target(*call_args, **kwargs))
+
+
+TABLE: dict[str, Callable] = {
+    # arithmetic
+    "aten::add": _binary_arith("add"), "aten::sub": _binary_arith("sub"), "aten::rsub": _binary_arith("rsub"),
+    "aten::mul": _binary_arith("mul"), "aten::div": _binary_arith("div"),
+    "aten::pow": lambda node, x, exponent: _map(lambda v: _pow(v, exponent), x),
+    "aten::square": lambda node, x: _map(lambda v: _pow(v, 2), x),
+    # elementwise functions
+    **{f"aten::{name}": _elementwise(fn) for name, fn in UNARY.items()},
+    "aten::softplus": lambda node, x, beta=1, threshold=20: _map(lambda v: _softplus(v, beta, threshold), x),
+    "aten::clamp": lambda node, x, min=None, max=None: _clamp(x, min, max),
+    "aten::clamp_min": lambda node, x, min: _clamp(x, min, None),
+    "aten::clamp_max": lambda node, x, max: _clamp(x, None, max),
+    "aten::maximum": _elementwise(_maximum), "aten::minimum": _elementwise(_minimum),
+    "aten::where": lambda node, c, a, b: _map(_where, c, a, b),
+    "aten::masked_fill": lambda node, x, mask, value: _map(_where, mask, value, x),
+    # derivatives autograd writes as their own operations
+    "aten::tanh_backward": _elementwise(lambda g, y: _value(g) * (1.0 - _value(y) * _value(y))),
+    "aten::sigmoid_backward": _elementwise(lambda g, y: _value(g) * (1.0 - _value(y)) * _value(y)),
+    "aten::threshold_backward": lambda node, g, x, threshold: _map(
+        lambda gv, xv: _where(_compare(operator.le)(xv, threshold), 0.0, gv), g, x),
+    "aten::softplus_backward": lambda node, g, x, beta, threshold: _map(
+        lambda gv, xv: _softplus_backward(gv, xv, beta, threshold), g, x),
+    # comparisons and logic
+    "aten::eq": _elementwise(_equal),
+    "aten::ne": _elementwise(_compare(operator.ne)),
+    "aten::lt": _elementwise(_compare(operator.lt)), "aten::le": _elementwise(_compare(operator.le)),
+    "aten::gt": _elementwise(_compare(operator.gt)), "aten::ge": _elementwise(_compare(operator.ge)),
+    "aten::logical_and": _elementwise(_logical("and")), "aten::logical_or": _elementwise(_logical("or")),
+    "aten::logical_xor": _elementwise(_logical("xor")), "aten::logical_not": _elementwise(_not),
+    "aten::bitwise_and": _elementwise(_logical("and")), "aten::bitwise_or": _elementwise(_logical("or")),
+    "aten::bitwise_xor": _elementwise(_logical("xor")), "aten::bitwise_not": _elementwise(_not),
+    "aten::isfinite": _elementwise(lambda x: x.is_finite() if _symbolic(_value(x)) else math.isfinite(_value(x))),
+    # reductions over the non-seed dimensions
+    "aten::sum": lambda node, x, dims=None, keepdim=False, dtype=None: _reduce(_map(_value, x), dims, keepdim, _add),
+    "aten::mean": lambda node, x, dims=None, keepdim=False, dtype=None: _map(
+        lambda v: v / float(math.prod(x.shape[d] for d in _dims(dims, x.ndim)) or 1),
+        _reduce(_map(_value, x), dims, keepdim, _add)),
+    "aten::amax": lambda node, x, dims=(), keepdim=False: _reduce(x, dims, keepdim, _maximum),
+    "aten::amin": lambda node, x, dims=(), keepdim=False: _reduce(x, dims, keepdim, _minimum),
+    "aten::all": lambda node, x, dims=None, keepdim=False: _reduce(_map(_truth, x), dims, keepdim,
+                                                                   _logical("and")),
+    "aten::any": lambda node, x, dims=None, keepdim=False: _reduce(_map(_truth, x), dims, keepdim,
+                                                                   _logical("or")),
+    "aten::linalg_vector_norm": lambda node, x, ord=2, dim=None, keepdim=False, dtype=None: _norm(x, ord, dim,
+                                                                                                 keepdim),
+    # products
+    "aten::mm": lambda node, a, b: _matmul(a, b), "aten::bmm": lambda node, a, b: _matmul(a, b),
+    "aten::mv": lambda node, a, b: _matmul(a, b), "aten::dot": lambda node, a, b: _matmul(a, b),
+    "aten::matmul": lambda node, a, b: _matmul(a, b),
+    "aten::addmm": lambda node, c, a, b, beta=1, alpha=1: _map(
+        lambda x, y: _add(_value(x) * beta if beta != 1 else x, _value(y) * alpha if alpha != 1 else y),
+        c, _matmul(a, b)),
+    "aten::baddbmm": lambda node, c, a, b, beta=1, alpha=1: _map(
+        lambda x, y: _add(_value(x) * beta if beta != 1 else x, _value(y) * alpha if alpha != 1 else y),
+        c, _matmul(a, b)),
+    # shapes and views
+    "aten::view": lambda node, x, shape: x.reshape(_shape(shape, x.size)),
+    "aten::_unsafe_view": lambda node, x, shape: x.reshape(_shape(shape, x.size)),
+    "aten::reshape": lambda node, x, shape: x.reshape(_shape(shape, x.size)),
+    "aten::permute": lambda node, x, dims: np.transpose(x, dims),
+    "aten::transpose": lambda node, x, a, b: np.swapaxes(x, a, b),
+    "aten::t": lambda node, x: x.T,
+    "aten::unsqueeze": lambda node, x, dim: np.expand_dims(x, dim % (x.ndim + 1)),
+    "aten::squeeze": lambda node, x, dims=None: _squeeze(x, dims),
+    "aten::expand": lambda node, x, shape, implicit=False: _expand(x, shape),
+    "aten::slice": lambda node, x, dim=0, start=None, end=None, step=1: _slice(x, dim, start, end, step),
+    "aten::select": lambda node, x, dim, index: np.take(x, index, axis=dim),
+    "aten::narrow": lambda node, x, dim, start, length: _slice(x, dim, start, start + length),
+    "aten::index_select": lambda node, x, dim, index: np.take(x, np.asarray(index.tolist(), dtype=np.int64),
+                                                              axis=dim),
+    "aten::index": _index,
+    "aten::cat": lambda node, tensors, dim=0: as_array(np.concatenate([t for t in tensors if t.size or t.ndim > 1],
+                                                                      axis=dim)),
+    "aten::stack": lambda node, tensors, dim=0: as_array(np.stack(tensors, axis=dim)),
+    "aten::split": lambda node, x, size, dim=0: [_slice(x, dim, i, i + size) for i in range(0, x.shape[dim], size)],
+    "aten::split_with_sizes": lambda node, x, sizes, dim=0: [
+        _slice(x, dim, start, start + size) for start, size in zip(np.cumsum([0, *sizes[:-1]]).tolist(), sizes,
+                                                                   strict=True)],
+    "aten::unbind": lambda node, x, dim=0: [np.take(x, i, axis=dim) for i in range(x.shape[dim])],
+    "aten::flip": lambda node, x, dims: np.flip(x, dims),
+    "aten::clone": _identity, "aten::alias": _identity, "aten::detach": _identity,
+    "aten::lift_fresh_copy": _identity, "aten::contiguous": _identity,
+    "aten::_to_copy": _to_copy, "aten::to": _to_copy,
+    # values that depend only on an input's shape
+    **{f"aten::{name}": _shape_only for name in ("zeros_like", "ones_like", "full_like", "new_zeros", "new_ones",
+                                                 "new_full")},
+}
+
+# what the README lists (the table above, grouped); kept next to it so the two cannot drift apart
+SUPPORTED = tuple(sorted(name.removeprefix("aten::") for name in TABLE))
+
+
+def _packet(target) -> str:
+    name = target.name() if hasattr(target, "name") else str(target)
+    return name.split(".")[0]
+
+
+class Lowering:
+    """Interpret captured graphs on symbolic arrays.
+
+    Args:
+        component: named in errors ("RBFLikeNetwork", "the controller", ...).
+        constant: maps a floating tensor constant of the graph to an object array of its shape
+            (for instance run-time data of the kernel); default: its numbers, compiled in.
+    """
+
+    def __init__(self, component: str, constant: Callable[[torch.Tensor], np.ndarray] | None = None):
+        self.component = component
+        self.constant = constant or from_tensor
+
+    def run(self, graph: fx.GraphModule, inputs: Sequence) -> list:
+        """Values of the graph's outputs (object arrays) for ``inputs``: one per placeholder, each
+        an object array of the placeholder's shape or a callable giving one (made only if used)."""
+        env: dict[fx.Node, object] = {}
+        placeholders = [n for n in graph.graph.nodes if n.op == "placeholder"]
+        if len(placeholders) != len(inputs):
+            raise ValueError(f"the graph takes {len(placeholders)} inputs, {len(inputs)} given")
+        given = dict(zip(placeholders, inputs, strict=True))
+        for node in graph.graph.nodes:
+            if node.op == "placeholder":
+                if node.users:
+                    value = given[node]
+                    env[node] = as_array(value() if callable(value) else value)
+                    self._check(node, env[node])
+            elif node.op == "get_attr":
+                tensor = getattr(graph, node.target)
+                env[node] = self.constant(tensor) if tensor.dtype.is_floating_point else from_tensor(tensor)
+            elif node.op == "call_function":
+                env[node] = self._call(node, env)
+            elif node.op == "output":
+                outputs = node.args[0]
+                return [None if o is None else env[o] for o in (outputs if isinstance(outputs, list | tuple)
+                                                               else [outputs])]
+            else:
+                raise UnsupportedOperation(node.op, self.component)
+        raise ValueError("the graph has no output")
+
+    def _call(self, node: fx.Node, env: dict):
+        if node.target is operator.getitem:
+            sequence, index = node.args
+            return env[sequence][index]
+        name = _packet(node.target)
+        args = fx.node.map_arg(node.args, lambda n: env[n])
+        kwargs = fx.node.map_arg(node.kwargs, lambda n: env[n])
+        if _all_constant(args, kwargs):
+            value = node.target(*_tensors(node.args, args), **_tensors(node.kwargs, kwargs))
+            result = [from_tensor(v) for v in value] if isinstance(value, list | tuple) else from_tensor(value)
+            return result
+        handler = TABLE.get(name)
+        if handler is None:
+            raise UnsupportedOperation(name.replace("::", "."), self.component)
+        try:
+            result = handler(node, *args, **kwargs)
+        except UnsupportedOperation as exc:
+            raise UnsupportedOperation(name.replace("::", "."), self.component,
+                                       str(exc).split("(", 1)[-1].rstrip(")") if "(" in str(exc) else "") from None
+        if not isinstance(result, list):
+            result = as_array(result)
+            self._check(node, result)
+        return result
+
+    def _check(self, node: fx.Node, value: np.ndarray) -> None:
+        expected = node.meta.get("val")
+        if isinstance(expected, torch.Tensor) and tuple(expected.shape) != value.shape:
+            raise UnsupportedOperation(_packet(node.target).replace("::", ".") if node.op == "call_function"
+                                       else node.op, self.component,
+                                       f"lowered to shape {value.shape}, torch gives {tuple(expected.shape)}")
+
+
+def _all_constant(args, kwargs) -> bool:
+    leaves = []
+
+    def visit(x):
+        if isinstance(x, list | tuple):
+            for y in x:
+                visit(y)
+        elif isinstance(x, dict):
+            for y in x.values():
+                visit(y)
+        else:
+            leaves.append(x)
+
+    visit(args)
+    visit(kwargs)
+    return all(is_constant(x) for x in leaves if isinstance(x, np.ndarray))
+
+
+def _tensors(spec, values):
+    """The node's arguments with object arrays turned back into tensors of the recorded dtype."""
+    if isinstance(spec, fx.Node):
+        meta = spec.meta.get("val")
+        dtype = getattr(meta, "dtype", None)
+        return torch.tensor(values.tolist(), dtype=dtype) if isinstance(values, np.ndarray) else values
+    if isinstance(spec, list | tuple):
+        return type(spec)(_tensors(s, v) for s, v in zip(spec, values, strict=True))
+    if isinstance(spec, dict):
+        return {k: _tensors(spec[k], values[k]) for k in spec}
+    return values

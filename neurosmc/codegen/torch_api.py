@@ -1,0 +1,167 @@
+"""The torch internals the fast path uses, reached from this module only.
+
+- the C++ kernel builder and loader, ``torch._inductor.codecache.CppPythonBindingsCodeCache
+  .load_pybinding``: builds generated C++ with the compiler, flags and disk cache that
+  ``torch.compile`` uses on the CPU; its error ``torch._inductor.exc.CppCompileError`` carries the
+  compiler's output;
+- graph capture, ``torch.fx.experimental.proxy_tensor.make_fx``: aten graphs of component code
+  (experimental, not underscored);
+- ``torch._dynamo.config.recompile_limit``: the compiled-plant path compiles one graph per shape;
+- the loader's conventions, to load a kernel built before without the tool chain's start-up (it
+  probes the compiler and the CPU in subprocesses, about two seconds per process): the module it
+  builds is entered as ``<name>.kernel``, reads ``_TORCHINDUCTOR_PYOBJECT_TENSOR_DATA_PTR`` from the
+  environment, and the cache lives in ``torch._inductor.runtime.cache_dir_utils.cache_dir()``.
+
+They are private or experimental, so they may change with any torch release. :data:`TESTED`
+is the torch release they were checked on (the floor of ``pyproject.toml``'s range, and the
+version CI pins; a test checks all three agree and that each API below is there).
+:func:`missing` says what this torch lacks, so that ``sim.fast=auto`` can fall back to the eager
+loop with a reason instead of failing.
+"""
+
+from __future__ import annotations
+
+import functools
+import hashlib
+import importlib.util
+import os
+import platform
+import re
+import shutil
+import sys
+import tempfile
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import torch
+
+TESTED = "2.13"  # the release these APIs were checked on; pyproject's floor and CI's pin
+
+
+class KernelBuildError(RuntimeError):
+    """The generated source did not compile (or this torch cannot build CPU kernels)."""
+
+    compiler_output: str = ""
+
+
+@functools.cache
+def missing() -> str | None:
+    """Why this torch cannot run the fused kernel (None when it can)."""
+    try:
+        from torch._inductor.codecache import CppPythonBindingsCodeCache
+        from torch.fx.experimental.proxy_tensor import make_fx  # noqa: F401
+    except ImportError as exc:
+        return f"torch {torch.__version__} lacks an API the fused kernel uses ({exc}; tested with {TESTED})"
+    if not callable(getattr(CppPythonBindingsCodeCache, "load_pybinding", None)):
+        return (f"torch {torch.__version__} has no CppPythonBindingsCodeCache.load_pybinding "
+                f"(the fused kernel was tested with torch {TESTED})")
+    return None
+
+
+def make_fx(function: Callable) -> Callable:
+    """torch's graph capture at the aten level (real tensors, mutations functionalised)."""
+    from torch.fx.experimental.proxy_tensor import make_fx as capture
+
+    return capture(torch.func.functionalize(function, remove="mutations"), tracing_mode="real")
+
+
+_COMPILER_ERROR = re.compile(r"^(?:\S*/)?([^/\s]+):(\d+):(\d+): (?:fatal )?error: (.*)$")
+
+
+def first_compiler_error(output: str) -> str:
+    """The compiler's first diagnostic (``file:line:col: error: ...``) in ``output``; else the
+    last line saying what failed (a missing compiler, say)."""
+    for line in output.splitlines():
+        match = _COMPILER_ERROR.match(line.strip())
+        if match:
+            name, row, col, message = match.groups()
+            return f"{name}:{row}:{col}: error: {message}"
+    lines = [line.strip() for line in output.splitlines() if line.strip()]
+    wanted = [line for line in lines if "not found" in line or "No such file" in line or "error" in line.lower()]
+    return (wanted or lines or ["no output"])[-1]
+
+
+def load_pybinding(argument_types: Sequence[str], source: str, extra_flags: Sequence[str] = ()) -> Callable:
+    """Build ``source`` (which defines ``extern "C" void kernel(...)``) with torch's CPU tool chain
+    and return it as a Python function; :class:`KernelBuildError` with the compiler's first error.
+
+    A kernel built before (the same source, flags, torch, Python and CPU) is loaded from this
+    module's own copy in the cache; an entry that does not load (cut short, corrupt) is rebuilt."""
+    reason = missing()
+    if reason is not None:
+        raise KernelBuildError(reason)
+    key = _key(argument_types, source, extra_flags)
+    copy = _cache_dir() / f"{key}.so"
+    if copy.exists():
+        try:
+            return _load(copy, key)
+        except Exception:  # any failure to load means: build it again
+            copy.unlink(missing_ok=True)
+    from torch._inductor.codecache import CppPythonBindingsCodeCache
+
+    try:
+        kernel = CppPythonBindingsCodeCache.load_pybinding(list(argument_types), source, extra_flags=tuple(extra_flags))
+    except Exception as exc:  # the tool chain's message is long: the compiler's first error, the rest kept
+        output = str(exc)
+        error = KernelBuildError(f"the generated kernel did not build ({first_compiler_error(output)}); without a "
+                                 "working C++ compiler only sim.fast=false runs")
+        error.compiler_output = output
+        raise error from exc
+    built = getattr(sys.modules.get(getattr(kernel, "__module__", "") or ""), "__file__", None)
+    if built is not None:
+        _store(Path(built), copy)
+    return kernel
+
+
+def _key(argument_types: Sequence[str], source: str, extra_flags: Sequence[str]) -> str:
+    parts = [torch.__version__, sys.version, platform.machine(), torch.backends.cpu.get_cpu_capability(),
+             repr(list(argument_types)), repr(list(extra_flags)), source]
+    return hashlib.sha256("\0".join(parts).encode()).hexdigest()[:40]
+
+
+def _cache_dir() -> Path:
+    from torch._inductor.runtime.cache_dir_utils import cache_dir
+
+    path = Path(cache_dir()) / "neurosmc"
+    path.mkdir(parents=True, exist_ok=True)
+    return path
+
+
+def _store(built: Path, copy: Path) -> None:
+    """Copy a built module into the cache atomically: a reader sees the whole file or none."""
+    handle, temporary = tempfile.mkstemp(dir=copy.parent, suffix=".part")
+    os.close(handle)
+    try:
+        shutil.copyfile(built, temporary)
+        os.replace(temporary, copy)
+    except OSError:
+        Path(temporary).unlink(missing_ok=True)
+
+
+def _load(path: Path, key: str) -> Callable:
+    name = f"neurosmc_{key}.kernel"  # the built module's init function is PyInit_kernel
+    module = sys.modules.get(name)
+    if module is None:
+        os.environ["_TORCHINDUCTOR_PYOBJECT_TENSOR_DATA_PTR"] = str(
+            torch._C._dynamo.guards._torchinductor_pyobject_tensor_data_ptr)
+        spec = importlib.util.spec_from_file_location(name, path)
+        module = importlib.util.module_from_spec(spec)
+        spec.loader.exec_module(module)
+        sys.modules[name] = module
+    return module.kernel
+
+
+def raise_recompile_limit(limit: int) -> None:
+    """Let ``torch.compile`` keep ``limit`` versions of one function per process (the compiled
+    plant compiles one per batch size, dtype and arm; a sweep in one process makes several)."""
+    config = torch._dynamo.config
+    name = "recompile_limit" if hasattr(config, "recompile_limit") else "cache_size_limit"
+    setattr(config, name, max(getattr(config, name), limit))
+
+
+APIS = ("torch._inductor.codecache.CppPythonBindingsCodeCache.load_pybinding",
+        "torch._inductor.exc.CppCompileError",
+        "torch._inductor.runtime.cache_dir_utils.cache_dir",
+        "torch._C._dynamo.guards._torchinductor_pyobject_tensor_data_ptr",
+        "torch.fx.experimental.proxy_tensor.make_fx",
+        "torch._dynamo.config.recompile_limit")

@@ -1,0 +1,74 @@
+"""One control sample, written once in torch: the eager loop runs these functions on (B, ...)
+tensors every sample, and the fused kernel of the fast path is generated from the same functions
+(captured for one seed and lowered, :mod:`neurosmc.simulation.fused_loop`).
+
+``control_sample`` is steps 1–4 of the closed loop (errors, network, controller, learning);
+``advance`` is step 7 (divergence: a seed whose state is not finite or too fast is frozen).
+
+Shapes: q, qd: (B, n); q_d, qd_d, qdd_d: (n,) (shared by the seeds); params and memory: dicts of
+(B, ...) tensors; active: (B,) bool.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+
+import torch
+from torch import nn
+
+from neurosmc.control import ControlOutput, tracking_errors
+
+Tensors = dict[str, torch.Tensor]
+
+
+@dataclasses.dataclass(frozen=True)
+class ControlSampleOutput:
+    """e, ed: (B, n) errors; control: the controller's output; q_n: (B, n) network output or None;
+    params, memory: the network's parameters and the rule's memory after this sample's update
+    (unchanged without learning)."""
+
+    e: torch.Tensor
+    ed: torch.Tensor
+    control: ControlOutput
+    q_n: torch.Tensor | None
+    params: Tensors
+    memory: Tensors
+
+
+def network_forward(network: nn.Module, params: Tensors, u: torch.Tensor) -> torch.Tensor:
+    """The network's output for explicit parameters (its buffers as they are). u: (B, I) -> (B, K)."""
+    return torch.func.functional_call(network, (params, dict(network.named_buffers())), (u,))
+
+
+def control_sample(controller, network: nn.Module | None, learning, q: torch.Tensor, qd: torch.Tensor,
+                   q_d: torch.Tensor, qd_d: torch.Tensor, qdd_d: torch.Tensor, params: Tensors, memory: Tensors,
+                   active: torch.Tensor) -> ControlSampleOutput:
+    """Errors (eq. 2), the network's output q_n, the controller's torque (eq. 17 or 20), and one
+    learning update of the network through the VJP autograd computes (eqs. 22–26)."""
+    e, ed = tracking_errors(q_d, qd_d, q, qd)
+    if network is None:
+        return ControlSampleOutput(e, ed, controller(e, ed), None, params, memory)
+    u = controller.network_input(q_d.expand_as(q), qd_d.expand_as(q), qdd_d.expand_as(q), e, ed)
+    if learning is None:
+        q_n = network_forward(network, params, u)
+        return ControlSampleOutput(e, ed, controller(e, ed, q_n), q_n, params, memory)
+    q_n, pullback = torch.func.vjp(lambda p: network_forward(network, p, u), params)
+    out = controller(e, ed, q_n)
+    (grads,) = pullback(learning.signal(out))  # (∂q_n/∂w)ᵀ signal for every parameter
+    params, memory = learning.update(params, grads, memory, active)
+    return ControlSampleOutput(e, ed, out, q_n, params, memory)
+
+
+def advance(q: torch.Tensor, qd: torch.Tensor, q_next: torch.Tensor, qd_next: torch.Tensor, active: torch.Tensor,
+            diverged_at: torch.Tensor, k: int | torch.Tensor, limit: float):
+    """The state after an integration step, per seed: a seed whose new state is not finite or
+    has |q̇| > ``limit`` is marked diverged at sample ``k`` and keeps its old state.
+
+    Returns (q, qd, active, diverged_at); diverged_at: (B,) the sample a seed diverged at, or −1.
+    """
+    healthy = (torch.isfinite(q_next).all(-1) & torch.isfinite(qd_next).all(-1)
+               & (qd_next.abs() <= limit).all(-1))
+    diverged_at = torch.where(active & ~healthy, k, diverged_at)
+    active = active & healthy
+    keep = active[:, None]
+    return torch.where(keep, q_next, q), torch.where(keep, qd_next, qd), active, diverged_at

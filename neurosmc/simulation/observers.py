@@ -1,0 +1,138 @@
+"""What the closed loop shows the code that watches it, and the three ways to watch.
+
+Every observer has ``start(num_samples, batch, n_joints)``. Then it is one of:
+
+- an **accumulator**: ``initial_state(batch, n_joints, dtype, device) -> dict`` of (B, ...) tensors
+  and ``accumulate(state, sample) -> state``, ordinary torch code, elementwise per seed (the
+  metrics); then ``finish(state)`` with the final state. The fused kernel is generated from
+  ``accumulate`` and keeps the state inside it: watching costs no extra call.
+- a **tap**: ``tap() -> Tap`` (which fields, of which seeds, every how many samples) and
+  ``on_records(records)`` with a block of recorded samples (the recorder, the TensorBoard
+  logger). The fused kernel writes those fields at that cadence and hands them over in blocks.
+- anything else: ``on_sample(sample)`` at every sample with a :class:`Sample` of every seed; the
+  fused kernel then records every field of every sample (slower, but it works).
+
+Records (``on_records``) are a dict: ``index`` (R,) the sample indices and ``time`` (R,) seconds;
+per-seed fields (R, S, ...) for the tap's S seeds, in the tap's order: ``q qd e ed tau feedback
+switching surface position active q_n update_norm weight_norm``; shared ones (R, ...): ``q_d qd_d
+position_d``. A field the run does not have (q_n without a network) is absent.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+from typing import Protocol
+
+import torch
+
+from neurosmc.control import ControlOutput
+
+# per-seed fields of a sample, in record order, and where each lives on a Sample
+PER_SEED_FIELDS = ("q", "qd", "e", "ed", "tau", "feedback", "switching", "surface", "position", "active",
+                   "q_n", "update_norm", "weight_norm")
+SHARED_FIELDS = ("q_d", "qd_d", "position_d")
+NETWORK_FIELDS = ("q_n", "update_norm", "weight_norm")
+
+
+@dataclasses.dataclass(frozen=True)
+class Sample:
+    """What observers see at control sample k (tensors (B, n) unless noted).
+
+    time: t_k in seconds; q, qd: state; q_d, qd_d: desired (n,); e, ed: errors; control: the
+    controller's output (τ, v, switching term, s); q_n: network output or None;
+    position: (B, 3) end effector; position_d: (3,) desired end effector or None;
+    active: (B,) bool, False for diverged seeds; update_norm, weight_norm: (B,) norms of Δw and
+    of the weights after this sample's update, or None without learning.
+    """
+
+    index: int
+    time: float
+    q: torch.Tensor
+    qd: torch.Tensor
+    q_d: torch.Tensor
+    qd_d: torch.Tensor
+    e: torch.Tensor
+    ed: torch.Tensor
+    control: ControlOutput
+    q_n: torch.Tensor | None
+    position: torch.Tensor
+    position_d: torch.Tensor | None
+    active: torch.Tensor
+    update_norm: torch.Tensor | None
+    weight_norm: torch.Tensor | None = None
+
+    def field(self, name: str) -> torch.Tensor | None:
+        """A per-seed or shared field by its record name (``tau`` is ``control.tau``)."""
+        if name in ("tau", "feedback", "switching", "surface"):
+            return getattr(self.control, name)
+        return getattr(self, name)
+
+
+class Observer(Protocol):
+    """Sees every control sample; must not modify the tensors it is given."""
+
+    def start(self, num_samples: int, batch: int, n_joints: int) -> None: ...
+    def on_sample(self, sample: Sample) -> None: ...
+
+
+@dataclasses.dataclass(frozen=True)
+class Tap:
+    """What a tap observer asks for: ``fields`` (record names) of ``seeds`` (batch indices; None:
+    all) at every sample whose index is a multiple of ``every``."""
+
+    fields: tuple[str, ...]
+    every: int = 1
+    seeds: tuple[int, ...] | None = None
+
+    def __post_init__(self):
+        unknown = [f for f in self.fields if f not in PER_SEED_FIELDS + SHARED_FIELDS]
+        if unknown:
+            raise ValueError(f"unknown record fields {unknown}; known: {PER_SEED_FIELDS + SHARED_FIELDS}")
+        if int(self.every) < 1:
+            raise ValueError(f"a tap's cadence must be a positive number of samples, got {self.every}")
+
+
+def kind(observer) -> str:
+    """``accumulator``, ``tap`` or ``sample`` (see the module docstring)."""
+    if hasattr(observer, "accumulate") and hasattr(observer, "initial_state"):
+        return "accumulator"
+    if hasattr(observer, "tap") and hasattr(observer, "on_records"):
+        return "tap"
+    return "sample"
+
+
+def records_from_sample(sample: Sample, tap: Tap, dt: float) -> dict[str, torch.Tensor]:
+    """The one-row records of ``sample`` for ``tap`` (what the eager loop hands a tap observer)."""
+    seeds = None if tap.seeds is None else torch.tensor(tap.seeds, dtype=torch.long, device=sample.q.device)
+    out = {"index": torch.tensor([sample.index]), "time": torch.tensor([sample.index * dt], dtype=torch.float64)}
+    for name in tap.fields:
+        value = sample.field(name)
+        if value is None:
+            continue
+        if name in PER_SEED_FIELDS and seeds is not None:
+            value = value.index_select(0, seeds)
+        out[name] = value[None]
+    return out
+
+
+def samples_from_records(records: dict[str, torch.Tensor]) -> list[Sample]:
+    """The Samples of a block of every-field, every-seed records (for ``on_sample`` observers)."""
+    out = []
+    for r in range(records["index"].shape[0]):
+        def row(name, r=r):
+            value = records.get(name)
+            return None if value is None else value[r]
+
+        control = ControlOutput(tau=row("tau"), feedback=row("feedback"), switching=row("switching"),
+                                surface=row("surface"))
+        out.append(Sample(index=int(records["index"][r]), time=float(records["time"][r]), q=row("q"), qd=row("qd"),
+                          q_d=row("q_d"), qd_d=row("qd_d"), e=row("e"), ed=row("ed"), control=control,
+                          q_n=row("q_n"), position=row("position"), position_d=row("position_d"),
+                          active=row("active"), update_norm=row("update_norm"), weight_norm=row("weight_norm")))
+    return out
+
+
+def every_field(seeds: Sequence[int] | None = None) -> Tap:
+    """The tap that stands in for an ``on_sample`` observer: every field at every sample."""
+    return Tap(fields=PER_SEED_FIELDS + SHARED_FIELDS, every=1, seeds=None if seeds is None else tuple(seeds))
