@@ -17,6 +17,8 @@ Sections:
               too, eager and on the fast path (the compiled plant on a GPU; it needs Triton).
   logging     the closed loop with and without the TensorBoard logger at its default cadence
               (the cost of logging as a fraction of the run's wall time).
+  constants   the unwatched neuro-SMC kernel with the components' tensor constants as run-time
+              data (as runs have them: a sweep over a gain builds one kernel) against compiled in.
 """
 
 from __future__ import annotations
@@ -46,11 +48,14 @@ from neurosmc.trajectories import SlantedCircle
 PAPER_Q0 = (0.6378, 0.8260, -1.2445)
 
 
-def logging_overhead(duration: float, num_seeds: int, repeats: int, every: int, fast: bool = False) -> dict:
-    """Wall time of the neuro-SMC loop without a logger and with TensorBoardLogger(every); the
-    loop's own time (compilation on the fast path left out)."""
+def logging_overhead(duration: float, num_seeds: int, repeats: int, every: int, eager: bool = False) -> dict:
+    """Wall time of the neuro-SMC loop as run.py runs it (metrics, the figures' recorder, default
+    options: the fused kernel) without a logger and with TensorBoardLogger(every); the loop's own
+    time (the kernel's build left out). ``eager``: the eager loop instead."""
+    from experiments import throughput as tp
+
     robot = RigidBodyRobot.from_urdf(asset_path("three_link_rods.urdf"))
-    settings = SimulationSettings(duration=duration, fast=fast)
+    settings = SimulationSettings(duration=duration, fast=False if eager else "auto")
     q0 = torch.tensor(PAPER_Q0)
     reference = build_reference(robot, SlantedCircle(), settings, q0)
     seeds = list(range(num_seeds))
@@ -64,18 +69,19 @@ def logging_overhead(duration: float, num_seeds: int, repeats: int, every: int, 
                     observers = [TensorBoardLogger(Path(tmp) / f"r{rep}", every=every)]
                 start = time.perf_counter()
                 output = run_configuration(plant, reference, NeuroSlidingModeController(), settings, q0, seeds,
-                                           RBFLikeNetwork, MomentumFeedbackLearning(), record_seeds=(),
-                                           observers=observers)
+                                           RBFLikeNetwork, MomentumFeedbackLearning(), observers=observers,
+                                           progress=tp.no_progress)
                 for obs in observers:
                     obs.close()
                 if rep:
                     times[label].append(time.perf_counter() - start - output.result.setup_time_s)
+                path = output.result.path
     medians = {k: statistics.median(v) for k, v in times.items()}
     base = medians["no logger"]
     return {
         "section": "logging",
         "setup": {"duration_s": duration, "num_seeds": num_seeds, "repeats": repeats, "every": every,
-                  "threads": torch.get_num_threads(), "path": "fast" if fast else "eager"},
+                  "threads": output.result.threads, "path": path},
         "rows": [{"variant": k, "median_s": m, "overhead": m / base - 1.0} for k, m in medians.items()],
     }
 
@@ -85,6 +91,7 @@ SHARED_THREADS_FROM = 4096  # batch size from which neurosmc runs on all --threa
 
 
 PATHS = ("fast", "eager", "compiled plant")  # fused kernel; op by op; torch.compile of the plant alone
+OBSERVED = " observed"  # suffix of the rows timed as run.py runs (its observers on)
 
 
 def neurosmc_variants(dtypes: list[str], paths: tuple[str, ...] = ("fast", "eager")) -> list[tuple[str, str, str]]:
@@ -128,9 +135,17 @@ def throughput(batch_sizes: list[int], seconds: float, threads: int, max_python_
             samples = n if path == "eager" else n_fast
             result = tp.neurosmc_rate(controller, path != "eager", torch_dtypes[dtype], batch, samples, reference,
                                       fuse=path == "fast")
-            result["note"] = f"{torch.get_num_threads()} thread{'s' if torch.get_num_threads() > 1 else ''}"
+            threads_used = result.pop("threads")
+            result["note"] = f"{threads_used} thread{'s' if threads_used > 1 else ''}"
             rows.append({"batch": batch, "method": _label(controller, path, dtype), "samples": samples, **result})
             echo(_row_line(rows[-1]))
+            if path == "fast" and dtype == "float64":  # the same loop watched as run.py watches it
+                result = tp.neurosmc_observed_rate(controller, torch_dtypes[dtype], batch, samples, reference)
+                threads_used = result.pop("threads")
+                result["note"] = f"{threads_used} thread{'s' if threads_used > 1 else ''}; metrics, recorder, progress"
+                rows.append({"batch": batch, "method": _label(controller, path, dtype) + OBSERVED,
+                             "samples": samples, **result})
+                echo(_row_line(rows[-1]))
         if "cuda" in devices:  # the same loop on the GPU: eager, and the fast path (the compiled plant there)
             probe = tp.neurosmc_rate("nsmc", False, torch.float64, batch, 4, reference, device="cuda")
             n_gpu = _samples_for(probe["samples_per_s"], batch, seconds, 12, 5000)
@@ -231,6 +246,18 @@ def throughput_figure(result: dict, path: Path) -> Path:
     return path
 
 
+def constants_section(batch: int, repeats: int) -> dict:
+    """What passing the components' constants as data costs, at ``batch`` seeds."""
+    from experiments import throughput as tp
+
+    num_samples = 2000
+    cost = tp.constants_cost(batch, num_samples, repeats)
+    base = cost["compiled in"]["median_s"]
+    return {"section": "constants", "setup": {"batch": batch, "samples": num_samples, "repeats": repeats},
+            "rows": [{"variant": k, "median_s": v["median_s"], "overhead": v["median_s"] / base - 1.0}
+                     for k, v in cost.items()]}
+
+
 def to_markdown(result: dict) -> str:
     if result["section"] == "throughput":
         return throughput_markdown(result)
@@ -243,7 +270,7 @@ def to_markdown(result: dict) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--section", choices=["throughput", "logging", "all"], default="all")
+    parser.add_argument("--section", choices=["throughput", "logging", "constants", "all"], default="all")
     parser.add_argument("--batch-sizes", type=int, nargs="+", default=[1, 64, 1024, 16384, 65536])
     parser.add_argument("--seconds", type=float, default=2.0, help="about how long each throughput run takes")
     parser.add_argument("--threads", type=int, default=2, help="torch, MuJoCo and Pinocchio threads")
@@ -255,7 +282,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--num-seeds", type=int, default=32)
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--every", type=int, default=10, help="logger cadence (samples)")
-    parser.add_argument("--fast", action="store_true", help="logging: run the loop on the fast path")
+    parser.add_argument("--eager", action="store_true", help="logging: run the eager loop (default: as run.py, fused)")
     parser.add_argument("--compiled-plant", action="store_true",
                         help="throughput: also run the fast path with fuse=false (torch.compile of the plant alone)")
     parser.add_argument("--gpu", choices=["auto", "yes", "no"], default="auto",
@@ -286,7 +313,9 @@ def main(argv: list[str] | None = None) -> int:
                                   echo=lambda line: print(line, flush=True)))
     if args.section in ("logging", "all"):
         torch.set_num_threads(1)
-        results.append(logging_overhead(args.duration, args.num_seeds, args.repeats, args.every, args.fast))
+        results.append(logging_overhead(args.duration, args.num_seeds, args.repeats, args.every, args.eager))
+    if args.section in ("constants", "all"):
+        results.append(constants_section(max(args.batch_sizes), args.repeats))
     text = "\n".join(to_markdown(r) for r in results)
     print(text)
     args.out.mkdir(parents=True, exist_ok=True)

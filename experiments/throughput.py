@@ -109,6 +109,7 @@ def neurosmc_rate(controller: str, fast: bool, dtype: torch.dtype, batch: int, n
                 network, learning = make_network(RBFLikeNetwork, law, seeds, robot), MomentumFeedbackLearning()
             before = _rss_bytes()
             result = simulate(plant, reference, law, settings, q0, batch=batch, network=network, learning=learning)
+            _assert_fused(result)
             growth = max(growth, _rss_bytes() - before)
             rates.append(batch * num_samples / result.wall_time_s)
             setup.append(result.setup_time_s)
@@ -122,7 +123,41 @@ def neurosmc_rate(controller: str, fast: bool, dtype: torch.dtype, batch: int, n
     if bool(result.diverged.any()):
         raise RuntimeError(f"{controller} diverged in the benchmark run (B={batch})")
     return {"samples_per_s": rate, "compile_s": compile_s, "memory_per_seed_bytes": memory, "seeds_run": batch,
-            "note": "", "final_q": result.q[0].tolist()}
+            "note": "", "final_q": result.q[0].tolist(), "threads": result.threads, "path": result.path}
+
+
+def no_progress(k: int, total: int) -> None:
+    """A progress callback that shows nothing: the loop runs from report to report, as run.py's."""
+
+
+def _assert_fused(result) -> None:
+    if result.path != "fused":
+        raise RuntimeError(f"a fast row did not run fused ({result.path}: {result.fallback})")
+
+
+def neurosmc_observed_rate(controller: str, dtype: torch.dtype, batch: int, num_samples: int, reference,
+                           repeats: int = 3) -> dict:
+    """The loop as ``experiments/run.py`` runs it with default options and no logger: the
+    metrics, the figures' recorder (seed 0, every sample) and a progress callback (about a hundred
+    kernel calls), on the fused kernel. The median of ``repeats`` runs' loop times."""
+    from neurosmc.experiment import run_configuration
+
+    robot = RigidBodyRobot.from_urdf(URDF, dtype=dtype)
+    settings = SimulationSettings(dt=DT, duration=num_samples * DT, substeps=SUBSTEPS)  # fast="auto", as run.py
+    seeds = list(range(batch))
+    plant = build_plant(robot, JointFriction(K1, K2), seeds)
+    q0 = torch.tensor(PAPER_Q0, dtype=dtype)
+    law = (NeuroSlidingModeController if controller == "nsmc" else SlidingModeController)(lam=LAM, Kc=KC, Ks=KS)
+    factory = RBFLikeNetwork if controller == "nsmc" else None
+    rates, setup = [], []
+    for _ in range(repeats):
+        out = run_configuration(plant, reference, law, settings, q0, seeds, factory,
+                                MomentumFeedbackLearning() if factory else None, progress=no_progress)
+        _assert_fused(out.result)
+        rates.append(batch * num_samples / out.result.wall_time_s)
+        setup.append(out.result.setup_time_s)
+    return {"samples_per_s": statistics.median(rates), "compile_s": setup[0], "memory_per_seed_bytes": 0.0,
+            "seeds_run": batch, "note": "", "threads": out.result.threads, "path": out.result.path}
 
 
 # --- the SMC law and friction in NumPy, shared by the peers ------------------------------------------
@@ -296,3 +331,35 @@ def numpy_one_seed_rate(num_samples: int, reference) -> dict:
     wall = time.perf_counter() - start
     return {"samples_per_s": num_samples / wall, "compile_s": 0.0, "memory_per_seed_bytes": 0.0, "seeds_run": 1,
             "note": "one seed", "final_q": q.tolist()}
+
+
+# --- what passing the components' constants as data costs ----------------------------------------
+
+
+def constants_cost(batch: int, num_samples: int, repeats: int = 5, reference=None) -> dict:
+    """The unwatched neuro-SMC kernel with the components' tensor constants (gains, λ, friction,
+    learning rate and momentum) as run-time data, as every run has them (one kernel for a sweep over
+    them), against the same kernel with them compiled in as literals: median loop times of
+    alternating runs."""
+    from neurosmc.simulation.fused_loop import FusedClosedLoop
+
+    if reference is None:
+        reference = reference_arrays(num_samples)[1]
+    robot = RigidBodyRobot.from_urdf(URDF)
+    settings = SimulationSettings(dt=DT, duration=num_samples * DT, substeps=SUBSTEPS)
+    seeds = list(range(batch))
+    plant = build_plant(robot, JointFriction(K1, K2), seeds)
+    law = NeuroSlidingModeController(lam=LAM, Kc=KC, Ks=KS)
+    q = torch.tensor(PAPER_Q0, dtype=torch.float64).expand(batch, 3).clone()
+    times: dict[str, list[float]] = {"data": [], "compiled in": []}
+    for _ in range(repeats):
+        for variant in times:
+            loop = FusedClosedLoop(plant, reference, law, settings, q, torch.zeros_like(q),
+                                   make_network(RBFLikeNetwork, law, seeds, robot), MomentumFeedbackLearning(),
+                                   constants_as_data=variant == "data")
+            start = time.perf_counter()
+            loop.run()
+            times[variant].append(time.perf_counter() - start)
+    medians = {k: statistics.median(v) for k, v in times.items()}
+    return {variant: {"median_s": m, "samples_per_s": batch * num_samples / m} for variant, m in medians.items()}
+

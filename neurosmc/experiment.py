@@ -85,9 +85,12 @@ class RunOutput:
 def execution(result: SimulationResult) -> dict:
     """How a run executed: the path (``fused``, ``compiled`` or ``eager``), the loop's threads and
     the seconds spent building the fused kernel (capturing, generating and compiling it, or
-    loading it from the cache), or tracing or compiling the plant; ``fallback`` says why
-    ``fast="auto"`` ran the eager loop."""
+    loading it from the cache), or tracing or compiling the plant; ``kernel``: whether the fused
+    kernel was ``built`` for this run or ``cached``; ``fallback`` says why ``fast="auto"`` ran the
+    eager loop."""
     out = {"path": result.path, "threads": result.threads, "build_s": round(result.setup_time_s, 4)}
+    if result.kernel is not None:
+        out["kernel"] = result.kernel  # built for this run, or loaded from the cache
     if result.fallback is not None:
         out["fallback"] = result.fallback
     return out

@@ -45,7 +45,10 @@ def test_benchmark_throughput_section_fills_every_row(tmp_path, capsys):
     (result,) = json.loads((tmp_path / "benchmark.json").read_text())
     rows = result["rows"]
     methods = [r["method"] for r in rows]
-    assert len(methods) == 4 + 4  # neurosmc: (SMC, neuro-SMC) x (fast, eager); four peers
+    # neurosmc: (SMC, neuro-SMC) x (fast, fast observed as run.py, eager); four peers
+    assert len(methods) == 6 + 4
+    assert {"neurosmc neuro-SMC fast float64 observed", "neurosmc SMC fast float64 observed"} <= set(methods)
+    assert all(r["path"] == "fused" for r in rows if " fast " in r["method"])
     assert {"MuJoCo rollout RK4 (open loop)", "MuJoCo + Python SMC", "Pinocchio abaInParallel + NumPy SMC",
             "Python/NumPy one seed"} <= set(methods)
     assert all(r["samples_per_s"] > 0 for r in rows)

@@ -26,7 +26,8 @@ PRELUDE = """#include <torch/csrc/inductor/cpp_prefix.h>
 __all__ = ["PRELUDE", "KernelBuildError", "build"]
 
 
-def build(source: str, argument_types: Sequence[str], extra_flags: Sequence[str] = ()) -> tuple[Callable, float]:
+def build(source: str, argument_types: Sequence[str], extra_flags: Sequence[str] = (),
+          built: list | None = None) -> tuple[Callable, float]:
     """Compile ``source`` (which defines ``extern "C" void kernel(...)``) and load it.
 
     Args:
@@ -34,12 +35,17 @@ def build(source: str, argument_types: Sequence[str], extra_flags: Sequence[str]
         argument_types: the C types of kernel's arguments in order, e.g. ``["double*", "int64_t"]``.
         extra_flags: compiler flags after torch's own (a later flag wins).
 
+        built: a list that gets True appended when the kernel was compiled now, False when it came
+            from the cache.
+
     Returns:
-        (the kernel as a Python function taking tensors and ints, seconds spent building it).
+        (the kernel as a Python function taking tensors and ints, seconds spent building or loading it).
     Raises:
         KernelBuildError: with the compiler's first error line (the whole output in
             ``compiler_output``).
     """
     start = time.perf_counter()
-    kernel = load_pybinding(argument_types, PRELUDE + source, extra_flags)
+    kernel, compiled = load_pybinding(argument_types, PRELUDE + source, extra_flags)
+    if built is not None:
+        built.append(compiled)
     return kernel, time.perf_counter() - start

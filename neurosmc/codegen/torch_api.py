@@ -21,6 +21,7 @@ loop with a reason instead of failing.
 
 from __future__ import annotations
 
+import fcntl
 import functools
 import hashlib
 import importlib.util
@@ -81,22 +82,32 @@ def first_compiler_error(output: str) -> str:
     return (wanted or lines or ["no output"])[-1]
 
 
-def load_pybinding(argument_types: Sequence[str], source: str, extra_flags: Sequence[str] = ()) -> Callable:
+def load_pybinding(argument_types: Sequence[str], source: str,
+                   extra_flags: Sequence[str] = ()) -> tuple[Callable, bool]:
     """Build ``source`` (which defines ``extern "C" void kernel(...)``) with torch's CPU tool chain
-    and return it as a Python function; :class:`KernelBuildError` with the compiler's first error.
+    and return it as a Python function, with whether it was built now (False: from the cache);
+    :class:`KernelBuildError` with the compiler's first error.
 
     A kernel built before (the same source, flags, torch, Python and CPU) is loaded from this
-    module's own copy in the cache; an entry that does not load (cut short, corrupt) is rebuilt."""
+    module's own copy in the cache; an entry that does not load (cut short, corrupt) is rebuilt.
+    Processes building the same kernel at once (the jobs of a sweep) wait for one build."""
     reason = missing()
     if reason is not None:
         raise KernelBuildError(reason)
     key = _key(argument_types, source, extra_flags)
-    copy = _cache_dir() / f"{key}.so"
-    if copy.exists():
-        try:
-            return _load(copy, key)
-        except Exception:  # any failure to load means: build it again
-            copy.unlink(missing_ok=True)
+    directory = _cache_dir()
+    copy = directory / f"{key}.so"
+    with open(directory / f"{key}.lock", "a") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)  # released when the file closes
+        if copy.exists():
+            try:
+                return _load(copy, key), False
+            except Exception:  # any failure to load means: build it again
+                copy.unlink(missing_ok=True)
+        return _build(argument_types, source, extra_flags, copy), True
+
+
+def _build(argument_types: Sequence[str], source: str, extra_flags: Sequence[str], copy: Path) -> Callable:
     from torch._inductor.codecache import CppPythonBindingsCodeCache
 
     try:

@@ -55,7 +55,8 @@ class SimulationResult:
     compiling the plant); path: how the loop ran, ``fused``, ``compiled`` or ``eager``;
     plant_path: how the plant ran (``fused``, ``compiled``, and on the eager loop ``traced`` or
     ``eager``); threads: CPU threads used; fallback: why the fused kernel did not run (None when
-    it did or was not asked for)."""
+    it did or was not asked for); kernel: the fused kernel ``built`` for this run or ``cached``
+    (None on the other paths)."""
 
     q: torch.Tensor
     qd: torch.Tensor
@@ -68,6 +69,7 @@ class SimulationResult:
     path: str = "eager"
     threads: int = 1
     fallback: str | None = None
+    kernel: str | None = None
 
 
 def _initial_state(value: torch.Tensor, batch: int, n: int, dtype, device) -> torch.Tensor:
@@ -196,7 +198,7 @@ def _run_fused(loop: fused_loop.FusedClosedLoop, settings: SimulationSettings, p
     active = loop.active
     return SimulationResult(q=loop.q, qd=loop.qd, diverged=~active, diverged_at=loop.diverged_at,
                             num_samples=settings.num_samples, wall_time_s=wall, setup_time_s=start - setup,
-                            plant_path="fused", path="fused", threads=threads)
+                            plant_path="fused", path="fused", threads=threads, kernel=loop.kernel)
 
 
 class _Threads:

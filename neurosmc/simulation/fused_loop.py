@@ -64,12 +64,14 @@ def unsupported(plant: Plant, settings: SimulationSettings | None = None) -> str
     the components' code lowers is known only when it is captured)."""
     robot = plant.robot
     if robot.device.type != "cpu":
-        return f"the fused kernel runs on the CPU (the device is {robot.device})"
+        return (f"the fused kernel runs on the CPU (the device is {robot.device}; sim.fuse=false compiles the "
+                "plant alone there)")
     if robot.dtype not in CTYPES:
         return f"the fused kernel runs in float64 or float32 (the robot is {robot.dtype})"
-    if type(plant).acceleration is not Plant.acceleration:
-        return (f"{type(plant).__name__} overrides Plant.acceleration, and the fused kernel runs Plant's own "
-                "dynamics")
+    for method in ("acceleration", "end_effector_position"):
+        if getattr(type(plant), method) is not getattr(Plant, method):
+            return (f"{type(plant).__name__} overrides Plant.{method}, and the fused kernel runs Plant's own "
+                    "dynamics")
     return None
 
 
@@ -177,16 +179,19 @@ class FusedClosedLoop:
         network: the compensator the controller uses, or None.
         learning: its rule, or None for a fixed network.
         observers: the run's observers (already started).
+        constants_as_data: tensor constants of the components' code (gains, ...) as run-time data
+            (default); False compiles them in, one kernel per value (for measuring what data costs).
 
     Raises :class:`NotFusable` (naming the component and the operation) when some code cannot be
     lowered, :class:`~neurosmc.codegen.cpu_kernel.KernelBuildError` when the kernel does not build.
     ``build_time_s``: seconds spent capturing, generating and compiling (a fraction of a second
-    when the kernel is in the on-disk cache); ``source``: the generated C++.
+    when the kernel is in the on-disk cache); ``kernel``: ``built`` or ``cached``; ``source``: the
+    generated C++.
     """
 
     def __init__(self, plant: Plant, reference: JointReference, controller, settings: SimulationSettings,
                  q: torch.Tensor, qd: torch.Tensor, network: nn.Module | None = None, learning=None,
-                 observers: Sequence = ()):
+                 observers: Sequence = (), constants_as_data: bool = True):
         start = time.perf_counter()
         reason = unsupported(plant)
         if reason is not None:
@@ -200,6 +205,7 @@ class FusedClosedLoop:
         self.padded = math.ceil(self.batch / self.width) * self.width
         self.num_samples = settings.num_samples
         self.reference = reference
+        self.constants_as_data = constants_as_data
         self._check_shapes()
         self.params = {} if network is None else {k: p.detach().clone() for k, p in network.named_parameters()}
         self.memory = {} if learning is None else learning.initial_memory(self.params)
@@ -218,7 +224,9 @@ class FusedClosedLoop:
         self.source = self._source_code(acceleration, body)
         types = [f"{self.ctype}*", f"const {self.ctype}*", f"const {self.ctype}*"] + ["int64_t"] * 4
         types += [f"{self.ctype}*", "int64_t", "const int64_t*", "int64_t"] * len(self._plans)
-        self._kernel, _ = cpu_kernel.build(self.source, types, ["-ffp-contract=fast"])
+        built: list[bool] = []
+        self._kernel, _ = cpu_kernel.build(self.source, types, ["-ffp-contract=fast"], built)
+        self.kernel = "built" if built[0] else "cached"
         self._params_table = self._params.packed(self.batch, self.padded, self.dtype)
         self._state_table = self._state.packed(self.batch, self.padded, self.dtype)
         parts = [reference.q, reference.qd, reference.qdd] + ([reference.position] if self._cartesian else [])
@@ -408,7 +416,8 @@ class FusedClosedLoop:
     def _lower(self, f: Function, name: str, resolve: Callable[[str], object]) -> dict[str, np.ndarray]:
         captured = self._captures[name]
         component = name
-        lowering = Lowering(component, constant=lambda t: self._data(f, t, per_seed=False))
+        lowering = Lowering(component, constant=(lambda t: self._data(f, t, per_seed=False))
+                            if self.constants_as_data else None)
         inputs = [(lambda key=key: resolve(key)) for key in captured.inputs]
         try:
             outputs = lowering.run(captured.graph, inputs)

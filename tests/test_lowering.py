@@ -1,0 +1,208 @@
+"""The lowering of captured aten graphs onto SIMD lanes, op by op, against torch on the same seeds:
+forward values and the VJPs autograd writes for them, in one generated kernel per group."""
+
+from __future__ import annotations
+
+import re
+from pathlib import Path
+
+import numpy as np
+import pytest
+import torch
+
+from neurosmc.codegen import cpu_kernel
+from neurosmc.codegen.capture import CaptureError, capture
+from neurosmc.codegen.lowering import SUPPORTED, Lowering, UnsupportedOperation
+from neurosmc.codegen.symbolic import Function, helpers_source
+from neurosmc.simulation import fused_loop
+
+WIDTH = fused_loop.vector_width("double")
+B = 3 * WIDTH + 3  # three vectors of seeds and a remainder
+README = Path(__file__).resolve().parent.parent / "README.md"
+
+
+def lowered(function, per_seed: dict[str, torch.Tensor], shared: dict[str, torch.Tensor] | None = None):
+    """Run ``function`` (one seed's torch code) as a generated kernel over the B seeds of
+    ``per_seed`` ((B, ...) tensors; bool ones become masks); ``shared`` tensors are the same for
+    every seed. Returns its outputs as (B, ...) tensors."""
+    shared = shared or {}
+    captured = capture(function, {**{k: v[:1] for k, v in per_seed.items()}, **shared})
+    f, rows = Function("double"), []
+
+    def row(values):
+        rows.append(values.to(torch.float64))
+        return f.argument("P", len(rows) - 1)
+
+    def array(values, shape, mask=False):
+        out = np.empty(int(np.prod(shape)), dtype=object)
+        for i, v in enumerate(values):
+            out[i] = (v > 0.5) if mask else v
+        return out.reshape(shape)
+
+    def per_seed_array(t):
+        flat = t.reshape(B, -1)
+        return array([row(flat[:, i]) for i in range(flat.shape[1])], (1, *t.shape[1:]), t.dtype == torch.bool)
+
+    def data(t):  # a tensor constant of the code: run-time data, the same for every seed
+        flat = t.reshape(-1)
+        return array([row(torch.full((B,), float(v))) for v in flat], tuple(t.shape))
+
+    inputs = [per_seed_array(per_seed[k]) if k in per_seed else array(
+        [row(torch.full((B,), float(v))) for v in shared[k].reshape(-1)], tuple(shared[k].shape),
+        shared[k].dtype == torch.bool) for k in captured.inputs]
+    outputs = Lowering("the test", data).run(captured.graph, inputs)
+    stored = 0
+    for value in outputs:
+        for v in value.reshape(-1):
+            if isinstance(v, bool) or hasattr(v, "value") and type(v).__name__ == "Mask":
+                v = f.select(v, 1.0, 0.0)
+            f.statement(f"{f.operand(v)}.store(out + {stored} * padded + b);")
+            stored += 1
+    padded = -(-B // WIDTH) * WIDTH
+    source = f"""
+using V = at::vec::Vectorized<double>;
+{helpers_source("double")}
+extern "C" void kernel(const double* params, double* out, int64_t padded) {{
+{chr(10).join(f.constant_lines())}
+    for (int64_t b = 0; b < padded; b += V::size()) {{
+        V P[{max(1, len(rows))}];
+        for (int64_t j = 0; j < {len(rows)}; ++j) P[j] = V::loadu(params + j * padded + b);
+{chr(10).join(f.lines)}
+    }}
+}}
+"""
+    kernel, _ = cpu_kernel.build(source, ["const double*", "double*", "int64_t"])
+    table = torch.stack(rows)
+    table = torch.cat([table, table[:, -1:].expand(-1, padded - B)], 1).contiguous()
+    out = torch.empty(stored, padded, dtype=torch.float64)
+    kernel(table, out, padded)
+    results, first = {}, 0
+    for name, value in zip(captured.outputs, outputs, strict=True):
+        size = value.size
+        results[name] = out[first: first + size, :B].t().reshape(B, *value.shape[1:])
+        first += size
+    return results
+
+
+def _inputs():
+    g = torch.Generator().manual_seed(0)
+    x = torch.randn(B, 4, generator=g, dtype=torch.float64)
+    y = torch.randn(B, 4, generator=g, dtype=torch.float64)
+    x[0, 0] = 0.0  # sign, relu and abs at exactly zero
+    y[1] = x[1]  # ties for maximum, minimum, where
+    return x, y
+
+
+def elementwise(x, y):
+    """Every supported elementwise operation, on (B, 4) inputs."""
+    m = torch.tensor([[1.0, -2.0, 0.5, 3.0], [0.25, 1.0, -1.0, 2.0], [1.5, 0.0, 1.0, -0.5],
+                      [2.0, 1.0, 0.0, 1.0]], dtype=x.dtype)  # a constant: run-time data
+    positive = x.abs() + 0.5
+    mask = x > y
+    return {
+        "add": x + y, "sub": x - 2.0 * y, "rsub": 1.5 - x, "mul": x * y, "div": x / (y.abs() + 1.0), "neg": -x,
+        "pow2": x**2, "pow3": x**3, "sqrt_pow": positive**0.5, "rsqrt_pow": positive**-0.5, "inv_pow": positive**-1,
+        "square": torch.square(x), "exp": torch.exp(x), "expm1": torch.expm1(x), "log": torch.log(positive),
+        "log1p": torch.log1p(positive), "tanh": torch.tanh(x), "sigmoid": torch.sigmoid(x), "relu": torch.relu(x),
+        "softplus": torch.nn.functional.softplus(3.0 * x, beta=2.0, threshold=4.0), "sin": torch.sin(x),
+        "cos": torch.cos(x), "sqrt": torch.sqrt(positive), "rsqrt": torch.rsqrt(positive),
+        "reciprocal": torch.reciprocal(positive), "abs": x.abs(), "sign": torch.sign(x), "sgn": torch.sgn(x),
+        "clamp": x.clamp(-0.5, 0.7), "clamp_min": x.clamp(min=0.1), "clamp_max": x.clamp(max=-0.1),
+        "maximum": torch.maximum(x, y), "minimum": torch.minimum(x, y), "where": torch.where(mask, x, y),
+        "where_scalar": torch.where(mask, x, 0.0), "masked_fill": x.masked_fill(mask, 2.0),
+        "compare": (x >= y).double() + (x <= y).double() * 2 + (x == y).double() * 4 + (x != y).double() * 8
+        + (x < 0.3).double() * 16,
+        "logic": (mask & (x > 0)).double() + (mask | (y > 0)).double() * 2 + (~mask).double() * 4
+        + (mask ^ (y > 0)).double() * 8,
+        "isfinite": torch.isfinite(x / (x - x[:, :1])).double(),
+        "matmul": x @ m, "einsum": torch.einsum("bi,bj->bij", x, y).reshape(x.shape[0], -1),
+        "bmm": torch.bmm(x[:, None, :], torch.stack([m] * x.shape[0]))[:, 0],
+        "sum": x.sum(-1, keepdim=True), "mean": y.mean(1), "amax": x.amax(-1), "amin": y.amin(-1),
+        "all_any": (x > -1).all(-1).double() + (x > 1).any(-1).double() * 2,
+        "norm": torch.linalg.vector_norm(x, dim=-1), "norm1": torch.linalg.vector_norm(x, ord=1, dim=-1),
+        "cat": torch.cat([x, y[:, :2]], 1), "stack": torch.stack([x, y], -1).reshape(x.shape[0], -1),
+        "views": x.reshape(-1, 2, 2).transpose(1, 2).reshape(x.shape[0], 4) + x[:, None, :].expand(-1, 3, -1)[:, 2],
+        "slices": x[:, 1:3] * y[:, ::2] + x[:, -1:], "select": x[:, 2] - y.unbind(1)[0],
+        "split": torch.split(x, 2, dim=1)[1] + torch.chunk(y, 2, dim=1)[0], "flip": torch.flip(x, [1]),
+        "index": x[:, [3, 0]] + x.index_select(1, torch.tensor([1, 2])),
+        "zeros_like": torch.zeros_like(x) + torch.ones_like(y) * 2 + torch.full_like(x, 3.0),
+        "dtype": x.to(torch.float64) + mask.to(x.dtype),  # one floating type in the kernel: no rounding to float32
+    }
+
+
+def test_every_elementwise_and_structural_operation_matches_torch():
+    x, y = _inputs()
+    got = lowered(elementwise, {"x": x, "y": y})
+    expected = elementwise(x, y)
+    assert got.keys() == expected.keys()
+    for name, value in expected.items():
+        torch.testing.assert_close(got[name], value, rtol=1e-13, atol=1e-14, msg=lambda m, name=name: f"{name}: {m}")
+
+
+def _vjp_case(x, y, w, cotangent):
+    """A function of learned parameters (w) through many operations, and its VJP by autograd."""
+    def forward(p):
+        hidden = torch.einsum("bhi,bi->bh", p["w"], x)  # (B, 3)
+        parts = torch.cat([torch.tanh(hidden), torch.sigmoid(hidden), torch.relu(hidden),
+                           torch.nn.functional.softplus(hidden), torch.exp(-hidden.square()),
+                           torch.log(hidden.abs() + 1.0), torch.sqrt(hidden.abs() + 0.1), torch.sin(hidden),
+                           torch.cos(hidden), hidden.clamp(-0.5, 0.5), torch.where(hidden > 0, hidden, 0.3 * hidden),
+                           torch.abs(hidden) * p["b"], hidden ** 3 / (1.0 + p["b"] ** 2)], 1)
+        pooled = torch.stack([parts.mean(1), torch.linalg.vector_norm(parts, dim=1), parts.amax(1)], 1)
+        return pooled + p["b"] * y[:, :3]
+
+    params = {"w": w, "b": y[:, 3:4].clone()}
+    out, pullback = torch.func.vjp(forward, params)
+    (grads,) = pullback(cotangent)
+    return {"out": out, "grad_w": grads["w"], "grad_b": grads["b"]}
+
+
+def test_vjps_as_autograd_computes_them_match_torch():
+    x, y = _inputs()
+    g = torch.Generator().manual_seed(1)
+    w = torch.randn(B, 3, 4, generator=g, dtype=torch.float64)
+    cotangent = torch.randn(B, 3, generator=g, dtype=torch.float64)
+    got = lowered(_vjp_case, {"x": x, "y": y, "w": w, "cotangent": cotangent})
+    for name, value in _vjp_case(x, y, w, cotangent).items():
+        torch.testing.assert_close(got[name], value, rtol=1e-12, atol=1e-13, msg=lambda m, name=name: f"{name}: {m}")
+    assert got["grad_w"].abs().max() > 1e-3  # the check has teeth
+
+
+def test_shared_inputs_and_in_place_code():
+    """Inputs shared by every seed (a reference sample) and in-place updates (functionalised)."""
+    x, y = _inputs()
+
+    def code(x, shared):
+        z = x.clone()
+        z += shared
+        z.mul_(2.0)
+        return {"z": z, "sum": z.sum(1)}
+
+    shared = torch.tensor([0.5, -1.0, 2.0, 0.0], dtype=torch.float64)
+    got = lowered(code, {"x": x}, {"shared": shared})
+    torch.testing.assert_close(got["z"], (x + shared) * 2.0, rtol=1e-15, atol=0)
+
+
+def test_an_unknown_operation_is_named():
+    def code(x):
+        return {"y": torch.special.erfcx(x)}
+
+    captured = capture(code, {"x": torch.zeros(1, 2, dtype=torch.float64)})
+    f = Function("double")
+    inputs = [np.array([[f.argument("P", 0), f.argument("P", 1)]], dtype=object)]
+    with pytest.raises(UnsupportedOperation, match=r"the test uses aten\.special_erfcx"):
+        Lowering("the test").run(captured.graph, inputs)
+
+
+def test_code_that_branches_on_a_value_is_a_capture_error():
+    def code(x):
+        return {"y": x * 2 if bool(x.sum() > 0) else x}  # data-dependent: one branch would be baked in
+
+    with pytest.raises(CaptureError, match="could not be captured"):
+        capture(code, {"x": torch.ones(1, 2)})
+
+
+def test_the_readme_lists_the_supported_operations():
+    section = README.read_text().split("### Supported operations", 1)[1].split("\n#", 1)[0]
+    listed = set(re.findall(r"`([a-z_0-9]+)`", section))
+    assert listed == set(SUPPORTED), (sorted(set(SUPPORTED) - listed), sorted(listed - set(SUPPORTED)))
