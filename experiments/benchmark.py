@@ -133,18 +133,18 @@ def throughput(batch_sizes: list[int], seconds: float, threads: int, max_python_
         n_fast = _samples_for(fast_probe, batch, seconds, 100, REFERENCE_SAMPLES)
         for controller, path, dtype in neurosmc_variants(list(dtypes), paths):
             samples = n if path == "eager" else n_fast
-            result = tp.neurosmc_rate(controller, path != "eager", torch_dtypes[dtype], batch, samples, reference,
-                                      fuse=path == "fast")
-            threads_used = result.pop("threads")
-            result["note"] = f"{threads_used} thread{'s' if threads_used > 1 else ''}"
-            rows.append({"batch": batch, "method": _label(controller, path, dtype), "samples": samples, **result})
-            echo(_row_line(rows[-1]))
-            if path == "fast" and dtype == "float64":  # the same loop watched as run.py watches it
-                result = tp.neurosmc_observed_rate(controller, torch_dtypes[dtype], batch, samples, reference)
+            if path == "fast" and dtype == "float64":  # unwatched and watched as run.py watches, alternating
+                pair = tp.neurosmc_fast_pair(controller, batch, samples, reference)
+                labels = (_label(controller, path, dtype), _label(controller, path, dtype) + OBSERVED)
+                notes = ("", "; metrics, recorder, progress")
+            else:
+                pair = (tp.neurosmc_rate(controller, path != "eager", torch_dtypes[dtype], batch, samples, reference,
+                                         fuse=path == "fast"),)
+                labels, notes = (_label(controller, path, dtype),), ("",)
+            for result, label, note in zip(pair, labels, notes, strict=True):
                 threads_used = result.pop("threads")
-                result["note"] = f"{threads_used} thread{'s' if threads_used > 1 else ''}; metrics, recorder, progress"
-                rows.append({"batch": batch, "method": _label(controller, path, dtype) + OBSERVED,
-                             "samples": samples, **result})
+                result["note"] = f"{threads_used} thread{'s' if threads_used > 1 else ''}{note}"
+                rows.append({"batch": batch, "method": label, "samples": samples, **result})
                 echo(_row_line(rows[-1]))
         if "cuda" in devices:  # the same loop on the GPU: eager, and the fast path (the compiled plant there)
             probe = tp.neurosmc_rate("nsmc", False, torch.float64, batch, 4, reference, device="cuda")

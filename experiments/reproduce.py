@@ -16,6 +16,7 @@ import hydra
 from omegaconf import DictConfig
 
 from experiments.wiring import (
+    FigureJob,
     build_components,
     build_logger,
     guarded,
@@ -25,6 +26,7 @@ from experiments.wiring import (
     preflight,
     run_dir,
     run_info,
+    side_by_side,
     write_json,
     write_text,
 )
@@ -61,14 +63,19 @@ def reproduce(cfg: DictConfig) -> dict:
         write_text(out_dir / "tables.md", tables)
         figures = {"smc": {}, "nsmc": {}}
         if cfg.figures:
-            figures["smc"]["fig4_trajectory"] = figure_desired_trajectory(
-                parts["robot"], parts["q0"], parts["reference"].position, out_dir / "fig4_trajectory.png")
-            figures["smc"]["fig5_smc"] = figure_tracking(smc.recording, "Fig. 5: sliding mode control",
-                                                         out_dir / "fig5_smc.png")
-            figures["nsmc"]["fig6_nsmc"] = figure_tracking(nsmc.recording, "Fig. 6: neuro-sliding mode control",
-                                                           out_dir / "fig6_nsmc.png")
-            figures["nsmc"]["fig7_compensation"] = figure_compensation(nsmc.recording,
-                                                                       out_dir / "fig7_compensation.png")
+            jobs = {
+                "fig5_smc": FigureJob(figure_tracking, smc.recording, "Fig. 5: sliding mode control",
+                                      path=out_dir / "fig5_smc.png"),
+                "fig6_nsmc": FigureJob(figure_tracking, nsmc.recording, "Fig. 6: neuro-sliding mode control",
+                                       path=out_dir / "fig6_nsmc.png"),
+                "fig4_trajectory": FigureJob(figure_desired_trajectory, parts["robot"], parts["q0"],
+                                             parts["reference"].position, path=out_dir / "fig4_trajectory.png"),
+                "fig7_compensation": FigureJob(figure_compensation, nsmc.recording,
+                                               path=out_dir / "fig7_compensation.png"),
+            }
+            paths = side_by_side(jobs)
+            figures["smc"] = {name: paths[name] for name in ("fig4_trajectory", "fig5_smc")}
+            figures["nsmc"] = {name: paths[name] for name in ("fig6_nsmc", "fig7_compensation")}
         for half, logger in loggers.items():
             if logger is not None:
                 logger.log_figures(figures[half])

@@ -135,29 +135,39 @@ def _assert_fused(result) -> None:
         raise RuntimeError(f"a fast row did not run fused ({result.path}: {result.fallback})")
 
 
-def neurosmc_observed_rate(controller: str, dtype: torch.dtype, batch: int, num_samples: int, reference,
-                           repeats: int = 3) -> dict:
-    """The loop as ``experiments/run.py`` runs it with default options and no logger: the
-    metrics, the figures' recorder (seed 0, every sample) and a progress callback (about a hundred
-    kernel calls), on the fused kernel. The median of ``repeats`` runs' loop times."""
+def neurosmc_fast_pair(controller: str, batch: int, num_samples: int, reference, repeats: int = 5) -> tuple[dict, dict]:
+    """The fused loop unwatched (as :func:`neurosmc_rate`) and as ``experiments/run.py`` runs it
+    with default options and no logger (the metrics, the figures' recorder of seed 0 at every
+    sample, a progress callback), float64, in alternating runs so that both see the machine in the
+    same state: medians of ``repeats`` loop times each."""
     from neurosmc.experiment import run_configuration
 
-    robot = RigidBodyRobot.from_urdf(URDF, dtype=dtype)
+    robot = RigidBodyRobot.from_urdf(URDF)
     settings = SimulationSettings(dt=DT, duration=num_samples * DT, substeps=SUBSTEPS)  # fast="auto", as run.py
     seeds = list(range(batch))
     plant = build_plant(robot, JointFriction(K1, K2), seeds)
-    q0 = torch.tensor(PAPER_Q0, dtype=dtype)
+    q0 = torch.tensor(PAPER_Q0, dtype=torch.float64)
     law = (NeuroSlidingModeController if controller == "nsmc" else SlidingModeController)(lam=LAM, Kc=KC, Ks=KS)
     factory = RBFLikeNetwork if controller == "nsmc" else None
-    rates, setup = [], []
+    rates: dict[str, list[float]] = {"unwatched": [], "observed": []}
+    setup: dict[str, float] = {}
     for _ in range(repeats):
-        out = run_configuration(plant, reference, law, settings, q0, seeds, factory,
-                                MomentumFeedbackLearning() if factory else None, progress=no_progress)
-        _assert_fused(out.result)
-        rates.append(batch * num_samples / out.result.wall_time_s)
-        setup.append(out.result.setup_time_s)
-    return {"samples_per_s": statistics.median(rates), "compile_s": setup[0], "memory_per_seed_bytes": 0.0,
-            "seeds_run": batch, "note": "", "threads": out.result.threads, "path": out.result.path}
+        for variant in rates:
+            learning = MomentumFeedbackLearning() if factory else None
+            if variant == "unwatched":
+                network = None if factory is None else make_network(factory, law, seeds, robot)
+                result = simulate(plant, reference, law, settings, q0, batch=batch, network=network,
+                                  learning=learning)
+            else:
+                result = run_configuration(plant, reference, law, settings, q0, seeds, factory, learning,
+                                           progress=no_progress).result
+            _assert_fused(result)
+            if bool(result.diverged.any()):
+                raise RuntimeError(f"{controller} diverged in the benchmark run (B={batch})")
+            rates[variant].append(batch * num_samples / result.wall_time_s)
+            setup.setdefault(variant, result.setup_time_s)
+    return tuple({"samples_per_s": statistics.median(rates[v]), "compile_s": setup[v], "memory_per_seed_bytes": 0.0,
+                  "seeds_run": batch, "note": "", "threads": result.threads, "path": "fused"} for v in rates)
 
 
 # --- the SMC law and friction in NumPy, shared by the peers ------------------------------------------

@@ -117,11 +117,8 @@ def test_fused_neuro_smc_equals_the_eager_loop(paper_arm, reference):
     """Per-seed payloads, friction and learning rates (one rate 0: that seed's weights stay), every
     observed sample, the metrics, the records and the learned weights, to 1e-12."""
     plant = _perturbed_plant(paper_arm)
-    reports = []
-    # with progress reports the kernel runs one sample a call, most calls holding no recorded sample
-    fast = _run(plant, reference, NeuroSlidingModeController(), True, progress=lambda k, total: reports.append(k))
+    fast = _run(plant, reference, NeuroSlidingModeController(), True)
     eager = _run(plant, reference, NeuroSlidingModeController(), False)
-    assert reports == list(range(1, 31))
     _assert_same_run(fast, eager)
     weight = fast[2].weight
     assert weight[2].abs().max() == 0.0 < weight.abs().max()  # rate 0 stays put, the others learn
@@ -228,29 +225,39 @@ def long_reference(paper_arm):
     return build_reference(paper_arm, SlantedCircle(), SimulationSettings(duration=0.3), torch.tensor(PAPER_Q0))
 
 
-def test_calls_between_progress_reports_and_one_call_agree_bit_for_bit(paper_arm, long_reference):
-    """With a progress callback the kernel runs from one report to the next (3 samples a call over
-    300 samples); without, the whole run in one call; with an every-sample observer, every sample
-    recorded: the same numbers bit for bit, and the eager loop's to 1e-12."""
+def test_how_the_run_is_cut_into_calls_changes_no_number(paper_arm, long_reference, monkeypatch):
+    """With a progress callback the kernel runs one sample, then calls sized by their wall time;
+    without, the whole run in one call; with an every-sample observer, every sample recorded; with
+    the tap buffers capped, many short calls: the same numbers bit for bit, and the eager loop's to
+    1e-12."""
     plant = _perturbed_plant(paper_arm, SEEDS[:5])
     runs, reports = {}, []
-    for mode in ("chunked", "one call", "every sample", "eager"):
+    for mode in ("progress", "one call", "every sample", "capped", "eager"):
         network, rule = RBFLikeNetwork(SEEDS[:5], 9, 3), MomentumFeedbackLearning()
-        options = {"progress": lambda k, total: reports.append(k)} if mode == "chunked" else {}
+        options = {"progress": lambda k, total: reports.append(k)} if mode == "progress" else {}
         if mode == "every sample":
             options["observers"] = [_Samples()]
+        if mode == "capped":  # calls of 2 samples, a recorder every 3rd: some calls record nothing
+            options["observers"] = [TrajectoryRecorder((0, 4), every=3)]
+            monkeypatch.setattr(fused_loop.FusedClosedLoop, "_most_samples_per_call", lambda self: 2)
         settings = SimulationSettings(dt=1e-3, duration=0.3, substeps=2, fast=mode != "eager")
         result = simulate(plant, long_reference, NeuroSlidingModeController(), settings, torch.tensor(PAPER_Q0),
                           network=network, learning=rule, **options)
-        runs[mode] = (result, network, rule)
-    assert reports == [1, *range(4, 301, 3), 300]  # where the eager loop reports too
+        monkeypatch.undo()
+        runs[mode] = (result, network, rule, options.get("observers"))
+    assert reports[0] == 1 and reports[-1] == 300 and reports == sorted(set(reports))
     reference_run = runs["every sample"]
-    for mode in ("chunked", "one call"):
-        result, network, rule = runs[mode]
+    for mode in ("progress", "one call", "capped"):
+        result, network, rule, _ = runs[mode]
         assert result.path == "fused"
         assert torch.equal(result.q, reference_run[0].q) and torch.equal(result.qd, reference_run[0].qd)
         assert torch.equal(network.weight, reference_run[1].weight)
         assert torch.equal(rule.memory["weight"], reference_run[2].memory["weight"])
+    recorded = runs["capped"][3][0].data
+    assert recorded["q"].shape == (100, 2, 3) and recorded["time"][1] == pytest.approx(3e-3)
+    every_sample = torch.stack(reference_run[3][0].rows)  # (T, B, fields): q first
+    assert torch.equal(recorded["q"][:, 0], every_sample[::3, 0, :3])
+    assert torch.equal(recorded["q"][:, 1], every_sample[::3, 4, :3])
     eager, fused = runs["eager"], runs["one call"]
     torch.testing.assert_close(fused[0].q, eager[0].q, rtol=0, atol=1e-12)
     torch.testing.assert_close(fused[1].weight, eager[1].weight, rtol=0, atol=1e-12)
@@ -319,6 +326,51 @@ def test_a_network_that_mixes_seeds_is_not_fused(paper_arm, reference):
         result = simulate(Plant(paper_arm), reference, NeuroSlidingModeController(),
                           SimulationSettings(duration=0.005), torch.tensor(PAPER_Q0),
                           network=_MixesSeeds(SEEDS[:3], 9, 3))
+    assert result.path == "eager"
+
+
+class _Saturation:
+    """An accumulator with integer and boolean state: samples at the switching bound, and whether
+    |τ| ever passed 150 N·m."""
+
+    def start(self, num_samples, batch, n):
+        pass
+
+    def initial_state(self, batch, n, dtype=torch.float64, device="cpu"):
+        return {"saturated": torch.zeros(batch, n, dtype=torch.long, device=device),
+                "ever_high": torch.zeros(batch, dtype=torch.bool, device=device)}
+
+    def accumulate(self, state, s):
+        at_bound = (s.control.switching.abs() >= 100.0) & s.active[:, None]
+        return {"saturated": state["saturated"] + at_bound.long(),
+                "ever_high": state["ever_high"] | (s.control.tau.abs() > 150.0).any(-1)}
+
+    def finish(self, state):
+        self.state = state
+
+
+def test_an_accumulator_with_integer_and_boolean_state(paper_arm, reference):
+    plant = _perturbed_plant(paper_arm)
+    runs = []
+    for fast in (True, False):
+        observer = _Saturation()
+        result = simulate(plant, reference, NeuroSlidingModeController(), SimulationSettings(duration=0.03, fast=fast),
+                          torch.tensor(PAPER_Q0), network=RBFLikeNetwork(SEEDS, 9, 3),
+                          learning=MomentumFeedbackLearning(), observers=[observer])
+        runs.append((result.path, observer.state))
+    (fast_path, fast), (eager_path, eager) = runs
+    assert (fast_path, eager_path) == ("fused", "eager")
+    assert fast["saturated"].dtype == torch.long and fast["ever_high"].dtype == torch.bool
+    assert torch.equal(fast["saturated"], eager["saturated"]) and torch.equal(fast["ever_high"], eager["ever_high"])
+    assert fast["saturated"].max() > 0
+
+
+def test_a_per_seed_tensor_without_the_seed_dimension_is_not_fused(paper_arm, reference):
+    """A (1, n) friction coefficient broadcasts in eager torch, but a per-seed buffer needs B first."""
+    plant = Plant(paper_arm, JointFriction(torch.ones(1, 3, dtype=torch.float64), 1.0))
+    with pytest.warns(FastPathFallback, match=r"JointFriction.k1 has shape \(1, 3\)"):
+        result = simulate(plant, reference, SlidingModeController(), SimulationSettings(duration=0.005),
+                          torch.tensor(PAPER_Q0), batch=4)
     assert result.path == "eager"
 
 

@@ -115,6 +115,8 @@ def elementwise(x, y):
         "logic": (mask & (x > 0)).double() + (mask | (y > 0)).double() * 2 + (~mask).double() * 4
         + (mask ^ (y > 0)).double() * 8,
         "isfinite": torch.isfinite(x / (x - x[:, :1])).double(),
+        "bool_choices": torch.where(mask, True, y > 0).double() + (x > 0).masked_fill(y > 0, True).double() * 2
+        + torch.where(mask, y > 0, False).double() * 4,
         "matmul": x @ m, "einsum": torch.einsum("bi,bj->bij", x, y).reshape(x.shape[0], -1),
         "bmm": torch.bmm(x[:, None, :], torch.stack([m] * x.shape[0]))[:, 0],
         "sum": x.sum(-1, keepdim=True), "mean": y.mean(1), "amax": x.amax(-1), "amin": y.amin(-1),
@@ -191,6 +193,17 @@ def test_an_unknown_operation_is_named():
     f = Function("double")
     inputs = [np.array([[f.argument("P", 0), f.argument("P", 1)]], dtype=object)]
     with pytest.raises(UnsupportedOperation, match=r"the test uses aten\.special_erfcx"):
+        Lowering("the test").run(captured.graph, inputs)
+
+
+def test_an_overload_the_lowering_does_not_take_is_named():
+    def code(x):
+        return {"y": torch.div(x, 3.0, rounding_mode="floor")}
+
+    captured = capture(code, {"x": torch.zeros(1, 2, dtype=torch.float64)})
+    f = Function("double")
+    inputs = [np.array([[f.argument("P", 0), f.argument("P", 1)]], dtype=object)]
+    with pytest.raises(UnsupportedOperation, match=r"aten\.div.*rounding_mode='floor'"):
         Lowering("the test").run(captured.graph, inputs)
 
 

@@ -107,3 +107,25 @@ def test_fast_checksums_equal_tensorboards_own():
         assert tb._masked_crc32c(data) == masked_crc32c(data)
     assert tb.use_fast_checksums() is True
     assert record_writer.masked_crc32c is tb._masked_crc32c
+
+
+def test_the_band_equals_numpys_mean_and_quantiles():
+    """The logger's C++ band against NumPy: ties (a switching term takes three values), constant
+    rows, a handful of seeds, thousands of seeds, and a NaN (NaN, as NumPy)."""
+    import numpy as np
+    import torch
+
+    from neurosmc.loggers.band import mean_and_band
+
+    rng = np.random.default_rng(0)
+    cases = [rng.choice([-100.0, 0.0, 100.0], size=(40, 1024)), rng.choice([-1.0, 1.0], size=(3, 5000)),
+             np.full((3, 2000), 7.0), rng.normal(size=(7, 3)), rng.normal(size=(4, 2)), rng.normal(size=(4, 1)),
+             np.round(rng.normal(size=(10, 5000)), 1), rng.standard_cauchy(size=(6, 777))]
+    for values in cases:
+        got = mean_and_band(torch.tensor(values), 0.05, 0.95, threads=2)
+        expected = np.stack([values.mean(1), *np.quantile(values, (0.05, 0.95), axis=1)], 1)
+        np.testing.assert_allclose(got, expected, rtol=1e-12, atol=1e-12)
+    values = rng.normal(size=(3, 1000))
+    values[1, 5] = np.nan
+    got = mean_and_band(torch.tensor(values))
+    assert np.isnan(got[1]).all() and np.isfinite(got[[0, 2]]).all()

@@ -36,7 +36,7 @@ class UnsupportedOperation(Exception):
     """An operation of a captured graph that the lowering does not know (or cannot lower here)."""
 
     def __init__(self, operation: str, component: str, detail: str = ""):
-        self.operation, self.component = operation, component
+        self.operation, self.component, self.detail = operation, component, detail
         super().__init__(f"{component} uses {operation}, which the fused kernel does not support"
                          + (f" ({detail})" if detail else ""))
 
@@ -139,11 +139,13 @@ def _not(a):
     return (not a) if isinstance(a, bool) else ~a
 
 
-def _pow(x, exponent: float):
-    """x ** c for a constant c, as torch's CPU kernel special-cases it."""
+def _pow(x, exponent):
+    """x ** c for a constant number c, as torch's CPU kernel special-cases it."""
+    if not isinstance(exponent, int | float) or isinstance(exponent, bool):
+        raise UnsupportedOperation("aten.pow", "", "an exponent that is not a number")
     x = _value(x)
     if not _symbolic(x):
-        return float(x) ** exponent
+        return _ieee(np.power)(x, exponent)
     if exponent == 2:
         return x * x
     if exponent == 3:
@@ -167,31 +169,38 @@ def _softplus(x, beta, threshold):
     x = _value(x)
     scaled = x * beta
     if not _symbolic(x):
-        return x if scaled > threshold else math.log1p(math.exp(scaled)) / beta
-    soft = (scaled.exp() if _symbolic(scaled) else math.exp(scaled))
-    soft = soft.log1p() / beta
+        return x if scaled > threshold else _ieee(lambda v: np.log1p(np.exp(v)) / beta)(scaled)
+    soft = scaled.exp().log1p() / beta
     return x.function.select(scaled > threshold, x, soft)
 
 
 def _softplus_backward(grad, x, beta, threshold):
     grad, x = _value(grad), _value(x)
     scaled = x * beta
-    if not (_symbolic(x) or _symbolic(grad)):
-        z = math.exp(scaled)
-        return grad if scaled > threshold else grad * z / (z + 1.0)
-    z = scaled.exp() if _symbolic(scaled) else math.exp(scaled)
-    soft = grad * z / (z + 1.0)
-    if not _symbolic(scaled):
-        return grad if scaled > threshold else soft
-    return scaled.function.select(scaled > threshold, grad, soft)
+    if not _symbolic(scaled):  # the branch is known: no exponential of a large number is formed
+        if scaled > threshold:
+            return grad
+        z = _NUMBER_UNARY["exp"](scaled)
+        return grad * z / (z + 1.0)
+    z = scaled.exp()
+    return scaled.function.select(scaled > threshold, grad, grad * z / (z + 1.0))
+
+
+def _ieee(function: Callable) -> Callable:
+    """A function of numbers with IEEE results (inf, NaN) where Python's math would raise."""
+    def apply(*numbers):
+        with np.errstate(all="ignore"):
+            return float(function(*(np.float64(x) for x in numbers)))
+    return apply
 
 
 _NUMBER_UNARY = {
-    "exp": math.exp, "expm1": math.expm1, "log": math.log, "log1p": math.log1p, "tanh": math.tanh,
-    "sqrt": math.sqrt, "sin": math.sin, "cos": math.cos, "abs": abs,
-    "sigmoid": lambda x: 1.0 / (1.0 + math.exp(-x)), "rsqrt": lambda x: 1.0 / math.sqrt(x),
-    "reciprocal": lambda x: 1.0 / x, "neg": operator.neg,
+    "exp": _ieee(np.exp), "expm1": _ieee(np.expm1), "log": _ieee(np.log), "log1p": _ieee(np.log1p),
+    "tanh": _ieee(np.tanh), "sqrt": _ieee(np.sqrt), "sin": _ieee(np.sin), "cos": _ieee(np.cos), "abs": abs,
+    "sigmoid": _ieee(lambda x: 1.0 / (1.0 + np.exp(-x))), "rsqrt": _ieee(lambda x: 1.0 / np.sqrt(x)),
+    "reciprocal": _ieee(lambda x: 1.0 / x), "neg": operator.neg,
 }
+_divide = _ieee(np.divide)
 UNARY = {name: _unary(number, (lambda x, m=name: getattr(x, m)()) if name != "neg" else operator.neg)
          for name, number in _NUMBER_UNARY.items()}
 UNARY["sign"] = UNARY["sgn"] = lambda x: _sign(_value(x))
@@ -337,8 +346,15 @@ def _elementwise(fn: Callable) -> Callable:
     return lambda node, *args, **kwargs: _map(fn, *args)
 
 
+def _div(a, b):
+    a, b = _value(a), _value(b)
+    return a / b if _symbolic(a) or _symbolic(b) else _divide(a, b)
+
+
 def _binary_arith(op: str) -> Callable:
-    def apply(node, a, b, alpha=1, **_):
+    def apply(node, a, b, alpha=1, rounding_mode=None):
+        if rounding_mode is not None:
+            raise UnsupportedOperation("aten.div", "", f"rounding_mode={rounding_mode!r}")
         boolean = _dtype(node) == torch.bool
         if op == "mul":
             return _map(_logical("and") if boolean else (lambda x, y: _value(x) * _value(y)), a, b)
@@ -351,7 +367,7 @@ def _binary_arith(op: str) -> Callable:
         if op == "rsub":
             return _map(lambda x, y: _value(y) - (_value(x) * alpha if alpha != 1 else _value(x)), a, b)
         if op == "div":
-            return _map(lambda x, y: _value(x) / _value(y), a, b)
+            return _map(_div, a, b)
         raise AssertionError(op)
     return apply
 
@@ -364,16 +380,18 @@ def _dtype(node: fx.Node):
 def _to_copy(node, x, dtype=None, **_):
     if dtype == torch.bool:
         return _map(_truth, x)
-    if dtype is not None and not dtype.is_floating_point and dtype != torch.bool:
-        if dtype in (torch.int64, torch.int32, torch.int16, torch.int8, torch.uint8):
-            if not is_constant(x):
-                raise UnsupportedOperation("aten._to_copy", "", f"a per-seed value converted to {dtype}")
+    if dtype is not None and not dtype.is_floating_point:  # to an integer type
+        if all(isinstance(v, bool | Mask) or not _symbolic(v) for v in x.reshape(-1)):
+            return _map(lambda v: _value(v) if _symbolic(v) else int(v), x)  # masks: 0 or 1, exact; numbers truncate
+        raise UnsupportedOperation("aten._to_copy", "", f"a per-seed value converted to {dtype} (truncation)")
     return _map(_value, x) if (dtype is not None and dtype.is_floating_point) else x
 
 
 def _index(node, x, indices):
     if not all(i is None or is_constant(i) for i in indices):
         raise UnsupportedOperation("aten.index", "", "indices that depend on the seed")
+    if any(i is not None and any(isinstance(v, bool) for v in i.reshape(-1)) for i in indices):
+        raise UnsupportedOperation("aten.index", "", "a boolean mask as index")
     key = tuple(slice(None) if i is None else np.asarray(i.tolist(), dtype=np.int64) for i in indices)
     return as_array(x[key])
 
@@ -391,6 +409,8 @@ def _shape_only(node, *args, **kwargs):
             return torch.zeros(meta.shape, dtype=meta.dtype)
         return value
 
+    if any(isinstance(value, Var) for value in [*args[1:], *kwargs.values()]):
+        raise UnsupportedOperation(_packet(node.target).replace("::", "."), "", "a fill value that depends on the seed")
     call_args = [stand_in(spec, value) for spec, value in zip(node.args, args, strict=True)]
     return from_tensor(node.target(*call_args, **kwargs))
 
@@ -540,7 +560,10 @@ class Lowering:
         args = fx.node.map_arg(node.args, lambda n: env[n])
         kwargs = fx.node.map_arg(node.kwargs, lambda n: env[n])
         if _all_constant(args, kwargs):
-            value = node.target(*_tensors(node.args, args), **_tensors(node.kwargs, kwargs))
+            try:
+                value = node.target(*_tensors(node.args, args), **_tensors(node.kwargs, kwargs))
+            except Exception as exc:  # torch refuses these constants: so would the eager code
+                raise UnsupportedOperation(name.replace("::", "."), self.component, str(exc).splitlines()[0]) from exc
             result = [from_tensor(v) for v in value] if isinstance(value, list | tuple) else from_tensor(value)
             return result
         handler = TABLE.get(name)
@@ -549,8 +572,10 @@ class Lowering:
         try:
             result = handler(node, *args, **kwargs)
         except UnsupportedOperation as exc:
-            raise UnsupportedOperation(name.replace("::", "."), self.component,
-                                       str(exc).split("(", 1)[-1].rstrip(")") if "(" in str(exc) else "") from None
+            raise UnsupportedOperation(name.replace("::", "."), self.component, exc.detail) from None
+        except Exception as exc:  # arguments a handler does not take (an overload it does not know, say)
+            detail = f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
+            raise UnsupportedOperation(name.replace("::", "."), self.component, detail) from exc
         if not isinstance(result, list):
             result = as_array(result)
             self._check(node, result)

@@ -97,6 +97,7 @@ class Function:
         self._constants: dict[str, str] = {}  # repr of the value (exact, keeps −0.0) -> name
         self._sincos: dict[str, list[Var]] = {}  # argument name -> [sin, cos]
         self._count = 0
+        self._true = False  # whether the all-ones mask constant is used
 
     def _fresh_name(self) -> str:
         self._count += 1
@@ -128,8 +129,11 @@ class Function:
         return self._constants[key]
 
     def constant_lines(self) -> list[str]:
-        return [f"const V {name}(static_cast<{self.ctype}>({value}));"
-                for value, name in self._constants.items()]
+        lines = [f"const V {name}(static_cast<{self.ctype}>({value}));" for value, name in self._constants.items()]
+        if self._true:  # every bit set: what a comparison that holds gives (no floating literal has it)
+            zero = self._constants[_literal(0.0)]
+            lines.append(f"const V mask_true = {zero} == {zero};")
+        return lines
 
     def call(self, function: str, inputs: list, outputs: int, *extra: str) -> list[Var]:
         """``function(in, *extra, out)`` on a generated helper: in, the inputs as a V array; out,
@@ -175,9 +179,13 @@ class Function:
         return Mask(self, name)
 
     def mask_operand(self, x) -> str:
-        """A mask, or a Python bool as the all-ones (NaN bits) or all-zeros vector."""
+        """A mask, or a Python bool as the all-ones or all-zeros vector."""
         if isinstance(x, bool):
-            return self.constant(math.nan if x else 0.0)
+            zero = self.constant(0.0)
+            if not x:
+                return zero
+            self._true = True
+            return "mask_true"
         if isinstance(x, Mask):
             return self.operand(x)
         raise TypeError(f"{x!r} is not a mask")

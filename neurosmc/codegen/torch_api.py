@@ -124,8 +124,20 @@ def _build(argument_types: Sequence[str], source: str, extra_flags: Sequence[str
     return kernel
 
 
+@functools.cache
+def _cpu() -> str:
+    """What the kernel is compiled for (``-march=native``): the CPU's model and instruction sets where
+    the system says (a shared cache directory across different machines then keeps them apart)."""
+    try:
+        lines = Path("/proc/cpuinfo").read_text().splitlines()
+    except OSError:
+        return platform.processor()
+    wanted = [line for line in lines if line.startswith(("model name", "flags", "Features", "CPU part"))]
+    return "\n".join(dict.fromkeys(wanted))
+
+
 def _key(argument_types: Sequence[str], source: str, extra_flags: Sequence[str]) -> str:
-    parts = [torch.__version__, sys.version, platform.machine(), torch.backends.cpu.get_cpu_capability(),
+    parts = [torch.__version__, sys.version, platform.machine(), torch.backends.cpu.get_cpu_capability(), _cpu(),
              repr(list(argument_types)), repr(list(extra_flags)), source]
     return hashlib.sha256("\0".join(parts).encode()).hexdigest()[:40]
 

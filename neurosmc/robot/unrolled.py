@@ -349,10 +349,15 @@ def forward_dynamics_rows(model: ChainModel, q: list, qd: list, tau: list) -> li
 
 def forward_dynamics_of(m: UnrolledModel, q: list, qd: list, tau: list) -> list:
     """As :func:`forward_dynamics_rows`, on given constants (for instance symbolic ones)."""
-    m, subspace, first, rot, _ = _terms_of(m, q)
+    return forward_dynamics_and_end_effector_of(m, q, qd, tau)[0]
+
+
+def forward_dynamics_and_end_effector_of(m: UnrolledModel, q: list, qd: list, tau: list) -> tuple[list, Vec]:
+    """q̈ (n scalars) and the end-effector position at q (3 scalars), from one pass of kinematics."""
+    m, subspace, first, rot, end_effector = _terms_of(m, q)
     mass = _mass_matrix(m, subspace, first, rot)
     bias = _bias(m, subspace, first, rot, qd)
-    return cholesky_solve(mass, [sub(t, b) for t, b in zip(tau, bias, strict=True)])
+    return cholesky_solve(mass, [sub(t, b) for t, b in zip(tau, bias, strict=True)]), end_effector
 
 
 def end_effector_of(m: UnrolledModel, q: list) -> Vec:

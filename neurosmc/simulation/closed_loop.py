@@ -30,7 +30,7 @@ from neurosmc.simulation import fused_loop
 from neurosmc.simulation import observers as obs
 from neurosmc.simulation.compiled_plant import CompiledPlantIntegrator
 from neurosmc.simulation.control_sample import advance, control_sample
-from neurosmc.simulation.integrators import INTEGRATORS
+from neurosmc.simulation.integrators import INTEGRATORS, integrate
 from neurosmc.simulation.observers import Observer, Sample
 from neurosmc.simulation.plant import Plant
 from neurosmc.simulation.settings import SimulationSettings
@@ -88,22 +88,17 @@ def _plant_integrator(plant: Plant, settings: SimulationSettings, q: torch.Tenso
     if settings.fast is True:
         return CompiledPlantIntegrator(plant, settings, q.shape[0]), "compiled"
     step = INTEGRATORS[settings.integrator]
-    h, substeps = settings.plant_dt, settings.substeps
 
-    def integrate(q, qd, tau):
-        def accel(qq, qqd):
-            return plant.acceleration(qq, qqd, tau)
-
-        for _ in range(substeps):
-            q, qd = step(accel, q, qd, h)
-        return q, qd
+    def period(q, qd, tau):
+        return integrate(step, lambda qq, qqd: plant.acceleration(qq, qqd, tau), q, qd, settings.plant_dt,
+                         settings.substeps)
 
     if not settings.trace_plant or not hasattr(torch.jit, "trace"):
-        return integrate, "eager"
+        return period, "eager"
     plant.acceleration(q, qd, torch.zeros_like(q))  # fill the model's cached constants outside the trace
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")  # the tracer's deprecation notice
-        return torch.jit.trace(integrate, (q, qd, torch.zeros_like(q)), check_trace=False), "traced"
+        return torch.jit.trace(period, (q, qd, torch.zeros_like(q)), check_trace=False), "traced"
 
 
 def eager_threads(batch: int) -> int:
@@ -137,7 +132,9 @@ def simulate(
         network: the compensator (parameters and buffers with leading dimension B).
         learning: the online rule; None keeps the network fixed.
         observers: see the samples (metrics, recorders, loggers; see :mod:`neurosmc.simulation.observers`).
-        progress: called as progress(k, num_samples) about a hundred times over the run.
+        progress: called as progress(k, num_samples) as samples complete: on the eager loop about a
+            hundred times over the run, on the fused kernel after each of its calls (the first
+            after one sample, then about every quarter of a second).
 
     The network's parameters and the rule's memory after the run are written back into them.
     """
@@ -169,7 +166,7 @@ def simulate(
     setup = time.perf_counter()
     fallback = None
     if settings.fast == "auto" or (settings.fast is True and settings.fuse):
-        fallback = torch_api.missing() or fused_loop.unsupported(plant, settings)
+        fallback = torch_api.missing() or fused_loop.unsupported(plant)
         loop = None
         if fallback is None:
             try:
@@ -178,7 +175,7 @@ def simulate(
             except (fused_loop.NotFusable, torch_api.KernelBuildError) as exc:
                 fallback = str(exc)
         if loop is not None:
-            return _run_fused(loop, settings, progress, report_every, setup)
+            return _run_fused(loop, settings, progress, setup)
         if settings.fast is True:
             raise FastPathError(f"sim.fast=true: {fallback} (sim.fast=auto runs the eager loop instead)")
         warnings.warn(f"sim.fast=auto: {fallback}; running the eager loop", FastPathFallback, stacklevel=2)
@@ -186,12 +183,12 @@ def simulate(
                       report_every, setup, fallback)
 
 
-def _run_fused(loop: fused_loop.FusedClosedLoop, settings: SimulationSettings, progress, report_every: int,
+def _run_fused(loop: fused_loop.FusedClosedLoop, settings: SimulationSettings, progress,
                setup: float) -> SimulationResult:
     threads = settings.num_threads or loop.threads()
     start = time.perf_counter()
     try:
-        loop.run(progress, report_every, threads)
+        loop.run(progress, threads)
     finally:  # the weights learned so far reach the network even if an observer raises
         loop.write_back()
     wall = time.perf_counter() - start

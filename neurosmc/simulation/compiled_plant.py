@@ -4,7 +4,7 @@ Used where the fused loop (:mod:`neurosmc.simulation.fused_loop`) cannot run: on
 components it does not know, or with ``sim.fuse=false``; the controller, network and learning rule
 then run eagerly around it.
 
-The plant's acceleration (its friction module, then the forward dynamics of
+The plant's acceleration (its net torque, then the forward dynamics of
 :mod:`neurosmc.robot.unrolled`, the same algorithms as :mod:`neurosmc.robot.dynamics`) is compiled
 once per run by ``torch.compile`` into a single loop over the batch. The state travels batch-last,
 (n, B), so that every joint's column is contiguous and the loop vectorises. The integrator's own
@@ -24,7 +24,7 @@ import torch
 
 from neurosmc.codegen import torch_api
 from neurosmc.robot import unrolled
-from neurosmc.simulation.integrators import INTEGRATORS
+from neurosmc.simulation.integrators import INTEGRATORS, integrate
 from neurosmc.simulation.plant import Plant
 from neurosmc.simulation.settings import SimulationSettings
 
@@ -48,7 +48,7 @@ class CompiledPlantIntegrator:
         self.model, self.n, self.batch = robot.model, robot.n_joints, batch
         self.step = INTEGRATORS[settings.integrator]
         self.h, self.substeps = settings.plant_dt, settings.substeps
-        self.friction = plant.friction
+        self.plant = plant
         unrolled.model_constants(self.model)  # read the model's numbers now, outside the compiled region
         # torch.compile counts the versions of one function per process (8 by default, then fails with
         # fullgraph=True); a sweep in one process compiles one per batch size, dtype and arm
@@ -61,8 +61,7 @@ class CompiledPlantIntegrator:
 
     def _acceleration(self, q: torch.Tensor, qd: torch.Tensor, tau: torch.Tensor) -> torch.Tensor:
         """q, qd, tau: (n, B) -> q̈: (n, B)."""
-        if self.friction is not None:  # the friction module's own code, on the (B, n) views
-            tau = tau - self.friction(q.t(), qd.t()).t()
+        tau = self.plant.net_torque(q.t(), qd.t(), tau.t()).t()  # the plant's own code, on the (B, n) views
         q_rows, qd_rows, tau_rows = list(q.unbind(0)), list(qd.unbind(0)), list(tau.unbind(0))
         return torch.stack(unrolled.forward_dynamics_rows(self.model, q_rows, qd_rows, tau_rows), 0)
 
@@ -70,9 +69,5 @@ class CompiledPlantIntegrator:
         # fresh batch-last copies: (n, B) contiguous
         q, qd, tau = (x.t().clone(memory_format=torch.contiguous_format) for x in (q, qd, tau))
 
-        def accel(qq, qqd):
-            return self._accel(qq, qqd, tau)
-
-        for _ in range(self.substeps):
-            q, qd = self.step(accel, q, qd, self.h)
+        q, qd = integrate(self.step, lambda qq, qqd: self._accel(qq, qqd, tau), q, qd, self.h, self.substeps)
         return q.t(), qd.t()

@@ -15,8 +15,8 @@ runs, captured for one seed (:mod:`neurosmc.codegen.capture`) and lowered onto S
 - the tap observers' records, written at their cadence into buffers handed over in blocks.
 
 A seed group (one SIMD vector of seeds) keeps its state, weights and constants in registers or
-L1 for as many samples as a call runs; a call runs from one progress report to the next (or the
-whole run) and costs about a microsecond. Tensors the components hold are run-time data (rows of
+L1 for as many samples as a call runs; a call runs the whole run, or about a quarter of a second
+between progress reports, and costs about a microsecond. Tensors the components hold are run-time data (rows of
 the kernel's parameter table): the per-seed ones (a network's buffers, per-seed friction or
 learning rates, payloads) and the shared ones (gains, λ, the learning rate), so a sweep over them
 builds one kernel. Python numbers in the code are compiled in.
@@ -41,25 +41,25 @@ from torch import nn
 from neurosmc.codegen import cpu_kernel
 from neurosmc.codegen.capture import Captured, capture, one_seed
 from neurosmc.codegen.lowering import Lowering, UnsupportedOperation, as_array
-from neurosmc.codegen.symbolic import Function, Lanes, helpers_source
-from neurosmc.control import ControlOutput
+from neurosmc.codegen.symbolic import Function, Lanes, Mask, helpers_source
 from neurosmc.robot import unrolled
 from neurosmc.simulation import observers as obs
 from neurosmc.simulation.control_sample import advance, control_sample, network_forward
-from neurosmc.simulation.integrators import INTEGRATORS
+from neurosmc.simulation.integrators import INTEGRATORS, integrate
 from neurosmc.simulation.plant import Plant
 from neurosmc.simulation.settings import SimulationSettings
 from neurosmc.trajectories import JointReference
 
 CTYPES = {torch.float64: "double", torch.float32: "float"}
 RECORD_BYTES = 64 << 20  # the tap buffers of one call, at most (a call then runs fewer samples)
+REPORT_SECONDS = 0.25  # with a progress callback: about how long a call runs between reports
 
 
 class NotFusable(Exception):
     """These components cannot run in the fused kernel; the message says which part and why."""
 
 
-def unsupported(plant: Plant, settings: SimulationSettings | None = None) -> str | None:
+def unsupported(plant: Plant) -> str | None:
     """Why the fused loop cannot run this plant on this machine at all (None when it may: whether
     the components' code lowers is known only when it is captured)."""
     robot = plant.robot
@@ -182,8 +182,9 @@ class FusedClosedLoop:
         constants_as_data: tensor constants of the components' code (gains, ...) as run-time data
             (default); False compiles them in, one kernel per value (for measuring what data costs).
 
-    Raises :class:`NotFusable` (naming the component and the operation) when some code cannot be
-    lowered, :class:`~neurosmc.codegen.cpu_kernel.KernelBuildError` when the kernel does not build.
+    Raises :class:`NotFusable` (naming the component, and the operation when one is to blame) when
+    some code cannot be captured or lowered, :class:`~neurosmc.codegen.cpu_kernel.KernelBuildError`
+    when the kernel does not build, ``ValueError`` for shapes the eager loop refuses too.
     ``build_time_s``: seconds spent capturing, generating and compiling (a fraction of a second
     when the kernel is in the on-disk cache); ``kernel``: ``built`` or ``cached``; ``source``: the
     generated C++.
@@ -217,11 +218,13 @@ class FusedClosedLoop:
         self._initial_state(q, qd)
         self._row_of: dict[int, int] = {}  # id of a data tensor -> its first P row
         self._data_keep: list[torch.Tensor] = []
-        self._acc_keys: list[dict[str, tuple[int, ...]]] = []  # each accumulator's state: key -> per-seed shape
+        self._acc_dtypes: list[dict[str, torch.dtype]] = []  # each accumulator's state: key -> dtype
         self._captures = self._capture_components()
-        acceleration = self._acceleration_function()
+        helpers = {"acceleration": self._acceleration_function()}
+        if self.accumulators:
+            helpers["acceleration_ee"] = self._acceleration_function(end_effector=True)
         body = self._sample_function()
-        self.source = self._source_code(acceleration, body)
+        self.source = self._source_code(helpers, body)
         types = [f"{self.ctype}*", f"const {self.ctype}*", f"const {self.ctype}*"] + ["int64_t"] * 4
         types += [f"{self.ctype}*", "int64_t", "const int64_t*", "int64_t"] * len(self._plans)
         built: list[bool] = []
@@ -277,7 +280,8 @@ class FusedClosedLoop:
             return torch.func.functional_call(network, {k: t[part] for k, t in tensors.items()}, (u[part],))
 
         together, alone = forward(slice(0, 2)), torch.cat([forward(slice(0, 1)), forward(slice(1, 2))])
-        if not torch.allclose(together, alone, rtol=1e-12, atol=1e-12):
+        tolerance = 1000 * torch.finfo(self.dtype).eps  # a batched product may sum in another order
+        if not torch.allclose(together, alone, rtol=tolerance, atol=tolerance):
             raise NotFusable(f"{type(network).__name__} mixes seeds (seed 0's output changes with seed 1's "
                              "tensors), and the fused kernel computes every seed alone")
 
@@ -308,84 +312,75 @@ class FusedClosedLoop:
         return {k: m for k, m in candidates.items() if isinstance(m, nn.Module)}
 
     def _capture_components(self) -> dict[str, Captured]:
+        """Every component's code captured for one seed, by the name the generated code uses."""
         n, dtype = self.n, self.dtype
         row = torch.zeros(1, n, dtype=dtype)
-        shared = torch.zeros(n, dtype=dtype)
         active = torch.ones(1, dtype=torch.bool)
         state = {f"param.{k}": one_seed(v) for k, v in self.params.items()}
         state.update({f"memory.{k}": one_seed(v) for k, v in self.memory.items()})
         controller, network, learning = self.controller, self.network, self.learning
+        parts = [type(c).__name__ for c in (controller, network, learning) if c is not None]
+        self._names = {"control": " / ".join(parts), "advance": "the divergence check",
+                       "net_torque": type(self.plant.friction or self.plant).__name__}
         captures = {}
-        what = type(network).__name__ if network is not None else type(controller).__name__
 
-        def control(q, qd, q_d, qd_d, qdd_d, active, **tensors):
-            params = {k[6:]: v for k, v in tensors.items() if k.startswith("param.")}
-            memory = {k[7:]: v for k, v in tensors.items() if k.startswith("memory.")}
-            out = control_sample(controller, network, learning, q, qd, q_d, qd_d, qdd_d, params, memory, active)
+        def control(q, qd, q_d, qd_d, qdd_d, active, **tensors):  # steps 1-4, control_sample's own code
+            out = control_sample(controller, network, learning, q, qd, q_d, qd_d, qdd_d,
+                                 _prefixed(tensors, "param."), _prefixed(tensors, "memory."), active)
             c = out.control
             return {"e": out.e, "ed": out.ed, "tau": c.tau, "feedback": c.feedback, "switching": c.switching,
                     "surface": c.surface, "q_n": out.q_n, **{f"param.{k}": v for k, v in out.params.items()},
                     **{f"memory.{k}": v for k, v in out.memory.items()}}
 
-        q0 = self._state_example("q")
+        reference = {"q_d": self.reference.q[0].to(dtype), "qd_d": self.reference.qd[0].to(dtype),
+                     "qdd_d": self.reference.qdd[0].to(dtype)}
         captures["control"] = self._capture(
-            control, {"q": q0, "qd": self._state_example("qd"), "q_d": self.reference.q[0].to(dtype),
-                      "qd_d": self.reference.qd[0].to(dtype), "qdd_d": self.reference.qdd[0].to(dtype),
-                      "active": active, **state},
-            self._modules(network=network, learning=learning, controller=controller),
-            f"the controller ({type(controller).__name__}) with {what}" if network is not None
-            else f"the controller ({type(controller).__name__})")
+            "control", control, {"q": self._state_example("q"), "qd": self._state_example("qd"), **reference,
+                                 "active": active, **state},
+            self._modules(network=network, learning=learning, controller=controller))
         if learning is not None:
+            self._names["norms"] = type(learning).__name__
+
             def norms(**tensors):
-                params = {k[6:]: v for k, v in tensors.items() if k.startswith("param.")}
-                memory = {k[7:]: v for k, v in tensors.items() if k.startswith("memory.")}
-                update, weight = learning.norms(params, memory)
+                update, weight = learning.norms(_prefixed(tensors, "param."), _prefixed(tensors, "memory."))
                 return {"update_norm": update, "weight_norm": weight}
 
-            captures["norms"] = self._capture(norms, state, self._modules(learning=learning),
-                                              f"the learning rule ({type(learning).__name__})")
-        friction = self.plant.friction
-        if friction is not None:
-            captures["friction"] = self._capture(lambda q, qd: {"friction": friction(q, qd)}, {"q": row, "qd": row},
-                                                 self._modules(friction=friction),
-                                                 f"the friction model ({type(friction).__name__})")
+            captures["norms"] = self._capture("norms", norms, state, self._modules(learning=learning))
+        plant = self.plant
+        captures["net_torque"] = self._capture(  # τ − f(q, q̇), the plant's own code
+            "net_torque", lambda q, qd, tau: {"tau": plant.net_torque(q, qd, tau)}, {"q": row, "qd": row, "tau": row},
+            self._modules(friction=plant.friction))
         limit = self.settings.divergence_velocity
         captures["advance"] = self._capture(
-            lambda q, qd, q_next, qd_next, active, diverged_at, k: dict(zip(
+            "advance", lambda q, qd, q_next, qd_next, active, diverged_at, k: dict(zip(
                 ("q", "qd", "active", "diverged_at"), advance(q, qd, q_next, qd_next, active, diverged_at, k, limit),
                 strict=True)),
             {"q": row, "qd": row, "q_next": row, "qd_next": row, "active": active,
-             "diverged_at": torch.full((1,), -1, dtype=torch.long), "k": torch.tensor(0)},
-            {}, "the divergence check")
-        sample_example = {"q": row, "qd": row, "e": row, "ed": row, "tau": row, "feedback": row, "switching": row,
-                          "surface": row, "position": torch.zeros(1, 3, dtype=dtype), "active": active,
-                          "q_d": shared, "qd_d": shared, "index": torch.tensor(0), "time": torch.tensor(0.0)}
+             "diverged_at": torch.full((1,), -1, dtype=torch.long), "k": torch.tensor(0)}, {})
+        fields = {"q": row, "qd": row, "e": row, "ed": row, "tau": row, "feedback": row, "switching": row,
+                  "surface": row, "position": torch.zeros(1, 3, dtype=dtype), "active": active,
+                  "q_d": reference["q_d"], "qd_d": reference["qd_d"]}
         if self._cartesian:
-            sample_example["position_d"] = torch.zeros(3, dtype=dtype)
+            fields["position_d"] = torch.zeros(3, dtype=dtype)
         if network is not None:
-            sample_example["q_n"] = row
+            fields["q_n"] = row
             if learning is not None:
-                sample_example.update(update_norm=torch.zeros(1, dtype=dtype), weight_norm=torch.zeros(1, dtype=dtype))
+                fields.update(update_norm=torch.zeros(1, dtype=dtype), weight_norm=torch.zeros(1, dtype=dtype))
         for i, observer in enumerate(self.accumulators):
             initial = observer.initial_state(self.batch, n, dtype=torch.float64, device="cpu")
+            self._names[f"acc{i}"] = type(observer).__name__
 
-            def accumulate(observer=observer, keys=tuple(initial), **values):
-                state = {k: values[f"acc.{k}"] for k in keys}
-                control = ControlOutput(tau=values["tau"], feedback=values["feedback"],
-                                        switching=values["switching"], surface=values["surface"])
-                sample = obs.Sample(index=values["index"], time=values["time"], q=values["q"], qd=values["qd"],
-                                    q_d=values["q_d"], qd_d=values["qd_d"], e=values["e"], ed=values["ed"],
-                                    control=control, q_n=values.get("q_n"), position=values["position"],
-                                    position_d=values.get("position_d"), active=values["active"],
-                                    update_norm=values.get("update_norm"), weight_norm=values.get("weight_norm"))
-                return {f"acc.{k}": v for k, v in observer.accumulate(state, sample).items()}
+            def accumulate(observer=observer, index=None, time=None, **values):
+                sample = obs.sample_from(index, time, values)
+                return {f"acc.{k}": v for k, v in observer.accumulate(_prefixed(values, "acc."), sample).items()}
 
             example = {f"acc.{k}": one_seed(v) for k, v in initial.items()}
-            captures[f"acc{i}"] = self._capture(accumulate, {**example, **sample_example},
-                                                self._modules(observer=observer),
-                                                f"the observer {type(observer).__name__}")
-            self._state.add(f"acc{i}", _flat_state(initial), self.batch)
-            self._acc_keys.append({k: tuple(v.shape[1:]) for k, v in initial.items()})
+            captures[f"acc{i}"] = self._capture(f"acc{i}", accumulate,
+                                                {**example, **fields, "index": torch.tensor(0),
+                                                 "time": torch.tensor(0.0)}, self._modules(observer=observer))
+            for key, value in initial.items():  # each accumulator's state: a block of rows per key
+                self._state.add(f"acc{i}.{key}", value, self.batch)
+            self._acc_dtypes.append({k: v.dtype for k, v in initial.items()})
         return captures
 
     def _state_example(self, name: str) -> torch.Tensor:
@@ -393,9 +388,9 @@ class FusedClosedLoop:
         return torch.stack([r[:1] for r in self._state.rows[first: first + math.prod(shape)]], 1).reshape(
             1, *shape).to(self.dtype)
 
-    def _capture(self, function, arguments, modules, component: str) -> Captured:
+    def _capture(self, name: str, function, arguments, modules) -> Captured:
         try:
-            return capture(function, arguments, modules, component)
+            return capture(function, arguments, modules, self._names[name])
         except Exception as exc:  # a capture error or an error in the component's own code
             raise NotFusable(str(exc).splitlines()[0]) from exc
 
@@ -414,30 +409,21 @@ class FusedClosedLoop:
         return _array([f.argument("P", first + i) for i in range(math.prod(shape))], shape)
 
     def _lower(self, f: Function, name: str, resolve: Callable[[str], object]) -> dict[str, np.ndarray]:
+        """The statements of the captured component ``name`` in ``f``, its inputs from ``resolve``."""
         captured = self._captures[name]
-        component = name
-        lowering = Lowering(component, constant=(lambda t: self._data(f, t, per_seed=False))
+        lowering = Lowering(self._names[name], constant=(lambda t: self._data(f, t, per_seed=False))
                             if self.constants_as_data else None)
         inputs = [(lambda key=key: resolve(key)) for key in captured.inputs]
         try:
             outputs = lowering.run(captured.graph, inputs)
-        except UnsupportedOperation as exc:
-            raise NotFusable(str(exc).replace(f"{component} uses", f"{self._component_name(name)} uses")) from exc
+        except NotFusable:
+            raise
+        except Exception as exc:  # UnsupportedOperation names the operation; anything else is unexpected
+            message = str(exc).splitlines()[0] if str(exc) else type(exc).__name__
+            if not isinstance(exc, UnsupportedOperation):
+                message = f"{self._names[name]} could not be lowered ({type(exc).__name__}: {message})"
+            raise NotFusable(message) from exc
         return dict(zip(captured.outputs, outputs, strict=True))
-
-    def _component_name(self, name: str) -> str:
-        if name in ("control", "norms"):
-            parts = [type(self.controller).__name__]
-            if self.network is not None:
-                parts.append(type(self.network).__name__)
-            if self.learning is not None:
-                parts.append(type(self.learning).__name__)
-            return " / ".join(parts) if name == "control" else type(self.learning).__name__
-        if name == "friction":
-            return type(self.plant.friction).__name__
-        if name.startswith("acc"):
-            return type(self.accumulators[int(name[3:])]).__name__
-        return "the divergence check"
 
     def _module_tensor(self, f: Function, key: str):
         prefix, _, attribute = key.partition(".")
@@ -446,19 +432,22 @@ class FusedClosedLoop:
         if prefix == "observer":
             raise NotFusable("an accumulating observer holds per-seed tensors, which the fused kernel does not take")
         tensor = dict([*module.named_parameters(), *module.named_buffers()])[attribute]
+        if tensor.dim() == 0 or tensor.shape[0] != self.batch:
+            raise NotFusable(f"{type(module).__name__}.{attribute} has shape {tuple(tensor.shape)}: a per-seed tensor "
+                             f"(a parameter or buffer) needs the seed dimension ({self.batch}) first")
         return self._data(f, tensor, per_seed=True)
 
-    def _acceleration_function(self) -> Function:
-        """q̈ from x = (q, q̇, τ): the plant's friction and the unrolled forward dynamics."""
+    def _acceleration_function(self, end_effector: bool = False) -> Function:
+        """q̈ from x = (q, q̇, τ): the plant's net torque (its own code: τ minus friction) and the
+        unrolled forward dynamics; with ``end_effector`` the end effector at q too (out[n..n+2]),
+        from the same kinematics."""
         f, n = Function(self.ctype), self.n
         q, qd, tau = ([f.argument("x", j * n + i) for i in range(n)] for j in range(3))
-        if self.plant.friction is not None:
-            given = {"q": _array(q, (1, n)), "qd": _array(qd, (1, n))}
-            friction = self._lower(f, "friction", lambda key: given[key] if key in given
-                                   else self._module_tensor(f, key))["friction"]
-            tau = [t - fr for t, fr in zip(tau, friction.reshape(-1), strict=True)]  # τ − f (Plant.acceleration)
-        accel = unrolled.forward_dynamics_of(self._model(f), q, qd, tau)
-        for i, a in enumerate(accel):
+        given = {"q": _array(q, (1, n)), "qd": _array(qd, (1, n)), "tau": _array(tau, (1, n))}
+        tau = self._lower(f, "net_torque", lambda key: given[key] if key in given else self._module_tensor(f, key))
+        accel, position = unrolled.forward_dynamics_and_end_effector_of(self._model(f), q, qd,
+                                                                        list(tau["tau"].reshape(-1)))
+        for i, a in enumerate([*accel, *position] if end_effector else accel):
             f.statement(f"out[{i}] = {f.operand(a)};")
         return f
 
@@ -513,37 +502,49 @@ class FusedClosedLoop:
             unrolled.end_effector_of(self._model(f), _lanes(state["q"])), (1, 3))})
         if self.learning is not None:
             updated = {key: value for key, value in out.items() if key.startswith(("param.", "memory."))}
-            values.define(("update_norm", "weight_norm"),
-                          lambda: self._lower(f, "norms", lambda name: updated[name]))
+            values.define(("update_norm", "weight_norm"), lambda: self._lower(
+                f, "norms", lambda name: updated[name] if name in updated else self._module_tensor(f, name)))
         new_state = {key: value for key, value in out.items() if key.startswith(("param.", "memory."))}
+        # the plant over the control period (its first stage also gives the end effector for the metrics)
+        q_next, qd_next = self._integration(f, values, state)
         for i in range(len(self.accumulators)):  # the metrics, every sample
-            acc_given = {f"acc.{key}": value for key, value in _split(state[f"acc{i}"], self._acc_keys[i]).items()}
-            result = self._lower(f, f"acc{i}", lambda key, g=acc_given: g[key] if key in g else resolve(key))
-            new_state[f"acc{i}"] = _join(result, self._acc_keys[i])
+            mine = {f"acc.{key}": state[f"acc{i}.{key}"] for key in self._acc_dtypes[i]}
+            result = self._lower(f, f"acc{i}", lambda key, mine=mine: mine[key] if key in mine else resolve(key))
+            new_state.update({f"acc{i}.{key}": result[f"acc.{key}"] for key in self._acc_dtypes[i]})
         for t, plan in enumerate(self._plans):  # records at each tap's cadence
             self._tap_code(f, values, t, plan)
         # the plant over the control period, tau held: the library's integrator on the lanes
-        step = INTEGRATORS[self.settings.integrator]
-        tau = _lanes(values.get("tau"))
-
-        def accel(qq, qqd):
-            return Lanes(f.call("acceleration", list(qq) + list(qqd) + list(tau), n, "P"))
-
-        q_next, qd_next = _lanes(state["q"]), _lanes(state["qd"])
-        for _ in range(self.settings.substeps):
-            q_next, qd_next = step(accel, q_next, qd_next, self.settings.plant_dt)
         moved = {"q_next": _array(q_next, (1, n)), "qd_next": _array(qd_next, (1, n)),
                  "diverged_at": state["diverged_at"].reshape(1)}
         after = self._lower(f, "advance", lambda key: moved[key] if key in moved else given[key])  # step 7
-        new_state.update(q=after["q"], qd=after["qd"], diverged_at=after["diverged_at"],
-                         active=_array([f.select(after["active"].reshape(-1)[0], 1.0, 0.0)], (1,)))
-        staged = []
+        new_state.update(q=after["q"], qd=after["qd"], diverged_at=after["diverged_at"], active=after["active"])
+        staged = []  # every new value first, then the stores (a new value may read an old row)
         for name, value in new_state.items():
             first, _ = self._state.blocks[name]
-            staged.extend((first + i, f.emit(f.operand(v))) for i, v in enumerate(value.reshape(-1)))
+            staged.extend((first + i, f.emit(f.operand(_number(v)))) for i, v in enumerate(value.reshape(-1)))
         for row, value in staged:
             f.statement(f"S[{row}] = {value.name};")
         return f
+
+    def _integration(self, f: Function, values: _Values, state: dict) -> tuple[Lanes, Lanes]:
+        """The library's integrator over the control period on the lanes, τ held. When the metrics
+        want the end effector every sample, the first stage's call (at the sample's state) gives it
+        too, from the kinematics it computes anyway."""
+        n, tau = self.n, _lanes(values.get("tau"))
+        q, qd = _lanes(state["q"]), _lanes(state["qd"])
+        first = [bool(self.accumulators)]  # whether the next call is the first, at (q, qd), and wants it
+
+        def accel(qq, qqd):
+            arguments = list(qq) + list(qqd) + list(tau)
+            if first[0] and all(a is b for a, b in zip([*qq, *qqd], [*q, *qd], strict=True)):
+                first[0] = False
+                out = f.call("acceleration_ee", arguments, n + 3, "P")
+                values.set("position", _array(out[n:], (1, 3)))
+                return Lanes(out[:n])
+            return Lanes(f.call("acceleration", arguments, n, "P"))
+
+        step = INTEGRATORS[self.settings.integrator]
+        return integrate(step, accel, q, qd, self.settings.plant_dt, self.settings.substeps)
 
     def _tap_code(self, f: Function, values: _Values, t: int, plan: _TapPlan) -> None:
         f.statement(f"if (k % every{t} == 0) {{ const int64_t slot{t} = slots{t}[b / W]; if (slot{t} >= 0) {{")
@@ -565,7 +566,7 @@ class FusedClosedLoop:
     def _tap_rows(plan: _TapPlan) -> int:
         return max(1, sum(size for _, size in plan.fields))
 
-    def _source_code(self, acceleration: Function, body: Function) -> str:
+    def _source_code(self, helpers: dict[str, Function], body: Function) -> str:
         c, n = self.ctype, self.n
         n_params, n_state = max(1, len(self._params.rows)), len(self._state.rows)
         stride = 3 * n + (3 if self._cartesian else 0)
@@ -575,6 +576,12 @@ class FusedClosedLoop:
 
         tap_arguments = "".join(f", {c}* tap{t}, int64_t every{t}, const int64_t* slots{t}, int64_t lanes{t}"
                                 for t in range(len(self._plans)))
+        functions = "\n".join(f"""// q̈ = M(q)⁻¹ (τ − f − C(q, q̇) q̇ − G(q)) for one vector of seeds; x = (q, q̇, τ)
+__attribute__((noinline)) static void {name}(const V* x, const V* P, V* out) {{
+{block(function.constant_lines(), 4)}
+{block(function.lines, 4)}
+}}
+""" for name, function in helpers.items())
         tap_rows = "\n".join(f"    const int64_t row0_{t} = (first + every{t} - 1) / every{t};"
                              for t in range(len(self._plans)))
         return f"""
@@ -582,11 +589,7 @@ using V = at::vec::Vectorized<{c}>;
 static constexpr int64_t W = V::size();
 static_assert(W == {self.width}, "the vector width changed since the kernel was generated");
 {helpers_source(c)}
-// q̈ = M(q)⁻¹ (τ − f − C(q, q̇) q̇ − G(q)) for one vector of seeds; x = (q, q̇, τ)
-__attribute__((noinline)) static void acceleration(const V* x, const V* P, V* out) {{
-{block(acceleration.constant_lines(), 4)}
-{block(acceleration.lines, 4)}
-}}
+{functions}
 
 // samples first .. first + count − 1 of every seed; taps record their fields at their cadence
 extern "C" void kernel({c}* state, const {c}* params, const {c}* reference, int64_t padded, int64_t first,
@@ -622,42 +625,43 @@ extern "C" void kernel({c}* state, const {c}* params, const {c}* reference, int6
         for name, value in self.memory.items():
             table.add(f"memory.{name}", value, b)
 
-    def _chunks(self, report_every: int, progress: bool):
-        """(first, count) of each call: to the next progress report (at samples 1, 1 + every, ...,
-        T, where the eager loop reports), or the whole run; fewer when the taps' buffers would
-        pass :data:`RECORD_BYTES`."""
+    def _most_samples_per_call(self) -> int | None:
+        """The samples one call may run before the taps' buffers pass :data:`RECORD_BYTES`."""
         per_sample = sum(self._tap_rows(p) * len(p.groups) * self.width / p.tap.every for p in self._plans)
-        most = max(1, int(RECORD_BYTES / (per_sample * self._state_table.element_size()))) if per_sample else None
-        k, total = 0, self.num_samples
-        while k < total:
-            count = total - k
-            if progress:
-                count = min(report_every - (k - 1) % report_every if k else 1, count)
-            if most is not None:
-                count = min(count, most)
-            yield k, count
-            k += count
+        if not per_sample:
+            return None
+        return max(1, int(RECORD_BYTES / (per_sample * self._state_table.element_size())))
 
-    def run(self, progress: Callable[[int, int], None] | None = None, report_every: int = 1,
-            threads: int | None = None) -> None:
-        """Advance every seed over the whole run, handing the taps their records after each call."""
+    def run(self, progress: Callable[[int, int], None] | None = None, threads: int | None = None) -> None:
+        """Advance every seed over the whole run, handing the taps their records after each call.
+
+        Without ``progress`` the run is one call (or as few as the taps' buffers allow). With it,
+        the first call runs one sample and the next ones are sized to last about
+        :data:`REPORT_SECONDS` each, ``progress(k, total)`` after each: a call re-reads every seed's
+        state and weights, which costs as much as several samples, so calls are not made per report
+        of a fixed number of samples. The numbers do not depend on how the run is cut (tested)."""
         threads = threads if threads is not None else self.threads()
-        total = self.num_samples
-        for first, count in self._chunks(report_every, progress is not None):
-            buffers = []
-            for plan in self._plans:
-                rows = len(range(-(-first // plan.tap.every) * plan.tap.every, first + count, plan.tap.every))
-                buffers.append(torch.empty(max(rows, 1), self._tap_rows(plan), len(plan.groups) * self.width,
-                                           dtype=self.dtype))
+        total, most = self.num_samples, self._most_samples_per_call()
+        longest = min(total, most or total)
+        # one buffer per tap for the whole run, as many rows as the longest call records: reused, so
+        # that no call pays for fresh pages (records are views of it, valid during the hand-over)
+        buffers = [torch.empty(-(-longest // plan.tap.every) + 1, self._tap_rows(plan), len(plan.groups) * self.width,
+                               dtype=self.dtype) for plan in self._plans]
+        first, count = 0, 1 if progress is not None else total
+        while first < total:
+            count = min(count, total - first, longest)
             arguments = [self._state_table, self._params_table, self._reference, self.padded, first, count, threads]
             for plan, buffer in zip(self._plans, buffers, strict=True):
                 arguments += [buffer, plan.tap.every, plan.slots, len(plan.groups) * self.width]
+            start = time.perf_counter()
             self._kernel(*arguments)
+            elapsed = time.perf_counter() - start
             for plan, buffer in zip(self._plans, buffers, strict=True):
                 self._hand_over(plan, buffer, first, count)
-            done = first + count
-            if progress is not None and ((done - 1) % report_every == 0 or done == total):
-                progress(done, total)
+            first += count
+            if progress is not None:
+                progress(first, total)
+                count = max(1, min(4 * count, int(count * REPORT_SECONDS / max(elapsed, 1e-9))))
 
     def _hand_over(self, plan: _TapPlan, buffer: torch.Tensor, first: int, count: int) -> None:
         every = plan.tap.every
@@ -665,10 +669,12 @@ extern "C" void kernel({c}* state, const {c}* params, const {c}* reference, int6
         if start >= first + count:
             return
         index = torch.arange(start, first + count, every)
-        seeds = list(range(self.batch)) if plan.tap.seeds is None else list(plan.tap.seeds)
-        position = {g: i for i, g in enumerate(plan.groups)}
-        columns = torch.tensor([position[s // self.width] * self.width + s % self.width for s in seeds])
-        table = buffer[: index.numel()].index_select(2, columns)  # (R, fields, S)
+        if plan.tap.seeds is None:  # every seed: the buffer's lanes are the seeds (and the padding)
+            table = buffer[: index.numel(), :, : self.batch]  # (R, fields, S)
+        else:
+            position = {g: i for i, g in enumerate(plan.groups)}
+            columns = torch.tensor([position[s // self.width] * self.width + s % self.width for s in plan.tap.seeds])
+            table = buffer[: index.numel()].index_select(2, columns)  # (R, fields, S)
         records = {"index": index, "time": index.to(torch.float64) * self.settings.dt}
         row = 0
         for name, size in plan.fields:
@@ -686,9 +692,9 @@ extern "C" void kernel({c}* state, const {c}* params, const {c}* reference, int6
                 if source[name] is not None:
                     records[name] = source[name].index_select(0, index).to(self.dtype)
         if obs.kind(plan.observer) == "tap":
-            plan.observer.on_records(records)
-        else:
-            for sample in obs.samples_from_records(records):
+            plan.observer.on_records(records)  # views of the reused buffer: the observer copies what it keeps
+        else:  # Samples of their own, as the eager loop's: an observer may keep them
+            for sample in obs.samples_from_records({k: v.clone() for k, v in records.items()}):
                 plan.observer.on_sample(sample)
 
     def threads(self) -> int:
@@ -726,8 +732,8 @@ extern "C" void kernel({c}* state, const {c}* params, const {c}* reference, int6
         """Put the learned weights into the network, the rule's memory into the rule and the final
         accumulators into their observers."""
         for i, observer in enumerate(self.accumulators):
-            flat = self.state(f"acc{i}")
-            observer.finish({k: v.to(torch.float64) for k, v in _unflatten(flat, self._acc_keys[i]).items()})
+            observer.finish({key: _restored(self.state(f"acc{i}.{key}"), dtype)
+                             for key, dtype in self._acc_dtypes[i].items()})
         if self.network is None:
             return
         with torch.no_grad():
@@ -738,32 +744,27 @@ extern "C" void kernel({c}* state, const {c}* params, const {c}* reference, int6
                                                  for name, p in self.network.named_parameters()})
 
 
-def _flat_state(state: dict[str, torch.Tensor]) -> torch.Tensor:
-    """(B, ...) tensors -> (B, total) in key order."""
-    return torch.cat([v.reshape(v.shape[0], -1) for v in state.values()], 1)
+def _prefixed(tensors: dict, prefix: str) -> dict:
+    """The entries of ``tensors`` named ``<prefix><name>``, by name."""
+    return {k[len(prefix):]: v for k, v in tensors.items() if k.startswith(prefix)}
 
 
-def _unflatten(flat: torch.Tensor, shapes: dict) -> dict[str, torch.Tensor]:
-    out, start = {}, 0
-    for key, shape in shapes.items():
-        size = math.prod(shape)
-        out[key] = flat[:, start: start + size].reshape(flat.shape[0], *shape)
-        start += size
-    return out
+def _number(value):
+    """A state value as a number the table holds: a truth value as 1.0 or 0.0."""
+    if isinstance(value, bool):
+        return float(value)
+    if isinstance(value, Mask):
+        return value.value()
+    return value
 
 
-def _split(array: np.ndarray, shapes: dict) -> dict[str, np.ndarray]:
-    """A one-seed (1, total) state array -> one-seed arrays by key."""
-    flat, out, start = array.reshape(-1), {}, 0
-    for key, shape in shapes.items():
-        size = math.prod(shape)
-        out[key] = flat[start: start + size].reshape(1, *shape)
-        start += size
-    return out
-
-
-def _join(arrays: dict[str, np.ndarray], shapes: dict) -> np.ndarray:
-    return np.concatenate([as_array(arrays[f"acc.{key}"]).reshape(-1) for key in shapes])
+def _restored(rows: torch.Tensor, dtype: torch.dtype) -> torch.Tensor:
+    """State read back from the table (floating) in the dtype the observer gave it."""
+    if dtype == torch.bool:
+        return rows > 0.5
+    if not dtype.is_floating_point:
+        return rows.round().to(dtype)
+    return rows.to(dtype)
 
 
 @functools.cache

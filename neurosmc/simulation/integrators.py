@@ -30,3 +30,11 @@ def semi_implicit_euler_step(accel: Acceleration, q: torch.Tensor, qd: torch.Ten
 
 
 INTEGRATORS = {"rk4": rk4_step, "semi_implicit_euler": semi_implicit_euler_step}
+
+
+def integrate(step: Callable, accel: Acceleration, q, qd, h: float, substeps: int):
+    """One control period: ``substeps`` steps of ``step`` (an integrator above) of length h, the
+    input held. Works on (B, n) tensors and on lists of symbolic values alike."""
+    for _ in range(substeps):
+        q, qd = step(accel, q, qd, h)
+    return q, qd

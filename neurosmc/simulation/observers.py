@@ -15,7 +15,8 @@ Every observer has ``start(num_samples, batch, n_joints)``. Then it is one of:
 Records (``on_records``) are a dict: ``index`` (R,) the sample indices and ``time`` (R,) seconds;
 per-seed fields (R, S, ...) for the tap's S seeds, in the tap's order: ``q qd e ed tau feedback
 switching surface position active q_n update_norm weight_norm``; shared ones (R, ...): ``q_d qd_d
-position_d``. A field the run does not have (q_n without a network) is absent.
+position_d``. A field the run does not have (q_n without a network) is absent. The tensors may be
+views of buffers the loop reuses: an observer copies what it keeps.
 """
 
 from __future__ import annotations
@@ -116,21 +117,20 @@ def records_from_sample(sample: Sample, tap: Tap, dt: float) -> dict[str, torch.
     return out
 
 
+def sample_from(index, time, fields: dict[str, torch.Tensor | None]) -> Sample:
+    """A Sample from its fields by record name (absent ones None)."""
+    control = ControlOutput(tau=fields["tau"], feedback=fields["feedback"], switching=fields["switching"],
+                            surface=fields["surface"])
+    return Sample(index=index, time=time, control=control,
+                  **{name: fields.get(name) for name in PER_SEED_FIELDS + SHARED_FIELDS
+                     if name not in ("tau", "feedback", "switching", "surface")})
+
+
 def samples_from_records(records: dict[str, torch.Tensor]) -> list[Sample]:
     """The Samples of a block of every-field, every-seed records (for ``on_sample`` observers)."""
-    out = []
-    for r in range(records["index"].shape[0]):
-        def row(name, r=r):
-            value = records.get(name)
-            return None if value is None else value[r]
-
-        control = ControlOutput(tau=row("tau"), feedback=row("feedback"), switching=row("switching"),
-                                surface=row("surface"))
-        out.append(Sample(index=int(records["index"][r]), time=float(records["time"][r]), q=row("q"), qd=row("qd"),
-                          q_d=row("q_d"), qd_d=row("qd_d"), e=row("e"), ed=row("ed"), control=control,
-                          q_n=row("q_n"), position=row("position"), position_d=row("position_d"),
-                          active=row("active"), update_norm=row("update_norm"), weight_norm=row("weight_norm")))
-    return out
+    return [sample_from(int(records["index"][r]), float(records["time"][r]),
+                        {name: value[r] for name, value in records.items() if name not in ("index", "time")})
+            for r in range(records["index"].shape[0])]
 
 
 def every_field(seeds: Sequence[int] | None = None) -> Tap:

@@ -19,11 +19,13 @@ class Plant:
         self.robot = robot
         self.friction = friction
 
+    def net_torque(self, q: torch.Tensor, qd: torch.Tensor, tau: torch.Tensor) -> torch.Tensor:
+        """The torque that moves the arm: τ less the joint friction. q, qd, tau: (B, n) -> (B, n)."""
+        return tau if self.friction is None else tau - self.friction(q, qd)
+
     def acceleration(self, q: torch.Tensor, qd: torch.Tensor, tau: torch.Tensor) -> torch.Tensor:
         """q, qd, tau: (B, n) -> q̈: (B, n)."""
-        if self.friction is not None:
-            tau = tau - self.friction(q, qd)
-        return dynamics.forward_dynamics(self.robot.model, q, qd, tau)
+        return dynamics.forward_dynamics(self.robot.model, q, qd, self.net_torque(q, qd, tau))
 
     def end_effector_position(self, q: torch.Tensor) -> torch.Tensor:
         """(B, 3) from the dynamics' own forward kinematics (equal to pytorch-kinematics' to
