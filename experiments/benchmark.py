@@ -8,10 +8,13 @@ Sections:
   throughput  control samples per second (seeds × samples / wall time) of the full closed loop
               for each batch size: neurosmc SMC and neuro-SMC, eager and on the fast path, float64
               and float32, against MuJoCo (threaded RK4 rollout, open loop; SMC driven from Python),
-              Pinocchio (abaInParallel in the same SMC loop) and a one-seed Python/NumPy loop. A
-              neurosmc rate is the median over chunks of one run after its first chunk (compilation
-              reported on its own); a peer's is its whole run (MuJoCo's rollout: the median of 2
-              after a warm-up). Ratios are to the best neurosmc float64 rate at the same B (to the
+              Pinocchio (abaInParallel in the same SMC loop) and a one-seed Python/NumPy loop. The
+              float64 fused rows come in pairs timed alternately, unwatched and observed as run.py
+              runs (metrics, recorder, progress): medians of 5 runs each; other fused rows the
+              median of 3 unwatched runs; an eager rate the median over the chunks between progress
+              reports of one run after the first (the kernel's build reported on its own); a peer's
+              its whole run (MuJoCo's rollout: the median of 2 after a warm-up). Every fused row
+              must run fused. Ratios are to the best neurosmc float64 rate at the same B (to the
               best neurosmc rate when float64 is not run). Peers need the ``bench`` extra.
               With a GPU (``--gpu``, on by default when there is one) neurosmc's rows are run there
               too, eager and on the fast path (the compiled plant on a GPU; it needs Triton).
