@@ -185,25 +185,15 @@ def test_shared_inputs_and_in_place_code():
     torch.testing.assert_close(got["z"], (x + shared) * 2.0, rtol=1e-15, atol=0)
 
 
-def test_an_unknown_operation_is_named():
-    def code(x):
-        return {"y": torch.special.erfcx(x)}
-
-    captured = capture(code, {"x": torch.zeros(1, 2, dtype=torch.float64)})
+@pytest.mark.parametrize("operation, named", [
+    (lambda x: torch.special.erfcx(x), r"the test uses aten\.special_erfcx"),  # an operation it does not know
+    (lambda x: torch.div(x, 3.0, rounding_mode="floor"), r"aten\.div.*rounding_mode='floor'"),  # nor this overload
+])
+def test_what_the_lowering_does_not_take_is_named(operation, named):
+    captured = capture(lambda x: {"y": operation(x)}, {"x": torch.zeros(1, 2, dtype=torch.float64)})
     f = Function("double")
     inputs = [np.array([[f.argument("P", 0), f.argument("P", 1)]], dtype=object)]
-    with pytest.raises(UnsupportedOperation, match=r"the test uses aten\.special_erfcx"):
-        Lowering("the test").run(captured.graph, inputs)
-
-
-def test_an_overload_the_lowering_does_not_take_is_named():
-    def code(x):
-        return {"y": torch.div(x, 3.0, rounding_mode="floor")}
-
-    captured = capture(code, {"x": torch.zeros(1, 2, dtype=torch.float64)})
-    f = Function("double")
-    inputs = [np.array([[f.argument("P", 0), f.argument("P", 1)]], dtype=object)]
-    with pytest.raises(UnsupportedOperation, match=r"aten\.div.*rounding_mode='floor'"):
+    with pytest.raises(UnsupportedOperation, match=named):
         Lowering("the test").run(captured.graph, inputs)
 
 

@@ -44,13 +44,16 @@ class UnsupportedOperation(Exception):
 # --- element-level operations: numbers (folded by Python) or symbolic values -------------------
 
 
-def _value(x):
+def as_number(x):
     """A bool or mask as the number 1/0; numbers and Vars unchanged."""
     if isinstance(x, bool):
         return float(x)
     if isinstance(x, Mask):
         return x.value()
     return x
+
+
+_value = as_number
 
 
 def _truth(x):

@@ -40,8 +40,8 @@ from torch import nn
 
 from neurosmc.codegen import cpu_kernel
 from neurosmc.codegen.capture import Captured, capture, one_seed
-from neurosmc.codegen.lowering import Lowering, UnsupportedOperation, as_array
-from neurosmc.codegen.symbolic import Function, Lanes, Mask, helpers_source
+from neurosmc.codegen.lowering import Lowering, UnsupportedOperation, as_array, as_number
+from neurosmc.codegen.symbolic import Function, Lanes, helpers_source
 from neurosmc.robot import unrolled
 from neurosmc.simulation import observers as obs
 from neurosmc.simulation.control_sample import advance, control_sample, network_forward
@@ -521,7 +521,7 @@ class FusedClosedLoop:
         staged = []  # every new value first, then the stores (a new value may read an old row)
         for name, value in new_state.items():
             first, _ = self._state.blocks[name]
-            staged.extend((first + i, f.emit(f.operand(_number(v)))) for i, v in enumerate(value.reshape(-1)))
+            staged.extend((first + i, f.emit(f.operand(as_number(v)))) for i, v in enumerate(value.reshape(-1)))
         for row, value in staged:
             f.statement(f"S[{row}] = {value.name};")
         return f
@@ -747,15 +747,6 @@ extern "C" void kernel({c}* state, const {c}* params, const {c}* reference, int6
 def _prefixed(tensors: dict, prefix: str) -> dict:
     """The entries of ``tensors`` named ``<prefix><name>``, by name."""
     return {k[len(prefix):]: v for k, v in tensors.items() if k.startswith(prefix)}
-
-
-def _number(value):
-    """A state value as a number the table holds: a truth value as 1.0 or 0.0."""
-    if isinstance(value, bool):
-        return float(value)
-    if isinstance(value, Mask):
-        return value.value()
-    return value
 
 
 def _restored(rows: torch.Tensor, dtype: torch.dtype) -> torch.Tensor:
