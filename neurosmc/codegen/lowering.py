@@ -80,22 +80,20 @@ def _sign(x):
     return x.sign() if _symbolic(x) else float((x > 0) - (x < 0)) if x == x else 0.0
 
 
-def _maximum(a, b):
-    a, b = _value(a), _value(b)
-    if _symbolic(a):
-        return a.maximum(b)
-    if _symbolic(b):
-        return b.maximum(a)
-    return a if (a != a or a >= b) else b  # NaN propagates, like torch.maximum
+def _extreme(method: str, keeps: Callable) -> Callable:
+    """torch.maximum or torch.minimum on elements: NaN propagates."""
+    def apply(a, b):
+        a, b = _value(a), _value(b)
+        if _symbolic(a):
+            return getattr(a, method)(b)
+        if _symbolic(b):
+            return getattr(b, method)(a)
+        return a if (a != a or keeps(a, b)) else b
+    return apply
 
 
-def _minimum(a, b):
-    a, b = _value(a), _value(b)
-    if _symbolic(a):
-        return a.minimum(b)
-    if _symbolic(b):
-        return b.minimum(a)
-    return a if (a != a or a <= b) else b
+_maximum = _extreme("maximum", operator.ge)
+_minimum = _extreme("minimum", operator.le)
 
 
 def _where(condition, a, b):

@@ -161,7 +161,6 @@ def simulate(
         network = learning = None
     for observer in observers:
         observer.start(num_samples, batch, n)
-    report_every = max(1, num_samples // 100)
 
     setup = time.perf_counter()
     fallback = None
@@ -180,7 +179,7 @@ def simulate(
             raise FastPathError(f"sim.fast=true: {fallback} (sim.fast=auto runs the eager loop instead)")
         warnings.warn(f"sim.fast=auto: {fallback}; running the eager loop", FastPathFallback, stacklevel=2)
     return _run_eager(plant, reference, controller, settings, q, qd, network, learning, observers, progress,
-                      report_every, setup, fallback)
+                      setup, fallback)
 
 
 def _run_fused(loop: fused_loop.FusedClosedLoop, settings: SimulationSettings, progress,
@@ -216,9 +215,10 @@ class _Threads:
 
 
 def _run_eager(plant, reference, controller, settings, q, qd, network, learning, observers, progress,
-               report_every, setup, fallback) -> SimulationResult:
+               setup, fallback) -> SimulationResult:
     batch, n = q.shape
     threads = settings.num_threads or eager_threads(batch)
+    report_every = max(1, settings.num_samples // 100)  # about a hundred progress reports
     accumulators = [o for o in observers if obs.kind(o) == "accumulator"]
     taps = [(o, o.tap()) for o in observers if obs.kind(o) == "tap"]
     watchers = [o for o in observers if obs.kind(o) == "sample"]

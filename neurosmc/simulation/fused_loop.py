@@ -483,7 +483,7 @@ class FusedClosedLoop:
         dt = self.settings.dt
         given = {"q": state["q"], "qd": state["qd"], "active": active, **reference, "k": k,
                  "index": k, "time": as_array(f.broadcast(f"k * {dt!r}"))}
-        given.update({key: value for key, value in state.items() if key.startswith(("param.", "memory."))})
+        given.update({key: value for key, value in state.items() if key.startswith(_LEARNED)})
 
         def resolve(key):
             if key in given:
@@ -500,11 +500,10 @@ class FusedClosedLoop:
             values.set(key, given[key])
         values.define(("position",), lambda: {"position": _array(
             unrolled.end_effector_of(self._model(f), _lanes(state["q"])), (1, 3))})
+        new_state = {key: value for key, value in out.items() if key.startswith(_LEARNED)}  # after the update
         if self.learning is not None:
-            updated = {key: value for key, value in out.items() if key.startswith(("param.", "memory."))}
             values.define(("update_norm", "weight_norm"), lambda: self._lower(
-                f, "norms", lambda name: updated[name] if name in updated else self._module_tensor(f, name)))
-        new_state = {key: value for key, value in out.items() if key.startswith(("param.", "memory."))}
+                f, "norms", lambda name: new_state[name] if name in new_state else self._module_tensor(f, name)))
         # the plant over the control period (its first stage also gives the end effector for the metrics)
         q_next, qd_next = self._integration(f, values, state)
         for i in range(len(self.accumulators)):  # the metrics, every sample
@@ -513,7 +512,6 @@ class FusedClosedLoop:
             new_state.update({f"acc{i}.{key}": result[f"acc.{key}"] for key in self._acc_dtypes[i]})
         for t, plan in enumerate(self._plans):  # records at each tap's cadence
             self._tap_code(f, values, t, plan)
-        # the plant over the control period, tau held: the library's integrator on the lanes
         moved = {"q_next": _array(q_next, (1, n)), "qd_next": _array(qd_next, (1, n)),
                  "diverged_at": state["diverged_at"].reshape(1)}
         after = self._lower(f, "advance", lambda key: moved[key] if key in moved else given[key])  # step 7
@@ -686,11 +684,10 @@ extern "C" void kernel({c}* state, const {c}* params, const {c}* reference, int6
                 records[name] = value[..., 0]
             else:
                 records[name] = value
-        for name in obs.SHARED_FIELDS:
-            if name in plan.tap.fields:
-                source = {"q_d": self.reference.q, "qd_d": self.reference.qd, "position_d": self.reference.position}
-                if source[name] is not None:
-                    records[name] = source[name].index_select(0, index).to(self.dtype)
+        shared = {"q_d": self.reference.q, "qd_d": self.reference.qd, "position_d": self.reference.position}
+        for name, source in shared.items():
+            if name in plan.tap.fields and source is not None:
+                records[name] = source.index_select(0, index).to(self.dtype)
         if obs.kind(plan.observer) == "tap":
             plan.observer.on_records(records)  # views of the reused buffer: the observer copies what it keeps
         else:  # Samples of their own, as the eager loop's: an observer may keep them
@@ -742,6 +739,9 @@ extern "C" void kernel({c}* state, const {c}* params, const {c}* reference, int6
         if self.learning is not None:
             self.learning.restore(self.network, {name: self.state(f"memory.{name}").to(p.dtype)
                                                  for name, p in self.network.named_parameters()})
+
+
+_LEARNED = ("param.", "memory.")  # state blocks of the network's parameters and the rule's memory
 
 
 def _prefixed(tensors: dict, prefix: str) -> dict:
