@@ -19,7 +19,8 @@ Sections:
               With a GPU (``--gpu``, on by default when there is one) neurosmc's rows are run there
               too, eager and on the fast path (the compiled plant on a GPU; it needs Triton).
   logging     the closed loop with and without the TensorBoard logger at its default cadence
-              (the cost of logging as a fraction of the run's wall time).
+              (the cost of logging as a fraction of the run's wall time): the median over rounds
+              of each round's ratio (the two runs of a round back to back), and its range.
   constants   the unwatched neuro-SMC kernel with the components' tensor constants as run-time
               data (as runs have them: a sweep over a gain builds one kernel) against compiled in.
 """
@@ -54,7 +55,11 @@ PAPER_Q0 = (0.6378, 0.8260, -1.2445)
 def logging_overhead(duration: float, num_seeds: int, repeats: int, every: int, eager: bool = False) -> dict:
     """Wall time of the neuro-SMC loop as run.py runs it (metrics, the figures' recorder, default
     options: the fused kernel) without a logger and with TensorBoardLogger(every); the loop's own
-    time (the kernel's build left out). ``eager``: the eager loop instead."""
+    time (the kernel's build left out). ``eager``: the eager loop instead.
+
+    The two runs of a round follow each other (in alternating order, round after round), and the
+    overhead is the median over the rounds of each round's ratio: on a shared machine the load
+    drifts over seconds, and a ratio of neighbours cancels what the medians of each side keep."""
     from experiments import throughput as tp
 
     robot = RigidBodyRobot.from_urdf(asset_path("three_link_rods.urdf"))
@@ -63,10 +68,11 @@ def logging_overhead(duration: float, num_seeds: int, repeats: int, every: int, 
     reference = build_reference(robot, SlantedCircle(), settings, q0)
     seeds = list(range(num_seeds))
     plant = build_plant(robot, JointFriction(), seeds)
-    times: dict[str, list[float]] = {"no logger": [], f"tensorboard, every {every}": []}
+    labels = ("no logger", f"tensorboard, every {every}")
+    times: dict[str, list[float]] = {label: [] for label in labels}
     with tempfile.TemporaryDirectory() as tmp:
         for rep in range(repeats + 1):  # the first round warms up and is not counted
-            for label in times:
+            for label in labels if rep % 2 else labels[::-1]:
                 observers = []
                 if label != "no logger":
                     observers = [TensorBoardLogger(Path(tmp) / f"r{rep}", every=every)]
@@ -79,13 +85,15 @@ def logging_overhead(duration: float, num_seeds: int, repeats: int, every: int, 
                 if rep:
                     times[label].append(time.perf_counter() - start - output.result.setup_time_s)
                 path = output.result.path
-    medians = {k: statistics.median(v) for k, v in times.items()}
-    base = medians["no logger"]
+    ratios = [logged / plain for plain, logged in zip(times[labels[0]], times[labels[1]], strict=True)]
     return {
         "section": "logging",
         "setup": {"duration_s": duration, "num_seeds": num_seeds, "repeats": repeats, "every": every,
                   "threads": output.result.threads, "path": path},
-        "rows": [{"variant": k, "median_s": m, "overhead": m / base - 1.0} for k, m in medians.items()],
+        "rows": [{"variant": labels[0], "median_s": statistics.median(times[labels[0]]), "overhead": 0.0},
+                 {"variant": labels[1], "median_s": statistics.median(times[labels[1]]),
+                  "overhead": statistics.median(ratios) - 1.0,
+                  "overhead_range": [min(ratios) - 1.0, max(ratios) - 1.0]}],
     }
 
 
@@ -267,7 +275,9 @@ def to_markdown(result: dict) -> str:
     setup = ", ".join(f"{k}={v}" for k, v in result["setup"].items())
     lines = [f"### {result['section']} ({setup})", "", "| variant | median wall time (s) | overhead |", "|---|---|---|"]
     for row in result["rows"]:
-        lines.append(f"| {row['variant']} | {row['median_s']:.3f} | {100 * row['overhead']:+.1f}% |")
+        spread = row.get("overhead_range")
+        within = f" ({100 * spread[0]:+.1f}% to {100 * spread[1]:+.1f}%)" if spread else ""
+        lines.append(f"| {row['variant']} | {row['median_s']:.3f} | {100 * row['overhead']:+.1f}%{within} |")
     return "\n".join(lines) + "\n"
 
 

@@ -446,3 +446,85 @@ def test_no_warning_on_the_fused_path(paper_arm, reference):
         result = simulate(Plant(paper_arm, JointFriction()), reference, SlidingModeController(),
                           SimulationSettings(duration=0.005), torch.tensor(PAPER_Q0), batch=2)
     assert result.path == "fused"
+
+
+class _DerivedTap:
+    """A tap with a derive: keeps every block of records (copies)."""
+
+    def __init__(self, derive, seeds=None, every=2):
+        self.derive, self.seeds, self.every = derive, seeds, every
+        self.blocks = []
+
+    def start(self, num_samples, batch, n):
+        self.blocks = []
+
+    def tap(self):
+        from neurosmc.simulation.observers import Tap
+
+        return Tap(fields=("active", "tau"), every=self.every, seeds=self.seeds, derive=self.derive)
+
+    def on_records(self, records):
+        self.blocks.append({k: v.clone() if isinstance(v, torch.Tensor) else v for k, v in records.items()})
+
+    def joined(self, name):
+        return torch.cat([b[name] for b in self.blocks])
+
+
+def _derive(sample):
+    """Quantities of the sample: a distance, a mask, a row of two and one with no network."""
+    out = {"distance": (sample.position_d - sample.position).norm(dim=-1), "pushing": sample.control.tau > 0,
+           "pair": torch.stack([sample.e[:, 0] * sample.ed[:, 1], sample.time + 0 * sample.q[:, 0]], 1)}
+    if sample.q_n is not None:
+        out["compensation"] = sample.q_n.abs()
+    return out
+
+
+@pytest.mark.parametrize("seeds", [None, (1, WIDTH + 2, 3 * WIDTH + 2)])
+def test_a_taps_derived_quantities_are_computed_in_the_kernel_as_eager(paper_arm, reference, seeds):
+    """records["derived"] (R, C, S) from the tap's own derive, its columns, and the plain fields,
+    fused as eager; for all seeds and for a few (across groups)."""
+    plant = _perturbed_plant(paper_arm)
+    taps = []
+    for fast in (True, False):
+        tap = _DerivedTap(_derive, seeds)
+        result = simulate(plant, reference, NeuroSlidingModeController(), SimulationSettings(duration=0.03, fast=fast),
+                          torch.tensor(PAPER_Q0), network=RBFLikeNetwork(SEEDS, 9, 3),
+                          learning=MomentumFeedbackLearning(), observers=[tap])
+        assert result.path == ("fused" if fast else "eager")
+        taps.append(tap)
+    fast, eager = taps
+    assert fast.blocks[0]["columns"] == eager.blocks[0]["columns"] == [
+        ("distance", 1), ("pushing", 3), ("pair", 2), ("compensation", 3)]
+    width = 3 * WIDTH + 3 if seeds is None else len(seeds)
+    assert fast.joined("derived").shape == (15, 9, width)  # every 2nd of 30 samples
+    torch.testing.assert_close(fast.joined("derived"), eager.joined("derived"), rtol=1e-12, atol=1e-12)
+    torch.testing.assert_close(fast.joined("tau"), eager.joined("tau"), rtol=1e-12, atol=1e-12)
+    assert torch.equal(fast.joined("index"), eager.joined("index"))
+    assert fast.joined("derived")[:, 1:4].unique().tolist() == [0.0, 1.0]  # the mask, as numbers
+
+
+def test_a_seed_subset_without_a_network_derives_as_if_there_were_none(paper_arm, reference):
+    """The SMC half of a joint run: its tap's derive sees no q_n, fused and eager alike."""
+    from neurosmc.simulation import SeedSubset
+
+    plant = _perturbed_plant(paper_arm)
+    half = len(SEEDS) // 2
+    columns = []
+    for fast in (True, False):
+        tap = _DerivedTap(_derive)
+        simulate(plant, reference, NeuroSlidingModeController(), SimulationSettings(duration=0.03, fast=fast),
+                 torch.tensor(PAPER_Q0), network=RBFLikeNetwork(SEEDS, 9, 3), learning=MomentumFeedbackLearning(),
+                 observers=[SeedSubset(tap, slice(0, half), network=False)])
+        columns.append((tap.blocks[0]["columns"], tap.joined("derived")))
+    (fast_columns, fast), (eager_columns, eager) = columns
+    assert fast_columns == eager_columns == [("distance", 1), ("pushing", 3), ("pair", 2)]
+    assert fast.shape[2] == half
+    torch.testing.assert_close(fast, eager, rtol=1e-12, atol=1e-12)
+
+
+def test_a_derive_that_is_not_per_seed_is_a_clear_error(paper_arm, reference):
+    tap = _DerivedTap(lambda sample: {"total": sample.e.sum()})
+    with pytest.raises(ValueError, match="derive gave total of shape"):
+        simulate(_perturbed_plant(paper_arm), reference, SlidingModeController(),
+                 SimulationSettings(duration=0.01, fast=False), torch.tensor(PAPER_Q0), batch=len(SEEDS),
+                 observers=[tap])

@@ -129,3 +129,84 @@ def test_the_band_equals_numpys_mean_and_quantiles():
     values[1, 5] = np.nan
     got = mean_and_band(torch.tensor(values))
     assert np.isnan(got[1]).all() and np.isfinite(got[[0, 2]]).all()
+
+
+def _numpy_band(values, active=None):
+    """(R, C, S) -> (R, 3, C): NumPy's mean and 5/95% quantiles over the active seeds of each row."""
+    import numpy as np
+
+    out = np.empty((values.shape[0], 3, values.shape[1]))
+    for r, row in enumerate(values):
+        if active is not None and active[r].any():
+            row = row[:, active[r]]
+        out[r] = np.stack([row.mean(1), *np.quantile(row, (0.05, 0.95), axis=1)])
+    return out
+
+
+def test_the_band_follows_quantities_over_logged_samples_exactly():
+    """The band that starts from where the quantiles were: quantities that drift, jump, tie across
+    a quantile (a switching term) and hold still; seeds that diverge; a table read in place as a
+    strided view of a wider buffer (the fused loop's tap buffer); blocks one after another."""
+    import numpy as np
+    import torch
+
+    from neurosmc.loggers.band import SeedBand
+
+    rng = np.random.default_rng(1)
+    rows, seeds = 60, 1000
+    drift = np.cumsum(rng.normal(scale=0.02, size=(rows, 1, seeds)), 0) + rng.normal(size=(1, 1, seeds))
+    jumps = drift + np.where(np.arange(rows)[:, None, None] % 17 == 0, 5.0, 0.0)
+    fraction = np.linspace(0.02, 0.2, rows)[:, None, None]  # the share of +100 crosses 5%
+    switching = np.where(rng.random((rows, 1, seeds)) < fraction, 100.0, -100.0)
+    still = np.full((rows, 1, seeds), 3.0)
+    heavy = rng.standard_cauchy(size=(rows, 1, seeds))
+    values = np.concatenate([drift, jumps, switching, still, heavy], 1)  # (R, 5, S)
+    active = np.ones((rows, seeds), dtype=bool)
+    active[20:, :40] = False  # 40 seeds diverge at row 20
+    active[50:] = False  # then all of them: the statistics of every seed
+    buffer = torch.zeros(rows, 7, seeds + 8, dtype=torch.float64)  # wider rows and columns, as the tap buffer
+    buffer[:, 1:6, :seeds] = torch.from_numpy(values)
+    buffer[:, 6, :seeds] = torch.from_numpy(active.astype(np.float64))
+    band = SeedBand(5)
+    got = np.concatenate([band(buffer[r0:r0 + 15, 1:6, :seeds], buffer[r0:r0 + 15, 6, :seeds], threads=2)
+                          for r0 in range(0, rows, 15)])
+    np.testing.assert_allclose(got, _numpy_band(values, active), rtol=1e-12, atol=1e-12)
+    few = SeedBand(5)(torch.from_numpy(values[:, :, :7].copy()))  # a handful of seeds, no mask
+    np.testing.assert_allclose(few, _numpy_band(values[:, :, :7]), rtol=1e-12, atol=1e-12)
+
+
+def test_event_records_are_tensorboards_own_bytes(tmp_path):
+    """The C++ event records: byte for byte what tensorboard's record writer writes for the same
+    events, and read back by TensorBoard's event loader."""
+    import io
+
+    import numpy as np
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+    from tensorboard.summary.writer.record_writer import RecordWriter
+
+    from neurosmc.loggers import event_records as er
+    from neurosmc.loggers import tensorboard as tb
+
+    if not er.available():
+        pytest.skip("no C++ tool chain: the logger writes through tensorboard's record writer")
+    logger = tb.TensorBoardLogger("unused", seeds_shown=[0, 1])
+    logger._shown = [0, 1]
+    names = ["tracking/joint_error/joint1", "tracking/cartesian_error"]
+    template, offsets = logger._events(names)
+    rng = np.random.default_rng(0)
+    values = rng.normal(size=(6, len(offsets))).astype("<f4")
+    steps = np.array([0, 1, 127, 128, 300000, 2**40])  # steps of one to six varint bytes
+    block = er.event_records(values, offsets, template, steps, 1765000000.25)
+    stream = io.BytesIO()
+    writer = RecordWriter(stream)
+    for step, row in zip(steps.tolist(), values, strict=True):
+        summary = template.copy()
+        summary[(offsets[:, None] + np.arange(4)).reshape(-1)] = row.view(np.uint8)
+        writer.write(tb.event_bytes(1765000000.25, step, summary.tobytes()))
+    assert block == stream.getvalue()
+    (tmp_path / "events.out.tfevents.0.test").write_bytes(block)
+    scalars = EventAccumulator(str(tmp_path)).Reload().Scalars("tracking/cartesian_error/p05")
+    assert [s.step for s in scalars] == steps.tolist()
+    np.testing.assert_array_equal([s.value for s in scalars], values[:, 3])  # mean of both, then p05 of the first
+    assert scalars[0].wall_time == 1765000000.25
+

@@ -259,6 +259,14 @@ def _dims(dims, ndim: int) -> tuple[int, ...]:
     return tuple(sorted(d % ndim if ndim else 0 for d in dims))
 
 
+def _tree(items: list, combine: Callable):
+    """items combined pairwise, a tree of depth log2(n): n − 1 operations as a sequential sum has,
+    whose chains of dependent ones (what bounds a kernel's time) are log2(n) long, not n."""
+    while len(items) > 1:
+        items = [combine(items[i], items[i + 1]) if i + 1 < len(items) else items[i] for i in range(0, len(items), 2)]
+    return items[0]
+
+
 def _reduce(array: np.ndarray, dims, keepdim: bool, combine: Callable) -> np.ndarray:
     dims = _dims(dims, array.ndim)
     if array.ndim == 0:
@@ -268,11 +276,7 @@ def _reduce(array: np.ndarray, dims, keepdim: bool, combine: Callable) -> np.nda
     flat = moved.reshape(*kept_shape, -1)
     out = np.empty(kept_shape, dtype=object)
     for index in np.ndindex(*kept_shape):
-        items = list(flat[index])
-        acc = items[0]
-        for item in items[1:]:
-            acc = combine(acc, item)
-        out[index] = acc
+        out[index] = _tree(list(flat[index]), combine)
     if keepdim:
         out = out.reshape([1 if d in dims else s for d, s in enumerate(array.shape)])
     return as_array(out)
@@ -290,7 +294,20 @@ def _is_zero(x) -> bool:
 
 
 def _matmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    return as_array(np.asarray(np.matmul(_map(_value, a), _map(_value, b)), dtype=object))
+    """torch.matmul's shapes (vectors, matrices, batches broadcast), each dot product a tree."""
+    a, b = _map(_value, a), _map(_value, b)
+    vector_a, vector_b = a.ndim == 1, b.ndim == 1
+    a = a[None, :] if vector_a else a
+    b = b[:, None] if vector_b else b
+    if a.shape[-1] != b.shape[-2]:
+        raise ValueError(f"matmul of shapes {a.shape} and {b.shape}")
+    products = _map(lambda x, y: x * y, a[..., :, :, None], b[..., None, :, :])  # (..., i, k, j)
+    out = _reduce(products, -2, False, _add)
+    if vector_a:
+        out = out[..., 0, :]
+    if vector_b:
+        out = out[..., 0]
+    return as_array(out)
 
 
 def _norm(x: np.ndarray, order, dims, keepdim: bool) -> np.ndarray:

@@ -20,6 +20,7 @@ from __future__ import annotations
 import itertools
 import os
 import socket
+import struct
 import time
 from collections.abc import Sequence
 from pathlib import Path
@@ -34,9 +35,11 @@ from torch.utils.tensorboard.summary import image as image_summary
 from torch.utils.tensorboard.summary import scalar as scalar_summary
 
 from neurosmc.loggers import tags
-from neurosmc.loggers.band import mean_and_band
+from neurosmc.loggers.band import SeedBand
+from neurosmc.loggers.event_records import event_records
+from neurosmc.metrics.tracking import cartesian_error
 from neurosmc.simulation.fused_loop import available_cores
-from neurosmc.simulation.observers import Tap
+from neurosmc.simulation.observers import Sample, Tap
 
 
 def _masked_crc32c(data: bytes) -> int:
@@ -62,8 +65,41 @@ def use_fast_checksums() -> bool:
     return True
 
 
-_FIELDS = ("e", "tau", "switching", "surface", "q_n", "position", "position_d", "update_norm", "weight_norm",
-           "active")
+_TAGS = {"joint_error": tags.JOINT_ERROR, "tau": tags.TORQUE, "switching": tags.SWITCHING,
+         "surface": tags.SURFACE, "q_n": tags.COMPENSATION, "cartesian_error": tags.CARTESIAN_ERROR,
+         "update_norm": tags.UPDATE_NORM, "weight_norm": tags.WEIGHT_NORM}  # quantity -> tag (per joint: {j})
+
+
+def logged_quantities(sample: Sample) -> dict[str, torch.Tensor]:
+    """What the logger shows of a sample, per seed ((B, n) or (B,)): the derive of its tap, so
+    the fused kernel computes it and stores only these."""
+    out = {"joint_error": sample.e.abs(), "tau": sample.control.tau, "switching": sample.control.switching,
+           "surface": sample.control.surface}
+    if sample.q_n is not None:
+        out["q_n"] = sample.q_n
+    if sample.position_d is not None:
+        out["cartesian_error"] = cartesian_error(sample.position, sample.position_d)
+    if sample.update_norm is not None:
+        out["update_norm"], out["weight_norm"] = sample.update_norm, sample.weight_norm
+    return out
+
+
+def _varint(value: int) -> bytes:
+    out = bytearray()
+    while True:
+        byte, value = value & 0x7F, value >> 7
+        if value:
+            out.append(byte | 0x80)
+        else:
+            out.append(byte)
+            return bytes(out)
+
+
+def event_bytes(wall_time: float, step: int, summary: bytes) -> bytes:
+    """The wire bytes of an ``Event`` (wall_time = 1, a double; step = 2, an int64 >= 0; summary =
+    5, a message) holding the serialized ``summary``, written directly: protobuf's own parse and
+    serialize of a summary of a hundred scalars costs more than their statistics."""
+    return b"\x09" + struct.pack("<d", wall_time) + b"\x10" + _varint(step) + b"\x2a" + _varint(len(summary)) + summary
 
 
 _FILES = itertools.count()
@@ -77,11 +113,17 @@ class EventFile:
     def __init__(self, directory: Path):
         name = f"events.out.tfevents.{int(time.time()):010d}.{socket.gethostname()}.{os.getpid()}.{next(_FILES)}"
         self.path = Path(directory) / name
-        self._records = RecordWriter(open(self.path, "wb"))  # noqa: SIM115 - closed by close()
+        self._file = open(self.path, "wb")  # noqa: SIM115 - closed by close()
+        self._records = RecordWriter(self._file)
         self.write(Event(wall_time=time.time(), file_version="brain.Event:2"))
 
-    def write(self, event: Event) -> None:
-        self._records.write(event.SerializeToString())
+    def write(self, event: Event | bytes) -> None:
+        """An Event, or its serialized bytes."""
+        self._records.write(event if isinstance(event, bytes) else event.SerializeToString())
+
+    def write_records(self, records: bytes) -> None:
+        """Records already framed (:func:`neurosmc.loggers.event_records.event_records`)."""
+        self._file.write(records)
 
     def add_summary(self, summary: Summary, step: int | None = None) -> None:
         event = Event(wall_time=time.time(), summary=summary)
@@ -114,6 +156,7 @@ class TensorBoardLogger:
         self.every = int(every)
         self.seeds_shown = list(seeds_shown)
         self.writer: EventFile | None = None
+        self._band: SeedBand | None = None
 
     def start(self, num_samples: int, batch: int, n_joints: int) -> None:
         self.log_dir.mkdir(parents=True, exist_ok=True)
@@ -124,44 +167,22 @@ class TensorBoardLogger:
         self._threads = available_cores()
 
     def tap(self) -> Tap:
-        return Tap(fields=_FIELDS, every=self.every)
+        return Tap(fields=("active",), every=self.every, derive=logged_quantities)
 
-    def _table(self, records: dict) -> tuple[torch.Tensor, list[str]]:
-        """(R, C, S) float64 values of the C logged quantities for R samples and S seeds (seeds
-        last: each quantity's seeds contiguous, as the band wants them), and their names."""
-        n = records["e"].shape[-1]
-        blocks = {tags.JOINT_ERROR: records["e"].abs(), tags.TORQUE: records["tau"],
-                  tags.SWITCHING: records["switching"], tags.SURFACE: records["surface"]}
-        if "q_n" in records:
-            blocks[tags.COMPENSATION] = records["q_n"]
-        singles = {}
-        if "position_d" in records:  # ‖x_d − x‖ over the seeds' contiguous rows (R, 3, S)
-            gap = records["position_d"][:, :, None] - records["position"].transpose(1, 2)
-            singles[tags.CARTESIAN_ERROR] = gap.square().sum(1).sqrt()
-        for tag, name in ((tags.UPDATE_NORM, "update_norm"), (tags.WEIGHT_NORM, "weight_norm")):
-            if name in records:
-                singles[tag] = records[name]
-        columns = [v.transpose(1, 2) for v in blocks.values()] + [v[:, None, :] for v in singles.values()]  # (R, ·, S)
-        table = torch.cat([c.detach().to("cpu", torch.float64) for c in columns], dim=1)  # one copy
-        names = [template.format(j=j + 1) for template in blocks for j in range(n)] + list(singles)
-        return table, names
-
-    def _stats(self, table: torch.Tensor, active: np.ndarray) -> np.ndarray:
-        """table: (R, C, S), active: (R, S) -> (R, 3 + shown, C): mean, p05, p95 over the active
-        seeds (all seeds when none is), then the shown seeds."""
-        rows, quantities, seeds = table.shape
-        out = np.empty((rows, 3 + len(self._shown), quantities))
-        out[:, 3:] = table[:, :, self._shown].numpy().transpose(0, 2, 1)
-        threads = self._threads if seeds >= 256 else 1  # a parallel region costs more than a few hundred seeds
-        full = active.all(1) | ~active.any(1)
-        if full.any():
-            picked = table if full.all() else table[torch.from_numpy(full)]
-            out[full, :3] = mean_and_band(picked.reshape(-1, seeds), 0.05, 0.95, threads).reshape(
-                -1, quantities, 3).transpose(0, 2, 1)
-        for r in np.flatnonzero(~full):  # some seeds diverged: the statistics of the others
-            good = table[r][:, torch.from_numpy(active[r])]
-            out[r, :3] = mean_and_band(good, 0.05, 0.95, threads).T
-        return out
+    def _stats(self, records: dict) -> tuple[np.ndarray, list[str]]:
+        """The values of each logged sample's event, (R, 3 + shown, C): the mean, p05 and p95 over the
+        active seeds (all seeds when none is), then the shown seeds, of the C logged scalars; and
+        the scalars' names."""
+        table, columns = records["derived"], records["columns"]  # (R, C, S), seeds contiguous
+        names = [_TAGS[name].format(j=j + 1) for name, size in columns for j in range(size)]
+        if self._band is None or self._band.quantities != len(names):
+            self._band = SeedBand(len(names), 0.05, 0.95)
+        active = records["active"]
+        mask = None if bool(active.all()) else active.to(torch.float64)
+        threads = self._threads if table.shape[2] >= 256 else 1  # a parallel region costs more than a few seeds
+        stats = self._band(table, mask, threads)
+        shown = table[:, :, self._shown].to(torch.float64).transpose(1, 2).numpy()  # (R, shown, C)
+        return np.concatenate([stats, shown], 1), names
 
     def _events(self, names: list[str]) -> tuple[np.ndarray, np.ndarray]:
         """The serialized Summary of one logged sample with every tag, as a template, and the byte
@@ -173,24 +194,28 @@ class TensorBoardLogger:
         offsets = [i + 1 for i in range(len(template) - 4) if template[i] == 0x15 and template[i + 1: i + 5] == marker]
         if len(offsets) != len(tag_list):  # a tag holding those bytes: cannot happen with printable tags
             raise ValueError("could not lay out the TensorBoard event template")
-        return np.frombuffer(template, dtype=np.uint8), np.asarray(offsets)
+        return np.frombuffer(template, dtype=np.uint8).copy(), np.asarray(offsets)
 
     def on_records(self, records: dict) -> None:
-        table, names = self._table(records)
-        active = records["active"].cpu().numpy()
-        stats = self._stats(table, active)  # (R, 3 + shown, C)
+        stats, names = self._stats(records)  # (R, 3 + shown, C)
         key = tuple(names)
         if key != getattr(self, "_tag_key", None):  # the template, built once per layout
             self._tag_key = key
             self._template, self._offsets = self._events(names)
         rows = stats.shape[0]
-        values = np.concatenate([stats.reshape(rows, -1), (~active).sum(1, keepdims=True)], 1).astype("<f4")
-        events = np.tile(self._template, (rows, 1))
-        columns = (self._offsets[:, None] + np.arange(4)).reshape(-1)
-        events[:, columns] = values.view(np.uint8).reshape(rows, -1)  # every float of every row at once
-        for index, event in zip(records["index"].tolist(), events, strict=True):
-            # one event per logged sample carrying every scalar: far cheaper than one event per scalar
-            self.writer.add_summary(Summary.FromString(event.tobytes()), index)
+        diverged = (~records["active"]).sum(1, keepdim=True).numpy()
+        values = np.concatenate([stats.reshape(rows, -1), diverged], 1).astype("<f4")
+        steps = records["index"].numpy()
+        # one event per logged sample carrying every scalar: far cheaper than one event per scalar
+        block = event_records(values, self._offsets, self._template, steps, time.time())
+        if block is not None:
+            self.writer.write_records(block)
+        else:  # without the C++ routine: the same events through tensorboard's record writer
+            events = np.tile(self._template, (rows, 1))
+            columns = (self._offsets[:, None] + np.arange(4)).reshape(-1)
+            events[:, columns] = values.view(np.uint8).reshape(rows, -1)  # every float of every row at once
+            for index, summary in zip(steps.tolist(), events, strict=True):
+                self.writer.write(event_bytes(time.time(), index, summary.tobytes()))
         self.writer.flush()  # a dashboard open during the run sees each block
 
     def log_figures(self, figures: dict[str, Path]) -> None:

@@ -10,6 +10,12 @@ from neurosmc.simulation import Sample
 State = dict[str, torch.Tensor]
 
 
+def cartesian_error(position: torch.Tensor, position_d: torch.Tensor) -> torch.Tensor:
+    """‖x_d − x‖, the end effector's distance from the desired point: position (B, 3),
+    position_d (3,) -> (B,)."""
+    return (position_d - position).norm(dim=-1)
+
+
 class TrackingMetrics:
     """An accumulating observer of the closed loop (see :mod:`neurosmc.simulation.observers`), per seed:
 
@@ -51,7 +57,7 @@ class TrackingMetrics:
         out["dtau_count"] = state["dtau_count"] + later
         out["prev_tau"] = tau
         if s.position_d is not None:
-            err = (s.position_d - s.position).to(torch.float64).norm(dim=-1)
+            err = cartesian_error(s.position.to(torch.float64), s.position_d.to(torch.float64))
             out["cartesian"] = torch.ones_like(w)
             out["sq_cart"] = state["sq_cart"] + w * err.square()
             out["max_cart"] = torch.maximum(state["max_cart"], w * err)

@@ -55,6 +55,28 @@ RECORD_BYTES = 64 << 20  # the tap buffers of one call, at most (a call then run
 REPORT_SECONDS = 0.25  # with a progress callback: about how long a call runs between reports
 
 
+# A tap's record goes to memory past the caches (a streaming store, where the instruction set has
+# one): the records of a call are megabytes written once and read after the call, and ordinary
+# stores would first read every line they write, and evict the seeds' state.
+_RECORD_SOURCE = r"""
+template <typename T>
+static inline void record(const at::vec::Vectorized<T>& x, T* p) {
+#if defined(CPU_CAPABILITY_AVX512)
+    if constexpr (std::is_same_v<T, double>) _mm512_stream_pd(p, x); else _mm512_stream_ps(p, x);
+#elif defined(CPU_CAPABILITY_AVX2)
+    if constexpr (std::is_same_v<T, double>) _mm256_stream_pd(p, x); else _mm256_stream_ps(p, x);
+#else
+    x.store(p);
+#endif
+}
+static inline void record_fence() {  // streaming stores are ordered by a fence, before the call returns
+#if defined(CPU_CAPABILITY_AVX512) || defined(CPU_CAPABILITY_AVX2)
+    _mm_sfence();
+#endif
+}
+"""
+
+
 class NotFusable(Exception):
     """These components cannot run in the fused kernel; the message says which part and why."""
 
@@ -150,6 +172,16 @@ class _Values:
             self.made = saved
 
 
+def _aligned_empty(shape: tuple[int, ...], dtype: torch.dtype, alignment: int = 64) -> torch.Tensor:
+    """An uninitialised tensor whose data starts at a multiple of ``alignment`` bytes (streaming
+    stores of whole vectors need their vector's alignment; rows of a multiple of the vector width
+    keep it)."""
+    size = torch.empty((), dtype=dtype).element_size()
+    flat = torch.empty(math.prod(shape) + alignment // size, dtype=dtype)
+    offset = (-flat.data_ptr() % alignment) // size
+    return flat[offset: offset + math.prod(shape)].view(shape)
+
+
 def _lanes(array: np.ndarray) -> Lanes:
     return Lanes(array.reshape(-1).tolist())
 
@@ -168,6 +200,12 @@ class _TapPlan:
     fields: list[tuple[str, int]]  # per-seed fields recorded, with their sizes per seed
     groups: list[int]  # the seed groups whose lanes are stored
     slots: torch.Tensor  # (groups,) long: where each group's lanes go, or −1
+    derived: list[tuple[str, int]] = dataclasses.field(default_factory=list)  # the tap's derive: (name, size)
+
+    @property
+    def rows(self) -> int:
+        """Rows of one recorded sample: the derived quantities, then the fields."""
+        return max(1, sum(size for _, size in self.derived + self.fields))
 
 
 class FusedClosedLoop:
@@ -381,7 +419,26 @@ class FusedClosedLoop:
             for key, value in initial.items():  # each accumulator's state: a block of rows per key
                 self._state.add(f"acc{i}.{key}", value, self.batch)
             self._acc_dtypes.append({k: v.dtype for k, v in initial.items()})
+        for t, plan in enumerate(self._plans):  # the taps' derived quantities, at their cadence
+            if plan.tap.derive is not None:
+                captures[f"tap{t}"] = self._capture_derive(t, plan, fields)
         return captures
+
+    def _capture_derive(self, t: int, plan: _TapPlan, fields: dict) -> Captured:
+        self._names[f"tap{t}"] = f"{type(plan.observer).__name__}'s derive"
+        derive = plan.tap.derive
+
+        def derived(index=None, time=None, **values):
+            out = obs.derive_columns(derive, obs.sample_from(index, time, values))
+            return {f"derived.{k}": v for k, v in out.items()}
+
+        example = {**fields, "index": torch.tensor(0), "time": torch.tensor(0.0)}
+        try:
+            sizes = derived(**example)
+        except Exception as exc:
+            raise NotFusable(f"{self._names[f'tap{t}']}: {str(exc).splitlines()[0]}") from exc
+        plan.derived = [(k.removeprefix("derived."), v.shape[1]) for k, v in sizes.items()]
+        return self._capture(f"tap{t}", derived, example, self._modules(observer=plan.observer))
 
     def _state_example(self, name: str) -> torch.Tensor:
         first, shape = self._state.blocks[name]
@@ -504,14 +561,16 @@ class FusedClosedLoop:
         if self.learning is not None:
             values.define(("update_norm", "weight_norm"), lambda: self._lower(
                 f, "norms", lambda name: new_state[name] if name in new_state else self._module_tensor(f, name)))
+        # records at each tap's cadence, before the plant's step: what they store is then not kept
+        # alive (in registers, or spilled) through the integration at every sample
+        for t, plan in enumerate(self._plans):
+            self._tap_code(f, values, resolve, t, plan)
         # the plant over the control period (its first stage also gives the end effector for the metrics)
         q_next, qd_next = self._integration(f, values, state)
         for i in range(len(self.accumulators)):  # the metrics, every sample
             mine = {f"acc.{key}": state[f"acc{i}.{key}"] for key in self._acc_dtypes[i]}
             result = self._lower(f, f"acc{i}", lambda key, mine=mine: mine[key] if key in mine else resolve(key))
             new_state.update({f"acc{i}.{key}": result[f"acc.{key}"] for key in self._acc_dtypes[i]})
-        for t, plan in enumerate(self._plans):  # records at each tap's cadence
-            self._tap_code(f, values, t, plan)
         moved = {"q_next": _array(q_next, (1, n)), "qd_next": _array(qd_next, (1, n)),
                  "diverged_at": state["diverged_at"].reshape(1)}
         after = self._lower(f, "advance", lambda key: moved[key] if key in moved else given[key])  # step 7
@@ -544,25 +603,29 @@ class FusedClosedLoop:
         step = INTEGRATORS[self.settings.integrator]
         return integrate(step, accel, q, qd, self.settings.plant_dt, self.settings.substeps)
 
-    def _tap_code(self, f: Function, values: _Values, t: int, plan: _TapPlan) -> None:
-        f.statement(f"if (k % every{t} == 0) {{ const int64_t slot{t} = slots{t}[b / W]; if (slot{t} >= 0) {{")
-        f.statement(f"    {self.ctype}* o{t} = tap{t} + (k / every{t} - row0_{t}) * {self._tap_rows(plan)} * lanes{t} "
+    def _tap_code(self, f: Function, values: _Values, resolve: Callable, t: int, plan: _TapPlan) -> None:
+        # a rare branch: laid out of the loop's way, the registers allocated for the samples not recorded
+        f.statement(f"if (__builtin_expect(k % every{t} == 0, 0)) {{ const int64_t slot{t} = slots{t}[b / W]; "
+                    f"if (slot{t} >= 0) {{")
+        f.statement(f"    {self.ctype}* o{t} = tap{t} + (k / every{t} - row0_{t}) * {plan.rows} * lanes{t} "
                     f"+ slot{t} * W;")
         with values.scope():
             row = 0
+            if plan.derived:
+                out = self._lower(f, f"tap{t}", resolve)
+                for name, _ in plan.derived:
+                    for element in out[f"derived.{name}"].reshape(-1):
+                        f.statement(f"    record({f.operand(as_number(element))}, o{t} + {row} * lanes{t});")
+                        row += 1
             for name, size in plan.fields:
                 value = values.get(name).reshape(-1)
                 for i in range(size):
                     element = value[i]
                     if name == "active":
                         element = f.select(element, 1.0, 0.0)
-                    f.statement(f"    {f.operand(element)}.store(o{t} + {row} * lanes{t});")
+                    f.statement(f"    record({f.operand(element)}, o{t} + {row} * lanes{t});")
                     row += 1
         f.statement("} }")
-
-    @staticmethod
-    def _tap_rows(plan: _TapPlan) -> int:
-        return max(1, sum(size for _, size in plan.fields))
 
     def _source_code(self, helpers: dict[str, Function], body: Function) -> str:
         c, n = self.ctype, self.n
@@ -587,6 +650,7 @@ using V = at::vec::Vectorized<{c}>;
 static constexpr int64_t W = V::size();
 static_assert(W == {self.width}, "the vector width changed since the kernel was generated");
 {helpers_source(c)}
+{_RECORD_SOURCE}
 {functions}
 
 // samples first .. first + count − 1 of every seed; taps record their fields at their cadence
@@ -605,6 +669,7 @@ extern "C" void kernel({c}* state, const {c}* params, const {c}* reference, int6
 {block(body.lines, 12)}
         }}
         for (int64_t j = 0; j < {n_state}; ++j) S[j].store(state + j * padded + b);
+        record_fence();
     }}
 }}
 """
@@ -625,7 +690,7 @@ extern "C" void kernel({c}* state, const {c}* params, const {c}* reference, int6
 
     def _most_samples_per_call(self) -> int | None:
         """The samples one call may run before the taps' buffers pass :data:`RECORD_BYTES`."""
-        per_sample = sum(self._tap_rows(p) * len(p.groups) * self.width / p.tap.every for p in self._plans)
+        per_sample = sum(p.rows * len(p.groups) * self.width / p.tap.every for p in self._plans)
         if not per_sample:
             return None
         return max(1, int(RECORD_BYTES / (per_sample * self._state_table.element_size())))
@@ -643,8 +708,8 @@ extern "C" void kernel({c}* state, const {c}* params, const {c}* reference, int6
         longest = min(total, most or total)
         # one buffer per tap for the whole run, as many rows as the longest call records: reused, so
         # that no call pays for fresh pages (records are views of it, valid during the hand-over)
-        buffers = [torch.empty(-(-longest // plan.tap.every) + 1, self._tap_rows(plan), len(plan.groups) * self.width,
-                               dtype=self.dtype) for plan in self._plans]
+        buffers = [_aligned_empty((-(-longest // plan.tap.every) + 1, plan.rows, len(plan.groups) * self.width),
+                                  self.dtype) for plan in self._plans]
         first, count = 0, 1 if progress is not None else total
         while first < total:
             count = min(count, total - first, longest)
@@ -674,7 +739,9 @@ extern "C" void kernel({c}* state, const {c}* params, const {c}* reference, int6
             columns = torch.tensor([position[s // self.width] * self.width + s % self.width for s in plan.tap.seeds])
             table = buffer[: index.numel()].index_select(2, columns)  # (R, fields, S)
         records = {"index": index, "time": index.to(torch.float64) * self.settings.dt}
-        row = 0
+        row = sum(size for _, size in plan.derived)
+        if plan.derived:
+            records["derived"], records["columns"] = table[:, :row], list(plan.derived)  # (R, C, S)
         for name, size in plan.fields:
             value = table[:, row: row + size].transpose(1, 2)  # (R, S, size)
             row += size

@@ -6,23 +6,28 @@ Every observer has ``start(num_samples, batch, n_joints)``. Then it is one of:
   and ``accumulate(state, sample) -> state``, ordinary torch code, elementwise per seed (the
   metrics); then ``finish(state)`` with the final state. The fused kernel is generated from
   ``accumulate`` and keeps the state inside it: watching costs no extra call.
-- a **tap**: ``tap() -> Tap`` (which fields, of which seeds, every how many samples) and
-  ``on_records(records)`` with a block of recorded samples (the recorder, the TensorBoard
-  logger). The fused kernel writes those fields at that cadence and hands them over in blocks.
+- a **tap**: ``tap() -> Tap`` (which fields, of which seeds, every how many samples, and
+  optionally quantities derived from them) and ``on_records(records)`` with a block of recorded
+  samples (the recorder, the TensorBoard logger). The fused kernel writes those fields (and
+  computes the derived quantities, from the tap's own torch code) at that cadence and hands them
+  over in blocks.
 - anything else: ``on_sample(sample)`` at every sample with a :class:`Sample` of every seed; the
   fused kernel then records every field of every sample (slower, but it works).
 
 Records (``on_records``) are a dict: ``index`` (R,) the sample indices and ``time`` (R,) seconds;
 per-seed fields (R, S, ...) for the tap's S seeds, in the tap's order: ``q qd e ed tau feedback
 switching surface position active q_n update_norm weight_norm``; shared ones (R, ...): ``q_d qd_d
-position_d``. A field the run does not have (q_n without a network) is absent. The tensors may be
-views of buffers the loop reuses: an observer copies what it keeps.
+position_d``. A field the run does not have (q_n without a network) is absent. With a ``derive``
+(:class:`Tap`), also ``derived`` (R, C, S): its quantities flattened in their order, seeds last
+(each quantity's seeds contiguous, as statistics over the seeds want them), and ``columns``: the
+(name, size) of each quantity. The tensors may be views of buffers the loop reuses: an observer
+copies what it keeps.
 """
 
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from typing import Protocol
 
 import torch
@@ -77,14 +82,22 @@ class Observer(Protocol):
     def on_sample(self, sample: Sample) -> None: ...
 
 
+Derive = Callable[[Sample], dict[str, torch.Tensor]]
+
+
 @dataclasses.dataclass(frozen=True)
 class Tap:
     """What a tap observer asks for: ``fields`` (record names) of ``seeds`` (batch indices; None:
-    all) at every sample whose index is a multiple of ``every``."""
+    all) at every sample whose index is a multiple of ``every``; and, with ``derive``, quantities
+    computed from each recorded sample: ``derive(sample) -> {name: (B,) or (B, k) tensor}``,
+    ordinary torch code, elementwise per seed like an accumulator's ``accumulate`` (the fused
+    kernel is generated from it and stores only its results; the eager loop calls it). The same
+    names every sample, in the same order."""
 
     fields: tuple[str, ...]
     every: int = 1
     seeds: tuple[int, ...] | None = None
+    derive: Derive | None = None
 
     def __post_init__(self):
         unknown = [f for f in self.fields if f not in PER_SEED_FIELDS + SHARED_FIELDS]
@@ -107,6 +120,13 @@ def records_from_sample(sample: Sample, tap: Tap, dt: float) -> dict[str, torch.
     """The one-row records of ``sample`` for ``tap`` (what the eager loop hands a tap observer)."""
     seeds = None if tap.seeds is None else torch.tensor(tap.seeds, dtype=torch.long, device=sample.q.device)
     out = {"index": torch.tensor([sample.index]), "time": torch.tensor([sample.index * dt], dtype=torch.float64)}
+    if tap.derive is not None:
+        derived = derive_columns(tap.derive, sample)
+        out["columns"] = [(name, value.shape[1]) for name, value in derived.items()]
+        table = torch.cat([v.to(sample.q.dtype) for v in derived.values()], 1)  # (B, C), as numbers
+        if seeds is not None:
+            table = table.index_select(0, seeds)
+        out["derived"] = table.t()[None]  # (1, C, S)
     for name in tap.fields:
         value = sample.field(name)
         if value is None:
@@ -114,6 +134,19 @@ def records_from_sample(sample: Sample, tap: Tap, dt: float) -> dict[str, torch.
         if name in PER_SEED_FIELDS and seeds is not None:
             value = value.index_select(0, seeds)
         out[name] = value[None]
+    return out
+
+
+def derive_columns(derive: Derive, sample: Sample) -> dict[str, torch.Tensor]:
+    """``derive(sample)`` with every quantity as (B, k) columns; a one-line error for anything else."""
+    out = {}
+    for name, value in derive(sample).items():
+        batch = sample.q.shape[0]
+        if not isinstance(value, torch.Tensor) or value.dim() not in (1, 2) or value.shape[0] != batch:
+            shape = tuple(value.shape) if isinstance(value, torch.Tensor) else type(value).__name__
+            raise ValueError(f"a tap's derive gave {name} of shape {shape}; it gives ({batch},) or ({batch}, k) "
+                             "tensors per seed")
+        out[name] = value.reshape(batch, -1)
     return out
 
 

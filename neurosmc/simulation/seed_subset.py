@@ -39,7 +39,11 @@ class SeedSubset:
         inner = self.observer.tap()
         seeds = range(len(self._indices)) if inner.seeds is None else inner.seeds
         fields = tuple(f for f in inner.fields if self.network or f not in NETWORK_FIELDS)
-        return Tap(fields=fields, every=inner.every, seeds=tuple(self._indices[s] for s in seeds))
+        derive = inner.derive
+        if derive is not None and not self.network:
+            def derive(sample, inner=inner.derive):  # what the observer derives, as if there were no network
+                return inner(dataclasses.replace(sample, **{name: None for name in NETWORK_FIELDS}))
+        return Tap(fields=fields, every=inner.every, seeds=tuple(self._indices[s] for s in seeds), derive=derive)
 
     def _on_records(self, records: dict) -> None:
         self.observer.on_records({k: v for k, v in records.items() if self.network or k not in NETWORK_FIELDS})
