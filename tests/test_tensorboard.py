@@ -210,3 +210,42 @@ def test_event_records_are_tensorboards_own_bytes(tmp_path):
     np.testing.assert_array_equal([s.value for s in scalars], values[:, 3])  # mean of both, then p05 of the first
     assert scalars[0].wall_time == 1765000000.25
 
+
+
+def test_the_logger_without_its_cpp_routines_writes_the_same_scalars(tmp_path, monkeypatch):
+    """Where the C++ band and event records cannot be built, NumPy and tensorboard's record writer
+    give the same scalars (to float32 round-off), diverged seeds left out of the statistics."""
+    import numpy as np
+    import torch
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    from neurosmc.loggers import band, event_records
+    from neurosmc.loggers import tensorboard as tb
+
+    rng = np.random.default_rng(3)
+    rows, seeds = 8, 300
+    derived = torch.from_numpy(rng.normal(size=(rows, 4, seeds)))
+    active = torch.ones(rows, seeds, dtype=torch.bool)
+    active[5:, :30] = False
+    records = {"index": torch.arange(rows) * 10, "derived": derived, "active": active,
+               "columns": [("joint_error", 3), ("cartesian_error", 1)]}
+
+    def logged(directory):
+        logger = tb.TensorBoardLogger(directory, every=10, seeds_shown=[0, 7])
+        logger.start(rows * 10, seeds, 3)
+        logger.on_records(records)
+        logger.close()
+        accumulator = EventAccumulator(str(directory)).Reload()
+        return {tag: [s.value for s in accumulator.Scalars(tag)] for tag in accumulator.Tags()["scalars"]}
+
+    fast = logged(tmp_path / "fast")
+    monkeypatch.setattr(band, "_kernel", lambda: None)
+    monkeypatch.setattr(event_records, "_kernel", lambda: None)
+    slow = logged(tmp_path / "slow")
+    assert fast.keys() == slow.keys() and "tracking/cartesian_error/p95" in fast and len(fast) == 4 * 5 + 1
+    for tag, values in fast.items():
+        np.testing.assert_allclose(values, slow[tag], rtol=1e-6, atol=1e-7, err_msg=tag)
+    assert fast["tracking/diverged"] == [0.0] * 5 + [30.0] * 3
+    kept = derived[6, 3][active[6]].numpy()
+    assert fast["tracking/cartesian_error/p05"][6] == pytest.approx(np.quantile(kept, 0.05), rel=1e-6)
+    assert fast["tracking/joint_error/joint2/seed7"] == pytest.approx(derived[:, 1, 7].tolist(), rel=1e-6)

@@ -6,13 +6,16 @@ control-sample index. Everything goes into the one directory given (the run's ow
 HParams dashboard compares the jobs of a sweep when pointed at the sweep directory.
 
 A logged sample is cheap next to the fused loop's ten samples of every seed only if every step is:
-the samples come in blocks (a tap, :mod:`neurosmc.simulation.observers`); the mean and band over
-the seeds come from a C++ routine (:mod:`neurosmc.loggers.band`); the event of a sample is one
-serialized template with its floats written in for a whole block at once; the file is written in
-this thread (:class:`EventFile`, with tensorboard's record writer and protos). Without TensorFlow,
-tensorboard's record writer checksums every record (CRC-32C) in pure Python, about 0.8 ms an
-event; when the ``google-crc32c`` C extension is installed (a dependency), :func:`use_fast_checksums`
-points the record writer at it: the same checksums (tested), the same files.
+the logger's tap derives what it shows (|e|, ‖x_d − x‖, ...: :func:`logged_quantities`) inside the
+kernel, which stores only those, seeds last; the mean and band over the seeds come from a C++
+routine that reads that buffer in place and starts each quantile from where it was at the last
+logged sample (:mod:`neurosmc.loggers.band`); a block's events are one serialized template with its
+floats written in, framed as TFRecords by a C++ routine (:mod:`neurosmc.loggers.event_records`),
+and written in this thread (:class:`EventFile`). Without the C++ tool chain tensorboard's own
+record writer writes them; without TensorFlow it checksums every record (CRC-32C) in pure Python,
+about 0.8 ms an event, so when the ``google-crc32c`` C extension is installed (a dependency),
+:func:`use_fast_checksums` points the record writer at it: the same checksums (tested), the same
+files.
 """
 
 from __future__ import annotations
