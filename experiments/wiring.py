@@ -179,8 +179,16 @@ def build_components(cfg: DictConfig) -> dict:
 
     return {
         "robot": robot, "settings": settings, "reference": reference, "seeds": seeds, "q0": q0,
-        "plant_for": plant_for, "network_factory": instantiate(cfg.network), "learning": instantiate(cfg.learning),
+        "plant_for": plant_for, "network_factory": network_factory(cfg), "learning": instantiate(cfg.learning),
     }
+
+
+def network_factory(cfg: DictConfig):
+    """The configured network's factory (a partial taking the seeds and sizes), or None for
+    ``network=none``."""
+    if cfg.get("network") is None or cfg.network.get("_target_") is None:
+        return None
+    return instantiate(cfg.network)
 
 
 def headline_metrics(document: dict) -> dict[str, float | None]:

@@ -103,6 +103,29 @@ class RBFLikeNetworkConfig:
 
 
 @dataclasses.dataclass
+class GaussianRBFNetworkConfig:
+    _target_: str = "neurosmc.networks.GaussianRBFNetwork"
+    _partial_: bool = True
+    hidden_units: int = 32
+    width: float = 1.0
+    learn_centres: bool = False
+
+
+@dataclasses.dataclass
+class MLPNetworkConfig:
+    _target_: str = "neurosmc.networks.MLPNetwork"
+    _partial_: bool = True
+    hidden: list[int] = dataclasses.field(default_factory=lambda: [16])
+    activation: str = "tanh"
+    init_scale: float = 1.0
+
+
+@dataclasses.dataclass
+class NoNetworkConfig:
+    _target_: str | None = None  # no network: the controller runs without q_n
+
+
+@dataclasses.dataclass
 class MomentumLearningConfig:
     _target_: str = "neurosmc.learning.MomentumFeedbackLearning"
     learning_rate: float = 0.002
@@ -147,7 +170,7 @@ class RunConfig:
     robot: RobotConfig = MISSING  # type: ignore[assignment]
     trajectory: TrajectoryConfig = MISSING  # type: ignore[assignment]
     controller: SlidingModeConfig = MISSING  # type: ignore[assignment]
-    network: RBFLikeNetworkConfig = MISSING  # type: ignore[assignment]
+    network: Any = MISSING  # each option's own schema checks it (a user's network has its own keys)
     learning: MomentumLearningConfig = MISSING  # type: ignore[assignment]
     sim: SimConfig = MISSING  # type: ignore[assignment]
     logger: LoggerConfig = MISSING  # type: ignore[assignment]
@@ -166,6 +189,9 @@ SCHEMAS = (
     ("controller", "smc_schema", SlidingModeConfig),
     ("controller", "nsmc_schema", NeuroSlidingModeConfig),
     ("network", "rbf_like_schema", RBFLikeNetworkConfig),
+    ("network", "gaussian_rbf_schema", GaussianRBFNetworkConfig),
+    ("network", "mlp_schema", MLPNetworkConfig),
+    ("network", "none_schema", NoNetworkConfig),
     ("learning", "momentum_schema", MomentumLearningConfig),
     ("sim", "sim_schema", SimConfig),
     ("logger", "logger_schema", LoggerConfig),

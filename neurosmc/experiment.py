@@ -7,6 +7,7 @@ configs); nothing here reads global state, the working directory or Hydra's run 
 from __future__ import annotations
 
 import dataclasses
+import inspect
 from collections.abc import Callable, Sequence
 
 import torch
@@ -14,6 +15,7 @@ import torch
 from neurosmc.control import NeuroSlidingModeController, SlidingModeController
 from neurosmc.learning import MomentumFeedbackLearning
 from neurosmc.metrics import TrackingMetrics
+from neurosmc.networks import learned_parameters
 from neurosmc.robot import JointFriction, RigidBodyRobot
 from neurosmc.simulation import (
     Observer,
@@ -101,10 +103,38 @@ def metrics_document(summary: dict, diverged: torch.Tensor, result: SimulationRe
             "wall_time_s": result.wall_time_s, "execution": execution(result)}
 
 
-def make_network(factory: NetworkFactory, controller, seeds: Sequence[int], robot: RigidBodyRobot) -> torch.nn.Module:
+def network_input_range(controller, reference: JointReference) -> torch.Tensor:
+    """(2, I): the lowest and highest value of each network input over the reference trajectory,
+    with zero tracking errors (what a factory taking ``input_range`` is given)."""
+    q_d, qd_d, qdd_d = reference.q, reference.qd, reference.qdd
+    u = controller.network_input(q_d, qd_d, qdd_d, torch.zeros_like(q_d), torch.zeros_like(q_d))
+    return torch.stack([u.min(0).values, u.max(0).values]).to(torch.float64)
+
+
+def make_network(factory: NetworkFactory, controller, seeds: Sequence[int], robot: RigidBodyRobot,
+                 reference: JointReference | None = None) -> torch.nn.Module:
+    """The factory's network for these seeds (the network protocol, :mod:`neurosmc.networks`); a
+    factory that takes ``input_range`` gets the inputs' range over ``reference``."""
     n = robot.n_joints
+    extra = {}
+    if reference is not None and _takes(factory, "input_range"):
+        extra["input_range"] = network_input_range(controller, reference)
     return factory(seeds=list(seeds), n_inputs=controller.input_size(n), n_outputs=n, dtype=robot.dtype,
-                   device=robot.device)
+                   device=robot.device, **extra)
+
+
+def _takes(factory, name: str) -> bool:
+    try:
+        parameters = inspect.signature(factory).parameters
+    except (TypeError, ValueError):
+        return False
+    return name in parameters or any(p.kind is inspect.Parameter.VAR_KEYWORD for p in parameters.values())
+
+
+def network_summary(network) -> dict:
+    """What metrics.json says of the network: its class and the parameters one seed learns."""
+    return {"architecture": None if network is None else type(network).__name__,
+            "learned_parameters": learned_parameters(network)}
 
 
 def run_configuration(
@@ -123,10 +153,8 @@ def run_configuration(
 ) -> RunOutput:
     """One configuration over len(seeds) seeds in one batched simulation."""
     network = None
-    if controller.uses_network:
-        if network_factory is None:
-            raise ValueError(f"{type(controller).__name__} needs a network")
-        network = make_network(network_factory, controller, seeds, plant.robot)
+    if controller.uses_network and network_factory is not None:  # (without one: q_n absent, network=none)
+        network = make_network(network_factory, controller, seeds, plant.robot, reference)
     metrics = TrackingMetrics()
     recorder = TrajectoryRecorder(record_seeds, record_every)
     result = simulate(
@@ -135,6 +163,7 @@ def run_configuration(
         progress=progress,
     )
     doc = metrics_document(metrics.summary(), result.diverged, result)
+    doc["network"] = network_summary(network)
     return RunOutput(doc, recorder.data, result)
 
 
@@ -173,7 +202,9 @@ def run_comparison(
     rates = torch.cat([torch.zeros(batch, dtype=torch.float64),  # float64: a float32 η' would round 0.002
                        torch.full((batch,), float(learning.learning_rate), dtype=torch.float64)])
     both_learning = MomentumFeedbackLearning(rates, learning.momentum)
-    network = make_network(network_factory, controller, seeds + seeds, plant.robot)
+    if network_factory is None:
+        raise ValueError("the comparison needs a network for its neuro-SMC half (network=none runs SMC alone)")
+    network = make_network(network_factory, controller, seeds + seeds, plant.robot, reference)
     metrics = TrackingMetrics()
     recorder = TrajectoryRecorder((0, batch), record_every)
     result = simulate(
@@ -186,6 +217,7 @@ def run_comparison(
     outputs = []
     for half, column in ((slice(0, batch), 0), (slice(batch, 2 * batch), 1)):
         doc = metrics_document(metrics.summary(half), result.diverged[half], result)
+        doc["network"] = network_summary(network if half.start else None)
         shared = ("time", "q_d", "position_d")  # the same for every seed
         recording = {k: (v if k in shared else v[:, column : column + 1]) for k, v in data.items()}
         if half.start == 0:

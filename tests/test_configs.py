@@ -14,7 +14,7 @@ from omegaconf.errors import ConfigAttributeError, ConfigKeyError, ValidationErr
 from experiments import wiring as WIRING  # importing it registers the schemas with Hydra's ConfigStore
 from neurosmc.control import NeuroSlidingModeController, SlidingModeController
 from neurosmc.learning import MomentumFeedbackLearning
-from neurosmc.networks import RBFLikeNetwork
+from neurosmc.networks import GaussianRBFNetwork, MLPNetwork, RBFLikeNetwork
 from neurosmc.robot import JointFriction, RigidBodyRobot
 
 ROOT = Path(__file__).resolve().parent.parent
@@ -45,8 +45,13 @@ def test_every_option_composes_and_instantiates(group, option):
         assert isinstance(controller, SlidingModeController)
         assert isinstance(controller, NeuroSlidingModeController) == (option == "nsmc")
     elif group == "network":
-        net = instantiate(cfg.network)(seeds=[0, 1], n_inputs=9, n_outputs=3)
-        assert isinstance(net, RBFLikeNetwork) and net.weight.shape == (2, cfg.network.hidden_units, 3)
+        factory = WIRING.network_factory(cfg)
+        if option == "none":
+            assert factory is None
+        else:
+            net = factory(seeds=[0, 1], n_inputs=9, n_outputs=3)
+            expected = {"rbf_like": RBFLikeNetwork, "gaussian_rbf": GaussianRBFNetwork, "mlp": MLPNetwork}[option]
+            assert type(net) is expected and net(torch.zeros(2, 9, dtype=torch.float64)).shape == (2, 3)
     elif group == "learning":
         assert isinstance(instantiate(cfg.learning), MomentumFeedbackLearning)
     # whatever the group, the whole run wires up

@@ -131,7 +131,6 @@ def test_call_errors():
         NeuroSlidingModeController(network_inputs="state")
     with pytest.raises(ValueError):
         SlidingModeController()(e, e, e)
-    with pytest.raises(ValueError):
-        NeuroSlidingModeController()(e, e)
-    with pytest.raises(ValueError):
-        NeuroSlidingModeController()(e, e, None)
+    without = NeuroSlidingModeController()(e + 0.01, e - 0.02)  # no network (network=none): eq. (17)
+    plain = SlidingModeController()(e + 0.01, e - 0.02)
+    assert torch.equal(without.tau, plain.tau) and without.training_signal is None

@@ -105,7 +105,7 @@ def _assert_same_run(fast, eager, atol=1e-12):
             torch.testing.assert_close(recorder_fast.data[name], value, rtol=atol, atol=atol)
     if net_eager is not None:
         for (name, p_fast), p_eager in zip(net_fast.named_parameters(), net_eager.parameters(), strict=True):
-            torch.testing.assert_close(p_fast, p_eager, rtol=0, atol=atol, msg=name)
+            torch.testing.assert_close(p_fast, p_eager, rtol=atol, atol=atol, msg=name)  # weights grow past 1
     if rule_eager is not None:
         for name, m in rule_eager.memory.items():
             torch.testing.assert_close(rule_fast.memory[name], m, rtol=0, atol=atol)
@@ -528,3 +528,28 @@ def test_a_derive_that_is_not_per_seed_is_a_clear_error(paper_arm, reference):
         simulate(_perturbed_plant(paper_arm), reference, SlidingModeController(),
                  SimulationSettings(duration=0.01, fast=False), torch.tensor(PAPER_Q0), batch=len(SEEDS),
                  observers=[tap])
+
+
+@pytest.mark.parametrize("name", ["gaussian_rbf", "gaussian_rbf_learned_centres", "mlp_tanh_two_layers", "mlp_relu"])
+def test_the_shipped_architectures_run_fused_as_eager(paper_arm, reference, name):
+    """gaussian_rbf (fixed and learned centres) and mlp (tanh, two layers; relu): every sample, the
+    metrics, records and learned weights, to 1e-12, with the input range of the reference."""
+    import functools
+
+    from neurosmc.experiment import network_input_range
+    from neurosmc.networks import GaussianRBFNetwork, MLPNetwork
+
+    controller = NeuroSlidingModeController()
+    bounds = network_input_range(controller, reference)
+    factory = {"gaussian_rbf": functools.partial(GaussianRBFNetwork, hidden_units=6, input_range=bounds),
+               "gaussian_rbf_learned_centres": functools.partial(GaussianRBFNetwork, hidden_units=6,
+                                                                 learn_centres=True, input_range=bounds),
+               "mlp_tanh_two_layers": functools.partial(MLPNetwork, hidden=[5, 4], input_range=bounds),
+               "mlp_relu": functools.partial(MLPNetwork, hidden=[6], activation="relu")}[name]
+    plant = _perturbed_plant(paper_arm)
+    fast = _run(plant, reference, controller, True, network_factory=factory)
+    eager = _run(plant, reference, controller, False, network_factory=factory)
+    _assert_same_run(fast, eager)
+    start = factory(seeds=SEEDS, n_inputs=9, n_outputs=3)
+    moved = {k: (p - dict(start.named_parameters())[k]).abs().max() for k, p in fast[2].named_parameters()}
+    assert all(m > 0 for m in moved.values()), moved  # every layer learned

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 import torch
@@ -118,3 +120,79 @@ def test_float32_parameters():
 def test_bad_arguments_raise(kwargs):
     with pytest.raises(ValueError):
         RBFLikeNetwork([0], n_inputs=3, n_outputs=3, **kwargs)
+
+
+# --- the other architectures: Gaussian RBF, MLP -------------------------------------------------
+
+from neurosmc.networks import GaussianRBFNetwork, MLPNetwork, input_scaling, learned_parameters  # noqa: E402
+
+RANGE = torch.tensor([[-2.0, 0.0, 5.0], [2.0, 1.0, 5.0]])  # the last input has no range: ±1 kept
+
+ARCHITECTURES = {
+    "gaussian": lambda seeds, **kw: GaussianRBFNetwork(seeds, 3, 2, hidden_units=7, input_range=RANGE, **kw),
+    "gaussian_learned": lambda seeds, **kw: GaussianRBFNetwork(seeds, 3, 2, hidden_units=7, learn_centres=True,
+                                                               input_range=RANGE, **kw),
+    "mlp": lambda seeds, **kw: MLPNetwork(seeds, 3, 2, hidden=[5, 4], input_range=RANGE, **kw),
+    "mlp_relu": lambda seeds, **kw: MLPNetwork(seeds, 3, 2, hidden=[6], activation="relu", **kw),
+}
+
+
+def test_input_scaling_maps_the_range_to_plus_minus_one():
+    centre, half = input_scaling(RANGE, 3, batch=2)
+    assert centre.shape == half.shape == (2, 3)
+    z = (RANGE.double() - centre[0]) / half[0]
+    torch.testing.assert_close(z[:, :2], torch.tensor([[-1.0, -1.0], [1.0, 1.0]], dtype=torch.float64))
+    assert half[0, 2] == 1.0 and centre[0, 2] == 5.0
+    with pytest.raises(ValueError, match="input_range must be"):
+        input_scaling(torch.zeros(3, 3), 3, 1)
+
+
+@pytest.mark.parametrize("name", sorted(ARCHITECTURES))
+def test_architectures_start_at_zero_and_depend_on_their_own_seed_only(name):
+    build = ARCHITECTURES[name]
+    u = torch.randn(2, 3, dtype=torch.float64)
+    pair, alone = build([4, 9]), build([9])
+    assert torch.equal(pair(u), torch.zeros(2, 2, dtype=torch.float64))  # q_n(0) = 0
+    for (key, a), (_, b) in zip([*pair.named_parameters(), *pair.named_buffers()],
+                                [*alone.named_parameters(), *alone.named_buffers()], strict=True):
+        assert torch.equal(a[1], b[0]), key  # seed 9's network whatever else is in the batch
+    drawn = pair.state_dict()["centres" if name.startswith("gaussian") else "weight1"]
+    assert not torch.equal(drawn[0], drawn[1])  # the seeds draw different networks
+
+
+def test_learned_parameter_counts():
+    assert learned_parameters(ARCHITECTURES["gaussian"]([0])) == 7 * 2 + 2  # the output layer
+    assert learned_parameters(ARCHITECTURES["gaussian_learned"]([0])) == 7 * 2 + 2 + 7 * 3 + 7  # + centres, widths
+    assert learned_parameters(ARCHITECTURES["mlp"]([0])) == (3 * 5 + 5) + (5 * 4 + 4) + (4 * 2 + 2)
+    assert learned_parameters(RBFLikeNetwork([0, 1], 9, 3)) == 6 * 3 + 3  # the paper's 21
+    assert learned_parameters(None) == 0
+
+
+def test_gaussian_units_are_the_formula():
+    net = GaussianRBFNetwork([0], 3, 2, hidden_units=4, width=0.7, input_range=RANGE)
+    u = torch.tensor([[1.0, 0.25, 5.5]], dtype=torch.float64)
+    z = torch.tensor([0.5, -0.5, 0.5], dtype=torch.float64)
+    sigma = 0.7 * math.sqrt(3) / 2
+    expected = torch.exp(-((z - net.centres[0]) ** 2).sum(-1) / (2 * sigma**2))
+    torch.testing.assert_close(net.hidden(u)[0], expected)
+    assert (net.centres.abs() <= 1).all() and "centres" in dict(net.named_buffers())
+
+
+def test_mlp_hidden_weights_scale_with_fan_in_and_every_layer_learns():
+    net = MLPNetwork(list(range(200)), 50, 3, hidden=[40], init_scale=2.0)
+    assert float(net.weight1.detach().std()) == pytest.approx(2.0 / math.sqrt(50), rel=0.05)
+    assert {k for k, _ in net.named_parameters()} == {"weight1", "bias1", "weight_out", "bias_out"}
+
+
+@pytest.mark.parametrize("kwargs, message", [({"hidden": [4, 4, 4]}, "one or two"), ({"hidden": [0]}, "one or two"),
+                                             ({"activation": "gelu"}, "activation"),
+                                             ({"init_scale": -1}, "init_scale")])
+def test_mlp_bad_arguments(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        MLPNetwork([0], 3, 2, **kwargs)
+
+
+@pytest.mark.parametrize("kwargs, message", [({"hidden_units": 0}, "hidden_units"), ({"width": 0.0}, "width")])
+def test_gaussian_bad_arguments(kwargs, message):
+    with pytest.raises(ValueError, match=message):
+        GaussianRBFNetwork([0], 3, 2, **kwargs)

@@ -1,23 +1,53 @@
-"""The README's worked example of a new network runs as printed, on the fused kernel."""
+"""The README's worked example of a new network runs as printed, on the fused kernel: as a module
+and a YAML file of the user's own, through run.py and Hydra's search path, and from Python."""
 
 from __future__ import annotations
 
 import contextlib
 import io
+import json
+import os
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 README = Path(__file__).resolve().parent.parent / "README.md"
+ROOT = README.parent
 
 
-def _section(title: str) -> str:
-    text = README.read_text()
-    return text.split(title, 1)[1].split("\n### ", 1)[0]
+def _blocks(language: str) -> list[str]:
+    section = README.read_text().split("### A new network, from the user's own code", 1)[1].split("\n### ", 1)[0]
+    return re.findall(rf"```{language}\n(.*?)```", section, re.S)
 
 
-def test_the_worked_example_of_a_new_network_runs_fused():
-    blocks = re.findall(r"```python\n(.*?)```", _section("### A new network, from the user's own code"), re.S)
-    assert len(blocks) == 2 and "class GaussianRBF(nn.Module)" in blocks[0]
+def test_a_network_from_the_users_own_package_runs_through_run_py_fused(tmp_path):
+    module, _ = _blocks("python")
+    (config,) = _blocks("yaml")
+    (command,) = _blocks("bash")
+    assert "hydra.searchpath=[file:///path/to/my/code/my_configs]" in command and "network=fourier" in command
+    package = tmp_path / "my_networks"
+    package.mkdir()
+    (package / "__init__.py").write_text("")
+    (package / "fourier.py").write_text(module)
+    (tmp_path / "my_configs" / "network").mkdir(parents=True)
+    (tmp_path / "my_configs" / "network" / "fourier.yaml").write_text(config)
+    out = tmp_path / "run"
+    arguments = command.replace("\\\n", " ").split("experiments/run.py", 1)[1].split()
+    arguments = [a.strip("'").replace("/path/to/my/code", str(tmp_path)) for a in arguments]
+    env = {**os.environ, "PYTHONPATH": str(tmp_path)}
+    proc = subprocess.run([sys.executable, str(ROOT / "experiments" / "run.py"), *arguments, f"hydra.run.dir={out}",
+                           "sim.num_seeds=4", "sim.duration=0.2", "logger=none", "figures=false"],
+                          capture_output=True, text=True, timeout=600, env=env, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["execution"]["path"] == "fused"
+    assert metrics["network"] == {"architecture": "FourierFeatures", "learned_parameters": 99}  # 32 × 3 + 3
+
+
+def test_the_worked_example_from_python_runs_fused():
+    blocks = _blocks("python")
+    assert len(blocks) == 2 and "class FourierFeatures(nn.Module)" in blocks[0]
     namespace: dict = {}
     with contextlib.redirect_stdout(io.StringIO()) as printed:
         exec(compile("\n".join(blocks), str(README), "exec"), namespace)  # noqa: S102 - the README's own code

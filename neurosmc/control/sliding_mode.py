@@ -6,7 +6,8 @@ code (captured as a graph for one seed). Gains and λ are held as tensors, so th
 as run-time data: a sweep over a gain reuses one kernel. The controller protocol (any class the
 loop can run, eagerly or fused):
 
-- ``uses_network``: whether ``__call__`` takes the network output q_n;
+- ``uses_network``: whether ``__call__`` takes the network output q_n (it is then also called
+  without one, q_n None, when the run has no network);
 - ``__call__(e, ed[, q_n]) -> ControlOutput``: torch code on (B, n) tensors;
 - with a network: ``input_size(n)`` and ``network_input(q_d, qd_d, qdd_d, e, ed) -> (B, I)``, and
   a ``training_signal`` in its output (what the learning rule's VJP is driven by).
@@ -123,12 +124,14 @@ class NeuroSlidingModeController(SlidingModeController):
         return torch.cat([e, ed], dim=-1)
 
     def __call__(self, e: torch.Tensor, ed: torch.Tensor, q_n: torch.Tensor | None = None) -> ControlOutput:
-        if q_n is None:
-            raise ValueError("NeuroSlidingModeController needs the network output q_n")
+        """As eq. (20); without a network (q_n None, ``network=none``) the same law with q_n = 0,
+        eq. (17) itself."""
         kc, ks, lam = self.gains(e.shape[-1], e.dtype, e.device)
         s = sliding_surface(e, ed, lam)
         switching = ks * torch.sign(s)
         feedback = kc * s + switching  # v, eq. (22)
+        if q_n is None:
+            return ControlOutput(tau=feedback, feedback=feedback, switching=switching, surface=s)
         return ControlOutput(tau=feedback + kc * lam * q_n, feedback=feedback, switching=switching, surface=s,
                              training_signal=kc * feedback)  # eq. (20); Kc v drives eq. (25)
 

@@ -140,8 +140,6 @@ def simulate(
     """
     robot = plant.robot
     n, dtype, device = robot.n_joints, robot.dtype, robot.device
-    if controller.uses_network and network is None:
-        raise ValueError(f"{type(controller).__name__} needs a network")
     if learning is not None and network is None:
         raise ValueError("a learning rule needs a network")
     if batch is None:

@@ -1,0 +1,10 @@
+# Gaussian RBF units exp(-|z - c|^2 / 2 sigma^2), z the input scaled to [-1, 1] over the reference's range.
+defaults:
+  - gaussian_rbf_schema
+  - _self_
+
+_target_: neurosmc.networks.GaussianRBFNetwork
+_partial_: true
+hidden_units: 32      # Gaussian units H
+width: 1.0            # initial sigma, in units of sqrt(inputs) / 2 of the scaled input
+learn_centres: false  # true: centres and widths learn too (else only the output layer)
