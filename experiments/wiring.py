@@ -179,8 +179,15 @@ def build_components(cfg: DictConfig) -> dict:
 
     return {
         "robot": robot, "settings": settings, "reference": reference, "seeds": seeds, "q0": q0,
-        "plant_for": plant_for, "network_factory": network_factory(cfg), "learning": instantiate(cfg.learning),
+        "plant_for": plant_for, "network_factory": network_factory(cfg), "learning": learning_rule(cfg),
     }
+
+
+def learning_rule(cfg: DictConfig):
+    """The configured learning rule, or None for ``learning=fixed`` (the network keeps its weights)."""
+    if cfg.get("learning") is None or cfg.learning.get("_target_") is None:
+        return None
+    return instantiate(cfg.learning)
 
 
 def network_factory(cfg: DictConfig):

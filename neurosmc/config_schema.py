@@ -133,6 +133,18 @@ class MomentumLearningConfig:
 
 
 @dataclasses.dataclass
+class LyapunovLearningConfig:
+    _target_: str = "neurosmc.learning.LyapunovLearning"
+    gamma: float = 1.0
+    dt: float = 1e-3  # the option file sets ${sim.dt}
+
+
+@dataclasses.dataclass
+class FixedLearningConfig:
+    _target_: str | None = None  # no learning: the network keeps its initial weights
+
+
+@dataclasses.dataclass
 class SimConfig:
     dt: float = 1e-3
     duration: float = 10.0
@@ -171,7 +183,7 @@ class RunConfig:
     trajectory: TrajectoryConfig = MISSING  # type: ignore[assignment]
     controller: SlidingModeConfig = MISSING  # type: ignore[assignment]
     network: Any = MISSING  # each option's own schema checks it (a user's network has its own keys)
-    learning: MomentumLearningConfig = MISSING  # type: ignore[assignment]
+    learning: Any = MISSING  # each option's own schema checks it
     sim: SimConfig = MISSING  # type: ignore[assignment]
     logger: LoggerConfig = MISSING  # type: ignore[assignment]
     seed: int = 0
@@ -193,6 +205,8 @@ SCHEMAS = (
     ("network", "mlp_schema", MLPNetworkConfig),
     ("network", "none_schema", NoNetworkConfig),
     ("learning", "momentum_schema", MomentumLearningConfig),
+    ("learning", "lyapunov_schema", LyapunovLearningConfig),
+    ("learning", "fixed_schema", FixedLearningConfig),
     ("sim", "sim_schema", SimConfig),
     ("logger", "logger_schema", LoggerConfig),
     (None, "run_schema", RunConfig),

@@ -13,7 +13,6 @@ from collections.abc import Callable, Sequence
 import torch
 
 from neurosmc.control import NeuroSlidingModeController, SlidingModeController
-from neurosmc.learning import MomentumFeedbackLearning
 from neurosmc.metrics import TrackingMetrics
 from neurosmc.networks import learned_parameters
 from neurosmc.robot import JointFriction, RigidBodyRobot
@@ -145,7 +144,7 @@ def run_configuration(
     q0,
     seeds: Sequence[int],
     network_factory: NetworkFactory | None = None,
-    learning: MomentumFeedbackLearning | None = None,
+    learning=None,
     record_seeds: Sequence[int] = (0,),
     record_every: int = 1,
     observers: Sequence = (),
@@ -178,7 +177,7 @@ def run_comparison(
     q0,
     seeds: Sequence[int],
     network_factory: NetworkFactory,
-    learning: MomentumFeedbackLearning,
+    learning,
     record_every: int = 1,
     progress_for: ProgressFactory | None = None,
     smc_observers: Sequence[Observer] = (),
@@ -199,9 +198,12 @@ def run_comparison(
     seeds = list(seeds)
     batch = len(seeds)
     plant = plant_for(seeds + seeds)
-    rates = torch.cat([torch.zeros(batch, dtype=torch.float64),  # float64: a float32 η' would round 0.002
-                       torch.full((batch,), float(learning.learning_rate), dtype=torch.float64)])
-    both_learning = MomentumFeedbackLearning(rates, learning.momentum)
+    if learning is not None and not hasattr(learning, "per_seed_scaled"):
+        raise ValueError(f"{type(learning).__name__} has no per_seed_scaled(scale): the comparison needs its "
+                         "SMC half not to learn (a rate of 0 there)")
+    # float64: a float32 η' would round 0.002
+    both_learning = None if learning is None else learning.per_seed_scaled(
+        torch.cat([torch.zeros(batch, dtype=torch.float64), torch.ones(batch, dtype=torch.float64)]))
     if network_factory is None:
         raise ValueError("the comparison needs a network for its neuro-SMC half (network=none runs SMC alone)")
     network = make_network(network_factory, controller, seeds + seeds, plant.robot, reference)

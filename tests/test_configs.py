@@ -13,7 +13,7 @@ from omegaconf.errors import ConfigAttributeError, ConfigKeyError, ValidationErr
 
 from experiments import wiring as WIRING  # importing it registers the schemas with Hydra's ConfigStore
 from neurosmc.control import NeuroSlidingModeController, SlidingModeController
-from neurosmc.learning import MomentumFeedbackLearning
+from neurosmc.learning import LyapunovLearning, MomentumFeedbackLearning
 from neurosmc.networks import GaussianRBFNetwork, MLPNetwork, RBFLikeNetwork
 from neurosmc.robot import JointFriction, RigidBodyRobot
 
@@ -53,7 +53,11 @@ def test_every_option_composes_and_instantiates(group, option):
             expected = {"rbf_like": RBFLikeNetwork, "gaussian_rbf": GaussianRBFNetwork, "mlp": MLPNetwork}[option]
             assert type(net) is expected and net(torch.zeros(2, 9, dtype=torch.float64)).shape == (2, 3)
     elif group == "learning":
-        assert isinstance(instantiate(cfg.learning), MomentumFeedbackLearning)
+        rule = WIRING.learning_rule(cfg)
+        expected = {"momentum": MomentumFeedbackLearning, "lyapunov": LyapunovLearning, "fixed": type(None)}[option]
+        assert type(rule) is expected
+        if option == "lyapunov":
+            assert rule.dt == cfg.sim.dt
     # whatever the group, the whole run wires up
     parts = WIRING.build_components(cfg)
     assert parts["reference"].num_samples == 10 and len(parts["seeds"]) == 2

@@ -71,7 +71,7 @@ def _run(plant, reference, controller, fast, duration=0.03, learning=True, obser
     settings = SimulationSettings(dt=1e-3, duration=duration, substeps=2, fast=fast, **settings)
     robot = plant.robot
     network = None
-    if controller.uses_network:
+    if controller.uses_network and network_factory is not None:
         network = network_factory(seeds=seeds, n_inputs=controller.input_size(robot.n_joints),
                                   n_outputs=robot.n_joints, dtype=robot.dtype, device="cpu")
     if rule is None and learning and network is not None:
@@ -127,7 +127,7 @@ def test_fused_neuro_smc_equals_the_eager_loop(paper_arm, reference):
 
 
 @pytest.mark.parametrize("case", ["smc", "fixed_network", "error_inputs", "euler", "position_friction",
-                                  "no_friction", "momentum_zero"])
+                                  "no_friction", "momentum_zero", "lyapunov", "lyapunov_per_seed", "no_network"])
 def test_fused_variants_equal_the_eager_loop(paper_arm, reference, case):
     plant = _perturbed_plant(paper_arm)
     controller, kwargs = NeuroSlidingModeController(), {}
@@ -143,6 +143,16 @@ def test_fused_variants_equal_the_eager_loop(paper_arm, reference, case):
         plant = Plant(paper_arm, JointFriction(0.5, torch.tensor([0.2, 0.4, 0.6], dtype=torch.float64), "position"))
     elif case == "no_friction":
         plant = Plant(paper_arm, None)
+    elif case == "lyapunov":  # eq. (35), with a network whose inside weights learn too
+        from neurosmc.learning import LyapunovLearning
+
+        kwargs.update(rule=LyapunovLearning(40.0), network_factory=GaussianRBF)
+    elif case == "lyapunov_per_seed":
+        from neurosmc.learning import LyapunovLearning
+
+        kwargs["rule"] = LyapunovLearning(_rates(len(SEEDS)) * 2e4)
+    elif case == "no_network":  # network=none: the neuro-SMC law without q_n
+        kwargs["network_factory"] = None
     else:
         kwargs["rule"] = MomentumFeedbackLearning(0.003, momentum=0.0)
     fast = _run(plant, reference, controller, True, **kwargs)

@@ -168,3 +168,65 @@ def test_learning_takes_over_the_gravity_load(paper_arm):
     assert np.all(burden_learn < 0.1 * burden_fixed), (burden_learn, burden_fixed)
     # ... because the network carries it: Kc λ q_n ≈ G(q0) (measured within 0.2 N·m)
     np.testing.assert_allclose((kc * lam * qn_learn).mean(0), np.broadcast_to(gravity, (3, 3)), atol=2.0)
+
+
+# --- the law of the stability proof, eq. (35) ----------------------------------------------------
+
+def _lyapunov_step(rule, net, u, control):
+    """One update of ``rule`` on ``net`` through the closed loop's own pure functions."""
+    from neurosmc.simulation.control_sample import network_forward
+
+    params = {k: p.detach() for k, p in net.named_parameters()}
+    q_n, pullback = torch.func.vjp(lambda p: network_forward(net, p, u), params)
+    (grads,) = pullback(rule.signal(control))
+    return rule.update(params, grads, rule.initial_memory(params), None)
+
+
+def test_lyapunov_step_is_eq_35_for_the_papers_network():
+    """Ŵ += Γ dt ψ (λ Kc s)ᵀ and b̂ += Γ dt λ Kc s, ψ the hidden outputs computed independently."""
+    from neurosmc.learning import LyapunovLearning
+
+    gamma, dt, lam, kc = 3.0, 1e-3, 10.0, np.array([1.0, 2.0, 0.5])
+    net = RBFLikeNetwork([3, 8], n_inputs=9, n_outputs=3)
+    controller = NeuroSlidingModeController(lam=lam, Kc=kc.tolist())
+    rng = np.random.default_rng(2)
+    u = torch.tensor(rng.normal(size=(2, 9)))
+    e, ed = torch.tensor(rng.normal(size=(2, 3))) * 1e-2, torch.tensor(rng.normal(size=(2, 3))) * 1e-1
+    control = controller(e, ed, net(u))
+    params, memory = _lyapunov_step(LyapunovLearning(gamma, dt), net, u, control)
+    s = (ed + lam * e).numpy()
+    psi = hidden_np(net, u.numpy())
+    expected = np.stack([gamma * dt * np.outer(psi[b], lam * kc * s[b]) for b in range(2)])
+    np.testing.assert_allclose(params["weight"].numpy(), expected, rtol=1e-12, atol=1e-18)
+    np.testing.assert_allclose(params["bias"].numpy(), gamma * dt * lam * kc * s, rtol=1e-12, atol=1e-18)
+    np.testing.assert_allclose(memory["weight"].numpy(), expected, rtol=1e-12, atol=1e-18)
+
+
+def test_lyapunov_with_gamma_zero_is_the_fixed_network(paper_arm):
+    from neurosmc.experiment import build_reference
+    from neurosmc.learning import LyapunovLearning
+    from neurosmc.trajectories import SlantedCircle
+
+    settings = SimulationSettings(duration=0.2)
+    q0 = torch.tensor(PAPER_Q0, dtype=torch.float64)
+    reference = build_reference(paper_arm, SlantedCircle(), settings, q0)
+    runs = []
+    for rule in (LyapunovLearning(0.0), None):
+        network = RBFLikeNetwork([0, 1, 2], n_inputs=9, n_outputs=3)
+        runs.append((simulate(Plant(paper_arm), reference, NeuroSlidingModeController(), settings, q0,
+                              network=network, learning=rule), network))
+    (zero, net_zero), (fixed, net_fixed) = runs
+    assert zero.path == fixed.path == "fused"
+    assert torch.equal(zero.q, fixed.q) and torch.equal(net_zero.weight, net_fixed.weight)
+    moved = LyapunovLearning(50.0)  # and a positive Γ learns
+    network = RBFLikeNetwork([0, 1, 2], n_inputs=9, n_outputs=3)
+    simulate(Plant(paper_arm), reference, NeuroSlidingModeController(), settings, q0, network=network, learning=moved)
+    assert network.weight.abs().max() > 0
+
+
+@pytest.mark.parametrize("kwargs", [{"gamma": -1.0}, {"gamma": float("nan")}, {"dt": 0.0}])
+def test_lyapunov_invalid_arguments(kwargs):
+    from neurosmc.learning import LyapunovLearning
+
+    with pytest.raises(ValueError):
+        LyapunovLearning(**kwargs)

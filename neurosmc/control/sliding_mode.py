@@ -10,7 +10,8 @@ loop can run, eagerly or fused):
   without one, q_n None, when the run has no network);
 - ``__call__(e, ed[, q_n]) -> ControlOutput``: torch code on (B, n) tensors;
 - with a network: ``input_size(n)`` and ``network_input(q_d, qd_d, qdd_d, e, ed) -> (B, I)``, and
-  a ``training_signal`` in its output (what the learning rule's VJP is driven by).
+  a ``training_signal`` (what the momentum rule's VJP is driven by) and a ``compensation_gain``
+  (how q_n enters τ, for the Lyapunov rule) in its output.
 """
 
 from __future__ import annotations
@@ -37,14 +38,17 @@ def sliding_surface(e: torch.Tensor, ed: torch.Tensor, lam: torch.Tensor | float
 @dataclasses.dataclass(frozen=True)
 class ControlOutput:
     """One control sample, all (B, n): the torque applied, the feedback part v = Kc s + Ks sgn(s)
-    (eq. 22), the switching term Ks sgn(s), the sliding surface s, and the signal the network's
-    learning rule is driven by (Kc v for reference compensation, eq. 25; None without a network)."""
+    (eq. 22), the switching term Ks sgn(s), the sliding surface s, the signal the momentum rule is
+    driven by (Kc v for reference compensation, eq. 25), and the gain through which q_n enters τ
+    (Kc λ for reference compensation, eq. 20: what the Lyapunov rule of eq. 35 weighs s with);
+    the last two None without a network."""
 
     tau: torch.Tensor
     feedback: torch.Tensor
     switching: torch.Tensor
     surface: torch.Tensor
     training_signal: torch.Tensor | None = None
+    compensation_gain: torch.Tensor | None = None
 
 
 class SlidingModeController:
@@ -133,7 +137,8 @@ class NeuroSlidingModeController(SlidingModeController):
         if q_n is None:
             return ControlOutput(tau=feedback, feedback=feedback, switching=switching, surface=s)
         return ControlOutput(tau=feedback + kc * lam * q_n, feedback=feedback, switching=switching, surface=s,
-                             training_signal=kc * feedback)  # eq. (20); Kc v drives eq. (25)
+                             training_signal=kc * feedback,  # eq. (20); Kc v drives eq. (25)
+                             compensation_gain=(kc * lam).expand_as(s))
 
     def __repr__(self) -> str:
         return f"{super().__repr__()[:-1]}, network_inputs={self.network_inputs!r})"

@@ -1,5 +1,6 @@
-"""Online update rules for the compensator network."""
+"""Online update rules for the compensator network (the protocol: :mod:`neurosmc.learning.momentum`)."""
 
+from neurosmc.learning.lyapunov import LyapunovLearning
 from neurosmc.learning.momentum import MomentumFeedbackLearning
 
-__all__ = ["MomentumFeedbackLearning"]
+__all__ = ["LyapunovLearning", "MomentumFeedbackLearning"]

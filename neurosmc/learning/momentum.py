@@ -13,7 +13,9 @@ closed loop runs eagerly and the fused kernel is generated from):
 - ``signal(control) -> (B, K)``: what the VJP is driven by (the controller's training signal, Kc v);
 - ``initial_memory(params) -> memory``: the rule's state at the start of a run;
 - ``update(params, grads, memory, active) -> (params, memory)``: one step, ordinary torch code;
-- ``norms(params, memory) -> (update_norm, weight_norm)``: (B,) each, for observers.
+- ``norms(params, memory) -> (update_norm, weight_norm)``: (B,) each, for observers;
+- optionally ``per_seed_scaled(scale: (B,)) -> rule``: the rule with its rate scaled per seed (the
+  SMC-against-neuro-SMC comparison runs both halves in one batch, the SMC half at rate 0).
 
 ``params``, ``grads`` and ``memory`` are dicts of (B, ...) tensors keyed by parameter name. Tensors
 the rule holds are run-time data of the fused kernel: a per-seed learning rate (a (B,) buffer) and
@@ -26,11 +28,10 @@ import torch
 from torch import nn
 
 from neurosmc.control import ControlOutput
+from neurosmc.learning.rule import LearningRule, Tensors, masked_step, per_seed
 
-Tensors = dict[str, torch.Tensor]
 
-
-class MomentumFeedbackLearning(nn.Module):
+class MomentumFeedbackLearning(LearningRule):
     """Eqs. (25)–(26) for a network whose parameters all have a leading seed dimension B.
 
     Args:
@@ -55,9 +56,6 @@ class MomentumFeedbackLearning(nn.Module):
         else:
             self.learning_rate = rate  # shared: 0-d
         self.momentum = torch.tensor(alpha, dtype=torch.float64)
-        self._memory: Tensors | None = None
-        self.last_update_norm: torch.Tensor | None = None  # (B,) ‖Δw(t)‖ of the last step
-        self.last_weight_norm: torch.Tensor | None = None  # (B,) ‖w(t+1)‖ after the last step
 
     # --- the protocol: pure functions ------------------------------------------------------------
 
@@ -78,27 +76,15 @@ class MomentumFeedbackLearning(nn.Module):
         new_params, new_memory = {}, {}
         for name, p in params.items():
             g = grads[name]
-            delta = self._rate(g) * g  # Δw(t), eq. (25)
+            delta = per_seed(self.learning_rate, g) * g  # Δw(t), eq. (25)
             increment = delta + self.momentum.to(g) * memory[name]  # eq. (26)
-            if active is not None:
-                keep = active.view(-1, *([1] * (g.dim() - 1)))
-                delta = torch.where(keep, delta, torch.zeros_like(delta))
-                increment = torch.where(keep, increment, torch.zeros_like(increment))
-            new_params[name] = p + increment
-            new_memory[name] = delta
+            new_params[name] = p + masked_step(increment, active)
+            new_memory[name] = masked_step(delta, active)
         return new_params, new_memory
 
-    def norms(self, params: Tensors, memory: Tensors) -> tuple[torch.Tensor, torch.Tensor]:
-        """(B,) ‖Δw(t)‖ over every parameter's last step and (B,) ‖w(t+1)‖ over the parameters."""
-        return _squared_norm(memory.values()).sqrt(), _squared_norm(params.values()).sqrt()
-
-    def _rate(self, like: torch.Tensor) -> torch.Tensor:
-        rate = self.learning_rate.to(like)
-        if rate.dim() == 0:
-            return rate
-        if rate.shape[0] != like.shape[0]:
-            raise ValueError(f"{rate.shape[0]} learning rates for {like.shape[0]} seeds")
-        return rate.view(-1, *([1] * (like.dim() - 1)))
+    def per_seed_scaled(self, scale: torch.Tensor) -> MomentumFeedbackLearning:
+        """The same rule with η' times ``scale`` (B,) per seed (0: that seed does not learn)."""
+        return MomentumFeedbackLearning(self.learning_rate * scale.to(torch.float64), self.momentum)
 
     # --- in place on a network, for use outside the closed loop ------------------------------------
 
@@ -127,32 +113,7 @@ class MomentumFeedbackLearning(nn.Module):
                 p.copy_(updated[name])
         self.last_update_norm, self.last_weight_norm = self.norms(updated, self._memory)
 
-    def restore(self, network: nn.Module, memory: Tensors) -> None:
-        """Take up the rule where a run outside this object (the closed loop) left it: Δw(t−1) per
-        parameter of ``network``, shapes as the parameters; the last norms follow."""
-        params = dict(network.named_parameters())
-        if {n: m.shape for n, m in memory.items()} != {n: p.shape for n, p in params.items()}:
-            raise ValueError("previous updates must match the network's parameters")
-        self._memory = {n: m.detach().clone() for n, m in memory.items()}
-        with torch.no_grad():
-            self.last_update_norm, self.last_weight_norm = self.norms(
-                {n: p.detach() for n, p in params.items()}, self._memory)
-
-    @property
-    def memory(self) -> Tensors | None:
-        """Δw(t−1) per parameter after the last step (None before any)."""
-        return self._memory
-
     def extra_repr(self) -> str:
         rate = self.learning_rate
         shown = float(rate) if rate.dim() == 0 else f"per seed ({rate.shape[0]})"
         return f"learning_rate={shown}, momentum={float(self.momentum)}"
-
-
-def _squared_norm(tensors) -> torch.Tensor:
-    """(B,) sum of squares over every entry of tensors with a leading seed dimension."""
-    total = None
-    for t in tensors:
-        part = t.flatten(1).square().sum(-1)
-        total = part if total is None else total + part
-    return total
