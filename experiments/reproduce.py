@@ -43,7 +43,9 @@ def reproduce(cfg: DictConfig) -> dict:
     parts = build_components(cfg)
     c = cfg.controller
     controller = NeuroSlidingModeController(lam=c.lam, Kc=c.Kc, Ks=c.Ks,
-                                            network_inputs=c.get("network_inputs", "trajectory"))
+                                            network_inputs=c.get("network_inputs", "trajectory"),
+                                            switching=c.get("switching", "sign"),
+                                            boundary_layer=c.get("boundary_layer", 0.05))
     settings, seeds = parts["settings"], parts["seeds"]
     log.info("SMC and neuro-SMC on %d seeds each (one batch of %d), %.3g s, output %s", len(seeds),
              2 * len(seeds), settings.duration, out_dir)

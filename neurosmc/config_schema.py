@@ -86,12 +86,26 @@ class SlidingModeConfig:
     lam: float = 10.0
     Kc: Any = 1.0  # a float, or one float per joint
     Ks: Any = 100.0
+    switching: str = "sign"  # sign | saturation | tanh
+    boundary_layer: Any = 0.05  # phi of saturation and tanh
 
 
 @dataclasses.dataclass
 class NeuroSlidingModeConfig(SlidingModeConfig):
     _target_: str = "neurosmc.control.NeuroSlidingModeController"
     network_inputs: str = "trajectory"
+
+
+@dataclasses.dataclass
+class TorqueCompensationConfig(NeuroSlidingModeConfig):
+    _target_: str = "neurosmc.control.TorqueCompensationController"
+
+
+@dataclasses.dataclass
+class PDConfig:
+    _target_: str = "neurosmc.control.PDController"
+    Kp: Any = 400.0  # a float, or one float per joint
+    Kd: Any = 40.0
 
 
 @dataclasses.dataclass
@@ -181,7 +195,7 @@ class RunConfig:
 
     robot: RobotConfig = MISSING  # type: ignore[assignment]
     trajectory: TrajectoryConfig = MISSING  # type: ignore[assignment]
-    controller: SlidingModeConfig = MISSING  # type: ignore[assignment]
+    controller: Any = MISSING  # each option's own schema checks it
     network: Any = MISSING  # each option's own schema checks it (a user's network has its own keys)
     learning: Any = MISSING  # each option's own schema checks it
     sim: SimConfig = MISSING  # type: ignore[assignment]
@@ -200,6 +214,8 @@ SCHEMAS = (
     ("trajectory", "joint_sinusoid_schema", JointSinusoidTrajectoryConfig),
     ("controller", "smc_schema", SlidingModeConfig),
     ("controller", "nsmc_schema", NeuroSlidingModeConfig),
+    ("controller", "torque_nn_schema", TorqueCompensationConfig),
+    ("controller", "pd_schema", PDConfig),
     ("network", "rbf_like_schema", RBFLikeNetworkConfig),
     ("network", "gaussian_rbf_schema", GaussianRBFNetworkConfig),
     ("network", "mlp_schema", MLPNetworkConfig),

@@ -12,7 +12,12 @@ from hydra.utils import instantiate
 from omegaconf.errors import ConfigAttributeError, ConfigKeyError, ValidationError
 
 from experiments import wiring as WIRING  # importing it registers the schemas with Hydra's ConfigStore
-from neurosmc.control import NeuroSlidingModeController, SlidingModeController
+from neurosmc.control import (
+    NeuroSlidingModeController,
+    PDController,
+    SlidingModeController,
+    TorqueCompensationController,
+)
 from neurosmc.learning import LyapunovLearning, MomentumFeedbackLearning
 from neurosmc.networks import GaussianRBFNetwork, MLPNetwork, RBFLikeNetwork
 from neurosmc.robot import JointFriction, RigidBodyRobot
@@ -42,8 +47,10 @@ def test_every_option_composes_and_instantiates(group, option):
         assert isinstance(instantiate(cfg.robot.friction), JointFriction)
     elif group == "controller":
         controller = instantiate(cfg.controller)
-        assert isinstance(controller, SlidingModeController)
-        assert isinstance(controller, NeuroSlidingModeController) == (option == "nsmc")
+        expected = {"smc": SlidingModeController, "nsmc": NeuroSlidingModeController, "pd": PDController,
+                    "torque_nn": TorqueCompensationController}[option]
+        assert type(controller) is expected
+        assert controller.uses_network == (option in ("nsmc", "torque_nn"))
     elif group == "network":
         factory = WIRING.network_factory(cfg)
         if option == "none":

@@ -134,3 +134,62 @@ def test_call_errors():
     without = NeuroSlidingModeController()(e + 0.01, e - 0.02)  # no network (network=none): eq. (17)
     plain = SlidingModeController()(e + 0.01, e - 0.02)
     assert torch.equal(without.tau, plain.tau) and without.training_signal is None
+
+
+# --- switching functions, PD, torque-level compensation ------------------------------------------
+
+def test_saturation_equals_sign_outside_the_boundary_layer_and_is_linear_inside():
+    from neurosmc.control import switching_function
+
+    phi = torch.tensor([0.1, 0.2, 0.05], dtype=torch.float64)
+    s = torch.linspace(-1.0, 1.0, 2001, dtype=torch.float64)[:, None].expand(-1, 3)
+    sat = switching_function(s, "saturation", phi)
+    outside = s.abs() >= phi
+    assert torch.equal(sat[outside], torch.sign(s)[outside]) and bool(outside.any() and (~outside).any())
+    torch.testing.assert_close(sat[~outside], (s / phi)[~outside])
+    smooth = switching_function(s, "tanh", phi)
+    assert bool((smooth.abs() <= 1).all()) and torch.equal(smooth, -switching_function(-s, "tanh", phi))
+    assert torch.equal(switching_function(s, "sign", phi), torch.sign(s))
+
+
+@pytest.mark.parametrize("switching", ["saturation", "tanh"])
+def test_a_boundary_layer_smc_equals_sign_smc_far_from_the_surface(switching):
+    e = torch.tensor([[0.5, -0.4, 0.3], [1e-4, -2e-4, 0.0]], dtype=torch.float64)
+    ed = torch.zeros_like(e)
+    smooth = SlidingModeController(switching=switching, boundary_layer=0.05)(e, ed)
+    plain = SlidingModeController()(e, ed)
+    far = (10 * e).abs() >= 0.05  # |s| = λ |e| here
+    if switching == "saturation":
+        assert torch.equal(smooth.tau[far], plain.tau[far])
+    else:
+        torch.testing.assert_close(smooth.tau[far], plain.tau[far], rtol=1e-12, atol=1e-12)
+    near = ~far & (e != 0)
+    assert bool(near.any()) and bool((smooth.switching[near].abs() < 100).all())  # inside: less than Ks
+
+
+def test_pd_law_and_its_surface():
+    from neurosmc.control import PDController
+
+    e = torch.tensor([[0.1, -0.2, 0.3]], dtype=torch.float64)
+    ed = torch.tensor([[1.0, 0.5, -2.0]], dtype=torch.float64)
+    out = PDController(Kp=[100.0, 200.0, 300.0], Kd=[10.0, 20.0, 50.0])(e, ed)
+    kp, kd = torch.tensor([100.0, 200.0, 300.0]), torch.tensor([10.0, 20.0, 50.0])
+    torch.testing.assert_close(out.tau, kp * e + kd * ed)
+    torch.testing.assert_close(out.tau, kd * out.surface)  # τ = Kd s, s = ė + Kp/Kd e
+    assert torch.equal(out.switching, torch.zeros_like(e))
+    with pytest.raises(ValueError, match="Kd"):
+        PDController(Kd=0.0)
+
+
+def test_torque_level_compensation_adds_q_n_to_the_torque_and_learns_from_v():
+    from neurosmc.control import TorqueCompensationController
+
+    e = torch.tensor([[0.01, -0.02, 0.005]], dtype=torch.float64)
+    ed = torch.tensor([[0.1, 0.05, -0.2]], dtype=torch.float64)
+    q_n = torch.tensor([[3.0, -1.0, 0.5]], dtype=torch.float64)
+    out = TorqueCompensationController(Kc=2.0)(e, ed, q_n)
+    plain = SlidingModeController(Kc=2.0)(e, ed)
+    torch.testing.assert_close(out.tau, plain.tau + q_n)
+    torch.testing.assert_close(out.training_signal, plain.feedback)
+    assert torch.equal(out.compensation_gain, torch.ones_like(e))
+    assert torch.equal(TorqueCompensationController(Kc=2.0)(e, ed).tau, plain.tau)  # no network: eq. (17)

@@ -16,7 +16,12 @@ from conftest import PAPER_Q0
 
 from neurosmc.codegen import cpu_kernel, torch_api
 from neurosmc.codegen.symbolic import helpers_source
-from neurosmc.control import NeuroSlidingModeController, SlidingModeController
+from neurosmc.control import (
+    NeuroSlidingModeController,
+    PDController,
+    SlidingModeController,
+    TorqueCompensationController,
+)
 from neurosmc.experiment import build_plant, build_reference, run_configuration
 from neurosmc.learning import MomentumFeedbackLearning
 from neurosmc.metrics import TrackingMetrics
@@ -127,7 +132,8 @@ def test_fused_neuro_smc_equals_the_eager_loop(paper_arm, reference):
 
 
 @pytest.mark.parametrize("case", ["smc", "fixed_network", "error_inputs", "euler", "position_friction",
-                                  "no_friction", "momentum_zero", "lyapunov", "lyapunov_per_seed", "no_network"])
+                                  "no_friction", "momentum_zero", "lyapunov", "lyapunov_per_seed", "no_network",
+                                  "pd", "smc_saturation", "nsmc_tanh", "torque_nn", "torque_nn_lyapunov"])
 def test_fused_variants_equal_the_eager_loop(paper_arm, reference, case):
     plant = _perturbed_plant(paper_arm)
     controller, kwargs = NeuroSlidingModeController(), {}
@@ -153,6 +159,20 @@ def test_fused_variants_equal_the_eager_loop(paper_arm, reference, case):
         kwargs["rule"] = LyapunovLearning(_rates(len(SEEDS)) * 2e4)
     elif case == "no_network":  # network=none: the neuro-SMC law without q_n
         kwargs["network_factory"] = None
+    elif case == "pd":
+        controller = PDController(Kp=[400.0, 300.0, 200.0], Kd=40.0)
+    # (inside a boundary layer the switching term is a gain Ks/φ: at φ = 0.02 that is 5000, which
+    # amplifies the paths' different round-off past 1e-12 within the 30 samples; wider layers here)
+    elif case == "smc_saturation":
+        controller = SlidingModeController(switching="saturation", boundary_layer=[0.5, 1.0, 2.0])
+    elif case == "nsmc_tanh":
+        controller = NeuroSlidingModeController(switching="tanh", boundary_layer=0.5)
+    elif case in ("torque_nn", "torque_nn_lyapunov"):
+        controller = TorqueCompensationController(Kc=2.0)
+        if case == "torque_nn_lyapunov":
+            from neurosmc.learning import LyapunovLearning
+
+            kwargs["rule"] = LyapunovLearning(400.0)
     else:
         kwargs["rule"] = MomentumFeedbackLearning(0.003, momentum=0.0)
     fast = _run(plant, reference, controller, True, **kwargs)

@@ -1,5 +1,7 @@
-"""Controllers: the sliding surface, non-model-based SMC, and neuro-SMC by reference compensation."""
+"""Controllers: the sliding surface, non-model-based SMC, neuro-SMC by reference compensation and
+at the torque level, PD; switching functions."""
 
+from neurosmc.control.pd import PDController
 from neurosmc.control.sliding_mode import (
     ControlOutput,
     NeuroSlidingModeController,
@@ -7,5 +9,8 @@ from neurosmc.control.sliding_mode import (
     sliding_surface,
     tracking_errors,
 )
+from neurosmc.control.switching import SWITCHING, switching_function
+from neurosmc.control.torque_compensation import TorqueCompensationController
 
-__all__ = ["ControlOutput", "NeuroSlidingModeController", "SlidingModeController", "sliding_surface", "tracking_errors"]
+__all__ = ["SWITCHING", "ControlOutput", "NeuroSlidingModeController", "PDController", "SlidingModeController",
+           "TorqueCompensationController", "sliding_surface", "switching_function", "tracking_errors"]

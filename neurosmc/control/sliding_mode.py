@@ -22,6 +22,7 @@ from collections.abc import Sequence
 import torch
 
 from neurosmc.control.gains import checked_gain, gain_vector
+from neurosmc.control.switching import SWITCHING, switching_function
 
 
 def tracking_errors(q_d: torch.Tensor, qd_d: torch.Tensor, q: torch.Tensor,
@@ -52,22 +53,32 @@ class ControlOutput:
 
 
 class SlidingModeController:
-    """τ = Kc (ė + λ e) + Ks sgn(s) (eq. 17); sgn(0) = 0.
+    """τ = Kc (ė + λ e) + Ks f(s) (eq. 17, f = sgn with sgn(0) = 0; or a boundary-layer switching
+    function: :mod:`neurosmc.control.switching`).
 
     Args:
         lam: λ of the sliding surface, positive.
         Kc: diagonal of the linear feedback gain (scalar or per joint).
         Ks: diagonal of the switching gain (scalar or per joint).
+        switching: ``sign`` (the paper), ``saturation`` or ``tanh``.
+        boundary_layer: φ of ``saturation`` and ``tanh``, positive (scalar or per joint).
     """
 
     uses_network = False
 
-    def __init__(self, lam: float = 10.0, Kc: float | Sequence[float] = 1.0, Ks: float | Sequence[float] = 100.0):
+    def __init__(self, lam: float = 10.0, Kc: float | Sequence[float] = 1.0, Ks: float | Sequence[float] = 100.0,
+                 switching: str = "sign", boundary_layer: float | Sequence[float] = 0.05):
         if not lam > 0:
             raise ValueError(f"lambda must be positive, got {lam}")
+        if switching not in SWITCHING:
+            raise ValueError(f"switching must be one of {SWITCHING}, got {switching!r}")
         self.lam = float(lam)
         self.Kc = checked_gain(Kc, "Kc")
         self.Ks = checked_gain(Ks, "Ks")
+        self.switching = switching
+        self.boundary_layer = checked_gain(boundary_layer, "boundary_layer")
+        if min(torch.as_tensor(boundary_layer, dtype=torch.float64).flatten().tolist()) <= 0:
+            raise ValueError(f"boundary_layer must be positive, got {boundary_layer}")
         self._gains: dict = {}
 
     def gains(self, n: int, dtype, device) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
@@ -78,8 +89,15 @@ class SlidingModeController:
                 gain_vector(self.Kc, n, "Kc", dtype, device),
                 gain_vector(self.Ks, n, "Ks", dtype, device),
                 torch.tensor(self.lam, dtype=dtype, device=device),
+                gain_vector(self.boundary_layer, n, "boundary_layer", dtype, device),
             )
-        return self._gains[key]
+        return self._gains[key][:3]
+
+    def switching_term(self, s: torch.Tensor, ks: torch.Tensor) -> torch.Tensor:
+        """Ks f(s): (B, n)."""
+        self.gains(s.shape[-1], s.dtype, s.device)  # (cached)
+        phi = self._gains[(s.shape[-1], s.dtype, str(s.device))][3]
+        return ks * switching_function(s, self.switching, phi)
 
     def __call__(self, e: torch.Tensor, ed: torch.Tensor, q_n: torch.Tensor | None = None) -> ControlOutput:
         """e = q_d − q, ed = q̇_d − q̇: (B, n). q_n must be None for plain SMC."""
@@ -87,12 +105,14 @@ class SlidingModeController:
             raise ValueError("SlidingModeController takes no network output; use NeuroSlidingModeController")
         kc, ks, lam = self.gains(e.shape[-1], e.dtype, e.device)
         s = sliding_surface(e, ed, lam)
-        switching = ks * torch.sign(s)
+        switching = self.switching_term(s, ks)
         feedback = kc * s + switching  # eq. (17)
         return ControlOutput(tau=feedback, feedback=feedback, switching=switching, surface=s)
 
     def __repr__(self) -> str:
-        return f"{type(self).__name__}(lam={self.lam}, Kc={self.Kc}, Ks={self.Ks})"
+        shown = ("" if self.switching == "sign"
+                 else f", switching={self.switching!r}, boundary_layer={self.boundary_layer}")
+        return f"{type(self).__name__}(lam={self.lam}, Kc={self.Kc}, Ks={self.Ks}{shown})"
 
 
 class NeuroSlidingModeController(SlidingModeController):
@@ -112,8 +132,10 @@ class NeuroSlidingModeController(SlidingModeController):
         Kc: float | Sequence[float] = 1.0,
         Ks: float | Sequence[float] = 100.0,
         network_inputs: str = "trajectory",
+        switching: str = "sign",
+        boundary_layer: float | Sequence[float] = 0.05,
     ):
-        super().__init__(lam, Kc, Ks)
+        super().__init__(lam, Kc, Ks, switching, boundary_layer)
         if network_inputs not in self.INPUTS:
             raise ValueError(f"network_inputs must be one of {self.INPUTS}, got {network_inputs!r}")
         self.network_inputs = network_inputs
@@ -132,7 +154,7 @@ class NeuroSlidingModeController(SlidingModeController):
         eq. (17) itself."""
         kc, ks, lam = self.gains(e.shape[-1], e.dtype, e.device)
         s = sliding_surface(e, ed, lam)
-        switching = ks * torch.sign(s)
+        switching = self.switching_term(s, ks)
         feedback = kc * s + switching  # v, eq. (22)
         if q_n is None:
             return ControlOutput(tau=feedback, feedback=feedback, switching=switching, surface=s)
