@@ -10,6 +10,7 @@ from omegaconf import DictConfig
 
 from experiments.wiring import (
     build_components,
+    build_controller,
     build_logger,
     guarded,
     headline_metrics,
@@ -29,7 +30,7 @@ def run(cfg: DictConfig) -> dict:
     """Run the configuration; returns the metrics document (also written to metrics.json)."""
     out_dir = run_dir()
     parts = build_components(cfg)
-    controller = hydra.utils.instantiate(cfg.controller)
+    controller = build_controller(cfg, parts)
     settings, seeds = parts["settings"], parts["seeds"]
     log.info("%s on %d seeds, %.3g s at dt=%g, output %s", controller, len(seeds), settings.duration,
              settings.dt, out_dir)

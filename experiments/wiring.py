@@ -178,9 +178,29 @@ def build_components(cfg: DictConfig) -> dict:
                            float(perturbation.get("payload_mass_max", 0.0)))
 
     return {
-        "robot": robot, "settings": settings, "reference": reference, "seeds": seeds, "q0": q0,
+        "robot": robot, "friction": friction, "settings": settings, "reference": reference, "seeds": seeds, "q0": q0,
         "plant_for": plant_for, "network_factory": network_factory(cfg), "learning": learning_rule(cfg),
     }
+
+
+def build_controller(cfg: DictConfig, parts: dict):
+    """The configured controller; a model-based one (a class that takes ``robot``) gets the arm
+    and the plant's friction module to build its model from."""
+    import inspect
+
+    target = hydra_target(cfg.controller)
+    extra = {}
+    if target is not None and "robot" in inspect.signature(target).parameters:
+        extra = {"robot": parts["robot"], "friction": parts["friction"]}
+    return instantiate(cfg.controller, **extra)
+
+
+def hydra_target(node):
+    """The class or function a config node's ``_target_`` names, or None."""
+    from hydra.utils import get_object
+
+    name = node.get("_target_") if node is not None else None
+    return None if name is None else get_object(name)
 
 
 def learning_rule(cfg: DictConfig):

@@ -109,6 +109,31 @@ class PDConfig:
 
 
 @dataclasses.dataclass
+class ModelErrorConfig:
+    mass_scale: float = 1.0  # every link's mass and inertia in the controller's model times this
+    payload: float = 0.0  # kg at the end effector the model believes in
+    friction: bool = False  # the model includes the plant's friction (eq. 1 has none)
+
+
+@dataclasses.dataclass
+class ComputedTorqueConfig:
+    _target_: str = "neurosmc.control.ComputedTorqueController"
+    Kp: Any = 400.0
+    Kd: Any = 40.0
+    model_error: ModelErrorConfig = dataclasses.field(default_factory=ModelErrorConfig)
+
+
+@dataclasses.dataclass
+class ModelSMCConfig:
+    _target_: str = "neurosmc.control.ModelSlidingModeController"
+    lam: float = 10.0
+    Ks: Any = 100.0
+    switching: str = "sign"
+    boundary_layer: Any = 0.05
+    model_error: ModelErrorConfig = dataclasses.field(default_factory=ModelErrorConfig)
+
+
+@dataclasses.dataclass
 class RBFLikeNetworkConfig:
     _target_: str = "neurosmc.networks.RBFLikeNetwork"
     _partial_: bool = True
@@ -216,6 +241,8 @@ SCHEMAS = (
     ("controller", "nsmc_schema", NeuroSlidingModeConfig),
     ("controller", "torque_nn_schema", TorqueCompensationConfig),
     ("controller", "pd_schema", PDConfig),
+    ("controller", "computed_torque_schema", ComputedTorqueConfig),
+    ("controller", "model_smc_schema", ModelSMCConfig),
     ("network", "rbf_like_schema", RBFLikeNetworkConfig),
     ("network", "gaussian_rbf_schema", GaussianRBFNetworkConfig),
     ("network", "mlp_schema", MLPNetworkConfig),

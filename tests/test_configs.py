@@ -13,6 +13,8 @@ from omegaconf.errors import ConfigAttributeError, ConfigKeyError, ValidationErr
 
 from experiments import wiring as WIRING  # importing it registers the schemas with Hydra's ConfigStore
 from neurosmc.control import (
+    ComputedTorqueController,
+    ModelSlidingModeController,
     NeuroSlidingModeController,
     PDController,
     SlidingModeController,
@@ -46,9 +48,10 @@ def test_every_option_composes_and_instantiates(group, option):
         assert isinstance(robot, RigidBodyRobot) and robot.n_joints == 3
         assert isinstance(instantiate(cfg.robot.friction), JointFriction)
     elif group == "controller":
-        controller = instantiate(cfg.controller)
+        controller = WIRING.build_controller(cfg, WIRING.build_components(cfg))
         expected = {"smc": SlidingModeController, "nsmc": NeuroSlidingModeController, "pd": PDController,
-                    "torque_nn": TorqueCompensationController}[option]
+                    "torque_nn": TorqueCompensationController, "computed_torque": ComputedTorqueController,
+                    "model_smc": ModelSlidingModeController}[option]
         assert type(controller) is expected
         assert controller.uses_network == (option in ("nsmc", "torque_nn"))
     elif group == "network":

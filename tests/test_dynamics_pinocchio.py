@@ -271,3 +271,31 @@ def test_unrolled_dynamics_with_per_seed_payloads(name):
     bare = unrolled.forward_dynamics(_robot(name, torch.float64).model, _t(q), _t(qd), _t(tau))
     assert (ours[1:] - bare[1:]).abs().max() > 1e-3  # teeth: the payloads change it
     torch.testing.assert_close(ours[0], bare[0], rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize("name", ROBOTS)
+def test_the_controllers_arm_model_matches_pinocchio(name):
+    """The model-based controllers' D̂ a, Ĉ(q, q̇) y (eq. 9's Ĉ(q̇_d + λe), from the bias by
+    polarisation) and Ĝ, exact model, against Pinocchio's CRBA, Coriolis matrix and gravity; and a
+    mass scale scales all three."""
+    from neurosmc.control import ArmModel, ModelError
+
+    q, qd, a, y = _samples(name, 5)
+    model, _ = _pin_model(name)
+    data = model.createData()
+    exact = ArmModel(_robot(name, torch.float64).model)
+    got_ma = _np(exact.mass_matrix_times(_t(q), _t(a)))
+    got_cy = _np(exact.coriolis_times(_t(q), _t(qd), _t(y)))
+    got_g = _np(exact.gravity(_t(q)))
+    for b in range(q.shape[0]):
+        M = pin.crba(model, data, q[b]).copy()
+        M = np.triu(M) + np.triu(M, 1).T
+        C = pin.computeCoriolisMatrix(model, data, q[b], qd[b]).copy()
+        np.testing.assert_allclose(got_ma[b], M @ a[b], rtol=RTOL64, atol=ATOL64)
+        np.testing.assert_allclose(got_cy[b], C @ y[b], rtol=RTOL64, atol=ATOL64)
+        np.testing.assert_allclose(got_g[b], pin.computeGeneralizedGravity(model, data, q[b]), rtol=RTOL64,
+                                   atol=ATOL64)
+    light = ArmModel(_robot(name, torch.float64).model, ModelError(mass_scale=0.5))
+    np.testing.assert_allclose(_np(light.mass_matrix_times(_t(q), _t(a))), 0.5 * got_ma, rtol=1e-12, atol=1e-12)
+    np.testing.assert_allclose(_np(light.coriolis_times(_t(q), _t(qd), _t(y))), 0.5 * got_cy, rtol=1e-12,
+                               atol=1e-12)

@@ -17,6 +17,8 @@ from conftest import PAPER_Q0
 from neurosmc.codegen import cpu_kernel, torch_api
 from neurosmc.codegen.symbolic import helpers_source
 from neurosmc.control import (
+    ComputedTorqueController,
+    ModelSlidingModeController,
     NeuroSlidingModeController,
     PDController,
     SlidingModeController,
@@ -133,7 +135,8 @@ def test_fused_neuro_smc_equals_the_eager_loop(paper_arm, reference):
 
 @pytest.mark.parametrize("case", ["smc", "fixed_network", "error_inputs", "euler", "position_friction",
                                   "no_friction", "momentum_zero", "lyapunov", "lyapunov_per_seed", "no_network",
-                                  "pd", "smc_saturation", "nsmc_tanh", "torque_nn", "torque_nn_lyapunov"])
+                                  "pd", "smc_saturation", "nsmc_tanh", "torque_nn", "torque_nn_lyapunov",
+                                  "computed_torque", "model_smc"])
 def test_fused_variants_equal_the_eager_loop(paper_arm, reference, case):
     plant = _perturbed_plant(paper_arm)
     controller, kwargs = NeuroSlidingModeController(), {}
@@ -167,6 +170,12 @@ def test_fused_variants_equal_the_eager_loop(paper_arm, reference, case):
         controller = SlidingModeController(switching="saturation", boundary_layer=[0.5, 1.0, 2.0])
     elif case == "nsmc_tanh":
         controller = NeuroSlidingModeController(switching="tanh", boundary_layer=0.5)
+    elif case == "computed_torque":  # a model 20% light with a payload and the nominal friction
+        controller = ComputedTorqueController(robot=paper_arm, friction=JointFriction(1.0, 1.0),
+                                              model_error={"mass_scale": 0.8, "payload": 0.5, "friction": True})
+    elif case == "model_smc":
+        controller = ModelSlidingModeController(robot=paper_arm, switching="saturation", boundary_layer=0.5,
+                                                model_error={"mass_scale": 1.1})
     elif case in ("torque_nn", "torque_nn_lyapunov"):
         controller = TorqueCompensationController(Kc=2.0)
         if case == "torque_nn_lyapunov":

@@ -16,7 +16,7 @@ import dataclasses
 import torch
 from torch import nn
 
-from neurosmc.control import ControlOutput, tracking_errors
+from neurosmc.control import ControllerState, ControlOutput, tracking_errors
 
 Tensors = dict[str, torch.Tensor]
 
@@ -46,14 +46,21 @@ def control_sample(controller, network: nn.Module | None, learning, q: torch.Ten
     """Errors (eq. 2), the network's output q_n, the controller's torque (eq. 17 or 20), and one
     learning update of the network through the VJP autograd computes (eqs. 22–26)."""
     e, ed = tracking_errors(q_d, qd_d, q, qd)
+
+    def control(q_n):
+        if getattr(controller, "uses_state", False):  # a model-based law: it sees the state too
+            state = ControllerState(q, qd, q_d.expand_as(q), qd_d.expand_as(q), qdd_d.expand_as(q))
+            return controller(e, ed, q_n, state=state)
+        return controller(e, ed) if q_n is None else controller(e, ed, q_n)
+
     if network is None:
-        return ControlSampleOutput(e, ed, controller(e, ed), None, params, memory)
+        return ControlSampleOutput(e, ed, control(None), None, params, memory)
     u = controller.network_input(q_d.expand_as(q), qd_d.expand_as(q), qdd_d.expand_as(q), e, ed)
     if learning is None:
         q_n = network_forward(network, params, u)
-        return ControlSampleOutput(e, ed, controller(e, ed, q_n), q_n, params, memory)
+        return ControlSampleOutput(e, ed, control(q_n), q_n, params, memory)
     q_n, pullback = torch.func.vjp(lambda p: network_forward(network, p, u), params)
-    out = controller(e, ed, q_n)
+    out = control(q_n)
     (grads,) = pullback(learning.signal(out))  # (∂q_n/∂w)ᵀ signal for every parameter
     params, memory = learning.update(params, grads, memory, active)
     return ControlSampleOutput(e, ed, out, q_n, params, memory)

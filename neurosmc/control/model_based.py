@@ -1,0 +1,115 @@
+"""Model-based controllers: computed torque, and the paper's model-based SMC (eq. 9).
+
+Both need the state, not only the errors: they declare ``uses_state`` and are called as
+``controller(e, ed, q_n, state=ControllerState(...))`` (:mod:`neurosmc.control.sliding_mode`'s
+protocol). Their model is an :class:`~neurosmc.control.arm_model.ArmModel` of the same URDF, built
+from the ``robot`` (and ``friction``) the entry scripts pass to any controller that takes them.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Mapping, Sequence
+
+import torch
+
+from neurosmc.control.arm_model import ArmModel, ModelError
+from neurosmc.control.gains import checked_gain, gain_vector
+from neurosmc.control.sliding_mode import ControlOutput, SlidingModeController, sliding_surface
+
+
+@dataclasses.dataclass(frozen=True)
+class ControllerState:
+    """What a model-based controller sees besides the errors, all (B, n): the state and the
+    desired trajectory."""
+
+    q: torch.Tensor
+    qd: torch.Tensor
+    q_d: torch.Tensor
+    qd_d: torch.Tensor
+    qdd_d: torch.Tensor
+
+
+def _model(robot, model_error, friction) -> ArmModel:
+    if robot is None:
+        raise ValueError("a model-based controller needs the arm (robot=) to build its model from")
+    error = model_error if isinstance(model_error, ModelError) else ModelError(**dict(model_error or {}))
+    return ArmModel(robot.model, error, friction)
+
+
+def _with_friction(model: ArmModel, tau: torch.Tensor, q: torch.Tensor, qd: torch.Tensor) -> torch.Tensor:
+    f = model.friction_torque(q, qd)
+    return tau if f is None else tau + f
+
+
+class ComputedTorqueController:
+    """τ = D̂(q̈_d + Kd ė + Kp e) + Ĉ q̇ + Ĝ (+ f̂ with ``model_error.friction``).
+
+    Args:
+        Kp, Kd: diagonals of the error dynamics' gains (scalar or per joint), Kd positive.
+        model_error: :class:`ModelError` fields (``mass_scale``, ``payload``, ``friction``).
+        robot: the arm the model is built from; friction: the plant's friction module.
+    """
+
+    uses_network = False
+    uses_state = True
+
+    def __init__(self, Kp: float | Sequence[float] = 400.0, Kd: float | Sequence[float] = 40.0,
+                 model_error: Mapping | ModelError | None = None, robot=None, friction=None):
+        self.Kp, self.Kd = checked_gain(Kp, "Kp"), checked_gain(Kd, "Kd")
+        if min(torch.as_tensor(Kd, dtype=torch.float64).flatten().tolist()) <= 0:
+            raise ValueError(f"gain Kd must be positive, got {Kd}")
+        self.model = _model(robot, model_error, friction)
+        self._gains: dict = {}
+
+    def gains(self, n: int, dtype, device) -> tuple[torch.Tensor, torch.Tensor]:
+        key = (n, dtype, str(device))
+        if key not in self._gains:
+            self._gains[key] = (gain_vector(self.Kp, n, "Kp", dtype, device),
+                                gain_vector(self.Kd, n, "Kd", dtype, device))
+        return self._gains[key]
+
+    def __call__(self, e: torch.Tensor, ed: torch.Tensor, q_n: torch.Tensor | None = None,
+                 state: ControllerState | None = None) -> ControlOutput:
+        if state is None:
+            raise ValueError("ComputedTorqueController needs the state (state=ControllerState(...))")
+        kp, kd = self.gains(e.shape[-1], e.dtype, e.device)
+        feedback = self.model.mass_matrix_times(state.q, kd * ed + kp * e)
+        tau = self.model.mass_matrix_times(state.q, state.qdd_d) + feedback + self.model.bias(state.q, state.qd)
+        return ControlOutput(tau=_with_friction(self.model, tau, state.q, state.qd), feedback=feedback,
+                             switching=torch.zeros_like(e), surface=sliding_surface(e, ed, kp / kd))
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}(Kp={self.Kp}, Kd={self.Kd}, model_error={self.model.error})"
+
+
+class ModelSlidingModeController(SlidingModeController):
+    """Eq. (9): τ = D̂(q̈_d + λ ė) + Ĉ(q̇_d + λ e) + Ĝ + Ks f(s) (+ f̂ with ``model_error.friction``).
+
+    Args: ``lam``, ``Ks``, ``switching``, ``boundary_layer`` as :class:`SlidingModeController`
+    (eq. 9 has no Kc term); ``model_error``, ``robot``, ``friction`` as :class:`ComputedTorqueController`.
+    """
+
+    uses_state = True
+
+    def __init__(self, lam: float = 10.0, Ks: float | Sequence[float] = 100.0, switching: str = "sign",
+                 boundary_layer: float | Sequence[float] = 0.05, model_error: Mapping | ModelError | None = None,
+                 robot=None, friction=None):
+        super().__init__(lam, 0.0, Ks, switching, boundary_layer)
+        self.model = _model(robot, model_error, friction)
+
+    def __call__(self, e: torch.Tensor, ed: torch.Tensor, q_n: torch.Tensor | None = None,
+                 state: ControllerState | None = None) -> ControlOutput:
+        if state is None:
+            raise ValueError("ModelSlidingModeController needs the state (state=ControllerState(...))")
+        _, ks, lam = self.gains(e.shape[-1], e.dtype, e.device)
+        s = sliding_surface(e, ed, lam)
+        switching = self.switching_term(s, ks)
+        model = self.model
+        tau = (model.mass_matrix_times(state.q, state.qdd_d + lam * ed)
+               + model.coriolis_times(state.q, state.qd, state.qd_d + lam * e) + model.gravity(state.q) + switching)
+        return ControlOutput(tau=_with_friction(model, tau, state.q, state.qd), feedback=switching,
+                             switching=switching, surface=s)
+
+    def __repr__(self) -> str:
+        return f"{type(self).__name__}(lam={self.lam}, Ks={self.Ks}, model_error={self.model.error})"
