@@ -14,7 +14,7 @@ from collections.abc import Mapping, Sequence
 import torch
 
 from neurosmc.control.arm_model import ArmModel, ModelError
-from neurosmc.control.gains import checked_gain, gain_vector
+from neurosmc.control.pd import ProportionalDerivativeGains
 from neurosmc.control.sliding_mode import ControlOutput, SlidingModeController, sliding_surface
 
 
@@ -42,7 +42,7 @@ def _with_friction(model: ArmModel, tau: torch.Tensor, q: torch.Tensor, qd: torc
     return tau if f is None else tau + f
 
 
-class ComputedTorqueController:
+class ComputedTorqueController(ProportionalDerivativeGains):
     """τ = D̂(q̈_d + Kd ė + Kp e) + Ĉ q̇ + Ĝ (+ f̂ with ``model_error.friction``).
 
     Args:
@@ -56,18 +56,8 @@ class ComputedTorqueController:
 
     def __init__(self, Kp: float | Sequence[float] = 400.0, Kd: float | Sequence[float] = 40.0,
                  model_error: Mapping | ModelError | None = None, robot=None, friction=None):
-        self.Kp, self.Kd = checked_gain(Kp, "Kp"), checked_gain(Kd, "Kd")
-        if min(torch.as_tensor(Kd, dtype=torch.float64).flatten().tolist()) <= 0:
-            raise ValueError(f"gain Kd must be positive, got {Kd}")
+        super().__init__(Kp, Kd)
         self.model = _model(robot, model_error, friction)
-        self._gains: dict = {}
-
-    def gains(self, n: int, dtype, device) -> tuple[torch.Tensor, torch.Tensor]:
-        key = (n, dtype, str(device))
-        if key not in self._gains:
-            self._gains[key] = (gain_vector(self.Kp, n, "Kp", dtype, device),
-                                gain_vector(self.Kd, n, "Kd", dtype, device))
-        return self._gains[key]
 
     def __call__(self, e: torch.Tensor, ed: torch.Tensor, q_n: torch.Tensor | None = None,
                  state: ControllerState | None = None) -> ControlOutput:

@@ -14,15 +14,9 @@ from neurosmc.control.gains import checked_gain, gain_vector
 from neurosmc.control.sliding_mode import ControlOutput, sliding_surface
 
 
-class PDController:
-    """τ = Kp e + Kd ė; e, ė: (B, n).
-
-    Args:
-        Kp: diagonal of the proportional gain (scalar or per joint).
-        Kd: diagonal of the derivative gain (scalar or per joint), positive.
-    """
-
-    uses_network = False
+class ProportionalDerivativeGains:
+    """Kp and Kd (diagonals, scalar or per joint; Kd positive, so that s = ė + Kp/Kd e), held as
+    tensors: the fused kernel takes them as run-time data. Shared by the PD and computed-torque laws."""
 
     def __init__(self, Kp: float | Sequence[float] = 400.0, Kd: float | Sequence[float] = 40.0):
         self.Kp = checked_gain(Kp, "Kp")
@@ -38,6 +32,17 @@ class PDController:
             self._gains[key] = (gain_vector(self.Kp, n, "Kp", dtype, device),
                                 gain_vector(self.Kd, n, "Kd", dtype, device))
         return self._gains[key]
+
+
+class PDController(ProportionalDerivativeGains):
+    """τ = Kp e + Kd ė; e, ė: (B, n).
+
+    Args:
+        Kp: diagonal of the proportional gain (scalar or per joint).
+        Kd: diagonal of the derivative gain (scalar or per joint), positive.
+    """
+
+    uses_network = False
 
     def __call__(self, e: torch.Tensor, ed: torch.Tensor, q_n: torch.Tensor | None = None) -> ControlOutput:
         if q_n is not None:
