@@ -17,6 +17,9 @@ perturbation:               # per-seed plant perturbations, off by default
   payload_mass_max: 0.0     # kg, U(0, max) at the end effector
 figures: true
 record_every: 1             # samples between recorded points of seed 0 (figures)
+metrics:                    # a seed is on track when its max joint error from settle_time on stays under
+  settle_time: 1.0          # s
+  on_track_threshold: 0.05  # rad
 
 hydra:
   callbacks:

@@ -56,7 +56,7 @@ def reproduce(cfg: DictConfig) -> dict:
             parts["network_factory"], parts["learning"], record_every=int(cfg.record_every),
             progress_for=functools.partial(Progress, duration=settings.duration),
             smc_observers=[loggers["smc"]] if loggers["smc"] else [],
-            nsmc_observers=[loggers["nsmc"]] if loggers["nsmc"] else [],
+            nsmc_observers=[loggers["nsmc"]] if loggers["nsmc"] else [], metrics=parts["metrics"](),
         )
         tables = comparison_tables(smc.metrics, nsmc.metrics)
         document = {"smc": smc.metrics, "nsmc": nsmc.metrics, "paper": paper_values()}

@@ -40,7 +40,7 @@ def run(cfg: DictConfig) -> dict:
             parts["plant_for"](seeds), parts["reference"], controller, settings, parts["q0"], seeds,
             network_factory=parts["network_factory"], learning=parts["learning"],
             record_every=int(cfg.record_every), observers=[logger] if logger else [],
-            progress=Progress(type(controller).__name__, settings.duration),
+            progress=Progress(type(controller).__name__, settings.duration), metrics=parts["metrics"](),
         )
         document = {"controller": cfg.controller._target_.rsplit(".", 1)[-1], **output.metrics}
         write_json(out_dir / "run_info.json", run_info(cfg))

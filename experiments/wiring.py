@@ -31,6 +31,7 @@ from omegaconf.errors import OmegaConfBaseException
 from neurosmc.codegen.cpu_kernel import KernelBuildError
 from neurosmc.config_schema import SCHEMAS
 from neurosmc.experiment import build_plant, build_reference, seed_list
+from neurosmc.metrics import TrackingMetrics
 from neurosmc.simulation import FastPathFallback, SimulationSettings
 
 log = logging.getLogger("neurosmc")
@@ -180,6 +181,7 @@ def build_components(cfg: DictConfig) -> dict:
     return {
         "robot": robot, "friction": friction, "settings": settings, "reference": reference, "seeds": seeds, "q0": q0,
         "plant_for": plant_for, "network_factory": network_factory(cfg), "learning": learning_rule(cfg),
+        "metrics": lambda: TrackingMetrics(**dict(cfg.get("metrics") or {})),
     }
 
 

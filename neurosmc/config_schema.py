@@ -215,6 +215,12 @@ class PerturbationConfig:
 
 
 @dataclasses.dataclass
+class MetricsConfig:
+    settle_time: float = 1.0  # s after which a seed's track is judged
+    on_track_threshold: float = 0.05  # rad: the largest joint error an on-track seed has after that
+
+
+@dataclasses.dataclass
 class RunConfig:
     """The top level; the groups are filled in by the defaults list."""
 
@@ -229,6 +235,7 @@ class RunConfig:
     perturbation: PerturbationConfig = dataclasses.field(default_factory=PerturbationConfig)
     figures: bool = True
     record_every: int = 1
+    metrics: MetricsConfig = dataclasses.field(default_factory=MetricsConfig)
 
 
 # (group, schema name, dataclass): the option files of each group extend these

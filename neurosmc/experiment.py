@@ -149,12 +149,14 @@ def run_configuration(
     record_every: int = 1,
     observers: Sequence = (),
     progress: Callable[[int, int], None] | None = None,
+    metrics: TrackingMetrics | None = None,
 ) -> RunOutput:
-    """One configuration over len(seeds) seeds in one batched simulation."""
+    """One configuration over len(seeds) seeds in one batched simulation (``metrics``: the
+    tracking metrics' options; default ``TrackingMetrics()``)."""
     network = None
     if controller.uses_network and network_factory is not None:  # (without one: q_n absent, network=none)
         network = make_network(network_factory, controller, seeds, plant.robot, reference)
-    metrics = TrackingMetrics()
+    metrics = metrics if metrics is not None else TrackingMetrics()
     recorder = TrajectoryRecorder(record_seeds, record_every)
     result = simulate(
         plant, reference, controller, settings, q0, batch=len(seeds), network=network,
@@ -182,6 +184,7 @@ def run_comparison(
     progress_for: ProgressFactory | None = None,
     smc_observers: Sequence[Observer] = (),
     nsmc_observers: Sequence[Observer] = (),
+    metrics: TrackingMetrics | None = None,
 ) -> tuple[RunOutput, RunOutput]:
     """SMC and neuro-SMC with the same gains on the same seeds, as one tensor program of 2B seeds.
 
@@ -207,7 +210,7 @@ def run_comparison(
     if network_factory is None:
         raise ValueError("the comparison needs a network for its neuro-SMC half (network=none runs SMC alone)")
     network = make_network(network_factory, controller, seeds + seeds, plant.robot, reference)
-    metrics = TrackingMetrics()
+    metrics = metrics if metrics is not None else TrackingMetrics()
     recorder = TrajectoryRecorder((0, batch), record_every)
     result = simulate(
         plant, reference, controller, settings, q0, batch=2 * batch, network=network, learning=both_learning,

@@ -83,7 +83,8 @@ def _run(plant, reference, controller, fast, duration=0.03, learning=True, obser
                                   n_outputs=robot.n_joints, dtype=robot.dtype, device="cpu")
     if rule is None and learning and network is not None:
         rule = MomentumFeedbackLearning(learning_rate=_rates(len(seeds)))
-    observers = [_Samples(), TrackingMetrics(), TrajectoryRecorder((0, len(seeds) - 1), every=3)] if observe else []
+    metrics = TrackingMetrics(settle_time=0.01, on_track_threshold=2e-3)  # judged over the short runs too
+    observers = [_Samples(), metrics, TrajectoryRecorder((0, len(seeds) - 1), every=3)] if observe else []
     q0 = torch.tensor(PAPER_Q0, dtype=robot.dtype) if robot.n_joints == 3 else torch.linspace(-0.5, 0.5, 7)
     result = simulate(plant, reference, controller, settings, q0.to(robot.dtype), batch=len(seeds), network=network,
                       learning=rule if network is not None else None, observers=observers, progress=progress)

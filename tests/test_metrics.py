@@ -154,3 +154,27 @@ def test_tracking_metrics_seed_that_diverges():
     sub = m.summary(slice(0, 1))
     np.testing.assert_allclose(sub["chattering"]["mean"], out["chattering"][0].numpy(), rtol=1e-12)
     assert sub["chattering"]["per_seed"][0] is not None and len(sub["chattering"]["per_seed"]) == 1
+
+
+def test_on_track_judges_the_max_joint_error_after_settling():
+    """From settle_time on, seed by seed: the largest |e| over joints and samples, and whether it
+    stays under the threshold (earlier samples do not count; a seed off track need not diverge)."""
+    samples, e, *_ = make_samples(True, None)
+    times = [s.time for s in samples]
+    settle = times[2]  # samples 2.. count
+    m = TrackingMetrics(settle_time=settle, on_track_threshold=float(np.abs(e[2:]).max(-1).max(0).mean()))
+    m.start(T, B, N)
+    for s in samples:
+        m.on_sample(s)
+    out = m.per_seed()
+    late = np.abs(e[2:]).max(-1).max(0)  # (B,)
+    np.testing.assert_allclose(out["max_joint_error_settled"].numpy(), late, rtol=1e-12)
+    np.testing.assert_array_equal(out["on_track"].numpy(), (late < m.on_track_threshold).astype(float))
+    assert 0 < out["on_track"].sum() < B  # some on track, some off, none diverged
+    short = TrackingMetrics(settle_time=times[-1] + 1.0)
+    short.start(T, B, N)
+    for s in samples:
+        short.on_sample(s)
+    assert "on_track" not in short.per_seed()  # a run that ends before settling judges nothing
+    with pytest.raises(ValueError, match="on_track_threshold"):
+        TrackingMetrics(on_track_threshold=0.0)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import math
+
 import torch
 
 from neurosmc.metrics.statistics import summarize
@@ -21,13 +23,26 @@ class TrackingMetrics:
 
     - RMS joint error per joint over the run (the paper's Table 2);
     - Cartesian error ‖x_d − FK(q)‖ as RMS and as max (Table 1; the paper does not say which);
-    - max |τ| per joint; chattering = mean |τ_k − τ_{k−1}| per sample, per joint.
+    - max |τ| per joint; chattering = mean |τ_k − τ_{k−1}| per sample, per joint;
+    - on track: whether the seed's max joint error from ``settle_time`` on stays under
+      ``on_track_threshold`` (a seed can be off track without diverging), and that max error.
+
+    Args:
+        settle_time: seconds after which the track is judged (default 1 s).
+        on_track_threshold: the largest joint error (rad) an on-track seed has after that (0.05).
 
     Diverged seeds stop accumulating at the sample they diverge and are reported as invalid.
     :meth:`accumulate` is the one definition of the per-sample update: the eager loop calls it,
     and the fused kernel is generated from it and keeps the state inside (float64 here, the run's
     dtype in a float32 kernel).
     """
+
+    def __init__(self, settle_time: float = 1.0, on_track_threshold: float = 0.05):
+        if not (math.isfinite(settle_time) and settle_time >= 0):
+            raise ValueError(f"settle_time must be a non-negative number of seconds, got {settle_time}")
+        if not (math.isfinite(on_track_threshold) and on_track_threshold > 0):
+            raise ValueError(f"on_track_threshold must be a positive angle in rad, got {on_track_threshold}")
+        self.settle_time, self.on_track_threshold = float(settle_time), float(on_track_threshold)
 
     def start(self, num_samples: int, batch: int, n_joints: int) -> None:
         self.batch, self.n_joints = batch, n_joints
@@ -40,7 +55,8 @@ class TrackingMetrics:
 
         return {"samples": zeros(), "count": zeros(), "active": zeros(), "cartesian": zeros(),
                 "sq_joint": zeros(n_joints), "max_tau": zeros(n_joints), "prev_tau": zeros(n_joints),
-                "abs_dtau": zeros(n_joints), "dtau_count": zeros(), "sq_cart": zeros(), "max_cart": zeros()}
+                "abs_dtau": zeros(n_joints), "dtau_count": zeros(), "sq_cart": zeros(), "max_cart": zeros(),
+                "max_settled": zeros(), "settled": zeros()}
 
     def accumulate(self, state: State, s: Sample) -> State:
         """The accumulators after sample ``s`` (pure: ``state`` is not modified)."""
@@ -56,6 +72,9 @@ class TrackingMetrics:
         out["abs_dtau"] = state["abs_dtau"] + later[:, None] * (tau - state["prev_tau"]).abs()
         out["dtau_count"] = state["dtau_count"] + later
         out["prev_tau"] = tau
+        settled = (torch.as_tensor(s.time, dtype=torch.float64) >= self.settle_time).to(torch.float64) * w
+        out["max_settled"] = torch.maximum(state["max_settled"], settled * s.e.to(torch.float64).abs().amax(-1))
+        out["settled"] = torch.maximum(state["settled"], settled)
         if s.position_d is not None:
             err = cartesian_error(s.position.to(torch.float64), s.position_d.to(torch.float64))
             out["cartesian"] = torch.ones_like(w)
@@ -84,6 +103,9 @@ class TrackingMetrics:
             "max_abs_torque": st["max_tau"].clone(),
             "chattering": st["abs_dtau"] / st["dtau_count"].clamp_min(1.0)[:, None],
         }
+        if bool(st["settled"].any()):  # the run lasted past settle_time
+            out["max_joint_error_settled"] = st["max_settled"].clone()
+            out["on_track"] = (st["max_settled"] < self.on_track_threshold).to(torch.float64)
         if bool(st["cartesian"].any()):
             out["rms_cartesian_error"] = (st["sq_cart"] / count).sqrt()
             out["max_cartesian_error"] = st["max_cart"].clone()
