@@ -171,6 +171,8 @@ def test_the_band_follows_quantities_over_logged_samples_exactly():
     got = np.concatenate([band(buffer[r0:r0 + 15, 1:6, :seeds], buffer[r0:r0 + 15, 6, :seeds], threads=2)
                           for r0 in range(0, rows, 15)])
     np.testing.assert_allclose(got, _numpy_band(values, active), rtol=1e-12, atol=1e-12)
+    with pytest.raises(ValueError, match="active must be"):
+        SeedBand(5)(buffer[:4, 1:6, :seeds], buffer[:3, 6, :seeds])
     few = SeedBand(5)(torch.from_numpy(values[:, :, :7].copy()))  # a handful of seeds, no mask
     np.testing.assert_allclose(few, _numpy_band(values[:, :, :7]), rtol=1e-12, atol=1e-12)
 
@@ -204,6 +206,12 @@ def test_event_records_are_tensorboards_own_bytes(tmp_path):
         summary[(offsets[:, None] + np.arange(4)).reshape(-1)] = row.view(np.uint8)
         writer.write(tb.event_bytes(1765000000.25, step, summary.tobytes()))
     assert block == stream.getvalue()
+    from tensorboard.compat.proto.event_pb2 import Event
+    from tensorboard.compat.proto.summary_pb2 import Summary
+
+    for step in (0, 1, 2**40):  # the hand-written event bytes parse as protobuf's own Event
+        event = Event.FromString(tb.event_bytes(1765000000.25, step, template.tobytes()))
+        assert event == Event(wall_time=1765000000.25, step=step, summary=Summary.FromString(template.tobytes()))
     (tmp_path / "events.out.tfevents.0.test").write_bytes(block)
     scalars = EventAccumulator(str(tmp_path)).Reload().Scalars("tracking/cartesian_error/p05")
     assert [s.step for s in scalars] == steps.tolist()

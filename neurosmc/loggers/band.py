@@ -358,6 +358,9 @@ class SeedBand:
             raise ValueError(f"a band over {self.quantities} quantities was given {quantities}")
         if table.dtype != torch.float64 or table.stride(2) != 1 or table.device.type != "cpu":
             table = table.detach().to("cpu", torch.float64).contiguous()
+        if active is not None and tuple(active.shape) != (rows, seeds):
+            raise ValueError(f"active must be ({rows}, {seeds}) for a ({rows}, {quantities}, {seeds}) table, "
+                             f"got {tuple(active.shape)}")
         if active is not None and (active.dtype != torch.float64 or active.stride(1) != 1):
             active = active.detach().to("cpu", torch.float64).contiguous()
         kernel = _kernel()

@@ -6,7 +6,9 @@ The summaries of a layout differ only in their floats, so one serialized summary
 template with the floats written in at their byte offsets. Through tensorboard's record writer and
 protobuf a record costs about 12 µs of Python (as much as the statistics of the sample over a
 thousand seeds); this C++ routine, built with the kernel's tool chain, writes a block of them at a
-microsecond each (the same bytes as tensorboard's writer, tested). Without a C++ compiler the
+microsecond each (framed byte for byte as tensorboard's record writer frames the same event bytes,
+and read back by TensorBoard's loader: tested; a zero step or wall time is written out, where
+protobuf would leave the field out, which parses the same). Without a C++ compiler the
 record writer does it.
 
 Shapes: values (R, N) float32, the N floats of each of R events; offsets (N,) their byte offsets in
