@@ -15,6 +15,7 @@ seed: 0                     # seeds seed .. seed + num_seeds - 1
 perturbation:               # per-seed plant perturbations, off by default
   friction_scale_std: 0.0   # k1, k2 scaled by 1 + std * N(0, 1)
   payload_mass_max: 0.0     # kg, U(0, max) at the end effector
+  mass_scale_std: 0.0       # every link's mass and inertia scaled by 1 + std * N(0, 1) (at least 0.1)
 figures: true
 record_every: 1             # samples between recorded points of seed 0 (figures)
 metrics:                    # a seed is on track when its max joint error from settle_time on stays under

@@ -176,7 +176,8 @@ def build_components(cfg: DictConfig) -> dict:
 
     def plant_for(seed_values):
         return build_plant(robot, friction, seed_values, float(perturbation.get("friction_scale_std", 0.0)),
-                           float(perturbation.get("payload_mass_max", 0.0)))
+                           float(perturbation.get("payload_mass_max", 0.0)),
+                           float(perturbation.get("mass_scale_std", 0.0)))
 
     return {
         "robot": robot, "friction": friction, "settings": settings, "reference": reference, "seeds": seeds, "q0": q0,

@@ -212,6 +212,7 @@ class LoggerConfig:
 class PerturbationConfig:
     friction_scale_std: float = 0.0
     payload_mass_max: float = 0.0
+    mass_scale_std: float = 0.0
 
 
 @dataclasses.dataclass

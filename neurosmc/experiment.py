@@ -62,10 +62,13 @@ def build_plant(
     seeds: Sequence[int],
     friction_scale_std: float = 0.0,
     payload_mass_max: float = 0.0,
+    mass_scale_std: float = 0.0,
 ) -> Plant:
-    """The plant, with per-seed friction scale and payload when those are switched on."""
-    perturb = draw_perturbations(seeds, friction_scale_std, payload_mass_max)
+    """The plant, with per-seed friction scale, link mass scale and payload when those are switched on."""
+    perturb = draw_perturbations(seeds, friction_scale_std, payload_mass_max, mass_scale_std)
     if perturb is not None:
+        if mass_scale_std > 0:
+            robot = robot.with_mass_scale(perturb.mass_scale)
         if payload_mass_max > 0:
             robot = robot.with_payload(perturb.payload_mass)
         if friction is not None and friction_scale_std > 0:

@@ -99,10 +99,25 @@ def test_payload_at_explicit_position_matches_pinocchio():
         np.testing.assert_allclose(G[b], G_ref, rtol=1e-10, atol=1e-10)
 
 
-def test_payload_twice_is_rejected(paper_arm):
-    loaded = paper_arm.with_payload(torch.tensor([1.0, 2.0], dtype=torch.float64))
-    with pytest.raises(ValueError, match="already carries per-seed"):
-        loaded.with_payload(torch.tensor([1.0, 2.0], dtype=torch.float64))
+def test_payloads_and_mass_scales_compose(paper_arm):
+    """Two payloads at the end effector are their sum; a payload goes on top of per-seed mass
+    scales; a payload for another number of seeds is refused."""
+    q = torch.tensor([[0.3, -0.4, 0.9], [1.0, 0.2, -0.5]], dtype=torch.float64)
+    twice = paper_arm.with_payload(torch.tensor([1.0, 2.0], dtype=torch.float64)).with_payload(
+        torch.tensor([0.5, 0.25], dtype=torch.float64))
+    once = paper_arm.with_payload(torch.tensor([1.5, 2.25], dtype=torch.float64))
+    torch.testing.assert_close(twice.mass_matrix(q), once.mass_matrix(q), rtol=1e-12, atol=1e-12)
+    torch.testing.assert_close(twice.gravity(q), once.gravity(q), rtol=1e-12, atol=1e-12)
+    scales = torch.tensor([0.5, 2.0], dtype=torch.float64)
+    scaled = paper_arm.with_mass_scale(scales)
+    torch.testing.assert_close(scaled.gravity(q), scales[:, None] * paper_arm.gravity(q), rtol=1e-12, atol=1e-12)
+    both = scaled.with_payload(torch.tensor([1.0, 0.0], dtype=torch.float64))
+    torch.testing.assert_close(both.mass_matrix(q)[1], scaled.mass_matrix(q)[1], rtol=1e-12, atol=1e-12)
+    assert not torch.allclose(both.mass_matrix(q)[0], scaled.mass_matrix(q)[0])
+    with pytest.raises(ValueError, match="2 payloads for a model of 3 seeds"):
+        paper_arm.with_mass_scale(torch.ones(3, dtype=torch.float64)).with_payload(torch.ones(2, dtype=torch.float64))
+    with pytest.raises(ValueError, match="positive"):
+        paper_arm.with_mass_scale(torch.tensor([1.0, -1.0], dtype=torch.float64))
 
 
 # --- lumped fixed links ---------------------------------------------------------------------------

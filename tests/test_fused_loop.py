@@ -593,3 +593,20 @@ def test_the_shipped_architectures_run_fused_as_eager(paper_arm, reference, name
     start = factory(seeds=SEEDS, n_inputs=9, n_outputs=3)
     moved = {k: (p - dict(start.named_parameters())[k]).abs().max() for k, p in fast[2].named_parameters()}
     assert all(m > 0 for m in moved.values()), moved  # every layer learned
+
+
+def test_per_seed_link_masses_run_fused_as_eager(paper_arm, reference):
+    """perturbation.mass_scale_std with a payload on top: each seed's own inertial parameters in
+    the kernel, equal to the eager loop; and a seed's mass matrix is its scale times the arm's."""
+    plant = build_plant(paper_arm, JointFriction(), SEEDS, mass_scale_std=0.2, payload_mass_max=0.5)
+    fast = _run(plant, reference, NeuroSlidingModeController(), True)
+    eager = _run(plant, reference, NeuroSlidingModeController(), False)
+    _assert_same_run(fast, eager)
+    from neurosmc.simulation.perturbations import draw_perturbations
+
+    scales = draw_perturbations(SEEDS, 0.0, 0.0, 0.2).mass_scale
+    assert scales.std() > 0.05
+    light = paper_arm.with_mass_scale(scales)
+    q = torch.tensor(PAPER_Q0, dtype=torch.float64).expand(len(SEEDS), -1)
+    torch.testing.assert_close(light.mass_matrix(q), scales[:, None, None] * paper_arm.mass_matrix(q[:1]),
+                               rtol=1e-12, atol=1e-12)

@@ -123,6 +123,22 @@ class ChainModel:
         }
         return dataclasses.replace(self, **changes)
 
+    def with_mass_scale(self, scale: torch.Tensor) -> ChainModel:
+        """Every body's mass and rotational inertia times ``scale`` (B,), one value per seed (a
+        model error of the links' masses; the centres of mass stay).
+
+        Returns:
+            a model whose ``mass``, ``com`` and ``inertia_com`` have a leading batch dimension B.
+        """
+        if self.mass.dim() != 1:
+            raise ValueError("with_mass_scale: the model already carries per-seed inertial parameters")
+        scale = scale.to(self.mass)
+        if scale.dim() != 1 or not bool(torch.isfinite(scale).all()) or bool((scale <= 0).any()):
+            raise ValueError("with_mass_scale: one positive finite scale per seed")
+        batch = scale.shape[0]
+        return dataclasses.replace(self, mass=self.mass * scale[:, None], com=self.com.expand(batch, -1, -1).clone(),
+                                   inertia_com=self.inertia_com * scale[:, None, None, None])
+
     def with_payload(self, payload_mass: torch.Tensor, position: torch.Tensor | None = None) -> ChainModel:
         """Add a point mass to the last body, one value per seed.
 
@@ -133,23 +149,23 @@ class ChainModel:
         Returns:
             a model whose ``mass``, ``com`` and ``inertia_com`` have a leading batch dimension B.
         """
-        if self.mass.dim() != 1:
-            raise ValueError("with_payload: the model already carries per-seed inertial parameters")
         last = self.n_joints - 1
         if position is None:
             position = self.ee_position if self.ee_body == last else torch.zeros_like(self.ee_position)
         payload_mass = payload_mass.to(self.mass)
         position = position.to(self.mass)
         batch = payload_mass.shape[0]
-        mass = self.mass.expand(batch, -1).clone()  # (B, n)
+        if self.mass.dim() != 1 and self.mass.shape[0] != batch:
+            raise ValueError(f"with_payload: {batch} payloads for a model of {self.mass.shape[0]} seeds")
+        mass = self.mass.expand(batch, -1).clone()  # (B, n): shared or per-seed already (a mass scale)
         com = self.com.expand(batch, -1, -1).clone()  # (B, n, 3)
         inertia = self.inertia_com.expand(batch, -1, -1, -1).clone()  # (B, n, 3, 3)
-        m0, c0 = self.mass[last], self.com[last]
+        m0, c0 = mass[:, last], com[:, last]  # (B,), (B, 3)
         m_total = m0 + payload_mass  # (B,)
-        c_new = (m0 * c0 + payload_mass[:, None] * position) / m_total[:, None].clamp_min(1e-300)
+        c_new = (m0[:, None] * c0 + payload_mass[:, None] * position) / m_total[:, None].clamp_min(1e-300)
         inertia[:, last] = (
-            _shift_inertia(self.inertia_com[last], m0, c0 - c_new)
-            + _shift_inertia(torch.zeros_like(self.inertia_com[last]), payload_mass, position - c_new)
+            _shift_inertia(inertia[:, last], m0, c0 - c_new)
+            + _shift_inertia(torch.zeros_like(inertia[:, last]), payload_mass, position - c_new)
         )
         mass[:, last] = m_total
         com[:, last] = c_new

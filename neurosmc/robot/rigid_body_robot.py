@@ -97,6 +97,10 @@ class RigidBodyRobot:
     def device(self) -> torch.device:
         return self.model.axis.device
 
+    def with_mass_scale(self, scale: torch.Tensor) -> RigidBodyRobot:
+        """A robot whose links' masses and inertias are scaled per seed. scale: (B,)."""
+        return RigidBodyRobot(self.model.with_mass_scale(scale), self.chain, self.urdf_path)
+
     def with_payload(self, payload_mass: torch.Tensor, position: torch.Tensor | None = None) -> RigidBodyRobot:
         """A robot whose last body carries a per-seed point mass. payload_mass: (B,)."""
         return RigidBodyRobot(self.model.with_payload(payload_mass, position), self.chain, self.urdf_path)
