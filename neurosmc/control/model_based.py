@@ -92,9 +92,7 @@ class ModelSlidingModeController(SlidingModeController):
                  state: ControllerState | None = None) -> ControlOutput:
         if state is None:
             raise ValueError("ModelSlidingModeController needs the state (state=ControllerState(...))")
-        _, ks, lam = self.gains(e.shape[-1], e.dtype, e.device)
-        s = sliding_surface(e, ed, lam)
-        switching = self.switching_term(s, ks)
+        s, switching, _, _, lam = self.feedback_terms(e, ed)  # (Kc = 0: eq. 9 has no linear term)
         model = self.model
         tau = (model.mass_matrix_times(state.q, state.qdd_d + lam * ed)
                + model.coriolis_times(state.q, state.qd, state.qd_d + lam * e) + model.gravity(state.q) + switching)

@@ -93,6 +93,14 @@ class SlidingModeController:
             )
         return self._gains[key][:3]
 
+    def feedback_terms(self, e: torch.Tensor, ed: torch.Tensor):
+        """(s, Ks f(s), v = Kc s + Ks f(s), Kc, λ): the sliding surface (eq. 3), the switching term
+        and the feedback of eqs. (17) and (22), written once for every sliding law. e, ed: (B, n)."""
+        kc, ks, lam = self.gains(e.shape[-1], e.dtype, e.device)
+        s = sliding_surface(e, ed, lam)
+        switching = self.switching_term(s, ks)
+        return s, switching, kc * s + switching, kc, lam
+
     def switching_term(self, s: torch.Tensor, ks: torch.Tensor) -> torch.Tensor:
         """Ks f(s): (B, n)."""
         self.gains(s.shape[-1], s.dtype, s.device)  # (cached)
@@ -103,10 +111,7 @@ class SlidingModeController:
         """e = q_d − q, ed = q̇_d − q̇: (B, n). q_n must be None for plain SMC."""
         if q_n is not None:
             raise ValueError("SlidingModeController takes no network output; use NeuroSlidingModeController")
-        kc, ks, lam = self.gains(e.shape[-1], e.dtype, e.device)
-        s = sliding_surface(e, ed, lam)
-        switching = self.switching_term(s, ks)
-        feedback = kc * s + switching  # eq. (17)
+        s, switching, feedback, _, _ = self.feedback_terms(e, ed)  # eq. (17)
         return ControlOutput(tau=feedback, feedback=feedback, switching=switching, surface=s)
 
     def __repr__(self) -> str:
@@ -152,10 +157,7 @@ class NeuroSlidingModeController(SlidingModeController):
     def __call__(self, e: torch.Tensor, ed: torch.Tensor, q_n: torch.Tensor | None = None) -> ControlOutput:
         """As eq. (20); without a network (q_n None, ``network=none``) the same law with q_n = 0,
         eq. (17) itself."""
-        kc, ks, lam = self.gains(e.shape[-1], e.dtype, e.device)
-        s = sliding_surface(e, ed, lam)
-        switching = self.switching_term(s, ks)
-        feedback = kc * s + switching  # v, eq. (22)
+        s, switching, feedback, kc, lam = self.feedback_terms(e, ed)  # v, eq. (22)
         if q_n is None:
             return ControlOutput(tau=feedback, feedback=feedback, switching=switching, surface=s)
         return ControlOutput(tau=feedback + kc * lam * q_n, feedback=feedback, switching=switching, surface=s,

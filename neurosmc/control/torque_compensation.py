@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import torch
 
-from neurosmc.control.sliding_mode import ControlOutput, NeuroSlidingModeController, sliding_surface
+from neurosmc.control.sliding_mode import ControlOutput, NeuroSlidingModeController
 
 
 class TorqueCompensationController(NeuroSlidingModeController):
@@ -20,10 +20,7 @@ class TorqueCompensationController(NeuroSlidingModeController):
 
     def __call__(self, e: torch.Tensor, ed: torch.Tensor, q_n: torch.Tensor | None = None) -> ControlOutput:
         """Without a network (q_n None) the same law with q_n = 0: eq. (17)."""
-        kc, ks, lam = self.gains(e.shape[-1], e.dtype, e.device)
-        s = sliding_surface(e, ed, lam)
-        switching = self.switching_term(s, ks)
-        feedback = kc * s + switching  # v
+        s, switching, feedback, _, _ = self.feedback_terms(e, ed)  # v
         if q_n is None:
             return ControlOutput(tau=feedback, feedback=feedback, switching=switching, surface=s)
         return ControlOutput(tau=feedback + q_n, feedback=feedback, switching=switching, surface=s,
