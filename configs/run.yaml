@@ -21,6 +21,8 @@ record_every: 1             # samples between recorded points of seed 0 (figures
 metrics:                    # a seed is on track when its max joint error from settle_time on stays under
   settle_time: 1.0          # s
   on_track_threshold: 0.05  # rad
+  stability: true           # V = ½ sᵀ D s, the sliding condition sᵀṡ < 0, the margin k_m − ‖Δ‖∞ (eqs. 10, 16, 19, 39)
+  sliding_band: 0.01        # rad/s: the sliding condition is judged where ‖s‖∞ is above this
 
 hydra:
   callbacks:

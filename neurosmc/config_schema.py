@@ -219,6 +219,8 @@ class PerturbationConfig:
 class MetricsConfig:
     settle_time: float = 1.0  # s after which a seed's track is judged
     on_track_threshold: float = 0.05  # rad: the largest joint error an on-track seed has after that
+    stability: bool = True  # the stability monitors (V, the sliding condition, the margin of eqs. 16/19/39)
+    sliding_band: float = 0.01  # rad/s: the band around s = 0 inside which the sliding condition is not judged
 
 
 @dataclasses.dataclass

@@ -244,7 +244,11 @@ def test_float32_with_payloads_tracks_the_eager_float32_loop(paper_arm, referenc
     torch.testing.assert_close(fast[0].q, eager[0].q, rtol=0, atol=2e-5)
     torch.testing.assert_close(torch.stack(fast[1][0].rows), torch.stack(eager[1][0].rows), rtol=1e-3, atol=1e-3)
     for name, value in eager[1][1].per_seed().items():
-        torch.testing.assert_close(fast[1][1].per_seed()[name], value, rtol=1e-3, atol=1e-5)
+        # V = ½ sᵀ D s is quadratic in s (twice its relative round-off); sᵀṡ's sign may flip at round-off;
+        # the margin k_m − ‖Δ‖∞ is a difference of numbers of about 100
+        rtol = {"sliding_condition_fraction": 0.05}.get(name, 4e-3 if name.startswith("lyapunov") else 1e-3)
+        atol = 1e-3 if name in ("stability_margin", "uncovered_max") else 1e-5
+        torch.testing.assert_close(fast[1][1].per_seed()[name], value, rtol=rtol, atol=atol, msg=name)
     torch.testing.assert_close(fast[2].weight, eager[2].weight, rtol=1e-3, atol=1e-6)
     assert fast[2].weight.abs().max() > 1e-4
 

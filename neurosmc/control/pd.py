@@ -33,6 +33,15 @@ class ProportionalDerivativeGains:
                                 gain_vector(self.Kd, n, "Kd", dtype, device))
         return self._gains[key]
 
+    def surface_gain(self, n: int, dtype, device) -> torch.Tensor:
+        """Λ = Kp / Kd of the law's surface s = ė + Λ e, (n,) (the stability monitors' ṡ)."""
+        kp, kd = self.gains(n, dtype, device)
+        return kp / kd
+
+    def switching_bound(self, n: int, dtype, device) -> torch.Tensor:
+        """k_m = 0: the law has no switching term, so all of Δ is left uncovered."""
+        return torch.zeros((), dtype=dtype, device=device)
+
 
 class PDController(ProportionalDerivativeGains):
     """τ = Kp e + Kd ė; e, ė: (B, n).

@@ -11,7 +11,10 @@ loop can run, eagerly or fused):
 - ``__call__(e, ed[, q_n]) -> ControlOutput``: torch code on (B, n) tensors;
 - with a network: ``input_size(n)`` and ``network_input(q_d, qd_d, qdd_d, e, ed) -> (B, I)``, and
   a ``training_signal`` (what the momentum rule's VJP is driven by) and a ``compensation_gain``
-  (how q_n enters τ, for the Lyapunov rule) in its output.
+  (how q_n enters τ, for the Lyapunov rule) in its output;
+- optionally, for the stability monitors (:mod:`neurosmc.simulation.stability`):
+  ``surface_gain(n, dtype, device) -> (n,)`` (λ of s) and ``switching_bound(n, dtype, device) -> ()``
+  (k_m, the smallest switching gain; 0 for a law without one).
 """
 
 from __future__ import annotations
@@ -100,6 +103,14 @@ class SlidingModeController:
         s = sliding_surface(e, ed, lam)
         switching = self.switching_term(s, ks)
         return s, switching, kc * s + switching, kc, lam
+
+    def surface_gain(self, n: int, dtype, device) -> torch.Tensor:
+        """λ of s = ė + λ e as an (n,) tensor (the stability monitors' ṡ)."""
+        return self.gains(n, dtype, device)[2].expand(n)
+
+    def switching_bound(self, n: int, dtype, device) -> torch.Tensor:
+        """k_m of eqs. (16), (19), (39): the smallest switching gain, a 0-d tensor."""
+        return self.gains(n, dtype, device)[1].min()
 
     def switching_term(self, s: torch.Tensor, ks: torch.Tensor) -> torch.Tensor:
         """Ks f(s): (B, n)."""

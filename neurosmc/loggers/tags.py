@@ -9,6 +9,8 @@ COMPENSATION = "network/q_n/joint{j}"
 UPDATE_NORM = "network/update_norm"
 WEIGHT_NORM = "network/weight_norm"
 DIVERGED = "tracking/diverged"
+LYAPUNOV = "stability/lyapunov"  # V = ½ sᵀ D s, eq. (10)
+MARGIN = "stability/margin"  # k_m − ‖Δ‖∞, eqs. (16), (19), (39)
 
 # suffixes of a statistic over seeds; individual seeds are ``seed<b>``
 MEAN, LOW, HIGH = "mean", "p05", "p95"

@@ -70,7 +70,8 @@ def use_fast_checksums() -> bool:
 
 _TAGS = {"joint_error": tags.JOINT_ERROR, "tau": tags.TORQUE, "switching": tags.SWITCHING,
          "surface": tags.SURFACE, "q_n": tags.COMPENSATION, "cartesian_error": tags.CARTESIAN_ERROR,
-         "update_norm": tags.UPDATE_NORM, "weight_norm": tags.WEIGHT_NORM}  # quantity -> tag (per joint: {j})
+         "update_norm": tags.UPDATE_NORM, "weight_norm": tags.WEIGHT_NORM, "lyapunov": tags.LYAPUNOV,
+         "margin": tags.MARGIN}  # quantity -> tag (per joint: {j})
 
 
 def logged_quantities(sample: Sample) -> dict[str, torch.Tensor]:
@@ -84,6 +85,8 @@ def logged_quantities(sample: Sample) -> dict[str, torch.Tensor]:
         out["cartesian_error"] = cartesian_error(sample.position, sample.position_d)
     if sample.update_norm is not None:
         out["update_norm"], out["weight_norm"] = sample.update_norm, sample.weight_norm
+    if sample.lyapunov is not None:  # the stability monitors (neurosmc.simulation.stability)
+        out["lyapunov"], out["margin"] = sample.lyapunov, sample.margin
     return out
 
 

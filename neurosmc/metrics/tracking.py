@@ -6,10 +6,12 @@ import math
 
 import torch
 
+from neurosmc.metrics.stability import StabilityMonitors
 from neurosmc.metrics.statistics import summarize
 from neurosmc.simulation import Sample
 
 State = dict[str, torch.Tensor]
+_STABILITY = "stability_"  # the stability monitors' accumulators, by this prefix
 
 
 def cartesian_error(position: torch.Tensor, position_d: torch.Tensor) -> torch.Tensor:
@@ -25,11 +27,14 @@ class TrackingMetrics:
     - Cartesian error ‖x_d − FK(q)‖ as RMS and as max (Table 1; the paper does not say which);
     - max |τ| per joint; chattering = mean |τ_k − τ_{k−1}| per sample, per joint;
     - on track: whether the seed's max joint error from ``settle_time`` on stays under
-      ``on_track_threshold`` (a seed can be off track without diverging), and that max error.
+      ``on_track_threshold`` (a seed can be off track without diverging), and that max error;
+    - the stability monitors (:class:`~neurosmc.metrics.stability.StabilityMonitors`), with ``stability``.
 
     Args:
         settle_time: seconds after which the track is judged (default 1 s).
         on_track_threshold: the largest joint error (rad) an on-track seed has after that (0.05).
+        stability: accumulate the stability monitors (default True).
+        sliding_band: their band around s = 0, rad/s (0.01).
 
     Diverged seeds stop accumulating at the sample they diverge and are reported as invalid.
     :meth:`accumulate` is the one definition of the per-sample update: the eager loop calls it,
@@ -37,12 +42,16 @@ class TrackingMetrics:
     dtype in a float32 kernel).
     """
 
-    def __init__(self, settle_time: float = 1.0, on_track_threshold: float = 0.05):
+    def __init__(self, settle_time: float = 1.0, on_track_threshold: float = 0.05, stability: bool = True,
+                 sliding_band: float = 0.01):
         if not (math.isfinite(settle_time) and settle_time >= 0):
             raise ValueError(f"settle_time must be a non-negative number of seconds, got {settle_time}")
         if not (math.isfinite(on_track_threshold) and on_track_threshold > 0):
             raise ValueError(f"on_track_threshold must be a positive angle in rad, got {on_track_threshold}")
         self.settle_time, self.on_track_threshold = float(settle_time), float(on_track_threshold)
+        if not isinstance(stability, bool):
+            raise ValueError(f"stability must be true or false, got {stability!r}")
+        self.stability = StabilityMonitors(sliding_band) if stability else None
 
     def start(self, num_samples: int, batch: int, n_joints: int) -> None:
         self.batch, self.n_joints = batch, n_joints
@@ -56,7 +65,12 @@ class TrackingMetrics:
         return {"samples": zeros(), "count": zeros(), "active": zeros(), "cartesian": zeros(),
                 "sq_joint": zeros(n_joints), "max_tau": zeros(n_joints), "prev_tau": zeros(n_joints),
                 "abs_dtau": zeros(n_joints), "dtau_count": zeros(), "sq_cart": zeros(), "max_cart": zeros(),
-                "max_settled": zeros(), "settled": zeros()}
+                "max_settled": zeros(), "settled": zeros(), **self._stability_state(batch, device)}
+
+    def _stability_state(self, batch: int, device) -> State:
+        if self.stability is None:
+            return {}
+        return {_STABILITY + k: v for k, v in self.stability.initial_state(batch, device=device).items()}
 
     def accumulate(self, state: State, s: Sample) -> State:
         """The accumulators after sample ``s`` (pure: ``state`` is not modified)."""
@@ -80,6 +94,9 @@ class TrackingMetrics:
             out["cartesian"] = torch.ones_like(w)
             out["sq_cart"] = state["sq_cart"] + w * err.square()
             out["max_cart"] = torch.maximum(state["max_cart"], w * err)
+        if self.stability is not None:
+            mine = {k.removeprefix(_STABILITY): v for k, v in state.items() if k.startswith(_STABILITY)}
+            out.update({_STABILITY + k: v for k, v in self.stability.accumulate(mine, s).items()})
         return out
 
     def on_sample(self, s: Sample) -> None:
@@ -109,6 +126,9 @@ class TrackingMetrics:
         if bool(st["cartesian"].any()):
             out["rms_cartesian_error"] = (st["sq_cart"] / count).sqrt()
             out["max_cartesian_error"] = st["max_cart"].clone()
+        if self.stability is not None:
+            out.update(self.stability.per_seed(
+                {k.removeprefix(_STABILITY): v for k, v in st.items() if k.startswith(_STABILITY)}))
         return {k: v.cpu() for k, v in out.items()}
 
     def summary(self, seeds: slice | torch.Tensor | None = None) -> dict:

@@ -360,6 +360,17 @@ def forward_dynamics_and_end_effector_of(m: UnrolledModel, q: list, qd: list, ta
     return cholesky_solve(mass, [sub(t, b) for t, b in zip(tau, bias, strict=True)]), end_effector
 
 
+def mass_matrix_and_coriolis_of(m: UnrolledModel, q: list, qd: list, y: list) -> tuple[list, list]:
+    """M(q) (n × n scalars) and C(q, q̇) y (n scalars) from one pass of kinematics; C the
+    Christoffel-symbol matrix (for which Ṁ − 2C is skew), so C(q, q̇) y is the polarisation of the
+    bias b(q, v) = C(q, v) v + G(q), quadratic in v: [b(q, q̇ + y) − b(q, q̇ − y)] / 4."""
+    m, subspace, first, rot, _ = _terms_of(m, q)
+    mass = _mass_matrix(m, subspace, first, rot)
+    plus = _bias(m, subspace, first, rot, [add(a, b) for a, b in zip(qd, y, strict=True)])
+    minus = _bias(m, subspace, first, rot, [sub(a, b) for a, b in zip(qd, y, strict=True)])
+    return mass, [mul(0.25, sub(a, b)) for a, b in zip(plus, minus, strict=True)]
+
+
 def end_effector_of(m: UnrolledModel, q: list) -> Vec:
     """The end-effector position from n scalars of q, on given constants: 3 scalars."""
     return _kinematics(m, q)[-1]

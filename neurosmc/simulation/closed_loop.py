@@ -18,6 +18,7 @@ one of three paths (``SimulationSettings.fast``): ``fused``, the whole loop as o
 from __future__ import annotations
 
 import dataclasses
+import functools
 import time
 import warnings
 from collections.abc import Callable, Sequence
@@ -26,7 +27,7 @@ import torch
 from torch import nn
 
 from neurosmc.codegen import torch_api
-from neurosmc.simulation import fused_loop
+from neurosmc.simulation import fused_loop, stability
 from neurosmc.simulation import observers as obs
 from neurosmc.simulation.compiled_plant import CompiledPlantIntegrator
 from neurosmc.simulation.control_sample import advance, control_sample
@@ -225,6 +226,7 @@ def _run_eager(plant, reference, controller, settings, q, qd, network, learning,
     memory = {} if learning is None else learning.initial_memory(params)
     active = torch.ones(batch, dtype=torch.bool, device=q.device)
     diverged_at = torch.full((batch,), -1, dtype=torch.long, device=q.device)
+    gains = stability.controller_gains(controller, n, q.dtype, q.device)
     with torch.no_grad(), _Threads(threads):
         integrate, plant_path = _plant_integrator(plant, settings, q, qd)
         start = time.perf_counter()
@@ -239,7 +241,9 @@ def _run_eager(plant, reference, controller, settings, q, qd, network, learning,
                         index=k, time=k * settings.dt, q=q, qd=qd, q_d=q_d, qd_d=qd_d, e=out.e, ed=out.ed,
                         control=out.control, q_n=out.q_n, position=plant.end_effector_position(q),
                         position_d=None if reference.position is None else reference.position[k],
-                        active=active, update_norm=norms[0], weight_norm=norms[1],
+                        active=active, update_norm=norms[0], weight_norm=norms[1], qdd_d=reference.qdd[k],
+                        stability=None if gains is None else functools.partial(
+                            _stability, plant, q, qd, reference.qdd[k], out, gains),
                     )
                     for i, observer in enumerate(accumulators):
                         sums[i] = observer.accumulate(sums[i], sample)
@@ -267,3 +271,12 @@ def _run_eager(plant, reference, controller, settings, q, qd, network, learning,
                             num_samples=settings.num_samples, wall_time_s=wall, setup_time_s=start - setup,
                             plant_path=plant_path, path="compiled" if plant_path == "compiled" else "eager",
                             threads=threads, fallback=fallback)
+
+
+def _stability(plant, q, qd, qdd_d, out, gains) -> dict[str, torch.Tensor]:
+    """A sample's stability quantities (:mod:`neurosmc.simulation.stability`), q̈ the plant's
+    acceleration at the sample under its torque."""
+    c = out.control
+    qdd = plant.acceleration(q, qd, c.tau)
+    return stability.stability_quantities(plant.robot.model, q, qd, qdd, qdd_d, out.ed, c.surface, c.switching,
+                                          *gains)

@@ -44,6 +44,7 @@ from neurosmc.codegen.lowering import Lowering, UnsupportedOperation, as_array, 
 from neurosmc.codegen.symbolic import Function, Lanes, helpers_source
 from neurosmc.robot import unrolled
 from neurosmc.simulation import observers as obs
+from neurosmc.simulation import stability
 from neurosmc.simulation.control_sample import advance, control_sample, network_forward
 from neurosmc.simulation.integrators import INTEGRATORS, integrate
 from neurosmc.simulation.plant import Plant
@@ -246,6 +247,7 @@ class FusedClosedLoop:
         self.reference = reference
         self.constants_as_data = constants_as_data
         self._check_shapes()
+        self._stability_gains = stability.controller_gains(controller, self.n, self.dtype, "cpu")
         self.params = {} if network is None else {k: p.detach().clone() for k, p in network.named_parameters()}
         self.memory = {} if learning is None else learning.initial_memory(self.params)
         self.accumulators = [o for o in observers if obs.kind(o) == "accumulator"]
@@ -330,6 +332,8 @@ class FusedClosedLoop:
             sizes["q_n"] = self.n
             if self.learning is not None:
                 sizes.update(update_norm=1, weight_norm=1)
+        if self._stability_gains is not None:
+            sizes.update(lyapunov=1, sliding=1, margin=1, uncovered=self.n)
         fields = [(f, sizes[f]) for f in tap.fields if f in sizes]
         seeds = range(self.batch) if tap.seeds is None else tap.seeds
         bad = [s for s in seeds if not 0 <= s < self.batch]
@@ -397,7 +401,10 @@ class FusedClosedLoop:
              "diverged_at": torch.full((1,), -1, dtype=torch.long), "k": torch.tensor(0)}, {})
         fields = {"q": row, "qd": row, "e": row, "ed": row, "tau": row, "feedback": row, "switching": row,
                   "surface": row, "position": torch.zeros(1, 3, dtype=dtype), "active": active,
-                  "q_d": reference["q_d"], "qd_d": reference["qd_d"]}
+                  "q_d": reference["q_d"], "qd_d": reference["qd_d"], "qdd_d": reference["qdd_d"]}
+        if self._stability_gains is not None:
+            fields.update(lyapunov=torch.zeros(1, dtype=dtype), sliding=torch.zeros(1, dtype=dtype),
+                          margin=torch.zeros(1, dtype=dtype), uncovered=row)
         if self._cartesian:
             fields["position_d"] = torch.zeros(3, dtype=dtype)
         if network is not None:
@@ -553,8 +560,13 @@ class FusedClosedLoop:
         for key in ("e", "ed", "tau", "feedback", "switching", "surface", "q_n"):
             if key in out:
                 values.set(key, out[key])
-        for key in ("q", "qd", "active"):
+        for key in ("q", "qd", "active", "qdd_d"):
             values.set(key, given[key])
+        # the plant's q̈ at the sample: from the integration's first stage after it, a call of its own before
+        values.define(("qdd",), lambda: {"qdd": _array(f.call("acceleration", [
+            *_lanes(state["q"]), *_lanes(state["qd"]), *_lanes(values.get("tau"))], n, "P"), (1, n))})
+        if self._stability_gains is not None:
+            values.define(stability.STABILITY_FIELDS, lambda: self._stability(f, values))
         values.define(("position",), lambda: {"position": _array(
             unrolled.end_effector_of(self._model(f), _lanes(state["q"])), (1, 3))})
         new_state = {key: value for key, value in out.items() if key.startswith(_LEARNED)}  # after the update
@@ -589,19 +601,34 @@ class FusedClosedLoop:
         too, from the kinematics it computes anyway."""
         n, tau = self.n, _lanes(values.get("tau"))
         q, qd = _lanes(state["q"]), _lanes(state["qd"])
-        first = [bool(self.accumulators)]  # whether the next call is the first, at (q, qd), and wants it
+        first = [True]  # whether the next call is the first, at (q, qd): its q̈ is the sample's
 
         def accel(qq, qqd):
             arguments = list(qq) + list(qqd) + list(tau)
             if first[0] and all(a is b for a, b in zip([*qq, *qqd], [*q, *qd], strict=True)):
                 first[0] = False
-                out = f.call("acceleration_ee", arguments, n + 3, "P")
-                values.set("position", _array(out[n:], (1, 3)))
+                if self.accumulators:
+                    out = f.call("acceleration_ee", arguments, n + 3, "P")
+                    values.set("position", _array(out[n:], (1, 3)))
+                else:
+                    out = f.call("acceleration", arguments, n, "P")
+                values.set("qdd", _array(out[:n], (1, n)))
                 return Lanes(out[:n])
             return Lanes(f.call("acceleration", arguments, n, "P"))
 
         step = INTEGRATORS[self.settings.integrator]
         return integrate(step, accel, q, qd, self.settings.plant_dt, self.settings.substeps)
+
+    def _stability(self, f: Function, values: _Values) -> dict[str, np.ndarray]:
+        """The sample's stability quantities, :func:`~neurosmc.simulation.stability.stability_terms`
+        on the lanes with the plant's unrolled constants (per-seed ones as data)."""
+        lam, k_m = (self._data(f, t, per_seed=False) for t in self._stability_gains)
+        rows = {name: _lanes(values.get(name)) for name in ("q", "qd", "qdd", "ed", "surface", "switching")}
+        out = stability.stability_terms(self._model(f), rows["q"], rows["qd"], rows["qdd"],
+                                        list(values.get("qdd_d").reshape(-1)), rows["ed"], rows["surface"],
+                                        rows["switching"], list(lam.reshape(-1)), k_m.reshape(-1)[0])
+        return {"lyapunov": _array([out["lyapunov"]], (1,)), "sliding": _array([out["sliding"]], (1,)),
+                "margin": _array([out["margin"]], (1,)), "uncovered": _array(out["uncovered"], (1, self.n))}
 
     def _tap_code(self, f: Function, values: _Values, resolve: Callable, t: int, plan: _TapPlan) -> None:
         # a rare branch: laid out of the loop's way, the registers allocated for the samples not recorded
@@ -747,7 +774,7 @@ extern "C" void kernel({c}* state, const {c}* params, const {c}* reference, int6
             row += size
             if name == "active":
                 records[name] = value[..., 0] > 0.5
-            elif name in ("update_norm", "weight_norm"):
+            elif name in ("update_norm", "weight_norm", "lyapunov", "sliding", "margin"):
                 records[name] = value[..., 0]
             else:
                 records[name] = value

@@ -16,12 +16,13 @@ Every observer has ``start(num_samples, batch, n_joints)``. Then it is one of:
 
 Records (``on_records``) are a dict: ``index`` (R,) the sample indices and ``time`` (R,) seconds;
 per-seed fields (R, S, ...) for the tap's S seeds, in the tap's order: ``q qd e ed tau feedback
-switching surface position active q_n update_norm weight_norm``; shared ones (R, ...): ``q_d qd_d
-position_d``. A field the run does not have (q_n without a network) is absent. With a ``derive``
-(:class:`Tap`), also ``derived`` (R, C, S): its quantities flattened in their order, seeds last
-(each quantity's seeds contiguous, as statistics over the seeds want them), and ``columns``: the
-(name, size) of each quantity. The tensors may be views of buffers the loop reuses: an observer
-copies what it keeps.
+switching surface position active q_n update_norm weight_norm lyapunov sliding uncovered margin``
+(the last four, :mod:`neurosmc.simulation.stability`, where the controller offers them); shared
+ones (R, ...): ``q_d qd_d position_d``. A field the run does not have (q_n without a network) is
+absent. With a ``derive`` (:class:`Tap`), also ``derived`` (R, C, S): its quantities flattened in
+their order, seeds last (each quantity's seeds contiguous, as statistics over the seeds want
+them), and ``columns``: the (name, size) of each quantity. The tensors may be views of buffers
+the loop reuses: an observer copies what it keeps.
 """
 
 from __future__ import annotations
@@ -33,10 +34,12 @@ from typing import Protocol
 import torch
 
 from neurosmc.control import ControlOutput
+from neurosmc.simulation import stability
 
 # per-seed fields of a sample, in record order, and where each lives on a Sample
+STABILITY_FIELDS = stability.STABILITY_FIELDS  # derived from a sample on first use (Sample.stability)
 PER_SEED_FIELDS = ("q", "qd", "e", "ed", "tau", "feedback", "switching", "surface", "position", "active",
-                   "q_n", "update_norm", "weight_norm")
+                   "q_n", "update_norm", "weight_norm", *STABILITY_FIELDS)
 SHARED_FIELDS = ("q_d", "qd_d", "position_d")
 NETWORK_FIELDS = ("q_n", "update_norm", "weight_norm")
 
@@ -67,6 +70,26 @@ class Sample:
     active: torch.Tensor
     update_norm: torch.Tensor | None
     weight_norm: torch.Tensor | None = None
+    qdd_d: torch.Tensor | None = None
+    stability: Callable[[], dict[str, torch.Tensor]] | None = dataclasses.field(default=None, repr=False,
+                                                                               compare=False)
+
+    def __getattr__(self, name: str):
+        """The stability quantities (:data:`STABILITY_FIELDS`: ``lyapunov``, ``sliding``,
+        ``margin`` (B,), ``uncovered`` (B, n); :mod:`neurosmc.simulation.stability`), computed on
+        first use from ``stability`` and kept; None when the run has none."""
+        if name not in STABILITY_FIELDS:
+            raise AttributeError(f"{type(self).__name__} has no field {name!r}")
+        return self.stability_values().get(name)
+
+    def stability_values(self) -> dict[str, torch.Tensor]:
+        """Every stability quantity of this sample (empty when the run has none)."""
+        values = self.__dict__.get("_stability_values")
+        if values is None:
+            make = self.__dict__.get("stability")
+            values = {} if make is None else dict(make())
+            object.__setattr__(self, "_stability_values", values)
+        return values
 
     def field(self, name: str) -> torch.Tensor | None:
         """A per-seed or shared field by its record name (``tau`` is ``control.tau``)."""
@@ -151,12 +174,15 @@ def derive_columns(derive: Derive, sample: Sample) -> dict[str, torch.Tensor]:
 
 
 def sample_from(index, time, fields: dict[str, torch.Tensor | None]) -> Sample:
-    """A Sample from its fields by record name (absent ones None)."""
+    """A Sample from its fields by record name (absent ones None; stability quantities by their
+    names too)."""
     control = ControlOutput(tau=fields["tau"], feedback=fields["feedback"], switching=fields["switching"],
                             surface=fields["surface"])
-    return Sample(index=index, time=time, control=control,
+    given = {name: fields[name] for name in STABILITY_FIELDS if fields.get(name) is not None}
+    return Sample(index=index, time=time, control=control, qdd_d=fields.get("qdd_d"),
+                  stability=(lambda: given) if given else None,
                   **{name: fields.get(name) for name in PER_SEED_FIELDS + SHARED_FIELDS
-                     if name not in ("tau", "feedback", "switching", "surface")})
+                     if name not in ("tau", "feedback", "switching", "surface", *STABILITY_FIELDS)})
 
 
 def samples_from_records(records: dict[str, torch.Tensor]) -> list[Sample]:

@@ -5,7 +5,15 @@ from __future__ import annotations
 import dataclasses
 
 from neurosmc.control.sliding_mode import ControlOutput
-from neurosmc.simulation.observers import NETWORK_FIELDS, PER_SEED_FIELDS, Observer, Sample, Tap, kind
+from neurosmc.simulation.observers import (
+    NETWORK_FIELDS,
+    PER_SEED_FIELDS,
+    STABILITY_FIELDS,
+    Observer,
+    Sample,
+    Tap,
+    kind,
+)
 
 
 class SeedSubset:
@@ -58,9 +66,11 @@ class SeedSubset:
             return None if value is None else value[sl]
 
         hidden = {name: None for name in NETWORK_FIELDS} if not self.network else {}
+        stability = None if sample.stability is None else (
+            lambda: {name: value[sl] for name, value in sample.stability_values().items()})
         self.observer.on_sample(dataclasses.replace(
-            sample, control=control,
+            sample, control=control, stability=stability,
             **{name: part(getattr(sample, name)) for name in PER_SEED_FIELDS
-               if name not in ("tau", "feedback", "switching", "surface") and name not in hidden},
+               if name not in ("tau", "feedback", "switching", "surface", *STABILITY_FIELDS) and name not in hidden},
             **hidden,
         ))
