@@ -13,11 +13,17 @@ from typing import Any
 MISSING = "???"  # OmegaConf's marker of a required value
 
 
+def II(key: str) -> str:  # noqa: N802 (OmegaConf's name for it)
+    """An interpolation of another key, as OmegaConf writes it."""
+    return "${" + key + "}"
+
+
 @dataclasses.dataclass
 class RobotModelConfig:
     _target_: str = "neurosmc.robot.RigidBodyRobot.from_urdf"
-    path: str = MISSING  # a shipped asset name or the path of any URDF
+    path: str = MISSING  # a shipped asset name, the path of any URDF, or example-robot-data:<robots/...>
     end_effector: str | None = None  # default: the deepest link
+    locked_joints: list[str] = dataclasses.field(default_factory=list)  # off-chain joints held at zero (fingers)
 
 
 @dataclasses.dataclass
@@ -32,6 +38,7 @@ class FrictionConfig:
 class RobotConfig:
     model: RobotModelConfig = dataclasses.field(default_factory=RobotModelConfig)
     friction: FrictionConfig | None = dataclasses.field(default_factory=FrictionConfig)
+    q0: list[float] = MISSING  # the arm's start configuration (the trajectories start from it)
 
 
 @dataclasses.dataclass
@@ -55,14 +62,14 @@ class FigureEightConfig:
 @dataclasses.dataclass
 class JointSinusoidConfig:
     _target_: str = "neurosmc.trajectories.JointSinusoid"
-    amplitude: Any = 0.3  # rad, a float or one per joint
+    amplitude: Any = 0.2  # rad, a float or one per joint
     angular_rate: Any = 1.0  # rad/s, a float or one per joint
 
 
 @dataclasses.dataclass
 class TrajectoryConfig:
     path: Any = MISSING  # the path's own schema is checked by its option file
-    q0: list[float] = dataclasses.field(default_factory=lambda: [0.6378, 0.8260, -1.2445])
+    q0: list[float] = II("robot.q0")  # the start configuration; it also picks the IK branch
 
 
 @dataclasses.dataclass

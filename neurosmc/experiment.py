@@ -47,7 +47,7 @@ def build_reference(robot: RigidBodyRobot, path: CartesianPath, settings: Simula
     casts the reference to the run's dtype and device.
     """
     if robot.dtype != torch.float64 or robot.device.type != "cpu":
-        robot = RigidBodyRobot.from_urdf(robot.urdf_path, torch.float64, "cpu", robot.model.end_effector)
+        robot = robot.like(torch.float64, "cpu")
     q0 = torch.as_tensor(q0).detach().to(dtype=torch.float64, device="cpu")
     time = settings.control_times()
     if hasattr(path, "joint_motion"):

@@ -45,7 +45,8 @@ def test_every_option_composes_and_instantiates(group, option):
     cfg = _compose(f"{group}={option}", "sim.duration=0.01", "sim.num_seeds=2")
     if group == "robot":
         robot = instantiate(cfg.robot.model, dtype=torch.float64)
-        assert isinstance(robot, RigidBodyRobot) and robot.n_joints == 3
+        assert isinstance(robot, RigidBodyRobot) and robot.n_joints == (7 if option == "panda" else 3)
+        assert len(cfg.trajectory.q0) == robot.n_joints  # the trajectories start from the robot's own q0
         assert isinstance(instantiate(cfg.robot.friction), JointFriction)
     elif group == "controller":
         controller = WIRING.build_controller(cfg, WIRING.build_components(cfg))

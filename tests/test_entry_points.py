@@ -176,3 +176,19 @@ def test_every_experiment_file_runs(tmp_path, experiment):
     proc = _run("run.py", out, f"experiment={experiment}", *TINY, "figures=false")
     assert proc.returncode == 0, proc.stderr
     _check_run_metrics(json.loads((out / "metrics.json").read_text()), 3)
+
+
+@pytest.mark.parametrize("overrides", [["robot=panda"], ["robot=panda", "trajectory=joint_sinusoid", "sim.fast=false"]],
+                         ids=["circle_fused", "joint_sinusoid_eager"])
+def test_the_panda_runs_from_one_override(tmp_path, overrides):
+    """robot=panda: its own start configuration; the slanted circle by damped least squares (the
+    fused kernel of a 7-joint arm), or a joint sinusoid."""
+    pytest.importorskip("pinocchio")  # (the dev extra, which also brings example-robot-data)
+    out = tmp_path / "panda"
+    proc = _run("run.py", out, *overrides, *TINY, "figures=false")
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads((out / "metrics.json").read_text())
+    assert doc["diverged"] == 0 and len(doc["rms_joint_error"]["mean"]) == 7
+    assert doc["execution"]["path"] == ("eager" if "sim.fast=false" in overrides else "fused")
+    assert doc["rms_cartesian_error"]["mean"] < 0.01
+    assert doc["stability_margin"]["mean"] is not None

@@ -148,9 +148,13 @@ def test_start_far_from_the_path_is_rejected(paper_arm):
         joint_reference_from_cartesian(paper_arm, SlantedCircle(), _grid(100), q_far)
 
 
-def test_non_three_joint_arm_is_rejected():
+def test_a_redundant_arm_takes_the_damped_method_only():
+    """The exact inverse (a square Jacobian) needs 3 joints; a 7-joint arm goes to damped least
+    squares, which checks the start like the exact one (tests/test_panda.py resolves a circle)."""
     seven = RigidBodyRobot.from_urdf(SEVEN_DOF_URDF)
-    with pytest.raises(ValueError, match="needs a 3-joint arm, this one has 7"):
+    with pytest.raises(ValueError, match="needs exactly 3 joints, this arm has 7"):
+        joint_reference_from_cartesian(seven, SlantedCircle(), _grid(100), torch.zeros(7), method="exact")
+    with pytest.raises(ValueError, match="start configuration is .* from the path's start"):
         joint_reference_from_cartesian(seven, SlantedCircle(), _grid(100), torch.zeros(7))
 
 

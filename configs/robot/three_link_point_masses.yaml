@@ -12,3 +12,4 @@ friction:                      # eq. (41): f = sign(x) (k1 |x| + k2)
   k1: 1.0
   k2: 1.0
   argument: velocity           # velocity (physical) | position (eq. 41 as printed)
+q0: [0.6378, 0.8260, -1.2445]  # the paper's initial joint angles (on the circle's start; the IK elbow branch)

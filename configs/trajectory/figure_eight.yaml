@@ -9,4 +9,4 @@ path:
   amplitude: 0.1               # m
   tilt: -0.7853981633974483
   angular_rate: 1.0
-q0: [0.6378, 0.8260, -1.2445]  # starts the arm at the crossing point; picks the IK elbow branch
+q0: ${robot.q0}                 # the arm's start configuration (its robot option's); it picks the IK branch

@@ -5,6 +5,6 @@ defaults:
 
 path:
   _target_: neurosmc.trajectories.JointSinusoid
-  amplitude: [0.3, 0.2, 0.3]   # rad, per joint (or one value)
+  amplitude: 0.2              # rad, one value or one per joint
   angular_rate: 1.0            # rad/s, per joint (or one value)
-q0: [0.6378, 0.8260, -1.2445]
+q0: ${robot.q0}                 # the arm's start configuration (its robot option's); it picks the IK branch

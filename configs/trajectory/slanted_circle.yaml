@@ -9,4 +9,4 @@ path:
   radius: 0.2
   tilt: -0.7853981633974483    # -pi/4
   angular_rate: 1.0
-q0: [0.6378, 0.8260, -1.2445]  # the paper's initial joint angles; they also pick the IK elbow branch
+q0: ${robot.q0}                 # the arm's start configuration (its robot option's); it picks the IK branch

@@ -12,8 +12,11 @@ This module reads numbers only; the algorithms live in ``neurosmc.robot.dynamics
 
 from __future__ import annotations
 
+import contextlib
+import copy
 import dataclasses
 import functools
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -228,26 +231,52 @@ def _combine(parts: list[tuple[float, np.ndarray, np.ndarray]]) -> tuple[float, 
     return mass, com, inertia
 
 
+@contextlib.contextmanager
+def quiet_urdf_parser():
+    """The URDF parser's notes on attributes and tags it does not know (a simulator's own, like
+    a joint's ``mu_coulomb``) are not written to stderr while this is open: they are not errors."""
+    from pytorch_kinematics.urdf_parser_py.xml_reflection import core
+
+    before = core.on_error
+    core.on_error = lambda message: None
+    try:
+        yield
+    finally:
+        core.on_error = before
+
+
 def read_urdf(path: str | Path) -> URDF:
     """Parse a URDF file; a missing or malformed file is a one-line ``ValueError``."""
     path = Path(path)
     if not path.is_file():
         raise ValueError(f"URDF file not found: {path}")
     try:
-        return URDF.from_xml_string(path.read_text())
+        with quiet_urdf_parser():
+            return URDF.from_xml_string(path.read_text())
     except Exception as exc:  # the parser raises many kinds; the user needs the file name
         raise ValueError(f"cannot parse URDF {path}: {exc}") from None
 
 
-def chain_model_from_urdf(path: str | Path, end_effector: str | None = None) -> ChainModel:
+def chain_model_from_urdf(path: str | Path, end_effector: str | None = None,
+                          locked_joints: Sequence[str] = ()) -> ChainModel:
     """Read the serial chain from the URDF's root link to ``end_effector`` (default: the deepest link).
 
-    Raises ``ValueError`` for a prismatic or floating joint on the chain, or for a movable joint
-    that branches off it.
+    ``locked_joints``: movable joints off the chain (a gripper's fingers) held at their zero
+    position, their links welded to the chain as if the joints were fixed.
+
+    Raises ``ValueError`` for a prismatic or floating joint on the chain, for a movable joint that
+    branches off it unlocked, and for a locked joint that is not in the file or is on the chain.
     """
     urdf = read_urdf(path)
     child_joints: dict[str, list] = {}
+    locked = set(locked_joints)
+    unknown = sorted(locked - {joint.name for joint in urdf.joints})
+    if unknown:
+        raise ValueError(f"locked joints {unknown} are not in {path}")
     for joint in urdf.joints:
+        if joint.name in locked:  # welded at zero: its origin is the child's placement
+            joint = copy.copy(joint)
+            joint.type = "fixed"
         child_joints.setdefault(joint.parent, []).append(joint)
     links = {link.name: link for link in urdf.links}
     root = urdf.get_root()
@@ -260,6 +289,9 @@ def chain_model_from_urdf(path: str | Path, end_effector: str | None = None) -> 
     if path_joints is None:
         raise ValueError(f"link {end_effector!r} is not reachable from the root {root!r}")
     on_path = {j.name for j in path_joints}
+    if locked & on_path:
+        raise ValueError(f"locked joints {sorted(locked & on_path)} are on the chain to {end_effector!r}; only "
+                         "joints off it (a gripper's) can be locked")
 
     rotations, positions, axes, names = [], [], [], []
     inertials: list[list[tuple[float, np.ndarray, np.ndarray]]] = []

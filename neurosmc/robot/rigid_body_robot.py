@@ -5,13 +5,20 @@ Shapes: B batch, n joints. Every method takes q, qd, ... as (B, n) tensors.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from pathlib import Path
 
 import pytorch_kinematics as pk
 import torch
 
 from neurosmc.robot import dynamics
-from neurosmc.robot.chain_model import ChainModel, chain_model_from_urdf, origin_transform, read_urdf
+from neurosmc.robot.chain_model import (
+    ChainModel,
+    chain_model_from_urdf,
+    origin_transform,
+    quiet_urdf_parser,
+    read_urdf,
+)
 
 ASSETS = Path(__file__).resolve().parent.parent / "assets"
 
@@ -21,8 +28,30 @@ def asset_path(name: str) -> Path:
     return ASSETS / name
 
 
+EXAMPLE_ROBOT_DATA = "example-robot-data:"  # a URDF of that package: example-robot-data:<robots/...>
+
+
+def example_robot_data_urdf(relative: str) -> Path:
+    """A URDF of the ``example-robot-data`` package (installed with neurosmc's ``robots`` extra),
+    by its path under the package's ``robots`` directory; a one-line error when it is absent."""
+    from importlib import metadata
+
+    try:
+        distribution = metadata.distribution("example-robot-data")
+    except metadata.PackageNotFoundError:
+        raise ValueError(f"{EXAMPLE_ROBOT_DATA}{relative} needs the example-robot-data package: "
+                         "pip install 'neurosmc[robots]'") from None
+    path = Path(distribution.locate_file(f"cmeel.prefix/share/example-robot-data/robots/{relative}"))
+    if not path.is_file():
+        raise ValueError(f"example-robot-data has no robots/{relative}")
+    return path
+
+
 def resolve_urdf(path: str | Path) -> Path:
-    """An existing file path as is; otherwise a name of a shipped asset."""
+    """An existing file path as is; ``example-robot-data:<path>`` a URDF of that package (see
+    :func:`example_robot_data_urdf`); otherwise a name of a shipped asset."""
+    if str(path).startswith(EXAMPLE_ROBOT_DATA):
+        return example_robot_data_urdf(str(path)[len(EXAMPLE_ROBOT_DATA):])
     path = Path(path)
     if path.is_file():
         return path
@@ -39,7 +68,8 @@ def _serial_chain(path: Path, end_effector: str, dtype: torch.dtype, device) -> 
     two fields from the same URDF in float64 so kinematics agree with the dynamics to 1e-12.
     """
     text = path.read_text()
-    chain = pk.build_chain_from_urdf(text)
+    with quiet_urdf_parser():
+        chain = pk.build_chain_from_urdf(text)
     joints = {j.name: j for j in read_urdf(path).joints}
     stack = [chain._root]
     while stack:
@@ -66,10 +96,12 @@ class RigidBodyRobot:
     functions of it and of the state, differentiable by autograd.
     """
 
-    def __init__(self, model: ChainModel, chain: pk.SerialChain, urdf_path: Path):
+    def __init__(self, model: ChainModel, chain: pk.SerialChain, urdf_path: Path,
+                 locked_joints: tuple[str, ...] = ()):
         self.model = model
         self.chain = chain
         self.urdf_path = urdf_path
+        self.locked_joints = tuple(locked_joints)
 
     @classmethod
     def from_urdf(
@@ -78,12 +110,19 @@ class RigidBodyRobot:
         dtype: torch.dtype = torch.float64,
         device: str | torch.device = "cpu",
         end_effector: str | None = None,
+        locked_joints: Sequence[str] = (),
     ) -> RigidBodyRobot:
-        """Read the chain from the URDF's root to ``end_effector`` (default: the deepest link)."""
+        """Read the chain from the URDF's root to ``end_effector`` (default: the deepest link);
+        ``locked_joints`` off the chain (a gripper's) are held at zero and welded to it."""
         path = resolve_urdf(path)
-        model = chain_model_from_urdf(path, end_effector)
+        model = chain_model_from_urdf(path, end_effector, tuple(locked_joints))
         chain = _serial_chain(path, model.end_effector, dtype, device)
-        return cls(model.to(dtype=dtype, device=device), chain, path)
+        return cls(model.to(dtype=dtype, device=device), chain, path, tuple(locked_joints))
+
+    def like(self, dtype: torch.dtype, device: str | torch.device = "cpu") -> RigidBodyRobot:
+        """The same arm (URDF, end effector, locked joints) in another dtype or on another device,
+        without per-seed parameters."""
+        return RigidBodyRobot.from_urdf(self.urdf_path, dtype, device, self.model.end_effector, self.locked_joints)
 
     @property
     def n_joints(self) -> int:
@@ -99,16 +138,23 @@ class RigidBodyRobot:
 
     def with_mass_scale(self, scale: torch.Tensor) -> RigidBodyRobot:
         """A robot whose links' masses and inertias are scaled per seed. scale: (B,)."""
-        return RigidBodyRobot(self.model.with_mass_scale(scale), self.chain, self.urdf_path)
+        return RigidBodyRobot(self.model.with_mass_scale(scale), self.chain, self.urdf_path, self.locked_joints)
 
     def with_payload(self, payload_mass: torch.Tensor, position: torch.Tensor | None = None) -> RigidBodyRobot:
         """A robot whose last body carries a per-seed point mass. payload_mass: (B,)."""
-        return RigidBodyRobot(self.model.with_payload(payload_mass, position), self.chain, self.urdf_path)
+        return RigidBodyRobot(self.model.with_payload(payload_mass, position), self.chain, self.urdf_path,
+                              self.locked_joints)
 
     # --- kinematics (pytorch-kinematics) -------------------------------------------------------
     def end_effector_position(self, q: torch.Tensor) -> torch.Tensor:
         """q: (B, n) -> (B, 3) end-effector position in the world frame."""
         return self.chain.forward_kinematics(q).get_matrix()[:, :3, 3]
+
+    def position_and_jacobian(self, q: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """q: (B, n) -> the end-effector position (B, 3) and the position rows of its geometric
+        Jacobian (B, 3, n), from one pass of the kinematics."""
+        jacobian, pose = self.chain.jacobian(q, ret_eef_pose=True)
+        return pose[:, :3, 3], jacobian[:, :3]
 
     def jacobian(self, q: torch.Tensor) -> torch.Tensor:
         """q: (B, n) -> (B, 6, n) geometric Jacobian of the end effector (linear rows first)."""

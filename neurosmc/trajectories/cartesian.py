@@ -1,15 +1,25 @@
 """Cartesian paths mapped to joint references by inverse kinematics (pytorch-kinematics).
 
+A 3-joint arm (a square position Jacobian J):
+
 q_d:   Newton iterations on FK(q) = x_d, continued along the path from a starting configuration so
        the solution stays on that configuration's elbow branch;
 q̇_d:  J⁻¹ ẋ_d;
 q̈_d:  J⁻¹ (ẍ_d − J̇ q̇_d), with J̇ q̇_d = d²/dε² FK(q + ε q̇_d) at ε = 0, the second
        forward-mode derivative of the forward kinematics along q̇_d (four times cheaper than a
        forward-mode derivative of the Jacobian, and the same to round-off).
+
+A redundant arm (more than 3 joints, ``method="dls"``): damped least squares. q_d is the
+configuration reaching x_d that is nearest the start configuration q_0 (in the sense of first-order
+optimality: q_0 − q_d has no component in J's null space), found by steps
+Δq = Jᵀ(JJᵀ + μ²I)⁻¹ (x_d − FK(q)) + (I − J⁺J)(q_0 − q) continued along the path as above; q̇_d
+and q̈_d are its fourth-order central differences on the control grid (the path solved at two
+samples beyond each end), consistent with q_d to about 1e-12 and 1e-8.
 """
 
 from __future__ import annotations
 
+import functools
 from typing import Protocol
 
 import torch
@@ -40,18 +50,38 @@ def _newton(robot, q, target, iterations: int, tol: float) -> torch.Tensor:
     return q
 
 
+def _damped_newton(robot, q, target, iterations: int, tol: float, posture: torch.Tensor, damping: float):
+    """Damped least-squares steps on FK(q) = target with the posture's null-space step, all rows
+    at once, until both steps are below ``tol``. q, target: (T, n), (T, 3); posture: (n,)."""
+    eye = torch.eye(3, dtype=q.dtype, device=q.device)
+    for _ in range(iterations):
+        position, jac = robot.position_and_jacobian(q)  # (T, 3), (T, 3, n): one pass of kinematics
+        residual = target - position
+        gram = jac @ jac.transpose(1, 2)
+        task = (jac.transpose(1, 2) @ torch.linalg.solve(gram + damping**2 * eye, residual[..., None]))[..., 0]
+        away = posture - q
+        null = away - (jac.transpose(1, 2) @ torch.linalg.solve(gram, (jac @ away[..., None])))[..., 0]
+        q = q + task + null
+        if residual.abs().max() < tol and null.abs().max() < tol:
+            break
+    return q
+
+
 def solve_path(
     robot: RigidBodyRobot,
     targets: torch.Tensor,
     q_start: torch.Tensor,
     waypoint_every: int = 250,
     tol: float = 1e-12,
+    newton=None,
 ) -> torch.Tensor:
     """Joint angles (T, n) reaching each target (T, 3), on the branch of q_start (n,).
 
     Solves every ``waypoint_every``-th target in sequence, each from the previous solution, then
-    all targets at once from the waypoints linearly interpolated.
+    all targets at once from the waypoints linearly interpolated. ``newton(robot, q, targets,
+    iterations, tol)``: the iteration (default: Newton steps for a square Jacobian).
     """
+    _newton_steps = newton or _newton
     num = targets.shape[0]
     idx = torch.arange(0, num, waypoint_every).tolist()
     if idx[-1] != num - 1:
@@ -59,7 +89,7 @@ def solve_path(
     waypoints = []
     q = q_start[None]
     for k in idx:
-        q = _newton(robot, q, targets[k : k + 1], iterations=50, tol=tol)
+        q = _newton_steps(robot, q, targets[k : k + 1], iterations=50, tol=tol)
         waypoints.append(q[0])
     waypoints = torch.stack(waypoints)  # (W, n)
     if len(idx) == 1:  # a single target: its waypoint is the solution (checked below)
@@ -69,7 +99,7 @@ def solve_path(
     seg = (torch.searchsorted(knots, rows, right=True) - 1).clamp(0, len(idx) - 2)
     frac = ((rows - knots[seg]) / (knots[seg + 1] - knots[seg]))[:, None]
     guess = waypoints[seg] + frac * (waypoints[seg + 1] - waypoints[seg])
-    q = _newton(robot, guess, targets, iterations=30, tol=tol)
+    q = _newton_steps(robot, guess, targets, iterations=30 if newton is None else 200, tol=tol)
     return _checked(robot, q, targets)
 
 
@@ -87,27 +117,38 @@ def joint_reference_from_cartesian(
     time: torch.Tensor,
     q_start: torch.Tensor,
     start_tolerance: float = 1e-3,
+    method: str = "auto",
+    damping: float = 1e-3,
 ) -> JointReference:
     """Map a Cartesian path to (q_d, q̇_d, q̈_d) on the control grid.
 
     Args:
-        robot: the arm; needs exactly 3 joints (a position task with a square Jacobian).
+        robot: the arm, at least 3 joints (a position task).
         path: the desired end-effector path.
-        time: (T,) control instants.
+        time: (T,) control instants, evenly spaced.
         q_start: (n,) configuration that selects the IK branch; FK(q_start) must lie within
             ``start_tolerance`` metres of the path's start.
+        method: ``"auto"`` (the square Jacobian's exact derivatives for 3 joints, damped least
+            squares for more), ``"exact"`` or ``"dls"`` (see the module docstring).
+        damping: μ of the damped least-squares steps (m).
     """
-    if robot.n_joints != 3:
-        raise ValueError(f"a Cartesian position path needs a 3-joint arm, this one has {robot.n_joints}")
+    if method not in ("auto", "exact", "dls"):
+        raise ValueError(f"method must be auto, exact or dls, got {method!r}")
+    n = robot.n_joints
+    if n < 3 or (method == "exact" and n != 3):
+        raise ValueError(f"a Cartesian position path needs {'exactly ' if method == 'exact' else 'at least '}"
+                         f"3 joints, this arm has {n}")
     dtype, device = robot.dtype, robot.device
     time = time.to(dtype=dtype, device=device)
     q_start = torch.as_tensor(q_start, dtype=dtype, device=device)
     x = path.position(time)
-    xd = path.velocity(time)
-    xdd = path.acceleration(time)
     gap = (robot.end_effector_position(q_start[None])[0] - x[0]).norm().item()
     if gap > start_tolerance:
         raise ValueError(f"the start configuration is {gap:.4f} m from the path's start (limit {start_tolerance} m)")
+    if method == "dls" or (method == "auto" and n > 3):
+        return _damped_reference(robot, path, time, q_start, damping)
+    xd = path.velocity(time)
+    xdd = path.acceleration(time)
     q = solve_path(robot, x, q_start)
     jac = _position_jacobian(robot, q)
     qd = torch.linalg.solve(jac, xd)
@@ -118,3 +159,21 @@ def joint_reference_from_cartesian(
     _, jdot_qd = torch.func.jvp(velocity, (q,), (qd,))  # J̇ q̇ = d/dε J(q + ε q̇) q̇
     qdd = torch.linalg.solve(jac, xdd - jdot_qd)
     return JointReference(time=time, q=q, qd=qd, qdd=qdd, position=x)
+
+
+def _damped_reference(robot, path, time: torch.Tensor, q_start: torch.Tensor, damping: float) -> JointReference:
+    """q_d by damped least squares nearest q_start; q̇_d, q̈_d by fourth-order central differences."""
+    if time.numel() < 2:
+        raise ValueError("a damped least-squares reference needs at least two control instants")
+    h = float(time[1] - time[0])
+    if not torch.allclose(time[1:] - time[:-1], torch.full_like(time[1:], h), rtol=1e-9, atol=0):
+        raise ValueError("a damped least-squares reference needs evenly spaced control instants")
+    if not (damping > 0 and damping == damping):
+        raise ValueError(f"damping must be positive, got {damping}")
+    steps = torch.arange(-2, time.numel() + 2, dtype=time.dtype, device=time.device)
+    wide = time[0] + h * steps  # two samples beyond each end
+    newton = functools.partial(_damped_newton, posture=q_start, damping=damping)
+    q = solve_path(robot, path.position(wide), q_start, tol=1e-14, newton=newton)
+    qd = (q[:-4] - 8 * q[1:-3] + 8 * q[3:-1] - q[4:]) / (12 * h)
+    qdd = (-q[:-4] + 16 * q[1:-3] - 30 * q[2:-2] + 16 * q[3:-1] - q[4:]) / (12 * h * h)
+    return JointReference(time=time, q=q[2:-2], qd=qd, qdd=qdd, position=path.position(time))
