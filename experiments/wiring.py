@@ -175,9 +175,7 @@ def build_components(cfg: DictConfig) -> dict:
     perturbation = cfg.get("perturbation", {})
 
     def plant_for(seed_values):
-        return build_plant(robot, friction, seed_values, float(perturbation.get("friction_scale_std", 0.0)),
-                           float(perturbation.get("payload_mass_max", 0.0)),
-                           float(perturbation.get("mass_scale_std", 0.0)))
+        return build_plant(robot, friction, seed_values, **{key: float(value) for key, value in perturbation.items()})
 
     return {
         "robot": robot, "friction": friction, "settings": settings, "reference": reference, "seeds": seeds, "q0": q0,

@@ -220,6 +220,11 @@ class PerturbationConfig:
     friction_scale_std: float = 0.0
     payload_mass_max: float = 0.0
     mass_scale_std: float = 0.0
+    friction_coefficient_std: float = 0.0  # each joint's k1 and k2 scaled by their own 1 + std * N(0, 1)
+    payload_step_mass_max: float = 0.0  # kg, U(0, max) added at the end effector at payload_step_time
+    payload_step_time: float = 5.0  # s
+    sensor_noise_q: float = 0.0  # rad: std of the Gaussian noise on each measured joint angle
+    sensor_noise_qd: float = 0.0  # rad/s: on each measured joint velocity
 
 
 @dataclasses.dataclass

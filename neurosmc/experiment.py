@@ -19,7 +19,9 @@ from neurosmc.robot import JointFriction, RigidBodyRobot
 from neurosmc.simulation import (
     Observer,
     Plant,
+    PlantChange,
     SeedSubset,
+    SensorNoise,
     SimulationResult,
     SimulationSettings,
     TrajectoryRecorder,
@@ -63,17 +65,38 @@ def build_plant(
     friction_scale_std: float = 0.0,
     payload_mass_max: float = 0.0,
     mass_scale_std: float = 0.0,
+    friction_coefficient_std: float = 0.0,
+    payload_step_mass_max: float = 0.0,
+    payload_step_time: float = 5.0,
+    sensor_noise_q: float = 0.0,
+    sensor_noise_qd: float = 0.0,
 ) -> Plant:
-    """The plant, with per-seed friction scale, link mass scale and payload when those are switched on."""
-    perturb = draw_perturbations(seeds, friction_scale_std, payload_mass_max, mass_scale_std)
+    """The plant, with per-seed friction scale, per-joint friction coefficients, link mass scale,
+    payload and a payload step (an extra payload from ``payload_step_time`` seconds on) when those
+    are switched on (:func:`~neurosmc.simulation.draw_perturbations`), and seeded sensor noise of
+    those standard deviations on the measured q and q̇ (:class:`~neurosmc.simulation.SensorNoise`)."""
+    sensor = None
+    if sensor_noise_q != 0 or sensor_noise_qd != 0:  # (a negative or NaN one is refused there)
+        sensor = SensorNoise(seeds, robot.n_joints, sensor_noise_q, sensor_noise_qd)
+    perturb = draw_perturbations(seeds, friction_scale_std, payload_mass_max, mass_scale_std,
+                                 friction_coefficient_std, payload_step_mass_max, robot.n_joints)
+    change = None
     if perturb is not None:
         if mass_scale_std > 0:
             robot = robot.with_mass_scale(perturb.mass_scale)
         if payload_mass_max > 0:
             robot = robot.with_payload(perturb.payload_mass)
-        if friction is not None and friction_scale_std > 0:
-            friction = friction.scaled(perturb.friction_scale.to(dtype=robot.dtype, device=robot.device))
-    return Plant(robot, friction)
+        like = {"dtype": robot.dtype, "device": robot.device}
+        if friction is not None and (friction_scale_std > 0 or friction_coefficient_std > 0):
+            common = perturb.friction_scale.to(**like)  # (B, 1)
+            if friction_coefficient_std > 0:  # and each joint's coefficients their own, (B, n)
+                friction = friction.scaled(common * perturb.viscous_scale.to(**like),
+                                           common * perturb.coulomb_scale.to(**like))
+            else:
+                friction = friction.scaled(common)
+        if payload_step_mass_max > 0:  # on top of the seed's payload (payloads compose)
+            change = PlantChange(float(payload_step_time), robot.with_payload(perturb.payload_step))
+    return Plant(robot, friction, change, sensor)
 
 
 @dataclasses.dataclass

@@ -88,7 +88,8 @@ def make_samples(with_position: bool, inactive_from: int | None):
         tk = torch.tensor(tau[k])
         control = ControlOutput(tau=tk, feedback=tk, switching=zeros, surface=zeros)
         samples.append(Sample(
-            index=k, time=k * 1e-3, q=zeros, qd=zeros, q_d=zeros[0], qd_d=zeros[0], e=torch.tensor(e[k]), ed=zeros,
+            index=k, time=k * 1e-3, q=torch.tensor(-e[k]), qd=zeros, q_d=zeros[0], qd_d=zeros[0],  # e = q_d − q
+            e=torch.tensor(e[k]), ed=zeros,
             control=control, q_n=None, position=torch.tensor(pos[k]),
             position_d=torch.tensor(pos_d[k]) if with_position else None, active=torch.tensor(active[k]),
             update_norm=None,

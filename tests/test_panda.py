@@ -132,3 +132,31 @@ def test_a_redundant_arm_refuses_the_exact_method(panda):
     with pytest.raises(ValueError, match="exactly 3 joints"):
         joint_reference_from_cartesian(panda, SlantedCircle(), time, torch.tensor(Q0, dtype=torch.float64),
                                        method="exact")
+
+
+def test_the_panda_runs_fused_as_eager(panda):
+    """The 7-joint kernel with the stability monitors, per-seed masses and a payload, against the
+    eager loop on the damped least-squares circle."""
+    from neurosmc.control import NeuroSlidingModeController
+    from neurosmc.experiment import build_plant, build_reference
+    from neurosmc.metrics import TrackingMetrics
+    from neurosmc.networks import RBFLikeNetwork
+    from neurosmc.robot import JointFriction
+    from neurosmc.simulation import SimulationSettings, fused_loop, simulate
+
+    seeds = list(range(fused_loop.vector_width("double") + 1))
+    q0 = torch.tensor(Q0, dtype=torch.float64)
+    reference = build_reference(panda, SlantedCircle(), SimulationSettings(duration=0.03), q0)
+    plant = build_plant(panda, JointFriction(0.003, 0.0), seeds, mass_scale_std=0.1, payload_mass_max=0.5)
+    runs = []
+    for fast in (True, False):
+        metrics = TrackingMetrics(settle_time=0.01)
+        result = simulate(plant, reference, NeuroSlidingModeController(), SimulationSettings(duration=0.03, fast=fast),
+                          q0, batch=len(seeds), network=RBFLikeNetwork(seeds=seeds, n_inputs=21, n_outputs=7),
+                          observers=[metrics])
+        runs.append((result, metrics.per_seed()))
+    (fused, fused_metrics), (eager, eager_metrics) = runs
+    assert (fused.path, eager.path) == ("fused", "eager")
+    torch.testing.assert_close(fused.q, eager.q, rtol=0, atol=1e-11)
+    for name, value in eager_metrics.items():
+        torch.testing.assert_close(fused_metrics[name], value, rtol=1e-10, atol=1e-10, equal_nan=True, msg=name)

@@ -76,18 +76,19 @@ class TrackingMetrics:
         """The accumulators after sample ``s`` (pure: ``state`` is not modified)."""
         w = s.active.to(torch.float64)
         tau = s.control.tau.to(torch.float64)
+        error = (s.q_d - s.q).to(torch.float64)  # the true error (s.e is what the controller measured)
         later = (state["samples"] > 0).to(torch.float64) * w  # a previous torque to difference against
         out = dict(state)
         out["samples"] = state["samples"] + 1.0
         out["count"] = state["count"] + w
         out["active"] = w
-        out["sq_joint"] = state["sq_joint"] + w[:, None] * s.e.to(torch.float64).square()
+        out["sq_joint"] = state["sq_joint"] + w[:, None] * error.square()
         out["max_tau"] = torch.maximum(state["max_tau"], w[:, None] * tau.abs())
         out["abs_dtau"] = state["abs_dtau"] + later[:, None] * (tau - state["prev_tau"]).abs()
         out["dtau_count"] = state["dtau_count"] + later
         out["prev_tau"] = tau
         settled = (torch.as_tensor(s.time, dtype=torch.float64) >= self.settle_time).to(torch.float64) * w
-        out["max_settled"] = torch.maximum(state["max_settled"], settled * s.e.to(torch.float64).abs().amax(-1))
+        out["max_settled"] = torch.maximum(state["max_settled"], settled * error.abs().amax(-1))
         out["settled"] = torch.maximum(state["settled"], settled)
         if s.position_d is not None:
             err = cartesian_error(s.position.to(torch.float64), s.position_d.to(torch.float64))

@@ -43,9 +43,11 @@ class JointFriction(nn.Module):
         x = qd if self.argument == "velocity" else q
         return torch.sign(x) * (self.k1.to(x) * x.abs() + self.k2.to(x))  # eq. (41)
 
-    def scaled(self, scale: torch.Tensor) -> JointFriction:
-        """A copy with both coefficients multiplied by scale: (B, 1) or (B, n), per seed."""
-        return JointFriction(self.k1 * scale, self.k2 * scale, self.argument)
+    def scaled(self, scale: torch.Tensor, coulomb_scale: torch.Tensor | None = None) -> JointFriction:
+        """A copy with both coefficients multiplied by scale, (B, 1) or (B, n) per seed; with
+        ``coulomb_scale``, k1 by ``scale`` and k2 by ``coulomb_scale``."""
+        return JointFriction(self.k1 * scale, self.k2 * (scale if coulomb_scale is None else coulomb_scale),
+                             self.argument)
 
     def extra_repr(self) -> str:
         def shown(value):

@@ -4,9 +4,10 @@ from neurosmc.simulation.closed_loop import FastPathError, FastPathFallback, Sim
 from neurosmc.simulation.integrators import INTEGRATORS, rk4_step, semi_implicit_euler_step
 from neurosmc.simulation.observers import Observer, Sample, Tap
 from neurosmc.simulation.perturbations import SeedPerturbations, draw_perturbations
-from neurosmc.simulation.plant import Plant
+from neurosmc.simulation.plant import Plant, PlantChange
 from neurosmc.simulation.recording import TrajectoryRecorder
 from neurosmc.simulation.seed_subset import SeedSubset
+from neurosmc.simulation.sensor_noise import SensorNoise
 from neurosmc.simulation.settings import SimulationSettings
 
 __all__ = [
@@ -15,9 +16,11 @@ __all__ = [
     "FastPathFallback",
     "Observer",
     "Plant",
+    "PlantChange",
     "Sample",
     "SeedPerturbations",
     "SeedSubset",
+    "SensorNoise",
     "SimulationResult",
     "SimulationSettings",
     "Tap",

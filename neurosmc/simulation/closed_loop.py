@@ -229,12 +229,18 @@ def _run_eager(plant, reference, controller, settings, q, qd, network, learning,
     gains = stability.controller_gains(controller, n, q.dtype, q.device)
     with torch.no_grad(), _Threads(threads):
         integrate, plant_path = _plant_integrator(plant, settings, q, qd)
+        switch, changed = plant.change_sample(settings.dt), plant.changed()
+        if switch is not None:  # the arm changes at sample `switch` (a payload step)
+            integrate_changed = _plant_integrator(changed, settings, q, qd)[0]
         start = time.perf_counter()
         try:
             for k in range(settings.num_samples):
+                after = switch is not None and k >= switch
+                now = changed if after else plant
                 q_d, qd_d = reference.q[k], reference.qd[k]
-                out = control_sample(controller, network, learning, q, qd, q_d, qd_d, reference.qdd[k], params,
-                                     memory, active)
+                q_seen, qd_seen = plant.measured(q, qd, k)  # the sensor's noise, if any
+                out = control_sample(controller, network, learning, q_seen, qd_seen, q_d, qd_d, reference.qdd[k],
+                                     params, memory, active)
                 if observers:
                     norms = (None, None) if learning is None else learning.norms(out.params, out.memory)
                     sample = Sample(
@@ -243,7 +249,7 @@ def _run_eager(plant, reference, controller, settings, q, qd, network, learning,
                         position_d=None if reference.position is None else reference.position[k],
                         active=active, update_norm=norms[0], weight_norm=norms[1], qdd_d=reference.qdd[k],
                         stability=None if gains is None else functools.partial(
-                            _stability, plant, q, qd, reference.qdd[k], out, gains),
+                            _stability, now, q, qd, reference.qdd[k], out, gains),
                     )
                     for i, observer in enumerate(accumulators):
                         sums[i] = observer.accumulate(sums[i], sample)
@@ -253,7 +259,7 @@ def _run_eager(plant, reference, controller, settings, q, qd, network, learning,
                     for observer in watchers:
                         observer.on_sample(sample)
                 params, memory = out.params, out.memory
-                q_next, qd_next = integrate(q, qd, out.control.tau)
+                q_next, qd_next = (integrate_changed if after else integrate)(q, qd, out.control.tau)
                 q, qd, active, diverged_at = advance(q, qd, q_next, qd_next, active, diverged_at, k,
                                                      settings.divergence_velocity)
                 if progress is not None and (k % report_every == 0 or k == settings.num_samples - 1):

@@ -248,6 +248,7 @@ class FusedClosedLoop:
         self.constants_as_data = constants_as_data
         self._check_shapes()
         self._stability_gains = stability.controller_gains(controller, self.n, self.dtype, "cpu")
+        self._noisy = plant.sensor is not None  # the kernel then reads a block of the sensor's noise per call
         self.params = {} if network is None else {k: p.detach().clone() for k, p in network.named_parameters()}
         self.memory = {} if learning is None else learning.initial_memory(self.params)
         self.accumulators = [o for o in observers if obs.kind(o) == "accumulator"]
@@ -260,12 +261,20 @@ class FusedClosedLoop:
         self._data_keep: list[torch.Tensor] = []
         self._acc_dtypes: list[dict[str, torch.dtype]] = []  # each accumulator's state: key -> dtype
         self._captures = self._capture_components()
-        helpers = {"acceleration": self._acceleration_function()}
-        if self.accumulators:
-            helpers["acceleration_ee"] = self._acceleration_function(end_effector=True)
+        # the plant's q̈ (and with the metrics the end effector): one helper per arm, the changed
+        # arm's (a payload step) from its sample on
+        self._switch = plant.change_sample(settings.dt)
+        arms = {"": plant.robot.model} if self._switch is None else {"": plant.robot.model,
+                                                                     "_changed": plant.change.robot.model}
+        helpers = {}
+        for suffix, model in arms.items():
+            helpers[f"acceleration{suffix}"] = self._acceleration_function(model=model)
+            if self.accumulators:
+                helpers[f"acceleration_ee{suffix}"] = self._acceleration_function(end_effector=True, model=model)
         body = self._sample_function()
         self.source = self._source_code(helpers, body)
-        types = [f"{self.ctype}*", f"const {self.ctype}*", f"const {self.ctype}*"] + ["int64_t"] * 4
+        types = [f"{self.ctype}*", f"const {self.ctype}*", f"const {self.ctype}*"]
+        types += [f"const {self.ctype}*"] * self._noisy + ["int64_t"] * 4
         types += [f"{self.ctype}*", "int64_t", "const int64_t*", "int64_t"] * len(self._plans)
         built: list[bool] = []
         self._kernel, _ = cpu_kernel.build(self.source, types, ["-ffp-contract=fast"], built)
@@ -501,23 +510,48 @@ class FusedClosedLoop:
                              f"(a parameter or buffer) needs the seed dimension ({self.batch}) first")
         return self._data(f, tensor, per_seed=True)
 
-    def _acceleration_function(self, end_effector: bool = False) -> Function:
+    def _acceleration_function(self, end_effector: bool = False, model=None) -> Function:
         """q̈ from x = (q, q̇, τ): the plant's net torque (its own code: τ minus friction) and the
-        unrolled forward dynamics; with ``end_effector`` the end effector at q too (out[n..n+2]),
-        from the same kinematics."""
+        unrolled forward dynamics of ``model`` (the plant's arm by default); with ``end_effector``
+        the end effector at q too (out[n..n+2]), from the same kinematics."""
         f, n = Function(self.ctype), self.n
         q, qd, tau = ([f.argument("x", j * n + i) for i in range(n)] for j in range(3))
         given = {"q": _array(q, (1, n)), "qd": _array(qd, (1, n)), "tau": _array(tau, (1, n))}
         tau = self._lower(f, "net_torque", lambda key: given[key] if key in given else self._module_tensor(f, key))
-        accel, position = unrolled.forward_dynamics_and_end_effector_of(self._model(f), q, qd,
+        accel, position = unrolled.forward_dynamics_and_end_effector_of(self._model(f, model), q, qd,
                                                                         list(tau["tau"].reshape(-1)))
         for i, a in enumerate([*accel, *position] if end_effector else accel):
             f.statement(f"out[{i}] = {f.operand(a)};")
         return f
 
-    def _model(self, f: Function) -> unrolled.UnrolledModel:
-        """The arm's unrolled constants for ``f``: per-seed ones (payloads) as P rows."""
-        constants = unrolled.model_constants(self.plant.robot.model)
+    def _helper(self, name: str) -> str:
+        """The call target of helper ``name`` at sample k: the changed arm's from its sample on."""
+        return name if self._switch is None else f"(k >= {self._switch} ? {name}_changed : {name})"
+
+    def _model_now(self, f: Function) -> unrolled.UnrolledModel:
+        """The constants of the arm in effect at sample k: with a change, each that differs a
+        select of the changed arm's from its sample on."""
+        before = self._model(f)
+        if self._switch is None:
+            return before
+        after = self._model(f, self.plant.change.robot.model)
+        changed = f.broadcast("k") >= float(self._switch)
+
+        def pick(a, b):
+            if isinstance(a, list | tuple):
+                return type(a)(pick(x, y) for x, y in zip(a, b, strict=True))
+            if isinstance(a, float) and isinstance(b, float) and a == b:
+                return a
+            return f.select(changed, b, a)
+
+        return dataclasses.replace(before, **{
+            field.name: pick(getattr(before, field.name), getattr(after, field.name))
+            for field in dataclasses.fields(before) if field.name not in ("n", "ee_body")})
+
+    def _model(self, f: Function, model=None) -> unrolled.UnrolledModel:
+        """An arm's unrolled constants for ``f`` (the plant's arm by default): per-seed ones
+        (payloads) as P rows."""
+        constants = unrolled.model_constants(self.plant.robot.model if model is None else model)
 
         def symbolic(value):
             if isinstance(value, torch.Tensor):  # (B,): one number per seed
@@ -556,14 +590,21 @@ class FusedClosedLoop:
                 return values.get(key)
             return self._module_tensor(f, key)
 
-        out = self._lower(f, "control", resolve)  # steps 1-4
+        seen = {}  # what the controller measures: the state plus the sensor's noise of this sample
+        if self._noisy:
+            n2 = 2 * n
+            for name, offset in (("q", 0), ("qd", n)):
+                noise = [f.emit(f"V::loadu(noise + ((k - first) * {n2} + {offset + i}) * padded + b)")
+                         for i in range(n)]
+                seen[name] = _array([x + e for x, e in zip(state[name].reshape(-1), noise, strict=True)], (1, n))
+        out = self._lower(f, "control", lambda key: seen[key] if key in seen else resolve(key))  # steps 1-4
         for key in ("e", "ed", "tau", "feedback", "switching", "surface", "q_n"):
             if key in out:
                 values.set(key, out[key])
         for key in ("q", "qd", "active", "qdd_d"):
             values.set(key, given[key])
         # the plant's q̈ at the sample: from the integration's first stage after it, a call of its own before
-        values.define(("qdd",), lambda: {"qdd": _array(f.call("acceleration", [
+        values.define(("qdd",), lambda: {"qdd": _array(f.call(self._helper("acceleration"), [
             *_lanes(state["q"]), *_lanes(state["qd"]), *_lanes(values.get("tau"))], n, "P"), (1, n))})
         if self._stability_gains is not None:
             values.define(stability.STABILITY_FIELDS, lambda: self._stability(f, values))
@@ -608,13 +649,13 @@ class FusedClosedLoop:
             if first[0] and all(a is b for a, b in zip([*qq, *qqd], [*q, *qd], strict=True)):
                 first[0] = False
                 if self.accumulators:
-                    out = f.call("acceleration_ee", arguments, n + 3, "P")
+                    out = f.call(self._helper("acceleration_ee"), arguments, n + 3, "P")
                     values.set("position", _array(out[n:], (1, 3)))
                 else:
-                    out = f.call("acceleration", arguments, n, "P")
+                    out = f.call(self._helper("acceleration"), arguments, n, "P")
                 values.set("qdd", _array(out[:n], (1, n)))
                 return Lanes(out[:n])
-            return Lanes(f.call("acceleration", arguments, n, "P"))
+            return Lanes(f.call(self._helper("acceleration"), arguments, n, "P"))
 
         step = INTEGRATORS[self.settings.integrator]
         return integrate(step, accel, q, qd, self.settings.plant_dt, self.settings.substeps)
@@ -624,7 +665,7 @@ class FusedClosedLoop:
         on the lanes with the plant's unrolled constants (per-seed ones as data)."""
         lam, k_m = (self._data(f, t, per_seed=False) for t in self._stability_gains)
         rows = {name: _lanes(values.get(name)) for name in ("q", "qd", "qdd", "ed", "surface", "switching")}
-        out = stability.stability_terms(self._model(f), rows["q"], rows["qd"], rows["qdd"],
+        out = stability.stability_terms(self._model_now(f), rows["q"], rows["qd"], rows["qdd"],
                                         list(values.get("qdd_d").reshape(-1)), rows["ed"], rows["surface"],
                                         rows["switching"], list(lam.reshape(-1)), k_m.reshape(-1)[0])
         return {"lyapunov": _array([out["lyapunov"]], (1,)), "sliding": _array([out["sliding"]], (1,)),
@@ -670,6 +711,7 @@ __attribute__((noinline)) static void {name}(const V* x, const V* P, V* out) {{
 {block(function.lines, 4)}
 }}
 """ for name, function in helpers.items())
+        noise_argument = f" const {c}* noise," if self._noisy else ""
         tap_rows = "\n".join(f"    const int64_t row0_{t} = (first + every{t} - 1) / every{t};"
                              for t in range(len(self._plans)))
         return f"""
@@ -681,8 +723,8 @@ static_assert(W == {self.width}, "the vector width changed since the kernel was 
 {functions}
 
 // samples first .. first + count − 1 of every seed; taps record their fields at their cadence
-extern "C" void kernel({c}* state, const {c}* params, const {c}* reference, int64_t padded, int64_t first,
-                       int64_t count, int64_t threads{tap_arguments}) {{
+extern "C" void kernel({c}* state, const {c}* params, const {c}* reference,{noise_argument}
+                       int64_t padded, int64_t first, int64_t count, int64_t threads{tap_arguments}) {{
 {block(body.constant_lines(), 4)}
 {tap_rows}
     #pragma omp parallel for num_threads(threads) schedule(static)
@@ -716,11 +758,14 @@ extern "C" void kernel({c}* state, const {c}* params, const {c}* reference, int6
             table.add(f"memory.{name}", value, b)
 
     def _most_samples_per_call(self) -> int | None:
-        """The samples one call may run before the taps' buffers pass :data:`RECORD_BYTES`."""
+        """The samples one call may run before the taps' buffers pass :data:`RECORD_BYTES` (and
+        the sensor's noise block, as much again)."""
         per_sample = sum(p.rows * len(p.groups) * self.width / p.tap.every for p in self._plans)
-        if not per_sample:
-            return None
-        return max(1, int(RECORD_BYTES / (per_sample * self._state_table.element_size())))
+        most = None if not per_sample else max(1, int(RECORD_BYTES / (per_sample * self._state_table.element_size())))
+        if self._noisy:
+            noise = max(1, int(RECORD_BYTES / (2 * self.n * self.padded * self._state_table.element_size())))
+            most = noise if most is None else min(most, noise)
+        return most
 
     def run(self, progress: Callable[[int, int], None] | None = None, threads: int | None = None) -> None:
         """Advance every seed over the whole run, handing the taps their records after each call.
@@ -740,7 +785,10 @@ extern "C" void kernel({c}* state, const {c}* params, const {c}* reference, int6
         first, count = 0, 1 if progress is not None else total
         while first < total:
             count = min(count, total - first, longest)
-            arguments = [self._state_table, self._params_table, self._reference, self.padded, first, count, threads]
+            arguments = [self._state_table, self._params_table, self._reference]
+            if self._noisy:
+                arguments.append(self._noise_block(first, count))
+            arguments += [self.padded, first, count, threads]
             for plan, buffer in zip(self._plans, buffers, strict=True):
                 arguments += [buffer, plan.tap.every, plan.slots, len(plan.groups) * self.width]
             start = time.perf_counter()
@@ -752,6 +800,14 @@ extern "C" void kernel({c}* state, const {c}* params, const {c}* reference, int6
             if progress is not None:
                 progress(first, total)
                 count = max(1, min(4 * count, int(count * REPORT_SECONDS / max(elapsed, 1e-9))))
+
+    def _noise_block(self, first: int, count: int) -> torch.Tensor:
+        """The sensor's noise of samples first .. first + count − 1: (count, 2n, padded), the
+        padding repeating the last seed."""
+        block = self.plant.sensor.block(first, count).to(self.dtype)
+        if self.padded > self.batch:
+            block = torch.cat([block, block[..., -1:].expand(-1, -1, self.padded - self.batch)], -1)
+        return block.contiguous()
 
     def _hand_over(self, plan: _TapPlan, buffer: torch.Tensor, first: int, count: int) -> None:
         every = plan.tap.every

@@ -48,7 +48,8 @@ NETWORK_FIELDS = ("q_n", "update_norm", "weight_norm")
 class Sample:
     """What observers see at control sample k (tensors (B, n) unless noted).
 
-    time: t_k in seconds; q, qd: state; q_d, qd_d: desired (n,); e, ed: errors; control: the
+    time: t_k in seconds; q, qd: the true state; q_d, qd_d: desired (n,); e, ed: the errors the
+    controller measured (q_d − q with the sensor's noise, if the plant has any); control: the
     controller's output (τ, v, switching term, s); q_n: network output or None;
     position: (B, 3) end effector; position_d: (3,) desired end effector or None;
     active: (B,) bool, False for diverged seeds; update_norm, weight_norm: (B,) norms of Δw and

@@ -1,10 +1,27 @@
-"""The simulated plant: rigid-body dynamics plus joint friction."""
+"""The simulated plant: rigid-body dynamics plus joint friction, and a change of the arm during a
+run (a payload picked up)."""
 
 from __future__ import annotations
+
+import dataclasses
+import math
 
 import torch
 
 from neurosmc.robot import JointFriction, RigidBodyRobot, dynamics
+
+
+@dataclasses.dataclass(frozen=True)
+class PlantChange:
+    """From ``time`` (seconds; the first control sample at or after it) on, the arm is ``robot``
+    (the same chain with other inertial parameters, e.g. a payload step per seed)."""
+
+    time: float
+    robot: RigidBodyRobot
+
+    def __post_init__(self):
+        if not (math.isfinite(self.time) and self.time >= 0):
+            raise ValueError(f"a plant change's time must be a non-negative number of seconds, got {self.time}")
 
 
 class Plant:
@@ -13,18 +30,42 @@ class Plant:
     Args:
         robot: the arm (possibly with per-seed inertial parameters).
         friction: joint friction, or None for none.
+        change: the arm from a given time on (:class:`PlantChange`), or None.
+        sensor: noise on what the controller measures
+            (:class:`~neurosmc.simulation.sensor_noise.SensorNoise`), or None for exact measurements.
     """
 
-    def __init__(self, robot: RigidBodyRobot, friction: JointFriction | None = None):
+    def __init__(self, robot: RigidBodyRobot, friction: JointFriction | None = None,
+                 change: PlantChange | None = None, sensor=None):
+        if change is not None and change.robot.n_joints != robot.n_joints:
+            raise ValueError("a plant change keeps the arm's joints")
+        if sensor is not None and sensor.n != robot.n_joints:
+            raise ValueError(f"sensor noise for {sensor.n} joints on a {robot.n_joints}-joint arm")
         self.robot = robot
         self.friction = friction
+        self.change = change
+        self.sensor = sensor
+
+    def measured(self, q: torch.Tensor, qd: torch.Tensor, k: int) -> tuple[torch.Tensor, torch.Tensor]:
+        """What the controller sees of the state at sample k: (q, q̇) with the sensor's noise. (B, n)."""
+        return (q, qd) if self.sensor is None else self.sensor.measured(q, qd, k)
+
+    def change_sample(self, dt: float) -> int | None:
+        """The first control sample the changed arm applies at (None without a change)."""
+        if self.change is None:
+            return None
+        return max(0, math.ceil(self.change.time / dt - 1e-9))
+
+    def changed(self) -> Plant:
+        """The plant after its change (itself without one)."""
+        return self if self.change is None else Plant(self.change.robot, self.friction)
 
     def net_torque(self, q: torch.Tensor, qd: torch.Tensor, tau: torch.Tensor) -> torch.Tensor:
         """The torque that moves the arm: τ less the joint friction. q, qd, tau: (B, n) -> (B, n)."""
         return tau if self.friction is None else tau - self.friction(q, qd)
 
     def acceleration(self, q: torch.Tensor, qd: torch.Tensor, tau: torch.Tensor) -> torch.Tensor:
-        """q, qd, tau: (B, n) -> q̈: (B, n)."""
+        """q, qd, tau: (B, n) -> q̈: (B, n), with the arm before any change."""
         return dynamics.forward_dynamics(self.robot.model, q, qd, self.net_torque(q, qd, tau))
 
     def end_effector_position(self, q: torch.Tensor) -> torch.Tensor:

@@ -1,0 +1,90 @@
+"""Seeded sensor noise: what the controller measures is q + n_q, q̇ + n_q̇, the plant moves on the
+true state.
+
+The noise of seed s at sample k on channel j (q of each joint, then q̇ of each joint) is a function
+of (s, k, j) alone, a counter-based generator: a 64-bit hash of the counter (SplitMix64's
+finaliser of the seed's key plus the counter times the golden ratio; the key itself the finaliser
+of the seed) gives two 32-bit uniform numbers, and Box–Muller turns them into a standard normal.
+So any block of samples is computed directly, in any order and for any cut of the run into calls
+(the eager loop asks for one sample at a time, the fused kernel for a block per call), and seed b
+of a B-seed run sees what a one-seed run with that seed sees. Nothing is stored beyond the block asked for.
+
+Shapes: ``block(first, count)`` -> (count, 2n, B); ``sample(k)`` -> (B, 2n).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import torch
+
+_STREAM = 3_000_017  # offset of the noise stream's keys from the network's and the perturbations' seeds
+_GOLDEN = -7046029254386353131  # 0x9E3779B97F4A7C15 as a signed 64-bit integer
+_M1 = -4658895280553007687  # 0xBF58476D1CE4E5B9
+_M2 = -7723592293110705685  # 0x94D049BB133111EB
+
+
+def _shifted(x: torch.Tensor, bits: int) -> torch.Tensor:
+    """Logical right shift of int64 (torch's >> is arithmetic)."""
+    return (x >> bits) & ((1 << (64 - bits)) - 1)
+
+
+def _mix(x: torch.Tensor) -> torch.Tensor:
+    """SplitMix64's finaliser on int64 tensors (multiplications wrap, as in its definition)."""
+    x = x ^ _shifted(x, 30)
+    x = x * _M1
+    x = x ^ _shifted(x, 27)
+    x = x * _M2
+    return x ^ _shifted(x, 31)
+
+
+def _uniforms(x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """A hash's high and low 32 bits as two float64 in (0, 1)."""
+    return ((_shifted(x, 32).to(torch.float64) + 0.5) * 2.0**-32,
+            ((x & 0xFFFFFFFF).to(torch.float64) + 0.5) * 2.0**-32)
+
+
+class SensorNoise:
+    """Gaussian measurement noise, per seed and sample.
+
+    Args:
+        seeds: the run's seeds (batch order).
+        n_joints: n.
+        q_std: standard deviation on each joint angle (rad), non-negative.
+        qd_std: standard deviation on each joint velocity (rad/s), non-negative.
+    """
+
+    def __init__(self, seeds: Sequence[int], n_joints: int, q_std: float = 0.0, qd_std: float = 0.0):
+        for name, value in (("sensor_noise_q", q_std), ("sensor_noise_qd", qd_std)):
+            if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
+                raise ValueError(f"perturbation.{name} must be a non-negative number, got {value}")
+        self.n = int(n_joints)
+        self.q_std, self.qd_std = float(q_std), float(qd_std)
+        self.keys = _mix(torch.tensor([int(s) + _STREAM for s in seeds], dtype=torch.int64) * _GOLDEN)  # (B,)
+        self.scale = torch.tensor([self.q_std] * self.n + [self.qd_std] * self.n, dtype=torch.float64)  # (2n,)
+
+    @property
+    def batch(self) -> int:
+        return int(self.keys.shape[0])
+
+    def block(self, first: int, count: int) -> torch.Tensor:
+        """The noise of samples first .. first + count − 1: (count, 2n, B) float64."""
+        channels = 2 * self.n
+        counter = (torch.arange(first, first + count, dtype=torch.int64)[:, None] * channels
+                   + torch.arange(channels, dtype=torch.int64)[None, :])  # (count, 2n)
+        u1, u2 = _uniforms(_mix(self.keys[None, None, :] + counter[..., None] * _GOLDEN))  # (count, 2n, B)
+        normal = torch.sqrt(-2.0 * torch.log(u1)) * torch.cos(2.0 * math.pi * u2)  # Box–Muller
+        return normal * self.scale[None, :, None]
+
+    def sample(self, k: int) -> torch.Tensor:
+        """The noise of sample k: (B, 2n) (q's n channels, then q̇'s)."""
+        return self.block(k, 1)[0].t()
+
+    def measured(self, q: torch.Tensor, qd: torch.Tensor, k: int) -> tuple[torch.Tensor, torch.Tensor]:
+        """What the controller sees at sample k: q + n_q, q̇ + n_q̇. q, qd: (B, n)."""
+        noise = self.sample(k).to(q)
+        return q + noise[:, : self.n], qd + noise[:, self.n:]
+
+    def __repr__(self) -> str:
+        return f"SensorNoise(q_std={self.q_std}, qd_std={self.qd_std}, seeds={self.batch})"
