@@ -132,6 +132,8 @@ def test_sensor_noise_is_seeded_gaussian_and_independent_of_how_it_is_asked_for(
     assert abs(float(lagged)) < 0.1 and abs(float(seeds)) < 0.1
     torch.testing.assert_close(noise.block(700, 5), block[700:705], rtol=0, atol=0)  # any cut, the same
     torch.testing.assert_close(noise.sample(1234), block[1234].t(), rtol=0, atol=0)
+    in_torch = noise.block_in_torch(0, 2000)  # the C++ routine's arithmetic, in torch: the same to round-off
+    torch.testing.assert_close(block, in_torch, rtol=4 * torch.finfo(torch.float64).eps, atol=1e-300)
     alone = SensorNoise([17], 3, q_std=0.01, qd_std=0.1)
     torch.testing.assert_close(alone.block(0, 2000)[..., 0], block[..., 17], rtol=0, atol=0)
     with pytest.raises(ValueError, match="sensor_noise_qd must be a non-negative number"):

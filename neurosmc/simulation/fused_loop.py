@@ -249,6 +249,8 @@ class FusedClosedLoop:
         self._check_shapes()
         self._stability_gains = stability.controller_gains(controller, self.n, self.dtype, "cpu")
         self._noisy = plant.sensor is not None  # the kernel then reads a block of the sensor's noise per call
+        if self._noisy:
+            plant.sensor.block(0, 1)  # its routine built (or loaded) now, in the set-up time
         self.params = {} if network is None else {k: p.detach().clone() for k, p in network.named_parameters()}
         self.memory = {} if learning is None else learning.initial_memory(self.params)
         self.accumulators = [o for o in observers if obs.kind(o) == "accumulator"]

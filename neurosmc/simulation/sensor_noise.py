@@ -14,10 +14,14 @@ Shapes: ``block(first, count)`` -> (count, 2n, B); ``sample(k)`` -> (B, 2n).
 
 from __future__ import annotations
 
+import functools
 import math
 from collections.abc import Sequence
 
 import torch
+
+from neurosmc.codegen import cpu_kernel
+from neurosmc.simulation.fused_loop import available_cores
 
 _STREAM = 3_000_017  # offset of the noise stream's keys from the network's and the perturbations' seeds
 _GOLDEN = -7046029254386353131  # 0x9E3779B97F4A7C15 as a signed 64-bit integer
@@ -45,6 +49,49 @@ def _uniforms(x: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
             ((x & 0xFFFFFFFF).to(torch.float64) + 0.5) * 2.0**-32)
 
 
+_SOURCE = r"""
+static inline uint64_t mix(uint64_t x) {  // SplitMix64's finaliser
+    x ^= x >> 30; x *= 0xBF58476D1CE4E5B9ULL; x ^= x >> 27; x *= 0x94D049BB133111EBULL; return x ^ (x >> 31);
+}
+extern "C" void kernel(const int64_t* keys, const double* scale, double* out, int64_t first, int64_t count,
+                       int64_t channels, int64_t batch, int64_t threads) {
+    const uint64_t golden = 0x9E3779B97F4A7C15ULL;
+    #pragma omp parallel for num_threads(threads) schedule(static)
+    for (int64_t r = 0; r < count; ++r) {
+        for (int64_t j = 0; j < channels; ++j) {
+            const uint64_t counter = static_cast<uint64_t>((first + r) * channels + j);
+            double* o = out + (r * channels + j) * batch;
+            using V = at::vec::Vectorized<double>;
+            constexpr int64_t W = V::size();
+            double u1[W], u2[W];
+            for (int64_t b0 = 0; b0 < batch; b0 += W) {  // the hashes lane by lane, Box–Muller a vector at a time
+                const int64_t lanes = std::min<int64_t>(W, batch - b0);
+                for (int64_t i = 0; i < W; ++i) {
+                    const uint64_t x = mix(static_cast<uint64_t>(keys[b0 + std::min<int64_t>(i, lanes - 1)])
+                                           + counter * golden);
+                    u1[i] = (static_cast<double>(x >> 32) + 0.5) * 0x1p-32;
+                    u2[i] = (static_cast<double>(x & 0xFFFFFFFFULL) + 0.5) * 0x1p-32;
+                }
+                const V normal = (V(-2.0) * V::loadu(u1).log()).sqrt() * (V(2.0 * M_PI) * V::loadu(u2)).cos();
+                (normal * V(scale[j])).store(o + b0, lanes);
+            }
+        }
+    }
+}
+"""
+_TYPES = ["const int64_t*", "const double*", "double*", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t"]
+
+
+@functools.cache
+def _kernel():
+    """The C++ routine of :meth:`SensorNoise.block`, or None where it does not build."""
+    try:
+        kernel, _ = cpu_kernel.build(_SOURCE, _TYPES)
+    except cpu_kernel.KernelBuildError:
+        return None
+    return kernel
+
+
 class SensorNoise:
     """Gaussian measurement noise, per seed and sample.
 
@@ -69,7 +116,19 @@ class SensorNoise:
         return int(self.keys.shape[0])
 
     def block(self, first: int, count: int) -> torch.Tensor:
-        """The noise of samples first .. first + count − 1: (count, 2n, B) float64."""
+        """The noise of samples first .. first + count − 1: (count, 2n, B) float64 (by a small C++
+        routine when one builds, else by :meth:`block_in_torch`: the same arithmetic, equal to the
+        last bit of log and cos, tested)."""
+        kernel = _kernel()
+        if kernel is None:
+            return self.block_in_torch(first, count)
+        out = torch.empty(count, 2 * self.n, self.batch, dtype=torch.float64)
+        threads = max(1, min(available_cores(), count // 16))  # rows of samples split over the cores
+        kernel(self.keys, self.scale, out, int(first), int(count), 2 * self.n, self.batch, threads)
+        return out
+
+    def block_in_torch(self, first: int, count: int) -> torch.Tensor:
+        """:meth:`block` in torch operations."""
         channels = 2 * self.n
         counter = (torch.arange(first, first + count, dtype=torch.int64)[:, None] * channels
                    + torch.arange(channels, dtype=torch.int64)[None, :])  # (count, 2n)
