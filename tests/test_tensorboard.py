@@ -65,7 +65,8 @@ def test_tensorboard_server_serves_the_logged_scalars(logged_run):
         for expected in ("tracking/joint_error/joint1/mean", "tracking/joint_error/joint3/p95",
                          "tracking/cartesian_error/p05", "control/tau/joint2/seed2", "control/switching/joint1/mean",
                          "control/s/joint3/mean", "network/q_n/joint2/seed0", "network/update_norm/mean",
-                         "network/weight_norm/mean", "final/rms_cartesian_error"):
+                         "network/weight_norm/mean", "stability/lyapunov/mean", "stability/margin/p05",
+                         "final/rms_cartesian_error"):
             assert expected in run_tags, f"{expected} missing from {sorted(run_tags)[:10]}..."
         assert "control/tau/joint2/seed1" not in run_tags  # only the seeds asked for
         steps = _get(port, "/data/plugin/scalars/scalars", run="run", tag="tracking/joint_error/joint1/mean")
