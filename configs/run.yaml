@@ -40,3 +40,7 @@ hydra:
     subdir: ${hydra.job.num}
   job:
     chdir: false
+  job_logging:
+    handlers:
+      file:                   # run.log is created by the first line logged: a run refused up front leaves no file
+        delay: true

@@ -17,8 +17,11 @@ from omegaconf import DictConfig
 
 from experiments.wiring import (
     FigureJob,
+    Interrupts,
     build_components,
     build_logger,
+    exit_if_all_diverged,
+    exit_if_interrupted,
     guarded,
     headline_metrics,
     job_overrides,
@@ -31,14 +34,14 @@ from experiments.wiring import (
     write_text,
 )
 from neurosmc.control import NeuroSlidingModeController
-from neurosmc.experiment import run_comparison
+from neurosmc.experiment import check_components, run_comparison
 from neurosmc.metrics.tables import comparison_tables
 from neurosmc.paper import paper_values
 from neurosmc.plots import figure_compensation, figure_desired_trajectory, figure_tracking
 from neurosmc.progress import Progress
 
 
-def reproduce(cfg: DictConfig) -> dict:
+def reproduce(cfg: DictConfig, stop=None) -> dict:
     out_dir = run_dir()
     parts = build_components(cfg)
     c = cfg.controller
@@ -47,6 +50,8 @@ def reproduce(cfg: DictConfig) -> dict:
                                             switching=c.get("switching", "sign"),
                                             boundary_layer=c.get("boundary_layer", 0.05))
     settings, seeds = parts["settings"], parts["seeds"]
+    check_components(parts["plant_for"](seeds[:1]), parts["reference"], controller, parts["q0"],
+                     parts["network_factory"], seeds[0])  # before the loggers write a file
     log.info("SMC and neuro-SMC on %d seeds each (one batch of %d), %.3g s, output %s", len(seeds),
              2 * len(seeds), settings.duration, out_dir)
     loggers = {half: build_logger(cfg, out_dir / "tensorboard" / half) for half in ("smc", "nsmc")}
@@ -56,11 +61,11 @@ def reproduce(cfg: DictConfig) -> dict:
             parts["network_factory"], parts["learning"], record_every=int(cfg.record_every),
             progress_for=functools.partial(Progress, duration=settings.duration),
             smc_observers=[loggers["smc"]] if loggers["smc"] else [],
-            nsmc_observers=[loggers["nsmc"]] if loggers["nsmc"] else [], metrics=parts["metrics"](),
+            nsmc_observers=[loggers["nsmc"]] if loggers["nsmc"] else [], metrics=parts["metrics"](), stop=stop,
         )
         tables = comparison_tables(smc.metrics, nsmc.metrics)
         document = {"smc": smc.metrics, "nsmc": nsmc.metrics, "paper": paper_values()}
-        write_json(out_dir / "run_info.json", run_info(cfg))
+        write_json(out_dir / "run_info.json", run_info(cfg, seeds, smc.metrics["execution"]))
         write_json(out_dir / "metrics.json", document)  # before the figures: a finished run keeps its numbers
         write_text(out_dir / "tables.md", tables)
         figures = {"smc": {}, "nsmc": {}}
@@ -94,7 +99,11 @@ def reproduce(cfg: DictConfig) -> dict:
 
 @hydra.main(version_base="1.3", config_path="../configs", config_name="reproduce")
 def main(cfg: DictConfig) -> None:
-    guarded(lambda: reproduce(cfg))
+    with Interrupts() as interrupts:  # SIGINT / SIGTERM: stop at a sample boundary, keep what was done
+        document = guarded(lambda: reproduce(cfg, interrupts))
+    if document is not None:
+        exit_if_interrupted(interrupts, [document["smc"], document["nsmc"]])
+        exit_if_all_diverged([document["smc"], document["nsmc"]])
 
 
 if __name__ == "__main__":

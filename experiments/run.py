@@ -9,14 +9,16 @@ import hydra
 from omegaconf import DictConfig
 
 from experiments.wiring import (
-    build_components,
-    build_controller,
+    Interrupts,
     build_logger,
+    exit_if_all_diverged,
+    exit_if_interrupted,
     guarded,
     headline_metrics,
     job_overrides,
     log,
     preflight,
+    prepare,
     run_dir,
     run_info,
     write_json,
@@ -26,11 +28,11 @@ from neurosmc.plots import figure_compensation, figure_tracking
 from neurosmc.progress import Progress
 
 
-def run(cfg: DictConfig) -> dict:
-    """Run the configuration; returns the metrics document (also written to metrics.json)."""
+def run(cfg: DictConfig, stop=None) -> dict:
+    """Run the configuration; returns the metrics document (also written to metrics.json).
+    ``stop``: asked at the loop's sample boundaries (a signal's request, :class:`Interrupts`)."""
     out_dir = run_dir()
-    parts = build_components(cfg)
-    controller = build_controller(cfg, parts)
+    parts, controller = prepare(cfg)  # built and checked before the logger writes a file
     settings, seeds = parts["settings"], parts["seeds"]
     log.info("%s on %d seeds, %.3g s at dt=%g, output %s", controller, len(seeds), settings.duration,
              settings.dt, out_dir)
@@ -41,9 +43,10 @@ def run(cfg: DictConfig) -> dict:
             network_factory=parts["network_factory"], learning=parts["learning"],
             record_every=int(cfg.record_every), observers=[logger] if logger else [],
             progress=Progress(type(controller).__name__, settings.duration), metrics=parts["metrics"](),
+            stop=stop,
         )
         document = {"controller": cfg.controller._target_.rsplit(".", 1)[-1], **output.metrics}
-        write_json(out_dir / "run_info.json", run_info(cfg))
+        write_json(out_dir / "run_info.json", run_info(cfg, seeds, document["execution"]))
         write_json(out_dir / "metrics.json", document)  # before the figures: a finished run keeps its numbers
         figures = {}
         if cfg.figures:
@@ -67,9 +70,12 @@ def run(cfg: DictConfig) -> dict:
 
 @hydra.main(version_base="1.3", config_path="../configs", config_name="run")
 def main(cfg: DictConfig) -> float | None:
-    document = guarded(lambda: run(cfg))
+    with Interrupts() as interrupts:  # SIGINT / SIGTERM: stop at a sample boundary, keep what was done
+        document = guarded(lambda: run(cfg, interrupts))
     if document is None:  # a failed job of a multirun
         return None
+    exit_if_interrupted(interrupts, [document])
+    exit_if_all_diverged([document])
     return document.get("rms_cartesian_error", {}).get("mean")  # the swept metric for Hydra multirun
 
 

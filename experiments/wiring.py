@@ -6,11 +6,11 @@ The only module besides the entry scripts that knows about Hydra.
 from __future__ import annotations
 
 import itertools
-import json
 import logging
 import math
 import os
 import shutil
+import signal
 import subprocess
 import sys
 import warnings
@@ -31,6 +31,7 @@ from omegaconf.errors import OmegaConfBaseException
 from neurosmc.codegen.cpu_kernel import KernelBuildError
 from neurosmc.config_schema import SCHEMAS
 from neurosmc.experiment import build_plant, build_reference, seed_list
+from neurosmc.files import write_json, write_text  # noqa: F401 (the entry scripts' writers)
 from neurosmc.metrics import TrackingMetrics
 from neurosmc.simulation import FastPathFallback, SimulationSettings
 
@@ -52,6 +53,35 @@ register_schemas()
 
 class ConfigError(ValueError):
     """A bad value in the configuration: reported as one line, exit status 2."""
+
+
+def non_finite_values(cfg: DictConfig) -> list[tuple[str, float]]:
+    """(dotted key, value) of every number in the resolved config that is inf or NaN (Hydra's own
+    node left out)."""
+    found = []
+
+    def walk(node, prefix: str):
+        if isinstance(node, dict):
+            for key, value in node.items():
+                walk(value, f"{prefix}{key}.")
+        elif isinstance(node, list):
+            for i, value in enumerate(node):
+                walk(value, f"{prefix}{i}.")
+        elif isinstance(node, float) and not math.isfinite(node):
+            found.append((prefix[:-1], node))
+
+    mine = OmegaConf.masked_copy(cfg, [key for key in cfg.keys() if key != "hydra"])
+    walk(OmegaConf.to_container(mine, resolve=True), "")
+    return found
+
+
+def check_finite(cfg: DictConfig) -> None:
+    """Refuse an inf or NaN anywhere in the config, naming the key (every gain, coefficient, time and
+    threshold of the components is a finite number)."""
+    bad = non_finite_values(cfg)
+    if bad:
+        key, value = bad[0]
+        raise ConfigError(f"{key} must be a finite number, got {value}")
 
 
 def run_dir() -> Path:
@@ -162,6 +192,7 @@ def one_line_notices() -> None:
 
 def build_components(cfg: DictConfig) -> dict:
     """Everything a run needs, instantiated from the config."""
+    check_finite(cfg)
     dtype, device = setup_torch(cfg)
     settings = settings_from(cfg)
     robot = instantiate(cfg.robot.model, dtype=dtype, device=device)
@@ -182,6 +213,23 @@ def build_components(cfg: DictConfig) -> dict:
         "plant_for": plant_for, "network_factory": network_factory(cfg), "learning": learning_rule(cfg),
         "metrics": lambda: TrackingMetrics(**dict(cfg.get("metrics") or {})),
     }
+
+
+GUARDED = (ConfigError, ValueError, FileNotFoundError, InstantiationException, KernelBuildError)  # one-line errors
+
+
+def prepare(cfg: DictConfig) -> tuple[dict, object]:
+    """Everything a run needs, built and checked before any file is written, kernel compiled or
+    sample simulated (``GUARDED`` errors otherwise): the components, the controller, and one
+    eager control sample of one seed (sizes of gains and network against the arm)."""
+    from neurosmc.experiment import check_components
+
+    parts = build_components(cfg)
+    controller = build_controller(cfg, parts)
+    seeds = parts["seeds"]
+    check_components(parts["plant_for"](seeds[:1]), parts["reference"], controller, parts["q0"],
+                     parts["network_factory"], seeds[0])
+    return parts, controller
 
 
 def build_controller(cfg: DictConfig, parts: dict):
@@ -239,26 +287,43 @@ def git_commit() -> str | None:
         return None
 
 
-def write_json(path: Path, document: dict) -> Path:
-    """Write atomically: a temporary file renamed over the target, never a half-written file."""
-    path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(json.dumps(document, indent=2, allow_nan=False) + "\n")
-    os.replace(tmp, path)
-    return path
+def git_dirty() -> bool | None:
+    """Whether the work tree has changes not committed (None outside a git checkout)."""
+    try:
+        out = subprocess.run(["git", "status", "--porcelain", "--untracked-files=no"], capture_output=True, text=True,
+                             timeout=5, cwd=Path(__file__).resolve().parent)
+        return bool(out.stdout.strip()) if out.returncode == 0 else None
+    except (OSError, subprocess.SubprocessError):
+        return None
 
 
-def write_text(path: Path, text: str) -> Path:
-    path = Path(path)
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
-    return path
+def versions() -> dict[str, str | None]:
+    """The versions a run's numbers depend on."""
+    import platform
+    from importlib import metadata
+
+    out = {"python": platform.python_version()}
+    for name in ("torch", "numpy", "hydra-core", "pytorch-kinematics", "omegaconf"):
+        try:
+            out[name] = metadata.version(name)
+        except metadata.PackageNotFoundError:
+            out[name] = None
+    return out
 
 
-def run_info(cfg: DictConfig) -> dict:
-    """Provenance written beside the metrics: resolved config, commit, command line."""
-    return {"config": OmegaConf.to_container(cfg, resolve=True), "git_commit": git_commit(), "argv": sys.argv}
+def run_info(cfg: DictConfig, seeds: list[int] | None = None, execution: dict | None = None) -> dict:
+    """Provenance written beside the metrics: the resolved config, the seeds, the versions, the
+    CPU's vector width (seeds per SIMD vector of the fused kernel, float64 and float32), how the
+    run executed, the git commit and whether the work tree was dirty, the command line."""
+    from neurosmc.simulation import fused_loop
+
+    try:
+        width = {"float64": fused_loop.vector_width("double"), "float32": fused_loop.vector_width("float")}
+    except KernelBuildError:
+        width = None
+    return {"config": OmegaConf.to_container(cfg, resolve=True), "seeds": seeds, "versions": versions(),
+            "vector_width": width, "execution": execution, "git_commit": git_commit(), "git_dirty": git_dirty(),
+            "argv": sys.argv}
 
 
 def _one_line(exc: BaseException) -> str:
@@ -313,9 +378,12 @@ def preflight(config_name: str, argv: list[str] | None = None) -> None:
         jobs = _expanded_overrides(overrides) if multirun else [overrides]
         with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base="1.3"):
             for job in jobs:
-                compose(config_name=config_name, overrides=job, return_hydra_config=True)
+                check_finite(compose(config_name=config_name, overrides=job, return_hydra_config=True))
     except (HydraException, OmegaConfBaseException) as exc:
         print(f"error: {_one_line(exc)}", file=sys.stderr)
+        sys.exit(2)
+    except ConfigError as exc:
+        print(f"error: {exc}", file=sys.stderr)
         sys.exit(2)
 
 
@@ -327,11 +395,87 @@ def guarded(main_body):
     """
     try:
         return main_body()
-    except (ConfigError, ValueError, FileNotFoundError, InstantiationException, KernelBuildError) as exc:
+    except GUARDED as exc:
         cause = exc.__cause__ if isinstance(exc, InstantiationException) and exc.__cause__ else exc
         message = " ".join(str(cause).split())
         print(f"error: {message}", file=sys.stderr)
         if HydraConfig.initialized() and HydraConfig.get().mode == RunMode.MULTIRUN:
             write_text(run_dir() / "error.txt", message + "\n")
             return None
+        if HydraConfig.initialized():
+            _remove_if_only_hydras(run_dir())
         sys.exit(2)
+
+
+class Interrupts:
+    """SIGINT and SIGTERM ask the run to stop at its next sample boundary (the loop calls this
+    object) instead of killing it; a second signal of the same kind acts as usual. A context
+    manager: the handlers are installed inside it only, and only in the main thread."""
+
+    def __init__(self):
+        self.signal: int | None = None
+        self._before: dict = {}
+
+    def __call__(self) -> bool:
+        return self.signal is not None
+
+    def _handle(self, signum, frame):
+        self.signal = signum
+        signal.signal(signum, self._before.get(signum, signal.SIG_DFL))  # the next one acts as usual
+
+    def __enter__(self):
+        import threading
+
+        if threading.current_thread() is threading.main_thread():
+            for signum in (signal.SIGINT, signal.SIGTERM):
+                self._before[signum] = signal.signal(signum, self._handle)
+        return self
+
+    def __exit__(self, *exc):
+        for signum, handler in self._before.items():
+            signal.signal(signum, handler)
+        return False
+
+    def exit_status(self) -> int:
+        """128 + the signal's number: 130 for SIGINT, 143 for SIGTERM."""
+        return 128 + int(self.signal)
+
+
+def exit_if_interrupted(interrupts: Interrupts, documents: list[dict]) -> None:
+    """After a run that a signal stopped (its metrics written, marked interrupted): one line, and
+    the signal's exit status."""
+    if interrupts.signal is None:
+        return
+    name = signal.Signals(interrupts.signal).name
+    done = [d.get("samples_done") for d in documents if d.get("interrupted")]
+    where = run_dir() / "metrics.json" if HydraConfig.initialized() else "metrics.json"
+    at = f" after {done[0]} samples" if done else ""
+    print(f"error: stopped by {name}{at}; the metrics of the samples done are in {where}", file=sys.stderr)
+    sys.exit(interrupts.exit_status())
+
+
+EXIT_BAD_INPUT = 2  # refused before any work: one error line, no run directory
+EXIT_ALL_DIVERGED = 3  # ran, and every seed diverged: the metrics are written
+
+
+def exit_if_all_diverged(documents: list[dict]) -> None:
+    """A single run whose every seed diverged exits with status 3 after one line (its metrics are
+    written); in a multirun the job returns and the sweep's summary marks it."""
+    seeds = sum(d["num_seeds"] for d in documents)
+    if seeds == 0 or sum(d["diverged"] for d in documents) < seeds:
+        return
+    if HydraConfig.initialized() and HydraConfig.get().mode == RunMode.MULTIRUN:
+        return
+    where = run_dir() / "metrics.json" if HydraConfig.initialized() else "metrics.json"
+    print(f"error: every seed diverged ({seeds} of {seeds}); the metrics are in {where}", file=sys.stderr)
+    sys.exit(EXIT_ALL_DIVERGED)
+
+
+def _remove_if_only_hydras(directory: Path) -> None:
+    """A refused run leaves no run directory: removed when it holds nothing but Hydra's record of
+    the config (``.hydra``), which Hydra writes before the job starts."""
+    try:
+        if directory.is_dir() and {p.name for p in directory.iterdir()} <= {".hydra"}:
+            shutil.rmtree(directory)
+    except OSError:
+        pass

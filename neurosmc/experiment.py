@@ -30,13 +30,14 @@ from neurosmc.simulation import (
 )
 from neurosmc.trajectories import CartesianPath, JointReference, joint_reference_from_cartesian
 
+MAX_SEEDS = 1 << 22  # seeds in one batch (4 M): past that, split the run into jobs of a sweep over seed
 NetworkFactory = Callable[..., torch.nn.Module]  # (seeds=, n_inputs=, n_outputs=, dtype=, device=) -> module
 
 
 def seed_list(seed: int, num_seeds: int) -> list[int]:
     """Seeds seed, seed+1, ..., seed+B-1: seed b of a B-seed run is a one-seed run with seed+b."""
-    if num_seeds < 1:
-        raise ValueError(f"num_seeds must be at least 1, got {num_seeds}")
+    if not 1 <= num_seeds <= MAX_SEEDS:
+        raise ValueError(f"num_seeds must be between 1 and {MAX_SEEDS} (one batch), got {num_seeds}")
     return [int(seed) + b for b in range(num_seeds)]
 
 
@@ -123,9 +124,45 @@ def execution(result: SimulationResult) -> dict:
     return out
 
 
-def metrics_document(summary: dict, diverged: torch.Tensor, result: SimulationResult) -> dict:
-    return {"num_seeds": int(diverged.numel()), "diverged": int(diverged.sum()), **summary,
-            "wall_time_s": result.wall_time_s, "execution": execution(result)}
+def metrics_document(summary: dict, diverged: torch.Tensor, result: SimulationResult,
+                     diverged_at: torch.Tensor | None = None) -> dict:
+    """The run's metrics; a run stopped early is marked ``"interrupted": true`` with the samples
+    it ran (its metrics are those samples')."""
+    out = {"num_seeds": int(diverged.numel()), "diverged": int(diverged.sum()), **summary,
+           "wall_time_s": result.wall_time_s, "execution": execution(result)}
+    if bool(diverged.any()) and diverged_at is not None:  # the sample each caught seed diverged at
+        out["diverged_at"] = [int(k) if bad else None for k, bad in
+                              zip(diverged_at.tolist(), diverged.tolist(), strict=True)]
+    nulls = null_reasons(summary, bool(diverged.any()))
+    if nulls:
+        out["nulls"] = nulls
+    if result.interrupted:
+        out.update(interrupted=True, samples_done=result.num_samples)
+    return out
+
+
+_NULL_BY_DESIGN = {
+    "sliding_condition_fraction": "a seed whose sliding surface never left metrics.sliding_band has no fraction",
+}
+
+
+def null_reasons(summary: dict, diverged: bool) -> dict[str, str]:
+    """Why a metric holds nulls (metrics never hold NaN or inf): {metric: reason}."""
+    out = {}
+    for name, stat in summary.items():
+        if not isinstance(stat, dict) or "per_seed" not in stat:
+            continue
+        values = stat["per_seed"]
+        flat = [v for row in values for v in (row if isinstance(row, list) else [row])]
+        if None not in flat and stat.get("mean") is not None:
+            continue
+        reasons = []
+        if diverged:
+            reasons.append("seeds that diverged are left out (diverged_at)")
+        if name in _NULL_BY_DESIGN:
+            reasons.append(_NULL_BY_DESIGN[name])
+        out[name] = "; ".join(reasons) or "not a finite number"
+    return out
 
 
 def network_input_range(controller, reference: JointReference) -> torch.Tensor:
@@ -156,6 +193,34 @@ def _takes(factory, name: str) -> bool:
     return name in parameters or any(p.kind is inspect.Parameter.VAR_KEYWORD for p in parameters.values())
 
 
+def check_components(plant: Plant, reference: JointReference, controller, q0,
+                     network_factory: NetworkFactory | None = None, seed: int = 0) -> None:
+    """One control sample of one seed at q0, eagerly, before anything is written or compiled: the
+    sizes of the gains against the arm, and the network's inputs and outputs, fail here as one-line
+    ``ValueError``s (a shape error of the components' own code too)."""
+    from neurosmc.simulation.control_sample import control_sample
+
+    robot = plant.robot
+    n = robot.n_joints
+    network = None
+    if controller.uses_network and network_factory is not None:
+        network = make_network(network_factory, controller, [seed], robot.like(robot.dtype, robot.device), reference)
+    q = torch.as_tensor(q0, dtype=robot.dtype, device=robot.device).reshape(1, n)
+    params = {} if network is None else {k: p.detach() for k, p in network.named_parameters()}
+    ref = reference.to(dtype=robot.dtype, device=robot.device)
+    try:
+        with torch.no_grad():
+            out = control_sample(controller, network, None, q, torch.zeros_like(q), ref.q[0], ref.qd[0], ref.qdd[0],
+                                 params, {}, torch.ones(1, dtype=torch.bool, device=robot.device))
+    except (RuntimeError, IndexError) as exc:  # a shape that does not fit, inside a component
+        raise ValueError(f"{type(controller).__name__}"
+                         f"{'' if network is None else ' / ' + type(network).__name__} does not fit the "
+                         f"{n}-joint arm: {str(exc).splitlines()[0]}") from None
+    if tuple(out.control.tau.shape) != (1, n):
+        raise ValueError(f"{type(controller).__name__} gives torques of shape {tuple(out.control.tau.shape)[1:]} "
+                         f"for a {n}-joint arm")
+
+
 def network_summary(network) -> dict:
     """What metrics.json says of the network: its class and the parameters one seed learns."""
     return {"architecture": None if network is None else type(network).__name__,
@@ -176,9 +241,10 @@ def run_configuration(
     observers: Sequence = (),
     progress: Callable[[int, int], None] | None = None,
     metrics: TrackingMetrics | None = None,
+    stop: Callable[[], bool] | None = None,
 ) -> RunOutput:
     """One configuration over len(seeds) seeds in one batched simulation (``metrics``: the
-    tracking metrics' options; default ``TrackingMetrics()``)."""
+    tracking metrics' options; default ``TrackingMetrics()``; ``stop``: as for ``simulate``)."""
     network = None
     if controller.uses_network and network_factory is not None:  # (without one: q_n absent, network=none)
         network = make_network(network_factory, controller, seeds, plant.robot, reference)
@@ -187,9 +253,9 @@ def run_configuration(
     result = simulate(
         plant, reference, controller, settings, q0, batch=len(seeds), network=network,
         learning=learning if network is not None else None, observers=[metrics, recorder, *observers],
-        progress=progress,
+        progress=progress, stop=stop,
     )
-    doc = metrics_document(metrics.summary(), result.diverged, result)
+    doc = metrics_document(metrics.summary(), result.diverged, result, result.diverged_at)
     doc["network"] = network_summary(network)
     return RunOutput(doc, recorder.data, result)
 
@@ -211,6 +277,7 @@ def run_comparison(
     smc_observers: Sequence[Observer] = (),
     nsmc_observers: Sequence[Observer] = (),
     metrics: TrackingMetrics | None = None,
+    stop: Callable[[], bool] | None = None,
 ) -> tuple[RunOutput, RunOutput]:
     """SMC and neuro-SMC with the same gains on the same seeds, as one tensor program of 2B seeds.
 
@@ -242,12 +309,12 @@ def run_comparison(
         plant, reference, controller, settings, q0, batch=2 * batch, network=network, learning=both_learning,
         observers=[metrics, recorder, *(SeedSubset(o, slice(0, batch), network=False) for o in smc_observers),
                    *(SeedSubset(o, slice(batch, 2 * batch)) for o in nsmc_observers)],
-        progress=progress_for("SMC + neuro-SMC") if progress_for else None,
+        progress=progress_for("SMC + neuro-SMC") if progress_for else None, stop=stop,
     )
     data = recorder.data
     outputs = []
     for half, column in ((slice(0, batch), 0), (slice(batch, 2 * batch), 1)):
-        doc = metrics_document(metrics.summary(half), result.diverged[half], result)
+        doc = metrics_document(metrics.summary(half), result.diverged[half], result, result.diverged_at[half])
         doc["network"] = network_summary(network if half.start else None)
         shared = ("time", "q_d", "position_d")  # the same for every seed
         recording = {k: (v if k in shared else v[:, column : column + 1]) for k, v in data.items()}

@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import json
 import os
+import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -51,6 +53,11 @@ def test_run_writes_metrics(tmp_path, controller):
     assert (out / "compensation.png").exists() == (controller == "nsmc")
     info = json.loads((out / "run_info.json").read_text())
     assert info["config"]["sim"]["num_seeds"] == 3
+    assert info["seeds"] == [0, 1, 2] and info["execution"] == doc["execution"]  # reproducibility metadata
+    assert {"python", "torch", "numpy", "hydra-core", "pytorch-kinematics"} <= set(info["versions"])
+    assert all(isinstance(v, str) for v in info["versions"].values())
+    assert info["vector_width"]["float64"] >= 1 and info["vector_width"]["float32"] >= info["vector_width"]["float64"]
+    assert len(info["git_commit"]) == 40 and isinstance(info["git_dirty"], bool)
     if controller == "smc":  # without randomness every seed is the same run
         assert doc["rms_joint_error"]["std"] == [0.0, 0.0, 0.0]
     else:  # each seed draws its own hidden map
@@ -111,16 +118,22 @@ def test_reproduce_writes_tables_metrics_and_figures(tmp_path):
         ("sim.num_seeds=0", "num_seeds"),
         ("sim.dtype=float16", "sim.dtype"),
         ("controller.Ks=abc", "gain Ks must be a number"),
+        ("robot.friction.k1=inf", "robot.friction.k1 must be a finite number, got inf"),  # before the run
+        ("sim.dt=inf", "sim.dt must be a finite number"),
+        ("sim.divergence_velocity=-1", "sim.divergence_velocity must be a positive velocity"),
+        ("controller.Kc=[1,2]", "gain Kc has 2 entries, the arm has 3 joints"),  # before the event file
+        ("perturbation.sensor_noise_q=-1", "sensor_noise_q must be a non-negative number"),
     ],
 )
 def test_bad_input_is_one_line_and_nonzero_exit(tmp_path, override, words):
+    """Exit status 2, and no run directory left behind (nothing was written)."""
     out = tmp_path / "bad"
     proc = _run("run.py", out, "sim.duration=0.01", "sim.num_seeds=1", override)
-    assert proc.returncode != 0
+    assert proc.returncode == 2
     assert "Traceback" not in proc.stderr
     errors = [line for line in proc.stderr.splitlines() if line.startswith("error:")]
     assert len(errors) == 1 and words in errors[0], proc.stderr
-    assert not (out / "metrics.json").exists()
+    assert not out.exists()
 
 
 @pytest.mark.parametrize(
@@ -161,13 +174,19 @@ def test_float32_run(tmp_path):
 
 
 def test_every_seed_diverging_still_writes_metrics(tmp_path):
+    """And exits with its own status, 3, after one line."""
     out = tmp_path / "diverged"
     proc = _run("run.py", out, "sim.divergence_velocity=1e-9", *TINY)
-    assert proc.returncode == 0, proc.stderr
+    assert proc.returncode == 3, proc.stderr
+    assert "Traceback" not in proc.stderr
+    errors = [line for line in proc.stderr.splitlines() if line.startswith("error:")]
+    assert len(errors) == 1 and "every seed diverged (3 of 3)" in errors[0], proc.stderr
     doc = json.loads((out / "metrics.json").read_text())
     assert doc["diverged"] == doc["num_seeds"] == 3
     assert doc["rms_joint_error"]["per_seed"] == [None, None, None]
     assert doc["rms_joint_error"]["mean"] == [None, None, None]
+    assert doc["diverged_at"] == [0, 0, 0]  # the sample each seed was caught at
+    assert "diverged" in doc["nulls"]["rms_joint_error"]  # why the nulls
 
 
 @pytest.mark.parametrize("experiment", sorted(p.stem for p in (ROOT / "configs" / "experiment").glob("*.yaml")))
@@ -192,3 +211,29 @@ def test_the_panda_runs_from_one_override(tmp_path, overrides):
     assert doc["execution"]["path"] == ("eager" if "sim.fast=false" in overrides else "fused")
     assert doc["rms_cartesian_error"]["mean"] < 0.01
     assert doc["stability_margin"]["mean"] is not None
+
+
+@pytest.mark.parametrize("signum, fast, seeds, status", [(signal.SIGTERM, "true", 4096, 143),
+                                                          (signal.SIGINT, "false", 64, 130)],
+                         ids=["sigterm_fused", "sigint_eager"])
+def test_a_signal_stops_the_run_at_a_sample_boundary_and_keeps_its_metrics(tmp_path, signum, fast, seeds, status):
+    """A real process: the signal arrives mid-run; the run stops at the next sample boundary,
+    writes the metrics of the samples done marked interrupted, says so in one line and exits with
+    128 + the signal's number."""
+    out = tmp_path / "signal"
+    cmd = [sys.executable, str(ROOT / "experiments" / "run.py"), f"hydra.run.dir={out}", "sim.duration=60",
+           f"sim.num_seeds={seeds}", f"sim.fast={fast}", "figures=false", "logger=none"]  # tens of seconds
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path)
+    log_file, deadline = out / "run.log", time.monotonic() + 120
+    while time.monotonic() < deadline and not (log_file.exists() and "seeds" in log_file.read_text()):
+        time.sleep(0.1)  # the run's first log line: the loop is about to start
+    time.sleep(1.5)
+    proc.send_signal(signum)
+    _, stderr = proc.communicate(timeout=120)
+    assert proc.returncode == status, stderr
+    assert "Traceback" not in stderr
+    errors = [line for line in stderr.splitlines() if line.startswith("error:")]
+    assert len(errors) == 1 and f"stopped by {signal.Signals(signum).name} after" in errors[0], stderr
+    doc = json.loads((out / "metrics.json").read_text())
+    assert doc["interrupted"] is True and 0 < doc["samples_done"] < 60_000
+    assert doc["rms_joint_error"]["mean"] is not None and doc["diverged"] == 0

@@ -99,11 +99,13 @@ def load_pybinding(argument_types: Sequence[str], source: str,
     copy = directory / f"{key}.so"
     with open(directory / f"{key}.lock", "a") as lock:
         fcntl.flock(lock, fcntl.LOCK_EX)  # released when the file closes
-        if copy.exists():
+        if copy.exists() and _intact(copy):  # (a cut-short module can crash the loader: checked first)
             try:
                 return _load(copy, key), False
             except Exception:  # any failure to load means: build it again
-                copy.unlink(missing_ok=True)
+                pass
+        copy.unlink(missing_ok=True)
+        _digest_path(copy).unlink(missing_ok=True)
         return _build(argument_types, source, extra_flags, copy), True
 
 
@@ -150,15 +152,36 @@ def _cache_dir() -> Path:
     return path
 
 
-def _store(built: Path, copy: Path) -> None:
-    """Copy a built module into the cache atomically: a reader sees the whole file or none."""
-    handle, temporary = tempfile.mkstemp(dir=copy.parent, suffix=".part")
-    os.close(handle)
+def _digest_path(copy: Path) -> Path:
+    return copy.with_suffix(".sha256")
+
+
+def _digest(path: Path) -> str:
+    return hashlib.sha256(path.read_bytes()).hexdigest()
+
+
+def _intact(copy: Path) -> bool:
+    """Whether a cached module is the whole file its build stored: its SHA-256 matches the digest
+    written after it (a module cut short or changed, or one without its digest, is not loaded)."""
     try:
-        shutil.copyfile(built, temporary)
-        os.replace(temporary, copy)
+        return _digest_path(copy).read_text().strip() == _digest(copy)
     except OSError:
-        Path(temporary).unlink(missing_ok=True)
+        return False
+
+
+def _store(built: Path, copy: Path) -> None:
+    """Copy a built module into the cache atomically (a reader sees the whole file or none), then
+    its digest, which marks it complete."""
+    for target, write in ((copy, lambda t: shutil.copyfile(built, t)),
+                          (_digest_path(copy), lambda t: Path(t).write_text(_digest(built) + "\n"))):
+        handle, temporary = tempfile.mkstemp(dir=copy.parent, suffix=".part")
+        os.close(handle)
+        try:
+            write(temporary)
+            os.replace(temporary, target)
+        except OSError:
+            Path(temporary).unlink(missing_ok=True)
+            return
 
 
 def _load(path: Path, key: str) -> Callable:

@@ -9,8 +9,9 @@ from __future__ import annotations
 import csv
 import io
 import json
-import os
 from pathlib import Path
+
+from neurosmc.files import write_text
 
 HEADLINES = ("rms_cartesian_error", "max_cartesian_error")
 
@@ -89,12 +90,6 @@ def summary_table(rows: list[dict]) -> tuple[list[str], list[list]]:
     return header, table
 
 
-def _atomic_write(path: Path, text: str) -> None:
-    tmp = path.with_name(path.name + ".tmp")
-    tmp.write_text(text)
-    os.replace(tmp, path)
-
-
 def write_summary(sweep_dir: str | Path, rows: list[dict]) -> tuple[Path, Path]:
     """summary.csv and summary.md in the sweep directory; returns their paths."""
     sweep_dir = Path(sweep_dir)
@@ -103,7 +98,7 @@ def write_summary(sweep_dir: str | Path, rows: list[dict]) -> tuple[Path, Path]:
     writer = csv.writer(buf)
     writer.writerow(header)
     writer.writerows([["" if v is None else v for v in line] for line in table])
-    _atomic_write(sweep_dir / "summary.csv", buf.getvalue())
+    write_text(sweep_dir / "summary.csv", buf.getvalue())
 
     def cell(v):
         if v is None:
@@ -115,5 +110,5 @@ def write_summary(sweep_dir: str | Path, rows: list[dict]) -> tuple[Path, Path]:
              "Metrics: mean over seeds and the 95% CI half-width; errors in m (Cartesian) and rad (joints).", "",
              "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     lines += ["| " + " | ".join(cell(v) for v in line) + " |" for line in table]
-    _atomic_write(sweep_dir / "summary.md", "\n".join(lines) + "\n")
+    write_text(sweep_dir / "summary.md", "\n".join(lines) + "\n")
     return sweep_dir / "summary.csv", sweep_dir / "summary.md"

@@ -57,7 +57,8 @@ class SimulationResult:
     plant_path: how the plant ran (``fused``, ``compiled``, and on the eager loop ``traced`` or
     ``eager``); threads: CPU threads used; fallback: why the fused kernel did not run (None when
     it did or was not asked for); kernel: the fused kernel ``built`` for this run or ``cached``
-    (None on the other paths)."""
+    (None on the other paths); interrupted: the run stopped early at ``stop``'s request, after
+    ``num_samples`` samples."""
 
     q: torch.Tensor
     qd: torch.Tensor
@@ -71,6 +72,7 @@ class SimulationResult:
     threads: int = 1
     fallback: str | None = None
     kernel: str | None = None
+    interrupted: bool = False
 
 
 def _initial_state(value: torch.Tensor, batch: int, n: int, dtype, device) -> torch.Tensor:
@@ -120,6 +122,7 @@ def simulate(
     learning=None,
     observers: Sequence = (),
     progress: Callable[[int, int], None] | None = None,
+    stop: Callable[[], bool] | None = None,
 ) -> SimulationResult:
     """Run the closed loop for ``settings.num_samples`` control samples.
 
@@ -136,6 +139,9 @@ def simulate(
         progress: called as progress(k, num_samples) as samples complete: on the eager loop about a
             hundred times over the run, on the fused kernel after each of its calls (the first
             after one sample, then about every quarter of a second).
+        stop: asked at every sample boundary the loop can stop at (every sample on the eager loop,
+            between the fused kernel's calls, which then last about a quarter of a second): True
+            ends the run there, every observer and the network holding the samples done.
 
     The network's parameters and the rule's memory after the run are written back into them.
     """
@@ -173,27 +179,28 @@ def simulate(
             except (fused_loop.NotFusable, torch_api.KernelBuildError) as exc:
                 fallback = str(exc)
         if loop is not None:
-            return _run_fused(loop, settings, progress, setup)
+            return _run_fused(loop, settings, progress, setup, stop)
         if settings.fast is True:
             raise FastPathError(f"sim.fast=true: {fallback} (sim.fast=auto runs the eager loop instead)")
         warnings.warn(f"sim.fast=auto: {fallback}; running the eager loop", FastPathFallback, stacklevel=2)
     return _run_eager(plant, reference, controller, settings, q, qd, network, learning, observers, progress,
-                      setup, fallback)
+                      setup, fallback, stop)
 
 
 def _run_fused(loop: fused_loop.FusedClosedLoop, settings: SimulationSettings, progress,
-               setup: float) -> SimulationResult:
+               setup: float, stop=None) -> SimulationResult:
     threads = settings.num_threads or loop.threads()
     start = time.perf_counter()
     try:
-        loop.run(progress, threads)
+        done = loop.run(progress, threads, stop)
     finally:  # the weights learned so far reach the network even if an observer raises
         loop.write_back()
     wall = time.perf_counter() - start
     active = loop.active
     return SimulationResult(q=loop.q, qd=loop.qd, diverged=~active, diverged_at=loop.diverged_at,
-                            num_samples=settings.num_samples, wall_time_s=wall, setup_time_s=start - setup,
-                            plant_path="fused", path="fused", threads=threads, kernel=loop.kernel)
+                            num_samples=done, wall_time_s=wall, setup_time_s=start - setup,
+                            plant_path="fused", path="fused", threads=threads, kernel=loop.kernel,
+                            interrupted=done < settings.num_samples)
 
 
 class _Threads:
@@ -214,7 +221,7 @@ class _Threads:
 
 
 def _run_eager(plant, reference, controller, settings, q, qd, network, learning, observers, progress,
-               setup, fallback) -> SimulationResult:
+               setup, fallback, stop=None) -> SimulationResult:
     batch, n = q.shape
     threads = settings.num_threads or eager_threads(batch)
     report_every = max(1, settings.num_samples // 100)  # about a hundred progress reports
@@ -229,6 +236,7 @@ def _run_eager(plant, reference, controller, settings, q, qd, network, learning,
     gains = stability.controller_gains(controller, n, q.dtype, q.device)
     with torch.no_grad(), _Threads(threads):
         integrate, plant_path = _plant_integrator(plant, settings, q, qd)
+        done = 0
         switch, changed = plant.change_sample(settings.dt), plant.changed()
         if switch is not None:  # the arm changes at sample `switch` (a payload step)
             integrate_changed = _plant_integrator(changed, settings, q, qd)[0]
@@ -262,8 +270,11 @@ def _run_eager(plant, reference, controller, settings, q, qd, network, learning,
                 q_next, qd_next = (integrate_changed if after else integrate)(q, qd, out.control.tau)
                 q, qd, active, diverged_at = advance(q, qd, q_next, qd_next, active, diverged_at, k,
                                                      settings.divergence_velocity)
+                done = k + 1
                 if progress is not None and (k % report_every == 0 or k == settings.num_samples - 1):
                     progress(k + 1, settings.num_samples)
+                if stop is not None and done < settings.num_samples and stop():
+                    break
         finally:  # what was learned and accumulated so far reaches its owners even if an observer raises
             for observer, state in zip(accumulators, sums, strict=True):
                 observer.finish(state)
@@ -274,9 +285,9 @@ def _run_eager(plant, reference, controller, settings, q, qd, network, learning,
                     learning.restore(network, memory)
     wall = time.perf_counter() - start
     return SimulationResult(q=q.clone(), qd=qd.clone(), diverged=~active, diverged_at=diverged_at,
-                            num_samples=settings.num_samples, wall_time_s=wall, setup_time_s=start - setup,
+                            num_samples=done, wall_time_s=wall, setup_time_s=start - setup,
                             plant_path=plant_path, path="compiled" if plant_path == "compiled" else "eager",
-                            threads=threads, fallback=fallback)
+                            threads=threads, fallback=fallback, interrupted=done < settings.num_samples)
 
 
 def _stability(plant, q, qd, qdd_d, out, gains) -> dict[str, torch.Tensor]:

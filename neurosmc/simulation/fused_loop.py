@@ -769,14 +769,17 @@ extern "C" void kernel({c}* state, const {c}* params, const {c}* reference,{nois
             most = noise if most is None else min(most, noise)
         return most
 
-    def run(self, progress: Callable[[int, int], None] | None = None, threads: int | None = None) -> None:
-        """Advance every seed over the whole run, handing the taps their records after each call.
+    def run(self, progress: Callable[[int, int], None] | None = None, threads: int | None = None,
+            stop: Callable[[], bool] | None = None) -> int:
+        """Advance every seed over the run, handing the taps their records after each call; returns
+        the samples run (all of them unless ``stop()`` said True after a call).
 
-        Without ``progress`` the run is one call (or as few as the taps' buffers allow). With it,
-        the first call runs one sample and the next ones are sized to last about
-        :data:`REPORT_SECONDS` each, ``progress(k, total)`` after each: a call re-reads every seed's
-        state and weights, which costs as much as several samples, so calls are not made per report
-        of a fixed number of samples. The numbers do not depend on how the run is cut (tested)."""
+        Without ``progress`` and ``stop`` the run is one call (or as few as the taps' buffers allow).
+        With either, the first call runs one sample and the next ones are sized to last about
+        :data:`REPORT_SECONDS` each, ``progress(k, total)`` and ``stop()`` after each: a call re-reads
+        every seed's state and weights, which costs as much as several samples, so calls are not made
+        per report of a fixed number of samples. The numbers do not depend on how the run is cut
+        (tested)."""
         threads = threads if threads is not None else self.threads()
         total, most = self.num_samples, self._most_samples_per_call()
         longest = min(total, most or total)
@@ -784,7 +787,8 @@ extern "C" void kernel({c}* state, const {c}* params, const {c}* reference,{nois
         # that no call pays for fresh pages (records are views of it, valid during the hand-over)
         buffers = [_aligned_empty((-(-longest // plan.tap.every) + 1, plan.rows, len(plan.groups) * self.width),
                                   self.dtype) for plan in self._plans]
-        first, count = 0, 1 if progress is not None else total
+        paced = progress is not None or stop is not None
+        first, count = 0, 1 if paced else total
         while first < total:
             count = min(count, total - first, longest)
             arguments = [self._state_table, self._params_table, self._reference]
@@ -801,7 +805,11 @@ extern "C" void kernel({c}* state, const {c}* params, const {c}* reference,{nois
             first += count
             if progress is not None:
                 progress(first, total)
+            if paced:
                 count = max(1, min(4 * count, int(count * REPORT_SECONDS / max(elapsed, 1e-9))))
+            if stop is not None and first < total and stop():
+                break
+        return first
 
     def _noise_block(self, first: int, count: int) -> torch.Tensor:
         """The sensor's noise of samples first .. first + count − 1: (count, 2n, padded), the

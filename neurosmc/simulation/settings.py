@@ -3,10 +3,13 @@
 from __future__ import annotations
 
 import dataclasses
+import math
 
 import torch
 
 from neurosmc.simulation.integrators import INTEGRATORS
+
+MAX_SAMPLES = 50_000_000  # control samples of one run (14 h at 1 ms): a (T, 3n) reference of 3.6 GB at n = 3
 
 
 @dataclasses.dataclass(frozen=True)
@@ -58,10 +61,14 @@ class SimulationSettings:
         if self.plant_dt is None:
             object.__setattr__(self, "substeps", int(self.substeps or 2))
             object.__setattr__(self, "plant_dt", self.dt / self.substeps if self.dt > 0 else 0.0)
-        if not (self.dt > 0 and self.plant_dt > 0 and self.duration > 0):
+        if not all(math.isfinite(x) and x > 0 for x in (self.dt, self.plant_dt, self.duration)):
             raise ValueError(
-                f"dt, plant_dt and duration must be positive (got {self.dt}, {self.plant_dt}, {self.duration})"
+                f"dt, plant_dt and duration must be positive and finite (got {self.dt}, {self.plant_dt}, "
+                f"{self.duration})"
             )
+        if not (math.isfinite(self.divergence_velocity) and self.divergence_velocity > 0):
+            raise ValueError(f"sim.divergence_velocity must be a positive velocity in rad/s, got "
+                             f"{self.divergence_velocity}")
         if self.integrator not in INTEGRATORS:
             raise ValueError(f"integrator must be one of {sorted(INTEGRATORS)}, got {self.integrator!r}")
         ratio = self.dt / self.plant_dt
@@ -71,6 +78,9 @@ class SimulationSettings:
             raise ValueError(f"substeps={self.substeps} disagrees with dt/plant_dt = {self.dt}/{self.plant_dt}")
         object.__setattr__(self, "substeps", round(ratio))
         samples = self.duration / self.dt
+        if samples > MAX_SAMPLES:
+            raise ValueError(f"duration / dt = {samples:.3g} control samples; one run takes at most {MAX_SAMPLES:.0e} "
+                             "(its reference alone would not fit in memory): shorten sim.duration or lengthen sim.dt")
         if abs(samples - round(samples)) > 1e-6 * samples:
             raise ValueError(f"duration={self.duration} is not a whole number of control periods dt={self.dt}")
 

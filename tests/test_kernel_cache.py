@@ -1,0 +1,56 @@
+"""The on-disk kernel cache, as real processes: an entry cut short (a build killed midway) is
+rebuilt, never loaded; processes building the same kernel at once get one build."""
+
+from __future__ import annotations
+
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from neurosmc.codegen import torch_api
+
+pytestmark = pytest.mark.skipif(torch_api.missing() is not None, reason="no C++ tool chain")
+
+SCRIPT = r"""
+import sys, torch
+from neurosmc.codegen import cpu_kernel
+source = 'extern "C" void kernel(double* x, int64_t n) { for (int64_t i = 0; i < n; ++i) x[i] = 2.0 * x[i] + %s; }'
+built = []
+kernel, _ = cpu_kernel.build(source % sys.argv[1], ["double*", "int64_t"], built=built)
+x = torch.ones(3, dtype=torch.float64)
+kernel(x, 3)
+print("built" if built[0] else "cached", float(x[2]))
+"""
+
+
+def _start(cache: Path, constant: str) -> subprocess.Popen:
+    env = {**os.environ, "TORCHINDUCTOR_CACHE_DIR": str(cache)}
+    return subprocess.Popen([sys.executable, "-c", SCRIPT, constant], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                            text=True, env=env)
+
+
+def _result(proc: subprocess.Popen) -> tuple[str, float]:
+    out, err = proc.communicate(timeout=300)
+    assert proc.returncode == 0, err
+    word, value = out.split()
+    return word, float(value)
+
+
+def test_a_cut_short_cache_entry_is_rebuilt_not_loaded(tmp_path):
+    cache = tmp_path / "cache"
+    assert _result(_start(cache, "5.0")) == ("built", 7.0)
+    assert _result(_start(cache, "5.0")) == ("cached", 7.0)
+    (entry,) = (cache / "neurosmc").glob("*.so")
+    entry.write_bytes(entry.read_bytes()[: entry.stat().st_size // 2])  # as a build killed midway leaves it
+    assert _result(_start(cache, "5.0")) == ("built", 7.0)
+    assert _result(_start(cache, "5.0")) == ("cached", 7.0)
+
+
+def test_processes_building_the_same_kernel_at_once_get_one_build(tmp_path):
+    cache = tmp_path / "cache"
+    procs = [_start(cache, "11.0") for _ in range(3)]
+    results = sorted(_result(p) for p in procs)
+    assert results == [("built", 13.0), ("cached", 13.0), ("cached", 13.0)]
