@@ -22,7 +22,7 @@ perturbation:               # per-seed plant perturbations, off by default
   sensor_noise_q: 0.0            # rad: std of seeded Gaussian noise on the measured q (the controller's view)
   sensor_noise_qd: 0.0           # rad/s: on the measured q̇
 figures: true
-record_every: 1             # samples between recorded points of seed 0 (figures)
+record_every: auto          # samples between the figures' recorded points; auto: at most 5000 points a run
 metrics:                    # a seed is on track when its max joint error from settle_time on stays under
   settle_time: 1.0          # s
   on_track_threshold: 0.05  # rad

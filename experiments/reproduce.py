@@ -27,6 +27,7 @@ from experiments.wiring import (
     job_overrides,
     log,
     preflight,
+    record_every,
     run_dir,
     run_info,
     side_by_side,
@@ -58,7 +59,7 @@ def reproduce(cfg: DictConfig, stop=None) -> dict:
     try:
         smc, nsmc = run_comparison(
             parts["plant_for"], parts["reference"], controller, settings, parts["q0"], seeds,
-            parts["network_factory"], parts["learning"], record_every=int(cfg.record_every),
+            parts["network_factory"], parts["learning"], record_every=record_every(cfg, settings.num_samples),
             progress_for=functools.partial(Progress, duration=settings.duration),
             smc_observers=[loggers["smc"]] if loggers["smc"] else [],
             nsmc_observers=[loggers["nsmc"]] if loggers["nsmc"] else [], metrics=parts["metrics"](), stop=stop,

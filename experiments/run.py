@@ -19,6 +19,7 @@ from experiments.wiring import (
     log,
     preflight,
     prepare,
+    record_every,
     run_dir,
     run_info,
     write_json,
@@ -41,7 +42,7 @@ def run(cfg: DictConfig, stop=None) -> dict:
         output = run_configuration(
             parts["plant_for"](seeds), parts["reference"], controller, settings, parts["q0"], seeds,
             network_factory=parts["network_factory"], learning=parts["learning"],
-            record_every=int(cfg.record_every), observers=[logger] if logger else [],
+            record_every=record_every(cfg, settings.num_samples), observers=[logger] if logger else [],
             progress=Progress(type(controller).__name__, settings.duration), metrics=parts["metrics"](),
             stop=stop,
         )

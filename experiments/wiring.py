@@ -215,6 +215,19 @@ def build_components(cfg: DictConfig) -> dict:
     }
 
 
+FIGURE_POINTS = 5000  # recorded points of a figure's run with record_every=auto: memory stays flat with T
+
+
+def record_every(cfg: DictConfig, num_samples: int) -> int:
+    """``record_every`` as samples: ``auto`` keeps at most :data:`FIGURE_POINTS` points of the run."""
+    value = cfg.get("record_every", "auto")
+    if value == "auto":
+        return max(1, math.ceil(num_samples / FIGURE_POINTS))
+    if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+        raise ConfigError(f"record_every must be a positive number of samples or auto, got {value!r}")
+    return value
+
+
 GUARDED = (ConfigError, ValueError, FileNotFoundError, InstantiationException, KernelBuildError)  # one-line errors
 
 

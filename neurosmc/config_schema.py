@@ -249,7 +249,7 @@ class RunConfig:
     seed: int = 0
     perturbation: PerturbationConfig = dataclasses.field(default_factory=PerturbationConfig)
     figures: bool = True
-    record_every: int = 1
+    record_every: Any = "auto"  # samples between the figures' recorded points, or auto (at most 5000 points)
     metrics: MetricsConfig = dataclasses.field(default_factory=MetricsConfig)
 
 

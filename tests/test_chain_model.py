@@ -257,3 +257,29 @@ def test_fixed_branch_is_lumped_not_rejected(tmp_path):
     path = _write(tmp_path, ["a", "b", "side"], joints)
     robot = RigidBodyRobot.from_urdf(path, end_effector="b")
     torch.testing.assert_close(robot.model.mass, torch.tensor([2.0, 1.0], dtype=torch.float64))
+
+
+def _edited_urdf(tmp_path, old: str, new: str):
+    text = asset_path("three_link_rods.urdf").read_text()
+    assert old in text
+    path = tmp_path / "edited.urdf"
+    path.write_text(text.replace(old, new))
+    return path
+
+
+@pytest.mark.parametrize("old, new, words", [
+    ('<mass value="4.8"/>', '<mass value="-4.8"/>', "a mass must be a non-negative number"),
+    ('<mass value="4.8"/>', '<mass value="nan"/>', "a mass must be a non-negative number"),
+    ('ixx="0" ixy="0" ixz="0" iyy="0.07396"', 'ixx="1.0" ixy="0" ixz="0" iyy="0.07396"',
+     "an inertia no rigid body has"),
+    ('iyy="0.07396" iyz="0" izz="0.07396"', 'iyy="-0.07396" iyz="0" izz="0.07396"', "an inertia no rigid body has"),
+    ('<mass value="4.8"/>\n      <!-- slender rod along x: 4.8 * 0.43^2 / 12 -->\n      '
+     '<inertia ixx="0" ixy="0" ixz="0" iyy="0.07396" iyz="0" izz="0.07396"/>',
+     '<mass value="0.0"/>\n      <inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/>',
+     "mass matrix is singular (joint 'joint3' moves no mass"),
+], ids=["negative_mass", "nan_mass", "moment_too_large", "negative_moment", "massless_tip"])
+def test_a_physically_impossible_or_singular_urdf_is_refused(tmp_path, old, new, words):
+    """Each a one-line error naming the link or joint, when the robot is built (before any run)."""
+    with pytest.raises(ValueError) as info:
+        RigidBodyRobot.from_urdf(_edited_urdf(tmp_path, old, new))
+    assert words in str(info.value) and "\n" not in str(info.value)

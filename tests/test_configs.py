@@ -118,3 +118,12 @@ def test_multirun_check_expands_sweeps():
     many = WIRING._expanded_overrides(["controller=smc,nsmc", "seed=range(0,300)"], limit=256)
     assert len(many) == 1 + 1 + 299 and ["controller=nsmc", "seed=0"] in many and ["controller=smc", "seed=299"] in many
     assert WIRING._expanded_overrides(["controller=glob(*)"]) == []  # left to Hydra, which has the config loader
+
+
+def test_record_every_auto_keeps_the_figures_recording_bounded():
+    cfg = _compose("sim.duration=0.01")
+    assert WIRING.record_every(cfg, 10_000) == 2 and WIRING.record_every(cfg, 600_000) == 120
+    assert WIRING.record_every(cfg, 3) == 1
+    assert WIRING.record_every(_compose("record_every=7"), 600_000) == 7
+    with pytest.raises(WIRING.ConfigError, match="record_every must be a positive number of samples or auto"):
+        WIRING.record_every(_compose("record_every=0"), 10)

@@ -207,13 +207,24 @@ def origin_transform(origin) -> np.ndarray:
 
 
 def _link_inertial(link) -> tuple[float, np.ndarray, np.ndarray]:
-    """(mass, com (3,), inertia about com (3, 3)) of one URDF link, in the link frame."""
+    """(mass, com (3,), inertia about com (3, 3)) of one URDF link, in the link frame. A mass that
+    is negative or not finite, or an inertia that no rigid body has (a negative principal moment,
+    or one larger than the other two together), is a one-line ``ValueError``."""
     inertial = link.inertial
     if inertial is None or inertial.mass is None:
         return 0.0, np.zeros(3), np.zeros((3, 3))
     placement = origin_transform(inertial.origin)
     i = inertial.inertia
     local = np.array([[i.ixx, i.ixy, i.ixz], [i.ixy, i.iyy, i.iyz], [i.ixz, i.iyz, i.izz]], dtype=float)
+    if not (np.isfinite(inertial.mass) and inertial.mass >= 0 and np.isfinite(local).all()):
+        raise ValueError(f"link {link.name!r} has mass {inertial.mass} and inertia {local.tolist()}: a mass must "
+                         "be a non-negative number and an inertia finite")
+    moments = np.linalg.eigvalsh(local)
+    tolerance = 1e-9 * max(1.0, float(np.abs(moments).max()))
+    if moments[0] < -tolerance or moments[2] > moments[0] + moments[1] + tolerance:
+        raise ValueError(f"link {link.name!r} has an inertia no rigid body has (principal moments "
+                         f"{[round(float(m), 6) for m in moments]}: each must be non-negative and at most the "
+                         "sum of the other two)")
     rot = placement[:3, :3]
     return float(inertial.mass), placement[:3, 3].copy(), rot @ local @ rot.T
 

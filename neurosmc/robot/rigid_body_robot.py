@@ -89,6 +89,23 @@ def _serial_chain(path: Path, end_effector: str, dtype: torch.dtype, device) -> 
     return serial.to(dtype=dtype, device=device)
 
 
+def _check_mass_matrix(model: ChainModel, path: Path) -> None:
+    """The arm's mass matrix is positive definite (at q = 0 and at two other configurations): a
+    joint that moves no mass or inertia (a link without inertia at the end, say) makes the forward
+    dynamics singular. A one-line ``ValueError`` naming the first such joint."""
+    n = model.n_joints
+    q = torch.stack([torch.zeros(n), torch.linspace(-1.3, 1.7, n), torch.linspace(2.1, -0.9, n)]).to(torch.float64)
+    mass = dynamics.mass_matrix_from(model, dynamics.kinematics(model, q))
+    scale = float(mass.diagonal(dim1=-2, dim2=-1).abs().max().clamp_min(1e-300))
+    smallest = torch.linalg.eigvalsh(mass)[:, 0]
+    if bool((smallest > 1e-12 * scale).all()):
+        return
+    worst = int(smallest.argmin())
+    joint = int(mass[worst].diagonal().argmin())
+    raise ValueError(f"{path.name}: the arm's mass matrix is singular (joint {model.joint_names[joint]!r} moves no "
+                     "mass or inertia: a link without inertia?)")
+
+
 class RigidBodyRobot:
     """A serial revolute arm: its parameters and the batched algorithms over them.
 
@@ -116,6 +133,7 @@ class RigidBodyRobot:
         ``locked_joints`` off the chain (a gripper's) are held at zero and welded to it."""
         path = resolve_urdf(path)
         model = chain_model_from_urdf(path, end_effector, tuple(locked_joints))
+        _check_mass_matrix(model, path)
         chain = _serial_chain(path, model.end_effector, dtype, device)
         return cls(model.to(dtype=dtype, device=device), chain, path, tuple(locked_joints))
 
