@@ -617,15 +617,21 @@ class FusedClosedLoop:
             values.define(("update_norm", "weight_norm"), lambda: self._lower(
                 f, "norms", lambda name: new_state[name] if name in new_state else self._module_tensor(f, name)))
         # records at each tap's cadence, before the plant's step: what they store is then not kept
-        # alive (in registers, or spilled) through the integration at every sample
+        # alive (in registers, or spilled) through the integration at every sample; a tap that
+        # derives the stability quantities comes after the metrics, which compute them every sample
+        late = {t for t, plan in enumerate(self._plans) if self._stability_gains is not None and self.accumulators
+                and plan.tap.derive is not None and _derives_stability(self._captures[f"tap{t}"])}
         for t, plan in enumerate(self._plans):
-            self._tap_code(f, values, resolve, t, plan)
+            if t not in late:
+                self._tap_code(f, values, resolve, t, plan)
         # the plant over the control period (its first stage also gives the end effector for the metrics)
         q_next, qd_next = self._integration(f, values, state)
         for i in range(len(self.accumulators)):  # the metrics, every sample
             mine = {f"acc.{key}": state[f"acc{i}.{key}"] for key in self._acc_dtypes[i]}
             result = self._lower(f, f"acc{i}", lambda key, mine=mine: mine[key] if key in mine else resolve(key))
             new_state.update({f"acc{i}.{key}": result[f"acc.{key}"] for key in self._acc_dtypes[i]})
+        for t in sorted(late):  # their stability quantities are the metrics' own values
+            self._tap_code(f, values, resolve, t, self._plans[t])
         moved = {"q_next": _array(q_next, (1, n)), "qd_next": _array(qd_next, (1, n)),
                  "diverged_at": state["diverged_at"].reshape(1)}
         after = self._lower(f, "advance", lambda key: moved[key] if key in moved else given[key])  # step 7
@@ -899,6 +905,13 @@ extern "C" void kernel({c}* state, const {c}* params, const {c}* reference,{nois
         if self.learning is not None:
             self.learning.restore(self.network, {name: self.state(f"memory.{name}").to(p.dtype)
                                                  for name, p in self.network.named_parameters()})
+
+
+def _derives_stability(captured: Captured) -> bool:
+    """Whether a tap's captured derive reads a stability quantity (a used input of its graph)."""
+    placeholders = [node for node in captured.graph.graph.nodes if node.op == "placeholder"]
+    return any(name in stability.STABILITY_FIELDS and node.users
+               for name, node in zip(captured.inputs, placeholders, strict=True))
 
 
 _LEARNED = ("param.", "memory.")  # state blocks of the network's parameters and the rule's memory
