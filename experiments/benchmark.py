@@ -42,6 +42,7 @@ from experiments.wiring import write_text
 from neurosmc.codegen import torch_api
 from neurosmc.control import NeuroSlidingModeController
 from neurosmc.experiment import build_plant, build_reference, run_configuration
+from neurosmc.files import replacing
 from neurosmc.learning import MomentumFeedbackLearning
 from neurosmc.loggers import TensorBoardLogger
 from neurosmc.networks import RBFLikeNetwork
@@ -252,10 +253,9 @@ def throughput_figure(result: dict, path: Path) -> Path:
     ax.grid(True, which="both", alpha=0.3)
     ax.legend(fontsize=7, loc="upper left")
     fig.tight_layout()
-    tmp = Path(path).with_name(Path(path).stem + ".tmp.png")  # written, then renamed over the target
-    fig.savefig(tmp, dpi=120)
+    with replacing(path) as tmp:  # written, then renamed over the target
+        fig.savefig(tmp, dpi=120)
     plt.close(fig)
-    os.replace(tmp, path)
     return path
 
 

@@ -77,7 +77,7 @@ _TAGS = {"joint_error": tags.JOINT_ERROR, "tau": tags.TORQUE, "switching": tags.
 def logged_quantities(sample: Sample) -> dict[str, torch.Tensor]:
     """What the logger shows of a sample, per seed ((B, n) or (B,)): the derive of its tap, so
     the fused kernel computes it and stores only these."""
-    out = {"joint_error": (sample.q_d - sample.q).abs(), "tau": sample.control.tau,  # the true error
+    out = {"joint_error": sample.true_error.abs(), "tau": sample.control.tau,
            "switching": sample.control.switching, "surface": sample.control.surface}
     if sample.q_n is not None:
         out["q_n"] = sample.q_n

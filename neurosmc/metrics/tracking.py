@@ -76,7 +76,7 @@ class TrackingMetrics:
         """The accumulators after sample ``s`` (pure: ``state`` is not modified)."""
         w = s.active.to(torch.float64)
         tau = s.control.tau.to(torch.float64)
-        error = (s.q_d - s.q).to(torch.float64)  # the true error (s.e is what the controller measured)
+        error = s.true_error.to(torch.float64)  # (s.e is what the controller measured)
         later = (state["samples"] > 0).to(torch.float64) * w  # a previous torque to difference against
         out = dict(state)
         out["samples"] = state["samples"] + 1.0

@@ -33,7 +33,7 @@ from typing import Protocol
 
 import torch
 
-from neurosmc.control import ControlOutput
+from neurosmc.control import ControlOutput, tracking_errors
 from neurosmc.simulation import stability
 
 # per-seed fields of a sample, in record order, and where each lives on a Sample
@@ -82,6 +82,12 @@ class Sample:
         if name not in STABILITY_FIELDS:
             raise AttributeError(f"{type(self).__name__} has no field {name!r}")
         return self.stability_values().get(name)
+
+    @property
+    def true_error(self) -> torch.Tensor:
+        """e = q_d − q (eq. 2) of the true state, (B, n): what the metrics judge (``e`` is what the
+        controller measured; the same without sensor noise)."""
+        return tracking_errors(self.q_d, self.qd_d, self.q, self.qd)[0]
 
     def stability_values(self) -> dict[str, torch.Tensor]:
         """Every stability quantity of this sample (empty when the run has none)."""
