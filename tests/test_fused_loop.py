@@ -232,6 +232,27 @@ def test_a_diverging_seed_is_caught_at_the_same_sample(paper_arm, reference):
     _assert_same_run(fast, eager)
 
 
+def test_a_seed_whose_learning_update_is_not_finite_is_caught_at_that_sample(paper_arm, reference):
+    """A seed whose rate is inf makes a non-finite update at sample 0 (inf·0 or inf·x), before its
+    state is touched: it is marked diverged at 0 (its state would only go bad at sample 1) and keeps
+    the weights and memory it had, on both paths."""
+    def rule():
+        rule = MomentumFeedbackLearning(learning_rate=_rates(len(SEEDS)))
+        rule.learning_rate[WIDTH + 1] = math.inf  # past the constructor's check: a numerical fault
+        return rule
+
+    plant = _perturbed_plant(paper_arm)
+    fast = _run(plant, reference, NeuroSlidingModeController(), True, rule=rule())
+    eager = _run(plant, reference, NeuroSlidingModeController(), False, rule=rule())
+    for result, _, network, learned in (fast, eager):
+        assert result.diverged.nonzero().flatten().tolist() == [WIDTH + 1]
+        assert result.diverged_at[WIDTH + 1] == 0
+        assert network.weight[WIDTH + 1].abs().max() == 0.0  # its initial weights, finite
+        assert all(bool(torch.isfinite(p).all()) for p in network.parameters())
+        assert all(bool(torch.isfinite(m).all()) for m in learned.memory.values())
+    _assert_same_run(fast, eager)
+
+
 def test_float32_with_payloads_tracks_the_eager_float32_loop(paper_arm, reference):
     """Every observed sample, the metrics and the learned weights, to float32 round-off."""
     arm = type(paper_arm).from_urdf(paper_arm.urdf_path, dtype=torch.float32)

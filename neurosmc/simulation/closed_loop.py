@@ -30,7 +30,7 @@ from neurosmc.codegen import torch_api
 from neurosmc.simulation import fused_loop, stability
 from neurosmc.simulation import observers as obs
 from neurosmc.simulation.compiled_plant import CompiledPlantIntegrator
-from neurosmc.simulation.control_sample import advance, control_sample
+from neurosmc.simulation.control_sample import advance, control_sample, learned_state, prefixed
 from neurosmc.simulation.integrators import INTEGRATORS, integrate
 from neurosmc.simulation.observers import Observer, Sample
 from neurosmc.simulation.plant import Plant
@@ -266,10 +266,11 @@ def _run_eager(plant, reference, controller, settings, q, qd, network, learning,
                             observer.on_records(obs.records_from_sample(sample, tap, settings.dt))
                     for observer in watchers:
                         observer.on_sample(sample)
-                params, memory = out.params, out.memory
                 q_next, qd_next = (integrate_changed if after else integrate)(q, qd, out.control.tau)
-                q, qd, active, diverged_at = advance(q, qd, q_next, qd_next, active, diverged_at, k,
-                                                     settings.divergence_velocity)
+                q, qd, active, diverged_at, learned = advance(
+                    q, qd, q_next, qd_next, active, diverged_at, k, settings.divergence_velocity,
+                    learned_state(params, memory), learned_state(out.params, out.memory))
+                params, memory = prefixed(learned, "param."), prefixed(learned, "memory.")
                 done = k + 1
                 if progress is not None and (k % report_every == 0 or k == settings.num_samples - 1):
                     progress(k + 1, settings.num_samples)

@@ -3,7 +3,8 @@ tensors every sample, and the fused kernel of the fast path is generated from th
 (captured for one seed and lowered, :mod:`neurosmc.simulation.fused_loop`).
 
 ``control_sample`` is steps 1–4 of the closed loop (errors, network, controller, learning);
-``advance`` is step 7 (divergence: a seed whose state is not finite or too fast is frozen).
+``advance`` is step 7 (divergence: a seed whose state or learned weights are not finite, or whose
+velocity is too high, is frozen).
 
 Shapes: q, qd: (B, n); q_d, qd_d, qdd_d: (n,) (shared by the seeds); params and memory: dicts of
 (B, ...) tensors; active: (B,) bool.
@@ -33,6 +34,17 @@ class ControlSampleOutput:
     q_n: torch.Tensor | None
     params: Tensors
     memory: Tensors
+
+
+def learned_state(params: Tensors, memory: Tensors) -> Tensors:
+    """The network's parameters and the rule's memory in one dict, keyed ``param.<name>`` and
+    ``memory.<name>`` (the names of their state blocks in the fused kernel)."""
+    return {**{f"param.{k}": v for k, v in params.items()}, **{f"memory.{k}": v for k, v in memory.items()}}
+
+
+def prefixed(tensors: Tensors, prefix: str) -> Tensors:
+    """The entries of ``tensors`` named ``<prefix><name>``, by name."""
+    return {k[len(prefix):]: v for k, v in tensors.items() if k.startswith(prefix)}
 
 
 def network_forward(network: nn.Module, params: Tensors, u: torch.Tensor) -> torch.Tensor:
@@ -67,15 +79,25 @@ def control_sample(controller, network: nn.Module | None, learning, q: torch.Ten
 
 
 def advance(q: torch.Tensor, qd: torch.Tensor, q_next: torch.Tensor, qd_next: torch.Tensor, active: torch.Tensor,
-            diverged_at: torch.Tensor, k: int | torch.Tensor, limit: float):
+            diverged_at: torch.Tensor, k: int | torch.Tensor, limit: float, learned: Tensors | None = None,
+            learned_next: Tensors | None = None):
     """The state after an integration step, per seed: a seed whose new state is not finite or
-    has |q̇| > ``limit`` is marked diverged at sample ``k`` and keeps its old state.
+    has |q̇| > ``limit``, or whose learning update left a parameter or the rule's memory not
+    finite, is marked diverged at sample ``k`` and keeps its old state (and its old weights).
 
-    Returns (q, qd, active, diverged_at); diverged_at: (B,) the sample a seed diverged at, or −1.
+    learned, learned_next: the parameters and memory before and after this sample's update, dicts
+    of (B, ...) tensors with the same keys (None without learning).
+    Returns (q, qd, active, diverged_at, learned); diverged_at: (B,) the sample a seed diverged
+    at, or −1; learned: learned_next where a seed is still active, else learned ({} without).
     """
     healthy = (torch.isfinite(q_next).all(-1) & torch.isfinite(qd_next).all(-1)
                & (qd_next.abs() <= limit).all(-1))
+    learned_next = learned_next or {}
+    for value in learned_next.values():
+        healthy = healthy & torch.isfinite(value.reshape(value.shape[0], -1)).all(-1)
     diverged_at = torch.where(active & ~healthy, k, diverged_at)
     active = active & healthy
     keep = active[:, None]
-    return torch.where(keep, q_next, q), torch.where(keep, qd_next, qd), active, diverged_at
+    kept = {key: torch.where(active.view(-1, *([1] * (value.dim() - 1))), value, learned[key])
+            for key, value in learned_next.items()}
+    return torch.where(keep, q_next, q), torch.where(keep, qd_next, qd), active, diverged_at, kept

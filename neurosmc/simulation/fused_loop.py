@@ -45,7 +45,7 @@ from neurosmc.codegen.symbolic import Function, Lanes, helpers_source
 from neurosmc.robot import unrolled
 from neurosmc.simulation import observers as obs
 from neurosmc.simulation import stability
-from neurosmc.simulation.control_sample import advance, control_sample, network_forward
+from neurosmc.simulation.control_sample import advance, control_sample, network_forward, prefixed
 from neurosmc.simulation.integrators import INTEGRATORS, integrate
 from neurosmc.simulation.plant import Plant
 from neurosmc.simulation.settings import SimulationSettings
@@ -379,7 +379,7 @@ class FusedClosedLoop:
 
         def control(q, qd, q_d, qd_d, qdd_d, active, **tensors):  # steps 1-4, control_sample's own code
             out = control_sample(controller, network, learning, q, qd, q_d, qd_d, qdd_d,
-                                 _prefixed(tensors, "param."), _prefixed(tensors, "memory."), active)
+                                 prefixed(tensors, "param."), prefixed(tensors, "memory."), active)
             c = out.control
             return {"e": out.e, "ed": out.ed, "tau": c.tau, "feedback": c.feedback, "switching": c.switching,
                     "surface": c.surface, "q_n": out.q_n, **{f"param.{k}": v for k, v in out.params.items()},
@@ -395,7 +395,7 @@ class FusedClosedLoop:
             self._names["norms"] = type(learning).__name__
 
             def norms(**tensors):
-                update, weight = learning.norms(_prefixed(tensors, "param."), _prefixed(tensors, "memory."))
+                update, weight = learning.norms(prefixed(tensors, "param."), prefixed(tensors, "memory."))
                 return {"update_norm": update, "weight_norm": weight}
 
             captures["norms"] = self._capture("norms", norms, state, self._modules(learning=learning))
@@ -404,12 +404,17 @@ class FusedClosedLoop:
             "net_torque", lambda q, qd, tau: {"tau": plant.net_torque(q, qd, tau)}, {"q": row, "qd": row, "tau": row},
             self._modules(friction=plant.friction))
         limit = self.settings.divergence_velocity
+
+        def step(q, qd, q_next, qd_next, active, diverged_at, k, **tensors):  # step 7, advance's own code
+            q, qd, active, diverged_at, kept = advance(q, qd, q_next, qd_next, active, diverged_at, k, limit,
+                                                       prefixed(tensors, "old."), prefixed(tensors, "new."))
+            return {"q": q, "qd": qd, "active": active, "diverged_at": diverged_at, **kept}
+
         captures["advance"] = self._capture(
-            "advance", lambda q, qd, q_next, qd_next, active, diverged_at, k: dict(zip(
-                ("q", "qd", "active", "diverged_at"), advance(q, qd, q_next, qd_next, active, diverged_at, k, limit),
-                strict=True)),
-            {"q": row, "qd": row, "q_next": row, "qd_next": row, "active": active,
-             "diverged_at": torch.full((1,), -1, dtype=torch.long), "k": torch.tensor(0)}, {})
+            "advance", step, {"q": row, "qd": row, "q_next": row, "qd_next": row, "active": active,
+                              "diverged_at": torch.full((1,), -1, dtype=torch.long), "k": torch.tensor(0),
+                              **{f"old.{k}": v for k, v in state.items()}, **{f"new.{k}": v for k, v in state.items()}},
+            {})
         fields = {"q": row, "qd": row, "e": row, "ed": row, "tau": row, "feedback": row, "switching": row,
                   "surface": row, "position": torch.zeros(1, 3, dtype=dtype), "active": active,
                   "q_d": reference["q_d"], "qd_d": reference["qd_d"], "qdd_d": reference["qdd_d"]}
@@ -428,7 +433,7 @@ class FusedClosedLoop:
 
             def accumulate(observer=observer, index=None, time=None, **values):
                 sample = obs.sample_from(index, time, values)
-                return {f"acc.{k}": v for k, v in observer.accumulate(_prefixed(values, "acc."), sample).items()}
+                return {f"acc.{k}": v for k, v in observer.accumulate(prefixed(values, "acc."), sample).items()}
 
             example = {f"acc.{k}": one_seed(v) for k, v in initial.items()}
             captures[f"acc{i}"] = self._capture(f"acc{i}", accumulate,
@@ -633,9 +638,11 @@ class FusedClosedLoop:
         for t in sorted(late):  # their stability quantities are the metrics' own values
             self._tap_code(f, values, resolve, t, self._plans[t])
         moved = {"q_next": _array(q_next, (1, n)), "qd_next": _array(qd_next, (1, n)),
-                 "diverged_at": state["diverged_at"].reshape(1)}
+                 "diverged_at": state["diverged_at"].reshape(1),
+                 **{f"old.{key}": given[key] for key in given if key.startswith(_LEARNED)},
+                 **{f"new.{key}": value for key, value in new_state.items() if key.startswith(_LEARNED)}}
         after = self._lower(f, "advance", lambda key: moved[key] if key in moved else given[key])  # step 7
-        new_state.update(q=after["q"], qd=after["qd"], diverged_at=after["diverged_at"], active=after["active"])
+        new_state.update(after)  # the state, and the learned weights kept where a seed diverged
         staged = []  # every new value first, then the stores (a new value may read an old row)
         for name, value in new_state.items():
             first, _ = self._state.blocks[name]
@@ -915,11 +922,6 @@ def _derives_stability(captured: Captured) -> bool:
 
 
 _LEARNED = ("param.", "memory.")  # state blocks of the network's parameters and the rule's memory
-
-
-def _prefixed(tensors: dict, prefix: str) -> dict:
-    """The entries of ``tensors`` named ``<prefix><name>``, by name."""
-    return {k[len(prefix):]: v for k, v in tensors.items() if k.startswith(prefix)}
 
 
 def _restored(rows: torch.Tensor, dtype: torch.dtype) -> torch.Tensor:
