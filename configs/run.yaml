@@ -22,6 +22,8 @@ perturbation:               # per-seed plant perturbations, off by default
   sensor_noise_q: 0.0            # rad: std of seeded Gaussian noise on the measured q (the controller's view)
   sensor_noise_qd: 0.0           # rad/s: on the measured q̇
 figures: true
+resume: false               # true: a multirun re-run with the same command continues its newest sweep directory:
+                            # complete jobs are skipped, the missing, failed and interrupted ones run again
 record_every: auto          # samples between the figures' recorded points; auto: at most 5000 points a run
 metrics:                    # a seed is on track when its max joint error from settle_time on stays under
   settle_time: 1.0          # s
@@ -35,8 +37,8 @@ hydra:
       _target_: experiments.sweep.SweepSummary
   run:
     dir: outputs/run/${now:%Y-%m-%d_%H-%M-%S}
-  sweep:
-    dir: outputs/multirun/${now:%Y-%m-%d_%H-%M-%S}
+  sweep:                      # outputs/multirun/<start time>, or with resume=true the newest one the same command made
+    dir: ${neurosmc.sweep_dir:outputs/multirun,${now:%Y-%m-%d_%H-%M-%S},${resume},${hydra.job.config_name},${hydra.overrides.task}}
     subdir: ${hydra.job.num}
   job:
     chdir: false

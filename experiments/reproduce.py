@@ -28,6 +28,7 @@ from experiments.wiring import (
     log,
     preflight,
     record_every,
+    resumed,
     run_dir,
     run_info,
     side_by_side,
@@ -66,7 +67,6 @@ def reproduce(cfg: DictConfig, stop=None) -> dict:
         )
         tables = comparison_tables(smc.metrics, nsmc.metrics)
         document = {"smc": smc.metrics, "nsmc": nsmc.metrics, "paper": paper_values()}
-        write_json(out_dir / "run_info.json", run_info(cfg, seeds, smc.metrics["execution"]))
         write_json(out_dir / "metrics.json", document)  # before the figures: a finished run keeps its numbers
         write_text(out_dir / "tables.md", tables)
         figures = {"smc": {}, "nsmc": {}}
@@ -93,6 +93,7 @@ def reproduce(cfg: DictConfig, stop=None) -> dict:
         for logger in loggers.values():
             if logger is not None:
                 logger.close()
+    write_json(out_dir / "run_info.json", run_info(cfg, seeds, smc.metrics["execution"]))  # last: the run is complete
     print(tables)
     print(f"Written to {out_dir}")
     return document
@@ -101,7 +102,7 @@ def reproduce(cfg: DictConfig, stop=None) -> dict:
 @hydra.main(version_base="1.3", config_path="../configs", config_name="reproduce")
 def main(cfg: DictConfig) -> None:
     with Interrupts() as interrupts:  # SIGINT / SIGTERM: stop at a sample boundary, keep what was done
-        document = guarded(lambda: reproduce(cfg, interrupts))
+        document = guarded(lambda: resumed(cfg) or reproduce(cfg, interrupts))  # resume=true: complete, skipped
     if document is not None:
         exit_if_interrupted(interrupts, [document["smc"], document["nsmc"]])
         exit_if_all_diverged([document["smc"], document["nsmc"]])

@@ -20,6 +20,7 @@ from experiments.wiring import (
     preflight,
     prepare,
     record_every,
+    resumed,
     run_dir,
     run_info,
     write_json,
@@ -47,7 +48,6 @@ def run(cfg: DictConfig, stop=None) -> dict:
             stop=stop,
         )
         document = {"controller": cfg.controller._target_.rsplit(".", 1)[-1], **output.metrics}
-        write_json(out_dir / "run_info.json", run_info(cfg, seeds, document["execution"]))
         write_json(out_dir / "metrics.json", document)  # before the figures: a finished run keeps its numbers
         figures = {}
         if cfg.figures:
@@ -62,6 +62,7 @@ def run(cfg: DictConfig, stop=None) -> dict:
     finally:
         if logger is not None:
             logger.close()
+    write_json(out_dir / "run_info.json", run_info(cfg, seeds, document["execution"]))  # last: the run is complete
     rms = document["rms_joint_error"]["mean"]
     shown = [f"{x:.3g}" if x is not None else "n/a" for x in rms] if isinstance(rms, list) else "n/a"
     log.info("RMS joint error %s rad, diverged %d/%d, %.1f s wall", shown, document["diverged"],
@@ -72,7 +73,7 @@ def run(cfg: DictConfig, stop=None) -> dict:
 @hydra.main(version_base="1.3", config_path="../configs", config_name="run")
 def main(cfg: DictConfig) -> float | None:
     with Interrupts() as interrupts:  # SIGINT / SIGTERM: stop at a sample boundary, keep what was done
-        document = guarded(lambda: run(cfg, interrupts))
+        document = guarded(lambda: resumed(cfg) or run(cfg, interrupts))  # resume=true: a complete job is skipped
     if document is None:  # a failed job of a multirun
         return None
     exit_if_interrupted(interrupts, [document])

@@ -6,6 +6,7 @@ The only module besides the entry scripts that knows about Hydra.
 from __future__ import annotations
 
 import itertools
+import json
 import logging
 import math
 import os
@@ -28,6 +29,7 @@ from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
+from neurosmc import resume as resume_state
 from neurosmc.codegen.cpu_kernel import KernelBuildError
 from neurosmc.config_schema import SCHEMAS
 from neurosmc.experiment import build_plant, build_reference, seed_list
@@ -49,6 +51,24 @@ def register_schemas() -> None:
 
 
 register_schemas()
+
+
+def sweep_dir(root: str, stamp: str, resume: bool, config_name: str, overrides) -> str:
+    """The resolver behind ``hydra.sweep.dir``: ``root/stamp`` (a new sweep), or with
+    ``resume=true`` the newest sweep under ``root`` that the same command made, so a re-run of an
+    interrupted sweep continues it. Resolved once, in the process that launches the jobs (cached:
+    the jobs get the same value through Hydra's copy of the cache)."""
+    if resume:
+        earlier = resume_state.latest_sweep(root, config_name, list(overrides))
+        if earlier is not None:
+            log.info("resume: continuing the sweep in %s", earlier)
+            return str(earlier)
+        log.info("resume: no earlier sweep of these overrides under %s, starting one", root)
+    return f"{root}/{stamp}"
+
+
+if not OmegaConf.has_resolver("neurosmc.sweep_dir"):
+    OmegaConf.register_new_resolver("neurosmc.sweep_dir", sweep_dir, use_cache=True)
 
 
 class ConfigError(ValueError):
@@ -482,6 +502,23 @@ def exit_if_all_diverged(documents: list[dict]) -> None:
     where = run_dir() / "metrics.json" if HydraConfig.initialized() else "metrics.json"
     print(f"error: every seed diverged ({seeds} of {seeds}); the metrics are in {where}", file=sys.stderr)
     sys.exit(EXIT_ALL_DIVERGED)
+
+
+def resumed(cfg: DictConfig) -> dict | None:
+    """With ``resume=true``: the metrics document of this job's run directory when a complete run
+    of the same config is there (the job is skipped), else None, after clearing what an earlier
+    attempt left there (its log is kept and appended to)."""
+    if not cfg.get("resume"):
+        return None
+    out = run_dir()
+    state = resume_state.run_state(out, OmegaConf.to_container(cfg, resolve=True))
+    if state.complete:
+        log.info("resume: %s is complete, skipped", out)
+        return json.loads((out / "metrics.json").read_text())
+    removed = resume_state.clear_attempt(out)
+    if removed:
+        log.info("resume: %s is run again (%s)", out, state.reason)
+    return None
 
 
 def _remove_if_only_hydras(directory: Path) -> None:

@@ -249,6 +249,7 @@ class RunConfig:
     seed: int = 0
     perturbation: PerturbationConfig = dataclasses.field(default_factory=PerturbationConfig)
     figures: bool = True
+    resume: bool = False  # a multirun re-run continues its newest sweep: complete jobs are skipped
     record_every: Any = "auto"  # samples between the figures' recorded points, or auto (at most 5000 points)
     metrics: MetricsConfig = dataclasses.field(default_factory=MetricsConfig)
 
