@@ -23,6 +23,9 @@ Sections:
               of each round's ratio (the two runs of a round back to back), and its range.
   constants   the unwatched neuro-SMC kernel with the components' tensor constants as run-time
               data (as runs have them: a sweep over a gain builds one kernel) against compiled in.
+  memory      the peak resident memory of run.py as a user runs it (default options: the fused
+              kernel, metrics, stability monitors, figures, TensorBoard) at --memory-seeds seeds
+              for each of --memory-durations simulated seconds, each run a process of its own.
 """
 
 from __future__ import annotations
@@ -31,6 +34,7 @@ import argparse
 import json
 import os
 import statistics
+import subprocess
 import sys
 import tempfile
 import time
@@ -271,9 +275,56 @@ def constants_section(batch: int, repeats: int) -> dict:
                      for k, v in cost.items()]}
 
 
+def memory_section(durations: list[float], num_seeds: int, echo=print) -> dict:
+    """Peak resident memory (the child's maximum RSS, from the kernel's accounting of the process)
+    and wall time of ``experiments/run.py sim.num_seeds=<num_seeds> sim.duration=<T>`` for each T,
+    into a temporary run directory; the size of what the run wrote there too."""
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for duration in durations:
+            out = Path(tmp) / f"T{duration:g}"
+            command = [sys.executable, str(Path(__file__).resolve().parent / "run.py"), f"hydra.run.dir={out}",
+                       f"sim.num_seeds={num_seeds}", f"sim.duration={duration}"]
+            start = time.perf_counter()
+            with open(Path(tmp) / "stderr.txt", "w") as stderr:
+                proc = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=stderr)
+                _, status, usage = os.wait4(proc.pid, 0)
+                proc.returncode = os.waitstatus_to_exitcode(status)
+            wall = time.perf_counter() - start
+            if proc.returncode != 0:
+                raise RuntimeError(f"run.py at T = {duration:g} s exited with {proc.returncode}: "
+                                   f"{(Path(tmp) / 'stderr.txt').read_text().strip().splitlines()[-1:]}")
+            document = json.loads((out / "metrics.json").read_text())
+            dt = json.loads((out / "run_info.json").read_text())["config"]["sim"]["dt"]
+            written = sum(p.stat().st_size for p in out.rglob("*") if p.is_file())
+            rows.append({"duration_s": duration, "num_seeds": num_seeds,
+                         "samples": round(duration / dt),
+                         "peak_rss_mib": usage.ru_maxrss / 1024, "wall_s": wall, "loop_s": document["wall_time_s"],
+                         "written_mib": written / 2**20, "path": document["execution"]["path"]})
+            echo(f"  T={duration:g} s  B={num_seeds}  peak RSS {rows[-1]['peak_rss_mib']:.0f} MiB  "
+                 f"{wall:.1f} s wall")
+    first = rows[0]["peak_rss_mib"]
+    for row in rows:
+        row["rss_ratio_to_first"] = row["peak_rss_mib"] / first
+    return {"section": "memory", "setup": {"num_seeds": num_seeds, "durations_s": durations}, "rows": rows}
+
+
+def memory_markdown(result: dict) -> str:
+    lines = [f"### memory (run.py, default options, B = {result['setup']['num_seeds']})", "",
+             "| T (s) | control samples | peak RSS (MiB) | ratio to the first | wall (s) | loop (s) | written (MiB) |",
+             "|---|---|---|---|---|---|---|"]
+    for r in result["rows"]:
+        lines.append(f"| {r['duration_s']:g} | {r['samples']} | {r['peak_rss_mib']:.0f} "
+                     f"| {r['rss_ratio_to_first']:.2f} | {r['wall_s']:.1f} | {r['loop_s']:.1f} "
+                     f"| {r['written_mib']:.1f} |")
+    return "\n".join(lines) + "\n"
+
+
 def to_markdown(result: dict) -> str:
     if result["section"] == "throughput":
         return throughput_markdown(result)
+    if result["section"] == "memory":
+        return memory_markdown(result)
     setup = ", ".join(f"{k}={v}" for k, v in result["setup"].items())
     lines = [f"### {result['section']} ({setup})", "", "| variant | median wall time (s) | overhead |", "|---|---|---|"]
     for row in result["rows"]:
@@ -285,7 +336,7 @@ def to_markdown(result: dict) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--section", choices=["throughput", "logging", "constants", "all"], default="all")
+    parser.add_argument("--section", choices=["throughput", "logging", "constants", "memory", "all"], default="all")
     parser.add_argument("--batch-sizes", type=int, nargs="+", default=[1, 64, 1024, 16384, 65536])
     parser.add_argument("--seconds", type=float, default=2.0, help="about how long each throughput run takes")
     parser.add_argument("--threads", type=int, default=2, help="torch, MuJoCo and Pinocchio threads")
@@ -302,13 +353,16 @@ def main(argv: list[str] | None = None) -> int:
                         help="throughput: also run the fast path with fuse=false (torch.compile of the plant alone)")
     parser.add_argument("--gpu", choices=["auto", "yes", "no"], default="auto",
                         help="throughput: also run neurosmc on the GPU (auto: when there is one)")
+    parser.add_argument("--memory-durations", type=float, nargs="+", default=[10.0, 600.0],
+                        help="memory: simulated seconds of each run.py run")
+    parser.add_argument("--memory-seeds", type=int, default=1024, help="memory: seeds of each run.py run")
     parser.add_argument("--out", type=Path, default=Path("outputs/benchmark"))
     args = parser.parse_args(argv)
     numbers = [args.duration, args.num_seeds, args.repeats, args.every, args.seconds, args.threads,
-               args.max_python_seeds, *args.batch_sizes]
+               args.max_python_seeds, *args.batch_sizes, args.memory_seeds, *args.memory_durations]
     if any(x <= 0 for x in numbers):
-        print("error: --duration, --num-seeds, --repeats, --every, --seconds, --threads, --max-python-seeds and "
-              "--batch-sizes must be positive", file=sys.stderr)
+        print("error: --duration, --num-seeds, --repeats, --every, --seconds, --threads, --max-python-seeds, "
+              "--batch-sizes, --memory-seeds and --memory-durations must be positive", file=sys.stderr)
         return 2
     if args.gpu == "yes" and not torch.cuda.is_available():
         print("error: --gpu yes: this machine has no CUDA device (or torch was built without CUDA)", file=sys.stderr)
@@ -331,6 +385,10 @@ def main(argv: list[str] | None = None) -> int:
         results.append(logging_overhead(args.duration, args.num_seeds, args.repeats, args.every, args.eager))
     if args.section in ("constants", "all"):
         results.append(constants_section(max(args.batch_sizes), args.repeats))
+    if args.section in ("memory", "all"):
+        print(f"memory: run.py at B = {args.memory_seeds} for T = {args.memory_durations} s", flush=True)
+        results.append(memory_section(args.memory_durations, args.memory_seeds,
+                                      echo=lambda line: print(line, flush=True)))
     text = "\n".join(to_markdown(r) for r in results)
     print(text)
     args.out.mkdir(parents=True, exist_ok=True)

@@ -221,7 +221,7 @@ def build_components(cfg: DictConfig) -> dict:
     q0 = torch.tensor(list(cfg.trajectory.q0), dtype=dtype, device=device)
     if q0.shape != (robot.n_joints,):
         raise ConfigError(f"trajectory.q0 has {q0.numel()} entries, the arm has {robot.n_joints} joints")
-    reference = build_reference(robot, path, settings, q0)
+    reference = build_reference(robot, path, settings, q0, singular_tolerance=cfg.trajectory.singular_tolerance)
     seeds = seed_list(int(cfg.seed), int(cfg.sim.num_seeds))
     perturbation = cfg.get("perturbation", {})
 

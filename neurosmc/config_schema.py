@@ -70,6 +70,7 @@ class JointSinusoidConfig:
 class TrajectoryConfig:
     path: Any = MISSING  # the path's own schema is checked by its option file
     q0: list[float] = II("robot.q0")  # the start configuration; it also picks the IK branch
+    singular_tolerance: float = 1e-3  # m/rad: a Cartesian path nearer a singular configuration is refused
 
 
 @dataclasses.dataclass

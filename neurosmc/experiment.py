@@ -41,13 +41,15 @@ def seed_list(seed: int, num_seeds: int) -> list[int]:
     return [int(seed) + b for b in range(num_seeds)]
 
 
-def build_reference(robot: RigidBodyRobot, path: CartesianPath, settings: SimulationSettings, q0) -> JointReference:
+def build_reference(robot: RigidBodyRobot, path: CartesianPath, settings: SimulationSettings, q0,
+                    singular_tolerance: float = 1e-3) -> JointReference:
     """The desired trajectory on the control grid.
 
     A Cartesian path is mapped by inverse kinematics on the branch of q0; a joint-space one (with a
     ``joint_motion(t, q0)`` method) is taken as is, its end-effector path by forward kinematics.
     Always computed in float64 on the CPU (inverse kinematics to 1e-12 needs it); the simulation
-    casts the reference to the run's dtype and device.
+    casts the reference to the run's dtype and device. ``singular_tolerance`` (m/rad): a Cartesian
+    path whose position Jacobian's smallest singular value falls below it is refused.
     """
     if robot.dtype != torch.float64 or robot.device.type != "cpu":
         robot = robot.like(torch.float64, "cpu")
@@ -56,7 +58,7 @@ def build_reference(robot: RigidBodyRobot, path: CartesianPath, settings: Simula
     if hasattr(path, "joint_motion"):
         q, qd, qdd = path.joint_motion(time, q0)
         return JointReference(time=time, q=q, qd=qd, qdd=qdd, position=robot.end_effector_position(q))
-    return joint_reference_from_cartesian(robot, path, time, q0)
+    return joint_reference_from_cartesian(robot, path, time, q0, singular_tolerance=singular_tolerance)
 
 
 def build_plant(

@@ -21,8 +21,25 @@ def test_benchmark_logging_section_writes_table(tmp_path, capsys):
     assert "overhead" in capsys.readouterr().out
 
 
+def test_benchmark_memory_section_measures_run_py_processes(tmp_path, capsys):
+    """Each run is run.py in a process of its own: its peak resident memory (torch alone holds
+    hundreds of MiB) and what it wrote (metrics, figures, events) are reported per duration."""
+    code = benchmark.main(["--section", "memory", "--memory-durations", "0.02", "0.05", "--memory-seeds", "2",
+                           "--out", str(tmp_path)])
+    assert code == 0
+    (result,) = json.loads((tmp_path / "benchmark.json").read_text())
+    rows = result["rows"]
+    assert [(r["duration_s"], r["samples"], r["num_seeds"]) for r in rows] == [(0.02, 20, 2), (0.05, 50, 2)]
+    assert all(r["peak_rss_mib"] > 100 and r["written_mib"] > 0.01 and r["path"] == "fused" for r in rows)
+    assert rows[0]["rss_ratio_to_first"] == 1.0
+    assert rows[1]["rss_ratio_to_first"] == rows[1]["peak_rss_mib"] / rows[0]["peak_rss_mib"]
+    table = (tmp_path / "benchmark.md").read_text()
+    assert "| 0.05 | 50 |" in table and "peak RSS" in capsys.readouterr().out
+
+
 def test_benchmark_rejects_bad_arguments(tmp_path, capsys):
     assert benchmark.main(["--repeats", "0", "--out", str(tmp_path)]) == 2
+    assert benchmark.main(["--memory-durations", "10", "-1", "--out", str(tmp_path)]) == 2
     assert capsys.readouterr().err.startswith("error:")
 
 

@@ -171,6 +171,46 @@ def test_path_leaving_the_workspace_is_rejected(paper_arm):
         joint_reference_from_cartesian(paper_arm, big, _grid(100, 1e-2), q0)
 
 
+class _Line:
+    """x(t) = start + t·velocity, a straight Cartesian path. t: (T,) -> (T, 3)."""
+
+    def __init__(self, start: torch.Tensor, velocity: torch.Tensor):
+        self.start, self.v = start, velocity
+
+    def position(self, t):
+        return self.start + t[:, None] * self.v
+
+    def velocity(self, t):
+        return self.v.expand(t.shape[0], 3).clone()
+
+    def acceleration(self, t):
+        return torch.zeros(t.shape[0], 3, dtype=t.dtype)
+
+
+@pytest.mark.parametrize("crossing", [0.5, 0.5005], ids=["through_the_axis", "0.7_mm_from_it"])
+def test_a_path_through_a_singular_configuration_is_refused(paper_arm, crossing):
+    """A horizontal line from the paper's start straight through the base joint's axis (reached at
+    t = ``crossing``; the line stays reachable, the arm reaching back over the axis past it): at
+    the axis the base joint no longer moves the end effector. The base joint's Jacobian column is
+    z × p, of length ρ (the distance from the axis) and normal to the arm's vertical plane, which
+    holds the other two columns, so the smallest singular value there is ρ: the one reported."""
+    q0 = torch.tensor(PAPER_Q0, dtype=torch.float64)
+    x0 = paper_arm.end_effector_position(q0[None])[0]
+    line = _Line(x0, -torch.tensor([x0[0], x0[1], 0.0], dtype=torch.float64) / crossing)
+    time = _grid(1000)
+    with pytest.raises(ValueError, match=r"singular configuration of the arm: .* at t = 0\.500 s") as caught:
+        joint_reference_from_cartesian(paper_arm, line, time, q0)
+    reported = float(str(caught.value).split("value is ")[1].split(" ")[0])
+    rho = line.position(time[500:501])[0, :2].norm().item()  # the sample nearest the axis
+    assert reported == pytest.approx(rho, rel=2e-3, abs=1e-12)
+    if crossing != 0.5:  # off the axis the path can be resolved, and shows why it is refused
+        ref = joint_reference_from_cartesian(paper_arm, line, time, q0, singular_tolerance=0.0)
+        torch.testing.assert_close(paper_arm.end_effector_position(ref.q), line.position(time), atol=1e-9, rtol=0)
+        assert ref.qd.abs().max() > 5.0  # rad/s, for a path at 1.4 m/s: the arm swings over the axis
+    circle = joint_reference_from_cartesian(paper_arm, SlantedCircle(), _grid(100, 0.07), q0, singular_tolerance=0.15)
+    assert circle.q.shape == (100, 3)  # the paper's circle stays well conditioned (above 0.18 m/rad)
+
+
 def test_single_sample_reference(paper_arm):
     """A run of one control sample (duration = dt) still has its reference: FK(q_d) on the path."""
     ref = joint_reference_from_cartesian(paper_arm, SlantedCircle(), _grid(1), torch.tensor(PAPER_Q0))

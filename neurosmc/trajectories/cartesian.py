@@ -15,17 +15,34 @@ optimality: q_0 − q_d has no component in J's null space), found by steps
 Δq = Jᵀ(JJᵀ + μ²I)⁻¹ (x_d − FK(q)) + (I − J⁺J)(q_0 − q) continued along the path as above; q̇_d
 and q̈_d are its fourth-order central differences on the control grid (the path solved at two
 samples beyond each end), consistent with q_d to about 1e-12 and 1e-8.
+
+Either way a path that passes through (or next to) a singular configuration of the arm, where
+the position Jacobian loses rank and q̇_d = J⁺ẋ_d grows without bound, is refused: the smallest
+singular value of J along the path must stay above ``singular_tolerance`` (m/rad; the paper's arm
+on its circle stays above 0.15).
 """
 
 from __future__ import annotations
 
 import functools
+import math
 from typing import Protocol
 
 import torch
 
 from neurosmc.robot import RigidBodyRobot
 from neurosmc.trajectories.reference import JointReference
+
+CHUNK = 4096  # path samples solved and differentiated at once: memory stays flat with the run's length
+
+
+def by_chunks(function, *rows: torch.Tensor, size: int = CHUNK):
+    """``function`` over consecutive chunks of ``size`` rows of ``rows`` (each (T, ...)), its
+    outputs (a tensor or a tuple of tensors, rows first) concatenated: (T, ...)."""
+    outputs = [function(*(r[i : i + size] for r in rows)) for i in range(0, rows[0].shape[0], size)]
+    if isinstance(outputs[0], tuple):
+        return tuple(torch.cat(parts) for parts in zip(*outputs, strict=True))
+    return torch.cat(outputs)
 
 
 class CartesianPath(Protocol):
@@ -77,21 +94,34 @@ def solve_path(
 ) -> torch.Tensor:
     """Joint angles (T, n) reaching each target (T, 3), on the branch of q_start (n,).
 
-    Solves every ``waypoint_every``-th target in sequence, each from the previous solution, then
-    all targets at once from the waypoints linearly interpolated. ``newton(robot, q, targets,
-    iterations, tol)``: the iteration (default: Newton steps for a square Jacobian).
+    Solves every ``waypoint_every``-th target in sequence, each from the previous solution (a
+    waypoint the iteration does not reach from there, as where the path swings the arm fast past a
+    near-singular configuration, is approached through the targets halfway, down to consecutive
+    samples), then all targets at once from the waypoints linearly interpolated.
+    ``newton(robot, q, targets, iterations, tol)``: the iteration (default: Newton steps for a
+    square Jacobian).
     """
     _newton_steps = newton or _newton
     num = targets.shape[0]
-    idx = torch.arange(0, num, waypoint_every).tolist()
-    if idx[-1] != num - 1:
-        idx.append(num - 1)
-    waypoints = []
-    q = q_start[None]
-    for k in idx:
-        q = _newton_steps(robot, q, targets[k : k + 1], iterations=50, tol=tol)
-        waypoints.append(q[0])
-    waypoints = torch.stack(waypoints)  # (W, n)
+
+    def toward(k_from: int, q_from: torch.Tensor, k_to: int) -> list[tuple[int, torch.Tensor]]:
+        q = _newton_steps(robot, q_from, targets[k_to : k_to + 1], iterations=50, tol=tol)
+        if bool(((q - q_from).abs() > math.pi).any()):  # the same pose, whole turns away: the nearest turn
+            q = q_from + torch.remainder(q - q_from + math.pi, 2 * math.pi) - math.pi
+        reached = bool((targets[k_to] - robot.end_effector_position(q)[0]).norm() < 1e-9)
+        if reached or k_to - k_from <= 1:  # (one that is not reached is reported by the check below)
+            return [(k_to, q)]
+        halfway = toward(k_from, q_from, (k_from + k_to) // 2)
+        return halfway + toward(halfway[-1][0], halfway[-1][1], k_to)
+
+    coarse = torch.arange(0, num, waypoint_every).tolist()
+    if coarse[-1] != num - 1:
+        coarse.append(num - 1)
+    solved = [(0, _newton_steps(robot, q_start[None], targets[:1], iterations=50, tol=tol))]
+    for k in coarse[1:]:
+        solved += toward(solved[-1][0], solved[-1][1], k)
+    idx = [k for k, _ in solved]
+    waypoints = torch.cat([q for _, q in solved])  # (W, n)
     if len(idx) == 1:  # a single target: its waypoint is the solution (checked below)
         return _checked(robot, waypoints, targets)
     knots = torch.tensor(idx, dtype=targets.dtype, device=targets.device)
@@ -99,13 +129,38 @@ def solve_path(
     seg = (torch.searchsorted(knots, rows, right=True) - 1).clamp(0, len(idx) - 2)
     frac = ((rows - knots[seg]) / (knots[seg + 1] - knots[seg]))[:, None]
     guess = waypoints[seg] + frac * (waypoints[seg + 1] - waypoints[seg])
-    q = _newton_steps(robot, guess, targets, iterations=30 if newton is None else 200, tol=tol)
+    q = by_chunks(lambda g, x: _newton_steps(robot, g, x, iterations=30 if newton is None else 200, tol=tol),
+                  guess, targets)
     return _checked(robot, q, targets)
+
+
+def smallest_singular_value(jac: torch.Tensor) -> torch.Tensor:
+    """(T,) the smallest singular value of each position Jacobian jac: (T, 3, n), m/rad."""
+    return torch.linalg.svdvals(jac)[:, -1]
+
+
+def check_conditioning(smallest: torch.Tensor, time: torch.Tensor, tolerance: float) -> None:
+    """A clear ValueError where ``smallest`` (T,), the position Jacobian's smallest singular value
+    along the path, falls below ``tolerance`` (m/rad) at some control instant of time: (T,)."""
+    worst = int(torch.argmin(smallest))
+    if not bool(smallest[worst] >= tolerance):
+        raise ValueError(f"the path passes through a singular configuration of the arm: the position Jacobian's "
+                         f"smallest singular value is {float(smallest[worst]):.3g} m/rad at t = "
+                         f"{float(time[worst]):.3f} s (below singular_tolerance = {tolerance:g} m/rad)")
+
+
+def _solved(solve, *args, **kwargs) -> torch.Tensor:
+    """The path's IK solution, a singular Jacobian met on the way reported as the singularity it is."""
+    try:
+        return solve(*args, **kwargs)
+    except torch.linalg.LinAlgError as exc:
+        raise ValueError("the path passes through a singular configuration of the arm: the position Jacobian "
+                         "is singular on the way") from exc
 
 
 def _checked(robot, q: torch.Tensor, targets: torch.Tensor) -> torch.Tensor:
     """q unchanged if FK(q) reaches every target (T, 3) to 1e-9 m, else a clear ValueError."""
-    worst = (targets - robot.end_effector_position(q)).norm(dim=-1).max().item()
+    worst = by_chunks(lambda qq, x: (x - robot.end_effector_position(qq)).norm(dim=-1), q, targets).max().item()
     if not worst < 1e-9:
         raise ValueError(f"the path leaves the arm's workspace: inverse kinematics residual {worst:.3g} m")
     return q
@@ -119,6 +174,7 @@ def joint_reference_from_cartesian(
     start_tolerance: float = 1e-3,
     method: str = "auto",
     damping: float = 1e-3,
+    singular_tolerance: float = 1e-3,
 ) -> JointReference:
     """Map a Cartesian path to (q_d, q̇_d, q̈_d) on the control grid.
 
@@ -131,6 +187,8 @@ def joint_reference_from_cartesian(
         method: ``"auto"`` (the square Jacobian's exact derivatives for 3 joints, damped least
             squares for more), ``"exact"`` or ``"dls"`` (see the module docstring).
         damping: μ of the damped least-squares steps (m).
+        singular_tolerance: the least smallest singular value of the position Jacobian allowed
+            along the path (m/rad); a path closer to a singular configuration is refused.
     """
     if method not in ("auto", "exact", "dls"):
         raise ValueError(f"method must be auto, exact or dls, got {method!r}")
@@ -145,11 +203,22 @@ def joint_reference_from_cartesian(
     gap = (robot.end_effector_position(q_start[None])[0] - x[0]).norm().item()
     if gap > start_tolerance:
         raise ValueError(f"the start configuration is {gap:.4f} m from the path's start (limit {start_tolerance} m)")
+    if not singular_tolerance >= 0:
+        raise ValueError(f"singular_tolerance must be a non-negative number (m/rad), got {singular_tolerance}")
     if method == "dls" or (method == "auto" and n > 3):
-        return _damped_reference(robot, path, time, q_start, damping)
-    xd = path.velocity(time)
-    xdd = path.acceleration(time)
-    q = solve_path(robot, x, q_start)
+        reference = _damped_reference(robot, path, time, q_start, damping)
+        smallest = by_chunks(lambda qq: smallest_singular_value(_position_jacobian(robot, qq)), reference.q)
+        check_conditioning(smallest, time, singular_tolerance)
+        return reference
+    q = _solved(solve_path, robot, x, q_start)
+    smallest = by_chunks(lambda qq: smallest_singular_value(_position_jacobian(robot, qq)), q)
+    check_conditioning(smallest, time, singular_tolerance)
+    qd, qdd = by_chunks(functools.partial(_joint_rates, robot), q, path.velocity(time), path.acceleration(time))
+    return JointReference(time=time, q=q, qd=qd, qdd=qdd, position=x)
+
+
+def _joint_rates(robot, q: torch.Tensor, xd: torch.Tensor, xdd: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+    """q̇ = J⁻¹ ẋ and q̈ = J⁻¹ (ẍ − J̇ q̇) of a square position Jacobian. q, xd, xdd: (T, 3)."""
     jac = _position_jacobian(robot, q)
     qd = torch.linalg.solve(jac, xd)
 
@@ -157,8 +226,7 @@ def joint_reference_from_cartesian(
         return torch.func.jvp(robot.end_effector_position, (qq,), (qd,))[1]
 
     _, jdot_qd = torch.func.jvp(velocity, (q,), (qd,))  # J̇ q̇ = d/dε J(q + ε q̇) q̇
-    qdd = torch.linalg.solve(jac, xdd - jdot_qd)
-    return JointReference(time=time, q=q, qd=qd, qdd=qdd, position=x)
+    return qd, torch.linalg.solve(jac, xdd - jdot_qd)
 
 
 def _damped_reference(robot, path, time: torch.Tensor, q_start: torch.Tensor, damping: float) -> JointReference:
@@ -173,7 +241,7 @@ def _damped_reference(robot, path, time: torch.Tensor, q_start: torch.Tensor, da
     steps = torch.arange(-2, time.numel() + 2, dtype=time.dtype, device=time.device)
     wide = time[0] + h * steps  # two samples beyond each end
     newton = functools.partial(_damped_newton, posture=q_start, damping=damping)
-    q = solve_path(robot, path.position(wide), q_start, tol=1e-14, newton=newton)
+    q = _solved(solve_path, robot, path.position(wide), q_start, tol=1e-14, newton=newton)
     qd = (q[:-4] - 8 * q[1:-3] + 8 * q[3:-1] - q[4:]) / (12 * h)
     qdd = (-q[:-4] + 16 * q[1:-3] - 30 * q[2:-2] + 16 * q[3:-1] - q[4:]) / (12 * h * h)
     return JointReference(time=time, q=q[2:-2], qd=qd, qdd=qdd, position=path.position(time))
