@@ -228,10 +228,14 @@ def build_components(cfg: DictConfig) -> dict:
     def plant_for(seed_values):
         return build_plant(robot, friction, seed_values, **{key: float(value) for key, value in perturbation.items()})
 
+    def metrics():
+        return TrackingMetrics(**dict(cfg.get("metrics") or {}))
+
+    metrics()  # built once now: a bad metrics.* value is refused before any file is written
     return {
         "robot": robot, "friction": friction, "settings": settings, "reference": reference, "seeds": seeds, "q0": q0,
         "plant_for": plant_for, "network_factory": network_factory(cfg), "learning": learning_rule(cfg),
-        "metrics": lambda: TrackingMetrics(**dict(cfg.get("metrics") or {})),
+        "metrics": metrics,
     }
 
 

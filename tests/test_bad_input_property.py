@@ -29,7 +29,7 @@ KEYS = ["controller.lam", "controller.Kc", "controller.Ks", "controller.boundary
         "network.hidden_map", "trajectory.path.radius", "trajectory.path.angular_rate", "trajectory.q0",
         "perturbation.friction_scale_std", "perturbation.payload_mass_max", "perturbation.mass_scale_std",
         "perturbation.payload_step_time", "perturbation.sensor_noise_q", "metrics.settle_time",
-        "metrics.on_track_threshold", "metrics.sliding_band", "seed"]
+        "metrics.on_track_threshold", "metrics.sliding_band", "seed", "trajectory.singular_tolerance", "resume"]
 VALUES = ["inf", "-inf", "nan", "-1", "0", "1e300", "-1e-300", "abc", "[1,2]", "[]", "null", "true", "0.5", "3",
           "[0.1,0.2,0.3]", "[nan,1,1]", "''"]
 GROUPS = {"controller": ["smc", "nsmc", "pd", "model_smc", "torque_nn"], "network": ["rbf_like", "mlp", "none"],

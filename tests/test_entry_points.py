@@ -123,6 +123,7 @@ def test_reproduce_writes_tables_metrics_and_figures(tmp_path):
         ("sim.divergence_velocity=-1", "sim.divergence_velocity must be a positive velocity"),
         ("controller.Kc=[1,2]", "gain Kc has 2 entries, the arm has 3 joints"),  # before the event file
         ("perturbation.sensor_noise_q=-1", "sensor_noise_q must be a non-negative number"),
+        ("metrics.settle_time=-1", "settle_time must be a non-negative number"),  # before the event file
         ("trajectory.singular_tolerance=0.5", "the path passes through a singular configuration of the arm"),
     ],
 )
