@@ -21,6 +21,8 @@ Sections:
   logging     the closed loop with and without the TensorBoard logger at its default cadence
               (the cost of logging as a fraction of the run's wall time): the median over rounds
               of each round's ratio (the two runs of a round back to back), and its range.
+  monitors    the same loop with and without the stability monitors of its metrics (their cost),
+              measured as the logging section measures.
   constants   the unwatched neuro-SMC kernel with the components' tensor constants as run-time
               data (as runs have them: a sweep over a gain builds one kernel) against compiled in.
   memory      the peak resident memory of run.py as a user runs it (default options: the fused
@@ -49,6 +51,7 @@ from neurosmc.experiment import build_plant, build_reference, run_configuration
 from neurosmc.files import replacing
 from neurosmc.learning import MomentumFeedbackLearning
 from neurosmc.loggers import TensorBoardLogger
+from neurosmc.metrics import TrackingMetrics
 from neurosmc.networks import RBFLikeNetwork
 from neurosmc.robot import JointFriction, RigidBodyRobot, asset_path
 from neurosmc.simulation import SimulationSettings
@@ -57,49 +60,83 @@ from neurosmc.trajectories import SlantedCircle
 PAPER_Q0 = (0.6378, 0.8260, -1.2445)
 
 
-def logging_overhead(duration: float, num_seeds: int, repeats: int, every: int, eager: bool = False) -> dict:
-    """Wall time of the neuro-SMC loop as run.py runs it (metrics, the figures' recorder, default
-    options: the fused kernel) without a logger and with TensorBoardLogger(every); the loop's own
-    time (the kernel's build left out). ``eager``: the eager loop instead.
-
-    The two runs of a round follow each other (in alternating order, round after round), and the
-    overhead is the median over the rounds of each round's ratio: on a shared machine the load
-    drifts over seconds, and a ratio of neighbours cancels what the medians of each side keep."""
-    from experiments import throughput as tp
-
+def _paper_setup(duration: float, num_seeds: int, eager: bool = False):
+    """(plant, reference, settings, q0, seeds) of the neuro-SMC loop as run.py runs it on the paper's arm."""
     robot = RigidBodyRobot.from_urdf(asset_path("three_link_rods.urdf"))
     settings = SimulationSettings(duration=duration, fast=False if eager else "auto")
     q0 = torch.tensor(PAPER_Q0)
     reference = build_reference(robot, SlantedCircle(), settings, q0)
     seeds = list(range(num_seeds))
-    plant = build_plant(robot, JointFriction(), seeds)
-    labels = ("no logger", f"tensorboard, every {every}")
+    return build_plant(robot, JointFriction(), seeds), reference, settings, q0, seeds
+
+
+def _alternating(labels: tuple[str, str], run_one, repeats: int) -> tuple[dict, list[float], object]:
+    """The loop's own time (its kernel's build left out) of ``run_one(label, round)`` for both
+    labels, round after round in alternating order, the first round a warm-up. Returns the times
+    by label, each round's ratio second / first, and the last run's result.
+
+    On a shared machine the load drifts over seconds: a ratio of neighbours cancels what the
+    medians of each side keep, so an overhead is the median of these ratios."""
     times: dict[str, list[float]] = {label: [] for label in labels}
+    for rep in range(repeats + 1):
+        for label in labels if rep % 2 else labels[::-1]:
+            start = time.perf_counter()
+            result = run_one(label, rep)
+            if rep:
+                times[label].append(time.perf_counter() - start - result.setup_time_s)
+    ratios = [second / first for first, second in zip(times[labels[0]], times[labels[1]], strict=True)]
+    return times, ratios, result
+
+
+def _overhead_rows(labels: tuple[str, str], times: dict, ratios: list[float]) -> list[dict]:
+    return [{"variant": labels[0], "median_s": statistics.median(times[labels[0]]), "overhead": 0.0},
+            {"variant": labels[1], "median_s": statistics.median(times[labels[1]]),
+             "overhead": statistics.median(ratios) - 1.0, "overhead_range": [min(ratios) - 1.0, max(ratios) - 1.0]}]
+
+
+def logging_overhead(duration: float, num_seeds: int, repeats: int, every: int, eager: bool = False) -> dict:
+    """Wall time of the neuro-SMC loop as run.py runs it (metrics, the figures' recorder, default
+    options: the fused kernel) without a logger and with TensorBoardLogger(every); ``eager``: the
+    eager loop instead."""
+    from experiments import throughput as tp
+
+    plant, reference, settings, q0, seeds = _paper_setup(duration, num_seeds, eager)
+    labels = ("no logger", f"tensorboard, every {every}")
     with tempfile.TemporaryDirectory() as tmp:
-        for rep in range(repeats + 1):  # the first round warms up and is not counted
-            for label in labels if rep % 2 else labels[::-1]:
-                observers = []
-                if label != "no logger":
-                    observers = [TensorBoardLogger(Path(tmp) / f"r{rep}", every=every)]
-                start = time.perf_counter()
-                output = run_configuration(plant, reference, NeuroSlidingModeController(), settings, q0, seeds,
-                                           RBFLikeNetwork, MomentumFeedbackLearning(), observers=observers,
-                                           progress=tp.no_progress)
-                for obs in observers:
-                    obs.close()
-                if rep:
-                    times[label].append(time.perf_counter() - start - output.result.setup_time_s)
-                path = output.result.path
-    ratios = [logged / plain for plain, logged in zip(times[labels[0]], times[labels[1]], strict=True)]
-    return {
-        "section": "logging",
-        "setup": {"duration_s": duration, "num_seeds": num_seeds, "repeats": repeats, "every": every,
-                  "threads": output.result.threads, "path": path},
-        "rows": [{"variant": labels[0], "median_s": statistics.median(times[labels[0]]), "overhead": 0.0},
-                 {"variant": labels[1], "median_s": statistics.median(times[labels[1]]),
-                  "overhead": statistics.median(ratios) - 1.0,
-                  "overhead_range": [min(ratios) - 1.0, max(ratios) - 1.0]}],
-    }
+        def run_one(label, rep):
+            observers = [] if label == labels[0] else [TensorBoardLogger(Path(tmp) / f"r{rep}", every=every)]
+            output = run_configuration(plant, reference, NeuroSlidingModeController(), settings, q0, seeds,
+                                       RBFLikeNetwork, MomentumFeedbackLearning(), observers=observers,
+                                       progress=tp.no_progress)
+            for observer in observers:
+                observer.close()
+            return output.result
+
+        times, ratios, result = _alternating(labels, run_one, repeats)
+    return {"section": "logging",
+            "setup": {"duration_s": duration, "num_seeds": num_seeds, "repeats": repeats, "every": every,
+                      "threads": result.threads, "path": result.path},
+            "rows": _overhead_rows(labels, times, ratios)}
+
+
+def monitors_overhead(duration: float, num_seeds: int, repeats: int) -> dict:
+    """Wall time of the neuro-SMC loop as run.py runs it, its metrics without the stability
+    monitors (``metrics.stability=false``) and with them (the default)."""
+    from experiments import throughput as tp
+
+    plant, reference, settings, q0, seeds = _paper_setup(duration, num_seeds)
+    labels = ("metrics.stability=false", "metrics.stability=true")
+
+    def run_one(label, rep):
+        return run_configuration(plant, reference, NeuroSlidingModeController(), settings, q0, seeds,
+                                 RBFLikeNetwork, MomentumFeedbackLearning(), progress=tp.no_progress,
+                                 metrics=TrackingMetrics(stability=label == labels[1])).result
+
+    times, ratios, result = _alternating(labels, run_one, repeats)
+    return {"section": "monitors",
+            "setup": {"duration_s": duration, "num_seeds": num_seeds, "repeats": repeats, "threads": result.threads,
+                      "path": result.path},
+            "rows": _overhead_rows(labels, times, ratios)}
 
 
 REFERENCE_SAMPLES = 20000
@@ -336,7 +373,8 @@ def to_markdown(result: dict) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--section", choices=["throughput", "logging", "constants", "memory", "all"], default="all")
+    parser.add_argument("--section", choices=["throughput", "logging", "monitors", "constants", "memory", "all"],
+                        default="all")
     parser.add_argument("--batch-sizes", type=int, nargs="+", default=[1, 64, 1024, 16384, 65536])
     parser.add_argument("--seconds", type=float, default=2.0, help="about how long each throughput run takes")
     parser.add_argument("--threads", type=int, default=2, help="torch, MuJoCo and Pinocchio threads")
@@ -383,6 +421,9 @@ def main(argv: list[str] | None = None) -> int:
     if args.section in ("logging", "all"):
         torch.set_num_threads(1)
         results.append(logging_overhead(args.duration, args.num_seeds, args.repeats, args.every, args.eager))
+    if args.section in ("monitors", "all"):
+        torch.set_num_threads(1)
+        results.append(monitors_overhead(args.duration, args.num_seeds, args.repeats))
     if args.section in ("constants", "all"):
         results.append(constants_section(max(args.batch_sizes), args.repeats))
     if args.section in ("memory", "all"):

@@ -21,6 +21,16 @@ def test_benchmark_logging_section_writes_table(tmp_path, capsys):
     assert "overhead" in capsys.readouterr().out
 
 
+def test_benchmark_monitors_section_writes_table(tmp_path):
+    code = benchmark.main(["--section", "monitors", "--duration", "0.01", "--num-seeds", "2", "--repeats", "1",
+                           "--out", str(tmp_path)])
+    assert code == 0
+    (result,) = json.loads((tmp_path / "benchmark.json").read_text())
+    assert [r["variant"] for r in result["rows"]] == ["metrics.stability=false", "metrics.stability=true"]
+    assert result["setup"]["path"] == "fused" and all(r["median_s"] > 0 for r in result["rows"])
+    assert "| metrics.stability=true |" in (tmp_path / "benchmark.md").read_text()
+
+
 def test_benchmark_memory_section_measures_run_py_processes(tmp_path, capsys):
     """Each run is run.py in a process of its own: its peak resident memory (torch alone holds
     hundreds of MiB) and what it wrote (metrics, figures, events) are reported per duration."""

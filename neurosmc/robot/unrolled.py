@@ -360,15 +360,29 @@ def forward_dynamics_and_end_effector_of(m: UnrolledModel, q: list, qd: list, ta
     return cholesky_solve(mass, [sub(t, b) for t, b in zip(tau, bias, strict=True)]), end_effector
 
 
-def mass_matrix_and_coriolis_of(m: UnrolledModel, q: list, qd: list, y: list) -> tuple[list, list]:
-    """M(q) (n × n scalars) and C(q, q̇) y (n scalars) from one pass of kinematics; C the
-    Christoffel-symbol matrix (for which Ṁ − 2C is skew), so C(q, q̇) y is the polarisation of the
-    bias b(q, v) = C(q, v) v + G(q), quadratic in v: [b(q, q̇ + y) − b(q, q̇ − y)] / 4."""
-    m, subspace, first, rot, _ = _terms_of(m, q)
-    mass = _mass_matrix(m, subspace, first, rot)
+def _coriolis(m: UnrolledModel, subspace, first, rot, qd: list, y: list) -> list:
+    """C(q, q̇) y, C the Christoffel-symbol matrix (for which Ṁ − 2C is skew): the polarisation
+    of the bias b(q, v) = C(q, v) v + G(q), quadratic in v: [b(q, q̇ + y) − b(q, q̇ − y)] / 4."""
     plus = _bias(m, subspace, first, rot, [add(a, b) for a, b in zip(qd, y, strict=True)])
     minus = _bias(m, subspace, first, rot, [sub(a, b) for a, b in zip(qd, y, strict=True)])
-    return mass, [mul(0.25, sub(a, b)) for a, b in zip(plus, minus, strict=True)]
+    return [mul(0.25, sub(a, b)) for a, b in zip(plus, minus, strict=True)]
+
+
+def mass_matrix_and_coriolis_of(m: UnrolledModel, q: list, qd: list, y: list) -> tuple[list, list]:
+    """M(q) (n × n scalars) and C(q, q̇) y (n scalars) from one pass of kinematics."""
+    m, subspace, first, rot, _ = _terms_of(m, q)
+    return _mass_matrix(m, subspace, first, rot), _coriolis(m, subspace, first, rot, qd, y)
+
+
+def forward_dynamics_mass_and_coriolis_of(m: UnrolledModel, q: list, qd: list, tau: list,
+                                          y: list) -> tuple[list, Vec, list, list]:
+    """q̈, the end effector, M(q) and C(q, q̇) y (as :func:`forward_dynamics_and_end_effector_of`
+    and :func:`mass_matrix_and_coriolis_of`) from one pass of kinematics and one mass matrix."""
+    m, subspace, first, rot, end_effector = _terms_of(m, q)
+    mass = _mass_matrix(m, subspace, first, rot)
+    bias = _bias(m, subspace, first, rot, qd)
+    accel = cholesky_solve(mass, [sub(t, b) for t, b in zip(tau, bias, strict=True)])
+    return accel, end_effector, mass, _coriolis(m, subspace, first, rot, qd, y)
 
 
 def end_effector_of(m: UnrolledModel, q: list) -> Vec:

@@ -268,10 +268,17 @@ class FusedClosedLoop:
         self._switch = plant.change_sample(settings.dt)
         arms = {"": plant.robot.model} if self._switch is None else {"": plant.robot.model,
                                                                      "_changed": plant.change.robot.model}
+        # the metrics' stability monitors, every sample: M(q) and C(q, q̇) s from the first stage's
+        # kinematics and mass matrix (a helper that returns them with q̈ and the end effector)
+        self._monitors_every_sample = self._stability_gains is not None and any(
+            _derives_stability(self._captures[f"acc{i}"]) for i in range(len(self.accumulators)))
         helpers = {}
         for suffix, model in arms.items():
             helpers[f"acceleration{suffix}"] = self._acceleration_function(model=model)
-            if self.accumulators:
+            if self._monitors_every_sample:
+                helpers[f"acceleration_dynamics{suffix}"] = self._acceleration_function(
+                    end_effector=True, model=model, dynamics=True)
+            elif self.accumulators:
                 helpers[f"acceleration_ee{suffix}"] = self._acceleration_function(end_effector=True, model=model)
         body = self._sample_function()
         self.source = self._source_code(helpers, body)
@@ -517,19 +524,38 @@ class FusedClosedLoop:
                              f"(a parameter or buffer) needs the seed dimension ({self.batch}) first")
         return self._data(f, tensor, per_seed=True)
 
-    def _acceleration_function(self, end_effector: bool = False, model=None) -> Function:
+    def _acceleration_function(self, end_effector: bool = False, model=None, dynamics: bool = False) -> Function:
         """q̈ from x = (q, q̇, τ): the plant's net torque (its own code: τ minus friction) and the
         unrolled forward dynamics of ``model`` (the plant's arm by default); with ``end_effector``
-        the end effector at q too (out[n..n+2]), from the same kinematics."""
+        the end effector at q too (out[n..n+2]), from the same kinematics. With ``dynamics``, x
+        also holds the sliding surface s (x[3n..4n-1]) and out also M(q)'s lower triangle, row by
+        row, and C(q, q̇) s (see :meth:`_first_stage_dynamics`)."""
         f, n = Function(self.ctype), self.n
         q, qd, tau = ([f.argument("x", j * n + i) for i in range(n)] for j in range(3))
         given = {"q": _array(q, (1, n)), "qd": _array(qd, (1, n)), "tau": _array(tau, (1, n))}
         tau = self._lower(f, "net_torque", lambda key: given[key] if key in given else self._module_tensor(f, key))
-        accel, position = unrolled.forward_dynamics_and_end_effector_of(self._model(f, model), q, qd,
-                                                                        list(tau["tau"].reshape(-1)))
-        for i, a in enumerate([*accel, *position] if end_effector else accel):
+        net = list(tau["tau"].reshape(-1))
+        if dynamics:
+            s = [f.argument("x", 3 * n + i) for i in range(n)]
+            accel, position, mass, coriolis_s = unrolled.forward_dynamics_mass_and_coriolis_of(
+                self._model(f, model), q, qd, net, s)
+            outputs = [*accel, *position, *(mass[i][j] for i in range(n) for j in range(i + 1)), *coriolis_s]
+        else:
+            accel, position = unrolled.forward_dynamics_and_end_effector_of(self._model(f, model), q, qd, net)
+            outputs = [*accel, *position] if end_effector else accel
+        for i, a in enumerate(outputs):
             f.statement(f"out[{i}] = {f.operand(a)};")
         return f
+
+    def _first_stage_dynamics(self, out: list) -> tuple[list, list]:
+        """(M(q) as n × n, C(q, q̇) s) from the outputs of the ``dynamics`` helper."""
+        n = self.n
+        lower = iter(out[n + 3: n + 3 + n * (n + 1) // 2])
+        mass = [[None] * n for _ in range(n)]
+        for i in range(n):
+            for j in range(i + 1):
+                mass[i][j] = mass[j][i] = next(lower)
+        return mass, list(out[n + 3 + n * (n + 1) // 2:])
 
     def _helper(self, name: str) -> str:
         """The call target of helper ``name`` at sample k: the changed arm's from its sample on."""
@@ -578,6 +604,7 @@ class FusedClosedLoop:
         """One control sample of one seed group, reading S (state), P (data), r (the reference)."""
         f, n = Function(self.ctype), self.n
         values = _Values(f)
+        self._dynamics = None  # (M(q), C(q, q̇) s) once the integration's first stage has given them
         state = {name: self._state_array(f, name) for name in self._state.blocks}
         active = _array([state["active"].reshape(-1)[0] > 0.5], (1,))
         reference = {name: _array([f.broadcast(f"r[{j * n + i}]") for i in range(n)], (n,))
@@ -663,7 +690,13 @@ class FusedClosedLoop:
             arguments = list(qq) + list(qqd) + list(tau)
             if first[0] and all(a is b for a, b in zip([*qq, *qqd], [*q, *qd], strict=True)):
                 first[0] = False
-                if self.accumulators:
+                if self._monitors_every_sample:  # M(q) and C(q, q̇) s for the monitors, from this stage
+                    size = n + 3 + n * (n + 1) // 2 + n
+                    out = f.call(self._helper("acceleration_dynamics"), arguments + list(
+                        _lanes(values.get("surface"))), size, "P")
+                    values.set("position", _array(out[n:n + 3], (1, 3)))
+                    self._dynamics = self._first_stage_dynamics(out)
+                elif self.accumulators:
                     out = f.call(self._helper("acceleration_ee"), arguments, n + 3, "P")
                     values.set("position", _array(out[n:], (1, 3)))
                 else:
@@ -682,7 +715,8 @@ class FusedClosedLoop:
         rows = {name: _lanes(values.get(name)) for name in ("q", "qd", "qdd", "ed", "surface", "switching")}
         out = stability.stability_terms(self._model_now(f), rows["q"], rows["qd"], rows["qdd"],
                                         list(values.get("qdd_d").reshape(-1)), rows["ed"], rows["surface"],
-                                        rows["switching"], list(lam.reshape(-1)), k_m.reshape(-1)[0])
+                                        rows["switching"], list(lam.reshape(-1)), k_m.reshape(-1)[0],
+                                        dynamics=self._dynamics)  # the first stage's, once it has run
         return {"lyapunov": _array([out["lyapunov"]], (1,)), "sliding": _array([out["sliding"]], (1,)),
                 "margin": _array([out["margin"]], (1,)), "uncovered": _array(out["uncovered"], (1, self.n))}
 

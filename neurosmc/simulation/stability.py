@@ -32,13 +32,14 @@ STABILITY_FIELDS = ("lyapunov", "sliding", "uncovered", "margin")
 
 
 def stability_terms(model: unrolled.UnrolledModel, q: list, qd: list, qdd: list, qdd_d: list, ed: list, s: list,
-                    switching: list, lam: list, k_m) -> dict:
+                    switching: list, lam: list, k_m, dynamics: tuple[list, list] | None = None) -> dict:
     """Each argument a list of n scalars (floats, (B,) tensors or symbolic values; ``k_m`` one):
     ``lyapunov`` and ``sliding`` scalars, ``uncovered`` n scalars, ``margin`` a scalar (see the
-    module docstring)."""
+    module docstring). ``dynamics``: (M(q), C(q, q̇) s) of ``model`` where they are at hand
+    already (the fused kernel's first integration stage), else computed here."""
     n = len(q)
     ds = [unrolled.add(unrolled.sub(qdd_d[i], qdd[i]), unrolled.mul(lam[i], ed[i])) for i in range(n)]  # ṡ
-    mass, coriolis_s = unrolled.mass_matrix_and_coriolis_of(model, q, qd, s)
+    mass, coriolis_s = dynamics or unrolled.mass_matrix_and_coriolis_of(model, q, qd, s)
     mass_s = [unrolled.total(unrolled.mul(mass[i][j], s[j]) for j in range(n)) for i in range(n)]
     mass_ds = [unrolled.total(unrolled.mul(mass[i][j], ds[j]) for j in range(n)) for i in range(n)]
     lyapunov = unrolled.mul(0.5, unrolled.dot(s, mass_s))  # eq. (10)
