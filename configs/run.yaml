@@ -33,12 +33,14 @@ metrics:                    # a seed is on track when its max joint error from s
 
 hydra:
   callbacks:
+    resume_sweep:             # resume=true: the sweep continues in the newest directory the same command made
+      _target_: experiments.sweep.ResumeSweep
     sweep_summary:            # summary.csv / summary.md / sweep_<param>.png at the end of a multirun
       _target_: experiments.sweep.SweepSummary
   run:
     dir: outputs/run/${now:%Y-%m-%d_%H-%M-%S}
-  sweep:                      # outputs/multirun/<start time>, or with resume=true the newest one the same command made
-    dir: ${neurosmc.sweep_dir:outputs/multirun,${now:%Y-%m-%d_%H-%M-%S},${resume},${hydra.job.config_name},${hydra.overrides.task}}
+  sweep:
+    dir: outputs/multirun/${now:%Y-%m-%d_%H-%M-%S}
     subdir: ${hydra.job.num}
   job:
     chdir: false

@@ -318,6 +318,10 @@ def memory_section(durations: list[float], num_seeds: int, echo=print) -> dict:
     into a temporary run directory; the size of what the run wrote there too."""
     rows = []
     with tempfile.TemporaryDirectory() as tmp:
+        # a short run first builds the kernel (its size does not depend on T): the compiler, a child
+        # process whose memory the measured runs would otherwise count, does not run in them
+        subprocess.run([sys.executable, str(Path(__file__).resolve().parent / "run.py"), f"hydra.run.dir={tmp}/warm",
+                        f"sim.num_seeds={num_seeds}", "sim.duration=0.01"], check=True, capture_output=True)
         for duration in durations:
             out = Path(tmp) / f"T{duration:g}"
             command = [sys.executable, str(Path(__file__).resolve().parent / "run.py"), f"hydra.run.dir={out}",

@@ -1,4 +1,5 @@
-"""Hydra callback: at the end of a multirun, the sweep's summary table and figures."""
+"""Hydra callbacks of a multirun: where a resumed sweep continues (at its start), and the sweep's
+summary table and figures (at its end)."""
 
 from __future__ import annotations
 
@@ -8,12 +9,38 @@ from pathlib import Path
 from typing import Any
 
 from hydra.experimental.callback import Callback
-from omegaconf import DictConfig
+from omegaconf import DictConfig, OmegaConf, read_write
 
 from neurosmc.metrics.sweep import collect_jobs, write_summary
 from neurosmc.plots.sweep import figure_sweep, numeric_swept_keys
+from neurosmc.resume import latest_sweep
 
 log = logging.getLogger("neurosmc")
+
+
+class ResumeSweep(Callback):
+    """With ``resume=true`` and no ``hydra.sweep.dir`` given: the sweep continues in the directory
+    under the default one's parent (``outputs/multirun``) that the same command (config name and
+    task overrides, unresolved) started or resumed last, if there is one. It is given to the
+    sweeper and, as a Hydra override, to every job's config; the jobs then skip themselves where
+    they are complete (``experiments.wiring.resumed``)."""
+
+    def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
+        if not config.get("resume"):
+            return
+        given = OmegaConf.to_container(config.hydra.overrides.hydra, resolve=False)
+        if any(str(o).startswith("hydra.sweep.dir=") for o in given):
+            return  # the user's own directory: the jobs check themselves there
+        root = Path(str(config.hydra.sweep.dir)).parent
+        task = OmegaConf.to_container(config.hydra.overrides.task, resolve=False)
+        earlier = latest_sweep(root, config.hydra.job.config_name, task)
+        if earlier is None:
+            log.info("resume: no earlier sweep of these overrides under %s, starting one", root)
+            return
+        log.info("resume: continuing the sweep in %s", earlier)
+        with read_write(config.hydra):
+            config.hydra.sweep.dir = str(earlier)
+            config.hydra.overrides.hydra.append(f"hydra.sweep.dir={earlier}")
 
 
 class SweepSummary(Callback):

@@ -53,24 +53,6 @@ def register_schemas() -> None:
 register_schemas()
 
 
-def sweep_dir(root: str, stamp: str, resume: bool, config_name: str, overrides) -> str:
-    """The resolver behind ``hydra.sweep.dir``: ``root/stamp`` (a new sweep), or with
-    ``resume=true`` the newest sweep under ``root`` that the same command made, so a re-run of an
-    interrupted sweep continues it. Resolved once, in the process that launches the jobs (cached:
-    the jobs get the same value through Hydra's copy of the cache)."""
-    if resume:
-        earlier = resume_state.latest_sweep(root, config_name, list(overrides))
-        if earlier is not None:
-            log.info("resume: continuing the sweep in %s", earlier)
-            return str(earlier)
-        log.info("resume: no earlier sweep of these overrides under %s, starting one", root)
-    return f"{root}/{stamp}"
-
-
-if not OmegaConf.has_resolver("neurosmc.sweep_dir"):
-    OmegaConf.register_new_resolver("neurosmc.sweep_dir", sweep_dir, use_cache=True)
-
-
 class ConfigError(ValueError):
     """A bad value in the configuration: reported as one line, exit status 2."""
 
@@ -509,19 +491,20 @@ def exit_if_all_diverged(documents: list[dict]) -> None:
 
 
 def resumed(cfg: DictConfig) -> dict | None:
-    """With ``resume=true``: the metrics document of this job's run directory when a complete run
-    of the same config is there (the job is skipped), else None, after clearing what an earlier
-    attempt left there (its log is kept and appended to)."""
-    if not cfg.get("resume"):
+    """With ``resume=true`` in a multirun: the metrics document of this job's directory when a
+    complete run of the same config is there (the job is skipped), else None, after setting what
+    an earlier attempt wrote there aside (into ``previous_attempt/``; its log is kept and appended
+    to). A single run ignores the option."""
+    if not (cfg.get("resume") and HydraConfig.initialized() and HydraConfig.get().mode == RunMode.MULTIRUN):
         return None
     out = run_dir()
     state = resume_state.run_state(out, OmegaConf.to_container(cfg, resolve=True))
     if state.complete:
         log.info("resume: %s is complete, skipped", out)
         return json.loads((out / "metrics.json").read_text())
-    removed = resume_state.clear_attempt(out)
-    if removed:
-        log.info("resume: %s is run again (%s)", out, state.reason)
+    if resume_state.set_aside(out):
+        log.info("resume: %s is run again (%s); what it held is in %s", out, state.reason,
+                 resume_state.PREVIOUS_ATTEMPT)
     return None
 
 

@@ -1,6 +1,7 @@
 """Resuming a sweep (``resume=true``): which earlier sweep directory a re-run of the same command
 continues, and whether one job's run directory is complete. Plain files in, answers out (no Hydra
-state): the entry scripts ask before a job runs, and skip it or clear what an earlier attempt left.
+state): the sweep's callback asks which directory to continue, each job whether to skip itself or
+to set an earlier attempt's files aside and run.
 
 A run directory is complete when a run wrote ``run_info.json`` (its last file, so a run cut short
 has none) for the same resolved config, and ``metrics.json`` is there, whole, and not marked
@@ -34,13 +35,14 @@ def _without_resume(overrides) -> list[str]:
 
 
 def latest_sweep(root: str | Path, config_name: str, overrides) -> Path | None:
-    """The newest sweep directory under ``root`` (Hydra's ``multirun.yaml`` in it) that the same
-    command made: the same config name and the same task overrides, ``resume=...`` aside. Sweep
-    directories are named by their start time, so the newest is the last by name."""
+    """The sweep directory under ``root`` (Hydra's ``multirun.yaml`` in it) that the same command
+    started or resumed last: the same config name and the same task overrides as given (unresolved),
+    ``resume=...`` aside; the last by the time its ``multirun.yaml`` was written."""
     root, wanted = Path(root), _without_resume(overrides)
     if not root.is_dir():
         return None
-    for record in sorted(root.glob("*/multirun.yaml"), key=lambda p: p.parent.name, reverse=True):
+    records = sorted(root.glob("*/multirun.yaml"), key=lambda p: (p.stat().st_mtime_ns, p.parent.name), reverse=True)
+    for record in records:
         try:
             hydra = OmegaConf.to_container(OmegaConf.load(record), resolve=False).get("hydra", {})
         except (OSError, ValueError, AttributeError, OmegaConfBaseException):
@@ -88,17 +90,24 @@ def run_state(run_dir: str | Path, config: dict) -> RunState:
     return RunState(True, "complete")
 
 
-def clear_attempt(run_dir: str | Path, keep: tuple[str, ...] = (".hydra",)) -> list[str]:
-    """Remove what an earlier attempt left in ``run_dir`` (metrics, figures, event files, an
-    error), keeping ``keep`` and the job's log files, which a re-run appends to. Returns the names
-    removed."""
-    removed = []
-    for path in sorted(Path(run_dir).iterdir()):
-        if path.name in keep or path.suffix == ".log":
-            continue
-        if path.is_dir() and not path.is_symlink():
-            shutil.rmtree(path)
-        else:
-            path.unlink()
-        removed.append(path.name)
-    return removed
+# what a run writes in its directory (run.py, reproduce.py, a failed job's error.txt)
+RUN_OUTPUTS = ("metrics.json", "run_info.json", "error.txt", "tables.md", "*.png", "events.out.tfevents.*",
+               "tensorboard")
+PREVIOUS_ATTEMPT = "previous_attempt"
+
+
+def set_aside(run_dir: str | Path) -> list[str]:
+    """Move what an earlier attempt of a run wrote in ``run_dir`` (the names of ``RUN_OUTPUTS``)
+    into ``run_dir/previous_attempt/``, replacing an older one there; anything else (Hydra's
+    ``.hydra``, the job's log, a user's own file) stays. Returns the names moved."""
+    run_dir = Path(run_dir)
+    found = sorted({p for pattern in RUN_OUTPUTS for p in run_dir.glob(pattern)})
+    if not found:
+        return []
+    previous = run_dir / PREVIOUS_ATTEMPT
+    if previous.is_dir() and not previous.is_symlink():
+        shutil.rmtree(previous)
+    previous.mkdir()
+    for path in found:
+        path.rename(previous / path.name)
+    return [p.name for p in found]

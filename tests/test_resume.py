@@ -13,7 +13,7 @@ import sys
 import time
 from pathlib import Path
 
-from neurosmc.resume import clear_attempt, latest_sweep, run_state
+from neurosmc.resume import PREVIOUS_ATTEMPT, latest_sweep, run_state, set_aside
 
 ROOT = Path(__file__).resolve().parent.parent
 CONFIG = {"seed": 0, "sim": {"duration": 1.0, "num_seeds": 2}, "resume": False}
@@ -35,17 +35,23 @@ def _complete_run(directory: Path, config: dict = CONFIG, **metrics) -> Path:
     return directory
 
 
-def test_the_newest_sweep_of_the_same_command_is_found(tmp_path):
-    task = ["controller.lam=5,10", "sim.duration=0.5"]
+def test_the_last_sweep_of_the_same_command_is_found(tmp_path):
+    task = ["controller.lam=5,10", "sim.duration=0.5", "controller.Kc=${controller.lam}"]
     _sweep_record(tmp_path, "2026-01-01_10-00-00", task)
-    newest = _sweep_record(tmp_path, "2026-01-02_10-00-00", [*task, "resume=true"])  # an earlier resume of it
+    time.sleep(0.01)
+    last = _sweep_record(tmp_path, "2026-01-02_10-00-00", [*task, "resume=true"])  # an earlier resume of it
+    time.sleep(0.01)
     _sweep_record(tmp_path, "2026-01-03_10-00-00", ["controller.lam=5,10"])  # another command
     _sweep_record(tmp_path, "2026-01-04_10-00-00", task, config_name="reproduce")  # another script
     (tmp_path / "2026-01-05_10-00-00").mkdir()  # not a sweep (no multirun.yaml)
-    assert latest_sweep(tmp_path, "run", [*task, "resume=true"]) == newest
-    assert latest_sweep(tmp_path, "run", task) == newest
-    assert latest_sweep(tmp_path, "run", ["sim.duration=0.5", "controller.lam=5,10"]) is None  # order matters
+    assert latest_sweep(tmp_path, "run", [*task, "resume=true"]) == last
+    assert latest_sweep(tmp_path, "run", task) == last
+    assert latest_sweep(tmp_path, "run", task[1:]) is None
+    assert latest_sweep(tmp_path, "run", [task[1], task[0], task[2]]) is None  # order matters (job numbers)
     assert latest_sweep(tmp_path / "absent", "run", task) is None
+    time.sleep(0.01)
+    hand_named = _sweep_record(tmp_path, "a_name", task)  # the one written last, whatever its name
+    assert latest_sweep(tmp_path, "run", task) == hand_named
 
 
 def test_a_run_directory_is_complete_only_with_whole_uninterrupted_results_of_the_same_config(tmp_path):
@@ -69,15 +75,22 @@ def test_a_run_directory_is_complete_only_with_whole_uninterrupted_results_of_th
     assert run_state(tmp_path / "missing", CONFIG).reason == "no metrics.json"
 
 
-def test_clearing_an_attempt_keeps_hydras_record_and_the_log(tmp_path):
+def test_an_earlier_attempt_is_set_aside_and_nothing_else_is_touched(tmp_path):
     job = _complete_run(tmp_path / "job", interrupted=True)
     (job / ".hydra").mkdir()
     (job / ".hydra" / "config.yaml").write_text("seed: 0\n")
     (job / "run.log").write_text("first attempt\n")
-    (job / "events").mkdir()
-    (job / "events" / "tfevents").write_text("x")
-    assert clear_attempt(job) == ["events", "metrics.json", "run_info.json"]
-    assert sorted(p.name for p in job.iterdir()) == [".hydra", "run.log"]
+    (job / "notes.txt").write_text("mine\n")  # not a run's output
+    (job / "tracking.png").write_bytes(b"png")
+    (job / "events.out.tfevents.1.host").write_bytes(b"tb")
+    (job / PREVIOUS_ATTEMPT).mkdir()
+    (job / PREVIOUS_ATTEMPT / "metrics.json").write_text("{}")  # an older attempt: replaced
+    assert set_aside(job) == ["events.out.tfevents.1.host", "metrics.json", "run_info.json", "tracking.png"]
+    assert sorted(p.name for p in job.iterdir()) == [".hydra", "notes.txt", PREVIOUS_ATTEMPT, "run.log"]
+    assert sorted(p.name for p in (job / PREVIOUS_ATTEMPT).iterdir()) == [
+        "events.out.tfevents.1.host", "metrics.json", "run_info.json", "tracking.png"]
+    assert json.loads((job / PREVIOUS_ATTEMPT / "metrics.json").read_text())["interrupted"] is True
+    assert set_aside(job) == []  # nothing left to move: the previous attempt stays
 
 
 def _sweep_command(*overrides: str) -> list[str]:
@@ -94,20 +107,23 @@ def test_an_interrupted_sweep_resumed_with_the_same_command_skips_the_complete_j
     """Job 1 of 3 is stopped by SIGINT mid-run (the sweep ends there, job 2 never starts). The
     same command with resume=true finds the sweep directory by itself (no hydra.sweep.dir given),
     leaves job 0 as it was, runs jobs 1 and 2, and writes a summary of all three."""
-    command = _sweep_command("sim.duration=20", "sim.num_seeds=2,2048,3")  # job 1: some seconds of work
-    proc = subprocess.Popen(command, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path)
-    deadline = time.monotonic() + 240
-    log_file = None
-    while time.monotonic() < deadline and proc.poll() is None:
-        logs = list((tmp_path / "outputs" / "multirun").glob("*/1/run.log"))
-        if logs and "seeds" in logs[0].read_text():  # job 1's first line: its loop is about to start
-            log_file = logs[0]
-            break
-        time.sleep(0.05)
-    assert log_file is not None, proc.communicate()[1]
-    time.sleep(0.5)
-    proc.send_signal(signal.SIGINT)
-    _, stderr = proc.communicate(timeout=120)
+    # job 1: some seconds of work; an interpolation among the overrides is matched as written
+    command = _sweep_command("sim.duration=20", "sim.num_seeds=2,2048,3", "seed=${sim.num_seeds}")
+    errors = tmp_path / "stderr.txt"
+    with open(errors, "w") as stream:
+        proc = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=stream, cwd=tmp_path)
+        deadline, log_file, seen = time.monotonic() + 240, None, 0
+        while time.monotonic() < deadline and proc.poll() is None:
+            logs = list((tmp_path / "outputs" / "multirun").glob("*/1/run.log"))
+            if log_file is None and logs and "seeds" in logs[0].read_text():  # job 1 is about to loop
+                log_file, seen = logs[0], len(errors.read_text())
+            if log_file is not None and "% (t=" in errors.read_text()[seen:]:  # job 1's first progress line
+                break
+            time.sleep(0.02)
+        assert log_file is not None and proc.poll() is None, errors.read_text()
+        proc.send_signal(signal.SIGINT)
+        proc.wait(timeout=120)
+    stderr = errors.read_text()
     assert proc.returncode == 130, stderr
     sweep = log_file.parent.parent
     assert json.loads((sweep / "1" / "metrics.json").read_text())["interrupted"] is True
@@ -121,8 +137,10 @@ def test_an_interrupted_sweep_resumed_with_the_same_command_skips_the_complete_j
     log = resumed.stdout + resumed.stderr
     assert f"{sweep / '0'} is complete, skipped" in log
     assert f"{sweep / '1'} is run again (interrupted after" in log
+    assert json.loads((sweep / "1" / "previous_attempt" / "metrics.json").read_text())["interrupted"] is True
     again = json.loads((sweep / "1" / "metrics.json").read_text())
     assert "interrupted" not in again and again["num_seeds"] == 2048
+    assert json.loads((sweep / "1" / "run_info.json").read_text())["config"]["seed"] == 2048
     rows = _summary(sweep)
     assert [(r["job"], r["sim.num_seeds"], r["status"]) for r in rows] == [
         ("0", "2", "ok"), ("1", "2048", "ok"), ("2", "3", "ok")]
@@ -140,5 +158,6 @@ def test_a_failed_job_is_run_again_on_resume(tmp_path):
     resumed = subprocess.run([*command, "resume=true"], capture_output=True, text=True, timeout=300, cwd=tmp_path)
     assert resumed.returncode == 0, resumed.stderr
     assert "is complete, skipped" in resumed.stdout + resumed.stderr
-    assert not (tmp_path / "sweep" / "1" / "error.txt").exists()
+    assert not (tmp_path / "sweep" / "1" / "error.txt").exists()  # set aside with the failure's record
+    assert (tmp_path / "sweep" / "1" / "previous_attempt" / "error.txt").is_file()
     assert [r["status"] for r in _summary(tmp_path / "sweep")] == ["ok", "ok"]

@@ -88,16 +88,19 @@ def advance(q: torch.Tensor, qd: torch.Tensor, q_next: torch.Tensor, qd_next: to
     learned, learned_next: the parameters and memory before and after this sample's update, dicts
     of (B, ...) tensors with the same keys (None without learning).
     Returns (q, qd, active, diverged_at, learned); diverged_at: (B,) the sample a seed diverged
-    at, or −1; learned: learned_next where a seed is still active, else learned ({} without).
+    at, or −1; learned: learned_next, but learned for a seed caught at this sample ({} without).
     """
     healthy = (torch.isfinite(q_next).all(-1) & torch.isfinite(qd_next).all(-1)
                & (qd_next.abs() <= limit).all(-1))
     learned_next = learned_next or {}
     for value in learned_next.values():
         healthy = healthy & torch.isfinite(value.reshape(value.shape[0], -1)).all(-1)
-    diverged_at = torch.where(active & ~healthy, k, diverged_at)
+    caught = active & ~healthy  # diverged at this sample
+    diverged_at = torch.where(caught, k, diverged_at)
     active = active & healthy
     keep = active[:, None]
-    kept = {key: torch.where(active.view(-1, *([1] * (value.dim() - 1))), value, learned[key])
+    # a seed caught now keeps its weights; one frozen before takes what the rule gave it (its own
+    # handling of an inactive seed: no step, its momentum forgotten)
+    kept = {key: torch.where(caught.view(-1, *([1] * (value.dim() - 1))), learned[key], value)
             for key, value in learned_next.items()}
     return torch.where(keep, q_next, q), torch.where(keep, qd_next, qd), active, diverged_at, kept

@@ -19,7 +19,7 @@ samples beyond each end), consistent with q_d to about 1e-12 and 1e-8.
 Either way a path that passes through (or next to) a singular configuration of the arm, where
 the position Jacobian loses rank and q̇_d = J⁺ẋ_d grows without bound, is refused: the smallest
 singular value of J along the path must stay above ``singular_tolerance`` (m/rad; the paper's arm
-on its circle stays above 0.15).
+on its circle stays above 0.18).
 """
 
 from __future__ import annotations
@@ -108,9 +108,11 @@ def solve_path(
         q = _newton_steps(robot, q_from, targets[k_to : k_to + 1], iterations=50, tol=tol)
         if bool(((q - q_from).abs() > math.pi).any()):  # the same pose, whole turns away: the nearest turn
             q = q_from + torch.remainder(q - q_from + math.pi, 2 * math.pi) - math.pi
-        reached = bool((targets[k_to] - robot.end_effector_position(q)[0]).norm() < 1e-9)
-        if reached or k_to - k_from <= 1:  # (one that is not reached is reported by the check below)
+        residual = float((targets[k_to] - robot.end_effector_position(q)[0]).norm())
+        if residual < 1e-9:
             return [(k_to, q)]
+        if k_to - k_from <= 1:  # not even from the sample before: out of reach
+            raise ValueError(f"the path leaves the arm's workspace: inverse kinematics residual {residual:.3g} m")
         halfway = toward(k_from, q_from, (k_from + k_to) // 2)
         return halfway + toward(halfway[-1][0], halfway[-1][1], k_to)
 
