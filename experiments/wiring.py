@@ -14,6 +14,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import time
 import warnings
 from collections.abc import Callable
 from pathlib import Path
@@ -192,6 +193,9 @@ def one_line_notices() -> None:
     warnings.showwarning = show
 
 
+LONG_REFERENCE = 100_000  # control samples from which solving a Cartesian path is announced
+
+
 def build_components(cfg: DictConfig) -> dict:
     """Everything a run needs, instantiated from the config."""
     check_finite(cfg)
@@ -203,7 +207,15 @@ def build_components(cfg: DictConfig) -> dict:
     q0 = torch.tensor(list(cfg.trajectory.q0), dtype=dtype, device=device)
     if q0.shape != (robot.n_joints,):
         raise ConfigError(f"trajectory.q0 has {q0.numel()} entries, the arm has {robot.n_joints} joints")
+    long = settings.num_samples >= LONG_REFERENCE and not hasattr(path, "joint_motion")
+    if long:  # seconds of inverse kinematics before the run's first report: said (on stderr, no file yet)
+        print(f"notice: solving the path's inverse kinematics over {settings.num_samples} control samples",
+              file=sys.stderr, flush=True)
+    start = time.perf_counter()
     reference = build_reference(robot, path, settings, q0, singular_tolerance=cfg.trajectory.singular_tolerance)
+    if long:
+        print(f"notice: the path's inverse kinematics took {time.perf_counter() - start:.1f} s", file=sys.stderr,
+              flush=True)
     seeds = seed_list(int(cfg.seed), int(cfg.sim.num_seeds))
     perturbation = cfg.get("perturbation", {})
 

@@ -127,3 +127,16 @@ def test_record_every_auto_keeps_the_figures_recording_bounded():
     assert WIRING.record_every(_compose("record_every=7"), 600_000) == 7
     with pytest.raises(WIRING.ConfigError, match="record_every must be a positive number of samples or auto"):
         WIRING.record_every(_compose("record_every=0"), 10)
+
+
+def test_a_long_cartesian_reference_is_announced_on_stderr(monkeypatch, capsys):
+    """Seconds of inverse kinematics come before a long run's first progress report: two notice
+    lines say so (stderr only: nothing is written before the components are checked)."""
+    monkeypatch.setattr(WIRING, "LONG_REFERENCE", 50)
+    WIRING.build_components(_compose("sim.duration=0.05", "sim.num_seeds=1"))
+    lines = capsys.readouterr().err.splitlines()
+    assert lines[0] == "notice: solving the path's inverse kinematics over 50 control samples"
+    assert lines[1].startswith("notice: the path's inverse kinematics took ")
+    WIRING.build_components(_compose("sim.duration=0.04", "sim.num_seeds=1"))  # shorter: nothing said
+    WIRING.build_components(_compose("sim.duration=0.05", "sim.num_seeds=1", "trajectory=joint_sinusoid"))
+    assert capsys.readouterr().err == ""  # a joint-space path has no inverse kinematics
