@@ -4,6 +4,7 @@ summary table and figures (at its end)."""
 from __future__ import annotations
 
 import logging
+import re
 import sys
 from pathlib import Path
 from typing import Any
@@ -40,7 +41,14 @@ class ResumeSweep(Callback):
         log.info("resume: continuing the sweep in %s", earlier)
         with read_write(config.hydra):
             config.hydra.sweep.dir = str(earlier)
-            config.hydra.overrides.hydra.append(f"hydra.sweep.dir={earlier}")
+            config.hydra.overrides.hydra.append(f"hydra.sweep.dir={_override_value(str(earlier))}")
+
+
+def _override_value(text: str) -> str:
+    """``text`` as the value of a Hydra override: as it is when plain, else quoted."""
+    if re.fullmatch(r"[\w./:+-]+", text):
+        return text
+    return "'" + text.replace("\\", "\\\\").replace("'", "\\'") + "'"
 
 
 class SweepSummary(Callback):

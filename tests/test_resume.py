@@ -161,3 +161,13 @@ def test_a_failed_job_is_run_again_on_resume(tmp_path):
     assert not (tmp_path / "sweep" / "1" / "error.txt").exists()  # set aside with the failure's record
     assert (tmp_path / "sweep" / "1" / "previous_attempt" / "error.txt").is_file()
     assert [r["status"] for r in _summary(tmp_path / "sweep")] == ["ok", "ok"]
+
+
+def test_the_sweep_directory_handed_to_the_jobs_survives_hydras_override_parser():
+    from hydra.core.override_parser.overrides_parser import OverridesParser
+
+    from experiments.sweep import _override_value
+
+    parser = OverridesParser.create()
+    for path in ["outputs/multirun/2026-12-15_19-35-04", "my sweeps/it's, a=b"]:
+        assert parser.parse_override(f"hydra.sweep.dir={_override_value(path)}").value() == path
