@@ -18,7 +18,6 @@ from omegaconf import DictConfig
 from experiments.wiring import (
     FigureJob,
     Interrupts,
-    build_components,
     build_logger,
     exit_if_all_diverged,
     exit_if_interrupted,
@@ -27,6 +26,7 @@ from experiments.wiring import (
     job_overrides,
     log,
     preflight,
+    prepare,
     record_every,
     resumed,
     run_dir,
@@ -36,24 +36,25 @@ from experiments.wiring import (
     write_text,
 )
 from neurosmc.control import NeuroSlidingModeController
-from neurosmc.experiment import check_components, run_comparison
+from neurosmc.experiment import run_comparison
 from neurosmc.metrics.tables import comparison_tables
 from neurosmc.paper import paper_values
 from neurosmc.plots import figure_compensation, figure_desired_trajectory, figure_tracking
 from neurosmc.progress import Progress
 
 
+def comparison_controller(cfg: DictConfig, parts: dict) -> NeuroSlidingModeController:
+    """The neuro-SMC law with the configured gains (its SMC half runs it at learning rate 0)."""
+    c = cfg.controller
+    return NeuroSlidingModeController(lam=c.lam, Kc=c.Kc, Ks=c.Ks, network_inputs=c.get("network_inputs", "trajectory"),
+                                      switching=c.get("switching", "sign"),
+                                      boundary_layer=c.get("boundary_layer", 0.05))
+
+
 def reproduce(cfg: DictConfig, stop=None) -> dict:
     out_dir = run_dir()
-    parts = build_components(cfg)
-    c = cfg.controller
-    controller = NeuroSlidingModeController(lam=c.lam, Kc=c.Kc, Ks=c.Ks,
-                                            network_inputs=c.get("network_inputs", "trajectory"),
-                                            switching=c.get("switching", "sign"),
-                                            boundary_layer=c.get("boundary_layer", 0.05))
+    parts, controller = prepare(cfg, comparison_controller)  # built and checked before the loggers write a file
     settings, seeds = parts["settings"], parts["seeds"]
-    check_components(parts["plant_for"](seeds[:1]), parts["reference"], controller, parts["q0"],
-                     parts["network_factory"], seeds[0])  # before the loggers write a file
     log.info("SMC and neuro-SMC on %d seeds each (one batch of %d), %.3g s, output %s", len(seeds),
              2 * len(seeds), settings.duration, out_dir)
     loggers = {half: build_logger(cfg, out_dir / "tensorboard" / half) for half in ("smc", "nsmc")}

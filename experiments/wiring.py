@@ -87,6 +87,11 @@ def check_finite(cfg: DictConfig) -> None:
         raise ConfigError(f"{key} must be a finite number, got {value}")
 
 
+def in_multirun() -> bool:
+    """Whether this process runs a job of a Hydra multirun."""
+    return HydraConfig.initialized() and HydraConfig.get().mode == RunMode.MULTIRUN
+
+
 def run_dir() -> Path:
     """The Hydra run directory of this job (entry scripts only)."""
     return Path(HydraConfig.get().runtime.output_dir)
@@ -249,14 +254,15 @@ def record_every(cfg: DictConfig, num_samples: int) -> int:
 GUARDED = (ConfigError, ValueError, FileNotFoundError, InstantiationException, KernelBuildError)  # one-line errors
 
 
-def prepare(cfg: DictConfig) -> tuple[dict, object]:
+def prepare(cfg: DictConfig, controller_for: Callable | None = None) -> tuple[dict, object]:
     """Everything a run needs, built and checked before any file is written, kernel compiled or
-    sample simulated (``GUARDED`` errors otherwise): the components, the controller, and one
-    eager control sample of one seed (sizes of gains and network against the arm)."""
+    sample simulated (``GUARDED`` errors otherwise): the components, the controller
+    (``controller_for(cfg, parts)``, the configured one by default), and one eager control sample
+    of one seed (sizes of gains and network against the arm)."""
     from neurosmc.experiment import check_components
 
     parts = build_components(cfg)
-    controller = build_controller(cfg, parts)
+    controller = (controller_for or build_controller)(cfg, parts)
     seeds = parts["seeds"]
     check_components(parts["plant_for"](seeds[:1]), parts["reference"], controller, parts["q0"],
                      parts["network_factory"], seeds[0])
@@ -430,7 +436,7 @@ def guarded(main_body):
         cause = exc.__cause__ if isinstance(exc, InstantiationException) and exc.__cause__ else exc
         message = " ".join(str(cause).split())
         print(f"error: {message}", file=sys.stderr)
-        if HydraConfig.initialized() and HydraConfig.get().mode == RunMode.MULTIRUN:
+        if in_multirun():
             write_text(run_dir() / "error.txt", message + "\n")
             return None
         if HydraConfig.initialized():
@@ -495,7 +501,7 @@ def exit_if_all_diverged(documents: list[dict]) -> None:
     seeds = sum(d["num_seeds"] for d in documents)
     if seeds == 0 or sum(d["diverged"] for d in documents) < seeds:
         return
-    if HydraConfig.initialized() and HydraConfig.get().mode == RunMode.MULTIRUN:
+    if in_multirun():
         return
     where = run_dir() / "metrics.json" if HydraConfig.initialized() else "metrics.json"
     print(f"error: every seed diverged ({seeds} of {seeds}); the metrics are in {where}", file=sys.stderr)
@@ -507,7 +513,7 @@ def resumed(cfg: DictConfig) -> dict | None:
     complete run of the same config is there (the job is skipped), else None, after setting what
     an earlier attempt wrote there aside (into ``previous_attempt/``; its log is kept and appended
     to). A single run ignores the option."""
-    if not (cfg.get("resume") and HydraConfig.initialized() and HydraConfig.get().mode == RunMode.MULTIRUN):
+    if not (cfg.get("resume") and in_multirun()):
         return None
     out = run_dir()
     state = resume_state.run_state(out, OmegaConf.to_container(cfg, resolve=True))

@@ -151,6 +151,12 @@ def check_conditioning(smallest: torch.Tensor, time: torch.Tensor, tolerance: fl
                          f"{float(time[worst]):.3f} s (below singular_tolerance = {tolerance:g} m/rad)")
 
 
+def _check_path(robot, q: torch.Tensor, time: torch.Tensor, tolerance: float) -> None:
+    """:func:`check_conditioning` of the position Jacobian along q: (T, n)."""
+    smallest = by_chunks(lambda qq: smallest_singular_value(_position_jacobian(robot, qq)), q)
+    check_conditioning(smallest, time, tolerance)
+
+
 def _solved(solve, *args, **kwargs) -> torch.Tensor:
     """The path's IK solution, a singular Jacobian met on the way reported as the singularity it is."""
     try:
@@ -209,12 +215,10 @@ def joint_reference_from_cartesian(
         raise ValueError(f"singular_tolerance must be a non-negative number (m/rad), got {singular_tolerance}")
     if method == "dls" or (method == "auto" and n > 3):
         reference = _damped_reference(robot, path, time, q_start, damping)
-        smallest = by_chunks(lambda qq: smallest_singular_value(_position_jacobian(robot, qq)), reference.q)
-        check_conditioning(smallest, time, singular_tolerance)
+        _check_path(robot, reference.q, time, singular_tolerance)
         return reference
     q = _solved(solve_path, robot, x, q_start)
-    smallest = by_chunks(lambda qq: smallest_singular_value(_position_jacobian(robot, qq)), q)
-    check_conditioning(smallest, time, singular_tolerance)
+    _check_path(robot, q, time, singular_tolerance)  # before J⁻¹ is taken
     qd, qdd = by_chunks(functools.partial(_joint_rates, robot), q, path.velocity(time), path.acceleration(time))
     return JointReference(time=time, q=q, qd=qd, qdd=qdd, position=x)
 
