@@ -34,3 +34,26 @@ batch_sizes = pytest.mark.parametrize("batch", BATCH_SIZES)
 @pytest.fixture(scope="session")
 def paper_arm() -> RigidBodyRobot:
     return RigidBodyRobot.from_urdf(asset_path("three_link_rods.urdf"))
+
+
+ROUND_OFF = 1e-11  # fused against eager, relative to the size of the quantity: holds at every vector width
+
+
+def assert_round_off(actual: torch.Tensor, expected: torch.Tensor, tol: float = ROUND_OFF, msg: str = "") -> None:
+    """Two paths' numbers agree to round-off: |a − b|∞ ≤ tol · max(1, |b|∞) over the whole tensor
+    (a kernel's rounding follows its vector width, so an element's error scales with the quantity's
+    size, not the element's own); NaN only where the other is NaN, the same shape and dtype."""
+    assert actual.shape == expected.shape and actual.dtype == expected.dtype, (msg, actual.shape, expected.shape)
+    a, b = actual.detach().double(), expected.detach().double()
+    nan = torch.isnan(b)
+    assert torch.equal(torch.isnan(a), nan), f"{msg}: NaN in one path only"
+    a, b = a[~nan], b[~nan]
+    if b.numel() == 0:
+        return
+    assert torch.equal(torch.isinf(a), torch.isinf(b)) and torch.equal(a[torch.isinf(b)], b[torch.isinf(b)]), msg
+    finite = torch.isfinite(b)
+    a, b = a[finite], b[finite]
+    if b.numel() == 0:
+        return
+    error, size = float((a - b).abs().max()), max(1.0, float(b.abs().max()))
+    assert error <= tol * size, f"{msg}: differs by {error:.3g}, more than {tol:g} x {size:.3g}"

@@ -12,7 +12,7 @@ import warnings
 
 import pytest
 import torch
-from conftest import PAPER_Q0
+from conftest import PAPER_Q0, ROUND_OFF, assert_round_off
 
 from neurosmc.codegen import cpu_kernel, torch_api
 from neurosmc.codegen.symbolic import helpers_source
@@ -95,35 +95,37 @@ def _perturbed_plant(paper_arm, seeds=SEEDS):
     return build_plant(paper_arm, JointFriction(1.0, 1.0), seeds, friction_scale_std=0.3, payload_mass_max=1.0)
 
 
-def _assert_same_run(fast, eager, atol=1e-12):
+def _assert_same_run(fast, eager, tol=ROUND_OFF):
+    """Two runs' numbers agree to round-off (relative to each quantity's size, conftest.assert_round_off)."""
     (r_fast, o_fast, net_fast, rule_fast), (r_eager, o_eager, net_eager, rule_eager) = fast, eager
     assert (r_fast.path, r_eager.path) == ("fused", "eager")
-    torch.testing.assert_close(r_fast.q, r_eager.q, rtol=0, atol=atol)
-    torch.testing.assert_close(r_fast.qd, r_eager.qd, rtol=0, atol=atol)
+    assert_round_off(r_fast.q, r_eager.q, tol, "q")
+    assert_round_off(r_fast.qd, r_eager.qd, tol, "qd")
     assert torch.equal(r_fast.diverged_at, r_eager.diverged_at)
     if o_eager:
         samples_fast, metrics_fast, recorder_fast = o_fast
         samples_eager, metrics_eager, recorder_eager = o_eager
-        torch.testing.assert_close(torch.stack(samples_fast.rows), torch.stack(samples_eager.rows), rtol=atol,
-                                   atol=atol)
+        fields_fast, fields_eager = torch.stack(samples_fast.rows), torch.stack(samples_eager.rows)
+        for column in range(fields_eager.shape[-1]):  # each field on its own scale (torques are 100s of N·m)
+            assert_round_off(fields_fast[..., column], fields_eager[..., column], tol, f"sample field {column}")
         for name, value in metrics_eager.per_seed().items():
-            torch.testing.assert_close(metrics_fast.per_seed()[name], value, rtol=atol, atol=atol)
+            assert_round_off(metrics_fast.per_seed()[name], value, tol, name)
         assert recorder_fast.data.keys() == recorder_eager.data.keys()
         for name, value in recorder_eager.data.items():
-            torch.testing.assert_close(recorder_fast.data[name], value, rtol=atol, atol=atol)
+            assert_round_off(recorder_fast.data[name], value, tol, name)
     if net_eager is not None:
         for (name, p_fast), p_eager in zip(net_fast.named_parameters(), net_eager.parameters(), strict=True):
-            torch.testing.assert_close(p_fast, p_eager, rtol=atol, atol=atol, msg=name)  # weights grow past 1
+            assert_round_off(p_fast, p_eager, tol, name)
     if rule_eager is not None:
         for name, m in rule_eager.memory.items():
-            torch.testing.assert_close(rule_fast.memory[name], m, rtol=0, atol=atol)
-        torch.testing.assert_close(rule_fast.last_update_norm, rule_eager.last_update_norm, rtol=1e-9, atol=atol)
-        torch.testing.assert_close(rule_fast.last_weight_norm, rule_eager.last_weight_norm, rtol=1e-9, atol=atol)
+            assert_round_off(rule_fast.memory[name], m, tol, f"memory {name}")
+        assert_round_off(rule_fast.last_update_norm, rule_eager.last_update_norm, tol, "update norm")
+        assert_round_off(rule_fast.last_weight_norm, rule_eager.last_weight_norm, tol, "weight norm")
 
 
 def test_fused_neuro_smc_equals_the_eager_loop(paper_arm, reference):
     """Per-seed payloads, friction and learning rates (one rate 0: that seed's weights stay), every
-    observed sample, the metrics, the records and the learned weights, to 1e-12."""
+    observed sample, the metrics, the records and the learned weights, to round-off."""
     plant = _perturbed_plant(paper_arm)
     fast = _run(plant, reference, NeuroSlidingModeController(), True)
     eager = _run(plant, reference, NeuroSlidingModeController(), False)
@@ -324,8 +326,8 @@ def test_how_the_run_is_cut_into_calls_changes_no_number(paper_arm, long_referen
     assert torch.equal(recorded["q"][:, 0], every_sample[::3, 0, :3])
     assert torch.equal(recorded["q"][:, 1], every_sample[::3, 4, :3])
     eager, fused = runs["eager"], runs["one call"]
-    torch.testing.assert_close(fused[0].q, eager[0].q, rtol=0, atol=1e-12)
-    torch.testing.assert_close(fused[1].weight, eager[1].weight, rtol=0, atol=1e-12)
+    assert_round_off(fused[0].q, eager[0].q)
+    assert_round_off(fused[1].weight, eager[1].weight)
     assert fused[1].weight.abs().max() > 1e-3  # it learned
 
 
@@ -562,8 +564,8 @@ def test_a_taps_derived_quantities_are_computed_in_the_kernel_as_eager(paper_arm
         ("distance", 1), ("pushing", 3), ("pair", 2), ("compensation", 3)]
     width = 3 * WIDTH + 3 if seeds is None else len(seeds)
     assert fast.joined("derived").shape == (15, 9, width)  # every 2nd of 30 samples
-    torch.testing.assert_close(fast.joined("derived"), eager.joined("derived"), rtol=1e-12, atol=1e-12)
-    torch.testing.assert_close(fast.joined("tau"), eager.joined("tau"), rtol=1e-12, atol=1e-12)
+    assert_round_off(fast.joined("derived"), eager.joined("derived"))
+    assert_round_off(fast.joined("tau"), eager.joined("tau"))
     assert torch.equal(fast.joined("index"), eager.joined("index"))
     assert fast.joined("derived")[:, 1:4].unique().tolist() == [0.0, 1.0]  # the mask, as numbers
 
@@ -584,7 +586,7 @@ def test_a_seed_subset_without_a_network_derives_as_if_there_were_none(paper_arm
     (fast_columns, fast), (eager_columns, eager) = columns
     assert fast_columns == eager_columns == [("distance", 1), ("pushing", 3), ("pair", 2)]
     assert fast.shape[2] == half
-    torch.testing.assert_close(fast, eager, rtol=1e-12, atol=1e-12)
+    assert_round_off(fast, eager)
 
 
 def test_a_derive_that_is_not_per_seed_is_a_clear_error(paper_arm, reference):
@@ -598,7 +600,7 @@ def test_a_derive_that_is_not_per_seed_is_a_clear_error(paper_arm, reference):
 @pytest.mark.parametrize("name", ["gaussian_rbf", "gaussian_rbf_learned_centres", "mlp_tanh_two_layers", "mlp_relu"])
 def test_the_shipped_architectures_run_fused_as_eager(paper_arm, reference, name):
     """gaussian_rbf (fixed and learned centres) and mlp (tanh, two layers; relu): every sample, the
-    metrics, records and learned weights, to 1e-12, with the input range of the reference."""
+    metrics, records and learned weights, to round-off, with the input range of the reference."""
     import functools
 
     from neurosmc.experiment import network_input_range
@@ -635,3 +637,36 @@ def test_per_seed_link_masses_run_fused_as_eager(paper_arm, reference):
     q = torch.tensor(PAPER_Q0, dtype=torch.float64).expand(len(SEEDS), -1)
     torch.testing.assert_close(light.mass_matrix(q), scales[:, None, None] * paper_arm.mass_matrix(q[:1]),
                                rtol=1e-12, atol=1e-12)
+
+
+def _per_seed_gains(base):
+    """A user's controller whose switching gain is per seed: gains() returns an (B, n) Ks, as a Ks
+    sweep run as one batch holds it (a plain class, not an nn.Module)."""
+
+    class PerSeedKs(base):
+        def __init__(self, ks: torch.Tensor, **kwargs):
+            super().__init__(**kwargs)
+            self.per_seed_ks = ks  # (B, n)
+
+        def gains(self, n, dtype, device):
+            kc, _, lam = super().gains(n, dtype, device)
+            return kc, self.per_seed_ks.to(dtype), lam
+
+        def switching_bound(self, n, dtype, device):  # k_m for the monitors: the smallest of all seeds'
+            return self.per_seed_ks.min().to(dtype)
+
+    return PerSeedKs
+
+
+@pytest.mark.parametrize("base", [SlidingModeController, NeuroSlidingModeController], ids=["smc", "nsmc"])
+def test_a_per_seed_gain_in_a_plain_controller_runs_fused_as_eager(paper_arm, reference, base):
+    """Its (B, n) Ks is per-seed data of the kernel: every seed its own gain, not seed 0's, with
+    and without a network (whose VJP then sees each seed's own training signal)."""
+    ks = torch.linspace(20.0, 200.0, len(SEEDS), dtype=torch.float64)[:, None].expand(-1, 3).contiguous()
+    plant = _perturbed_plant(paper_arm)
+    fast = _run(plant, reference, _per_seed_gains(base)(ks), True)
+    eager = _run(plant, reference, _per_seed_gains(base)(ks), False)
+    _assert_same_run(fast, eager)
+    shared = _run(plant, reference, base(Ks=20.0), True)  # every seed at seed 0's gain
+    assert (shared[0].q - fast[0].q)[1:].abs().max() > 1e-6  # ... is not what the per-seed run computes
+    assert_round_off(shared[0].q[0], fast[0].q[0])

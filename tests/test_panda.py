@@ -9,7 +9,7 @@ from importlib import metadata
 import numpy as np
 import pytest
 import torch
-from conftest import PAPER_Q0
+from conftest import PAPER_Q0, assert_round_off
 
 from neurosmc.robot import RigidBodyRobot, unrolled
 from neurosmc.trajectories import SlantedCircle, joint_reference_from_cartesian
@@ -157,6 +157,6 @@ def test_the_panda_runs_fused_as_eager(panda):
         runs.append((result, metrics.per_seed()))
     (fused, fused_metrics), (eager, eager_metrics) = runs
     assert (fused.path, eager.path) == ("fused", "eager")
-    torch.testing.assert_close(fused.q, eager.q, rtol=0, atol=1e-11)
+    assert_round_off(fused.q, eager.q, msg="q")
     for name, value in eager_metrics.items():
-        torch.testing.assert_close(fused_metrics[name], value, rtol=1e-10, atol=1e-10, equal_nan=True, msg=name)
+        assert_round_off(fused_metrics[name], value, 1e-10, name)

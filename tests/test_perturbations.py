@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 import torch
-from conftest import PAPER_Q0
+from conftest import PAPER_Q0, ROUND_OFF, assert_round_off
 
 from neurosmc.control import NeuroSlidingModeController, SlidingModeController
 from neurosmc.experiment import build_plant, build_reference
@@ -46,13 +46,13 @@ def _run(plant, reference, fast, seeds=SEEDS, duration=0.06, controller=None, ob
     return result, metrics, recorder
 
 
-def _same(a, b, atol=1e-12):
+def _same(a, b, tol=ROUND_OFF):
     (ra, ma, reca), (rb, mb, recb) = a, b
-    torch.testing.assert_close(ra.q, rb.q, rtol=0, atol=atol)
-    torch.testing.assert_close(ra.qd, rb.qd, rtol=0, atol=atol)
+    assert_round_off(ra.q, rb.q, tol, "q")
+    assert_round_off(ra.qd, rb.qd, tol, "qd")
     for name, value in mb.per_seed().items():
-        torch.testing.assert_close(ma.per_seed()[name], value, rtol=atol, atol=atol, equal_nan=True, msg=name)
-    torch.testing.assert_close(reca.data["q"], recb.data["q"], rtol=0, atol=atol)
+        assert_round_off(ma.per_seed()[name], value, tol, name)
+    assert_round_off(reca.data["q"], recb.data["q"], tol, "recorded q")
 
 
 def test_a_payload_step_at_time_zero_is_a_payload_from_the_start(paper_arm, reference):
@@ -171,4 +171,4 @@ def test_fused_noise_blocks_do_not_depend_on_the_calls(paper_arm, reference, mon
     noisy = build_plant(paper_arm, JointFriction(), SEEDS, sensor_noise_q=1e-3)
     whole = _run(noisy, reference, True)
     monkeypatch.setattr(fused_loop, "RECORD_BYTES", 2 * 6 * len(SEEDS) * 8 * 7)  # a call of at most ~7 samples
-    _same(_run(noisy, reference, True), whole, atol=0)
+    _same(_run(noisy, reference, True), whole, tol=0)

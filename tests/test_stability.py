@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
-from conftest import PAPER_Q0
+from conftest import PAPER_Q0, assert_round_off
 
 from neurosmc.control import NeuroSlidingModeController, PDController, SlidingModeController
 from neurosmc.experiment import build_plant, build_reference
@@ -145,12 +145,11 @@ def test_the_monitors_and_stability_records_run_fused_as_eager(paper_arm, refere
     names = ("lyapunov_max", "lyapunov_mean", "lyapunov_final", "sliding_condition_fraction", "stability_margin",
              "uncovered_max")
     for name in names:
-        torch.testing.assert_close(fast_metrics.per_seed()[name], eager_metrics.per_seed()[name], rtol=1e-11,
-                                   atol=1e-11, equal_nan=True, msg=name)
+        assert_round_off(fast_metrics.per_seed()[name], eager_metrics.per_seed()[name], msg=name)
     for name in ("lyapunov", "sliding", "margin", "uncovered"):
         got = torch.cat([block[name] for block in fast_tap.blocks])
         want = torch.cat([block[name] for block in eager_tap.blocks])
-        torch.testing.assert_close(got, want, rtol=1e-11, atol=1e-11, msg=name)
+        assert_round_off(got, want, msg=name)
     assert torch.cat([block["uncovered"] for block in eager_tap.blocks]).shape == (17, 2, 3)
 
 

@@ -14,6 +14,7 @@ from conftest import PAPER_Q0
 
 from neurosmc.robot import RigidBodyRobot
 from neurosmc.trajectories import JointReference, SlantedCircle, joint_reference_from_cartesian
+from neurosmc.trajectories.cartesian import smallest_singular_value
 
 SEVEN_DOF_URDF = Path(__file__).resolve().parent / "assets" / "seven_dof_arm.urdf"
 DT = 1e-3
@@ -193,7 +194,10 @@ def test_a_path_through_a_singular_configuration_is_refused(paper_arm, crossing)
     t = ``crossing``; the line stays reachable, the arm reaching back over the axis past it): at
     the axis the base joint no longer moves the end effector. The base joint's Jacobian column is
     z × p, of length ρ (the distance from the axis) and normal to the arm's vertical plane, which
-    holds the other two columns, so the smallest singular value there is ρ: the one reported."""
+    holds the other two columns, so the smallest singular value there is ρ. The inverse kinematics
+    refuses it at its first iterate below the tolerance, before any step is solved with a matrix
+    singular to round-off (which one machine's LU finds singular and another's does not): the same
+    sample on every machine, and the value reported is that iterate's, below the tolerance."""
     q0 = torch.tensor(PAPER_Q0, dtype=torch.float64)
     x0 = paper_arm.end_effector_position(q0[None])[0]
     line = _Line(x0, -torch.tensor([x0[0], x0[1], 0.0], dtype=torch.float64) / crossing)
@@ -201,12 +205,14 @@ def test_a_path_through_a_singular_configuration_is_refused(paper_arm, crossing)
     with pytest.raises(ValueError, match=r"singular configuration of the arm: .* at t = 0\.500 s") as caught:
         joint_reference_from_cartesian(paper_arm, line, time, q0)
     reported = float(str(caught.value).split("value is ")[1].split(" ")[0])
-    rho = line.position(time[500:501])[0, :2].norm().item()  # the sample nearest the axis
-    assert reported == pytest.approx(rho, rel=2e-3, abs=1e-12)
+    assert 0 <= reported < 1e-3
     if crossing != 0.5:  # off the axis the path can be resolved, and shows why it is refused
         ref = joint_reference_from_cartesian(paper_arm, line, time, q0, singular_tolerance=0.0)
         torch.testing.assert_close(paper_arm.end_effector_position(ref.q), line.position(time), atol=1e-9, rtol=0)
         assert ref.qd.abs().max() > 5.0  # rad/s, for a path at 1.4 m/s: the arm swings over the axis
+        rho = line.position(time[500:501])[0, :2].norm().item()  # the sample nearest the axis
+        smallest = smallest_singular_value(paper_arm.jacobian(ref.q[500:501])[:, :3])
+        assert float(smallest) == pytest.approx(rho, rel=2e-3)  # σ_min there is ρ, 0.7 mm
     circle = joint_reference_from_cartesian(paper_arm, SlantedCircle(), _grid(100, 0.07), q0, singular_tolerance=0.15)
     assert circle.q.shape == (100, 3)  # the paper's circle stays well conditioned (above 0.18 m/rad)
 

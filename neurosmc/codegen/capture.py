@@ -4,9 +4,20 @@ A component of the closed loop (network, controller, learning rule, friction, me
 torch code on (B, ...) tensors. :func:`capture` runs it once on ONE seed's tensors (B = 1) under
 ``make_fx`` (functionalised, so in-place updates become plain operations) and returns the graph of
 aten operations it performed, which :mod:`neurosmc.codegen.lowering` turns into code for a SIMD
-lane. The per-seed tensors a module holds (a network's parameters and buffers, a per-seed friction
-coefficient) are swapped for their one-seed slices while tracing (``torch.func.functional_call``),
-so they become inputs of the graph; any other tensor the code holds is a constant of the graph.
+lane. The per-seed tensors of the components become inputs of the graph, swapped for their
+one-seed slices while tracing:
+
+- the parameters and buffers of the ``nn.Module`` components (``torch.func.functional_call``),
+  which must have the seed dimension B first;
+- any other tensor a component holds (an attribute, or inside a list, tuple, dict or dataclass it
+  holds: a plain class's per-seed gains, a cache of them) whose leading size is B, when the code
+  needs them to be per seed: its outputs for one seed's inputs would otherwise have B rows (or it
+  fails on them). Such tensors with a leading size that only happens to be B (a (3, 3) matrix in a
+  3-seed run) stay constants of the graph.
+
+Every output is then checked to be one seed's (leading size 1), so a kernel never mixes seeds: a
+component whose outputs are not is refused with its name (:class:`CaptureError`). Any other tensor
+the code holds is a constant of the graph.
 
 Shapes: every per-seed tensor has the seed dimension B first; its one-seed example is ``t[:1]``.
 """
@@ -14,6 +25,8 @@ Shapes: every per-seed tensor has the seed dimension B first; its one-seed examp
 from __future__ import annotations
 
 import dataclasses
+import functools
+import types
 from collections.abc import Callable, Mapping
 
 import torch
@@ -29,11 +42,13 @@ class CaptureError(Exception):
 @dataclasses.dataclass(frozen=True)
 class Captured:
     """graph: the aten graph; inputs: the placeholders' names in order (the per-seed tensors of
-    the modules first, then the function's arguments); outputs: the names of the graph's outputs."""
+    the components first, then the function's arguments); outputs: the names of the graph's
+    outputs; per_seed: the (B, ...) tensor each per-seed input stands for, by its name."""
 
     graph: fx.GraphModule
     inputs: tuple[str, ...]
     outputs: tuple[str, ...]
+    per_seed: Mapping[str, torch.Tensor] = dataclasses.field(default_factory=dict)
 
 
 class _Holder(nn.Module):
@@ -64,7 +79,8 @@ def module_tensors(modules: Mapping[str, nn.Module]) -> dict[str, torch.Tensor]:
 
 
 def capture(function: Callable[..., Mapping[str, torch.Tensor | None]], arguments: Mapping[str, torch.Tensor],
-            modules: Mapping[str, nn.Module] = {}, component: str = "the code") -> Captured:  # noqa: B006
+            modules: Mapping[str, nn.Module] = {}, component: str = "the code",  # noqa: B006
+            holders: Mapping[str, object] = {}, batch: int = 1) -> Captured:  # noqa: B006
     """The aten graph of ``function(**arguments)`` for one seed.
 
     Args:
@@ -73,18 +89,44 @@ def capture(function: Callable[..., Mapping[str, torch.Tensor | None]], argument
         modules: modules the function uses whose parameters and buffers are per seed (B first);
             traced with their one-seed slices, and inputs of the graph under ``<key>.<name>``.
         component: named in errors.
+        holders: the components the function uses (any objects, modules among them), searched for
+            other tensors of leading size ``batch`` when the code needs them per seed; such a tensor
+            is an input of the graph under ``<key>:<where it is held>``.
+        batch: B.
     """
+    for module in modules.values():
+        for name, t in [*module.named_parameters(), *module.named_buffers()]:
+            if t.dim() == 0 or t.shape[0] != batch:
+                raise CaptureError(f"{type(module).__name__}.{name} has shape {tuple(t.shape)}: a per-seed tensor (a "
+                                   f"parameter or buffer) needs the seed dimension ({batch}) first")
+    try:
+        return _capture(function, arguments, modules, component, {})
+    except CaptureError as plain:
+        held = held_tensors(holders, batch, modules) if batch > 1 else {}
+        if not held:
+            raise
+        try:
+            return _capture(function, arguments, modules, component, held)
+        except CaptureError:
+            raise plain from None
+
+
+def _capture(function, arguments, modules, component, held: Mapping[str, _Place]) -> Captured:
     holder = _Holder(modules)
-    swapped = {name: one_seed(t) for name, t in module_tensors(modules).items()}
+    full = module_tensors(modules)
+    full.update({name: place.tensor for name, place in held.items()})
+    swapped = {name: one_seed(t) for name, t in full.items()}
     # one tensor object per input: the tracer follows objects, so one tensor passed twice would be one input
     arguments = {name: t.clone() for name, t in arguments.items()}
     names = tuple(swapped) + tuple(arguments)
+    in_modules = len(module_tensors(modules))
     outputs: list[str] = []
 
     def traced(*flat):
-        tensors = dict(zip(names[: len(swapped)], flat[: len(swapped)], strict=True))
+        tensors = dict(zip(names[:in_modules], flat[:in_modules], strict=True))
         args = dict(zip(names[len(swapped):], flat[len(swapped):], strict=True))
-        result = torch.func.functional_call(holder, tensors, (lambda: function(**args),), strict=False)
+        with _installed(held, flat[in_modules: len(swapped)]):
+            result = torch.func.functional_call(holder, tensors, (lambda: function(**args),), strict=False)
         outputs.clear()
         values = []
         for key, value in result.items():
@@ -94,11 +136,125 @@ def capture(function: Callable[..., Mapping[str, torch.Tensor | None]], argument
         return tuple(values)
 
     try:
-        traced(*swapped.values(), *arguments.values())  # once eagerly: lazily built constants exist before tracing
+        values = traced(*swapped.values(), *arguments.values())  # once eagerly: lazily built constants exist first
+        _one_seeds(outputs, values, component)
         graph = torch_api.make_fx(traced)(*swapped.values(), *arguments.values())
+    except CaptureError:
+        raise
     except Exception as exc:  # tracing fails in many ways (data-dependent branches, unsupported ops)
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise CaptureError(f"{component} could not be captured as a graph: {first}") from exc
     graph.graph.eliminate_dead_code()  # e.g. checks on constants the code made while it was traced
     graph.recompile()
-    return Captured(graph, names, tuple(outputs))
+    return Captured(graph, names, tuple(outputs), full)
+
+
+def _one_seeds(names: list[str], values, component: str) -> None:
+    """CaptureError unless every output is one seed's: a leading size of 1."""
+    for name, value in zip(names, values, strict=True):
+        shape = tuple(value.shape) if isinstance(value, torch.Tensor) else None
+        if shape is None or len(shape) == 0 or shape[0] != 1:
+            raise CaptureError(f"{component} gives {name} of shape {shape} for one seed: every output needs the seed "
+                               "dimension first (a tensor it makes or holds mixes the seeds)")
+
+
+# --- tensors held by plain objects --------------------------------------------------------------
+
+
+@dataclasses.dataclass(frozen=True)
+class _Place:
+    """Where a held tensor is: (the object at the root, the steps from there: an attribute name or
+    an item's key each) for every place that holds it."""
+
+    tensor: torch.Tensor
+    places: list[tuple[object, tuple]]
+
+
+_DEPTH = 6  # how deep the search goes into what a component holds
+_LEAVES = (str, bytes, int, float, bool, type(None), type, types.ModuleType, types.FunctionType, types.MethodType,
+           types.BuiltinFunctionType, functools.partial, torch.dtype, torch.device)
+
+
+def held_tensors(holders: Mapping[str, object], batch: int,
+                 modules: Mapping[str, nn.Module] = {}) -> dict[str, _Place]:  # noqa: B006
+    """The tensors of leading size ``batch`` the objects hold, by name ``<key>:<where>``: in their
+    attributes and, below those, in lists, tuples, dicts and other objects' attributes (not the
+    parameters and buffers of ``modules``, which functional_call swaps)."""
+    found: dict[int, tuple[str, _Place]] = {}
+    seen: set[int] = set()
+    skipped = {id(t) for t in module_tensors(modules).values()}
+
+    def visit(root, value, steps, label, depth):
+        if isinstance(value, torch.Tensor):
+            if value.dim() > 0 and value.shape[0] == batch and id(value) not in skipped:
+                found.setdefault(id(value), (label, _Place(value, [])))[1].places.append((root, steps))
+            return
+        if depth > _DEPTH or id(value) in seen or isinstance(value, _LEAVES):
+            return
+        seen.add(id(value))
+        for step, child in _children(value):
+            visit(root, child, (*steps, step), label + _shown(step), depth + 1)
+
+    for key, obj in holders.items():
+        if obj is not None and not isinstance(obj, _LEAVES):
+            seen.add(id(obj))
+            for step, child in _children(obj):
+                visit(obj, child, (step,), key + ":" + _shown(step).removeprefix("."), 1)
+    return dict(found.values())
+
+
+def _children(value) -> list:
+    """(step, child) for what ``value`` holds: the items of a list, tuple or dict, else the
+    attributes of an object that has them."""
+    if isinstance(value, dict):
+        return [(("item", k), v) for k, v in value.items()]
+    if isinstance(value, list | tuple):
+        return [(("item", i), v) for i, v in enumerate(value)]
+    return [(("attr", k), v) for k, v in vars(value).items()] if hasattr(value, "__dict__") else []
+
+
+def _shown(step) -> str:
+    kind, key = step
+    return f".{key}" if kind == "attr" else f"[{key!r}]"
+
+
+def _with(container, step, value):
+    """``container`` with its child at ``step`` replaced: in place (an attribute set in the
+    object's own dict, past any ``__setattr__``), or a new tuple for a tuple."""
+    kind, key = step
+    if kind == "attr":
+        vars(container)[key] = value
+        return container
+    if isinstance(container, tuple):
+        items = list(container)
+        items[key] = value
+        return type(container)(*items) if hasattr(container, "_fields") else tuple(items)
+    container[key] = value
+    return container
+
+
+def _put(container, steps: tuple, value):
+    """``container`` with the value at ``steps`` below it replaced (rebuilding tuples on the way)."""
+    if len(steps) == 1:
+        return _with(container, steps[0], value)
+    kind, key = steps[0]
+    child = getattr(container, key) if kind == "attr" else container[key]
+    rebuilt = _put(child, steps[1:], value)
+    return container if rebuilt is child else _with(container, steps[0], rebuilt)
+
+
+class _installed:
+    """The held tensors' places hold ``values`` (in order) inside the block, their own after it."""
+
+    def __init__(self, held: Mapping[str, _Place], values):
+        self.held, self.values = list(held.values()), list(values)
+
+    def __enter__(self):
+        for place, value in zip(self.held, self.values, strict=True):
+            for root, steps in place.places:
+                _put(root, steps, value)
+
+    def __exit__(self, *exc):
+        for place in self.held:
+            for root, steps in place.places:
+                _put(root, steps, place.tensor)

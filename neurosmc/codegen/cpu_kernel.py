@@ -16,12 +16,7 @@ from __future__ import annotations
 import time
 from collections.abc import Callable, Sequence
 
-from neurosmc.codegen.torch_api import KernelBuildError, load_pybinding
-
-PRELUDE = """#include <torch/csrc/inductor/cpp_prefix.h>
-#include <cstdint>
-#include <cmath>
-"""
+from neurosmc.codegen.torch_api import PRELUDE, KernelBuildError, load_pybinding
 
 __all__ = ["PRELUDE", "KernelBuildError", "build"]
 

@@ -4,6 +4,9 @@
   .load_pybinding``: builds generated C++ with the compiler, flags and disk cache that
   ``torch.compile`` uses on the CPU; its error ``torch._inductor.exc.CppCompileError`` carries the
   compiler's output;
+- the C++ headers a kernel includes, :data:`PRELUDE`: the prefix ``torch.compile``'s CPU kernels
+  include (its precompiled header) and ATen's SIMD vector ``at::vec::Vectorized``, which that
+  prefix leaves out when the instruction set is the scalar ``default`` (``ATEN_CPU_CAPABILITY``);
 - graph capture, ``torch.fx.experimental.proxy_tensor.make_fx``: aten graphs of component code
   (experimental, not underscored);
 - ``torch._dynamo.config.recompile_limit``: the compiled-plant path compiles one graph per shape;
@@ -37,6 +40,13 @@ from pathlib import Path
 import torch
 
 TESTED = "2.13"  # the release these APIs were checked on; pyproject's floor and CI's pin
+
+PRELUDE = """#include <torch/csrc/inductor/cpp_prefix.h>
+#include <ATen/cpu/vec/functional.h>
+#include <ATen/cpu/vec/vec.h>
+#include <cstdint>
+#include <cmath>
+"""
 
 
 class KernelBuildError(RuntimeError):

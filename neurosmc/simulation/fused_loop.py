@@ -368,8 +368,9 @@ class FusedClosedLoop:
     def _cartesian(self) -> bool:
         return self.reference.position is not None
 
-    def _modules(self, **candidates) -> dict[str, nn.Module]:
-        return {k: m for k, m in candidates.items() if isinstance(m, nn.Module)}
+    def _modules(self, **candidates) -> dict[str, object]:
+        """The components a captured function uses, by the prefix their per-seed tensors are named with."""
+        return {k: c for k, c in candidates.items() if c is not None}
 
     def _capture_components(self) -> dict[str, Captured]:
         """Every component's code captured for one seed, by the name the generated code uses."""
@@ -475,9 +476,10 @@ class FusedClosedLoop:
         return torch.stack([r[:1] for r in self._state.rows[first: first + math.prod(shape)]], 1).reshape(
             1, *shape).to(self.dtype)
 
-    def _capture(self, name: str, function, arguments, modules) -> Captured:
+    def _capture(self, name: str, function, arguments, components: dict[str, object]) -> Captured:
+        modules = {k: c for k, c in components.items() if isinstance(c, nn.Module)}
         try:
-            return capture(function, arguments, modules, self._names[name])
+            return capture(function, arguments, modules, self._names[name], components, self.batch)
         except Exception as exc:  # a capture error or an error in the component's own code
             raise NotFusable(str(exc).splitlines()[0]) from exc
 
@@ -500,7 +502,8 @@ class FusedClosedLoop:
         captured = self._captures[name]
         lowering = Lowering(self._names[name], constant=(lambda t: self._data(f, t, per_seed=False))
                             if self.constants_as_data else None)
-        inputs = [(lambda key=key: resolve(key)) for key in captured.inputs]
+        inputs = [(lambda key=key: self._data(f, captured.per_seed[key], per_seed=True) if key in captured.per_seed
+                   else resolve(key)) for key in captured.inputs]
         try:
             outputs = lowering.run(captured.graph, inputs)
         except NotFusable:
@@ -512,18 +515,6 @@ class FusedClosedLoop:
             raise NotFusable(message) from exc
         return dict(zip(captured.outputs, outputs, strict=True))
 
-    def _module_tensor(self, f: Function, key: str):
-        prefix, _, attribute = key.partition(".")
-        module = {"network": self.network, "learning": self.learning, "controller": self.controller,
-                  "friction": self.plant.friction}.get(prefix)
-        if prefix == "observer":
-            raise NotFusable("an accumulating observer holds per-seed tensors, which the fused kernel does not take")
-        tensor = dict([*module.named_parameters(), *module.named_buffers()])[attribute]
-        if tensor.dim() == 0 or tensor.shape[0] != self.batch:
-            raise NotFusable(f"{type(module).__name__}.{attribute} has shape {tuple(tensor.shape)}: a per-seed tensor "
-                             f"(a parameter or buffer) needs the seed dimension ({self.batch}) first")
-        return self._data(f, tensor, per_seed=True)
-
     def _acceleration_function(self, end_effector: bool = False, model=None, dynamics: bool = False) -> Function:
         """q̈ from x = (q, q̇, τ): the plant's net torque (its own code: τ minus friction) and the
         unrolled forward dynamics of ``model`` (the plant's arm by default); with ``end_effector``
@@ -533,7 +524,7 @@ class FusedClosedLoop:
         f, n = Function(self.ctype), self.n
         q, qd, tau = ([f.argument("x", j * n + i) for i in range(n)] for j in range(3))
         given = {"q": _array(q, (1, n)), "qd": _array(qd, (1, n)), "tau": _array(tau, (1, n))}
-        tau = self._lower(f, "net_torque", lambda key: given[key] if key in given else self._module_tensor(f, key))
+        tau = self._lower(f, "net_torque", given.__getitem__)
         net = list(tau["tau"].reshape(-1))
         if dynamics:
             s = [f.argument("x", 3 * n + i) for i in range(n)]
@@ -620,9 +611,7 @@ class FusedClosedLoop:
         def resolve(key):
             if key in given:
                 return given[key]
-            if key in values:
-                return values.get(key)
-            return self._module_tensor(f, key)
+            return values.get(key)
 
         seen = {}  # what the controller measures: the state plus the sensor's noise of this sample
         if self._noisy:
@@ -647,7 +636,7 @@ class FusedClosedLoop:
         new_state = {key: value for key, value in out.items() if key.startswith(_LEARNED)}  # after the update
         if self.learning is not None:
             values.define(("update_norm", "weight_norm"), lambda: self._lower(
-                f, "norms", lambda name: new_state[name] if name in new_state else self._module_tensor(f, name)))
+                f, "norms", new_state.__getitem__))
         # records at each tap's cadence, before the plant's step: what they store is then not kept
         # alive (in registers, or spilled) through the integration at every sample; a tap that
         # derives the stability quantities comes after the metrics, which compute them every sample
