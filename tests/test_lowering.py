@@ -3,6 +3,7 @@ forward values and the VJPs autograd writes for them, in one generated kernel pe
 
 from __future__ import annotations
 
+import functools
 import re
 from pathlib import Path
 
@@ -12,7 +13,7 @@ import torch
 
 from neurosmc.codegen import cpu_kernel
 from neurosmc.codegen.capture import CaptureError, capture
-from neurosmc.codegen.lowering import SUPPORTED, Lowering, UnsupportedOperation
+from neurosmc.codegen.lowering import SUPPORTED, Lowering, UnsupportedOperation, supported_markdown
 from neurosmc.codegen.symbolic import Function, helpers_source
 from neurosmc.simulation import fused_loop
 
@@ -44,11 +45,11 @@ def lowered(function, per_seed: dict[str, torch.Tensor], shared: dict[str, torch
         return array([row(flat[:, i]) for i in range(flat.shape[1])], (1, *t.shape[1:]), t.dtype == torch.bool)
 
     def data(t):  # a tensor constant of the code: run-time data, the same for every seed
-        flat = t.reshape(-1)
-        return array([row(torch.full((B,), float(v))) for v in flat], tuple(t.shape))
+        flat = t.detach().reshape(-1)
+        return array([row(torch.full((B,), float(v), dtype=torch.float64)) for v in flat], tuple(t.shape))
 
     inputs = [per_seed_array(per_seed[k]) if k in per_seed else array(
-        [row(torch.full((B,), float(v))) for v in shared[k].reshape(-1)], tuple(shared[k].shape),
+        [row(torch.full((B,), float(v), dtype=torch.float64)) for v in shared[k].reshape(-1)], tuple(shared[k].shape),
         shared[k].dtype == torch.bool) for k in captured.inputs]
     outputs = Lowering("the test", data).run(captured.graph, inputs)
     stored = 0
@@ -206,6 +207,102 @@ def test_code_that_branches_on_a_value_is_a_capture_error():
 
 
 def test_the_readme_lists_the_supported_operations():
+    """The README's list is the one generated from the lowering's table (paste
+    ``supported_markdown()`` into it when an operation is added)."""
     section = README.read_text().split("### Supported operations", 1)[1].split("\n#", 1)[0]
-    listed = set(re.findall(r"`([a-z_0-9]+)`", section))
-    assert listed == set(SUPPORTED), (sorted(set(SUPPORTED) - listed), sorted(listed - set(SUPPORTED)))
+    assert supported_markdown() in section
+    listed = set(re.findall(r"`([a-z_0-9]+)`", supported_markdown()))
+    assert listed == set(SUPPORTED)
+
+
+def more_operations(x, y):
+    """The operations torch's decompositions lead to, and the ones they leave whole, on (B, 4)."""
+    positive = x.abs() + 0.5
+    h = x * 2.0
+    h[:, 0] = 0.0  # index assignment into a non-seed dimension
+    h[:, 2:4] = h[:, 2:4] * y[:, :2]
+    values, indices = x.max(-1, keepdim=True)
+    smallest = y.min(1)
+    return {
+        "pow_any": positive ** 1.5 + positive ** -0.3 + 2.0 ** x + positive ** y, "atan": torch.atan(x),
+        "atan2": torch.atan2(x, y) + torch.atan2(x, torch.full_like(x, -1.0)), "erf": torch.erf(x),
+        "erfc": torch.erfc(x),
+        "trig": torch.tan(0.5 * x) + torch.asin(0.5 * torch.tanh(x)) + torch.acos(0.3 * y.tanh()),
+        "hyperbolic": torch.sinh(x) + torch.cosh(y) + torch.asinh(x) + torch.acosh(positive + 1.0)
+        + torch.atanh(0.5 * torch.tanh(y)),
+        "logs": torch.log2(positive) + torch.log10(positive) + torch.exp2(x),
+        "rounding": torch.floor(3 * x) + torch.ceil(3 * y) * 2 + torch.trunc(3 * x) * 4 + torch.round(3 * y) * 8
+        + torch.frac(3 * x),
+        "var": x.var(-1, keepdim=True), "var_biased": x.var(1, correction=0), "std": y.std(-1),
+        "var_mean": torch.stack(torch.var_mean(x, -1), 1), "max": values + indices, "min": smallest.values
+        + smallest.indices, "argmax": x.argmax(-1).double() + y.argmin(1).double(),
+        "cumsum": x.cumsum(-1), "assigned": h, "index_put": x.index_put((torch.tensor([1]),), torch.tensor(5.0))
+        if x.dim() == 1 else x.index_fill(1, torch.tensor([1, 3]), -2.0),
+        "gather": torch.gather(y, 1, x.argsort(1)[:, :2]) if False else torch.gather(y, 1, indices.expand(-1, 2)),
+        "scatter": torch.zeros_like(x).scatter(1, indices, values),
+        "where_nan": torch.where(torch.isfinite(torch.log(x)), torch.log(x.abs() + 1), 0.0),
+    }
+
+
+def test_more_operations_match_torch():
+    x, y = _inputs()
+    got = lowered(more_operations, {"x": x, "y": y})
+    for name, value in more_operations(x, y).items():
+        torch.testing.assert_close(got[name], value, rtol=1e-13, atol=1e-13, msg=lambda m, name=name: f"{name}: {m}")
+    assert (got["max"] % 1 != 0).all() and got["assigned"][:, 0].abs().max() == 0  # indices added; the zeroed column
+
+
+# every layer and activation of torch.nn that acts per sample (RReLU and Dropout in eval mode)
+ACTIVATIONS = ("ReLU", "ReLU6", "LeakyReLU", "ELU", "SELU", "CELU", "GELU", "SiLU", "Mish", "Softplus", "Softsign",
+               "Tanh", "Tanhshrink", "Sigmoid", "Hardsigmoid", "Hardswish", "Hardtanh", "Hardshrink", "Softshrink",
+               "LogSigmoid", "Threshold", "GLU", "Softmin", "Softmax", "LogSoftmax", "RReLU", "Identity", "Dropout")
+
+
+@functools.cache
+def _layers() -> dict[str, torch.nn.Module]:
+    torch.manual_seed(0)
+    nn = torch.nn
+    arguments = {"Threshold": (0.1, 0.0), "Softmin": (-1,), "Softmax": (-1,), "LogSoftmax": (-1,)}
+    layers = {name: getattr(nn, name)(*arguments.get(name, ())) for name in ACTIVATIONS}
+    layers["GELU_tanh"] = nn.GELU(approximate="tanh")
+    layers.update(Linear=nn.Linear(4, 3), Bilinear=nn.Bilinear(4, 4, 2), LayerNorm=nn.LayerNorm(4),
+                  RMSNorm=nn.RMSNorm(4), PReLU=nn.PReLU(4),
+                  Flatten=nn.Sequential(nn.Unflatten(1, (2, 2)), nn.Flatten()),
+                  Sequential=nn.Sequential(nn.Linear(4, 5), nn.LayerNorm(5), nn.SiLU(), nn.GELU(), nn.Linear(5, 2)))
+    for layer in layers.values():
+        layer.double().eval()
+        for p in layer.parameters():  # away from the defaults (LayerNorm's 1 and 0), so each parameter shows
+            p.data.add_(0.1 * torch.randn_like(p))
+    return layers
+
+
+def layer_outputs_and_vjps(x, y, cotangent):
+    """Each layer on the seed's input: its output and the VJP of a cotangent, w.r.t. the input
+    and every parameter (as autograd computes it; the parameters the same for every seed)."""
+    out = {}
+    for name, layer in _layers().items():
+        params = dict(layer.named_parameters())
+
+        def forward(p, u, layer=layer, name=name):
+            return torch.func.functional_call(layer, p, (u, y) if name == "Bilinear" else (u,))
+
+        value, pullback = torch.func.vjp(forward, params, x)
+        grads, grad_x = pullback(cotangent[:, : value.shape[1]].contiguous())
+        out[name] = value
+        out[f"{name} dx"] = grad_x
+        out.update({f"{name} d{k}": g.reshape(1, -1).expand(x.shape[0], -1) if x.shape[0] == 1 else g.reshape(1, -1)
+                    for k, g in grads.items()})
+    return out
+
+
+def test_every_per_sample_torch_nn_layer_fuses_forward_and_vjp():
+    x, y = _inputs()
+    cotangent = torch.randn(B, 4, generator=torch.Generator().manual_seed(2), dtype=torch.float64)
+    got = lowered(layer_outputs_and_vjps, {"x": x, "y": y, "cotangent": cotangent})
+    for b in (0, WIDTH + 1, B - 1):  # seeds of the first, second and last vector, each against torch alone
+        expected = layer_outputs_and_vjps(x[b: b + 1], y[b: b + 1], cotangent[b: b + 1])
+        assert got.keys() == expected.keys()
+        for name, value in expected.items():
+            torch.testing.assert_close(got[name][b: b + 1], value, rtol=1e-12, atol=1e-13,
+                                       msg=lambda m, name=name: f"{name}: {m}")
+    assert {name.split(" ")[0] for name in got} >= set(ACTIVATIONS) | {"Linear", "Bilinear", "LayerNorm", "RMSNorm"}

@@ -141,29 +141,24 @@ def _not(a):
 
 
 def _pow(x, exponent):
-    """x ** c for a constant number c, as torch's CPU kernel special-cases it."""
-    if not isinstance(exponent, int | float) or isinstance(exponent, bool):
-        raise UnsupportedOperation("aten.pow", "", "an exponent that is not a number")
-    x = _value(x)
-    if not _symbolic(x):
+    """x ** c, as torch's CPU kernel special-cases the small exponents, and ATen's vectorised pow
+    otherwise (either side may be a number or a per-seed value: pow.Tensor_Scalar, .Scalar, .Tensor_Tensor)."""
+    x, exponent = _value(x), _value(exponent)
+    if not _symbolic(x) and not _symbolic(exponent):
         return _ieee(np.power)(x, exponent)
-    if exponent == 2:
-        return x * x
-    if exponent == 3:
-        return x * x * x
-    if exponent == 1:
-        return x
-    if exponent == 0:
-        return 1.0
-    if exponent == 0.5:
-        return x.sqrt()
-    if exponent == -0.5:
-        return x.rsqrt()
-    if exponent == -1:
-        return x.reciprocal()
-    if exponent == -2:
-        return (x * x).reciprocal()
-    raise UnsupportedOperation("aten.pow", "", f"exponent {exponent}: 2, 3, 1, 0, ±0.5, -1 and -2 are supported")
+    if _symbolic(exponent):
+        base = x if _symbolic(x) else exponent.function.broadcast(_literal_of(x))
+        return base.pow(exponent)
+    special = {2: lambda: x * x, 3: lambda: x * x * x, 1: lambda: x, 0: lambda: 1.0, 0.5: x.sqrt, -0.5: x.rsqrt,
+               -1: x.reciprocal, -2: lambda: (x * x).reciprocal()}
+    if exponent in special:
+        return special[exponent]()
+    return x.pow(float(exponent))
+
+
+def _literal_of(number) -> str:
+    return repr(float(number)) if math.isfinite(number) else ("NAN" if number != number else
+                                                               ("INFINITY" if number > 0 else "-INFINITY"))
 
 
 def _softplus(x, beta, threshold):
@@ -195,11 +190,21 @@ def _ieee(function: Callable) -> Callable:
     return apply
 
 
+def _erf(x):
+    return math.erf(x) if x == x else x
+
+
 _NUMBER_UNARY = {
     "exp": _ieee(np.exp), "expm1": _ieee(np.expm1), "log": _ieee(np.log), "log1p": _ieee(np.log1p),
     "tanh": _ieee(np.tanh), "sqrt": _ieee(np.sqrt), "sin": _ieee(np.sin), "cos": _ieee(np.cos), "abs": abs,
     "sigmoid": _ieee(lambda x: 1.0 / (1.0 + np.exp(-x))), "rsqrt": _ieee(lambda x: 1.0 / np.sqrt(x)),
     "reciprocal": _ieee(lambda x: 1.0 / x), "neg": operator.neg,
+    "atan": _ieee(np.arctan), "asin": _ieee(np.arcsin), "acos": _ieee(np.arccos), "tan": _ieee(np.tan),
+    "sinh": _ieee(np.sinh), "cosh": _ieee(np.cosh), "asinh": _ieee(np.arcsinh), "acosh": _ieee(np.arccosh),
+    "atanh": _ieee(np.arctanh), "erf": lambda x: _erf(float(x)), "erfc": lambda x: math.erfc(float(x)) if x == x else x,
+    "log2": _ieee(np.log2), "log10": _ieee(np.log10), "exp2": _ieee(np.exp2), "floor": _ieee(np.floor),
+    "ceil": _ieee(np.ceil), "trunc": _ieee(np.trunc), "round": _ieee(np.round),
+    "frac": _ieee(lambda x: x - np.trunc(x)),
 }
 _divide = _ieee(np.divide)
 UNARY = {name: _unary(number, (lambda x, m=name: getattr(x, m)()) if name != "neg" else operator.neg)
@@ -433,11 +438,220 @@ def _shape_only(node, *args, **kwargs):
     return from_tensor(node.target(*call_args, **kwargs))
 
 
+def _atan2(a, b):
+    a, b = _value(a), _value(b)
+    if _symbolic(a):
+        return a.atan2(b)
+    if _symbolic(b):
+        return b.function.broadcast(_literal_of(a)).atan2(b)
+    return _ieee(np.arctan2)(a, b)
+
+
+def _variance(node, x, dims=None, correction=None, keepdim=False, unbiased=None, mean=False):
+    """torch.var (and var_mean): the mean of the squared deviations from the mean, divided by
+    N − correction (1 by default)."""
+    if correction is None:
+        correction = 1 if unbiased is None or unbiased else 0
+    x = _map(_value, x)
+    count = float(math.prod(x.shape[d] for d in _dims(dims, x.ndim)) or 1)
+    average = _map(lambda v: v / count, _reduce(x, dims, True, _add))
+    squares = _map(lambda v, m: (_value(v) - m) * (_value(v) - m), x, average)
+    variance = _map(lambda v: v / max(count - correction, 0.0) if count - correction > 0 else _div(v, 0.0),
+                    _reduce(squares, dims, keepdim, _add))
+    if not mean:
+        return variance
+    return [variance, average if keepdim else as_array(average.reshape(variance.shape))]
+
+
+def _extreme_with_index(x: np.ndarray, dim, keepdim: bool, larger: bool) -> list[np.ndarray]:
+    """(values, indices) of torch.max / torch.min over ``dim``: the first extreme, NaN taken over
+    any number (as torch does)."""
+    if dim is None:
+        x, dim = as_array(x.reshape(-1)), 0
+    dim = dim % x.ndim if x.ndim else 0
+    moved = np.moveaxis(x, dim, -1)
+    values = np.empty(moved.shape[:-1], dtype=object)
+    indices = np.empty(moved.shape[:-1], dtype=object)
+    for index in np.ndindex(*moved.shape[:-1]):
+        best, at = _value(moved[index + (0,)]), 0
+        for i in range(1, moved.shape[-1]):
+            candidate = _value(moved[index + (i,)])
+            better = _compare(operator.gt if larger else operator.lt)(candidate, best)
+            nan = _logical("and")(_compare(operator.ne)(candidate, candidate), _compare(operator.eq)(best, best))
+            take = _logical("or")(better, nan)
+            best, at = _where(take, candidate, best), _where(take, float(i), at)
+        values[index], indices[index] = best, at
+    if keepdim:
+        values, indices = np.expand_dims(values, dim), np.expand_dims(indices, dim)
+    return [as_array(values), as_array(indices)]
+
+
+def _max_or_min(larger: bool) -> Callable:
+    """torch.max / torch.min: over everything (a value), or over ``dim`` (values and indices)."""
+    def apply(node, x, dim=None, keepdim=False):
+        if dim is None:
+            return _reduce(x, None, False, _maximum if larger else _minimum)
+        return _extreme_with_index(x, dim, keepdim, larger)
+    return apply
+
+
+def _gather(node, x, dim, index, sparse_grad=False):
+    """out[..., i, ...] = x[..., index[..., i, ...], ...] along ``dim``; a per-seed index picks by
+    comparison with every position (one select each)."""
+    dim = dim % x.ndim
+    out = np.empty(index.shape, dtype=object)
+    for position in np.ndindex(*index.shape):
+        chosen = index[position]
+        column = [x[position[:dim] + (j,) + position[dim + 1:]] for j in range(x.shape[dim])]
+        if not _symbolic(_value(chosen)):
+            out[position] = column[int(chosen)]
+            continue
+        value = column[0]
+        for j in range(1, len(column)):
+            value = _where(_compare(operator.eq)(chosen, float(j)), column[j], value)
+        out[position] = value
+    return as_array(out)
+
+
+def _scatter(node, x, dim, index, src=None, value=None, reduce=None):
+    """A copy of x with x[..., index[..., i, ...], ...] = src[..., i, ...] along ``dim`` (the last
+    write wins, as torch's does for repeated indices on the CPU); ``reduce="add"`` adds."""
+    if reduce not in (None, "add", "sum"):
+        raise UnsupportedOperation("aten.scatter", "", f"reduce={reduce!r}")
+    dim = dim % x.ndim
+    out = np.array(x, dtype=object, copy=True)
+    source = np.broadcast_to(src, index.shape) if src is not None else np.full(index.shape, value, dtype=object)
+    for position in np.ndindex(*index.shape):
+        chosen, new = index[position], source[position]
+        for j in range(x.shape[dim]):
+            target = position[:dim] + (j,) + position[dim + 1:]
+            update = _add(out[target], new) if reduce is not None else new
+            if not _symbolic(_value(chosen)):
+                if int(chosen) == j:
+                    out[target] = update
+                continue
+            out[target] = _where(_compare(operator.eq)(chosen, float(j)), update, out[target])
+    return as_array(out)
+
+
+def _slice_key(ndim: int, dim: int, start, end, step, size: int) -> tuple:
+    key = [slice(None)] * ndim
+    key[dim] = slice(0 if start is None else start, size if end is None else min(end, size), step)
+    return tuple(key)
+
+
+def _slice_scatter(node, x, src, dim=0, start=None, end=None, step=1):
+    out = np.array(x, dtype=object, copy=True)
+    out[_slice_key(x.ndim, dim % x.ndim, start, end, step, x.shape[dim])] = src
+    return as_array(out)
+
+
+def _select_scatter(node, x, src, dim, index):
+    out = np.array(x, dtype=object, copy=True)
+    key = [slice(None)] * x.ndim
+    key[dim % x.ndim] = index
+    out[tuple(key)] = src
+    return as_array(out)
+
+
+def _index_put(node, x, indices, values, accumulate=False):
+    if not all(i is None or is_constant(i) for i in indices):
+        raise UnsupportedOperation("aten.index_put", "", "indices that depend on the seed")
+    key = tuple(slice(None) if i is None else np.asarray(i.tolist()) for i in indices)
+    out = np.array(x, dtype=object, copy=True)
+    if accumulate:
+        selected = out[key]
+        out[key] = _map(_add, selected, np.broadcast_to(values, selected.shape))
+    else:
+        out[key] = values
+    return as_array(out)
+
+
+def _storage(node: fx.Node, x: np.ndarray) -> np.ndarray:
+    """x's elements in the order of its memory (as_strided indexes that), for a contiguous x."""
+    meta = node.args[0].meta.get("val")
+    if meta is not None and not meta.is_contiguous():
+        raise UnsupportedOperation("aten.as_strided", "", "a view of a tensor that is not contiguous")
+    return x.reshape(-1)
+
+
+def _strided_positions(size, stride, offset) -> np.ndarray:
+    positions = np.full(tuple(size), int(offset or 0), dtype=np.int64)
+    for d, (n, step) in enumerate(zip(size, stride, strict=True)):
+        shape = [1] * len(size)
+        shape[d] = n
+        positions = positions + (np.arange(n) * step).reshape(shape)
+    return positions
+
+
+def _as_strided(node, x, size, stride, storage_offset=None):
+    return as_array(_storage(node, x)[_strided_positions(size, stride, storage_offset)])
+
+
+def _as_strided_scatter(node, x, src, size, stride, storage_offset=None):
+    flat = np.array(_storage(node, x), dtype=object, copy=True)
+    flat[_strided_positions(size, stride, storage_offset).reshape(-1)] = np.asarray(src, dtype=object).reshape(-1)
+    return as_array(flat.reshape(x.shape))
+
+
+def _copy(node, x, src, non_blocking=False):
+    """copy(x, src): src's values in x's shape (and x's type)."""
+    out = as_array(np.broadcast_to(src, x.shape))
+    return _map(_truth, out) if _dtype(node) == torch.bool else _map(_value, out)
+
+
+def _cumulative(node, x, dim, dtype=None):
+    dim = dim % x.ndim
+    out = np.array(_map(_value, x), dtype=object, copy=True)
+    moved = np.moveaxis(out, dim, -1)
+    for i in range(1, moved.shape[-1]):
+        moved[..., i] = _map(_add, moved[..., i - 1], moved[..., i])
+    return as_array(out)
+
+
+def _trilinear(node, i1, i2, i3, expand1, expand2, expand3, sumdim, unroll_dim=1):
+    """aten._trilinear (nn.Bilinear): the three inputs, each unsqueezed at its expand dims,
+    multiplied, summed over ``sumdim``."""
+    def unsqueezed(x, dims):
+        for d in sorted(dims):
+            x = np.expand_dims(x, d)
+        return x
+
+    product = _map(lambda a, b, c: _value(a) * _value(b) * _value(c), unsqueezed(i1, expand1),
+                   unsqueezed(i2, expand2), unsqueezed(i3, expand3))
+    return _reduce(product, list(sumdim), False, _add) if len(sumdim) else product
+
+
+def _rrelu_eval(node, x, noise, lower=1.0 / 8.0, upper=1.0 / 3.0, training=False, generator=None):
+    """RReLU outside training: a leaky ReLU of slope (lower + upper) / 2 (the noise untouched)."""
+    if training:
+        raise UnsupportedOperation("aten.rrelu_with_noise", "", "training mode draws random slopes")
+    slope = (lower + upper) / 2.0
+    return [_map(lambda v: _where(_compare(operator.ge)(v, 0.0), v, _value(v) * slope), x), noise]
+
+
+_ONE_SIXTH_FLOAT = float(np.float32(1.0) / np.float32(6.0))  # what torch's hardsigmoid_backward scales by
+
+
+def _hardsigmoid_backward(node, grad, x):
+    """hardsigmoid's derivative as torch's CPU kernel computes it: grad/6 (its 1/6 a float32
+    constant in every dtype) on (−3, 3), else 0."""
+    inside = lambda v: _logical("and")(_compare(operator.gt)(v, -3.0), _compare(operator.lt)(v, 3.0))  # noqa: E731
+    return _map(lambda g, v: _where(inside(v), _value(g) * _ONE_SIXTH_FLOAT, 0.0), grad, x)
+
+
+def _shrink_backward(node, grad, x, lambd):
+    """hardshrink's and softshrink's derivative: 0 inside [−λ, λ], the gradient outside."""
+    return _map(lambda g, v: _where(_logical("and")(_compare(operator.ge)(v, -lambd), _compare(operator.le)(v, lambd)),
+                                    0.0, g), grad, x)
+
+
 TABLE: dict[str, Callable] = {
     # arithmetic
     "aten::add": _binary_arith("add"), "aten::sub": _binary_arith("sub"), "aten::rsub": _binary_arith("rsub"),
     "aten::mul": _binary_arith("mul"), "aten::div": _binary_arith("div"),
-    "aten::pow": lambda node, x, exponent: _map(lambda v: _pow(v, exponent), x),
+    "aten::pow": lambda node, x, exponent: _map(_pow, x, exponent),
+    "aten::atan2": _elementwise(_atan2),
     "aten::square": lambda node, x: _map(lambda v: _pow(v, 2), x),
     # elementwise functions
     **{f"aten::{name}": _elementwise(fn) for name, fn in UNARY.items()},
@@ -455,6 +669,8 @@ TABLE: dict[str, Callable] = {
         lambda gv, xv: _where(_compare(operator.le)(xv, threshold), 0.0, gv), g, x),
     "aten::softplus_backward": lambda node, g, x, beta, threshold: _map(
         lambda gv, xv: _softplus_backward(gv, xv, beta, threshold), g, x),
+    "aten::hardsigmoid_backward": _hardsigmoid_backward,
+    "aten::hardshrink_backward": _shrink_backward, "aten::softshrink_backward": _shrink_backward,
     # comparisons and logic
     "aten::eq": _elementwise(_equal),
     "aten::ne": _elementwise(_compare(operator.ne)),
@@ -476,6 +692,12 @@ TABLE: dict[str, Callable] = {
                                                                    _logical("and")),
     "aten::any": lambda node, x, dims=None, keepdim=False: _reduce(_map(_truth, x), dims, keepdim,
                                                                    _logical("or")),
+    "aten::var": _variance, "aten::var_mean": lambda node, *args, **kwargs: _variance(node, *args, **kwargs, mean=True),
+    "aten::std": lambda node, *args, **kwargs: _map(UNARY["sqrt"], _variance(node, *args, **kwargs)),
+    "aten::max": _max_or_min(True), "aten::min": _max_or_min(False),
+    "aten::argmax": lambda node, x, dim=None, keepdim=False: _extreme_with_index(x, dim, keepdim, True)[1],
+    "aten::argmin": lambda node, x, dim=None, keepdim=False: _extreme_with_index(x, dim, keepdim, False)[1],
+    "aten::cumsum": _cumulative,
     "aten::linalg_vector_norm": lambda node, x, ord=2, dim=None, keepdim=False, dtype=None: _norm(x, ord, dim,
                                                                                                  keepdim),
     # products
@@ -513,6 +735,13 @@ TABLE: dict[str, Callable] = {
                                                                    strict=True)],
     "aten::unbind": lambda node, x, dim=0: [np.take(x, i, axis=dim) for i in range(x.shape[dim])],
     "aten::flip": lambda node, x, dims: np.flip(x, dims),
+    "aten::gather": _gather,
+    "aten::as_strided": _as_strided,
+    # writes into parts of a tensor (in-place code, functionalised), as new tensors
+    "aten::copy": _copy, "aten::slice_scatter": _slice_scatter, "aten::select_scatter": _select_scatter,
+    "aten::index_put": _index_put, "aten::scatter": _scatter, "aten::scatter_add": lambda node, x, dim, index, src:
+    _scatter(node, x, dim, index, src, reduce="add"), "aten::as_strided_scatter": _as_strided_scatter,
+    "aten::_trilinear": _trilinear, "aten::rrelu_with_noise_functional": _rrelu_eval,
     "aten::clone": _identity, "aten::alias": _identity, "aten::detach": _identity,
     "aten::lift_fresh_copy": _identity, "aten::contiguous": _identity,
     "aten::_to_copy": _to_copy, "aten::to": _to_copy,
@@ -521,8 +750,49 @@ TABLE: dict[str, Callable] = {
                                                  "new_full")},
 }
 
-# what the README lists (the table above, grouped); kept next to it so the two cannot drift apart
+# tensors filled with a number: the argument holding it
+_FILLS = {"aten::scalar_tensor": 0, "aten::full": 1}
+
+# tensors made without values (torch.empty and its kin): the lowering gives them zeros
+_UNINITIALISED = frozenset(f"aten::{name}" for name in ("empty", "empty_like", "new_empty", "new_empty_strided",
+                                                         "empty_strided", "empty_permuted"))
+
 SUPPORTED = tuple(sorted(name.removeprefix("aten::") for name in TABLE))
+
+# the README's list of the supported operations, generated from the table by :func:`supported_markdown`
+GROUPS = (
+    ("arithmetic", ("add", "sub", "rsub", "mul", "div", "neg", "pow", "square", "reciprocal")),
+    ("functions", ("exp", "expm1", "exp2", "log", "log1p", "log2", "log10", "tanh", "sigmoid", "relu", "softplus",
+                   "sin", "cos", "tan", "asin", "acos", "atan", "atan2", "sinh", "cosh", "asinh", "acosh", "atanh",
+                   "erf", "erfc", "sqrt", "rsqrt", "abs", "sign", "sgn", "floor", "ceil", "trunc", "round", "frac",
+                   "rrelu_with_noise_functional")),
+    ("limits and choices", ("clamp", "clamp_min", "clamp_max", "maximum", "minimum", "where", "masked_fill")),
+    ("comparisons and logic", ("eq", "ne", "lt", "le", "gt", "ge", "logical_and", "logical_or", "logical_xor",
+                               "logical_not", "bitwise_and", "bitwise_or", "bitwise_xor", "bitwise_not", "isfinite")),
+    ("reductions over non-seed dimensions", ("sum", "mean", "var", "var_mean", "std", "amax", "amin", "max", "min",
+                                             "argmax", "argmin", "all", "any", "cumsum", "linalg_vector_norm")),
+    ("products", ("mm", "bmm", "mv", "dot", "matmul", "addmm", "baddbmm", "_trilinear")),
+    ("shapes and views", ("view", "_unsafe_view", "reshape", "permute", "transpose", "t", "unsqueeze", "squeeze",
+                          "expand", "slice", "select", "narrow", "index_select", "index", "gather", "as_strided", "cat",
+                          "stack", "split", "split_with_sizes", "unbind", "flip", "clone", "alias", "detach",
+                          "lift_fresh_copy", "contiguous", "_to_copy", "to")),
+    ("writes into part of a tensor (in-place code, as torch functionalises it)", (
+        "copy", "slice_scatter", "select_scatter", "index_put", "scatter", "scatter_add", "as_strided_scatter")),
+    ("derivatives autograd writes as operations of their own", (
+        "tanh_backward", "sigmoid_backward", "threshold_backward", "softplus_backward", "hardsigmoid_backward",
+        "hardshrink_backward",
+        "softshrink_backward")),
+    ("values that depend on a shape only", ("zeros_like", "ones_like", "full_like", "new_zeros", "new_ones",
+                                            "new_full")),
+)
+
+
+def supported_markdown() -> str:
+    """The README's list of supported operations: every entry of :data:`TABLE`, by group."""
+    grouped = [name for _, names in GROUPS for name in names]
+    if sorted(grouped) != sorted(SUPPORTED):
+        raise AssertionError(f"GROUPS and TABLE differ: {sorted(set(SUPPORTED) ^ set(grouped))}")
+    return "\n".join(f"- {title}: " + ", ".join(f"`{name}`" for name in names) for title, names in GROUPS)
 
 
 def _packet(target) -> str:
@@ -575,8 +845,17 @@ class Lowering:
             sequence, index = node.args
             return env[sequence][index]
         name = _packet(node.target)
+        if name in _UNINITIALISED:  # its values are never read (the code writes them first): zeros, not garbage
+            meta = node.meta["val"]
+            return from_tensor(torch.zeros(meta.shape, dtype=meta.dtype))
         args = fx.node.map_arg(node.args, lambda n: env[n])
         kwargs = fx.node.map_arg(node.kwargs, lambda n: env[n])
+        if name in _FILLS and _dtype(node) is not None and _dtype(node).is_floating_point:
+            # a number made a tensor (a decomposition's constant, often float32 by default): its exact
+            # value, as the kernel computes in one floating type (eager torch's kernels use the number)
+            value = args[_FILLS[name]]
+            if isinstance(value, int | float) and not isinstance(value, bool):
+                return as_array(np.full(tuple(node.meta["val"].shape), float(value), dtype=object))
         if _all_constant(args, kwargs):
             try:
                 value = node.target(*_tensors(node.args, args), **_tensors(node.kwargs, kwargs))

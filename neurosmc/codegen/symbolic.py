@@ -279,6 +279,37 @@ class Var:
     def log(self): return self._method("log")
     def log1p(self): return self._method("log1p")
 
+    def pow(self, other) -> Var:
+        """self ** other lane by lane (ATen's vectorised pow, within an ulp of std::pow)."""
+        f = self.function
+        return f.emit(f"{f.operand(self)}.pow({f.operand(other)})")
+
+    def atan2(self, other) -> Var:
+        """atan2(self, other): the angle of (other, self), as torch.atan2."""
+        f = self.function
+        return f.emit(f"{f.operand(self)}.atan2({f.operand(other)})")
+
+    # more of ATen's vectorised functions, one statement each
+    def atan(self): return self._method("atan")
+    def asin(self): return self._method("asin")
+    def acos(self): return self._method("acos")
+    def tan(self): return self._method("tan")
+    def sinh(self): return self._method("sinh")
+    def cosh(self): return self._method("cosh")
+    def asinh(self): return self._method("asinh")
+    def acosh(self): return self._method("acosh")
+    def atanh(self): return self._method("atanh")
+    def erf(self): return self._method("erf")
+    def erfc(self): return self._method("erfc")
+    def log2(self): return self._method("log2")
+    def log10(self): return self._method("log10")
+    def exp2(self): return self._method("exp2")
+    def floor(self): return self._method("floor")
+    def ceil(self): return self._method("ceil")
+    def trunc(self): return self._method("trunc")
+    def round(self): return self._method("round")
+    def frac(self): return self._method("frac")
+
     def sigmoid(self) -> Var:
         """1 / (1 + e^{−x}), as torch's vectorised CPU kernel computes it."""
         return (1.0 + (-self).exp()).reciprocal()

@@ -70,10 +70,40 @@ def missing() -> str | None:
 
 
 def make_fx(function: Callable) -> Callable:
-    """torch's graph capture at the aten level (real tensors, mutations functionalised)."""
+    """torch's graph capture at the aten level (real tensors, mutations functionalised), through
+    :func:`decompositions`: composite operations arrive as the primitive ones they are made of."""
     from torch.fx.experimental.proxy_tensor import make_fx as capture
 
-    return capture(torch.func.functionalize(function, remove="mutations"), tracing_mode="real")
+    return capture(torch.func.functionalize(function, remove="mutations"), tracing_mode="real",
+                   decomposition_table=decompositions())
+
+
+# Composite operations that torch's core ATen set keeps whole (an inference graph wants them as one
+# kernel) but which are a few primitives each: decomposed too, with torch's own decompositions.
+_ALSO_DECOMPOSED = ("native_layer_norm", "native_layer_norm_backward", "_softmax", "_softmax_backward_data",
+                    "_log_softmax", "_log_softmax_backward_data", "gelu", "gelu_backward", "silu", "silu_backward",
+                    "mish", "hardswish", "hardsigmoid", "hardtanh", "hardtanh_backward", "elu", "elu_backward",
+                    "leaky_relu", "leaky_relu_backward", "celu", "selu", "relu6", "glu", "prelu", "threshold",
+                    "logsumexp", "rrelu_with_noise_backward")
+# lowered whole: one reduction each, fewer statements than their parts; hardsigmoid_backward because
+# torch's own kernel scales by 1/6 rounded to float32 in every dtype and its decomposition does not
+_LOWERED_WHOLE = ("var", "var_mean", "std", "hardsigmoid_backward")
+
+
+@functools.cache
+def decompositions() -> dict:
+    """The decomposition table of the capture: ``torch._decomp.core_aten_decompositions()`` (the
+    core ATen set that ``torch.compile`` and ``torch.export`` lower to) and :data:`_ALSO_DECOMPOSED`,
+    less :data:`_LOWERED_WHOLE`; empty where this torch lacks the API."""
+    try:
+        from torch._decomp import core_aten_decompositions, get_decompositions
+    except ImportError:
+        return {}
+    aten = torch.ops.aten
+    table = dict(core_aten_decompositions())
+    table.update(get_decompositions([getattr(aten, name) for name in _ALSO_DECOMPOSED if hasattr(aten, name)]))
+    return {op: fn for op, fn in table.items()
+            if str(getattr(op, "_schema", op)).split("(")[0].removeprefix("aten::").split(".")[0] not in _LOWERED_WHOLE}
 
 
 _COMPILER_ERROR = re.compile(r"^(?:\S*/)?([^/\s]+):(\d+):(\d+): (?:fatal )?error: (.*)$")
@@ -220,4 +250,6 @@ APIS = ("torch._inductor.codecache.CppPythonBindingsCodeCache.load_pybinding",
         "torch._inductor.runtime.cache_dir_utils.cache_dir",
         "torch._C._dynamo.guards._torchinductor_pyobject_tensor_data_ptr",
         "torch.fx.experimental.proxy_tensor.make_fx",
+        "torch._decomp.core_aten_decompositions",
+        "torch._decomp.get_decompositions",
         "torch._dynamo.config.recompile_limit")
