@@ -168,6 +168,14 @@ class MLPNetworkConfig:
 
 
 @dataclasses.dataclass
+class SequentialNetworkConfig:
+    _target_: str = "neurosmc.networks.sequential"
+    _partial_: bool = True
+    layers: list[Any] = dataclasses.field(default_factory=list)
+    zero_last: bool = True
+
+
+@dataclasses.dataclass
 class NoNetworkConfig:
     _target_: str | None = None  # no network: the controller runs without q_n
 
@@ -270,6 +278,7 @@ SCHEMAS = (
     ("network", "rbf_like_schema", RBFLikeNetworkConfig),
     ("network", "gaussian_rbf_schema", GaussianRBFNetworkConfig),
     ("network", "mlp_schema", MLPNetworkConfig),
+    ("network", "sequential_schema", SequentialNetworkConfig),
     ("network", "none_schema", NoNetworkConfig),
     ("learning", "momentum_schema", MomentumLearningConfig),
     ("learning", "lyapunov_schema", LyapunovLearningConfig),

@@ -7,7 +7,6 @@ configs); nothing here reads global state, the working directory or Hydra's run 
 from __future__ import annotations
 
 import dataclasses
-import inspect
 from collections.abc import Callable, Sequence
 
 import torch
@@ -15,6 +14,7 @@ import torch
 from neurosmc.control import NeuroSlidingModeController, SlidingModeController
 from neurosmc.metrics import TrackingMetrics
 from neurosmc.networks import learned_parameters
+from neurosmc.networks.stacked import stacked, takes
 from neurosmc.robot import JointFriction, RigidBodyRobot
 from neurosmc.simulation import (
     Observer,
@@ -177,22 +177,18 @@ def network_input_range(controller, reference: JointReference) -> torch.Tensor:
 
 def make_network(factory: NetworkFactory, controller, seeds: Sequence[int], robot: RigidBodyRobot,
                  reference: JointReference | None = None) -> torch.nn.Module:
-    """The factory's network for these seeds (the network protocol, :mod:`neurosmc.networks`); a
-    factory that takes ``input_range`` gets the inputs' range over ``reference``."""
+    """The factory's network for these seeds (the network protocol, :mod:`neurosmc.networks`): a
+    factory taking ``seeds`` builds all of them at once, B first; one without is called per seed
+    for an ordinary single-seed module, and the copies are stacked (:mod:`neurosmc.networks.stacked`).
+    A factory that takes ``input_range`` gets the inputs' range over ``reference``."""
     n = robot.n_joints
     extra = {}
-    if reference is not None and _takes(factory, "input_range"):
+    if reference is not None and takes(factory, "input_range"):
         extra["input_range"] = network_input_range(controller, reference)
+    if not takes(factory, "seeds"):
+        return stacked(factory, seeds, controller.input_size(n), n, robot.dtype, robot.device, **extra)
     return factory(seeds=list(seeds), n_inputs=controller.input_size(n), n_outputs=n, dtype=robot.dtype,
                    device=robot.device, **extra)
-
-
-def _takes(factory, name: str) -> bool:
-    try:
-        parameters = inspect.signature(factory).parameters
-    except (TypeError, ValueError):
-        return False
-    return name in parameters or any(p.kind is inspect.Parameter.VAR_KEYWORD for p in parameters.values())
 
 
 def check_components(plant: Plant, reference: JointReference, controller, q0,
@@ -225,7 +221,7 @@ def check_components(plant: Plant, reference: JointReference, controller, q0,
 
 def network_summary(network) -> dict:
     """What metrics.json says of the network: its class and the parameters one seed learns."""
-    return {"architecture": None if network is None else type(network).__name__,
+    return {"architecture": None if network is None else getattr(network, "architecture", type(network).__name__),
             "learned_parameters": learned_parameters(network)}
 
 

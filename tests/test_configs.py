@@ -59,6 +59,14 @@ def test_every_option_composes_and_instantiates(group, option):
         factory = WIRING.network_factory(cfg)
         if option == "none":
             assert factory is None
+        elif option == "sequential":  # an ordinary single-seed module, its sizes filled in: stacked per seed
+            from neurosmc.networks.stacked import stacked
+
+            single = factory(n_inputs=9, n_outputs=3)
+            assert isinstance(single, torch.nn.Sequential) and single(torch.zeros(9)).shape == (3,)
+            assert single[0].in_features == 9 and single[1].normalized_shape == (16,) and single[-1].out_features == 3
+            net = stacked(factory, [0, 1], 9, 3)
+            assert net(torch.zeros(2, 9, dtype=torch.float64)).shape == (2, 3)
         else:
             net = factory(seeds=[0, 1], n_inputs=9, n_outputs=3)
             expected = {"rbf_like": RBFLikeNetwork, "gaussian_rbf": GaussianRBFNetwork, "mlp": MLPNetwork}[option]

@@ -670,3 +670,60 @@ def test_a_per_seed_gain_in_a_plain_controller_runs_fused_as_eager(paper_arm, re
     shared = _run(plant, reference, base(Ks=20.0), True)  # every seed at seed 0's gain
     assert (shared[0].q - fast[0].q)[1:].abs().max() > 1e-6  # ... is not what the per-seed run computes
     assert_round_off(shared[0].q[0], fast[0].q[0])
+
+
+def _plain_mlp(n_inputs, n_outputs):
+    """A user's network as torch users write one: one seed's ordinary modules, u: (I,) -> (K,)."""
+    nn = torch.nn
+    return nn.Sequential(nn.Linear(n_inputs, 8), nn.LayerNorm(8), nn.SiLU(), nn.Linear(8, 8), nn.GELU(),
+                         nn.Linear(8, n_outputs))
+
+
+class _FrozenProjection(torch.nn.Module):
+    """A frozen random projection (requires_grad off: fixed per seed) with a softmax over hidden
+    units and a learned read-out, a per-seed buffer among its inputs."""
+
+    def __init__(self, n_inputs, n_outputs, hidden=6):
+        super().__init__()
+        self.projection = torch.nn.Linear(n_inputs, hidden).requires_grad_(False)
+        self.readout = torch.nn.Linear(hidden, n_outputs)
+        self.register_buffer("temperature", 1.0 + torch.rand(()))  # each seed its own
+
+    def forward(self, u):
+        h = self.projection(u)
+        h[0] = 0.0  # an in-place index assignment into a non-seed dimension
+        return 0.1 * self.readout(torch.softmax(h / self.temperature, -1) * h.abs().amax())
+
+
+@pytest.mark.parametrize("factory", [_plain_mlp, _FrozenProjection], ids=["sequential", "frozen_projection"])
+def test_ordinary_single_seed_modules_run_fused_as_eager(paper_arm, reference, factory):
+    """A factory without a seeds argument builds one seed's ordinary module per seed (its own
+    initialisation each); the loop stacks them, runs them batched eagerly and captures one seed
+    fused: the same numbers to round-off, and only what requires grad learns."""
+    from neurosmc.experiment import make_network
+    from neurosmc.networks import learned_parameters
+
+    controller = NeuroSlidingModeController()
+
+    def network_factory(seeds, **_):
+        return make_network(factory, controller, seeds, paper_arm)
+
+    plant = _perturbed_plant(paper_arm)
+    fast = _run(plant, reference, controller, True, network_factory=network_factory)
+    eager = _run(plant, reference, controller, False, network_factory=network_factory)
+    # the eager side's layers run torch's BLAS and native layer norm, which sum in another order than
+    # the kernel's trees: differences of an ulp that the closed loop's feedback grows over the 30 samples
+    _assert_same_run(fast, eager, 10 * ROUND_OFF)
+    start = make_network(factory, controller, SEEDS, paper_arm)
+    assert start.architecture == type(factory(9, 3)).__name__
+    first = dict(start.named_parameters())
+    moved = {k: float((p - first[k]).abs().max().detach()) for k, p in fast[2].named_parameters()}
+    assert all(m > 0 for m in moved.values()), moved  # every learned tensor moved
+    if factory is _FrozenProjection:
+        assert set(first) == {"readout__weight", "readout__bias"} and learned_parameters(start) == 6 * 3 + 3
+        assert torch.equal(fast[2].projection__weight, start.projection__weight)  # frozen: a buffer
+        assert start.temperature.unique().numel() == len(SEEDS)  # each seed its own draw
+    else:
+        assert learned_parameters(start) == sum(p.numel() for p in _plain_mlp(9, 3).parameters())
+    assert (start.state_dict()[next(iter(start.state_dict()))][0] != start.state_dict()[
+        next(iter(start.state_dict()))][1]).any()  # seeds initialised apart

@@ -1,19 +1,25 @@
 """Compensator networks with per-seed weights (leading dimension B).
 
-The protocol (any ``nn.Module`` the loop can run, eagerly or fused): built as
-``factory(seeds=, n_inputs=, n_outputs=, dtype=, device=)`` (and ``input_range=`` when the
-factory takes it: :mod:`neurosmc.networks.inputs`); every parameter and buffer has the seed
-dimension B first; ``forward(u: (B, I)) -> (B, K)``; parameters learn, buffers are fixed per-seed
-constants.
+Two forms of the protocol (any ``nn.Module`` the loop can run, eagerly or fused):
+
+- an ordinary single-seed module, built as ``factory(n_inputs=, n_outputs=)`` once per seed under
+  that seed's random state, ``forward(u: (I,)) -> (K,)``; what has ``requires_grad`` learns
+  (:mod:`neurosmc.networks.stacked` stacks the copies);
+- the batched form, built as ``factory(seeds=, n_inputs=, n_outputs=, dtype=, device=)``: every
+  parameter and buffer has the seed dimension B first; ``forward(u: (B, I)) -> (B, K)``;
+  parameters learn, buffers are fixed per-seed constants.
+
+Either factory is also given ``input_range=`` when it takes it (:mod:`neurosmc.networks.inputs`).
 """
 
 from neurosmc.networks.gaussian_rbf import GaussianRBFNetwork
 from neurosmc.networks.inputs import input_scaling
 from neurosmc.networks.mlp import ACTIVATIONS, MLPNetwork
 from neurosmc.networks.rbf_like import HIDDEN_MAPS, RBFLikeNetwork, rbf_like_activation
+from neurosmc.networks.stacked import StackedNetwork, sequential
 
 __all__ = ["ACTIVATIONS", "HIDDEN_MAPS", "GaussianRBFNetwork", "MLPNetwork", "RBFLikeNetwork", "input_scaling",
-           "learned_parameters", "rbf_like_activation"]
+           "StackedNetwork", "learned_parameters", "rbf_like_activation", "sequential"]
 
 
 def learned_parameters(network) -> int:
