@@ -383,6 +383,45 @@ def test_an_unsupported_operation_falls_back_with_one_line_naming_it(paper_arm, 
                  torch.tensor(PAPER_Q0), network=_Unlowerable(SEEDS[:3], 9, 3), learning=MomentumFeedbackLearning())
 
 
+class _TwoUnlowerable(RBFLikeNetwork):
+    def forward(self, u):
+        out = super().forward(u)
+        return torch.special.erfcx(out) + torch.special.bessel_j0(out)
+
+
+class _UnlowerableFriction(JointFriction):
+    def forward(self, q, qd):
+        return super().forward(q, qd) + 0.0 * torch.special.i1(qd)
+
+
+def test_every_unsupported_operation_of_every_component_is_named_at_once(paper_arm, reference):
+    plant = Plant(paper_arm, _UnlowerableFriction())
+    with pytest.warns(FastPathFallback) as caught:
+        result = simulate(plant, reference, NeuroSlidingModeController(), SimulationSettings(duration=0.003),
+                          torch.tensor(PAPER_Q0), network=_TwoUnlowerable(SEEDS[:3], 9, 3),
+                          learning=MomentumFeedbackLearning())
+    message = str(caught[0].message)
+    assert result.path == "eager" and "\n" not in message
+    for named in ("_TwoUnlowerable", "special_erfcx", "special_bessel_j0", "_UnlowerableFriction", "special_i1"):
+        assert named in message, (named, message)
+
+
+def test_a_failure_inside_the_kernels_generation_falls_back_in_one_line(paper_arm, reference, monkeypatch):
+    """Not only the expected refusals: anything going wrong while the kernel is generated is the
+    one-line fallback (sim.fast=auto) or error (sim.fast=true), never a traceback."""
+    def broken(self, *args, **kwargs):
+        raise IndexError("list index out of range")
+
+    monkeypatch.setattr(fused_loop.FusedClosedLoop, "_sample_function", broken)
+    with pytest.warns(FastPathFallback, match=r"could not be generated .*IndexError: list index out of range"):
+        result = simulate(Plant(paper_arm), reference, SlidingModeController(), SimulationSettings(duration=0.003),
+                          torch.tensor(PAPER_Q0), batch=2)
+    assert result.path == "eager"
+    with pytest.raises(FastPathError, match="IndexError"):
+        simulate(Plant(paper_arm), reference, SlidingModeController(), SimulationSettings(duration=0.003, fast=True),
+                 torch.tensor(PAPER_Q0), batch=2)
+
+
 class _MixesSeeds(RBFLikeNetwork):
     def forward(self, u):
         return super().forward(u) + super().forward(u).mean(0)  # reads the other seeds: not per seed

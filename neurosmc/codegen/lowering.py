@@ -37,8 +37,9 @@ class UnsupportedOperation(Exception):
 
     def __init__(self, operation: str, component: str, detail: str = ""):
         self.operation, self.component, self.detail = operation, component, detail
-        super().__init__(f"{component} uses {operation}, which the fused kernel does not support"
-                         + (f" ({detail})" if detail else ""))
+        which = "which the fused kernel does not support" if "," not in operation else (
+            "which the fused kernel does not support (any of them)")
+        super().__init__(f"{component} uses {operation}, {which}" + (f" ({detail})" if detail else ""))
 
 
 # --- element-level operations: numbers (folded by Python) or symbolic values -------------------
@@ -795,6 +796,25 @@ def supported_markdown() -> str:
     return "\n".join(f"- {title}: " + ", ".join(f"`{name}`" for name in names) for title, names in GROUPS)
 
 
+def unknown_operations(graph: fx.GraphModule) -> list[str]:
+    """The operations of ``graph`` the lowering has no entry for that act on a per-seed value
+    (one that depends on an input of the graph; an operation on constants alone is evaluated by
+    torch while the code is generated), as ``aten.<name>``, each once in graph order: what a run
+    checks across all its components before it generates any code."""
+    live: set[fx.Node] = set()
+    unknown: dict[str, None] = {}
+    for node in graph.graph.nodes:
+        if node.op == "placeholder":
+            live.add(node)
+        elif node.op == "call_function" and any(n in live for n in node.all_input_nodes):
+            live.add(node)
+            name = _packet(node.target)
+            if node.target is not operator.getitem and name not in TABLE and name not in _UNINITIALISED \
+                    and name not in _FILLS:
+                unknown[name.replace("::", ".")] = None
+    return list(unknown)
+
+
 def _packet(target) -> str:
     name = target.name() if hasattr(target, "name") else str(target)
     return name.split(".")[0]
@@ -812,6 +832,7 @@ class Lowering:
     def __init__(self, component: str, constant: Callable[[torch.Tensor], np.ndarray] | None = None):
         self.component = component
         self.constant = constant or from_tensor
+        self._missing: dict[str, str] = {}  # the operations it could not lower, with why, in graph order
 
     def run(self, graph: fx.GraphModule, inputs: Sequence) -> list:
         """Values of the graph's outputs (object arrays) for ``inputs``: one per placeholder, each
@@ -833,6 +854,10 @@ class Lowering:
             elif node.op == "call_function":
                 env[node] = self._call(node, env)
             elif node.op == "output":
+                if self._missing:  # every operation it lacks at once, not the first
+                    named = ", ".join(self._missing)
+                    details = "; ".join(f"{op}: {why}" for op, why in self._missing.items() if why)
+                    raise UnsupportedOperation(named, self.component, details)
                 outputs = node.args[0]
                 return [None if o is None else env[o] for o in (outputs if isinstance(outputs, list | tuple)
                                                                else [outputs])]
@@ -860,23 +885,34 @@ class Lowering:
             try:
                 value = node.target(*_tensors(node.args, args), **_tensors(node.kwargs, kwargs))
             except Exception as exc:  # torch refuses these constants: so would the eager code
-                raise UnsupportedOperation(name.replace("::", "."), self.component, str(exc).splitlines()[0]) from exc
+                return self._missed(node, name, str(exc).splitlines()[0] if str(exc) else type(exc).__name__)
             result = [from_tensor(v) for v in value] if isinstance(value, list | tuple) else from_tensor(value)
             return result
         handler = TABLE.get(name)
         if handler is None:
-            raise UnsupportedOperation(name.replace("::", "."), self.component)
+            return self._missed(node, name, "")
         try:
             result = handler(node, *args, **kwargs)
         except UnsupportedOperation as exc:
-            raise UnsupportedOperation(name.replace("::", "."), self.component, exc.detail) from None
+            return self._missed(node, name, exc.detail)
         except Exception as exc:  # arguments a handler does not take (an overload it does not know, say)
-            detail = f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}"
-            raise UnsupportedOperation(name.replace("::", "."), self.component, detail) from exc
+            return self._missed(node, name, f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}")
         if not isinstance(result, list):
             result = as_array(result)
             self._check(node, result)
         return result
+
+    def _missed(self, node: fx.Node, name: str, why: str):
+        """Note an operation it cannot lower and go on with zeros of its shape in its place, so
+        that the graph's other operations are looked at too (the run ends in one error naming all)."""
+        operation = name.replace("::", ".")
+        if operation not in self._missing or (why and not self._missing[operation]):
+            self._missing[operation] = why
+        def zeros(meta):
+            return from_tensor(torch.zeros(meta.shape, dtype=meta.dtype)) if isinstance(meta, torch.Tensor) else meta
+
+        meta = node.meta.get("val")
+        return [zeros(m) for m in meta] if isinstance(meta, list | tuple) else as_array(zeros(meta))
 
     def _check(self, node: fx.Node, value: np.ndarray) -> None:
         expected = node.meta.get("val")

@@ -178,6 +178,12 @@ def simulate(
                                                   observers)
             except (fused_loop.NotFusable, torch_api.KernelBuildError) as exc:
                 fallback = str(exc)
+            except ValueError:  # shapes the eager loop refuses too: the user's error, not the kernel's
+                raise
+            except Exception as exc:  # the generation itself failed: the eager loop still runs the same code
+                first = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+                fallback = f"the fused kernel could not be generated for these components ({type(exc).__name__}" \
+                           f"{': ' + first if first else ''})"
         if loop is not None:
             return _run_fused(loop, settings, progress, setup, stop)
         if settings.fast is True:

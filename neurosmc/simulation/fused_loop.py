@@ -40,7 +40,7 @@ from torch import nn
 
 from neurosmc.codegen import cpu_kernel
 from neurosmc.codegen.capture import Captured, capture, one_seed
-from neurosmc.codegen.lowering import Lowering, UnsupportedOperation, as_array, as_number
+from neurosmc.codegen.lowering import Lowering, UnsupportedOperation, as_array, as_number, unknown_operations
 from neurosmc.codegen.symbolic import Function, Lanes, helpers_source
 from neurosmc.robot import unrolled
 from neurosmc.simulation import observers as obs
@@ -263,6 +263,10 @@ class FusedClosedLoop:
         self._data_keep: list[torch.Tensor] = []
         self._acc_dtypes: list[dict[str, torch.dtype]] = []  # each accumulator's state: key -> dtype
         self._captures = self._capture_components()
+        unknown = [f"{self._names[name]} uses {', '.join(ops)}" for name, captured in self._captures.items()
+                   if (ops := unknown_operations(captured.graph))]
+        if unknown:  # every operation of every component the kernel lacks, in one line
+            raise NotFusable("; ".join(unknown) + ", which the fused kernel does not support")
         # the plant's q̈ (and with the metrics the end effector): one helper per arm, the changed
         # arm's (a payload step) from its sample on
         self._switch = plant.change_sample(settings.dt)
