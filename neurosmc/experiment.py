@@ -7,6 +7,7 @@ configs); nothing here reads global state, the working directory or Hydra's run 
 from __future__ import annotations
 
 import dataclasses
+import time
 from collections.abc import Callable, Sequence
 
 import torch
@@ -26,6 +27,7 @@ from neurosmc.simulation import (
     SimulationSettings,
     TrajectoryRecorder,
     draw_perturbations,
+    fused_loop_or_reason,
     simulate,
 )
 from neurosmc.trajectories import CartesianPath, JointReference, joint_reference_from_cartesian
@@ -256,6 +258,49 @@ def run_configuration(
     doc = metrics_document(metrics.summary(), result.diverged, result, result.diverged_at)
     doc["network"] = network_summary(network)
     return RunOutput(doc, recorder.data, result)
+
+
+@dataclasses.dataclass(frozen=True)
+class FastPathCheck:
+    """Whether a configuration's run takes the fused kernel: ``components`` (controller / network /
+    rule), ``reason`` (one line, None when fused), ``kernel`` (``built`` now or ``cached``) and
+    ``build_s`` (seconds capturing, generating and compiling it, or loading it)."""
+
+    fused: bool
+    components: str
+    reason: str | None = None
+    kernel: str | None = None
+    build_s: float = 0.0
+
+
+def check_fast_path(plant: Plant, reference: JointReference, controller, settings: SimulationSettings, q0,
+                    seeds: Sequence[int], network_factory: NetworkFactory | None = None, learning=None,
+                    metrics: TrackingMetrics | None = None) -> FastPathCheck:
+    """Build the fused kernel a run of these components would run (with its metrics and recorder,
+    as :func:`run_configuration` observes it) without simulating a sample: fused or not, and why.
+    The kernel built stays in the cache for the run."""
+    robot = plant.robot
+    network = None
+    if controller.uses_network and network_factory is not None:
+        network = make_network(network_factory, controller, seeds, robot, reference)
+    names = " / ".join(n for n in (type(controller).__name__, network_summary(network)["architecture"],
+                                   type(learning).__name__ if network is not None and learning is not None else None)
+                       if n is not None)
+    if settings.fast is False or not settings.fuse:
+        return FastPathCheck(False, names, "sim.fast=false runs the eager loop" if settings.fast is False else
+                             "sim.fuse=false compiles the plant alone (the other components run eagerly)")
+    observers = [metrics if metrics is not None else TrackingMetrics(), TrajectoryRecorder((0,), 1)]
+    batch, n = len(seeds), robot.n_joints
+    for observer in observers:
+        observer.start(settings.num_samples, batch, n)
+    q = torch.as_tensor(q0, dtype=robot.dtype, device=robot.device).expand(batch, n).clone()
+    start = time.perf_counter()
+    loop, reason = fused_loop_or_reason(plant, reference.to(dtype=robot.dtype, device=robot.device), controller,
+                                        settings, q, torch.zeros_like(q), network,
+                                        learning if network is not None else None, observers)
+    if loop is None:
+        return FastPathCheck(False, names, reason)
+    return FastPathCheck(True, names, kernel=loop.kernel, build_s=time.perf_counter() - start)
 
 
 ProgressFactory = Callable[[str], Callable[[int, int], None]]  # label -> progress(k, total)

@@ -239,3 +239,30 @@ def test_a_signal_stops_the_run_at_a_sample_boundary_and_keeps_its_metrics(tmp_p
     doc = json.loads((out / "metrics.json").read_text())
     assert doc["interrupted"] is True and 0 < doc["samples_done"] < 60_000
     assert doc["rms_joint_error"]["mean"] is not None and doc["diverged"] == 0
+
+
+def _check(tmp_path, *overrides, env=None) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, str(ROOT / "experiments" / "check.py"), *overrides], capture_output=True,
+                          text=True, timeout=300, cwd=tmp_path, env={**os.environ, **(env or {})})
+
+
+def test_check_says_whether_a_configuration_fuses_without_running_it(tmp_path):
+    """fused (exit 0) or not and why (exit 1), in one line, writing nothing; bad input exit 2."""
+    package = tmp_path / "user_layers"
+    package.mkdir()
+    (package / "__init__.py").write_text(
+        "import torch\n\n\nclass Scaled(torch.nn.Module):\n    def forward(self, u):\n"
+        "        return torch.special.erfcx(u) + torch.special.i1(u)\n")
+    fused = _check(tmp_path, "controller=smc", *TINY)
+    assert fused.returncode == 0, fused.stderr
+    assert fused.stdout.startswith("fused: SlidingModeController (kernel ") and fused.stdout.count("\n") == 1
+    layers = ("network.layers=[{_target_: torch.nn.Linear, _partial_: true, out_features: 3}, "
+              "{_target_: user_layers.Scaled}]")
+    refused = _check(tmp_path, "network=sequential", layers, *TINY, env={"PYTHONPATH": str(tmp_path)})
+    assert refused.returncode == 1, refused.stderr
+    line = refused.stdout.strip()
+    assert line.startswith("not fused: ") and "\n" not in line
+    assert "special_erfcx" in line and "special_i1" in line and "Sequential" in line
+    bad = _check(tmp_path, "controller.Kx=3")
+    assert bad.returncode == 2 and bad.stderr.startswith("error: ") and bad.stderr.count("\n") == 1
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["user_layers"]  # no run directory, no file

@@ -1,6 +1,12 @@
 """State, integrators, timing, perturbations, observers and the batched closed loop."""
 
-from neurosmc.simulation.closed_loop import FastPathError, FastPathFallback, SimulationResult, simulate
+from neurosmc.simulation.closed_loop import (
+    FastPathError,
+    FastPathFallback,
+    SimulationResult,
+    fused_loop_or_reason,
+    simulate,
+)
 from neurosmc.simulation.integrators import INTEGRATORS, rk4_step, semi_implicit_euler_step
 from neurosmc.simulation.observers import Observer, Sample, Tap
 from neurosmc.simulation.perturbations import SeedPerturbations, draw_perturbations
@@ -28,5 +34,5 @@ __all__ = [
     "draw_perturbations",
     "rk4_step",
     "semi_implicit_euler_step",
-    "simulate",
+    "fused_loop_or_reason", "simulate",
 ]

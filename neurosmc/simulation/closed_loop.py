@@ -37,7 +37,8 @@ from neurosmc.simulation.plant import Plant
 from neurosmc.simulation.settings import SimulationSettings
 from neurosmc.trajectories import JointReference
 
-__all__ = ["FastPathError", "FastPathFallback", "Observer", "Sample", "SimulationResult", "simulate"]
+__all__ = ["FastPathError", "FastPathFallback", "Observer", "Sample", "SimulationResult", "fused_loop_or_reason",
+           "simulate"]
 
 
 class FastPathError(ValueError):
@@ -170,20 +171,8 @@ def simulate(
     setup = time.perf_counter()
     fallback = None
     if settings.fast == "auto" or (settings.fast is True and settings.fuse):
-        fallback = torch_api.missing() or fused_loop.unsupported(plant)
-        loop = None
-        if fallback is None:
-            try:
-                loop = fused_loop.FusedClosedLoop(plant, reference, controller, settings, q, qd, network, learning,
-                                                  observers)
-            except (fused_loop.NotFusable, torch_api.KernelBuildError) as exc:
-                fallback = str(exc)
-            except ValueError:  # shapes the eager loop refuses too: the user's error, not the kernel's
-                raise
-            except Exception as exc:  # the generation itself failed: the eager loop still runs the same code
-                first = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
-                fallback = f"the fused kernel could not be generated for these components ({type(exc).__name__}" \
-                           f"{': ' + first if first else ''})"
+        loop, fallback = fused_loop_or_reason(plant, reference, controller, settings, q, qd, network, learning,
+                                              observers)
         if loop is not None:
             return _run_fused(loop, settings, progress, setup, stop)
         if settings.fast is True:
@@ -191,6 +180,29 @@ def simulate(
         warnings.warn(f"sim.fast=auto: {fallback}; running the eager loop", FastPathFallback, stacklevel=2)
     return _run_eager(plant, reference, controller, settings, q, qd, network, learning, observers, progress,
                       setup, fallback, stop)
+
+
+def fused_loop_or_reason(plant: Plant, reference: JointReference, controller, settings: SimulationSettings,
+                         q: torch.Tensor, qd: torch.Tensor, network=None, learning=None, observers: Sequence = ()
+                         ) -> tuple[fused_loop.FusedClosedLoop | None, str | None]:
+    """The fused kernel for these components (built, or loaded from the cache), or None and the
+    one-line reason it cannot be: this torch, this plant, an operation of a component, a kernel that
+    does not build, or any other failure while it is generated. q, qd: (B, n); the observers
+    already started. ``ValueError`` for shapes the eager loop refuses too."""
+    reason = torch_api.missing() or fused_loop.unsupported(plant)
+    if reason is not None:
+        return None, reason
+    try:
+        return fused_loop.FusedClosedLoop(plant, reference, controller, settings, q, qd, network, learning,
+                                          observers), None
+    except (fused_loop.NotFusable, torch_api.KernelBuildError) as exc:
+        return None, str(exc)
+    except ValueError:  # shapes the eager loop refuses too: the user's error, not the kernel's
+        raise
+    except Exception as exc:  # the generation itself failed: the eager loop still runs the same code
+        first = str(exc).strip().splitlines()[0] if str(exc).strip() else ""
+        return None, (f"the fused kernel could not be generated for these components ({type(exc).__name__}"
+                      f"{': ' + first if first else ''})")
 
 
 def _run_fused(loop: fused_loop.FusedClosedLoop, settings: SimulationSettings, progress,

@@ -384,7 +384,7 @@ class FusedClosedLoop:
         state = {f"param.{k}": one_seed(v) for k, v in self.params.items()}
         state.update({f"memory.{k}": one_seed(v) for k, v in self.memory.items()})
         controller, network, learning = self.controller, self.network, self.learning
-        parts = [type(c).__name__ for c in (controller, network, learning) if c is not None]
+        parts = [getattr(c, "architecture", type(c).__name__) for c in (controller, network, learning) if c is not None]
         self._names = {"control": " / ".join(parts), "advance": "the divergence check",
                        "net_torque": type(self.plant.friction or self.plant).__name__}
         captures = {}

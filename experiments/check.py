@@ -1,0 +1,51 @@
+"""Whether a configuration runs on the fast path (the fused kernel), and why not, without running it:
+
+    python experiments/check.py network=sequential controller=smc
+
+It takes run.py's overrides, builds the components and the kernel the run would build (so the run
+then loads it from the cache), and prints one line: ``fused: ...`` (exit status 0) or ``not fused:
+<the reason>`` (exit status 1; the run would fall back to the eager loop, or fail under
+sim.fast=true). A bad override is one ``error:`` line and exit status 2, as for run.py.
+"""
+
+from __future__ import annotations
+
+import sys
+
+from hydra import compose, initialize_config_dir
+
+from experiments.wiring import CONFIG_DIR, GUARDED, one_line_notices, preflight, prepare
+from neurosmc.experiment import check_fast_path
+
+
+def check(overrides: list[str]) -> int:
+    """Print the verdict for run.py's config with ``overrides``; the exit status."""
+    with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base="1.3"):
+        cfg = compose(config_name="run", overrides=overrides)
+    parts, controller = prepare(cfg)
+    verdict = check_fast_path(parts["plant_for"](parts["seeds"]), parts["reference"], controller, parts["settings"],
+                              parts["q0"], parts["seeds"], parts["network_factory"], parts["learning"],
+                              parts["metrics"]())
+    if verdict.fused:
+        print(f"fused: {verdict.components} (kernel {verdict.kernel}, {verdict.build_s:.1f} s)")
+        return 0
+    print(f"not fused: {verdict.reason}")
+    return 1
+
+
+def main(argv: list[str] | None = None) -> int:
+    args = sys.argv[1:] if argv is None else argv
+    if any(a.startswith("-") for a in args):
+        print("error: check.py takes run.py's overrides only (key=value ...), no flags", file=sys.stderr)
+        return 2
+    preflight("run", args)  # a wrong key, type or option: one error line, exit 2
+    one_line_notices()
+    try:
+        return check(args)
+    except GUARDED as exc:
+        print(f"error: {' '.join(str(exc).split())}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":
+    sys.exit(main())
