@@ -347,15 +347,15 @@ class FusedClosedLoop:
             raise NotFusable(f"{type(network).__name__} mixes seeds (seed 0's output changes with seed 1's "
                              "tensors), and the fused kernel computes every seed alone")
 
+    def _fields(self) -> dict[str, obs.Field]:
+        """The record fields this run has (:data:`~neurosmc.simulation.observers.FIELDS`)."""
+        has = {None: True, "network": self.network is not None,
+               "learning": self.network is not None and self.learning is not None,
+               "stability": self._stability_gains is not None}
+        return {name: field for name, field in obs.FIELDS.items() if has[field.needs]}
+
     def _plan(self, observer, tap: obs.Tap) -> _TapPlan:
-        sizes = {"q": self.n, "qd": self.n, "e": self.n, "ed": self.n, "tau": self.n, "feedback": self.n,
-                 "switching": self.n, "surface": self.n, "position": 3, "active": 1}
-        if self.network is not None:
-            sizes["q_n"] = self.n
-            if self.learning is not None:
-                sizes.update(update_norm=1, weight_norm=1)
-        if self._stability_gains is not None:
-            sizes.update(lyapunov=1, sliding=1, margin=1, uncovered=self.n)
+        sizes = {name: field.per_seed(self.n) for name, field in self._fields().items()}
         fields = [(f, sizes[f]) for f in tap.fields if f in sizes]
         seeds = range(self.batch) if tap.seeds is None else tap.seeds
         bad = [s for s in seeds if not 0 <= s < self.batch]
@@ -412,6 +412,15 @@ class FusedClosedLoop:
 
             captures["norms"] = self._capture("norms", norms, state, self._modules(learning=learning))
         plant = self.plant
+        if self._noisy:  # what the controller measures: the sensor's own measurement model
+            self._names["measured"] = type(plant.sensor).__name__
+
+            def measured(q, qd, noise):
+                q_seen, qd_seen = plant.sensor.corrupted(q, qd, noise)
+                return {"q": q_seen, "qd": qd_seen}
+
+            captures["measured"] = self._capture("measured", measured, {
+                "q": row, "qd": row, "noise": torch.zeros(1, 2 * n, dtype=dtype)}, self._modules(sensor=plant.sensor))
         captures["net_torque"] = self._capture(  # τ − f(q, q̇), the plant's own code
             "net_torque", lambda q, qd, tau: {"tau": plant.net_torque(q, qd, tau)}, {"q": row, "qd": row, "tau": row},
             self._modules(friction=plant.friction))
@@ -427,18 +436,12 @@ class FusedClosedLoop:
                               "diverged_at": torch.full((1,), -1, dtype=torch.long), "k": torch.tensor(0),
                               **{f"old.{k}": v for k, v in state.items()}, **{f"new.{k}": v for k, v in state.items()}},
             {})
-        fields = {"q": row, "qd": row, "e": row, "ed": row, "tau": row, "feedback": row, "switching": row,
-                  "surface": row, "position": torch.zeros(1, 3, dtype=dtype), "active": active,
-                  "q_d": reference["q_d"], "qd_d": reference["qd_d"], "qdd_d": reference["qdd_d"]}
-        if self._stability_gains is not None:
-            fields.update(lyapunov=torch.zeros(1, dtype=dtype), sliding=torch.zeros(1, dtype=dtype),
-                          margin=torch.zeros(1, dtype=dtype), uncovered=row)
+        fields = {name: torch.zeros(1, dtype=torch.bool) if field.boolean else torch.zeros(
+                      1, *([] if field.size == 0 else [field.per_seed(n)]), dtype=dtype)
+                  for name, field in self._fields().items()}  # one seed's example of each record field
+        fields.update(q_d=reference["q_d"], qd_d=reference["qd_d"], qdd_d=reference["qdd_d"])
         if self._cartesian:
             fields["position_d"] = torch.zeros(3, dtype=dtype)
-        if network is not None:
-            fields["q_n"] = row
-            if learning is not None:
-                fields.update(update_norm=torch.zeros(1, dtype=dtype), weight_norm=torch.zeros(1, dtype=dtype))
         for i, observer in enumerate(self.accumulators):
             initial = observer.initial_state(self.batch, n, dtype=torch.float64, device="cpu")
             self._names[f"acc{i}"] = type(observer).__name__
@@ -617,13 +620,11 @@ class FusedClosedLoop:
                 return given[key]
             return values.get(key)
 
-        seen = {}  # what the controller measures: the state plus the sensor's noise of this sample
+        seen = {}  # what the controller measures: the sensor's model of the state and this sample's noise
         if self._noisy:
-            n2 = 2 * n
-            for name, offset in (("q", 0), ("qd", n)):
-                noise = [f.emit(f"V::loadu(noise + ((k - first) * {n2} + {offset + i}) * padded + b)")
-                         for i in range(n)]
-                seen[name] = _array([x + e for x, e in zip(state[name].reshape(-1), noise, strict=True)], (1, n))
+            noise = [f.emit(f"V::loadu(noise + ((k - first) * {2 * n} + {i}) * padded + b)") for i in range(2 * n)]
+            given_noise = {"q": state["q"], "qd": state["qd"], "noise": _array(noise, (1, 2 * n))}
+            seen = self._lower(f, "measured", given_noise.__getitem__)
         out = self._lower(f, "control", lambda key: seen[key] if key in seen else resolve(key))  # steps 1-4
         for key in ("e", "ed", "tau", "feedback", "switching", "surface", "q_n"):
             if key in out:
@@ -731,7 +732,7 @@ class FusedClosedLoop:
                 value = values.get(name).reshape(-1)
                 for i in range(size):
                     element = value[i]
-                    if name == "active":
+                    if obs.FIELDS[name].boolean:
                         element = f.select(element, 1.0, 0.0)
                     f.statement(f"    record({f.operand(element)}, o{t} + {row} * lanes{t});")
                     row += 1
@@ -878,12 +879,8 @@ extern "C" void kernel({c}* state, const {c}* params, const {c}* reference,{nois
         for name, size in plan.fields:
             value = table[:, row: row + size].transpose(1, 2)  # (R, S, size)
             row += size
-            if name == "active":
-                records[name] = value[..., 0] > 0.5
-            elif name in ("update_norm", "weight_norm", "lyapunov", "sliding", "margin"):
-                records[name] = value[..., 0]
-            else:
-                records[name] = value
+            field = obs.FIELDS[name]
+            records[name] = value[..., 0] > 0.5 if field.boolean else value[..., 0] if field.size == 0 else value
         shared = {"q_d": self.reference.q, "qd_d": self.reference.qd, "position_d": self.reference.position}
         for name, source in shared.items():
             if name in plan.tap.fields and source is not None:

@@ -36,12 +36,33 @@ import torch
 from neurosmc.control import ControlOutput, tracking_errors
 from neurosmc.simulation import stability
 
-# per-seed fields of a sample, in record order, and where each lives on a Sample
+
+@dataclasses.dataclass(frozen=True)
+class Field:
+    """A per-seed record field: ``size`` per seed (``"n"``: one per joint; 0: one number, a (B,)
+    tensor; else that many), ``needs`` (``network``, ``learning`` or ``stability``: only runs that
+    have one have the field), ``boolean`` (a (B,) bool tensor)."""
+
+    size: int | str
+    needs: str | None = None
+    boolean: bool = False
+
+    def per_seed(self, n: int) -> int:
+        """Numbers per seed (1 for a scalar)."""
+        return n if self.size == "n" else max(1, int(self.size))
+
+
+# the per-seed fields of a sample, in record order: the one table every execution path reads
 STABILITY_FIELDS = stability.STABILITY_FIELDS  # derived from a sample on first use (Sample.stability)
-PER_SEED_FIELDS = ("q", "qd", "e", "ed", "tau", "feedback", "switching", "surface", "position", "active",
-                   "q_n", "update_norm", "weight_norm", *STABILITY_FIELDS)
+FIELDS = {
+    **{name: Field("n") for name in ("q", "qd", "e", "ed", "tau", "feedback", "switching", "surface")},
+    "position": Field(3), "active": Field(0, boolean=True), "q_n": Field("n", "network"),
+    "update_norm": Field(0, "learning"), "weight_norm": Field(0, "learning"),
+    **{name: Field("n" if name == "uncovered" else 0, "stability") for name in STABILITY_FIELDS},
+}
+PER_SEED_FIELDS = tuple(FIELDS)
 SHARED_FIELDS = ("q_d", "qd_d", "position_d")
-NETWORK_FIELDS = ("q_n", "update_norm", "weight_norm")
+NETWORK_FIELDS = tuple(name for name, field in FIELDS.items() if field.needs in ("network", "learning"))
 
 
 @dataclasses.dataclass(frozen=True)

@@ -142,7 +142,11 @@ class SensorNoise:
 
     def measured(self, q: torch.Tensor, qd: torch.Tensor, k: int) -> tuple[torch.Tensor, torch.Tensor]:
         """What the controller sees at sample k: q + n_q, q̇ + n_q̇. q, qd: (B, n)."""
-        noise = self.sample(k).to(q)
+        return self.corrupted(q, qd, self.sample(k).to(q))
+
+    def corrupted(self, q: torch.Tensor, qd: torch.Tensor, noise: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
+        """The measurement model, given a sample's noise (B, 2n) (q's n channels, then q̇'s): q + n_q,
+        q̇ + n_q̇. The fused kernel captures this, its noise read from :meth:`block`."""
         return q + noise[:, : self.n], qd + noise[:, self.n:]
 
     def __repr__(self) -> str:
