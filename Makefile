@@ -21,9 +21,23 @@ $(VENV)/.installed: pyproject.toml constraints.txt
 reproduce: $(VENV)/.installed
 	$(PY) experiments/reproduce.py $(ARGS)
 
+# the tests run in parallel (pytest-xdist, JOBS workers: one per core); the fused-against-eager and
+# lowering tests marked `every_isa` (one of each kind of kernel: the paper's loop, per-seed gains,
+# float32, the shipped architectures, sensor noise, every operation and torch.nn layer) then run
+# again at every narrower SIMD instruction set this CPU has (an AVX-512 machine also proves the AVX2
+# and scalar kernels), each with a kernel cache of its own. With ARGS (a file, -k ...) only those
+# tests run, at the machine's own instruction set.
+JOBS ?= auto
+OTHER_ISAS = $(shell $(PY) -c "from neurosmc.codegen.torch_api import instruction_sets; print(*instruction_sets()[1:])")
+
 test: $(VENV)/.installed
 	$(PY) -m ruff check neurosmc experiments tests
-	$(PY) -m pytest $(ARGS)
+	$(PY) -m pytest -n $(JOBS) $(ARGS)
+	@if [ -z "$(ARGS)" ]; then for isa in $(OTHER_ISAS); do \
+		echo "fused-against-eager tests at ATEN_CPU_CAPABILITY=$$isa"; \
+		ATEN_CPU_CAPABILITY=$$isa TORCHINDUCTOR_CACHE_DIR="$${TMPDIR:-/tmp}/neurosmc-test-$$isa-$$(id -u)" \
+			$(PY) -m pytest -n $(JOBS) -m every_isa -q || exit 1; \
+	done; fi
 
 clean-venv:
 	rm -rf $(VENV)

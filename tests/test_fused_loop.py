@@ -123,6 +123,7 @@ def _assert_same_run(fast, eager, tol=ROUND_OFF):
         assert_round_off(rule_fast.last_weight_norm, rule_eager.last_weight_norm, tol, "weight norm")
 
 
+@pytest.mark.every_isa
 def test_fused_neuro_smc_equals_the_eager_loop(paper_arm, reference):
     """Per-seed payloads, friction and learning rates (one rate 0: that seed's weights stay), every
     observed sample, the metrics, the records and the learned weights, to round-off."""
@@ -255,6 +256,7 @@ def test_a_seed_whose_learning_update_is_not_finite_is_caught_at_that_sample(pap
     _assert_same_run(fast, eager)
 
 
+@pytest.mark.every_isa
 def test_float32_with_payloads_tracks_the_eager_float32_loop(paper_arm, reference):
     """Every observed sample, the metrics and the learned weights, to float32 round-off."""
     arm = type(paper_arm).from_urdf(paper_arm.urdf_path, dtype=torch.float32)
@@ -513,6 +515,7 @@ def test_run_configuration_records_how_it_ran(paper_arm, reference):
     assert out.result.path == "fused" and out.result.threads >= 1 and out.result.setup_time_s > 0
 
 
+@pytest.mark.every_isa
 @pytest.mark.parametrize("ctype, dtype, ulps", [("double", torch.float64, 2), ("float", torch.float32, 2)])
 def test_generated_sincos_is_accurate(ctype, dtype, ulps):
     """The kernel's own sin and cos against torch's, over joint angles and far past them."""
@@ -636,7 +639,8 @@ def test_a_derive_that_is_not_per_seed_is_a_clear_error(paper_arm, reference):
                  observers=[tap])
 
 
-@pytest.mark.parametrize("name", ["gaussian_rbf", "gaussian_rbf_learned_centres", "mlp_tanh_two_layers", "mlp_relu"])
+@pytest.mark.parametrize("name", ["gaussian_rbf", "gaussian_rbf_learned_centres",
+                                  pytest.param("mlp_tanh_two_layers", marks=pytest.mark.every_isa), "mlp_relu"])
 def test_the_shipped_architectures_run_fused_as_eager(paper_arm, reference, name):
     """gaussian_rbf (fixed and learned centres) and mlp (tanh, two layers; relu): every sample, the
     metrics, records and learned weights, to round-off, with the input range of the reference."""
@@ -697,7 +701,9 @@ def _per_seed_gains(base):
     return PerSeedKs
 
 
-@pytest.mark.parametrize("base", [SlidingModeController, NeuroSlidingModeController], ids=["smc", "nsmc"])
+@pytest.mark.parametrize("base", [SlidingModeController, pytest.param(NeuroSlidingModeController,
+                                                                      marks=pytest.mark.every_isa)],
+                         ids=["smc", "nsmc"])
 def test_a_per_seed_gain_in_a_plain_controller_runs_fused_as_eager(paper_arm, reference, base):
     """Its (B, n) Ks is per-seed data of the kernel: every seed its own gain, not seed 0's, with
     and without a network (whose VJP then sees each seed's own training signal)."""
@@ -711,37 +717,65 @@ def test_a_per_seed_gain_in_a_plain_controller_runs_fused_as_eager(paper_arm, re
     assert_round_off(shared[0].q[0], fast[0].q[0])
 
 
-def _plain_mlp(n_inputs, n_outputs):
-    """A user's network as torch users write one: one seed's ordinary modules, u: (I,) -> (K,)."""
-    nn = torch.nn
+# a user's package outside the repository: networks as torch users write them, for one seed
+USER_NETWORKS = '''
+import torch
+from torch import nn
+
+
+def layer_norm_mlp(n_inputs, n_outputs):
     return nn.Sequential(nn.Linear(n_inputs, 8), nn.LayerNorm(8), nn.SiLU(), nn.Linear(8, 8), nn.GELU(),
                          nn.Linear(8, n_outputs))
 
 
-class _FrozenProjection(torch.nn.Module):
+class FrozenProjection(nn.Module):
     """A frozen random projection (requires_grad off: fixed per seed) with a softmax over hidden
     units and a learned read-out, a per-seed buffer among its inputs."""
 
     def __init__(self, n_inputs, n_outputs, hidden=6):
         super().__init__()
-        self.projection = torch.nn.Linear(n_inputs, hidden).requires_grad_(False)
-        self.readout = torch.nn.Linear(hidden, n_outputs)
+        self.projection = nn.Linear(n_inputs, hidden).requires_grad_(False)
+        self.readout = nn.Linear(hidden, n_outputs)
         self.register_buffer("temperature", 1.0 + torch.rand(()))  # each seed its own
 
     def forward(self, u):
         h = self.projection(u)
         h[0] = 0.0  # an in-place index assignment into a non-seed dimension
         return 0.1 * self.readout(torch.softmax(h / self.temperature, -1) * h.abs().amax())
+'''
 
 
-@pytest.mark.parametrize("factory", [_plain_mlp, _FrozenProjection], ids=["sequential", "frozen_projection"])
-def test_ordinary_single_seed_modules_run_fused_as_eager(paper_arm, reference, factory):
-    """A factory without a seeds argument builds one seed's ordinary module per seed (its own
-    initialisation each); the loop stacks them, runs them batched eagerly and captures one seed
-    fused: the same numbers to round-off, and only what requires grad learns."""
+@pytest.fixture(scope="module")
+def user_networks(tmp_path_factory):
+    import sys
+
+    root = tmp_path_factory.mktemp("user_code")
+    (root / "user_networks.py").write_text(USER_NETWORKS)
+    sys.path.insert(0, str(root))
+    yield root
+    sys.path.remove(str(root))
+
+
+@pytest.mark.parametrize("target", ["layer_norm_mlp", "FrozenProjection"])
+def test_ordinary_single_seed_modules_chosen_by_config_run_fused_as_eager(paper_arm, reference, user_networks,
+                                                                          target):
+    """A factory without a seeds argument (chosen by config: network._target_ names the user's
+    code) builds one seed's ordinary module per seed, its own initialisation each; the loop stacks
+    them, runs them batched eagerly and captures one seed fused: the same numbers to round-off, and
+    only what requires grad learns."""
+    from hydra import compose, initialize_config_dir
+
+    from experiments import wiring
     from neurosmc.experiment import make_network
     from neurosmc.networks import learned_parameters
 
+    configs = user_networks / "configs" / "network"
+    configs.mkdir(parents=True, exist_ok=True)
+    (configs / f"{target}.yaml").write_text(f"_target_: user_networks.{target}\n_partial_: true\n")
+    with initialize_config_dir(config_dir=str(wiring.CONFIG_DIR), version_base="1.3"):
+        cfg = compose(config_name="run", overrides=[f"hydra.searchpath=[file://{user_networks / 'configs'}]",
+                                                    f"network={target}"])
+    factory = wiring.network_factory(cfg)
     controller = NeuroSlidingModeController()
 
     def network_factory(seeds, **_):
@@ -754,15 +788,16 @@ def test_ordinary_single_seed_modules_run_fused_as_eager(paper_arm, reference, f
     # the kernel's trees: differences of an ulp that the closed loop's feedback grows over the 30 samples
     _assert_same_run(fast, eager, 10 * ROUND_OFF)
     start = make_network(factory, controller, SEEDS, paper_arm)
-    assert start.architecture == type(factory(9, 3)).__name__
     first = dict(start.named_parameters())
     moved = {k: float((p - first[k]).abs().max().detach()) for k, p in fast[2].named_parameters()}
     assert all(m > 0 for m in moved.values()), moved  # every learned tensor moved
-    if factory is _FrozenProjection:
+    if target == "FrozenProjection":
+        assert start.architecture == "FrozenProjection"
         assert set(first) == {"readout__weight", "readout__bias"} and learned_parameters(start) == 6 * 3 + 3
         assert torch.equal(fast[2].projection__weight, start.projection__weight)  # frozen: a buffer
         assert start.temperature.unique().numel() == len(SEEDS)  # each seed its own draw
     else:
-        assert learned_parameters(start) == sum(p.numel() for p in _plain_mlp(9, 3).parameters())
-    assert (start.state_dict()[next(iter(start.state_dict()))][0] != start.state_dict()[
-        next(iter(start.state_dict()))][1]).any()  # seeds initialised apart
+        assert start.architecture == "Sequential"
+        assert learned_parameters(start) == 9 * 8 + 8 + 2 * 8 + 8 * 8 + 8 + 8 * 3 + 3
+    weights = next(iter(first.values()))
+    assert (weights[0] != weights[1]).any()  # seeds initialised apart

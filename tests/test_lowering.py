@@ -133,6 +133,7 @@ def elementwise(x, y):
     }
 
 
+@pytest.mark.every_isa
 def test_every_elementwise_and_structural_operation_matches_torch():
     x, y = _inputs()
     got = lowered(elementwise, {"x": x, "y": y})
@@ -160,6 +161,7 @@ def _vjp_case(x, y, w, cotangent):
     return {"out": out, "grad_w": grads["w"], "grad_b": grads["b"]}
 
 
+@pytest.mark.every_isa
 def test_vjps_as_autograd_computes_them_match_torch():
     x, y = _inputs()
     g = torch.Generator().manual_seed(1)
@@ -244,6 +246,7 @@ def more_operations(x, y):
     }
 
 
+@pytest.mark.every_isa
 def test_more_operations_match_torch():
     x, y = _inputs()
     got = lowered(more_operations, {"x": x, "y": y})
@@ -295,6 +298,7 @@ def layer_outputs_and_vjps(x, y, cotangent):
     return out
 
 
+@pytest.mark.every_isa
 def test_every_per_sample_torch_nn_layer_fuses_forward_and_vjp():
     x, y = _inputs()
     cotangent = torch.randn(B, 4, generator=torch.Generator().manual_seed(2), dtype=torch.float64)

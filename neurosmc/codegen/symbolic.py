@@ -48,7 +48,8 @@ def helpers_source(ctype: str) -> str:
     n = round(2x/π) (π/2 in three parts, fused multiply-adds), then the Taylor polynomials of sin
     and cos to degree 17 and 18 on |r| ≤ π/4 (truncation below 1e-19 relative), then the quadrant.
     Accurate to an ulp or two for |x| well past any joint angle (tested against torch.sin/cos);
-    NaN and ±inf give NaN."""
+    NaN and ±inf give NaN. At the scalar instruction set (no fused multiply-add, which the
+    reduction needs) the C library's sin and cos instead."""
     if ctype not in CTYPES:
         raise ValueError(f"ctype must be one of {CTYPES}, got {ctype!r}")
     p1, p2, p3 = _split(_PI / 2, 3, ctype)
@@ -63,6 +64,14 @@ def helpers_source(ctype: str) -> str:
         return expr
 
     return f"""
+#if !defined(CPU_CAPABILITY_AVX512) && !defined(CPU_CAPABILITY_AVX2)
+// the scalar instruction set: at::vec::fmadd is a multiply and an add there (no FMA), which the
+// range reduction below needs exact; the C library's sin and cos, element by element, instead
+static inline void sincos_v(const V& x, V* out) {{
+    out[0] = x.sin();
+    out[1] = x.cos();
+}}
+#else
 static inline void sincos_v(const V& x, V* out) {{
     const V zero(static_cast<{ctype}>(0)), one(static_cast<{ctype}>(1));
     const V n = (x * V(static_cast<{ctype}>({two_over_pi!r}))).round();
@@ -79,6 +88,7 @@ static inline void sincos_v(const V& x, V* out) {{
     out[0] = V::blendv(sin_x, sin_x.neg(), quadrant >= two);
     out[1] = V::blendv(cos_x, cos_x.neg(), (quadrant == one) | (quadrant == two));
 }}
+#endif
 """
 
 

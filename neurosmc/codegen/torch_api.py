@@ -237,6 +237,15 @@ def _load(path: Path, key: str) -> Callable:
     return module.kernel
 
 
+def instruction_sets() -> tuple[str, ...]:
+    """The SIMD instruction sets this CPU runs that ATen (and so the fused kernel, which is built
+    for torch's) can be told to use with ``ATEN_CPU_CAPABILITY``: the one torch picks here first,
+    then the narrower ones (an AVX-512 machine also runs the AVX2 and scalar kernels)."""
+    native = torch.backends.cpu.get_cpu_capability().lower()
+    order = ("avx512", "avx2", "default")
+    return order[order.index(native):] if native in order else ("default",)
+
+
 def raise_recompile_limit(limit: int) -> None:
     """Let ``torch.compile`` keep ``limit`` versions of one function per process (the compiled
     plant compiles one per batch size, dtype and arm; a sweep in one process makes several)."""
