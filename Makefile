@@ -22,8 +22,8 @@ reproduce: $(VENV)/.installed
 	$(PY) experiments/reproduce.py $(ARGS)
 
 # the tests run in parallel (pytest-xdist, JOBS workers: one per core); the fused-against-eager and
-# lowering tests marked `every_isa` (one of each kind of kernel: the paper's loop, per-seed gains,
-# float32, the shipped architectures, sensor noise, every operation and torch.nn layer) then run
+# lowering tests marked `every_isa` (the paper's loop with learning and per-seed perturbations,
+# float32, the generated sin/cos, every lowered operation and torch.nn layer, forward and VJP) then run
 # again at every narrower SIMD instruction set this CPU has (an AVX-512 machine also proves the AVX2
 # and scalar kernels), each with a kernel cache of its own. With ARGS (a file, -k ...) only those
 # tests run, at the machine's own instruction set.

@@ -639,8 +639,7 @@ def test_a_derive_that_is_not_per_seed_is_a_clear_error(paper_arm, reference):
                  observers=[tap])
 
 
-@pytest.mark.parametrize("name", ["gaussian_rbf", "gaussian_rbf_learned_centres",
-                                  pytest.param("mlp_tanh_two_layers", marks=pytest.mark.every_isa), "mlp_relu"])
+@pytest.mark.parametrize("name", ["gaussian_rbf", "gaussian_rbf_learned_centres", "mlp_tanh_two_layers", "mlp_relu"])
 def test_the_shipped_architectures_run_fused_as_eager(paper_arm, reference, name):
     """gaussian_rbf (fixed and learned centres) and mlp (tanh, two layers; relu): every sample, the
     metrics, records and learned weights, to round-off, with the input range of the reference."""
@@ -701,9 +700,7 @@ def _per_seed_gains(base):
     return PerSeedKs
 
 
-@pytest.mark.parametrize("base", [SlidingModeController, pytest.param(NeuroSlidingModeController,
-                                                                      marks=pytest.mark.every_isa)],
-                         ids=["smc", "nsmc"])
+@pytest.mark.parametrize("base", [SlidingModeController, NeuroSlidingModeController], ids=["smc", "nsmc"])
 def test_a_per_seed_gain_in_a_plain_controller_runs_fused_as_eager(paper_arm, reference, base):
     """Its (B, n) Ks is per-seed data of the kernel: every seed its own gain, not seed 0's, with
     and without a network (whose VJP then sees each seed's own training signal)."""
