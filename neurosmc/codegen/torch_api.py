@@ -85,9 +85,10 @@ _ALSO_DECOMPOSED = ("native_layer_norm", "native_layer_norm_backward", "_softmax
                     "mish", "hardswish", "hardsigmoid", "hardtanh", "hardtanh_backward", "elu", "elu_backward",
                     "leaky_relu", "leaky_relu_backward", "celu", "selu", "relu6", "glu", "prelu", "threshold",
                     "logsumexp", "rrelu_with_noise_backward")
-# lowered whole: one reduction each, fewer statements than their parts; hardsigmoid_backward because
-# torch's own kernel scales by 1/6 rounded to float32 in every dtype and its decomposition does not
-_LOWERED_WHOLE = ("var", "var_mean", "std", "hardsigmoid_backward")
+# lowered whole: one reduction each, fewer statements than their parts (the decomposition of all is
+# not-any-not: the divergence check's 3 statements for 2); hardsigmoid_backward because torch's own
+# kernel scales by 1/6 rounded to float32 in every dtype and its decomposition does not
+_LOWERED_WHOLE = ("var", "var_mean", "std", "hardsigmoid_backward", "all", "any")
 
 
 @functools.cache
