@@ -187,7 +187,7 @@ def make_network(factory: NetworkFactory, controller, seeds: Sequence[int], robo
     extra = {}
     if reference is not None and takes(factory, "input_range"):
         extra["input_range"] = network_input_range(controller, reference)
-    if not takes(factory, "seeds"):
+    if not takes(factory, "seeds", by_name=True):  # a factory of **kwargs alone builds one seed's module
         return stacked(factory, seeds, controller.input_size(n), n, robot.dtype, robot.device, **extra)
     return factory(seeds=list(seeds), n_inputs=controller.input_size(n), n_outputs=n, dtype=robot.dtype,
                    device=robot.device, **extra)

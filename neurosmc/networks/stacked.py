@@ -76,13 +76,15 @@ class StackedNetwork(nn.Module):
         return f"seeds={seeds}, architecture={self.architecture}"
 
 
-def takes(factory: Callable, name: str) -> bool:
-    """Whether ``factory`` accepts the keyword ``name`` (or any keyword)."""
+def takes(factory: Callable, name: str, by_name: bool = False) -> bool:
+    """Whether ``factory`` accepts the keyword ``name`` (or any keyword, unless ``by_name``: only
+    a parameter of that name counts)."""
     try:
         parameters = inspect.signature(factory).parameters
     except (TypeError, ValueError):
         return False
-    return name in parameters or any(p.kind is inspect.Parameter.VAR_KEYWORD for p in parameters.values())
+    return name in parameters or not by_name and any(p.kind is inspect.Parameter.VAR_KEYWORD
+                                                     for p in parameters.values())
 
 
 def stacked(factory: Callable[..., nn.Module], seeds: Sequence[int], n_inputs: int, n_outputs: int,
