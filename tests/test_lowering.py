@@ -238,9 +238,8 @@ def more_operations(x, y):
         "var": x.var(-1, keepdim=True), "var_biased": x.var(1, correction=0), "std": y.std(-1),
         "var_mean": torch.stack(torch.var_mean(x, -1), 1), "max": values + indices, "min": smallest.values
         + smallest.indices, "argmax": x.argmax(-1).double() + y.argmin(1).double(),
-        "cumsum": x.cumsum(-1), "assigned": h, "index_put": x.index_put((torch.tensor([1]),), torch.tensor(5.0))
-        if x.dim() == 1 else x.index_fill(1, torch.tensor([1, 3]), -2.0),
-        "gather": torch.gather(y, 1, x.argsort(1)[:, :2]) if False else torch.gather(y, 1, indices.expand(-1, 2)),
+        "cumsum": x.cumsum(-1), "assigned": h, "index_put": x.index_fill(1, torch.tensor([1, 3]), -2.0),
+        "gather": torch.gather(y, 1, indices.expand(-1, 2)),
         "scatter": torch.zeros_like(x).scatter(1, indices, values),
         "where_nan": torch.where(torch.isfinite(torch.log(x)), torch.log(x.abs() + 1), 0.0),
     }

@@ -29,7 +29,7 @@ import numpy as np
 import torch
 from torch import fx
 
-from neurosmc.codegen.symbolic import Mask, Var
+from neurosmc.codegen.symbolic import Mask, Var, literal
 
 
 class UnsupportedOperation(Exception):
@@ -148,18 +148,13 @@ def _pow(x, exponent):
     if not _symbolic(x) and not _symbolic(exponent):
         return _ieee(np.power)(x, exponent)
     if _symbolic(exponent):
-        base = x if _symbolic(x) else exponent.function.broadcast(_literal_of(x))
+        base = x if _symbolic(x) else exponent.function.broadcast(literal(float(x)))
         return base.pow(exponent)
     special = {2: lambda: x * x, 3: lambda: x * x * x, 1: lambda: x, 0: lambda: 1.0, 0.5: x.sqrt, -0.5: x.rsqrt,
                -1: x.reciprocal, -2: lambda: (x * x).reciprocal()}
     if exponent in special:
         return special[exponent]()
     return x.pow(float(exponent))
-
-
-def _literal_of(number) -> str:
-    return repr(float(number)) if math.isfinite(number) else ("NAN" if number != number else
-                                                               ("INFINITY" if number > 0 else "-INFINITY"))
 
 
 def _softplus(x, beta, threshold):
@@ -444,7 +439,7 @@ def _atan2(a, b):
     if _symbolic(a):
         return a.atan2(b)
     if _symbolic(b):
-        return b.function.broadcast(_literal_of(a)).atan2(b)
+        return b.function.broadcast(literal(float(a))).atan2(b)
     return _ieee(np.arctan2)(a, b)
 
 

@@ -133,7 +133,7 @@ class Function:
 
     def constant(self, value: float) -> str:
         """The name of a vector holding ``value`` in every lane (declared once per function)."""
-        key = _literal(float(value))
+        key = literal(float(value))
         if key not in self._constants:
             self._constants[key] = f"c{len(self._constants)}"
         return self._constants[key]
@@ -141,7 +141,7 @@ class Function:
     def constant_lines(self) -> list[str]:
         lines = [f"const V {name}(static_cast<{self.ctype}>({value}));" for value, name in self._constants.items()]
         if self._true:  # every bit set: what a comparison that holds gives (no floating literal has it)
-            zero = self._constants[_literal(0.0)]
+            zero = self._constants[literal(0.0)]
             lines.append(f"const V mask_true = {zero} == {zero};")
         return lines
 
@@ -210,7 +210,7 @@ class Function:
         raise TypeError(f"cannot use {type(x).__name__} in generated code")
 
 
-def _literal(value: float) -> str:
+def literal(value: float) -> str:
     """A C++ literal of ``value`` (exact: repr round-trips; keeps −0.0); inf and NaN by macro."""
     if math.isnan(value):
         return "NAN"
