@@ -10,7 +10,7 @@ PY := $(VENV)/bin/python
 PIP := $(PY) -m pip install --quiet --disable-pip-version-check -c constraints.txt
 TORCH_INDEX ?= https://download.pytorch.org/whl/cpu
 
-.PHONY: reproduce test lint clean-venv
+.PHONY: reproduce test test-fast lint clean-venv clean-cache
 
 $(VENV)/.installed: pyproject.toml constraints.txt
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
@@ -23,7 +23,7 @@ reproduce: $(VENV)/.installed
 
 # the tests run in parallel (pytest-xdist, JOBS workers: one per core); the fused-against-eager and
 # lowering tests marked `every_isa` (the paper's loop with learning and per-seed perturbations,
-# float32, the generated sin/cos, every lowered operation and torch.nn layer, forward and VJP) then run
+# the generated sin/cos in float64 and float32, every lowered operation and torch.nn layer, forward and VJP) then run
 # again at every narrower SIMD instruction set this CPU has (an AVX-512 machine also proves the AVX2
 # and scalar kernels), each with a kernel cache of its own. With ARGS (a file, -k ...) only those
 # tests run, at the machine's own instruction set.
@@ -35,9 +35,18 @@ test: $(VENV)/.installed
 	$(PY) -m pytest -n $(JOBS) $(ARGS)
 	@if [ -z "$(ARGS)" ]; then for isa in $(OTHER_ISAS); do \
 		echo "fused-against-eager tests at ATEN_CPU_CAPABILITY=$$isa"; \
-		ATEN_CPU_CAPABILITY=$$isa TORCHINDUCTOR_CACHE_DIR="$${TMPDIR:-/tmp}/neurosmc-test-$$isa-$$(id -u)" \
+		ATEN_CPU_CAPABILITY=$$isa NEUROSMC_CACHE_DIR="$${TMPDIR:-/tmp}/neurosmc-test-$$isa-$$(id -u)" \
 			$(PY) -m pytest -n $(JOBS) -m every_isa -q || exit 1; \
 	done; fi
 
+# the edit-test loop: the suite without the tests marked slow (processes end to end, long runs), at this
+# CPU's own instruction set; make test stays the full suite (and CI's)
+test-fast: $(VENV)/.installed
+	$(PY) -m pytest -n $(JOBS) -m "not slow" $(ARGS)
+
 clean-venv:
 	rm -rf $(VENV)
+
+# the built kernels (NEUROSMC_CACHE_DIR, else ~/.cache/neurosmc): built again when next needed
+clean-cache: $(VENV)/.installed
+	rm -rf "$$($(PY) -c 'from neurosmc.codegen.torch_api import cache_dir; print(cache_dir())')"

@@ -3,6 +3,8 @@ defaults:
   - run
   - _self_
 
+animation: true             # arm.gif: SMC and neuro-SMC side by side following the circle (with figures=true)
+
 hydra:
   run:
     dir: outputs/reproduce/${now:%Y-%m-%d_%H-%M-%S}

@@ -10,6 +10,7 @@ defaults:
   - logger: tensorboard
   - _self_
   - experiment: null        # experiment=<name>: a file of configs/experiment/ that only overrides
+  - debug: null             # debug=fast: 1 s, 2 seeds; debug=dry: print the resolved config and exit
 
 seed: 0                     # seeds seed .. seed + num_seeds - 1
 perturbation:               # per-seed plant perturbations, off by default
@@ -21,7 +22,9 @@ perturbation:               # per-seed plant perturbations, off by default
   payload_step_time: 5.0         # s
   sensor_noise_q: 0.0            # rad: std of seeded Gaussian noise on the measured q (the controller's view)
   sensor_noise_qd: 0.0           # rad/s: on the measured q̇
-figures: true
+dry_run: false              # true (debug=dry): print the resolved config and exit, nothing written
+figures: true               # false: no PNG figures (metrics, logs and tables only)
+animation: false            # true: arm.gif, the recorded seeds' arm following the path (reproduce.py: true)
 resume: false               # true: a multirun re-run with the same command continues its newest sweep directory:
                             # complete jobs are skipped, the missing, failed and interrupted ones run again
 record_every: auto          # samples between the figures' recorded points; auto: at most 5000 points a run
@@ -32,6 +35,30 @@ metrics:                    # a seed is on track when its max joint error from s
   sliding_band: 0.01        # rad/s: the sliding condition is judged where ‖s‖∞ is above this
 
 hydra:
+  help:                       # --help: what a user can choose (the typed *_schema entries left out)
+    template: |
+      ${hydra.help.app_name}: neuro-sliding mode control runs (python experiments/${hydra.help.app_name}.py [overrides]).
+
+      == Config groups (group=option) ==
+      ${neurosmc_choices:}
+
+      == Top-level options ==
+      seed=0               seeds seed .. seed + sim.num_seeds - 1 (sim.num_seeds=32 seeds in one batch)
+      sim.duration=10      simulated seconds (sim.dt, sim.dtype, sim.fast, sim.num_threads: see sim below)
+      figures=true         false: no PNG figures (metrics, tables and logs only)
+      animation=false      true: arm.gif, the recorded seed's arm following the path (reproduce: true)
+      record_every=auto    samples between the figures' recorded points (auto: at most 5000 a run)
+      resume=false         true, in a --multirun: continue the newest sweep of the same command
+      dry_run=false        true: print the resolved config and exit (what debug=dry sets)
+      logger=tensorboard   logger=none: no event files; logger.csv=true: scalars.csv beside them
+      metrics.*            settle_time, on_track_threshold, stability, sliding_band
+      perturbation.*       per-seed plant and sensor perturbations, off by default
+      experiment=NAME      a file of configs/experiment/ that sets several of the above
+      debug=fast           a 1 s run of 2 seeds; debug=dry prints the resolved config and exits
+
+      == Config (override anything: key.sub=value) ==
+      $CONFIG
+      --cfg job prints the resolved config and exits; --hydra-help shows Hydra's own flags.
   callbacks:
     resume_sweep:             # resume=true: the sweep continues in the newest directory the same command made
       _target_: experiments.sweep.ResumeSweep

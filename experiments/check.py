@@ -8,13 +8,14 @@ then loads it from the cache), and prints one line: ``fused: ...`` (exit status 
 sim.fast=true). A bad override is one ``error:`` line and exit status 2, as for run.py.
 """
 
-from __future__ import annotations
+from __future__ import annotations  # noqa: I001 (experiments.startup first, below)
 
+import experiments.startup  # noqa: F401 - first: Ctrl-C while torch and Hydra load is one line
 import sys
 
 from hydra import compose, initialize_config_dir
 
-from experiments.wiring import CONFIG_DIR, GUARDED, one_line_notices, preflight, prepare
+from experiments.wiring import CONFIG_DIR, GUARDED, one_line_notices, preflight, prepare, run_and_exit
 from neurosmc.experiment import check_fast_path
 
 
@@ -48,4 +49,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    run_and_exit(lambda: sys.exit(main()))

@@ -8,8 +8,9 @@ the Hydra run directory, TensorBoard events of each half into its tensorboard/sm
 tensorboard/nsmc (``logger=none`` to skip), and prints the tables.
 """
 
-from __future__ import annotations
+from __future__ import annotations  # noqa: I001 (experiments.startup first, below)
 
+import experiments.startup  # noqa: F401 - first: Ctrl-C while torch and Hydra load is one line
 import functools
 
 import hydra
@@ -19,6 +20,7 @@ from experiments.wiring import (
     FigureJob,
     Interrupts,
     build_logger,
+    dry_run,
     exit_if_all_diverged,
     exit_if_interrupted,
     guarded,
@@ -30,8 +32,10 @@ from experiments.wiring import (
     record_every,
     resumed,
     run_dir,
+    run_and_exit,
     run_info,
     side_by_side,
+    warn_if_seeds_lost,
     write_json,
     write_text,
 )
@@ -39,7 +43,7 @@ from neurosmc.control import NeuroSlidingModeController
 from neurosmc.experiment import run_comparison
 from neurosmc.metrics.tables import comparison_tables
 from neurosmc.paper import paper_values
-from neurosmc.plots import figure_compensation, figure_desired_trajectory, figure_tracking
+from neurosmc.plots import animate_arm, figure_compensation, figure_desired_trajectory, figure_tracking
 from neurosmc.progress import Progress
 
 
@@ -71,7 +75,7 @@ def reproduce(cfg: DictConfig, stop=None) -> dict:
         write_json(out_dir / "metrics.json", document)  # before the figures: a finished run keeps its numbers
         write_text(out_dir / "tables.md", tables)
         figures = {"smc": {}, "nsmc": {}}
-        if cfg.figures:
+        if cfg.figures and not smc.result.interrupted:  # a stopped run exits at once, its metrics written
             jobs = {
                 "fig5_smc": FigureJob(figure_tracking, smc.recording, "Fig. 5: sliding mode control",
                                       path=out_dir / "fig5_smc.png"),
@@ -82,6 +86,9 @@ def reproduce(cfg: DictConfig, stop=None) -> dict:
                 "fig7_compensation": FigureJob(figure_compensation, nsmc.recording,
                                                path=out_dir / "fig7_compensation.png"),
             }
+            if cfg.animation:
+                jobs["arm"] = FigureJob(animate_arm, parts["robot"], [("SMC", smc.recording), ("neuro-SMC",
+                                        nsmc.recording)], path=out_dir / "arm.gif")
             paths = side_by_side(jobs)
             figures["smc"] = {name: paths[name] for name in ("fig4_trajectory", "fig5_smc")}
             figures["nsmc"] = {name: paths[name] for name in ("fig6_nsmc", "fig7_compensation")}
@@ -97,12 +104,16 @@ def reproduce(cfg: DictConfig, stop=None) -> dict:
     write_json(out_dir / "run_info.json", run_info(cfg, seeds, smc.metrics["execution"]))  # last: the run is complete
     print(tables)
     print(f"Written to {out_dir}")
+    warn_if_seeds_lost(smc.metrics, "SMC")
+    warn_if_seeds_lost(nsmc.metrics, "neuro-SMC")
     return document
 
 
 @hydra.main(version_base="1.3", config_path="../configs", config_name="reproduce")
 def main(cfg: DictConfig) -> None:
     with Interrupts() as interrupts:  # SIGINT / SIGTERM: stop at a sample boundary, keep what was done
+        if dry_run(cfg):  # debug=dry: the resolved config, nothing run
+            return None
         document = guarded(lambda: resumed(cfg) or reproduce(cfg, interrupts))  # resume=true: complete, skipped
     if document is not None:
         exit_if_interrupted(interrupts, [document["smc"], document["nsmc"]])
@@ -111,4 +122,4 @@ def main(cfg: DictConfig) -> None:
 
 if __name__ == "__main__":
     preflight("reproduce")
-    main()
+    run_and_exit(main)

@@ -3,14 +3,16 @@
     python experiments/run.py controller=smc sim.num_seeds=8 sim.duration=2
 """
 
-from __future__ import annotations
+from __future__ import annotations  # noqa: I001 (experiments.startup first, below)
 
+import experiments.startup  # noqa: F401 - first: Ctrl-C while torch and Hydra load is one line
 import hydra
 from omegaconf import DictConfig
 
 from experiments.wiring import (
     Interrupts,
     build_logger,
+    dry_run,
     exit_if_all_diverged,
     exit_if_interrupted,
     guarded,
@@ -22,11 +24,13 @@ from experiments.wiring import (
     record_every,
     resumed,
     run_dir,
+    run_and_exit,
     run_info,
+    warn_if_seeds_lost,
     write_json,
 )
 from neurosmc.experiment import run_configuration
-from neurosmc.plots import figure_compensation, figure_tracking
+from neurosmc.plots import animate_arm, figure_compensation, figure_tracking
 from neurosmc.progress import Progress
 
 
@@ -50,11 +54,14 @@ def run(cfg: DictConfig, stop=None) -> dict:
         document = {"controller": cfg.controller._target_.rsplit(".", 1)[-1], **output.metrics}
         write_json(out_dir / "metrics.json", document)  # before the figures: a finished run keeps its numbers
         figures = {}
-        if cfg.figures:
+        if cfg.figures and not output.result.interrupted:  # a stopped run exits at once, its metrics written
             figures["tracking"] = figure_tracking(output.recording, f"{document['controller']} (seed {seeds[0]})",
                                                   out_dir / "tracking.png")
             if "q_n" in output.recording:
                 figures["compensation"] = figure_compensation(output.recording, out_dir / "compensation.png")
+            if cfg.animation:
+                animate_arm(parts["robot"], [(f"{document['controller']} (seed {seeds[0]})", output.recording)],
+                            out_dir / "arm.gif")
         if logger is not None:
             logger.log_figures(figures)
             logger.log_hparams({"controller": document["controller"], "num_seeds": len(seeds), **job_overrides()},
@@ -65,14 +72,20 @@ def run(cfg: DictConfig, stop=None) -> dict:
     write_json(out_dir / "run_info.json", run_info(cfg, seeds, document["execution"]))  # last: the run is complete
     rms = document["rms_joint_error"]["mean"]
     shown = [f"{x:.3g}" if x is not None else "n/a" for x in rms] if isinstance(rms, list) else "n/a"
-    log.info("RMS joint error %s rad, diverged %d/%d, %.1f s wall", shown, document["diverged"],
-             document["num_seeds"], document["wall_time_s"])
+    track = document["track"]
+    on_track = "" if "off_track" not in track else \
+        f", on track {track['num_seeds'] - track['diverged'] - track['off_track']}/{track['num_seeds']}"
+    log.info("RMS joint error %s rad, diverged %d/%d%s, %.1f s wall", shown, document["diverged"],
+             document["num_seeds"], on_track, document["wall_time_s"])
+    warn_if_seeds_lost(document)
     return document
 
 
 @hydra.main(version_base="1.3", config_path="../configs", config_name="run")
 def main(cfg: DictConfig) -> float | None:
     with Interrupts() as interrupts:  # SIGINT / SIGTERM: stop at a sample boundary, keep what was done
+        if dry_run(cfg):  # debug=dry: the resolved config, nothing run
+            return None
         document = guarded(lambda: resumed(cfg) or run(cfg, interrupts))  # resume=true: a complete job is skipped
     if document is None:  # a failed job of a multirun
         return None
@@ -83,4 +96,4 @@ def main(cfg: DictConfig) -> float | None:
 
 if __name__ == "__main__":
     preflight("run")
-    main()
+    run_and_exit(main)

@@ -36,6 +36,7 @@ from neurosmc.config_schema import SCHEMAS
 from neurosmc.experiment import build_plant, build_reference, seed_list
 from neurosmc.files import write_json, write_text  # noqa: F401 (the entry scripts' writers)
 from neurosmc.metrics import TrackingMetrics
+from neurosmc.metrics.track import track_warning
 from neurosmc.simulation import FastPathFallback, SimulationSettings
 
 log = logging.getLogger("neurosmc")
@@ -52,6 +53,27 @@ def register_schemas() -> None:
 
 
 register_schemas()
+
+
+def choices_help() -> str:
+    """``group: option, option, ...`` for each config group a user can choose from, the typed
+    schemas the option files extend left out (the ``--help`` text's list, through the resolver
+    ``neurosmc_choices``; the user's own groups and options on hydra.searchpath included)."""
+    from hydra.core.global_hydra import GlobalHydra
+
+    if not GlobalHydra.instance().is_initialized():
+        return ""
+    loader = GlobalHydra.instance().config_loader()
+    lines = []
+    for group in sorted(g for g in loader.list_groups("") if g != "hydra"):
+        options = [o for o in loader.get_group_options(group) if not o.endswith("_schema")]
+        if options:
+            lines.append(f"{group}: {', '.join(options)}")
+    return "\n".join(lines)
+
+
+if not OmegaConf.has_resolver("neurosmc_choices"):
+    OmegaConf.register_new_resolver("neurosmc_choices", choices_help)
 
 
 class ConfigError(ValueError):
@@ -202,25 +224,23 @@ LONG_REFERENCE = 100_000  # control samples from which solving a Cartesian path 
 
 
 def build_components(cfg: DictConfig) -> dict:
-    """Everything a run needs, instantiated from the config."""
+    """Everything a run needs, instantiated from the config (the reference included)."""
+    parts = build_cheap_components(cfg)
+    parts["reference"] = solve_reference(cfg, parts)
+    return parts
+
+
+def build_cheap_components(cfg: DictConfig) -> dict:
+    """What a run needs but the reference trajectory (seconds of inverse kinematics, solved last so
+    that a bad value elsewhere is refused at once)."""
     check_finite(cfg)
     dtype, device = setup_torch(cfg)
     settings = settings_from(cfg)
     robot = instantiate(cfg.robot.model, dtype=dtype, device=device)
     friction = instantiate(cfg.robot.friction) if cfg.robot.get("friction") is not None else None
-    path = instantiate(cfg.trajectory.path)
     q0 = torch.tensor(list(cfg.trajectory.q0), dtype=dtype, device=device)
     if q0.shape != (robot.n_joints,):
         raise ConfigError(f"trajectory.q0 has {q0.numel()} entries, the arm has {robot.n_joints} joints")
-    long = settings.num_samples >= LONG_REFERENCE and not hasattr(path, "joint_motion")
-    if long:  # seconds of inverse kinematics before the run's first report: said (on stderr, no file yet)
-        print(f"notice: solving the path's inverse kinematics over {settings.num_samples} control samples",
-              file=sys.stderr, flush=True)
-    start = time.perf_counter()
-    reference = build_reference(robot, path, settings, q0, singular_tolerance=cfg.trajectory.singular_tolerance)
-    if long:
-        print(f"notice: the path's inverse kinematics took {time.perf_counter() - start:.1f} s", file=sys.stderr,
-              flush=True)
     seeds = seed_list(int(cfg.seed), int(cfg.sim.num_seeds))
     perturbation = cfg.get("perturbation", {})
 
@@ -232,10 +252,26 @@ def build_components(cfg: DictConfig) -> dict:
 
     metrics()  # built once now: a bad metrics.* value is refused before any file is written
     return {
-        "robot": robot, "friction": friction, "settings": settings, "reference": reference, "seeds": seeds, "q0": q0,
-        "plant_for": plant_for, "network_factory": network_factory(cfg), "learning": learning_rule(cfg),
-        "metrics": metrics,
+        "robot": robot, "friction": friction, "settings": settings, "seeds": seeds, "q0": q0,
+        "path": instantiate(cfg.trajectory.path), "plant_for": plant_for, "network_factory": network_factory(cfg),
+        "learning": learning_rule(cfg), "metrics": metrics,
     }
+
+
+def solve_reference(cfg: DictConfig, parts: dict):
+    """The desired joint trajectory of ``parts``' path on the control grid (a long one announced)."""
+    settings, path = parts["settings"], parts["path"]
+    long = settings.num_samples >= LONG_REFERENCE and not hasattr(path, "joint_motion")
+    if long:  # seconds of inverse kinematics before the run's first report: said (on stderr, no file yet)
+        print(f"notice: solving the path's inverse kinematics over {settings.num_samples} control samples",
+              file=sys.stderr, flush=True)
+    start = time.perf_counter()
+    reference = build_reference(parts["robot"], path, settings, parts["q0"],
+                                singular_tolerance=cfg.trajectory.singular_tolerance)
+    if long:
+        print(f"notice: the path's inverse kinematics took {time.perf_counter() - start:.1f} s", file=sys.stderr,
+              flush=True)
+    return reference
 
 
 FIGURE_POINTS = 5000  # recorded points of a figure's run with record_every=auto: memory stays flat with T
@@ -252,6 +288,9 @@ def record_every(cfg: DictConfig, num_samples: int) -> int:
 
 
 GUARDED = (ConfigError, ValueError, FileNotFoundError, InstantiationException, KernelBuildError)  # one-line errors
+EXIT_CRASH = 1  # an exception of the code itself (a component's, say): one error line naming where
+EXIT_BAD_INPUT = 2  # refused before any work: one error line, no run directory
+EXIT_ALL_DIVERGED = 3  # ran, and every seed diverged: the metrics are written
 
 
 def prepare(cfg: DictConfig, controller_for: Callable | None = None) -> tuple[dict, object]:
@@ -261,8 +300,9 @@ def prepare(cfg: DictConfig, controller_for: Callable | None = None) -> tuple[di
     of one seed (sizes of gains and network against the arm)."""
     from neurosmc.experiment import check_components
 
-    parts = build_components(cfg)
-    controller = (controller_for or build_controller)(cfg, parts)
+    parts = build_cheap_components(cfg)
+    controller = (controller_for or build_controller)(cfg, parts)  # a bad gain is refused before the IK
+    parts["reference"] = solve_reference(cfg, parts)
     seeds = parts["seeds"]
     check_components(parts["plant_for"](seeds[:1]), parts["reference"], controller, parts["q0"],
                      parts["network_factory"], seeds[0])
@@ -307,6 +347,9 @@ def network_factory(cfg: DictConfig):
 def headline_metrics(document: dict) -> dict[str, float | None]:
     """The final numbers a sweep compares, flat (mean over seeds)."""
     out = {"final/diverged": float(document["diverged"])}
+    for key in ("diverged_fraction", "on_track_fraction"):
+        if (document.get("track") or {}).get(key) is not None:
+            out[f"final/{key}"] = document["track"][key]
     for key in ("rms_cartesian_error", "max_cartesian_error"):
         if key in document:
             out[f"final/{key}"] = document[key]["mean"]
@@ -425,23 +468,90 @@ def preflight(config_name: str, argv: list[str] | None = None) -> None:
 
 
 def guarded(main_body):
-    """Run ``main_body``; bad input becomes one line on stderr and exit status 2, no traceback.
+    """Run ``main_body``; a refusal or a crash is one ``error:`` line on stderr, no traceback: bad
+    input (``GUARDED``) exits with status 2, a crash (an exception of a component's own code, say)
+    with status 1 and names where it was raised (``HYDRA_FULL_ERROR=1`` shows the traceback).
 
-    In a multirun the job leaves its message in ``error.txt`` of its directory and returns, so the
-    sweep goes on; the sweep summary reports the job as failed and the sweep exits non-zero.
+    A single run then removes what it had written (its run directory, when that holds nothing
+    else), unless its metrics were written. In a multirun the job leaves its message in
+    ``error.txt`` of its directory and returns, so the sweep goes on; the sweep summary reports the
+    job as failed and the sweep exits non-zero.
     """
+    before = _entries(run_dir()) if HydraConfig.initialized() else None
     try:
         return main_body()
     except GUARDED as exc:
         cause = exc.__cause__ if isinstance(exc, InstantiationException) and exc.__cause__ else exc
-        message = " ".join(str(cause).split())
-        print(f"error: {message}", file=sys.stderr)
-        if in_multirun():
-            write_text(run_dir() / "error.txt", message + "\n")
-            return None
-        if HydraConfig.initialized():
-            _remove_if_only_hydras(run_dir())
-        sys.exit(2)
+        return _failed(" ".join(str(cause).split()), before, EXIT_BAD_INPUT)
+    except Exception as exc:  # a crash: one line too, and no half-run left behind
+        if os.environ.get("HYDRA_FULL_ERROR") == "1":
+            raise
+        return _failed(crash_line(exc), before, EXIT_CRASH)
+
+
+def crash_line(exc: BaseException) -> str:
+    """``RuntimeError: <first line> (raised at my_networks/net.py:12 in forward; HYDRA_FULL_ERROR=1
+    shows the traceback)``: where in code other than torch's, Hydra's or Python's the exception rose."""
+    import sysconfig
+    import traceback
+
+    import omegaconf
+
+    libraries = tuple(str(Path(m.__file__).resolve().parent) for m in (torch, omegaconf, sys.modules["hydra"]))
+    libraries += (str(Path(sysconfig.get_paths()["stdlib"]).resolve()),)
+    frames = traceback.extract_tb(exc.__traceback__)
+    own = [f for f in frames if not str(Path(f.filename).resolve()).startswith(libraries)] or frames
+    where = ""
+    if own:
+        frame = own[-1]
+        try:
+            shown = Path(frame.filename).resolve().relative_to(Path.cwd())
+        except ValueError:
+            shown = frame.filename
+        where = f" (raised at {shown}:{frame.lineno} in {frame.name}"
+    text = " ".join(str(exc).split()) or "no message"
+    return f"{type(exc).__name__}: {text}{where}; HYDRA_FULL_ERROR=1 shows the traceback)" if where else \
+        f"{type(exc).__name__}: {text} (HYDRA_FULL_ERROR=1 shows the traceback)"
+
+
+def _entries(directory: Path) -> set[str] | None:
+    try:
+        return {p.name for p in directory.iterdir()}
+    except OSError:
+        return None
+
+
+def _failed(message: str, before: set[str] | None, status: int):
+    print(f"error: {message}", file=sys.stderr, flush=True)
+    if in_multirun():
+        write_text(run_dir() / "error.txt", message + "\n")
+        return None
+    if HydraConfig.initialized():
+        _remove_what_this_run_wrote(run_dir(), before)
+    sys.exit(status)
+
+
+def _remove_what_this_run_wrote(directory: Path, before: set[str] | None) -> None:
+    """A run that stopped before its metrics were written leaves nothing behind: what it added to
+    ``directory`` since ``before`` (a log, event files) is removed, and the directory with it when
+    nothing else but Hydra's record of the config (``.hydra``) is left. Anything there before the
+    run is kept."""
+    import logging as logging_module
+
+    if before is None or (directory / "metrics.json").exists() and "metrics.json" not in before:
+        return
+    for handler in logging_module.getLogger().handlers:  # run.log: closed before it goes
+        if isinstance(handler, logging_module.FileHandler) and Path(handler.baseFilename).parent == directory:
+            handler.close()
+    for name in _entries(directory) or set():
+        if name in before:
+            continue
+        path = directory / name
+        try:
+            shutil.rmtree(path) if path.is_dir() and not path.is_symlink() else path.unlink()
+        except OSError:
+            pass
+    _remove_if_only_hydras(directory)
 
 
 class Interrupts:
@@ -491,8 +601,14 @@ def exit_if_interrupted(interrupts: Interrupts, documents: list[dict]) -> None:
     sys.exit(interrupts.exit_status())
 
 
-EXIT_BAD_INPUT = 2  # refused before any work: one error line, no run directory
-EXIT_ALL_DIVERGED = 3  # ran, and every seed diverged: the metrics are written
+def warn_if_seeds_lost(document: dict, label: str = "") -> None:
+    """One ``warning:`` line on stderr when a run lost seeds (diverged or off track), how many and
+    from when: its errors are over the rest."""
+    message = track_warning(document["track"], label) if "track" in document else None
+    if message:
+        print(message, file=sys.stderr, flush=True)
+
+
 
 
 def exit_if_all_diverged(documents: list[dict]) -> None:
@@ -524,6 +640,55 @@ def resumed(cfg: DictConfig) -> dict | None:
         log.info("resume: %s is run again (%s); what it held is in %s", out, state.reason,
                  resume_state.PREVIOUS_ATTEMPT)
     return None
+
+
+def run_and_exit(main: Callable[[], object]) -> None:
+    """Run an entry script's ``main``, then exit at once with its status: everything it wrote is
+    closed and flushed by then (files are written whole, the loggers closed, the log shut down, the
+    exit handlers run: a launcher's worker processes are stopped), and Python's own teardown of
+    torch's modules would add a second or more to every run."""
+    try:
+        main()
+        status = 0
+    except SystemExit as exc:
+        if exc.code is None or isinstance(exc.code, int):
+            status = exc.code or 0
+        else:  # sys.exit("message"), as Python shows it
+            print(exc.code, file=sys.stderr)
+            status = 1
+    if _children_alive():  # a launcher's worker processes (joblib's): Python's own exit stops them
+        sys.exit(status)
+    import atexit
+
+    atexit._run_exitfuncs()  # (logging's shutdown among them)
+    sys.stdout.flush()
+    sys.stderr.flush()
+    os._exit(status)
+
+
+def _children_alive() -> bool:
+    """Whether this process has a child process running (True where the system cannot say)."""
+    try:
+        return any((task / "children").read_text().split() for task in Path(f"/proc/{os.getpid()}/task").iterdir())
+    except OSError:
+        return True
+
+
+def dry_run(cfg: DictConfig) -> bool:
+    """With ``dry_run`` (``debug=dry``): the resolved config printed (Hydra's own node left out),
+    the run directory Hydra made removed; True. Else False."""
+    if not cfg.get("dry_run"):
+        return False
+    mine = OmegaConf.masked_copy(cfg, [key for key in cfg.keys() if key != "hydra"])
+    print(OmegaConf.to_yaml(mine, resolve=True), end="")
+    remove_empty_run_dir()
+    return True
+
+
+def remove_empty_run_dir() -> None:
+    """This job's run directory, removed when it holds nothing but ``.hydra`` (a start-up interrupted)."""
+    if HydraConfig.initialized():
+        _remove_if_only_hydras(run_dir())
 
 
 def _remove_if_only_hydras(directory: Path) -> None:

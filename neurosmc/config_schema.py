@@ -222,6 +222,7 @@ class LoggerConfig:
     _partial_: bool = True
     every: int = 10  # log every k-th control sample
     seeds_shown: list[int] = dataclasses.field(default_factory=lambda: [0, 1, 2])
+    csv: bool = False  # the same scalars in scalars.csv too
 
 
 @dataclasses.dataclass
@@ -258,6 +259,8 @@ class RunConfig:
     seed: int = 0
     perturbation: PerturbationConfig = dataclasses.field(default_factory=PerturbationConfig)
     figures: bool = True
+    dry_run: bool = False  # debug=dry: print the resolved config and exit, nothing run or written
+    animation: bool = False  # arm.gif: the recorded seeds' arm following the path (reproduce.py: on)
     resume: bool = False  # a multirun re-run continues its newest sweep: complete jobs are skipped
     record_every: Any = "auto"  # samples between the figures' recorded points, or auto (at most 5000 points)
     metrics: MetricsConfig = dataclasses.field(default_factory=MetricsConfig)

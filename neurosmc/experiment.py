@@ -14,6 +14,7 @@ import torch
 
 from neurosmc.control import NeuroSlidingModeController, SlidingModeController
 from neurosmc.metrics import TrackingMetrics
+from neurosmc.metrics.track import track_summary
 from neurosmc.networks import learned_parameters
 from neurosmc.networks.stacked import stacked, takes
 from neurosmc.robot import JointFriction, RigidBodyRobot
@@ -129,11 +130,14 @@ def execution(result: SimulationResult) -> dict:
 
 
 def metrics_document(summary: dict, diverged: torch.Tensor, result: SimulationResult,
-                     diverged_at: torch.Tensor | None = None) -> dict:
-    """The run's metrics; a run stopped early is marked ``"interrupted": true`` with the samples
-    it ran (its metrics are those samples')."""
+                     diverged_at: torch.Tensor | None = None, track: dict | None = None) -> dict:
+    """The run's metrics; ``track``: :func:`~neurosmc.metrics.track.track_summary` of its seeds;
+    a run stopped early is marked ``"interrupted": true`` with the samples it ran (its metrics are
+    those samples')."""
     out = {"num_seeds": int(diverged.numel()), "diverged": int(diverged.sum()), **summary,
            "wall_time_s": result.wall_time_s, "execution": execution(result)}
+    if track is not None:
+        out["track"] = track
     if bool(diverged.any()) and diverged_at is not None:  # the sample each caught seed diverged at
         out["diverged_at"] = [int(k) if bad else None for k, bad in
                               zip(diverged_at.tolist(), diverged.tolist(), strict=True)]
@@ -169,6 +173,15 @@ def null_reasons(summary: dict, diverged: bool) -> dict[str, str]:
     return out
 
 
+def seeds_track(metrics: TrackingMetrics, result: SimulationResult, dt: float,
+                seeds: slice = slice(None)) -> dict:
+    """Which of ``seeds`` (a slice of the batch) diverged or went off track, and from when."""
+    per_seed = metrics.per_seed()
+    on_track = per_seed["on_track"][seeds] if "on_track" in per_seed else None
+    diverged_time = result.diverged_at[seeds].cpu().to(torch.float64) * dt
+    return track_summary(result.diverged[seeds], diverged_time, on_track, metrics.left_track_time()[seeds])
+
+
 def network_input_range(controller, reference: JointReference) -> torch.Tensor:
     """(2, I): the lowest and highest value of each network input over the reference trajectory,
     with zero tracking errors (what a factory taking ``input_range`` is given)."""
@@ -177,20 +190,51 @@ def network_input_range(controller, reference: JointReference) -> torch.Tensor:
     return torch.stack([u.min(0).values, u.max(0).values]).to(torch.float64)
 
 
+BATCHED_ARGUMENTS = ("seeds", "n_inputs", "n_outputs", "dtype", "device")  # what a B-first factory is given
+ONE_SEED_ARGUMENTS = ("n_inputs", "n_outputs")  # what a single-seed factory is given, once per seed
+OPTIONAL_ARGUMENTS = ("input_range",)  # given only to a factory that names them
+
+
+def factory_name(factory) -> str:
+    """``my_networks.fourier.FourierFeatures`` for a class, a function or a partial of one."""
+    target = getattr(factory, "func", factory)
+    return f"{getattr(target, '__module__', '')}.{getattr(target, '__qualname__', type(target).__name__)}".lstrip(".")
+
+
+def _checked_call(factory, given: dict):
+    """``factory(**given)``, after checking that it takes every keyword; a factory that does not,
+    or whose call raises TypeError (a keyword it passes on that its class lacks), is one
+    ``ValueError`` line naming the argument."""
+    for name in given:
+        if not takes(factory, name):
+            raise ValueError(f"the network factory {factory_name(factory)} does not take `{name}`, which the loop "
+                             f"passes (a batched factory gets {', '.join(BATCHED_ARGUMENTS)}; a single-seed one "
+                             f"{', '.join(ONE_SEED_ARGUMENTS)}; {', '.join(OPTIONAL_ARGUMENTS)} only where named)")
+    try:
+        return factory(**given)
+    except TypeError as exc:
+        raise ValueError(f"the network factory {factory_name(factory)} failed when called with "
+                         f"{', '.join(given)}: {str(exc).splitlines()[0]}") from None
+
+
 def make_network(factory: NetworkFactory, controller, seeds: Sequence[int], robot: RigidBodyRobot,
                  reference: JointReference | None = None) -> torch.nn.Module:
     """The factory's network for these seeds (the network protocol, :mod:`neurosmc.networks`): a
     factory taking ``seeds`` builds all of them at once, B first; one without is called per seed
     for an ordinary single-seed module, and the copies are stacked (:mod:`neurosmc.networks.stacked`).
-    A factory that takes ``input_range`` gets the inputs' range over ``reference``."""
+    A factory that names ``input_range`` gets the inputs' range over ``reference``. A factory that
+    does not take what the loop passes is a one-line ``ValueError`` naming the argument."""
     n = robot.n_joints
     extra = {}
-    if reference is not None and takes(factory, "input_range"):
+    if reference is not None and takes(factory, "input_range", by_name=True):
         extra["input_range"] = network_input_range(controller, reference)
     if not takes(factory, "seeds", by_name=True):  # a factory of **kwargs alone builds one seed's module
-        return stacked(factory, seeds, controller.input_size(n), n, robot.dtype, robot.device, **extra)
-    return factory(seeds=list(seeds), n_inputs=controller.input_size(n), n_outputs=n, dtype=robot.dtype,
-                   device=robot.device, **extra)
+        def one_seed(**given):
+            return _checked_call(factory, given)
+
+        return stacked(one_seed, seeds, controller.input_size(n), n, robot.dtype, robot.device, **extra)
+    return _checked_call(factory, {"seeds": list(seeds), "n_inputs": controller.input_size(n), "n_outputs": n,
+                                   "dtype": robot.dtype, "device": robot.device, **extra})
 
 
 def check_components(plant: Plant, reference: JointReference, controller, q0,
@@ -255,7 +299,8 @@ def run_configuration(
         learning=learning if network is not None else None, observers=[metrics, recorder, *observers],
         progress=progress, stop=stop,
     )
-    doc = metrics_document(metrics.summary(), result.diverged, result, result.diverged_at)
+    doc = metrics_document(metrics.summary(), result.diverged, result, result.diverged_at,
+                           seeds_track(metrics, result, settings.dt))
     doc["network"] = network_summary(network)
     return RunOutput(doc, recorder.data, result)
 
@@ -357,7 +402,8 @@ def run_comparison(
     data = recorder.data
     outputs = []
     for half, column in ((slice(0, batch), 0), (slice(batch, 2 * batch), 1)):
-        doc = metrics_document(metrics.summary(half), result.diverged[half], result, result.diverged_at[half])
+        doc = metrics_document(metrics.summary(half), result.diverged[half], result, result.diverged_at[half],
+                               seeds_track(metrics, result, settings.dt, half))
         doc["network"] = network_summary(network if half.start else None)
         shared = ("time", "q_d", "position_d")  # the same for every seed
         recording = {k: (v if k in shared else v[:, column : column + 1]) for k, v in data.items()}

@@ -11,6 +11,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+import pytest
 from hydra import compose, initialize_config_dir
 from hydra.errors import HydraException
 from hypothesis import HealthCheck, given, settings
@@ -20,6 +21,8 @@ from omegaconf.errors import OmegaConfBaseException
 
 from experiments import wiring
 from neurosmc.experiment import run_configuration
+
+pytestmark = pytest.mark.slow  # processes end to end: left out of make test-fast
 
 CONFIGS = Path(__file__).resolve().parent.parent / "configs"
 KEYS = ["controller.lam", "controller.Kc", "controller.Ks", "controller.boundary_layer", "controller.switching",

@@ -8,6 +8,8 @@ import pytest
 
 from experiments import benchmark
 
+pytestmark = pytest.mark.slow  # processes end to end: left out of make test-fast
+
 
 def test_benchmark_logging_section_writes_table(tmp_path, capsys):
     code = benchmark.main(["--section", "logging", "--duration", "0.01", "--num-seeds", "2", "--repeats", "1",

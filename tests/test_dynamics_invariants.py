@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 
+import pytest
 import torch
 from conftest import PAPER_Q0, batch_sizes, robots
 
@@ -148,6 +149,7 @@ ENERGY_DRIFT_BOUND = 5e-8  # relative to |E(0)| + max kinetic energy
 ENERGY_DRIFT_BOUND_KINETIC = 1.5e-7  # relative to the max kinetic energy over the run
 
 
+@pytest.mark.slow
 def test_energy_conserved_without_friction(paper_arm):
     robot = paper_arm
     dt, steps, every = 1e-3, 10_000, 10

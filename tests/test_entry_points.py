@@ -12,6 +12,8 @@ from pathlib import Path
 
 import pytest
 
+pytestmark = pytest.mark.slow  # processes end to end: left out of make test-fast
+
 ROOT = Path(__file__).resolve().parent.parent
 TINY = ["sim.duration=0.02", "sim.num_seeds=3"]
 
@@ -266,3 +268,154 @@ def test_check_says_whether_a_configuration_fuses_without_running_it(tmp_path):
     bad = _check(tmp_path, "controller.Kx=3")
     assert bad.returncode == 2 and bad.stderr.startswith("error: ") and bad.stderr.count("\n") == 1
     assert sorted(p.name for p in tmp_path.iterdir()) == ["user_layers"]  # no run directory, no file
+
+
+def test_a_run_that_loses_seeds_says_so_beside_its_errors(tmp_path):
+    """SMC at Ks = 20 loses the track on joint 2 without diverging: the run says how many seeds and
+    from when, on stderr and in its summary line, and metrics.json carries the fractions."""
+    out = tmp_path / "lost"
+    proc = _run("run.py", out, "controller=smc", "controller.Ks=20", "sim.duration=1.5", "sim.num_seeds=2",
+                "figures=false", "logger=none")
+    assert proc.returncode == 0, proc.stderr
+    warnings = [line for line in proc.stderr.splitlines() if line.startswith("warning:")]
+    assert warnings == ["warning: 2 of 2 seeds went off track (the first at t = 1 s)"], proc.stderr
+    assert "diverged 0/2, on track 0/2" in proc.stdout + proc.stderr  # the run's summary line (Hydra's log)
+    track = json.loads((out / "metrics.json").read_text())["track"]
+    assert track["on_track_fraction"] == 0.0 and track["diverged_fraction"] == 0.0 and track["off_track"] == 2
+
+
+def _user_network(tmp_path: Path, target: str) -> tuple[dict, list[str]]:
+    """USER_NETWORKS as the package user_nets, and network=user a config of theirs naming ``target``
+    (on Hydra's search path): the environment and the overrides."""
+    (tmp_path / "user_nets").mkdir()
+    (tmp_path / "user_nets" / "__init__.py").write_text(USER_NETWORKS)
+    (tmp_path / "configs" / "network").mkdir(parents=True)
+    (tmp_path / "configs" / "network" / "user.yaml").write_text(f"_target_: {target}\n_partial_: true\n")
+    return {**os.environ, "PYTHONPATH": str(tmp_path)}, [f"hydra.searchpath=[file://{tmp_path / 'configs'}]",
+                                                         "network=user"]
+
+
+USER_NETWORKS = '''
+import torch
+
+
+class Unbatched(torch.nn.Module):  # takes seeds, but its LayerNorm has no seed dimension
+    def __init__(self, seeds, n_inputs, n_outputs, dtype, device):
+        super().__init__()
+        self.norm = torch.nn.LayerNorm(n_inputs, dtype=dtype)
+        self.out = torch.nn.Parameter(torch.zeros(len(seeds), n_inputs, n_outputs, dtype=dtype))
+
+    def forward(self, u):
+        return torch.einsum("bi,bio->bo", self.norm(u), self.out)
+
+
+class Crashing(torch.nn.Module):
+    def __init__(self, n_inputs, n_outputs):
+        super().__init__()
+        self.w = torch.nn.Parameter(torch.zeros(n_outputs, n_inputs))
+
+    def forward(self, u):
+        return self.weights @ u  # a typo: the parameter is w
+
+
+class Plain(torch.nn.Module):
+    def __init__(self, n_inputs, n_outputs):
+        super().__init__()
+        self.w = torch.nn.Parameter(torch.zeros(n_outputs, n_inputs))
+
+    def forward(self, u):
+        return self.w @ u
+
+
+def forwarding(**kwargs):  # passes on whatever it is given
+    return Plain(**kwargs)
+
+
+def no_outputs(n_inputs):
+    return Plain(n_inputs, 3)
+'''
+
+
+@pytest.mark.parametrize("target, status, words", [
+    ("user_nets.Unbatched", 2, "seed dimension"),
+    ("user_nets.Crashing", 1, "AttributeError: 'Crashing' object has no attribute 'weights' (raised at "),
+    ("user_nets.no_outputs", 2, "does not take `n_outputs`, which the loop passes"),
+], ids=["parameter_without_seeds", "crash_in_user_code", "missing_argument"])
+def test_a_refused_or_crashed_run_is_one_line_and_leaves_no_directory(tmp_path, target, status, words):
+    env, overrides = _user_network(tmp_path, target)
+    out = tmp_path / "refused"
+    proc = subprocess.run([sys.executable, str(ROOT / "experiments" / "run.py"), f"hydra.run.dir={out}", *overrides,
+                           *TINY], capture_output=True, text=True, timeout=300, cwd=tmp_path, env=env)
+    assert proc.returncode == status, proc.stderr
+    assert "Traceback" not in proc.stderr and proc.stderr.count("\n") == 1, proc.stderr
+    assert proc.stderr.startswith("error: ") and words in proc.stderr, proc.stderr
+    assert not out.exists()  # not .hydra/, run.log or an event file either
+
+
+def test_a_factory_of_kwargs_is_given_only_what_the_protocol_names(tmp_path):
+    """input_range goes only to a factory that names it: a **kwargs one passing everything on to
+    a class without it runs (it was a 31-line traceback)."""
+    env, overrides = _user_network(tmp_path, "user_nets.forwarding")
+    out = tmp_path / "kwargs"
+    proc = subprocess.run([sys.executable, str(ROOT / "experiments" / "run.py"), f"hydra.run.dir={out}", *overrides,
+                           *TINY, "figures=false"], capture_output=True, text=True, timeout=300, cwd=tmp_path, env=env)
+    assert proc.returncode == 0, proc.stderr
+    assert json.loads((out / "metrics.json").read_text())["network"]["architecture"] == "Plain"
+
+
+def test_ctrl_c_while_starting_up_is_one_line_and_leaves_nothing(tmp_path):
+    out = tmp_path / "startup"
+    proc = subprocess.Popen([sys.executable, str(ROOT / "experiments" / "run.py"), f"hydra.run.dir={out}"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path)
+    time.sleep(0.8)  # importing torch and Hydra
+    proc.send_signal(signal.SIGINT)
+    _, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130, stderr
+    assert stderr == "error: interrupted while starting up; nothing was run\n"
+    assert not out.exists()
+
+
+def test_an_interrupted_run_exits_without_drawing_its_figures(tmp_path):
+    """The figures are what made Ctrl-C take seconds: a stopped run writes its metrics and exits."""
+    out = tmp_path / "stopped"
+    proc = subprocess.Popen([sys.executable, str(ROOT / "experiments" / "run.py"), f"hydra.run.dir={out}",
+                             "sim.duration=30", "sim.num_seeds=512", "logger=none"],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path)
+    seen = ""
+    while "% (t=" not in seen:  # the loop's first progress line
+        line = proc.stderr.readline()
+        assert line, seen
+        seen += line
+    proc.send_signal(signal.SIGINT)
+    _, stderr = proc.communicate(timeout=60)
+    assert proc.returncode == 130, seen + stderr
+    assert json.loads((out / "metrics.json").read_text())["interrupted"] is True
+    assert not (out / "tracking.png").exists() and not (out / "compensation.png").exists()
+
+
+def test_help_lists_what_a_user_can_choose(tmp_path):
+    proc = subprocess.run([sys.executable, str(ROOT / "experiments" / "run.py"), "--help"], capture_output=True,
+                          text=True, timeout=120, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert "_schema" not in proc.stdout
+    assert "controller: computed_torque, model_smc, nsmc, pd, smc, torque_nn" in proc.stdout
+    from neurosmc.config_schema import RunConfig
+
+    groups = {"robot", "trajectory", "controller", "network", "learning", "sim", "logger"}
+    top_level = [f.name for f in __import__("dataclasses").fields(RunConfig) if f.name not in groups]
+    for key in top_level:  # every top-level option is explained (and in the README, tests/test_readme.py)
+        assert f"\n{key}=" in proc.stdout or f"\n{key}." in proc.stdout, key
+
+
+def test_debug_configs_a_short_run_and_a_dry_one(tmp_path):
+    out = tmp_path / "dry"
+    dry = _run("run.py", out, "debug=dry", "controller=smc")
+    assert dry.returncode == 0, dry.stderr
+    assert "_target_: neurosmc.control.SlidingModeController" in dry.stdout and "hydra:" not in dry.stdout
+    assert not out.exists()  # nothing written
+    fast = tmp_path / "fast"
+    proc = _run("run.py", fast, "debug=fast", "logger=none", "figures=false")
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads((fast / "metrics.json").read_text())
+    assert doc["num_seeds"] == 2
+    assert json.loads((fast / "run_info.json").read_text())["config"]["sim"]["duration"] == 1.0

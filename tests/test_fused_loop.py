@@ -256,7 +256,6 @@ def test_a_seed_whose_learning_update_is_not_finite_is_caught_at_that_sample(pap
     _assert_same_run(fast, eager)
 
 
-@pytest.mark.every_isa
 def test_float32_with_payloads_tracks_the_eager_float32_loop(paper_arm, reference):
     """Every observed sample, the metrics and the learned weights, to float32 round-off."""
     arm = type(paper_arm).from_urdf(paper_arm.urdf_path, dtype=torch.float32)

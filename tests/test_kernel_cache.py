@@ -12,7 +12,8 @@ import pytest
 
 from neurosmc.codegen import torch_api
 
-pytestmark = pytest.mark.skipif(torch_api.missing() is not None, reason="no C++ tool chain")
+pytestmark = [pytest.mark.skipif(torch_api.missing() is not None, reason="no C++ tool chain"),
+              pytest.mark.slow]  # processes building kernels: left out of make test-fast
 
 SCRIPT = r"""
 import sys, torch
@@ -27,7 +28,7 @@ print("built" if built[0] else "cached", float(x[2]))
 
 
 def _start(cache: Path, constant: str) -> subprocess.Popen:
-    env = {**os.environ, "TORCHINDUCTOR_CACHE_DIR": str(cache)}
+    env = {**os.environ, "NEUROSMC_CACHE_DIR": str(cache), "TORCHINDUCTOR_CACHE_DIR": str(cache / "torch")}
     return subprocess.Popen([sys.executable, "-c", SCRIPT, constant], stdout=subprocess.PIPE, stderr=subprocess.PIPE,
                             text=True, env=env)
 
@@ -43,7 +44,7 @@ def test_a_cut_short_cache_entry_is_rebuilt_not_loaded(tmp_path):
     cache = tmp_path / "cache"
     assert _result(_start(cache, "5.0")) == ("built", 7.0)
     assert _result(_start(cache, "5.0")) == ("cached", 7.0)
-    (entry,) = (cache / "neurosmc").glob("*.so")
+    (entry,) = (cache / "kernels").glob("*.so")
     entry.write_bytes(entry.read_bytes()[: entry.stat().st_size // 2])  # as a build killed midway leaves it
     assert _result(_start(cache, "5.0")) == ("built", 7.0)
     assert _result(_start(cache, "5.0")) == ("cached", 7.0)

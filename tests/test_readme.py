@@ -12,6 +12,10 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
+pytestmark = pytest.mark.slow  # processes end to end: left out of make test-fast
+
 README = Path(__file__).resolve().parent.parent / "README.md"
 ROOT = README.parent
 
@@ -83,4 +87,105 @@ def test_the_sequential_command_runs_fused(tmp_path):
     assert proc.returncode == 0, proc.stderr
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["execution"]["path"] == "fused" and metrics["diverged"] == 0
-    assert metrics["network"] == {"architecture": "Sequential", "learned_parameters": 9 * 32 + 32 + 2 * 32 + 32 * 3 + 3}
+    assert metrics["network"] == {"architecture": "Sequential", "learned_parameters": 9 * 12 + 12 + 2 * 12 + 12 * 3 + 3}
+
+
+def _section(title: str) -> str:
+    return README.read_text().split(f"### {title}", 1)[1].split("\n### ", 1)[0]
+
+
+def test_the_tensorboard_tags_are_those_a_run_writes_and_the_csv_holds_the_same_scalars(tmp_path):
+    """The README's list is the one generated from the tag table, and it names exactly the scalars
+    a run's event file holds (<j> and <b> for the joints and seeds); logger.csv=true writes the
+    same scalars, the same values, to scalars.csv."""
+    import csv
+
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
+    from neurosmc.loggers.tags import tags_markdown
+
+    section = _section("TensorBoard")
+    listed = section.split("<!-- tags -->\n", 1)[1].split("\n<!-- /tags -->", 1)[0]
+    assert listed == tags_markdown()
+    documented = set()
+    for pattern in re.findall(r"^- `([^`]+)`", listed, re.M):
+        stem, _, suffixes = pattern.partition("/{")
+        documented |= {f"{stem}/{s}" for s in suffixes.rstrip("}").split(",")} if suffixes else {stem}
+    finals = set(re.findall(r"`(final/[^`]+)`", section))
+    out = tmp_path / "logged"
+    proc = subprocess.run([sys.executable, str(ROOT / "experiments" / "run.py"), f"hydra.run.dir={out}",
+                           "sim.duration=1.02", "sim.num_seeds=4", "figures=false", "logger.csv=true",  # past settling
+                           "logger.seeds_shown=[0]"], capture_output=True, text=True, timeout=600, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    events = EventAccumulator(str(out))
+    events.Reload()
+    served = set(events.Tags()["scalars"])
+
+    def generic(tag: str) -> str:
+        return re.sub(r"seed\d+$", "seed<b>", re.sub(r"joint\d+", "joint<j>", tag))
+
+    assert {generic(t) for t in served} == documented | finals  # neuro-SMC with learning and the monitors: all
+    with open(out / "scalars.csv") as handle:
+        rows = list(csv.DictReader(handle))
+    per_sample = sorted(t for t in served if not t.startswith("final/"))
+    assert list(rows[0])[0] == "step" and sorted(list(rows[0])[1:]) == per_sample
+    for tag in ("tracking/cartesian_error/mean", "control/tau/joint2/p95", "network/q_n/joint3/seed0"):
+        import numpy as np
+
+        logged = {e.step: np.float32(e.value) for e in events.Scalars(tag)}
+        assert {int(r["step"]): np.float32(r[tag]) for r in rows} == logged  # float32 in both: the same values
+
+
+def test_every_top_level_option_is_in_the_readme_table():
+    import dataclasses
+
+    from neurosmc.config_schema import RunConfig
+
+    table = _section("A single configuration").split("| option | default | what it does |", 1)[1].split("\n\n", 1)[0]
+    named = set(re.findall(r"^\| `([a-z_]+)", table, re.M)) | set(re.findall(r"`([a-z_]+)\.\*`", table))
+    groups = {"robot", "trajectory", "controller", "network", "learning", "sim", "logger"}
+    assert {f.name for f in dataclasses.fields(RunConfig)} - groups <= named
+    assert {"debug", "experiment"} <= named  # the two defaults-list choices besides the groups
+
+
+def test_every_command_in_the_readme_composes():
+    """Every run.py and reproduce.py command printed in the README (each job of a --multirun)
+    composes with Hydra as printed: its options exist and its values have their types."""
+    from hydra import compose, initialize_config_dir
+
+    from experiments import wiring
+
+    commands = []
+    for block in re.findall(r"```bash\n(.*?)```", README.read_text(), re.S):
+        for line in block.replace("\\\n", " ").splitlines():
+            line = line.split("  #", 1)[0].strip()
+            if "experiments/run.py" in line or "experiments/reproduce.py" in line:
+                commands.append(line)
+    assert len(commands) >= 8
+    import shlex
+
+    with initialize_config_dir(config_dir=str(wiring.CONFIG_DIR), version_base="1.3"):
+        for command in commands:
+            words = shlex.split(command)
+            script = next(w for w in words if w.startswith("experiments/"))
+            arguments = words[words.index(script) + 1:]
+            if any("searchpath" in a for a in arguments):
+                continue  # the user's own config directory: tests/test_readme.py runs that one above
+            multirun = "--multirun" in arguments
+            overrides = [a for a in arguments if a != "--multirun"]
+            jobs = wiring._expanded_overrides(overrides) if multirun else [overrides]
+            assert jobs, command
+            for job in jobs:
+                cfg = compose(config_name=Path(script).stem, overrides=job, return_hydra_config=True)
+                wiring.check_finite(cfg)
+
+
+def test_make_test_fast_leaves_out_the_slow_tests():
+    """The edit-test loop's subset: the tests marked slow (processes end to end) are left out."""
+    makefile = (ROOT / "Makefile").read_text()
+    assert 'test-fast: $(VENV)/.installed\n\t$(PY) -m pytest -n $(JOBS) -m "not slow" $(ARGS)' in makefile
+    proc = subprocess.run([sys.executable, "-m", "pytest", "--collect-only", "-q", "-m", "not slow",
+                           "tests/test_entry_points.py", "tests/test_track.py"], capture_output=True, text=True,
+                          timeout=300, cwd=ROOT)
+    collected = [line for line in proc.stdout.splitlines() if "::" in line]
+    assert collected and all(line.startswith("tests/test_track.py::") for line in collected), proc.stdout

@@ -172,6 +172,7 @@ def test_traced_plant_step_equals_the_eager_one(paper_arm, reference):
     assert [r.result.plant_path for r in runs] == ["eager", "traced"]
 
 
+@pytest.mark.slow
 def test_fast_path_equals_the_eager_one(paper_arm, reference):
     """The compiled plant on the entry-by-entry dynamics against the eager reference, with per-seed
     payloads and friction (so per-seed parameters flow through the compiled loop), to 1e-12."""

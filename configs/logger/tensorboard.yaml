@@ -8,3 +8,4 @@ _target_: neurosmc.loggers.TensorBoardLogger
 _partial_: true
 every: 10             # log every k-th control sample
 seeds_shown: [0, 1, 2]
+csv: false           # true: the same scalars in scalars.csv too (a row per logged sample, for pandas)

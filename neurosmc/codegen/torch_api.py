@@ -13,7 +13,7 @@
 - the loader's conventions, to load a kernel built before without the tool chain's start-up (it
   probes the compiler and the CPU in subprocesses, about two seconds per process): the module it
   builds is entered as ``<name>.kernel``, reads ``_TORCHINDUCTOR_PYOBJECT_TENSOR_DATA_PTR`` from the
-  environment, and the cache lives in ``torch._inductor.runtime.cache_dir_utils.cache_dir()``.
+  environment. The built kernels are kept in this project's own per-user cache (:func:`cache_dir`).
 
 They are private or experimental, so they may change with any torch release. :data:`TESTED`
 is the torch release they were checked on (the floor of ``pyproject.toml``'s range, and the
@@ -185,11 +185,33 @@ def _key(argument_types: Sequence[str], source: str, extra_flags: Sequence[str])
     return hashlib.sha256("\0".join(parts).encode()).hexdigest()[:40]
 
 
-def _cache_dir() -> Path:
-    from torch._inductor.runtime.cache_dir_utils import cache_dir
+CACHE_ENV = "NEUROSMC_CACHE_DIR"  # where the built kernels are kept, overriding the platform's cache location
 
-    path = Path(cache_dir()) / "neurosmc"
-    path.mkdir(parents=True, exist_ok=True)
+
+def cache_dir() -> Path:
+    """The directory this user's built kernels are kept in: ``$NEUROSMC_CACHE_DIR`` when set, else
+    the platform's per-user cache location (``$XDG_CACHE_HOME/neurosmc`` or ``~/.cache/neurosmc`` on
+    Linux, ``~/Library/Caches/neurosmc`` on macOS, ``%LOCALAPPDATA%\\neurosmc\\Cache`` on Windows).
+    Deleting it is safe: kernels are built again when next needed. (The compiler's own
+    intermediate files stay in torch's, ``TORCHINDUCTOR_CACHE_DIR``.)"""
+    given = os.environ.get(CACHE_ENV)
+    if given:
+        return Path(given).expanduser()
+    home = Path.home()
+    if sys.platform == "darwin":
+        return home / "Library" / "Caches" / "neurosmc"
+    if sys.platform.startswith("win"):
+        return Path(os.environ.get("LOCALAPPDATA", home / "AppData" / "Local")) / "neurosmc" / "Cache"
+    return Path(os.environ.get("XDG_CACHE_HOME") or home / ".cache") / "neurosmc"
+
+
+def _cache_dir() -> Path:
+    path = cache_dir() / "kernels"
+    try:
+        path.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise KernelBuildError(f"the kernel cache {path} cannot be made ({exc.strerror}); set {CACHE_ENV} to a "
+                               "writable directory") from None
     return path
 
 
@@ -257,7 +279,6 @@ def raise_recompile_limit(limit: int) -> None:
 
 APIS = ("torch._inductor.codecache.CppPythonBindingsCodeCache.load_pybinding",
         "torch._inductor.exc.CppCompileError",
-        "torch._inductor.runtime.cache_dir_utils.cache_dir",
         "torch._C._dynamo.guards._torchinductor_pyobject_tensor_data_ptr",
         "torch.fx.experimental.proxy_tensor.make_fx",
         "torch._decomp.core_aten_decompositions",

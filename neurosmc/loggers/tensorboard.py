@@ -39,6 +39,7 @@ from torch.utils.tensorboard.summary import scalar as scalar_summary
 
 from neurosmc.loggers import tags
 from neurosmc.loggers.band import SeedBand
+from neurosmc.loggers.csv_file import ScalarsCsv
 from neurosmc.loggers.event_records import event_records
 from neurosmc.metrics.tracking import cartesian_error
 from neurosmc.simulation.fused_loop import available_cores
@@ -153,15 +154,19 @@ class TensorBoardLogger:
         log_dir: the run directory to write event files into.
         every: log every k-th control sample.
         seeds_shown: batch indices of the seeds logged individually.
+        csv: also write the same scalars to ``scalars.csv`` in ``log_dir``
+            (:class:`~neurosmc.loggers.csv_file.ScalarsCsv`).
     """
 
-    def __init__(self, log_dir: str | Path, every: int = 10, seeds_shown: Sequence[int] = (0, 1, 2)):
+    def __init__(self, log_dir: str | Path, every: int = 10, seeds_shown: Sequence[int] = (0, 1, 2),
+                 csv: bool = False):
         if int(every) < 1:
             raise ValueError(f"logger every must be a positive number of samples, got {every}")
         self.log_dir = Path(log_dir)
         self.every = int(every)
         self.seeds_shown = list(seeds_shown)
         self.writer: EventFile | None = None
+        self.csv = ScalarsCsv(self.log_dir / "scalars.csv") if csv else None
         self._band: SeedBand | None = None
 
     def start(self, num_samples: int, batch: int, n_joints: int) -> None:
@@ -190,11 +195,16 @@ class TensorBoardLogger:
         shown = table[:, :, self._shown].to(torch.float64).transpose(1, 2).numpy()  # (R, shown, C)
         return np.concatenate([stats, shown], 1), names
 
+    def tag_list(self, names: list[str]) -> list[str]:
+        """Every scalar tag of a logged sample, in the order of its values: each quantity's
+        ``mean``, ``p05``, ``p95`` and ``seed<b>``, then ``tracking/diverged``."""
+        labels = [tags.MEAN, tags.LOW, tags.HIGH] + [f"seed{b}" for b in self._shown]
+        return [f"{name}/{label}" for label in labels for name in names] + [tags.DIVERGED]
+
     def _events(self, names: list[str]) -> tuple[np.ndarray, np.ndarray]:
         """The serialized Summary of one logged sample with every tag, as a template, and the byte
         offsets of its float values (protobuf writes a float field as its tag byte and 4 bytes)."""
-        labels = [tags.MEAN, tags.LOW, tags.HIGH] + [f"seed{b}" for b in self._shown]
-        tag_list = [f"{name}/{label}" for label in labels for name in names] + [tags.DIVERGED]
+        tag_list = self.tag_list(names)
         marker = np.float32(1.0).tobytes()
         template = Summary(value=[Summary.Value(tag=t, simple_value=1.0) for t in tag_list]).SerializeToString()
         offsets = [i + 1 for i in range(len(template) - 4) if template[i] == 0x15 and template[i + 1: i + 5] == marker]
@@ -223,6 +233,8 @@ class TensorBoardLogger:
             for index, summary in zip(steps.tolist(), events, strict=True):
                 self.writer.write(event_bytes(time.time(), index, summary.tobytes()))
         self.writer.flush()  # a dashboard open during the run sees each block
+        if self.csv is not None:
+            self.csv.write(self.tag_list(names), steps, values)
 
     def log_figures(self, figures: dict[str, Path]) -> None:
         """PNG files as images, tagged ``figures/<name>``."""
@@ -246,3 +258,5 @@ class TensorBoardLogger:
     def close(self) -> None:
         if self.writer is not None:
             self.writer.close()
+        if self.csv is not None:
+            self.csv.close()

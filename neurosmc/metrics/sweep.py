@@ -12,6 +12,7 @@ import json
 from pathlib import Path
 
 from neurosmc.files import write_text
+from neurosmc.metrics.track import track_status
 
 HEADLINES = ("rms_cartesian_error", "max_cartesian_error")
 
@@ -36,6 +37,7 @@ def collect_jobs(sweep_dir: str | Path) -> list[dict]:
         metrics = job_dir / "metrics.json"
         if metrics.is_file():
             row["metrics"] = json.loads(metrics.read_text())
+            row["status"] = track_status(row["metrics"].get("track"))
             if row["metrics"].get("diverged") == row["metrics"].get("num_seeds"):
                 row["status"] = "all seeds diverged"
         else:
@@ -71,18 +73,26 @@ def _value(metrics: dict | None, key: str, index: int | None, field: str):
     return value
 
 
+def _fraction(metrics: dict | None, key: str) -> float | None:
+    track = (metrics or {}).get("track") or {}
+    return track.get(key)
+
+
 def summary_table(rows: list[dict]) -> tuple[list[str], list[list]]:
-    """Header and rows: job, the swept overrides, each headline metric's mean and ci95, diverged, status."""
+    """Header and rows: job, the swept overrides, the fractions of seeds diverged and on track
+    (of all seeds; the errors are over those that did not diverge), each headline metric's mean
+    and ci95, diverged, status."""
     keys = swept_keys(rows)
     cols = _headline_columns(rows)
-    header = ["job", *keys]
+    header = ["job", *keys, "diverged_fraction", "on_track_fraction"]
     for name, _, _ in cols:
         header += [f"{name}_mean", f"{name}_ci95"]
     header += ["diverged", "num_seeds", "status"]
     table = []
     for row in rows:
         m = row["metrics"]
-        line = [row["job"], *(row["overrides"].get(k) for k in keys)]
+        line = [row["job"], *(row["overrides"].get(k) for k in keys), _fraction(m, "diverged_fraction"),
+                _fraction(m, "on_track_fraction")]
         for _, key, index in cols:
             line += [_value(m, key, index, "mean"), _value(m, key, index, "ci95")]
         line += [m["diverged"] if m else None, m["num_seeds"] if m else None, row["status"]]
@@ -107,7 +117,9 @@ def write_summary(sweep_dir: str | Path, rows: list[dict]) -> tuple[Path, Path]:
 
     failed = sum(1 for r in rows if r["status"].startswith("failed"))
     lines = [f"# Sweep summary: {len(rows)} jobs, {failed} failed", "",
-             "Metrics: mean over seeds and the 95% CI half-width; errors in m (Cartesian) and rad (joints).", "",
+             "Metrics: mean over the seeds that did not diverge and the 95% CI half-width; errors in m "
+             "(Cartesian) and rad (joints). diverged_fraction and on_track_fraction are of all seeds (on track: "
+             "the joint error stayed under metrics.on_track_threshold from metrics.settle_time on).", "",
              "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     lines += ["| " + " | ".join(cell(v) for v in line) + " |" for line in table]
     write_text(sweep_dir / "summary.md", "\n".join(lines) + "\n")

@@ -23,12 +23,21 @@ def _ratio(a: dict, b: dict, index: int | None = None) -> str:
     return f"{num / den:.2f}"
 
 
+def _kept(metrics: dict, name: str) -> str:
+    """``SMC: 32 on track, 0 diverged`` (on track only where the run lasted past the settle time)."""
+    track = metrics.get("track") or {}
+    if "off_track" not in track:
+        return f"{name}: {metrics['diverged']} diverged"
+    on = track["num_seeds"] - track["diverged"] - track["off_track"]
+    return f"{name}: {on} on track, {track['off_track']} off track, {track['diverged']} diverged"
+
+
 def comparison_tables(smc: dict, nsmc: dict) -> str:
     """Tables 1 and 2 side by side with the paper; ± is the 95% confidence half-width over seeds."""
     p1, p2 = PAPER_TABLE1_CARTESIAN_ERROR_M, PAPER_TABLE2_RMS_JOINT_ERROR_RAD
     lines = [
-        f"Seeds: {smc['num_seeds']} (diverged: SMC {smc['diverged']}, neuro-SMC {nsmc['diverged']}). "
-        "Here: mean ± 95% CI over seeds.",
+        f"Seeds: {smc['num_seeds']} each; {_kept(smc, 'SMC')}; {_kept(nsmc, 'neuro-SMC')}. "
+        "Here: mean ± 95% CI over the seeds that did not diverge.",
         "",
         "Table 1. Cartesian tracking error (m). The paper does not say whether its number is an RMS or a",
         "maximum, so both are reported against it.",

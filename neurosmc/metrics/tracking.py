@@ -65,7 +65,8 @@ class TrackingMetrics:
         return {"samples": zeros(), "count": zeros(), "active": zeros(), "cartesian": zeros(),
                 "sq_joint": zeros(n_joints), "max_tau": zeros(n_joints), "prev_tau": zeros(n_joints),
                 "abs_dtau": zeros(n_joints), "dtau_count": zeros(), "sq_cart": zeros(), "max_cart": zeros(),
-                "max_settled": zeros(), "settled": zeros(), **self._stability_state(batch, device)}
+                "max_settled": zeros(), "settled": zeros(), "left_track": zeros() - 1.0,
+                **self._stability_state(batch, device)}
 
     def _stability_state(self, batch: int, device) -> State:
         if self.stability is None:
@@ -87,9 +88,13 @@ class TrackingMetrics:
         out["abs_dtau"] = state["abs_dtau"] + later[:, None] * (tau - state["prev_tau"]).abs()
         out["dtau_count"] = state["dtau_count"] + later
         out["prev_tau"] = tau
-        settled = (torch.as_tensor(s.time, dtype=torch.float64) >= self.settle_time).to(torch.float64) * w
-        out["max_settled"] = torch.maximum(state["max_settled"], settled * error.abs().amax(-1))
+        now = torch.as_tensor(s.time, dtype=torch.float64)
+        settled = (now >= self.settle_time).to(torch.float64) * w
+        worst = error.abs().amax(-1)
+        out["max_settled"] = torch.maximum(state["max_settled"], settled * worst)
         out["settled"] = torch.maximum(state["settled"], settled)
+        leaving = (settled * (worst >= self.on_track_threshold).to(torch.float64) > 0) & (state["left_track"] < 0)
+        out["left_track"] = torch.where(leaving, now, state["left_track"])  # the first time off track, else -1
         if s.position_d is not None:
             err = cartesian_error(s.position.to(torch.float64), s.position_d.to(torch.float64))
             out["cartesian"] = torch.ones_like(w)
@@ -131,6 +136,12 @@ class TrackingMetrics:
             out.update(self.stability.per_seed(
                 {k.removeprefix(_STABILITY): v for k, v in st.items() if k.startswith(_STABILITY)}))
         return {k: v.cpu() for k, v in out.items()}
+
+    def left_track_time(self) -> torch.Tensor:
+        """(B,) on the CPU: the time (s) each seed's joint error first reached
+        ``on_track_threshold`` from ``settle_time`` on; NaN where it never did."""
+        left = self.state["left_track"].cpu()
+        return torch.where(left >= 0, left, torch.full_like(left, math.nan))
 
     def summary(self, seeds: slice | torch.Tensor | None = None) -> dict:
         """JSON-ready aggregates over the seeds active at the last sample, restricted to ``seeds``

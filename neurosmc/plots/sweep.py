@@ -5,7 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from neurosmc.metrics.sweep import swept_keys
-from neurosmc.plots.paper_figures import JOINT_COLORS, _save, plt
+from neurosmc.plots.style import JOINT_COLORS, plt, save
 
 
 def _number(value: str | None) -> float | None:
@@ -20,9 +20,13 @@ def numeric_swept_keys(rows: list[dict]) -> list[str]:
     return [k for k in swept_keys(rows) if all(_number(r["overrides"].get(k)) is not None for r in rows)]
 
 
+LOG_SPAN = 10.0  # largest over smallest value from which an axis is logarithmic
+
+
 def figure_sweep(rows: list[dict], param: str, path: Path, metric: str = "rms_cartesian_error") -> Path:
     """``metric`` (mean over seeds, 95% CI band) against ``param``, one line per combination of
-    the other swept parameters; failed jobs are left out."""
+    the other swept parameters; failed jobs are left out. An axis whose values span at least
+    :data:`LOG_SPAN` (all positive) is logarithmic."""
     others = [k for k in swept_keys(rows) if k != param]
     lines: dict[str, list[tuple[float, float, float]]] = {}
     for row in rows:
@@ -33,18 +37,27 @@ def figure_sweep(rows: list[dict], param: str, path: Path, metric: str = "rms_ca
         ci = m[metric]["ci95"] or 0.0
         lines.setdefault(label, []).append((float(row["overrides"][param]), m[metric]["mean"], ci))
     fig, ax = plt.subplots(figsize=(6.5, 4))
+    means = [p[1] for points in lines.values() for p in points]
+    log_y = bool(means) and min(means) > 0 and max(means) / min(means) >= LOG_SPAN
+    xs = [p[0] for points in lines.values() for p in points]
+    log_x = bool(xs) and min(xs) > 0 and max(xs) / min(xs) >= LOG_SPAN
     for i, (label, points) in enumerate(sorted(lines.items())):
         points.sort()
         x = [p[0] for p in points]
         y = [p[1] for p in points]
-        lo = [p[1] - p[2] for p in points]
+        lo = [max(p[1] - p[2], p[1] / 10) if log_y else p[1] - p[2] for p in points]  # a band below 0 on a log axis
         hi = [p[1] + p[2] for p in points]
         color = JOINT_COLORS[i % len(JOINT_COLORS)]
         ax.plot(x, y, "-o", color=color, label=label)
         ax.fill_between(x, lo, hi, color=color, alpha=0.2)
+    if log_y:  # errors spanning decades: a linear axis flattens the smaller ones at zero
+        ax.set_yscale("log")
+    if log_x:  # gains swept by factors
+        ax.set_xscale("log")
+    ax.grid(True, which="major", alpha=0.3)
     ax.set_xlabel(param)
     ax.set_ylabel(f"{metric} (mean, 95% CI)")
     ax.set_title(f"{metric} against {param}")
     if lines:
-        ax.legend(fontsize=8)
-    return _save(fig, path)
+        ax.legend(fontsize=8, loc="best", framealpha=0.8)
+    return save(fig, path)

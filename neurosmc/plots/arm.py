@@ -1,0 +1,131 @@
+"""Pictures of the arm itself: one configuration (``plot_configuration``, also ``robot.plot(q)``)
+and an animation of recorded runs following their path (``animate_arm``, a GIF)."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import torch
+
+from neurosmc.files import replacing
+from neurosmc.plots.style import DESIRED_DASHES, JOINT_COLORS, plt, save
+
+
+def arm_polylines(robot, q: torch.Tensor) -> torch.Tensor:
+    """(F, n + 2, 3) on the CPU: the base, every joint origin and the end effector of the arm at
+    each configuration of q: (F, n) (or (n,), giving (1, n + 2, 3))."""
+    from neurosmc.robot import dynamics
+
+    q = torch.as_tensor(q)
+    q = q[None] if q.dim() == 1 else q
+    if q.dim() != 2 or q.shape[1] != robot.n_joints:
+        raise ValueError(f"q must be ({robot.n_joints},) or (F, {robot.n_joints}) for this arm, got {tuple(q.shape)}")
+    kin = dynamics.kinematics(robot.model, q.to(dtype=robot.dtype, device=robot.device))
+    base = torch.zeros(q.shape[0], 1, 3, dtype=kin.origin.dtype, device=kin.origin.device)
+    return torch.cat([base, kin.origin, kin.end_effector[:, None]], dim=1).detach().cpu().double()
+
+
+def _frame_axes(ax, points: torch.Tensor) -> None:
+    """Equal scales on x, y, z around every point shown (points: (..., 3))."""
+    flat = points.reshape(-1, 3)
+    low, high = flat.min(0).values, flat.max(0).values
+    centre, half = (low + high) / 2, float((high - low).max()) / 2 * 1.05 + 1e-6
+    ax.set_xlim(float(centre[0]) - half, float(centre[0]) + half)
+    ax.set_ylim(float(centre[1]) - half, float(centre[1]) + half)
+    ax.set_zlim(float(centre[2]) - half, float(centre[2]) + half)
+    ax.set_box_aspect((1, 1, 1))
+    ax.set_xlabel("x (m)")
+    ax.set_ylabel("y (m)")
+    ax.set_zlabel("z (m)")
+
+
+def plot_configuration(robot, q: torch.Tensor, path: str | Path | None = None, desired: torch.Tensor | None = None,
+                       title: str | None = None):
+    """The arm at one configuration q: (n,) in 3D (links, joints, end effector), with the desired
+    end-effector path (T, 3) when given. Written to ``path`` (PNG) and its path returned, or the
+    matplotlib figure returned when ``path`` is None."""
+    points = arm_polylines(robot, q)[0]
+    fig = plt.figure(figsize=(5.5, 5))
+    ax = fig.add_subplot(projection="3d")
+    shown = [points]
+    if desired is not None:
+        xd = torch.as_tensor(desired).detach().cpu().double()
+        ax.plot(xd[:, 0], xd[:, 1], xd[:, 2], color="k", ls=DESIRED_DASHES, lw=1.0, label="desired path")
+        shown.append(xd)
+    ax.plot(points[:, 0], points[:, 1], points[:, 2], "-o", color=JOINT_COLORS[0], lw=3, ms=5, label="arm")
+    ax.plot(points[-1:, 0], points[-1:, 1], points[-1:, 2], "o", color=JOINT_COLORS[3], ms=7, label="end effector")
+    _frame_axes(ax, torch.cat([s.reshape(-1, 3) for s in shown]))
+    ax.set_title(title or "q = [" + ", ".join(f"{v:.3g}" for v in torch.as_tensor(q).flatten().tolist()) + "] rad")
+    ax.legend(loc="upper left", fontsize=8)
+    if path is None:
+        return fig
+    return save(fig, Path(path))
+
+
+ANIMATION_FPS = 10  # frames per second of simulated time (the GIF plays in real time)
+
+
+def animate_arm(robot, recordings: Sequence[tuple[str, dict[str, torch.Tensor]]], path: str | Path,
+                fps: float = ANIMATION_FPS, max_frames: int = 200, dpi: int = 80) -> Path:
+    """A GIF of recorded runs: one panel per (title, recording) (``TrajectoryRecorder.data``), the
+    arm of each recorded seed column following its path, the desired path dashed, the end
+    effector's trail drawn. ``fps`` frames per simulated second (at most ``max_frames`` frames),
+    played in real time. The axes and the desired path are drawn once and each frame draws only
+    the arms over them (a full 3D redraw per frame costs tens of times more). Written whole or not
+    at all; returns its path."""
+    import numpy as np
+    from PIL import Image
+
+    if not recordings:
+        raise ValueError("animate_arm needs at least one recording")
+    time = recordings[0][1]["time"].double()
+    duration = float(time[-1] - time[0]) if time.numel() > 1 else 0.0
+    frames = max(2, min(max_frames, int(duration * fps) + 1))
+    pick = torch.searchsorted(time.contiguous(), torch.linspace(float(time[0]), float(time[-1]), frames,
+                                                                dtype=torch.float64)).clamp_max(time.numel() - 1)
+    fig = plt.figure(figsize=(5.2 * len(recordings), 5.2), dpi=dpi)
+    panels = []
+    for i, (title, data) in enumerate(recordings):
+        ax = fig.add_subplot(1, len(recordings), i + 1, projection="3d")
+        q = data["q"][pick].double()  # (F, R, n)
+        lines = arm_polylines(robot, q.reshape(-1, q.shape[-1])).reshape(frames, q.shape[1], -1, 3)
+        shown = [lines]
+        if "position_d" in data:
+            xd = data["position_d"].double()
+            ax.plot(xd[:, 0], xd[:, 1], xd[:, 2], color="k", ls=DESIRED_DASHES, lw=1.0, label="desired")
+            shown.append(xd)
+        _frame_axes(ax, torch.cat([s.reshape(-1, 3) for s in shown]))
+        ax.set_title(title, fontsize=10)
+        trails = [ax.plot([], [], [], "-", color=JOINT_COLORS[(r + 3) % len(JOINT_COLORS)], lw=1.6, animated=True,
+                          label="end effector" if r == 0 else None)[0] for r in range(q.shape[1])]
+        arms = [ax.plot([], [], [], "-o", color=JOINT_COLORS[r % len(JOINT_COLORS)], lw=2.5, ms=4, animated=True)[0]
+                for r in range(q.shape[1])]
+        ax.legend(loc="upper left", fontsize=8)
+        panels.append((ax, lines, arms, trails))
+    clock = fig.text(0.5, 0.03, "", ha="center", animated=True)
+    canvas = fig.canvas
+    try:
+        canvas.draw()  # the axes and the desired paths, once
+        background = canvas.copy_from_bbox(fig.bbox)
+        images = []
+        for f in range(frames):
+            canvas.restore_region(background)
+            for ax, lines, arms, trails in panels:
+                for r, (arm, trail) in enumerate(zip(arms, trails, strict=True)):
+                    pts, tip = lines[f, r], lines[: f + 1, r, -1]
+                    trail.set_data_3d(tip[:, 0], tip[:, 1], tip[:, 2])
+                    arm.set_data_3d(pts[:, 0], pts[:, 1], pts[:, 2])
+                    ax.draw_artist(trail)
+                    ax.draw_artist(arm)
+            clock.set_text(f"t = {float(time[pick[f]]):.2f} s")
+            fig.draw_artist(clock)
+            images.append(Image.fromarray(np.asarray(canvas.buffer_rgba())[..., :3].copy()).quantize(colors=64))
+    finally:
+        plt.close(fig)
+    frame_ms = max(20, round(1000 * duration / (frames - 1))) if duration else round(1000 / fps)
+    path = Path(path)
+    path.parent.mkdir(parents=True, exist_ok=True)
+    with replacing(path) as tmp:
+        images[0].save(tmp, save_all=True, append_images=images[1:], duration=frame_ms, loop=0)
+    return path

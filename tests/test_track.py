@@ -1,0 +1,197 @@
+"""Lost seeds are never silent: the counts and times beside every error, the warning line, the sweep
+summary's status; and the figures show what they are for (log axes where errors span decades, the
+desired path visible, legends off the curves, the arm where the kinematics put it)."""
+
+from __future__ import annotations
+
+import math
+
+import matplotlib
+import pytest
+import torch
+
+from neurosmc.metrics import TrackingMetrics
+from neurosmc.metrics.sweep import collect_jobs, summary_table
+from neurosmc.metrics.track import track_status, track_summary, track_warning
+from neurosmc.simulation import Sample
+
+matplotlib.use("Agg")
+
+
+def _sample(k: int, error: torch.Tensor, active: torch.Tensor, dt: float = 0.1) -> Sample:
+    """Sample k with joint errors ``error`` (B, n): q = −e about q_d = 0."""
+    from neurosmc.control.sliding_mode import ControlOutput
+
+    batch, n = error.shape
+    zeros = torch.zeros(batch, n, dtype=torch.float64)
+    control = ControlOutput(tau=zeros, feedback=zeros, switching=zeros, surface=zeros)
+    return Sample(index=k, time=k * dt, q=-error, qd=zeros, q_d=zeros[0], qd_d=zeros[0], e=error, ed=zeros,
+                  control=control, q_n=None, position=torch.zeros(batch, 3, dtype=torch.float64), position_d=None,
+                  active=active, update_norm=None)
+
+
+def test_the_metrics_say_when_each_seed_left_the_track():
+    """Seed 0 stays within 0.05 rad, seed 1 leaves it at t = 1.2 s (after the 1 s settle time; its
+    larger error before then does not count), seed 2 diverges at t = 0.5 s."""
+    metrics = TrackingMetrics(settle_time=1.0, on_track_threshold=0.05, stability=False)
+    metrics.start(30, 3, 2)
+    active = torch.ones(3, dtype=torch.bool)
+    for k in range(30):
+        t = k * 0.1
+        error = torch.tensor([[0.01, -0.02], [0.3 if t < 0.9 else (0.06 if t > 1.15 else 0.0), 0.0], [0.0, 0.0]],
+                             dtype=torch.float64)
+        if k == 5:
+            active = torch.tensor([True, True, False])
+        metrics.on_sample(_sample(k, error, active))
+    left = metrics.left_track_time()
+    assert left[0].isnan() and left[1].item() == pytest.approx(1.2) and left[2].isnan()
+    diverged = torch.tensor([False, False, True])
+    track = track_summary(diverged, torch.tensor([0.0, 0.0, 0.5]), metrics.per_seed()["on_track"], left)
+    assert track == {"num_seeds": 3, "diverged": 1, "diverged_fraction": 1 / 3, "first_divergence_s": 0.5,
+                     "off_track": 1, "on_track_fraction": 1 / 3, "first_off_track_s": pytest.approx(1.2)}
+    line = track_warning(track, "neuro-SMC")
+    assert line == ("warning: neuro-SMC: 1 of 3 seeds diverged (the first at t = 0.5 s) and 1 more of 3 went off "
+                    "track (the first at t = 1.2 s); the errors are over the other 2")
+    assert track_status(track) == "lost track: 2 of 3 seeds (1 diverged)"
+
+
+def test_a_run_that_kept_every_seed_says_nothing_and_reads_ok():
+    track = track_summary(torch.zeros(4, dtype=torch.bool), torch.zeros(4), torch.ones(4, dtype=torch.float64),
+                          torch.full((4,), math.nan))
+    assert track["on_track_fraction"] == 1.0 and track["off_track"] == 0 and track["first_off_track_s"] is None
+    assert track_warning(track) is None and track_status(track) == "ok"
+    short = track_summary(torch.zeros(2, dtype=torch.bool), torch.zeros(2), None, None)  # shorter than the settle time
+    assert "on_track_fraction" not in short and track_status(short) == "ok"
+    everyone = track_summary(torch.ones(2, dtype=torch.bool), torch.tensor([0.3, 0.2]), None, None)
+    assert track_status(everyone) == "all seeds diverged" and everyone["first_divergence_s"] == 0.2
+
+
+def _job(directory, number: int, ks: str, rms: float, track: dict):
+    import json
+
+    job = directory / str(number)
+    (job / ".hydra").mkdir(parents=True)
+    (job / ".hydra" / "overrides.yaml").write_text(f"- controller.Ks={ks}\n")
+    metrics = {"num_seeds": track["num_seeds"], "diverged": track["diverged"], "track": track,
+               "rms_cartesian_error": {"mean": rms, "ci95": rms / 10},
+               "rms_joint_error": {"mean": [rms, rms, rms], "ci95": [0.0, 0.0, 0.0]}}
+    (job / "metrics.json").write_text(json.dumps(metrics))
+
+
+def test_the_sweep_summary_shows_the_fractions_beside_the_errors_and_does_not_call_a_lost_run_ok(tmp_path):
+    lost = {"num_seeds": 10, "diverged": 0, "diverged_fraction": 0.0, "first_divergence_s": None, "off_track": 10,
+            "on_track_fraction": 0.0, "first_off_track_s": 1.0}
+    kept = {**lost, "off_track": 0, "on_track_fraction": 1.0, "first_off_track_s": None}
+    _job(tmp_path, 0, "20", 0.83, lost)
+    _job(tmp_path, 1, "100", 2e-4, kept)
+    header, rows = summary_table(collect_jobs(tmp_path))
+    column = {name: i for i, name in enumerate(header)}
+    assert column["diverged_fraction"] < column["rms_cartesian_error_mean"]  # beside the errors, before them
+    assert [row[column["on_track_fraction"]] for row in rows] == [0.0, 1.0]
+    assert [row[column["status"]] for row in rows] == ["lost track: 10 of 10 seeds (0 diverged)", "ok"]
+
+
+def _captured(monkeypatch, module) -> list:
+    """The figures ``module`` saves, kept open instead of written."""
+    figures = []
+
+    def keep(fig, path):
+        figures.append(fig)
+        return path
+
+    monkeypatch.setattr(module, "save", keep)
+    return figures
+
+
+def test_a_sweep_whose_errors_span_decades_is_drawn_on_log_axes(monkeypatch, tmp_path):
+    from neurosmc.plots import sweep as sweep_plots
+
+    figures = _captured(monkeypatch, sweep_plots)
+    rows = []
+    for ks, smc, nsmc in (("5", 0.8, 2e-3), ("20", 0.4, 1e-3), ("100", 1e-2, 4e-4)):
+        for controller, value in (("smc", smc), ("nsmc", nsmc)):
+            rows.append({"job": str(len(rows)), "status": "ok",
+                         "overrides": {"controller": controller, "controller.Ks": ks},
+                         "metrics": {"rms_cartesian_error": {"mean": value, "ci95": value / 2}}})
+    sweep_plots.figure_sweep(rows, "controller.Ks", tmp_path / "sweep.png")
+    (ax,) = figures[0].axes
+    assert ax.get_yscale() == "log" and ax.get_xscale() == "log"
+    assert min(ax.get_ylim()) < 4e-4  # the smallest error is inside the axes, not flattened at zero
+    rows_narrow = [dict(r, metrics={"rms_cartesian_error": {"mean": 1.0 + i, "ci95": 0.1}}) for i, r in enumerate(rows)]
+    sweep_plots.figure_sweep(rows_narrow, "controller.Ks", tmp_path / "narrow.png")
+    assert figures[1].axes[0].get_yscale() == "linear"
+
+
+def _recording(steps: int = 50) -> dict:
+    t = torch.linspace(0, 1, steps, dtype=torch.float64)
+    q_d = torch.stack([torch.sin(t), torch.cos(t), t], 1)
+    q = q_d[:, None] + 1e-4
+    position_d = torch.stack([t, t, t], 1)
+    return {"time": t, "q": q, "q_d": q_d, "e": q_d[:, None] - q, "position": position_d[:, None] + 1e-4,
+            "position_d": position_d}
+
+
+def test_the_tracking_figure_draws_the_desired_path_over_the_actual_one_and_its_legends_off_the_axes(monkeypatch,
+                                                                                                     tmp_path):
+    from neurosmc.plots import paper_figures
+
+    figures = _captured(monkeypatch, paper_figures)
+    paper_figures.figure_tracking(_recording(), "Fig. 6", tmp_path / "fig6.png")
+    fig = figures[0]
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    for ax in fig.axes:
+        legend = ax.get_legend()
+        assert legend is not None
+        assert not legend.get_window_extent(renderer).overlaps(ax.get_window_extent(renderer)), ax.get_title()
+    joint_angles = fig.axes[1]
+    lines = joint_angles.get_lines()
+    desired = [i for i, line in enumerate(lines) if line.get_linestyle() == "--"]
+    actual = [i for i, line in enumerate(lines) if line.get_linestyle() == "-"]
+    assert len(desired) == len(actual) == 3
+    assert min(desired) > max(actual)  # drawn after: on top, visible where tracking is good
+    assert all(matplotlib.colors.to_hex(lines[i].get_color()) == "#000000" for i in desired)
+
+
+def test_plot_of_one_configuration_puts_the_end_effector_where_the_kinematics_do(tmp_path, paper_arm):
+    q = torch.tensor([0.3, 0.8, -1.1], dtype=torch.float64)
+    fig = paper_arm.plot(q)
+    ax = fig.axes[0]
+    marker = [line for line in ax.get_lines() if line.get_label() == "end effector"][0]
+    x, y, z = (float(v[0]) for v in marker.get_data_3d())
+    expected = paper_arm.end_effector_position(q[None])[0]  # pytorch-kinematics, an independent chain
+    assert torch.allclose(torch.tensor([x, y, z], dtype=torch.float64), expected, atol=1e-9)
+    import matplotlib.pyplot as plt
+
+    plt.close(fig)
+    path = paper_arm.plot(q, tmp_path / "arm.png")
+    assert path.stat().st_size > 5_000
+    with pytest.raises(ValueError, match=r"q must be \(3,\)"):
+        paper_arm.plot(torch.zeros(4))
+
+
+def test_the_animation_follows_the_recorded_run(tmp_path, paper_arm):
+    from PIL import Image
+
+    from neurosmc.plots import animate_arm
+
+    recording = _recording(40)
+    path = animate_arm(paper_arm, [("SMC", recording), ("neuro-SMC", recording)], tmp_path / "arm.gif", fps=10)
+    with Image.open(path) as gif:
+        assert gif.n_frames == 11  # 1 s at 10 frames a second, both ends
+        first = gif.convert("RGB").tobytes()
+        gif.seek(gif.n_frames - 1)
+        assert gif.convert("RGB").tobytes() != first  # the arm moved
+    assert not list(tmp_path.glob(".*tmp*"))  # written whole, no temporary left
+
+
+def test_the_kernel_cache_is_the_users_own_and_the_environment_moves_it(monkeypatch, tmp_path):
+    from neurosmc.codegen import torch_api
+
+    monkeypatch.delenv("NEUROSMC_CACHE_DIR", raising=False)
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "xdg"))
+    if not __import__("sys").platform.startswith(("win", "darwin")):
+        assert torch_api.cache_dir() == tmp_path / "xdg" / "neurosmc"
+    monkeypatch.setenv("NEUROSMC_CACHE_DIR", str(tmp_path / "mine"))
+    assert torch_api.cache_dir() == tmp_path / "mine"
+    assert "torchinductor" not in str(torch_api.cache_dir())
