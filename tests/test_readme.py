@@ -189,3 +189,33 @@ def test_make_test_fast_leaves_out_the_slow_tests():
                           timeout=300, cwd=ROOT)
     collected = [line for line in proc.stdout.splitlines() if "::" in line]
     assert collected and all(line.startswith("tests/test_track.py::") for line in collected), proc.stdout
+
+
+def _plain_run_commands() -> list[list[str]]:
+    """The README's single run.py commands (no sweep, no user directory), as argument lists."""
+    import shlex
+
+    commands = []
+    for block in re.findall(r"```bash\n(.*?)```", README.read_text(), re.S):
+        for line in block.replace("\\\n", " ").splitlines():
+            words = shlex.split(line.split("  #", 1)[0])
+            sweep_or_user_dir = "--multirun" in words or any("searchpath" in w for w in words)
+            if "experiments/run.py" in words and not sweep_or_user_dir:
+                arguments = words[words.index("experiments/run.py") + 1:]
+                if arguments not in commands:
+                    commands.append(arguments)
+    return commands
+
+
+@pytest.mark.parametrize("arguments", _plain_run_commands(), ids=lambda a: " ".join(a)[:60])
+def test_the_readme_runs_track_over_their_whole_duration(tmp_path, arguments):
+    """Each single run the README prints, as printed (into a temporary directory, without the
+    dashboards and figures): it finishes and keeps every seed on track, and says nothing about
+    lost seeds."""
+    out = tmp_path / "run"
+    proc = subprocess.run([sys.executable, str(ROOT / "experiments" / "run.py"), *arguments, f"hydra.run.dir={out}",
+                           "logger=none", "figures=false"], capture_output=True, text=True, timeout=600, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    assert "warning:" not in proc.stderr, proc.stderr
+    metrics = json.loads((out / "metrics.json").read_text())
+    assert metrics["track"]["on_track_fraction"] == 1.0 and metrics["execution"]["path"] == "fused"

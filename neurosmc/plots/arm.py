@@ -120,7 +120,10 @@ def animate_arm(robot, recordings: Sequence[tuple[str, dict[str, torch.Tensor]]]
                     ax.draw_artist(arm)
             clock.set_text(f"t = {float(time[pick[f]]):.2f} s")
             fig.draw_artist(clock)
-            images.append(Image.fromarray(np.asarray(canvas.buffer_rgba())[..., :3].copy()).quantize(colors=64))
+            frame = Image.fromarray(np.asarray(canvas.buffer_rgba())[..., :3].copy())
+            if not images:  # the palette of the first frame (the same colours throughout), found once
+                palette = frame.quantize(colors=64, method=Image.Quantize.FASTOCTREE)
+            images.append(frame.quantize(palette=palette, dither=Image.Dither.NONE))
     finally:
         plt.close(fig)
     frame_ms = max(20, round(1000 * duration / (frames - 1))) if duration else round(1000 / fps)

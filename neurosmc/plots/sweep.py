@@ -52,8 +52,12 @@ def figure_sweep(rows: list[dict], param: str, path: Path, metric: str = "rms_ca
         ax.fill_between(x, lo, hi, color=color, alpha=0.2)
     if log_y:  # errors spanning decades: a linear axis flattens the smaller ones at zero
         ax.set_yscale("log")
-    if log_x:  # gains swept by factors
+    if log_x:  # gains swept by factors: ticked at the values swept
+        from matplotlib.ticker import NullFormatter
+
         ax.set_xscale("log")
+        ax.set_xticks(sorted(set(xs)), [f"{v:g}" for v in sorted(set(xs))])
+        ax.xaxis.set_minor_formatter(NullFormatter())
     ax.grid(True, which="major", alpha=0.3)
     ax.set_xlabel(param)
     ax.set_ylabel(f"{metric} (mean, 95% CI)")
