@@ -48,11 +48,11 @@ from experiments.wiring import write_text
 from neurosmc.codegen import torch_api
 from neurosmc.control import NeuroSlidingModeController
 from neurosmc.experiment import build_plant, build_reference, run_configuration
-from neurosmc.files import replacing
 from neurosmc.learning import MomentumFeedbackLearning
 from neurosmc.loggers import TensorBoardLogger
 from neurosmc.metrics import TrackingMetrics
 from neurosmc.networks import RBFLikeNetwork
+from neurosmc.plots.throughput import figure_throughput
 from neurosmc.robot import JointFriction, RigidBodyRobot, asset_path
 from neurosmc.simulation import SimulationSettings
 from neurosmc.trajectories import SlantedCircle
@@ -271,35 +271,6 @@ def throughput_markdown(result: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
-def throughput_figure(result: dict, path: Path) -> Path:
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
-
-    fig, ax = plt.subplots(figsize=(8, 5.5))
-    methods = list(dict.fromkeys(r["method"] for r in result["rows"]))
-    for method in methods:
-        points = [(r["batch"], r["samples_per_s"]) for r in result["rows"]
-                  if r["method"] == method and r["samples_per_s"]]
-        if points:
-            xs, ys = zip(*points, strict=True)
-            style = "-" if method.startswith("neurosmc") else "--"
-            ax.plot(xs, ys, style, marker="o", label=method)
-    ax.set_xscale("log")
-    ax.set_yscale("log")
-    ax.set_xlabel("batch size B (seeds)")
-    ax.set_ylabel("control samples / s")
-    ax.set_title("Closed-loop throughput (RK4 × 2 per 1 ms sample)")
-    ax.grid(True, which="both", alpha=0.3)
-    ax.legend(fontsize=7, loc="upper left")
-    fig.tight_layout()
-    with replacing(path) as tmp:  # written, then renamed over the target
-        fig.savefig(tmp, dpi=120)
-    plt.close(fig)
-    return path
-
-
 def constants_section(batch: int, repeats: int) -> dict:
     """What passing the components' constants as data costs, at ``batch`` seeds."""
     from experiments import throughput as tp
@@ -441,7 +412,7 @@ def main(argv: list[str] | None = None) -> int:
     write_text(args.out / "benchmark.json", json.dumps(results, indent=2) + "\n")
     for r in results:
         if r["section"] == "throughput":
-            throughput_figure(r, args.out / "throughput.png")
+            figure_throughput(r["rows"], args.out / "throughput.png")
     print(f"Written to {args.out}")
     return 0
 
