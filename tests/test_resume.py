@@ -112,7 +112,7 @@ def test_an_interrupted_sweep_resumed_with_the_same_command_skips_the_complete_j
     same command with resume=true finds the sweep directory by itself (no hydra.sweep.dir given),
     leaves job 0 as it was, runs jobs 1 and 2, and writes a summary of all three."""
     # job 1: some seconds of work; an interpolation among the overrides is matched as written
-    command = _sweep_command("sim.duration=10", "sim.num_seeds=2,4096,3", "seed=${sim.num_seeds}")
+    command = _sweep_command("sim.duration=10", "sim.num_seeds=2,2048,3", "seed=${sim.num_seeds}")
     errors = tmp_path / "stderr.txt"
     with open(errors, "w") as stream:
         proc = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=stream, cwd=tmp_path)
@@ -143,11 +143,11 @@ def test_an_interrupted_sweep_resumed_with_the_same_command_skips_the_complete_j
     assert f"{sweep / '1'} is run again (interrupted after" in log
     assert json.loads((sweep / "1" / "previous_attempt" / "metrics.json").read_text())["interrupted"] is True
     again = json.loads((sweep / "1" / "metrics.json").read_text())
-    assert "interrupted" not in again and again["num_seeds"] == 4096
-    assert json.loads((sweep / "1" / "run_info.json").read_text())["config"]["seed"] == 4096
+    assert "interrupted" not in again and again["num_seeds"] == 2048
+    assert json.loads((sweep / "1" / "run_info.json").read_text())["config"]["seed"] == 2048
     rows = _summary(sweep)
     assert [(r["job"], r["sim.num_seeds"], r["status"]) for r in rows] == [
-        ("0", "2", "ok"), ("1", "4096", "ok"), ("2", "3", "ok")]
+        ("0", "2", "ok"), ("1", "2048", "ok"), ("2", "3", "ok")]
 
 
 def test_a_failed_job_is_run_again_on_resume(tmp_path):
