@@ -30,6 +30,7 @@ from experiments.wiring import (
     write_json,
 )
 from neurosmc.experiment import run_configuration
+from neurosmc.metrics.track import on_track_seeds
 from neurosmc.plots import animate_arm, figure_compensation, figure_tracking
 from neurosmc.progress import Progress
 
@@ -72,9 +73,8 @@ def run(cfg: DictConfig, stop=None) -> dict:
     write_json(out_dir / "run_info.json", run_info(cfg, seeds, document["execution"]))  # last: the run is complete
     rms = document["rms_joint_error"]["mean"]
     shown = [f"{x:.3g}" if x is not None else "n/a" for x in rms] if isinstance(rms, list) else "n/a"
-    track = document["track"]
-    on_track = "" if "off_track" not in track else \
-        f", on track {track['num_seeds'] - track['diverged'] - track['off_track']}/{track['num_seeds']}"
+    kept = on_track_seeds(document["track"])
+    on_track = "" if kept is None else f", on track {kept}/{document['num_seeds']}"
     log.info("RMS joint error %s rad, diverged %d/%d%s, %.1f s wall", shown, document["diverged"],
              document["num_seeds"], on_track, document["wall_time_s"])
     warn_if_seeds_lost(document)

@@ -95,9 +95,13 @@ def non_finite_values(cfg: DictConfig) -> list[tuple[str, float]]:
         elif isinstance(node, float) and not math.isfinite(node):
             found.append((prefix[:-1], node))
 
-    mine = OmegaConf.masked_copy(cfg, [key for key in cfg.keys() if key != "hydra"])
-    walk(OmegaConf.to_container(mine, resolve=True), "")
+    walk(OmegaConf.to_container(without_hydra(cfg), resolve=True), "")
     return found
+
+
+def without_hydra(cfg: DictConfig) -> DictConfig:
+    """The config less Hydra's own node."""
+    return OmegaConf.masked_copy(cfg, [key for key in cfg.keys() if key != "hydra"])
 
 
 def check_finite(cfg: DictConfig) -> None:
@@ -508,10 +512,9 @@ def crash_line(exc: BaseException) -> str:
             shown = Path(frame.filename).resolve().relative_to(Path.cwd())
         except ValueError:
             shown = frame.filename
-        where = f" (raised at {shown}:{frame.lineno} in {frame.name}"
+        where = f"raised at {shown}:{frame.lineno} in {frame.name}; "
     text = " ".join(str(exc).split()) or "no message"
-    return f"{type(exc).__name__}: {text}{where}; HYDRA_FULL_ERROR=1 shows the traceback)" if where else \
-        f"{type(exc).__name__}: {text} (HYDRA_FULL_ERROR=1 shows the traceback)"
+    return f"{type(exc).__name__}: {text} ({where}HYDRA_FULL_ERROR=1 shows the traceback)"
 
 
 def _entries(directory: Path) -> set[str] | None:
@@ -536,12 +539,10 @@ def _remove_what_this_run_wrote(directory: Path, before: set[str] | None) -> Non
     ``directory`` since ``before`` (a log, event files) is removed, and the directory with it when
     nothing else but Hydra's record of the config (``.hydra``) is left. Anything there before the
     run is kept."""
-    import logging as logging_module
-
     if before is None or (directory / "metrics.json").exists() and "metrics.json" not in before:
         return
-    for handler in logging_module.getLogger().handlers:  # run.log: closed before it goes
-        if isinstance(handler, logging_module.FileHandler) and Path(handler.baseFilename).parent == directory:
+    for handler in logging.getLogger().handlers:  # run.log: closed before it goes
+        if isinstance(handler, logging.FileHandler) and Path(handler.baseFilename).parent == directory:
             handler.close()
     for name in _entries(directory) or set():
         if name in before:
@@ -679,8 +680,7 @@ def dry_run(cfg: DictConfig) -> bool:
     the run directory Hydra made removed; True. Else False."""
     if not cfg.get("dry_run"):
         return False
-    mine = OmegaConf.masked_copy(cfg, [key for key in cfg.keys() if key != "hydra"])
-    print(OmegaConf.to_yaml(mine, resolve=True), end="")
+    print(OmegaConf.to_yaml(without_hydra(cfg), resolve=True), end="")
     remove_empty_run_dir()
     return True
 

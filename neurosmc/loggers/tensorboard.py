@@ -217,6 +217,7 @@ class TensorBoardLogger:
         key = tuple(names)
         if key != getattr(self, "_tag_key", None):  # the template, built once per layout
             self._tag_key = key
+            self._tags = self.tag_list(names)
             self._template, self._offsets = self._events(names)
         rows = stats.shape[0]
         diverged = (~records["active"]).sum(1, keepdim=True).numpy()
@@ -234,7 +235,7 @@ class TensorBoardLogger:
                 self.writer.write(event_bytes(time.time(), index, summary.tobytes()))
         self.writer.flush()  # a dashboard open during the run sees each block
         if self.csv is not None:
-            self.csv.write(self.tag_list(names), steps, values)
+            self.csv.write(self._tags, steps, values)
 
     def log_figures(self, figures: dict[str, Path]) -> None:
         """PNG files as images, tagged ``figures/<name>``."""

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from neurosmc.metrics.track import on_track_seeds
 from neurosmc.paper import PAPER_TABLE1_CARTESIAN_ERROR_M, PAPER_TABLE2_RMS_JOINT_ERROR_RAD
 
 
@@ -26,9 +27,9 @@ def _ratio(a: dict, b: dict, index: int | None = None) -> str:
 def _kept(metrics: dict, name: str) -> str:
     """``SMC: 32 on track, 0 diverged`` (on track only where the run lasted past the settle time)."""
     track = metrics.get("track") or {}
-    if "off_track" not in track:
+    on = on_track_seeds(track) if track else None
+    if on is None:
         return f"{name}: {metrics['diverged']} diverged"
-    on = track["num_seeds"] - track["diverged"] - track["off_track"]
     return f"{name}: {on} on track, {track['off_track']} off track, {track['diverged']} diverged"
 
 

@@ -44,6 +44,11 @@ def _first(times: torch.Tensor, where: torch.Tensor) -> float | None:
     return round(float(picked.min()), 6) if picked.numel() else None
 
 
+def on_track_seeds(track: dict) -> int | None:
+    """Seeds that kept the track; None for a run shorter than the settle time (not judged)."""
+    return track["num_seeds"] - track["diverged"] - track["off_track"] if "off_track" in track else None
+
+
 def lost_seeds(track: dict) -> int:
     """Seeds that diverged or went off track."""
     return track["diverged"] + track.get("off_track", 0)
