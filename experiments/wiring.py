@@ -161,7 +161,7 @@ def settings_from(cfg: DictConfig) -> SimulationSettings:
                               substeps=sim.get("substeps") if plant_dt is None else None,
                               integrator=str(sim.integrator), divergence_velocity=float(sim.divergence_velocity),
                               trace_plant=bool(sim.trace_plant), fast=fast, fuse=bool(sim.fuse),
-                              num_threads=_threads(sim.num_threads))
+                              num_threads=_threads(sim.num_threads), unroll_limit=sim.unroll_limit)
 
 
 def setup_torch(cfg: DictConfig) -> tuple[torch.dtype, str]:

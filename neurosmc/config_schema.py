@@ -214,6 +214,7 @@ class SimConfig:
     trace_plant: bool = True
     fast: Any = "auto"  # auto, true or false
     fuse: bool = True
+    unroll_limit: int = 64
 
 
 @dataclasses.dataclass

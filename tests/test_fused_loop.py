@@ -14,7 +14,7 @@ import pytest
 import torch
 from conftest import PAPER_Q0, ROUND_OFF, assert_round_off
 
-from neurosmc.codegen import cpu_kernel, torch_api
+from neurosmc.codegen import arrays, cpu_kernel, torch_api
 from neurosmc.codegen.symbolic import helpers_source
 from neurosmc.control import (
     ComputedTorqueController,
@@ -638,10 +638,14 @@ def test_a_derive_that_is_not_per_seed_is_a_clear_error(paper_arm, reference):
                  observers=[tap])
 
 
-@pytest.mark.parametrize("name", ["gaussian_rbf", "gaussian_rbf_learned_centres", "mlp_tanh_two_layers", "mlp_relu"])
+@pytest.mark.parametrize("name", ["gaussian_rbf", "gaussian_rbf_learned_centres", "mlp_tanh_two_layers", "mlp_relu",
+                                  "mlp_tanh_wide", "gaussian_rbf_loops"])
 def test_the_shipped_architectures_run_fused_as_eager(paper_arm, reference, name):
     """gaussian_rbf (fixed and learned centres) and mlp (tanh, two layers; relu): every sample, the
-    metrics, records and learned weights, to round-off, with the input range of the reference."""
+    metrics, records and learned weights, to round-off, with the input range of the reference.
+    Below the unroll limit (each weight its own statements) and above it: an MLP whose hidden
+    layers have more weights than the limit (loops for them, the small output layer unrolled), and
+    a network at limit 0 (every tensor of every component in loops)."""
     import functools
 
     from neurosmc.experiment import network_input_range
@@ -653,11 +657,21 @@ def test_the_shipped_architectures_run_fused_as_eager(paper_arm, reference, name
                "gaussian_rbf_learned_centres": functools.partial(GaussianRBFNetwork, hidden_units=6,
                                                                  learn_centres=True, input_range=bounds),
                "mlp_tanh_two_layers": functools.partial(MLPNetwork, hidden=[5, 4], input_range=bounds),
-               "mlp_relu": functools.partial(MLPNetwork, hidden=[6], activation="relu")}[name]
+               "mlp_relu": functools.partial(MLPNetwork, hidden=[6], activation="relu"),
+               "mlp_tanh_wide": functools.partial(MLPNetwork, hidden=[16, 12], input_range=bounds),
+               "gaussian_rbf_loops": functools.partial(GaussianRBFNetwork, hidden_units=6, learn_centres=True,
+                                                       input_range=bounds)}[name]
+    limit = {"gaussian_rbf_loops": 0}.get(name, arrays.UNROLL_LIMIT)
+    if name == "mlp_tanh_wide":
+        assert 9 * 16 > limit and 16 * 12 > limit and 12 * 3 < limit  # both forms in one kernel
     plant = _perturbed_plant(paper_arm)
-    fast = _run(plant, reference, controller, True, network_factory=factory)
+    fast = _run(plant, reference, controller, True, network_factory=factory, unroll_limit=limit)
     eager = _run(plant, reference, controller, False, network_factory=factory)
-    _assert_same_run(fast, eager)
+    # loops sum a product in another order than torch's batched products (and than the unrolled
+    # trees): ulps (2e-16 after 5 samples) that the closed loop's feedback grows to ~1e-10 over the
+    # 30 samples with the wide network's larger gain
+    _assert_same_run(fast, eager, ROUND_OFF if name in ("mlp_tanh_two_layers", "mlp_relu", "gaussian_rbf",
+                                                        "gaussian_rbf_learned_centres") else 100 * ROUND_OFF)
     start = factory(seeds=SEEDS, n_inputs=9, n_outputs=3)
     moved = {k: (p - dict(start.named_parameters())[k]).abs().max() for k, p in fast[2].named_parameters()}
     assert all(m > 0 for m in moved.values()), moved  # every layer learned
@@ -752,13 +766,15 @@ def user_networks(tmp_path_factory):
     sys.path.remove(str(root))
 
 
+@pytest.mark.parametrize("unroll_limit", [None, 0], ids=["unrolled", "loops"])
 @pytest.mark.parametrize("target", ["layer_norm_mlp", "FrozenProjection"])
 def test_ordinary_single_seed_modules_chosen_by_config_run_fused_as_eager(paper_arm, reference, user_networks,
-                                                                          target):
+                                                                          target, unroll_limit):
     """A factory without a seeds argument (chosen by config: network._target_ names the user's
     code) builds one seed's ordinary module per seed, its own initialisation each; the loop stacks
     them, runs them batched eagerly and captures one seed fused: the same numbers to round-off, and
-    only what requires grad learns."""
+    only what requires grad learns. Element by element and in the array form's loops (limit 0:
+    layer norm, softmax, the in-place assignment as loops over their tensors)."""
     from hydra import compose, initialize_config_dir
 
     from experiments import wiring
@@ -778,7 +794,8 @@ def test_ordinary_single_seed_modules_chosen_by_config_run_fused_as_eager(paper_
         return make_network(factory, controller, seeds, paper_arm)
 
     plant = _perturbed_plant(paper_arm)
-    fast = _run(plant, reference, controller, True, network_factory=network_factory)
+    limit = {} if unroll_limit is None else {"unroll_limit": unroll_limit}
+    fast = _run(plant, reference, controller, True, network_factory=network_factory, **limit)
     eager = _run(plant, reference, controller, False, network_factory=network_factory)
     # the eager side's layers run torch's BLAS and native layer norm, which sum in another order than
     # the kernel's trees: differences of an ulp that the closed loop's feedback grows over the 30 samples

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import torch
 
-from neurosmc.codegen import cpu_kernel
+from neurosmc.codegen import arrays, cpu_kernel
 from neurosmc.codegen.capture import CaptureError, capture
 from neurosmc.codegen.lowering import SUPPORTED, Lowering, UnsupportedOperation, supported_markdown
 from neurosmc.codegen.symbolic import Function, helpers_source
@@ -20,12 +20,17 @@ from neurosmc.simulation import fused_loop
 WIDTH = fused_loop.vector_width("double")
 B = 3 * WIDTH + 3  # three vectors of seeds and a remainder
 README = Path(__file__).resolve().parent.parent / "README.md"
+# the lowering's two forms: element by element (the default limit, for these small tensors) and
+# the array form's loops (every tensor, at limit 0)
+FORMS = pytest.mark.parametrize("unroll_limit", [None, 0], ids=["unrolled", "loops"])
 
 
-def lowered(function, per_seed: dict[str, torch.Tensor], shared: dict[str, torch.Tensor] | None = None):
+def lowered(function, per_seed: dict[str, torch.Tensor], shared: dict[str, torch.Tensor] | None = None,
+            unroll_limit: int | None = None):
     """Run ``function`` (one seed's torch code) as a generated kernel over the B seeds of
     ``per_seed`` ((B, ...) tensors; bool ones become masks); ``shared`` tensors are the same for
-    every seed. Returns its outputs as (B, ...) tensors."""
+    every seed. ``unroll_limit``: the lowering's (0: every tensor in the array form, loops).
+    Returns its outputs as (B, ...) tensors."""
     shared = shared or {}
     captured = capture(function, {**{k: v[:1] for k, v in per_seed.items()}, **shared})
     f, rows = Function("double"), []
@@ -51,7 +56,8 @@ def lowered(function, per_seed: dict[str, torch.Tensor], shared: dict[str, torch
     inputs = [per_seed_array(per_seed[k]) if k in per_seed else array(
         [row(torch.full((B,), float(v), dtype=torch.float64)) for v in shared[k].reshape(-1)], tuple(shared[k].shape),
         shared[k].dtype == torch.bool) for k in captured.inputs]
-    outputs = Lowering("the test", data).run(captured.graph, inputs)
+    outputs = Lowering("the test", data, unroll_limit=unroll_limit).run(captured.graph, inputs)
+    outputs = [arrays.to_objects(arrays.materialize(v)) if isinstance(v, arrays.View) else v for v in outputs]
     stored = 0
     for value in outputs:
         for v in value.reshape(-1):
@@ -66,6 +72,7 @@ using V = at::vec::Vectorized<double>;
 extern "C" void kernel(const double* params, double* out, int64_t padded) {{
 {chr(10).join(f.constant_lines())}
     for (int64_t b = 0; b < padded; b += V::size()) {{
+        V T[{max(1, f.scratch)}];
         V P[{max(1, len(rows))}];
         for (int64_t j = 0; j < {len(rows)}; ++j) P[j] = V::loadu(params + j * padded + b);
 {chr(10).join(f.lines)}
@@ -134,9 +141,10 @@ def elementwise(x, y):
 
 
 @pytest.mark.every_isa
-def test_every_elementwise_and_structural_operation_matches_torch():
+@FORMS
+def test_every_elementwise_and_structural_operation_matches_torch(unroll_limit):
     x, y = _inputs()
-    got = lowered(elementwise, {"x": x, "y": y})
+    got = lowered(elementwise, {"x": x, "y": y}, unroll_limit=unroll_limit)
     expected = elementwise(x, y)
     assert got.keys() == expected.keys()
     for name, value in expected.items():
@@ -162,18 +170,20 @@ def _vjp_case(x, y, w, cotangent):
 
 
 @pytest.mark.every_isa
-def test_vjps_as_autograd_computes_them_match_torch():
+@FORMS
+def test_vjps_as_autograd_computes_them_match_torch(unroll_limit):
     x, y = _inputs()
     g = torch.Generator().manual_seed(1)
     w = torch.randn(B, 3, 4, generator=g, dtype=torch.float64)
     cotangent = torch.randn(B, 3, generator=g, dtype=torch.float64)
-    got = lowered(_vjp_case, {"x": x, "y": y, "w": w, "cotangent": cotangent})
+    got = lowered(_vjp_case, {"x": x, "y": y, "w": w, "cotangent": cotangent}, unroll_limit=unroll_limit)
     for name, value in _vjp_case(x, y, w, cotangent).items():
         torch.testing.assert_close(got[name], value, rtol=1e-12, atol=1e-13, msg=lambda m, name=name: f"{name}: {m}")
     assert got["grad_w"].abs().max() > 1e-3  # the check has teeth
 
 
-def test_shared_inputs_and_in_place_code():
+@FORMS
+def test_shared_inputs_and_in_place_code(unroll_limit):
     """Inputs shared by every seed (a reference sample) and in-place updates (functionalised)."""
     x, y = _inputs()
 
@@ -184,7 +194,7 @@ def test_shared_inputs_and_in_place_code():
         return {"z": z, "sum": z.sum(1)}
 
     shared = torch.tensor([0.5, -1.0, 2.0, 0.0], dtype=torch.float64)
-    got = lowered(code, {"x": x}, {"shared": shared})
+    got = lowered(code, {"x": x}, {"shared": shared}, unroll_limit=unroll_limit)
     torch.testing.assert_close(got["z"], (x + shared) * 2.0, rtol=1e-15, atol=0)
 
 
@@ -246,9 +256,10 @@ def more_operations(x, y):
 
 
 @pytest.mark.every_isa
-def test_more_operations_match_torch():
+@FORMS
+def test_more_operations_match_torch(unroll_limit):
     x, y = _inputs()
-    got = lowered(more_operations, {"x": x, "y": y})
+    got = lowered(more_operations, {"x": x, "y": y}, unroll_limit=unroll_limit)
     for name, value in more_operations(x, y).items():
         torch.testing.assert_close(got[name], value, rtol=1e-13, atol=1e-13, msg=lambda m, name=name: f"{name}: {m}")
     assert (got["max"] % 1 != 0).all() and got["assigned"][:, 0].abs().max() == 0  # indices added; the zeroed column
@@ -298,10 +309,11 @@ def layer_outputs_and_vjps(x, y, cotangent):
 
 
 @pytest.mark.every_isa
-def test_every_per_sample_torch_nn_layer_fuses_forward_and_vjp():
+@FORMS
+def test_every_per_sample_torch_nn_layer_fuses_forward_and_vjp(unroll_limit):
     x, y = _inputs()
     cotangent = torch.randn(B, 4, generator=torch.Generator().manual_seed(2), dtype=torch.float64)
-    got = lowered(layer_outputs_and_vjps, {"x": x, "y": y, "cotangent": cotangent})
+    got = lowered(layer_outputs_and_vjps, {"x": x, "y": y, "cotangent": cotangent}, unroll_limit=unroll_limit)
     for b in (0, WIDTH + 1, B - 1):  # seeds of the first, second and last vector, each against torch alone
         expected = layer_outputs_and_vjps(x[b: b + 1], y[b: b + 1], cotangent[b: b + 1])
         assert got.keys() == expected.keys()

@@ -16,3 +16,5 @@ trace_plant: true          # eager loop: replay the plant step as a TorchScript 
 fast: auto                 # auto: the whole loop as one generated C++ kernel when it builds, else the eager loop
                            #   (with a notice why); true: insist (an error when it cannot); false: the eager loop
 fuse: true                 # with fast=true, false compiles the plant alone with torch.compile (the rest eager)
+unroll_limit: 64           # fused kernel: tensors of more elements per seed (a network's weights) run as loops,
+                           #   smaller ones element by element (faster to run, slower to build)

@@ -29,6 +29,8 @@ import numpy as np
 import torch
 from torch import fx
 
+from neurosmc.codegen import arrays as array_form
+from neurosmc.codegen.arrays import View
 from neurosmc.codegen.symbolic import Mask, Var, literal
 
 
@@ -95,6 +97,7 @@ def _extreme(method: str, keeps: Callable) -> Callable:
 
 _maximum = _extreme("maximum", operator.ge)
 _minimum = _extreme("minimum", operator.le)
+_maximum.identity, _minimum.identity = -math.inf, math.inf
 
 
 def _where(condition, a, b):
@@ -127,6 +130,8 @@ def _logical(op: str):
         if isinstance(a, bool):
             a, b = b, a
         return {"and": operator.and_, "or": operator.or_, "xor": operator.xor}[op](a, b)
+    if op in ("and", "or"):
+        apply.identity = op == "and"
     return apply
 
 
@@ -212,9 +217,10 @@ UNARY["relu"] = lambda x: _maximum(x, 0.0)
 # --- arrays ----------------------------------------------------------------------------------
 
 
-def as_array(values) -> np.ndarray:
-    """An object array of ``values`` (nested lists or an array), elements kept as they are."""
-    if isinstance(values, np.ndarray) and values.dtype == object:
+def as_array(values) -> np.ndarray | View:
+    """An object array of ``values`` (nested lists or an array), elements kept as they are; a
+    view of the array form stays one."""
+    if isinstance(values, View) or (isinstance(values, np.ndarray) and values.dtype == object):
         return values
     if isinstance(values, np.ndarray):
         return _objects(values.tolist(), values.shape)
@@ -241,15 +247,31 @@ def from_tensor(t: torch.Tensor) -> np.ndarray:
 
 
 def is_constant(array) -> bool:
+    if isinstance(array, View):
+        return False
     if not isinstance(array, np.ndarray):
         return not isinstance(array, Var)
     return not any(isinstance(x, Var) for x in array.reshape(-1))
 
 
-def _map(fn: Callable, *arrays) -> np.ndarray:
-    """Elementwise ``fn`` with NumPy broadcasting; Python numbers broadcast as scalars."""
+def _map(fn: Callable, *arrays) -> np.ndarray | View:
+    """Elementwise ``fn`` with NumPy broadcasting; Python numbers broadcast as scalars. Above the
+    unroll limit (or on a view) the same ``fn`` is one loop body of the array form."""
+    if _array_form(*arrays):
+        return array_form.elementwise(fn, *arrays)
     ufunc = np.frompyfunc(fn, len(arrays), 1)
     return as_array(np.asarray(ufunc(*arrays), dtype=object))
+
+
+def _array_form(*values, size: int | None = None) -> bool:
+    """Whether an operation on ``values`` takes the array form: one is a view, or the operation's
+    size (by default its broadcast output's) passes the unroll limit and some value is per seed."""
+    if any(isinstance(v, View) for v in values):
+        return True
+    if size is None:
+        shapes = [v.shape for v in values if isinstance(v, np.ndarray)]
+        size = math.prod(np.broadcast_shapes(*shapes)) if shapes else 1
+    return size > array_form.limit() and array_form.function_of(*values) is not None
 
 
 def _dims(dims, ndim: int) -> tuple[int, ...]:
@@ -272,6 +294,12 @@ def _reduce(array: np.ndarray, dims, keepdim: bool, combine: Callable) -> np.nda
     dims = _dims(dims, array.ndim)
     if array.ndim == 0:
         return array
+    identity = getattr(combine, "identity", None)
+    if identity is not None and _array_form(array, size=array.size):
+        view = array_form.as_view(array_form.function_of(array), array)
+        return array_form.reduce(view, dims, keepdim, combine, identity)
+    if isinstance(array, View):  # a combination the loops do not know: element by element
+        array = array_form.to_objects(array)
     moved = np.moveaxis(array, dims, range(array.ndim - len(dims), array.ndim))
     kept_shape = moved.shape[: array.ndim - len(dims)]
     flat = moved.reshape(*kept_shape, -1)
@@ -290,12 +318,23 @@ def _add(a, b):
     return a + b
 
 
+_add.identity = -0.0  # x + (−0) is x for every x, −0 included
+
+
 def _is_zero(x) -> bool:
     return isinstance(x, int | float) and not isinstance(x, bool) and x == 0
 
 
+def _multiply(x, y):
+    return _value(x) * _value(y)
+
+
 def _matmul(a: np.ndarray, b: np.ndarray) -> np.ndarray:
-    """torch.matmul's shapes (vectors, matrices, batches broadcast), each dot product a tree."""
+    """torch.matmul's shapes (vectors, matrices, batches broadcast), each dot product a tree
+    (loops in the array form, above the unroll limit of multiply-adds)."""
+    work = a.size * (b.shape[-1] if b.ndim > 1 else 1)
+    if _array_form(a, b, size=work):
+        return array_form.matmul(a, b, _multiply, _add)
     a, b = _map(_value, a), _map(_value, b)
     vector_a, vector_b = a.ndim == 1, b.ndim == 1
     a = a[None, :] if vector_a else a
@@ -423,7 +462,7 @@ def _shape_only(node, *args, **kwargs):
     """An operation whose result depends on its input's shape and type only (``zeros_like``):
     torch evaluates it on a stand-in of that shape."""
     def stand_in(spec, value):
-        if isinstance(spec, fx.Node) and isinstance(value, np.ndarray):
+        if isinstance(spec, fx.Node) and isinstance(value, np.ndarray | View):
             meta = spec.meta["val"]
             return torch.zeros(meta.shape, dtype=meta.dtype)
         return value
@@ -822,16 +861,26 @@ class Lowering:
         component: named in errors ("RBFLikeNetwork", "the controller", ...).
         constant: maps a floating tensor constant of the graph to an object array of its shape
             (for instance run-time data of the kernel); default: its numbers, compiled in.
+        unroll_limit: tensors of more elements (products of more multiply-adds) take the array
+            form, loops (:mod:`neurosmc.codegen.arrays`); default :data:`~neurosmc.codegen.array_form.UNROLL_LIMIT`.
     """
 
-    def __init__(self, component: str, constant: Callable[[torch.Tensor], np.ndarray] | None = None):
+    def __init__(self, component: str, constant: Callable[[torch.Tensor], np.ndarray] | None = None,
+                 unroll_limit: int | None = None):
         self.component = component
         self.constant = constant or from_tensor
+        self.unroll_limit = array_form.UNROLL_LIMIT if unroll_limit is None else unroll_limit
         self._missing: dict[str, str] = {}  # the operations it could not lower, with why, in graph order
 
     def run(self, graph: fx.GraphModule, inputs: Sequence) -> list:
-        """Values of the graph's outputs (object arrays) for ``inputs``: one per placeholder, each
-        an object array of the placeholder's shape or a callable giving one (made only if used)."""
+        """Values of the graph's outputs for ``inputs``: one per placeholder, each an object
+        array of the placeholder's shape, a :class:`~neurosmc.codegen.arrays.View`, or a callable
+        giving one (made only if used). An output is an object array at or below the unroll
+        limit, a view above it."""
+        with array_form.unroll_limit(self.unroll_limit):
+            return self._run(graph, inputs)
+
+    def _run(self, graph: fx.GraphModule, inputs: Sequence) -> list:
         env: dict[fx.Node, object] = {}
         placeholders = [n for n in graph.graph.nodes if n.op == "placeholder"]
         if len(placeholders) != len(inputs):
@@ -893,8 +942,10 @@ class Lowering:
         except Exception as exc:  # arguments a handler does not take (an overload it does not know, say)
             return self._missed(node, name, f"{type(exc).__name__}: {str(exc).splitlines()[0] if str(exc) else ''}")
         if not isinstance(result, list):
-            result = as_array(result)
+            result = _settled(as_array(result), len(node.users))
             self._check(node, result)
+        else:
+            result = [_settled(r, 1) if isinstance(r, View) else r for r in result]
         return result
 
     def _missed(self, node: fx.Node, name: str, why: str):
@@ -917,6 +968,21 @@ class Lowering:
                                        f"lowered to shape {value.shape}, torch gives {tuple(expected.shape)}")
 
 
+def _settled(value, users: int):
+    """A node's value as its consumers take it: a view at or below the unroll limit becomes an
+    object array (its elements are then statements, or names of buffer elements); a lazy view
+    that several consumers read, and that costs more than a few operations an element (or is
+    small: an activation), is computed once into scratch space; a cheap one over a weight
+    matrix is computed again by each (reading it back would cost more than its few operations)."""
+    if not isinstance(value, View):
+        return value
+    if value.size <= array_form.limit():
+        return array_form.to_objects(value)
+    if value.lazy and users > 1 and (value.size <= 256 or array_form.statements_per_element(value) > 8):
+        return array_form.materialize(value)
+    return value
+
+
 def _all_constant(args, kwargs) -> bool:
     leaves = []
 
@@ -932,7 +998,7 @@ def _all_constant(args, kwargs) -> bool:
 
     visit(args)
     visit(kwargs)
-    return all(is_constant(x) for x in leaves if isinstance(x, np.ndarray))
+    return all(is_constant(x) for x in leaves if isinstance(x, np.ndarray | View))
 
 
 def _tensors(spec, values):

@@ -108,6 +108,11 @@ class Function:
         self._sincos: dict[str, list[Var]] = {}  # argument name -> [sin, cos]
         self._count = 0
         self._true = False  # whether the all-ones mask constant is used
+        self._scopes: list[tuple[dict, dict]] = []  # the sin/cos memo and element memo of each enclosing block
+        self.memo: dict = {}  # values of the array form's lazy elements made in this block (arrays.Elementwise)
+        self._loops = 0
+        self.scratch = 0  # V elements of per-thread scratch space the code uses (``T[...]``, see :meth:`reserve`)
+        self._arrays: dict[tuple, str] = {}  # compile-time number arrays (values -> name)
 
     def _fresh_name(self) -> str:
         self._count += 1
@@ -143,6 +148,8 @@ class Function:
         if self._true:  # every bit set: what a comparison that holds gives (no floating literal has it)
             zero = self._constants[literal(0.0)]
             lines.append(f"const V mask_true = {zero} == {zero};")
+        for values, name in self._arrays.items():
+            lines.append(f"static const {self.ctype} {name}[] = {{{', '.join(values)}}};")
         return lines
 
     def call(self, function: str, inputs: list, outputs: int, *extra: str) -> list[Var]:
@@ -156,14 +163,35 @@ class Function:
         return [Var(self, f"{name}[{i}]") for i in range(outputs)]
 
     def open_scope(self) -> None:
-        """A C++ block starts (``if (...) {``): values made inside it die at its end, so the
-        sin/cos memo must not hand them out afterwards (nor earlier ones be assumed inside)."""
-        self._sincos_outside = self._sincos
-        self._sincos = dict(self._sincos)
+        """A C++ block starts (``if (...) {``, a loop's body): values made inside it die at its
+        end, so the sin/cos memo must not hand them out afterwards. Blocks nest."""
+        self._scopes.append((self._sincos, self.memo))
+        self._sincos, self.memo = dict(self._sincos), dict(self.memo)
 
     def close_scope(self) -> None:
-        """The block opened by :meth:`open_scope` ends."""
-        self._sincos = self._sincos_outside
+        """The innermost block opened by :meth:`open_scope` ends."""
+        self._sincos, self.memo = self._scopes.pop()
+
+    def loop_index(self) -> str:
+        """A fresh name for a loop's index (``i<j>``, an ``int64_t``)."""
+        self._loops += 1
+        return f"i{self._loops - 1}"
+
+    def reserve(self, size: int) -> int:
+        """``size`` vectors of the per-thread scratch array ``T`` (where the array form keeps the
+        tensors it makes): the first one's index. Every reservation is its own (nothing is reused
+        within a sample), so a value written there stays valid to the end of the sample."""
+        first = self.scratch
+        self.scratch += size
+        return first
+
+    def number_array(self, values: tuple[float, ...]) -> str:
+        """The name of a compile-time array of these numbers (``static const <ctype> k<j>[]``),
+        declared once per function with the constants."""
+        key = tuple(literal(float(v)) for v in values)
+        if key not in self._arrays:
+            self._arrays[key] = f"k{len(self._arrays)}"
+        return self._arrays[key]
 
     def sincos(self, x: Var) -> list[Var]:
         """[sin x, cos x] from one call of the ``sincos_v`` helper (made once per argument)."""

@@ -194,7 +194,7 @@ def fused_loop_or_reason(plant: Plant, reference: JointReference, controller, se
         return None, reason
     try:
         return fused_loop.FusedClosedLoop(plant, reference, controller, settings, q, qd, network, learning,
-                                          observers), None
+                                          observers, unroll_limit=settings.unroll_limit), None
     except (fused_loop.NotFusable, torch_api.KernelBuildError) as exc:
         return None, str(exc)
     except ValueError:  # shapes the eager loop refuses too: the user's error, not the kernel's

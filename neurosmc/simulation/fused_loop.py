@@ -38,7 +38,7 @@ import numpy as np
 import torch
 from torch import nn
 
-from neurosmc.codegen import cpu_kernel
+from neurosmc.codegen import arrays, cpu_kernel
 from neurosmc.codegen.capture import Captured, capture, one_seed
 from neurosmc.codegen.lowering import Lowering, UnsupportedOperation, as_array, as_number, unknown_operations
 from neurosmc.codegen.symbolic import Function, Lanes, helpers_source
@@ -109,9 +109,12 @@ def vector_width(ctype: str) -> int:
 
 
 class _Table:
-    """Named blocks of rows of (B,) values, packed into one (R, padded) tensor."""
+    """Named blocks of rows of (B,) values, packed into one (R, padded) tensor, or with
+    ``grouped`` into (groups, R, W): each seed group's rows contiguous, as the array form's loops
+    read a large block (``array``: the name the generated code reads it by)."""
 
-    def __init__(self):
+    def __init__(self, array: str, grouped: bool = False):
+        self.array, self.grouped = array, grouped
         self.rows: list[torch.Tensor | None] = []
         self.blocks: dict[str, tuple[int, tuple[int, ...]]] = {}  # name -> (first row, per-seed shape)
 
@@ -126,13 +129,37 @@ class _Table:
         self.rows.extend(flat.t().unbind(0))
         return first
 
-    def packed(self, batch: int, padded: int, dtype) -> torch.Tensor:
+    def packed(self, batch: int, padded: int, dtype, width: int) -> torch.Tensor:
         if not self.rows:
-            return torch.zeros(1, padded, dtype=dtype)
+            return _aligned_empty((padded // width, 1, width) if self.grouped else (1, padded), dtype).zero_()
         table = torch.stack([r.to(dtype) for r in self.rows])
         if padded > batch:  # the padding repeats the last seed: finite, harmless work
             table = torch.cat([table, table[:, -1:].expand(-1, padded - batch)], 1)
-        return table.contiguous()
+        if not self.grouped:
+            return table.contiguous()
+        grouped = table.reshape(len(self.rows), padded // width, width).transpose(0, 1)
+        out = _aligned_empty(tuple(grouped.shape), dtype)  # whole vectors: V loads need their alignment
+        out.copy_(grouped)
+        return out
+
+    def read(self, table: torch.Tensor, name: str, batch: int) -> torch.Tensor:
+        """(B, ...) copy of block ``name`` of the packed ``table``."""
+        first, shape = self.blocks[name]
+        size = math.prod(shape)
+        if self.grouped:
+            rows = table[:, first: first + size].transpose(0, 1).reshape(size, -1)[:, :batch]
+        else:
+            rows = table[first: first + size, :batch]
+        return rows.t().reshape(batch, *shape).clone()
+
+    def symbolic(self, f: Function, name: str, shape: tuple[int, ...]) -> np.ndarray | arrays.View:
+        """Block ``name`` as ``f`` reads it, in ``shape``: elements ``<array>[row]`` (rows), or a
+        view of the group's array (grouped)."""
+        first, block_shape = self.blocks[name]
+        size = math.prod(block_shape)
+        if self.grouped:
+            return arrays.View(arrays.Buffer(f, self.array, first, size), shape)
+        return _array([f.argument(self.array, first + i) for i in range(size)], shape)
 
 
 class _Values:
@@ -220,6 +247,9 @@ class FusedClosedLoop:
         observers: the run's observers (already started).
         constants_as_data: tensor constants of the components' code (gains, ...) as run-time data
             (default); False compiles them in, one kernel per value (for measuring what data costs).
+        unroll_limit: the components' tensors of more elements than this per seed (a network's
+            weights, say) are held as arrays and computed in loops; smaller ones element by
+            element (default :data:`~neurosmc.codegen.arrays.UNROLL_LIMIT`).
 
     Raises :class:`NotFusable` (naming the component, and the operation when one is to blame) when
     some code cannot be captured or lowered, :class:`~neurosmc.codegen.cpu_kernel.KernelBuildError`
@@ -231,7 +261,7 @@ class FusedClosedLoop:
 
     def __init__(self, plant: Plant, reference: JointReference, controller, settings: SimulationSettings,
                  q: torch.Tensor, qd: torch.Tensor, network: nn.Module | None = None, learning=None,
-                 observers: Sequence = (), constants_as_data: bool = True):
+                 observers: Sequence = (), constants_as_data: bool = True, unroll_limit: int | None = None):
         start = time.perf_counter()
         reason = unsupported(plant)
         if reason is not None:
@@ -246,6 +276,7 @@ class FusedClosedLoop:
         self.num_samples = settings.num_samples
         self.reference = reference
         self.constants_as_data = constants_as_data
+        self.unroll_limit = arrays.UNROLL_LIMIT if unroll_limit is None else int(unroll_limit)
         self._check_shapes()
         self._stability_gains = stability.controller_gains(controller, self.n, self.dtype, "cpu")
         self._noisy = plant.sensor is not None  # the kernel then reads a block of the sensor's noise per call
@@ -257,7 +288,10 @@ class FusedClosedLoop:
         plans = [self._plan(o, o.tap() if obs.kind(o) == "tap" else obs.every_field())
                  for o in observers if obs.kind(o) != "accumulator"]
         self._plans = [p for p in plans if p.groups]  # a tap of no seed records nothing
-        self._params, self._state = _Table(), _Table()
+        # small blocks as rows (registers of the seed group), large ones grouped (arrays, loops)
+        self._params, self._state = _Table("P"), _Table("S")
+        self._large_params, self._large_state = _Table("Q", grouped=True), _Table("L", grouped=True)
+        self._body: Function | None = None  # the sample's function, the one that reads large blocks
         self._initial_state(q, qd)
         self._row_of: dict[int, int] = {}  # id of a data tensor -> its first P row
         self._data_keep: list[torch.Tensor] = []
@@ -286,14 +320,18 @@ class FusedClosedLoop:
                 helpers[f"acceleration_ee{suffix}"] = self._acceleration_function(end_effector=True, model=model)
         body = self._sample_function()
         self.source = self._source_code(helpers, body)
-        types = [f"{self.ctype}*", f"const {self.ctype}*", f"const {self.ctype}*"]
+        types = [f"{self.ctype}*", f"const {self.ctype}*", f"{self.ctype}*", f"const {self.ctype}*", f"{self.ctype}*",
+                 f"const {self.ctype}*"]
         types += [f"const {self.ctype}*"] * self._noisy + ["int64_t"] * 4
         types += [f"{self.ctype}*", "int64_t", "const int64_t*", "int64_t"] * len(self._plans)
         built: list[bool] = []
         self._kernel, _ = cpu_kernel.build(self.source, types, ["-ffp-contract=fast"], built)
         self.kernel = "built" if built[0] else "cached"
-        self._params_table = self._params.packed(self.batch, self.padded, self.dtype)
-        self._state_table = self._state.packed(self.batch, self.padded, self.dtype)
+        packed = functools.partial(_Table.packed, batch=self.batch, padded=self.padded, dtype=self.dtype,
+                                   width=self.width)
+        self._params_table, self._state_table = packed(self._params), packed(self._state)
+        self._large_params_table, self._large_state_table = packed(self._large_params), packed(self._large_state)
+        self._scratch = _aligned_empty((available_cores(), max(1, body.scratch), self.width), self.dtype)
         parts = [reference.q, reference.qd, reference.qdd] + ([reference.position] if self._cartesian else [])
         self._reference = torch.cat(parts, 1).to(self.dtype).contiguous()
         self.build_time_s = time.perf_counter() - start
@@ -455,7 +493,7 @@ class FusedClosedLoop:
                                                 {**example, **fields, "index": torch.tensor(0),
                                                  "time": torch.tensor(0.0)}, self._modules(observer=observer))
             for key, value in initial.items():  # each accumulator's state: a block of rows per key
-                self._state.add(f"acc{i}.{key}", value, self.batch)
+                self._state_block(f"acc{i}.{key}", value)
             self._acc_dtypes.append({k: v.dtype for k, v in initial.items()})
         for t, plan in enumerate(self._plans):  # the taps' derived quantities, at their cadence
             if plan.tap.derive is not None:
@@ -478,9 +516,20 @@ class FusedClosedLoop:
         plan.derived = [(k.removeprefix("derived."), v.shape[1]) for k, v in sizes.items()]
         return self._capture(f"tap{t}", derived, example, self._modules(observer=plan.observer))
 
+    def _large(self, values: torch.Tensor, per_seed: bool) -> bool:
+        """Whether a block of these values (B first when per seed) is held as an array."""
+        return math.prod(values.shape[1:] if per_seed else values.shape) > self.unroll_limit
+
+    def _state_block(self, name: str, values: torch.Tensor, large: bool = False) -> None:
+        (self._large_state if large else self._state).add(name, values, self.batch)
+
+    def _state_table_of(self, name: str) -> _Table:
+        return self._large_state if name in self._large_state.blocks else self._state
+
     def _state_example(self, name: str) -> torch.Tensor:
-        first, shape = self._state.blocks[name]
-        return torch.stack([r[:1] for r in self._state.rows[first: first + math.prod(shape)]], 1).reshape(
+        table = self._state_table_of(name)
+        first, shape = table.blocks[name]
+        return torch.stack([r[:1] for r in table.rows[first: first + math.prod(shape)]], 1).reshape(
             1, *shape).to(self.dtype)
 
     def _capture(self, name: str, function, arguments, components: dict[str, object]) -> Captured:
@@ -495,20 +544,23 @@ class FusedClosedLoop:
     def _data(self, f: Function, tensor: torch.Tensor, per_seed: bool) -> np.ndarray:
         """A tensor as rows of the parameter table, read as P[row] in ``f``: per seed (B first; the
         array has the one-seed shape) or shared (the same value for every seed)."""
-        key = id(tensor)
+        large = f is self._body and self._large(tensor, per_seed)  # the helpers read rows only
+        key = (id(tensor), large)
+        table = self._large_params if large else self._params
         if key not in self._row_of:
             self._data_keep.append(tensor)  # keeps id() unique while the table is built
             values = tensor.to(torch.float64) if tensor.dtype == torch.bool else tensor
-            self._row_of[key] = self._params.add(f"data{len(self._row_of)}", values, self.batch, per_seed)
-        first = self._row_of[key]
+            name = f"data{len(self._row_of)}"
+            table.add(name, values, self.batch, per_seed)
+            self._row_of[key] = name
         shape = (1, *tensor.shape[1:]) if per_seed else tuple(tensor.shape)
-        return _array([f.argument("P", first + i) for i in range(math.prod(shape))], shape)
+        return table.symbolic(f, self._row_of[key], shape)
 
     def _lower(self, f: Function, name: str, resolve: Callable[[str], object]) -> dict[str, np.ndarray]:
         """The statements of the captured component ``name`` in ``f``, its inputs from ``resolve``."""
         captured = self._captures[name]
         lowering = Lowering(self._names[name], constant=(lambda t: self._data(f, t, per_seed=False))
-                            if self.constants_as_data else None)
+                            if self.constants_as_data else None, unroll_limit=self.unroll_limit)
         inputs = [(lambda key=key: self._data(f, captured.per_seed[key], per_seed=True) if key in captured.per_seed
                    else resolve(key)) for key in captured.inputs]
         try:
@@ -594,16 +646,17 @@ class FusedClosedLoop:
         return dataclasses.replace(constants, **{
             field.name: symbolic(getattr(constants, field.name)) for field in dataclasses.fields(constants)})
 
-    def _state_array(self, f: Function, name: str) -> np.ndarray:
-        first, shape = self._state.blocks[name]
-        return _array([f.argument("S", first + i) for i in range(math.prod(shape))], (1, *shape))
+    def _state_array(self, f: Function, name: str) -> np.ndarray | arrays.View:
+        table = self._state_table_of(name)
+        return table.symbolic(f, name, (1, *table.blocks[name][1]))
 
     def _sample_function(self) -> Function:
         """One control sample of one seed group, reading S (state), P (data), r (the reference)."""
         f, n = Function(self.ctype), self.n
+        self._body = f
         values = _Values(f)
         self._dynamics = None  # (M(q), C(q, q̇) s) once the integration's first stage has given them
-        state = {name: self._state_array(f, name) for name in self._state.blocks}
+        state = {name: self._state_array(f, name) for name in [*self._state.blocks, *self._large_state.blocks]}
         active = _array([state["active"].reshape(-1)[0] > 0.5], (1,))
         reference = {name: _array([f.broadcast(f"r[{j * n + i}]") for i in range(n)], (n,))
                      for j, name in enumerate(("q_d", "qd_d", "qdd_d"))}
@@ -664,10 +717,17 @@ class FusedClosedLoop:
                  **{f"new.{key}": value for key, value in new_state.items() if key.startswith(_LEARNED)}}
         after = self._lower(f, "advance", lambda key: moved[key] if key in moved else given[key])  # step 7
         new_state.update(after)  # the state, and the learned weights kept where a seed diverged
-        staged = []  # every new value first, then the stores (a new value may read an old row)
+        staged, large = [], []  # every new value first, then the stores (a new value may read an old row)
         for name, value in new_state.items():
+            if name in self._large_state.blocks:
+                first, shape = self._large_state.blocks[name]
+                large.append((arrays.Buffer(f, "L", first, math.prod(shape)), value))
+                continue
+            if isinstance(value, arrays.View):
+                value = arrays.to_objects(value)
             first, _ = self._state.blocks[name]
             staged.extend((first + i, f.emit(f.operand(as_number(v)))) for i, v in enumerate(value.reshape(-1)))
+        arrays.store_arrays(f, large)
         for row, value in staged:
             f.statement(f"S[{row}] = {value.name};")
         return f
@@ -750,6 +810,8 @@ class FusedClosedLoop:
                                 for t in range(len(self._plans)))
         functions = "\n".join(f"""// q̈ = M(q)⁻¹ (τ − f − C(q, q̇) q̇ − G(q)) for one vector of seeds; x = (q, q̇, τ)
 __attribute__((noinline)) static void {name}(const V* x, const V* P, V* out) {{
+    V T[{max(1, function.scratch)}];  // what the array form keeps (a component's tensors above the unroll limit)
+    (void)T;
 {block(function.constant_lines(), 4)}
 {block(function.lines, 4)}
 }}
@@ -757,6 +819,7 @@ __attribute__((noinline)) static void {name}(const V* x, const V* P, V* out) {{
         noise_argument = f" const {c}* noise," if self._noisy else ""
         tap_rows = "\n".join(f"    const int64_t row0_{t} = (first + every{t} - 1) / every{t};"
                              for t in range(len(self._plans)))
+        n_large_params, n_large_state = max(1, len(self._large_params.rows)), max(1, len(self._large_state.rows))
         return f"""
 using V = at::vec::Vectorized<{c}>;
 static constexpr int64_t W = V::size();
@@ -766,7 +829,8 @@ static_assert(W == {self.width}, "the vector width changed since the kernel was 
 {functions}
 
 // samples first .. first + count − 1 of every seed; taps record their fields at their cadence
-extern "C" void kernel({c}* state, const {c}* params, const {c}* reference,{noise_argument}
+extern "C" void kernel({c}* state, const {c}* params, {c}* large_state, const {c}* large_params, {c}* scratch,
+                       const {c}* reference,{noise_argument}
                        int64_t padded, int64_t first, int64_t count, int64_t threads{tap_arguments}) {{
 {block(body.constant_lines(), 4)}
 {tap_rows}
@@ -776,6 +840,11 @@ extern "C" void kernel({c}* state, const {c}* params, const {c}* reference,{nois
         for (int64_t j = 0; j < {n_params}; ++j) P[j] = V::loadu(params + j * padded + b);
         V S[{n_state}];
         for (int64_t j = 0; j < {n_state}; ++j) S[j] = V::loadu(state + j * padded + b);
+        // the large blocks (a network's weights): this group's arrays, used in place; scratch: this thread's
+        V* L = reinterpret_cast<V*>(large_state) + (b / W) * {n_large_state};
+        const V* Q = reinterpret_cast<const V*>(large_params) + (b / W) * {n_large_params};
+        V* T = reinterpret_cast<V*>(scratch) + omp_get_thread_num() * {max(1, body.scratch)};
+        (void)L; (void)Q; (void)T;
         for (int64_t k = first; k < first + count; ++k) {{
             const {c}* r = reference + k * {stride};
 {block(body.lines, 12)}
@@ -795,10 +864,10 @@ extern "C" void kernel({c}* state, const {c}* params, const {c}* reference,{nois
         table.add("qd", qd, b)
         table.add("active", ones, b)
         table.add("diverged_at", -ones, b)
-        for name, value in self.params.items():
-            table.add(f"param.{name}", value, b)
+        for name, value in self.params.items():  # a network's weights: arrays above the unroll limit
+            self._state_block(f"param.{name}", value, self._large(value, per_seed=True))
         for name, value in self.memory.items():
-            table.add(f"memory.{name}", value, b)
+            self._state_block(f"memory.{name}", value, self._large(value, per_seed=True))
 
     def _most_samples_per_call(self) -> int | None:
         """The samples one call may run before the taps' buffers pass :data:`RECORD_BYTES` (and
@@ -832,7 +901,8 @@ extern "C" void kernel({c}* state, const {c}* params, const {c}* reference,{nois
         first, count = 0, 1 if paced else total
         while first < total:
             count = min(count, total - first, longest)
-            arguments = [self._state_table, self._params_table, self._reference]
+            arguments = [self._state_table, self._params_table, self._large_state_table, self._large_params_table,
+                         self._scratch, self._reference]
             if self._noisy:
                 arguments.append(self._noise_block(first, count))
             arguments += [self.padded, first, count, threads]
@@ -900,9 +970,9 @@ extern "C" void kernel({c}* state, const {c}* params, const {c}* reference,{nois
 
     def state(self, name: str) -> torch.Tensor:
         """(B, ...) copy of the state block ``name`` (q, qd, active, diverged_at, param.<p>, ...)."""
-        first, shape = self._state.blocks[name]
-        rows = self._state_table[first: first + math.prod(shape), : self.batch]
-        return rows.t().reshape(self.batch, *shape).clone()
+        if name in self._large_state.blocks:
+            return self._large_state.read(self._large_state_table, name, self.batch)
+        return self._state.read(self._state_table, name, self.batch)
 
     @property
     def q(self) -> torch.Tensor:

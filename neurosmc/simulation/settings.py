@@ -7,6 +7,7 @@ import math
 
 import torch
 
+from neurosmc.codegen.arrays import UNROLL_LIMIT
 from neurosmc.simulation.integrators import INTEGRATORS
 
 MAX_SAMPLES = 50_000_000  # control samples of one run (14 h at 1 ms): a (T, 3n) reference of 3.6 GB at n = 3
@@ -35,6 +36,10 @@ class SimulationSettings:
         num_threads: CPU threads; None (default) picks what the batch can use (the fused kernel:
             up to the available cores, at least 8 vectors of seeds each; the eager loop: one below
             4096 seeds, where tiny tensor operations are faster on one thread).
+        unroll_limit: in the fused kernel, a component's tensors of more elements than this per
+            seed (a network's weight matrices) are arrays computed in loops; smaller ones element by
+            element, each its own statement (faster to run, slower to build). Default 64: the
+            paper's network unrolled, an MLP of 16 hidden units or more in loops.
     """
 
     dt: float = 1e-3
@@ -47,6 +52,7 @@ class SimulationSettings:
     fast: bool | str = "auto"
     fuse: bool = True
     num_threads: int | None = None
+    unroll_limit: int = UNROLL_LIMIT
 
     def __post_init__(self):
         fast = self.fast.lower() if isinstance(self.fast, str) else self.fast
@@ -56,6 +62,9 @@ class SimulationSettings:
         object.__setattr__(self, "fast", fast)
         if self.num_threads is not None and (int(self.num_threads) != self.num_threads or self.num_threads < 1):
             raise ValueError(f"num_threads must be a positive integer or auto, got {self.num_threads}")
+        if isinstance(self.unroll_limit, bool) or int(self.unroll_limit) != self.unroll_limit or self.unroll_limit < 0:
+            raise ValueError(f"unroll_limit must be a whole number of elements, 0 or more, got {self.unroll_limit}")
+        object.__setattr__(self, "unroll_limit", int(self.unroll_limit))
         if self.substeps is not None and (int(self.substeps) != self.substeps or self.substeps < 1):
             raise ValueError(f"substeps must be a positive integer, got {self.substeps}")
         if self.plant_dt is None:
