@@ -307,7 +307,7 @@ def test_how_the_run_is_cut_into_calls_changes_no_number(paper_arm, long_referen
             options["observers"] = [_Samples()]
         if mode == "capped":  # calls of 2 samples, a recorder every 3rd: some calls record nothing
             options["observers"] = [TrajectoryRecorder((0, 4), every=3)]
-            monkeypatch.setattr(fused_loop.FusedClosedLoop, "_most_samples_per_call", lambda self: 2)
+            monkeypatch.setattr(fused_loop.runtime.KernelRun, "_most_samples_per_call", lambda self: 2)
         settings = SimulationSettings(dt=1e-3, duration=0.3, substeps=2, fast=mode != "eager")
         result = simulate(plant, long_reference, NeuroSlidingModeController(), settings, torch.tensor(PAPER_Q0),
                           network=network, learning=rule, **options)
@@ -413,7 +413,7 @@ def test_a_failure_inside_the_kernels_generation_falls_back_in_one_line(paper_ar
     def broken(self, *args, **kwargs):
         raise IndexError("list index out of range")
 
-    monkeypatch.setattr(fused_loop.FusedClosedLoop, "_sample_function", broken)
+    monkeypatch.setattr(fused_loop.codegen.KernelCode, "sample", broken)
     with pytest.warns(FastPathFallback, match=r"could not be generated .*IndexError: list index out of range"):
         result = simulate(Plant(paper_arm), reference, SlidingModeController(), SimulationSettings(duration=0.003),
                           torch.tensor(PAPER_Q0), batch=2)

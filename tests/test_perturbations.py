@@ -170,5 +170,5 @@ def test_sensor_noise_reaches_the_controller_not_the_plant_fused_as_eager(paper_
 def test_fused_noise_blocks_do_not_depend_on_the_calls(paper_arm, reference, monkeypatch):
     noisy = build_plant(paper_arm, JointFriction(), SEEDS, sensor_noise_q=1e-3)
     whole = _run(noisy, reference, True)
-    monkeypatch.setattr(fused_loop, "RECORD_BYTES", 2 * 6 * len(SEEDS) * 8 * 7)  # a call of at most ~7 samples
+    monkeypatch.setattr(fused_loop.runtime, "RECORD_BYTES", 2 * 6 * len(SEEDS) * 8 * 7)  # a call of at most ~7 samples
     _same(_run(noisy, reference, True), whole, tol=0)

@@ -13,12 +13,14 @@ microsecond.
 
 from __future__ import annotations
 
+import functools
+import os
 import time
 from collections.abc import Callable, Sequence
 
 from neurosmc.codegen.torch_api import PRELUDE, KernelBuildError, load_pybinding
 
-__all__ = ["PRELUDE", "KernelBuildError", "build"]
+__all__ = ["PRELUDE", "KernelBuildError", "available_cores", "build", "vector_width"]
 
 
 def build(source: str, argument_types: Sequence[str], extra_flags: Sequence[str] = (),
@@ -44,3 +46,24 @@ def build(source: str, argument_types: Sequence[str], extra_flags: Sequence[str]
     if built is not None:
         built.append(compiled)
     return kernel, time.perf_counter() - start
+
+
+@functools.cache
+def vector_width(ctype: str) -> int:
+    """Seeds per SIMD vector of the generated code on this machine (8 doubles with AVX-512)."""
+    source = f'extern "C" void kernel(int64_t* out) {{ out[0] = at::vec::Vectorized<{ctype}>::size(); }}\n'
+    kernel, _ = build(source, ["int64_t*"])
+    import torch
+
+    out = torch.zeros(1, dtype=torch.int64)
+    kernel(out)
+    return int(out.item())
+
+
+@functools.cache
+def available_cores() -> int:
+    """CPUs this process may run on (the threads a kernel, or a routine of the run, may use)."""
+    try:
+        return len(os.sched_getaffinity(0))
+    except AttributeError:  # pragma: no cover - not Linux
+        return os.cpu_count() or 1

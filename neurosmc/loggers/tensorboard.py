@@ -37,12 +37,12 @@ from torch.utils.tensorboard.summary import hparams as hparams_summary
 from torch.utils.tensorboard.summary import image as image_summary
 from torch.utils.tensorboard.summary import scalar as scalar_summary
 
+from neurosmc.codegen.cpu_kernel import available_cores
 from neurosmc.loggers import tags
 from neurosmc.loggers.band import SeedBand
 from neurosmc.loggers.csv_file import ScalarsCsv
 from neurosmc.loggers.event_records import event_records
 from neurosmc.metrics.tracking import cartesian_error
-from neurosmc.simulation.fused_loop import available_cores
 from neurosmc.simulation.observers import Sample, Tap
 
 

@@ -26,7 +26,7 @@ from collections.abc import Callable, Sequence
 import torch
 from torch import nn
 
-from neurosmc.codegen import torch_api
+from neurosmc.codegen import cpu_kernel, torch_api
 from neurosmc.simulation import fused_loop, stability
 from neurosmc.simulation import observers as obs
 from neurosmc.simulation.compiled_plant import CompiledPlantIntegrator
@@ -108,7 +108,7 @@ def _plant_integrator(plant: Plant, settings: SimulationSettings, q: torch.Tenso
 def eager_threads(batch: int) -> int:
     """Threads for the eager loop: one below 4096 seeds (tiny tensor operations are slower on two
     threads than on one when the other core is busy), the available cores from there."""
-    return 1 if batch < 4096 else fused_loop.available_cores()
+    return 1 if batch < 4096 else cpu_kernel.available_cores()
 
 
 def simulate(

@@ -21,7 +21,7 @@ from collections.abc import Sequence
 import torch
 
 from neurosmc.codegen import cpu_kernel
-from neurosmc.simulation.fused_loop import available_cores
+from neurosmc.codegen.cpu_kernel import available_cores
 
 _STREAM = 3_000_017  # offset of the noise stream's keys from the network's and the perturbations' seeds
 _GOLDEN = -7046029254386353131  # 0x9E3779B97F4A7C15 as a signed 64-bit integer

@@ -1,0 +1,80 @@
+"""Stage 1: whether a run can be fused at all, and one-line errors where the eager loop would
+raise (or the kernel would silently misread): the plant, the dtype, the network's shapes and its
+seed independence."""
+
+from __future__ import annotations
+
+import torch
+
+from neurosmc.simulation.control_sample import network_forward
+from neurosmc.simulation.plant import Plant
+
+CTYPES = {torch.float64: "double", torch.float32: "float"}
+
+
+class NotFusable(Exception):
+    """These components cannot run in the fused kernel; the message says which part and why."""
+
+
+def unsupported(plant: Plant) -> str | None:
+    """Why the fused loop cannot run this plant on this machine at all (None when it may: whether
+    the components' code lowers is known only when it is captured)."""
+    robot = plant.robot
+    if robot.device.type != "cpu":
+        return (f"the fused kernel runs on the CPU (the device is {robot.device}; sim.fuse=false compiles the "
+                "plant alone there)")
+    if robot.dtype not in CTYPES:
+        return f"the fused kernel runs in float64 or float32 (the robot is {robot.dtype})"
+    for method in ("acceleration", "end_effector_position"):
+        if getattr(type(plant), method) is not getattr(Plant, method):
+            return (f"{type(plant).__name__} overrides Plant.{method}, and the fused kernel runs Plant's own "
+                    "dynamics")
+    return None
+
+
+def check_network(network, controller, learning, batch: int, n: int, dtype: torch.dtype) -> None:
+    """The network's tensors, inputs and outputs against the loop's (B, n), and the rule's
+    learning rates against B: ``ValueError`` with one line; :class:`NotFusable` for a network
+    that mixes seeds."""
+    if network is None:
+        return
+    for name, t in [*network.named_parameters(), *network.named_buffers()]:
+        if t.dim() == 0 or t.shape[0] != batch:
+            raise ValueError(f"the network's {name} has shape {tuple(t.shape)}: every parameter and buffer "
+                             f"needs the seed dimension ({batch}) first")
+    u = torch.zeros(batch, controller.input_size(n), dtype=dtype)
+    try:
+        out = network_forward(network, dict(network.named_parameters()), u)
+    except RuntimeError as exc:
+        raise ValueError(f"the network does not take the controller's {u.shape[1]} inputs "
+                         f"({str(exc).splitlines()[0]})") from None
+    if tuple(out.shape) != (batch, n):
+        raise ValueError(f"the network gives outputs of shape {tuple(out.shape)}, the loop needs ({batch}, {n})")
+    rate = getattr(learning, "learning_rate", None)
+    if isinstance(rate, torch.Tensor) and rate.dim() == 1 and rate.shape[0] != batch:
+        raise ValueError(f"{rate.shape[0]} learning rates for {batch} seeds")
+    if batch >= 2:
+        check_seed_independence(network, controller.input_size(n), dtype)
+
+
+def check_seed_independence(network, inputs: int, dtype: torch.dtype) -> None:
+    """The network protocol: seed b's output depends on seed b's tensors only (the kernel
+    computes each seed alone). Checked on two seeds against each alone."""
+
+    def varied(t):  # distinct values per seed, so that zero weights cannot hide a mixing
+        if not t.dtype.is_floating_point:
+            return t.detach()
+        pattern = torch.linspace(0.5, 1.5, t[:2].numel(), dtype=t.dtype).reshape(t[:2].shape)
+        return t.detach()[:2] + 0.1 * pattern
+
+    tensors = {k: varied(t) for k, t in [*network.named_parameters(), *network.named_buffers()]}
+    u = torch.linspace(-1.0, 1.0, 2 * inputs, dtype=dtype).reshape(2, inputs)
+
+    def forward(part):
+        return torch.func.functional_call(network, {k: t[part] for k, t in tensors.items()}, (u[part],))
+
+    together, alone = forward(slice(0, 2)), torch.cat([forward(slice(0, 1)), forward(slice(1, 2))])
+    tolerance = 1000 * torch.finfo(dtype).eps  # a batched product may sum in another order
+    if not torch.allclose(together, alone, rtol=tolerance, atol=tolerance):
+        raise NotFusable(f"{type(network).__name__} mixes seeds (seed 0's output changes with seed 1's "
+                         "tensors), and the fused kernel computes every seed alone")

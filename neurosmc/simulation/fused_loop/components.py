@@ -1,0 +1,166 @@
+"""Stage 2: every component's code captured for one seed (:mod:`neurosmc.codegen.capture`).
+
+The captured functions are the eager loop's own: steps 1–4 of a sample
+(:func:`~neurosmc.simulation.control_sample.control_sample`), the learning rule's norms, the
+sensor's measurement, the plant's net torque (τ minus friction), step 7
+(:func:`~neurosmc.simulation.control_sample.advance`), each accumulating observer's
+``accumulate`` and each tap's ``derive``."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import torch
+from torch import nn
+
+from neurosmc.codegen.capture import Captured, capture, one_seed
+from neurosmc.codegen.lowering import unknown_operations
+from neurosmc.simulation import observers as obs
+from neurosmc.simulation import stability
+from neurosmc.simulation.control_sample import advance, control_sample, prefixed
+from neurosmc.simulation.fused_loop.checks import NotFusable
+from neurosmc.simulation.fused_loop.spec import LoopSpec
+from neurosmc.simulation.fused_loop.tables import KernelTables
+
+
+@dataclasses.dataclass
+class Components:
+    """captured: each captured function by the name the generated code uses (``control``,
+    ``norms``, ``measured``, ``net_torque``, ``advance``, ``acc<i>``, ``tap<t>``); names: the
+    component each is named by in errors; accumulator_dtypes: each accumulator's state, key ->
+    dtype; derived: each tap's derived columns (name, size), by the tap's index."""
+
+    captured: dict[str, Captured]
+    names: dict[str, str]
+    accumulator_dtypes: list[dict[str, torch.dtype]]
+    derived: dict[int, list[tuple[str, int]]]
+
+    def derives_stability(self, name: str) -> bool:
+        """Whether a captured function reads a stability quantity (a used input of its graph)."""
+        captured = self.captured[name]
+        placeholders = [node for node in captured.graph.graph.nodes if node.op == "placeholder"]
+        return any(key in stability.STABILITY_FIELDS and node.users
+                   for key, node in zip(captured.inputs, placeholders, strict=True))
+
+
+def capture_components(spec: LoopSpec, tables: KernelTables, params: dict, memory: dict, taps: list) -> Components:
+    """Every component's code captured for one seed. ``params``/``memory``: the network's
+    parameters and the rule's memory, (B, ...); ``taps``: the taps' plans (their derive). The
+    accumulators' state blocks are added to ``tables`` here. Raises :class:`NotFusable` naming
+    the component, and every operation of every component the kernel lacks at once."""
+    n, dtype = spec.n, spec.dtype
+    row = torch.zeros(1, n, dtype=dtype)
+    active = torch.ones(1, dtype=torch.bool)
+    state = {f"param.{k}": one_seed(v) for k, v in params.items()}
+    state.update({f"memory.{k}": one_seed(v) for k, v in memory.items()})
+    controller, network, learning, plant = spec.controller, spec.network, spec.learning, spec.plant
+    parts = [getattr(c, "architecture", type(c).__name__) for c in (controller, network, learning) if c is not None]
+    names = {"control": " / ".join(parts), "advance": "the divergence check",
+             "net_torque": type(plant.friction or plant).__name__}
+    captured: dict[str, Captured] = {}
+
+    def take(name, function, arguments, components):
+        components = {k: c for k, c in components.items() if c is not None}
+        modules = {k: c for k, c in components.items() if isinstance(c, nn.Module)}
+        try:
+            captured[name] = capture(function, arguments, modules, names[name], components, spec.batch)
+        except Exception as exc:  # a capture error or an error in the component's own code
+            raise NotFusable(str(exc).splitlines()[0]) from exc
+
+    def control(q, qd, q_d, qd_d, qdd_d, active, **tensors):  # steps 1-4, control_sample's own code
+        out = control_sample(controller, network, learning, q, qd, q_d, qd_d, qdd_d,
+                             prefixed(tensors, "param."), prefixed(tensors, "memory."), active)
+        c = out.control
+        return {"e": out.e, "ed": out.ed, "tau": c.tau, "feedback": c.feedback, "switching": c.switching,
+                "surface": c.surface, "q_n": out.q_n, **{f"param.{k}": v for k, v in out.params.items()},
+                **{f"memory.{k}": v for k, v in out.memory.items()}}
+
+    reference = {"q_d": spec.reference.q[0].to(dtype), "qd_d": spec.reference.qd[0].to(dtype),
+                 "qdd_d": spec.reference.qdd[0].to(dtype)}
+    take("control", control, {"q": tables.state.example("q").to(dtype), "qd": tables.state.example("qd").to(dtype),
+                              **reference, "active": active, **state},
+         {"network": network, "learning": learning, "controller": controller})
+    if learning is not None:
+        names["norms"] = type(learning).__name__
+
+        def norms(**tensors):
+            update, weight = learning.norms(prefixed(tensors, "param."), prefixed(tensors, "memory."))
+            return {"update_norm": update, "weight_norm": weight}
+
+        take("norms", norms, state, {"learning": learning})
+    if spec.noisy:  # what the controller measures: the sensor's own measurement model
+        names["measured"] = type(plant.sensor).__name__
+
+        def measured(q, qd, noise):
+            q_seen, qd_seen = plant.sensor.corrupted(q, qd, noise)
+            return {"q": q_seen, "qd": qd_seen}
+
+        take("measured", measured, {"q": row, "qd": row, "noise": torch.zeros(1, 2 * n, dtype=dtype)},
+             {"sensor": plant.sensor})
+    take("net_torque", lambda q, qd, tau: {"tau": plant.net_torque(q, qd, tau)},  # τ − f(q, q̇), the plant's own code
+         {"q": row, "qd": row, "tau": row}, {"friction": plant.friction})
+    limit = spec.settings.divergence_velocity
+
+    def step(q, qd, q_next, qd_next, active, diverged_at, k, **tensors):  # step 7, advance's own code
+        q, qd, active, diverged_at, kept = advance(q, qd, q_next, qd_next, active, diverged_at, k, limit,
+                                                   prefixed(tensors, "old."), prefixed(tensors, "new."))
+        return {"q": q, "qd": qd, "active": active, "diverged_at": diverged_at, **kept}
+
+    take("advance", step, {"q": row, "qd": row, "q_next": row, "qd_next": row, "active": active,
+                           "diverged_at": torch.full((1,), -1, dtype=torch.long), "k": torch.tensor(0),
+                           **{f"old.{k}": v for k, v in state.items()}, **{f"new.{k}": v for k, v in state.items()}},
+         {})
+    fields = record_examples(spec, reference)
+    accumulator_dtypes = []
+    for i, observer in enumerate(spec.accumulators):
+        initial = observer.initial_state(spec.batch, n, dtype=torch.float64, device="cpu")
+        names[f"acc{i}"] = type(observer).__name__
+
+        def accumulate(observer=observer, index=None, time=None, **values):
+            sample = obs.sample_from(index, time, values)
+            return {f"acc.{k}": v for k, v in observer.accumulate(prefixed(values, "acc."), sample).items()}
+
+        example = {f"acc.{k}": one_seed(v) for k, v in initial.items()}
+        take(f"acc{i}", accumulate, {**example, **fields, "index": torch.tensor(0), "time": torch.tensor(0.0)},
+             {"observer": observer})
+        for key, value in initial.items():  # each accumulator's state: a block of rows per key
+            tables.add_state(f"acc{i}.{key}", value)
+        accumulator_dtypes.append({k: v.dtype for k, v in initial.items()})
+    derived = {}
+    for t, plan in enumerate(taps):  # the taps' derived quantities, at their cadence
+        if plan.tap.derive is not None:
+            names[f"tap{t}"] = f"{type(plan.observer).__name__}'s derive"
+            derived[t] = _capture_derive(take, f"tap{t}", names[f"tap{t}"], plan, fields)
+    unknown = [f"{names[name]} uses {', '.join(ops)}" for name, c in captured.items()
+               if (ops := unknown_operations(c.graph))]
+    if unknown:  # every operation of every component the kernel lacks, in one line
+        raise NotFusable("; ".join(unknown) + ", which the fused kernel does not support")
+    return Components(captured, names, accumulator_dtypes, derived)
+
+
+def record_examples(spec: LoopSpec, reference: dict) -> dict[str, torch.Tensor]:
+    """One seed's example of each record field of the run (what observers read)."""
+    fields = {name: torch.zeros(1, dtype=torch.bool) if field.boolean else torch.zeros(
+                  1, *([] if field.size == 0 else [field.per_seed(spec.n)]), dtype=spec.dtype)
+              for name, field in spec.fields().items()}
+    fields.update(q_d=reference["q_d"], qd_d=reference["qd_d"], qdd_d=reference["qdd_d"])
+    if spec.cartesian:
+        fields["position_d"] = torch.zeros(3, dtype=spec.dtype)
+    return fields
+
+
+def _capture_derive(take, name: str, component: str, plan, fields: dict) -> list[tuple[str, int]]:
+    """Capture a tap's derive; returns its columns (name, size per seed)."""
+    derive = plan.tap.derive
+
+    def derived(index=None, time=None, **values):
+        out = obs.derive_columns(derive, obs.sample_from(index, time, values))
+        return {f"derived.{k}": v for k, v in out.items()}
+
+    example = {**fields, "index": torch.tensor(0), "time": torch.tensor(0.0)}
+    try:
+        sizes = derived(**example)
+    except Exception as exc:
+        raise NotFusable(f"{component}: {str(exc).splitlines()[0]}") from exc
+    take(name, derived, example, {"observer": plan.observer})
+    return [(k.removeprefix("derived."), v.shape[1]) for k, v in sizes.items()]
