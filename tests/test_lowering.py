@@ -235,7 +235,13 @@ def more_operations(x, y):
     h[:, 2:4] = h[:, 2:4] * y[:, :2]
     values, indices = x.max(-1, keepdim=True)
     smallest = y.min(1)
+    outer = torch.tanh(x[:, :, None] * y[:, None, :])  # (B, 4, 4), computed lazily in the array form
     return {
+        # reshapes the array form cannot express by strides: a transposed lazy value flattened (each
+        # element by division), and a reduction over what a flatten merged (over the original dims)
+        "flattened_transpose": outer.transpose(1, 2).reshape(x.shape[0], -1),
+        "flattened_reductions": torch.isfinite(outer.reshape(x.shape[0], -1)).all(-1).double()
+        + outer.reshape(x.shape[0], -1).sum(-1) + outer.transpose(1, 2).reshape(x.shape[0], 2, 8).amax(-1).sum(-1),
         "pow_any": positive ** 1.5 + positive ** -0.3 + 2.0 ** x + positive ** y, "atan": torch.atan(x),
         "atan2": torch.atan2(x, y) + torch.atan2(x, torch.full_like(x, -1.0)), "erf": torch.erf(x),
         "erfc": torch.erfc(x),

@@ -193,7 +193,8 @@ class Reshaped:
                 out.append(Index(0))
             else:
                 divided = f"({position})" if step == 1 else f"(({position}) / {step})"
-                out.append(Index.of(f"{divided} % {size}") if step * size < self.view.size else Index.of(divided))
+                # a term of its own, parenthesised: a coefficient multiplies all of it
+                out.append(Index.of(f"({divided} % {size})") if step * size < self.view.size else Index.of(divided))
             step *= size
         return list(reversed(out))
 
@@ -639,6 +640,11 @@ def reduce(x: View, dims: tuple[int, ...], keepdim: bool, combine: Callable, ide
     """``combine`` over the dimensions ``dims`` of ``x`` (sorted, non-negative), from ``identity``:
     a loop over the kept positions around one over the reduced ones."""
     f = x.f
+    inner = _unflattened(x, dims)
+    if inner is not None:  # a reduction over dimensions a reshape merged: over the original ones, no division
+        kept_shape = tuple(x.shape[d] for d in range(x.ndim) if d not in dims)
+        result = reduce(inner[0], inner[1], False, combine, identity).reshape(kept_shape)
+        return result.reshape([1 if d in dims else s for d, s in enumerate(x.shape)]) if keepdim else result
     kept = [d for d in range(x.ndim) if d not in dims]
     moved = x.transpose([*kept, *dims])
     kept_shape = tuple(x.shape[d] for d in kept)
@@ -655,6 +661,70 @@ def reduce(x: View, dims: tuple[int, ...], keepdim: bool, combine: Callable, ide
     if keepdim:
         result = result.reshape([1 if d in dims else s for d, s in enumerate(x.shape)])
     return result
+
+
+def _unflattened(x: View, dims: tuple[int, ...]) -> tuple[View, tuple[int, ...]] | None:
+    """(``x`` before a reshape that merged its trailing dimensions, the dimensions to reduce there)
+    when ``dims`` are exactly the merged ones (an elementwise operation of such reshapes counts);
+    else None."""
+    if dims != tuple(range(x.ndim - len(dims), x.ndim)):
+        return None
+    inner_shape = _reshaped_from(x)
+    if inner_shape is None:
+        return None
+    kept = math.prod(x.shape[: x.ndim - len(dims)])
+    for j in range(len(inner_shape)):
+        if math.prod(inner_shape[:j]) == kept:
+            inner = _unflatten(x, inner_shape)
+            return None if inner is None else (inner, tuple(range(j, len(inner_shape))))
+    return None
+
+
+def _identity_view(x: View) -> bool:
+    """Whether ``x`` is its source's elements in row-major order."""
+    if x.shape != tuple(x.source.shape) and len(x.source.shape) != 1:
+        return False
+    if len(x.source.shape) == 1:
+        return x.offset == (0,) and x.strides == tuple((math.prod(x.shape[j + 1:]),) for j in range(x.ndim)) \
+            and x.size == x.source.shape[0]
+    return x.offset == (0,) * x.ndim and x.strides == tuple(tuple(int(d == j) for d in range(x.ndim))
+                                                             for j in range(x.ndim))
+
+
+def _reshaped_from(x: View) -> tuple[int, ...] | None:
+    """The shape a reshape inside ``x`` (itself, or an input of its elementwise operation) came from."""
+    if not _identity_view(x):
+        return None
+    if isinstance(x.source, Reshaped):
+        return x.source.view.shape
+    if isinstance(x.source, Elementwise):
+        for v in x.source.inputs:
+            if isinstance(v, View):
+                found = _reshaped_from(v)
+                if found is not None:
+                    return found
+    return None
+
+
+def _unflatten(x: View, shape: tuple[int, ...]) -> View | None:
+    """``x`` (a row-major reshape of something of ``shape``) in ``shape``, without division: None
+    where that is not a matter of strides."""
+    if all(all(s == 0 for s in step) for step in x.strides):  # one element everywhere (a broadcast scalar)
+        return View(x.source, shape, x.offset, [(0,) * len(x.offset)] * len(shape))
+    if not _identity_view(x):
+        return None
+    if isinstance(x.source, Reshaped):
+        return x.source.view if x.source.view.shape == tuple(shape) else None
+    if isinstance(x.source, Buffer):
+        return View(x.source, shape)
+    if isinstance(x.source, Elementwise):
+        inputs = []
+        for v in x.source.inputs:
+            inputs.append(_unflatten(v, shape) if isinstance(v, View) else v)
+            if inputs[-1] is None:
+                return None
+        return View(Elementwise(x.f, x.source.fn, inputs, shape), shape)
+    return None
 
 
 def matmul(a, b, multiply: Callable, add: Callable) -> View:

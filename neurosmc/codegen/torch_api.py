@@ -86,9 +86,10 @@ _ALSO_DECOMPOSED = ("native_layer_norm", "native_layer_norm_backward", "_softmax
                     "leaky_relu", "leaky_relu_backward", "celu", "selu", "relu6", "glu", "prelu", "threshold",
                     "logsumexp", "rrelu_with_noise_backward")
 # lowered whole: one reduction each, fewer statements than their parts (the decomposition of all is
-# not-any-not: the divergence check's 3 statements for 2); hardsigmoid_backward because torch's own
-# kernel scales by 1/6 rounded to float32 in every dtype and its decomposition does not
-_LOWERED_WHOLE = ("var", "var_mean", "std", "hardsigmoid_backward", "all", "any")
+# not-any-not: the divergence check's 3 statements for 2; isfinite is x − x == 0, 2 statements for
+# the decomposition's 4, once per learned weight in the divergence check); hardsigmoid_backward
+# because torch's own kernel scales by 1/6 rounded to float32 in every dtype and its decomposition does not
+_LOWERED_WHOLE = ("var", "var_mean", "std", "hardsigmoid_backward", "all", "any", "isfinite")
 
 
 @functools.cache
