@@ -28,6 +28,18 @@ Sections:
   memory      the peak resident memory of run.py as a user runs it (default options: the fused
               kernel, metrics, stability monitors, figures, TensorBoard) at --memory-seeds seeds
               for each of --memory-durations simulated seconds, each run a process of its own.
+  networks    the network's size against the fused kernel: for the paper's network and the MLP
+              at [16], [64], [64, 64] and [256, 256] (tanh, every layer learning), neuro-SMC at
+              --network-seeds seeds, each in a process of its own with an empty kernel cache
+              (experiments/network_size.py): learned weights, the kernel's build time and the
+              compiler's peak memory, samples/s unwatched, and the share of the cores' arithmetic
+              peak that the products of the network's forward pass and VJP reach (flops counted
+              by torch.utils.flop_counter, 2 per multiply-add; the peak: cores x 2 FMA units x
+              the vector's doubles x 2 flops x the clock /proc/cpuinfo gives).
+
+Every run writes a record of its machine (CPU, instruction set, cores, clock), versions and
+numbers to benchmarks/results/ (--record; the committed records are what the README quotes:
+``--readme`` rewrites the README's benchmark tables from the newest record of each section).
 """
 
 from __future__ import annotations
@@ -44,6 +56,7 @@ from pathlib import Path
 
 import torch
 
+from experiments import records
 from experiments.wiring import write_text
 from neurosmc.codegen import torch_api
 from neurosmc.control import NeuroSlidingModeController
@@ -332,11 +345,84 @@ def memory_markdown(result: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+NETWORKS = (("the paper's RBF-like network (6 hidden)", "rbf_like", ()), ("mlp [16]", "mlp", (16,)),
+            ("mlp [64]", "mlp", (64,)), ("mlp [64, 64]", "mlp", (64, 64)), ("mlp [256, 256]", "mlp", (256, 256)))
+
+
+def peak_flops() -> dict:
+    """The cores' float64 arithmetic peak: cores x 2 FMA units x doubles per vector x 2 flops x
+    the clock (/proc/cpuinfo's first ``cpu MHz``)."""
+    from neurosmc.codegen.cpu_kernel import available_cores, vector_width
+
+    mhz = None
+    try:
+        for line in Path("/proc/cpuinfo").read_text().splitlines():
+            if line.startswith("cpu MHz"):
+                mhz = float(line.split(":", 1)[1])
+                break
+    except OSError:
+        pass
+    cores, width = available_cores(), vector_width("double")
+    return {"cores": cores, "doubles_per_vector": width, "mhz": mhz,
+            "flops_per_s": None if mhz is None else cores * 2 * width * 2 * mhz * 1e6}
+
+
+_WARM_UP = "from neurosmc.codegen.cpu_kernel import vector_width; vector_width('double'); vector_width('float')"
+
+
+def network_section(batch: int, samples: int, repeats: int, echo=print) -> dict:
+    """Each of :data:`NETWORKS` in a process of its own with empty kernel caches (this project's
+    and torch's), after a process that built only the probes (so the compiler's precompiled
+    header exists, as on any machine that has built one kernel, and the measured process's
+    compiler is the network kernel's alone)."""
+    peak = peak_flops()
+    rows = []
+    for label, network, hidden in NETWORKS:
+        with tempfile.TemporaryDirectory() as cache:
+            env = {**os.environ, "NEUROSMC_CACHE_DIR": f"{cache}/neurosmc", "TORCHINDUCTOR_CACHE_DIR": f"{cache}/torch"}
+            subprocess.run([sys.executable, "-c", _WARM_UP], capture_output=True, check=True, env=env,
+                           cwd=Path(__file__).resolve().parent.parent)
+            command = [sys.executable, str(Path(__file__).resolve().parent / "network_size.py"), "--network", network,
+                       "--batch", str(batch), "--samples", str(samples), "--repeats", str(repeats)]
+            if hidden:
+                command += ["--hidden", *map(str, hidden)]
+            done = subprocess.run(command, capture_output=True, text=True, env=env)
+        if done.returncode != 0:
+            raise RuntimeError(f"{label}: {done.stderr.strip().splitlines()[-1:]}")
+        row = {"network": label, "hidden": list(hidden), **json.loads(done.stdout.strip().splitlines()[-1])}
+        flops = row["product_flops_per_sample"] * row["samples_per_s"]
+        row["peak_share"] = None if peak["flops_per_s"] is None else flops / peak["flops_per_s"]
+        rows.append(row)
+        echo(f"  {label:<42} {row['learned_parameters']:>6} weights  build {row['build_s']:.1f} s "
+             f"({row['compiler_peak_mib']:.0f} MiB)  {row['samples_per_s']:.3g} samples/s  "
+             f"{100 * (row['peak_share'] or 0):.1f}% of peak")
+    return {"section": "networks", "setup": {"batch": batch, "samples": samples, "repeats": repeats, **peak},
+            "rows": rows}
+
+
+def networks_markdown(result: dict) -> str:
+    setup = result["setup"]
+    peak = setup["flops_per_s"]
+    lines = [f"### networks (neuro-SMC, B = {setup['batch']}, float64; peak {peak / 1e9:.1f} GFlop/s = "
+             f"{setup['cores']} cores x 2 FMA x {setup['doubles_per_vector']} doubles x 2 x {setup['mhz']:.0f} MHz)"
+             if peak else f"### networks (neuro-SMC, B = {setup['batch']}, float64)", "",
+             "| network | learned weights | kernel build (s) | compiler peak (MiB) | samples/s | product flops "
+             "per sample | share of peak |", "|---|---|---|---|---|---|---|"]
+    for r in result["rows"]:
+        share = "—" if r["peak_share"] is None else f"{100 * r['peak_share']:.1f}%"
+        lines.append(f"| {r['network']} | {r['learned_parameters']} | {r['build_s']:.1f} | "
+                     f"{r['compiler_peak_mib']:.0f} | {r['samples_per_s']:.3g} | {r['product_flops_per_sample']} "
+                     f"| {share} |")
+    return "\n".join(lines) + "\n"
+
+
 def to_markdown(result: dict) -> str:
     if result["section"] == "throughput":
         return throughput_markdown(result)
     if result["section"] == "memory":
         return memory_markdown(result)
+    if result["section"] == "networks":
+        return networks_markdown(result)
     setup = ", ".join(f"{k}={v}" for k, v in result["setup"].items())
     lines = [f"### {result['section']} ({setup})", "", "| variant | median wall time (s) | overhead |", "|---|---|---|"]
     for row in result["rows"]:
@@ -348,8 +434,15 @@ def to_markdown(result: dict) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--section", choices=["throughput", "logging", "monitors", "constants", "memory", "all"],
-                        default="all")
+    parser.add_argument("--section", choices=["throughput", "logging", "monitors", "constants", "memory", "networks",
+                                              "all"], default="all")
+    parser.add_argument("--network-seeds", type=int, default=1024, help="networks: seeds of each run")
+    parser.add_argument("--network-samples", type=int, default=200, help="networks: control samples of each run")
+    parser.add_argument("--record", type=Path, default=records.RESULTS,
+                        help="where the run's record goes (default benchmarks/results)")
+    parser.add_argument("--no-record", action="store_true", help="write no record")
+    parser.add_argument("--readme", action="store_true",
+                        help="rewrite the README's benchmark tables from the committed records, and run nothing")
     parser.add_argument("--batch-sizes", type=int, nargs="+", default=[1, 64, 1024, 16384, 65536])
     parser.add_argument("--seconds", type=float, default=2.0, help="about how long each throughput run takes")
     parser.add_argument("--threads", type=int, default=2, help="torch, MuJoCo and Pinocchio threads")
@@ -371,6 +464,11 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--memory-seeds", type=int, default=1024, help="memory: seeds of each run.py run")
     parser.add_argument("--out", type=Path, default=Path("outputs/benchmark"))
     args = parser.parse_args(argv)
+    if args.readme:
+        changed = records.update_readme()
+        print("README.md: the benchmark tables " + ("rewritten from " + ", ".join(changed) if changed else
+                                                  "already match the records"))
+        return 0
     numbers = [args.duration, args.num_seeds, args.repeats, args.every, args.seconds, args.threads,
                args.max_python_seeds, *args.batch_sizes, args.memory_seeds, *args.memory_durations]
     if any(x <= 0 for x in numbers):
@@ -405,6 +503,11 @@ def main(argv: list[str] | None = None) -> int:
         print(f"memory: run.py at B = {args.memory_seeds} for T = {args.memory_durations} s", flush=True)
         results.append(memory_section(args.memory_durations, args.memory_seeds,
                                       echo=lambda line: print(line, flush=True)))
+    if args.section in ("networks", "all"):
+        print(f"networks: neuro-SMC at B = {args.network_seeds}, each network's kernel built from an empty cache",
+              flush=True)
+        results.append(network_section(args.network_seeds, args.network_samples, min(args.repeats, 3),
+                                       echo=lambda line: print(line, flush=True)))
     text = "\n".join(to_markdown(r) for r in results)
     print(text)
     args.out.mkdir(parents=True, exist_ok=True)
@@ -414,6 +517,8 @@ def main(argv: list[str] | None = None) -> int:
         if r["section"] == "throughput":
             figure_throughput(r["rows"], args.out / "throughput.png")
     print(f"Written to {args.out}")
+    if not args.no_record:
+        print(f"Recorded in {records.write(results, args.record)}")
     return 0
 
 

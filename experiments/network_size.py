@@ -1,0 +1,92 @@
+"""One row of the benchmark's network-size section, in a process of its own (the benchmark runs it
+with an empty kernel cache, so that the build is timed and the compiler's memory is this
+process's children's alone):
+
+    python experiments/network_size.py --network mlp --hidden 64 64 --batch 1024 --samples 200
+
+Prints one JSON object: learned parameters, the flops of one sample's products (the network's
+forward pass and its VJP, counted by ``torch.utils.flop_counter``: 2 per multiply-add), the kernel's
+build time and the compiler's peak resident memory, and the unwatched loop's rate at B (the median
+of ``--repeats`` runs, each learning from the initial weights, after the build).
+"""
+
+from __future__ import annotations
+
+import argparse
+import functools
+import json
+import resource
+import statistics
+import sys
+from pathlib import Path
+
+sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+
+import torch  # noqa: E402
+
+from experiments import throughput as tp  # noqa: E402
+from neurosmc.control import NeuroSlidingModeController  # noqa: E402
+from neurosmc.experiment import build_plant, make_network  # noqa: E402
+from neurosmc.learning import MomentumFeedbackLearning  # noqa: E402
+from neurosmc.networks import MLPNetwork, RBFLikeNetwork, learned_parameters  # noqa: E402
+from neurosmc.robot import JointFriction  # noqa: E402
+from neurosmc.simulation import SimulationSettings, simulate  # noqa: E402
+from neurosmc.simulation.control_sample import control_sample  # noqa: E402
+
+
+def factory(network: str, hidden: list[int]):
+    if network == "rbf_like":
+        return RBFLikeNetwork
+    return functools.partial(MLPNetwork, hidden=hidden)
+
+
+def product_flops(law, network_factory, robot) -> int:
+    """Flops of one seed's sample of products (forward and VJP), by torch's flop counter."""
+    from torch.utils.flop_counter import FlopCounterMode
+
+    network = make_network(network_factory, law, [0], robot)
+    rule = MomentumFeedbackLearning()
+    params = {k: p.detach().clone() for k, p in network.named_parameters()}
+    zero = torch.zeros(1, robot.n_joints, dtype=robot.dtype)
+    with FlopCounterMode(display=False) as counter:
+        control_sample(law, network, rule, zero, zero, zero + 0.1, zero, zero, params, rule.initial_memory(params),
+                       torch.ones(1, dtype=torch.bool))
+    return int(counter.get_total_flops())
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--network", choices=["rbf_like", "mlp"], required=True)
+    parser.add_argument("--hidden", type=int, nargs="*", default=[])
+    parser.add_argument("--batch", type=int, default=1024)
+    parser.add_argument("--samples", type=int, default=200)
+    parser.add_argument("--repeats", type=int, default=3)
+    args = parser.parse_args(argv)
+    robot, reference = tp.reference_arrays(args.samples)
+    law = NeuroSlidingModeController(lam=tp.LAM, Kc=tp.KC, Ks=tp.KS)
+    network_factory = factory(args.network, args.hidden)
+    seeds = list(range(args.batch))
+    plant = build_plant(robot, JointFriction(tp.K1, tp.K2), seeds)
+    settings = SimulationSettings(dt=tp.DT, duration=args.samples * tp.DT, substeps=tp.SUBSTEPS)
+    q0 = torch.tensor(tp.PAPER_Q0)
+    rates, build_s = [], None
+    for _ in range(args.repeats + 1):  # the first run builds the kernel
+        network = make_network(network_factory, law, seeds, robot)
+        result = simulate(plant, reference, law, settings, q0, batch=args.batch, network=network,
+                          learning=MomentumFeedbackLearning())
+        if result.path != "fused":
+            raise SystemExit(f"error: the {args.network} network did not run fused ({result.fallback})")
+        if build_s is None:
+            build_s, compiler = result.setup_time_s, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+            continue
+        rates.append(args.batch * args.samples / result.wall_time_s)
+    print(json.dumps({"learned_parameters": learned_parameters(network), "build_s": build_s,
+                      "compiler_peak_mib": compiler, "samples_per_s": statistics.median(rates),
+                      "product_flops_per_sample": product_flops(law, network_factory, robot),
+                      "threads": result.threads, "diverged": int(result.diverged.sum()),
+                      "kernel": result.kernel}))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
