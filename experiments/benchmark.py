@@ -28,6 +28,9 @@ Sections:
   memory      the peak resident memory of run.py as a user runs it (default options: the fused
               kernel, metrics, stability monitors, figures, TensorBoard) at --memory-seeds seeds
               for each of --memory-durations simulated seconds, each run a process of its own.
+  reproduce   the wall time of experiments/reproduce.py as a user runs it (default options: the
+              paper's tables, figures, animation, TensorBoard), in a process of its own: once with
+              an empty kernel cache (it builds its kernels), then --repeats times cached.
   networks    the network's size against the fused kernel: for the paper's network and the MLP
               at [16], [64], [64, 64] and [256, 256] (tanh, every layer learning), neuro-SMC at
               --network-seeds seeds, each in a process of its own with an empty kernel cache
@@ -416,7 +419,37 @@ def networks_markdown(result: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def reproduce_section(repeats: int, echo=print) -> dict:
+    """experiments/reproduce.py with default options: its first run with an empty kernel cache of
+    this project's (torch's compiler caches as they are), then ``repeats`` runs with it cached."""
+    rows = []
+    script = Path(__file__).resolve().parent / "reproduce.py"
+    with tempfile.TemporaryDirectory() as tmp:
+        env = {**os.environ, "NEUROSMC_CACHE_DIR": f"{tmp}/cache"}
+        for run in range(1 + repeats):
+            start = time.perf_counter()
+            done = subprocess.run([sys.executable, str(script), f"hydra.run.dir={tmp}/run{run}"], env=env,
+                                  capture_output=True, text=True)
+            wall = time.perf_counter() - start
+            if done.returncode != 0:
+                raise RuntimeError(f"reproduce.py exited with {done.returncode}: "
+                                   f"{done.stderr.strip().splitlines()[-1:]}")
+            rows.append({"cache": "empty" if run == 0 else "cached", "wall_s": wall})
+            echo(f"  reproduce.py, kernel cache {rows[-1]['cache']}: {wall:.1f} s")
+    return {"section": "reproduce", "setup": {"repeats": repeats}, "rows": rows}
+
+
+def reproduce_markdown(result: dict) -> str:
+    cached = [r["wall_s"] for r in result["rows"] if r["cache"] == "cached"]
+    first = [r["wall_s"] for r in result["rows"] if r["cache"] == "empty"]
+    span = f"{min(cached):.1f}–{max(cached):.1f} s over {len(cached)} runs" if len(cached) > 1 else f"{cached[0]:.1f} s"
+    return ("### reproduce (experiments/reproduce.py, default options)\n\n"
+            f"**{span}** with its kernels cached; {first[0]:.1f} s for the first run, which builds them.\n")
+
+
 def to_markdown(result: dict) -> str:
+    if result["section"] == "reproduce":
+        return reproduce_markdown(result)
     if result["section"] == "throughput":
         return throughput_markdown(result)
     if result["section"] == "memory":
@@ -435,7 +468,7 @@ def to_markdown(result: dict) -> str:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--section", choices=["throughput", "logging", "monitors", "constants", "memory", "networks",
-                                              "all"], default="all")
+                                              "reproduce", "all"], default="all")
     parser.add_argument("--network-seeds", type=int, default=1024, help="networks: seeds of each run")
     parser.add_argument("--network-samples", type=int, default=200, help="networks: control samples of each run")
     parser.add_argument("--record", type=Path, default=records.RESULTS,
@@ -503,6 +536,9 @@ def main(argv: list[str] | None = None) -> int:
         print(f"memory: run.py at B = {args.memory_seeds} for T = {args.memory_durations} s", flush=True)
         results.append(memory_section(args.memory_durations, args.memory_seeds,
                                       echo=lambda line: print(line, flush=True)))
+    if args.section in ("reproduce", "all"):
+        print("reproduce: experiments/reproduce.py with an empty kernel cache, then cached", flush=True)
+        results.append(reproduce_section(min(args.repeats, 3), echo=lambda line: print(line, flush=True)))
     if args.section in ("networks", "all"):
         print(f"networks: neuro-SMC at B = {args.network_seeds}, each network's kernel built from an empty cache",
               flush=True)

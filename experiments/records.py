@@ -168,7 +168,7 @@ def _targets(directory: Path) -> str:
 def block(name: str, directory: Path = RESULTS) -> str:
     """The README's block ``name`` (``throughput``, ``networks``, ``memory``, ``targets``) as
     generated from the records."""
-    from experiments.benchmark import memory_markdown, networks_markdown
+    from experiments.benchmark import memory_markdown, networks_markdown, reproduce_markdown
 
     if name == "targets":
         found = newest("networks", directory)
@@ -183,6 +183,8 @@ def block(name: str, directory: Path = RESULTS) -> str:
         body = networks_markdown(result).split("\n", 2)[2].rstrip()
     elif name == "memory":
         body = memory_markdown(result).split("\n", 2)[2].rstrip()
+    elif name == "reproduce":
+        body = reproduce_markdown(result).split("\n", 2)[2].rstrip()
     else:
         raise ValueError(f"no README block {name!r}")
     return f"{source_line(path, record)}\n\n{body}\n"

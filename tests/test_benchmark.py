@@ -6,14 +6,14 @@ import json
 
 import pytest
 
-from experiments import benchmark
+from experiments import benchmark, records
 
 pytestmark = pytest.mark.slow  # processes end to end: left out of make test-fast
 
 
 def test_benchmark_logging_section_writes_table(tmp_path, capsys):
     code = benchmark.main(["--section", "logging", "--duration", "0.01", "--num-seeds", "2", "--repeats", "1",
-                           "--every", "5", "--out", str(tmp_path)])
+                           "--every", "5", "--out", str(tmp_path), "--record", str(tmp_path / "records")])
     assert code == 0
     results = json.loads((tmp_path / "benchmark.json").read_text())
     rows = results[0]["rows"]
@@ -25,7 +25,7 @@ def test_benchmark_logging_section_writes_table(tmp_path, capsys):
 
 def test_benchmark_monitors_section_writes_table(tmp_path):
     code = benchmark.main(["--section", "monitors", "--duration", "0.01", "--num-seeds", "2", "--repeats", "1",
-                           "--out", str(tmp_path)])
+                           "--out", str(tmp_path), "--record", str(tmp_path / "records")])
     assert code == 0
     (result,) = json.loads((tmp_path / "benchmark.json").read_text())
     assert [r["variant"] for r in result["rows"]] == ["metrics.stability=false", "metrics.stability=true"]
@@ -37,7 +37,7 @@ def test_benchmark_memory_section_measures_run_py_processes(tmp_path, capsys):
     """Each run is run.py in a process of its own: its peak resident memory (torch alone holds
     hundreds of MiB) and what it wrote (metrics, figures, events) are reported per duration."""
     code = benchmark.main(["--section", "memory", "--memory-durations", "0.02", "0.05", "--memory-seeds", "2",
-                           "--out", str(tmp_path)])
+                           "--out", str(tmp_path), "--record", str(tmp_path / "records")])
     assert code == 0
     (result,) = json.loads((tmp_path / "benchmark.json").read_text())
     rows = result["rows"]
@@ -49,9 +49,50 @@ def test_benchmark_memory_section_measures_run_py_processes(tmp_path, capsys):
     assert "| 0.05 | 50 |" in table and "peak RSS" in capsys.readouterr().out
 
 
+def test_a_benchmark_run_records_its_machine_versions_and_numbers(tmp_path):
+    code = benchmark.main(["--section", "monitors", "--duration", "0.01", "--num-seeds", "2", "--repeats", "1",
+                           "--out", str(tmp_path), "--record", str(tmp_path / "records")])
+    assert code == 0
+    (path,) = (tmp_path / "records").glob("*.json")
+    record = json.loads(path.read_text())
+    assert path.name.startswith(record["date"][:10]) and record["machine"]["isa"] in path.name
+    assert record["machine"]["cores"] >= 1 and record["machine"]["doubles_per_vector"] in (1, 2, 4, 8)
+    assert record["versions"]["torch"] and record["versions"]["python"]
+    assert record["results"] == json.loads((tmp_path / "benchmark.json").read_text())
+
+
+def test_the_networks_section_builds_each_network_from_empty_caches(tmp_path, monkeypatch):
+    """One network (the paper's) at 8 seeds: its learned weights, the flops of its products (forward
+    6 x 9 + 6 x 3 multiply-adds, the VJP's outer product 6 x 3, 2 flops each), a build and a rate."""
+    monkeypatch.setattr(benchmark, "NETWORKS", benchmark.NETWORKS[:1])
+    code = benchmark.main(["--section", "networks", "--network-seeds", "8", "--network-samples", "10",
+                           "--repeats", "1", "--out", str(tmp_path), "--record", str(tmp_path / "records")])
+    assert code == 0
+    (result,) = json.loads((tmp_path / "benchmark.json").read_text())
+    (row,) = result["rows"]
+    assert row["learned_parameters"] == 6 * 3 + 3 and row["product_flops_per_sample"] == 2 * (6 * 9 + 6 * 3 + 6 * 3)
+    assert row["kernel"] == "cached" and row["build_s"] > 0 and row["samples_per_s"] > 0 and row["diverged"] == 0
+    assert 0 < row["peak_share"] < 1 and result["setup"]["flops_per_s"] > 0
+    assert "| the paper's RBF-like network (6 hidden) | 21 |" in (tmp_path / "benchmark.md").read_text()
+
+
+def test_the_readme_benchmark_tables_are_the_committed_records():
+    """Every benchmark block of the README is what --readme generates from benchmarks/results/,
+    and names the record it comes from."""
+    text = records.README.read_text()
+    blocks = records.readme_blocks(text)
+    assert {"throughput", "networks", "memory", "targets", "reproduce"} <= set(blocks)
+    for name, content in blocks.items():
+        assert content == records.block(name), f"the README's {name} block differs from its record: " \
+                                               "python experiments/benchmark.py --readme"
+        named = [p for p in records.RESULTS.glob("*.json") if f"benchmarks/results/{p.name}" in content]
+        assert named, f"the {name} block names no committed record"
+
+
 def test_benchmark_rejects_bad_arguments(tmp_path, capsys):
-    assert benchmark.main(["--repeats", "0", "--out", str(tmp_path)]) == 2
-    assert benchmark.main(["--memory-durations", "10", "-1", "--out", str(tmp_path)]) == 2
+    recorded = ["--out", str(tmp_path), "--record", str(tmp_path / "records")]
+    assert benchmark.main(["--repeats", "0", *recorded]) == 2
+    assert benchmark.main(["--memory-durations", "10", "-1", *recorded]) == 2
     assert capsys.readouterr().err.startswith("error:")
 
 
@@ -69,7 +110,7 @@ def test_mujoco_model_from_the_same_urdf_matches_ours():
 def test_benchmark_throughput_section_fills_every_row(tmp_path, capsys):
     pytest.importorskip("mujoco")
     code = benchmark.main(["--section", "throughput", "--batch-sizes", "2", "--seconds", "0.02", "--dtypes", "float64",
-                           "--max-python-seeds", "2", "--out", str(tmp_path)])
+                           "--max-python-seeds", "2", "--out", str(tmp_path), "--record", str(tmp_path / "records")])
     assert code == 0
     (result,) = json.loads((tmp_path / "benchmark.json").read_text())
     rows = result["rows"]
@@ -124,7 +165,8 @@ def test_benchmark_gpu_without_a_gpu_is_one_error_line(tmp_path, capsys):
 
     if torch.cuda.is_available():
         pytest.skip("this machine has a GPU")
-    assert benchmark.main(["--section", "throughput", "--gpu", "yes", "--out", str(tmp_path)]) == 2
+    assert benchmark.main(["--section", "throughput", "--gpu", "yes", "--out", str(tmp_path),
+                           "--record", str(tmp_path / "records")]) == 2
     err = capsys.readouterr().err
     assert err.startswith("error: --gpu yes") and err.count("\n") == 1
     assert not (tmp_path / "benchmark.md").exists()
