@@ -8,6 +8,11 @@ Prints one JSON object: learned parameters, the flops of one sample's products (
 forward pass and its VJP, counted by ``torch.utils.flop_counter``: 2 per multiply-add), the kernel's
 build time and the compiler's peak resident memory, and the unwatched loop's rate at B (the median
 of ``--repeats`` runs, each learning from the initial weights, after the build).
+
+The kernel does not depend on B, so it is built by a run of 8 seeds and one sample first: the
+compiler is this process's child, and a child's peak memory counts what it shares with its
+parent before it starts the compiler (a process holding B copies of a large network would
+inflate it).
 """
 
 from __future__ import annotations
@@ -69,22 +74,27 @@ def main(argv=None) -> int:
     plant = build_plant(robot, JointFriction(tp.K1, tp.K2), seeds)
     settings = SimulationSettings(dt=tp.DT, duration=args.samples * tp.DT, substeps=tp.SUBSTEPS)
     q0 = torch.tensor(tp.PAPER_Q0)
-    rates, build_s = [], None
-    for _ in range(args.repeats + 1):  # the first run builds the kernel
+    few = list(range(8))  # the build: a small run (the same kernel)
+    built = simulate(build_plant(robot, JointFriction(tp.K1, tp.K2), few), reference, law,
+                     SimulationSettings(dt=tp.DT, duration=tp.DT, substeps=tp.SUBSTEPS), q0, batch=len(few),
+                     network=make_network(network_factory, law, few, robot), learning=MomentumFeedbackLearning())
+    if built.path != "fused":
+        raise SystemExit(f"error: the {args.network} network did not run fused ({built.fallback})")
+    build_s, compiler = built.setup_time_s, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+    rates = []
+    for _ in range(args.repeats):
         network = make_network(network_factory, law, seeds, robot)
         result = simulate(plant, reference, law, settings, q0, batch=args.batch, network=network,
                           learning=MomentumFeedbackLearning())
-        if result.path != "fused":
-            raise SystemExit(f"error: the {args.network} network did not run fused ({result.fallback})")
-        if build_s is None:
-            build_s, compiler = result.setup_time_s, resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
-            continue
+        if result.path != "fused" or result.kernel != "cached":
+            raise SystemExit(f"error: the {args.network} network's run at B = {args.batch} did not load the kernel "
+                             f"built at 8 seeds ({result.path}, {result.kernel})")
         rates.append(args.batch * args.samples / result.wall_time_s)
     print(json.dumps({"learned_parameters": learned_parameters(network), "build_s": build_s,
                       "compiler_peak_mib": compiler, "samples_per_s": statistics.median(rates),
                       "product_flops_per_sample": product_flops(law, network_factory, robot),
                       "threads": result.threads, "diverged": int(result.diverged.sum()),
-                      "kernel": result.kernel}))
+                      "kernel": built.kernel}))
     return 0
 
 

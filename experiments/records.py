@@ -171,8 +171,9 @@ def block(name: str, directory: Path = RESULTS) -> str:
     from experiments.benchmark import memory_markdown, networks_markdown, reproduce_markdown
 
     if name == "targets":
-        found = newest("networks", directory)
-        return _targets(directory) + "\n" + ("" if found is None else source_line(found[0], found[1]) + "\n")
+        sources = [source_line(found[0], found[1]) for section in ("networks", "throughput")
+                   if (found := newest(section, directory)) is not None]
+        return "\n\n".join([*sources, _targets(directory)]) + "\n"
     found = newest(name, directory)
     if found is None:
         return f"No {name} record yet: `python experiments/benchmark.py --section {name}` writes one.\n"

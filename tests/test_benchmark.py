@@ -71,7 +71,7 @@ def test_the_networks_section_builds_each_network_from_empty_caches(tmp_path, mo
     (result,) = json.loads((tmp_path / "benchmark.json").read_text())
     (row,) = result["rows"]
     assert row["learned_parameters"] == 6 * 3 + 3 and row["product_flops_per_sample"] == 2 * (6 * 9 + 6 * 3 + 6 * 3)
-    assert row["kernel"] == "cached" and row["build_s"] > 0 and row["samples_per_s"] > 0 and row["diverged"] == 0
+    assert row["kernel"] == "built" and row["build_s"] > 0 and row["samples_per_s"] > 0 and row["diverged"] == 0
     assert 0 < row["peak_share"] < 1 and result["setup"]["flops_per_s"] > 0
     assert "| the paper's RBF-like network (6 hidden) | 21 |" in (tmp_path / "benchmark.md").read_text()
 
