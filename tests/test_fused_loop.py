@@ -332,16 +332,24 @@ def test_how_the_run_is_cut_into_calls_changes_no_number(paper_arm, long_referen
     assert fused[1].weight.abs().max() > 1e-3  # it learned
 
 
-def test_threads_split_the_seeds_without_changing_a_number(paper_arm, reference):
+@pytest.mark.parametrize("wide", [False, True], ids=["unrolled", "loops"])
+def test_threads_split_the_seeds_without_changing_a_number(paper_arm, reference, wide):
+    """Any number of threads, more than the cores too (each its own scratch space where the array
+    form keeps its tensors: the wide network's loops)."""
+    from neurosmc.networks import MLPNetwork
+
     seeds = list(range(200))
     plant = build_plant(paper_arm, JointFriction(1.0, 1.0), seeds, friction_scale_std=0.3, payload_mass_max=1.0)
     results = []
-    for threads in (1, 2):
+    many = 2 * cpu_kernel.available_cores() + 1
+    for threads in (1, 2, many):
         settings = SimulationSettings(dt=1e-3, duration=0.02, substeps=2, fast=True, num_threads=threads)
+        network = MLPNetwork(seeds, 9, 3, hidden=[16]) if wide else RBFLikeNetwork(seeds, 9, 3)
         results.append(simulate(plant, reference, NeuroSlidingModeController(), settings, torch.tensor(PAPER_Q0),
-                                network=RBFLikeNetwork(seeds, 9, 3), learning=MomentumFeedbackLearning()))
-    assert [r.threads for r in results] == [1, 2]
-    assert torch.equal(results[0].q, results[1].q) and torch.equal(results[0].qd, results[1].qd)
+                                network=network, learning=MomentumFeedbackLearning()))
+    assert [r.threads for r in results] == [1, 2, many]
+    for other in results[1:]:
+        assert torch.equal(results[0].q, other.q) and torch.equal(results[0].qd, other.qd)
 
 
 def test_a_gain_sweep_builds_one_kernel(paper_arm, reference):

@@ -58,10 +58,15 @@ class KernelRun:
     def __init__(self, spec: LoopSpec, kernel: Callable, tables: dict[str, torch.Tensor], scratch: int,
                  taps: list[TapPlan]):
         self.spec, self.kernel, self.tables, self.taps = spec, kernel, tables, taps
-        self.scratch = aligned_empty((available_cores(), max(1, scratch), spec.width), spec.dtype)
+        self._scratch_vectors = max(1, scratch)
+        self.scratch = self._scratch_for(available_cores())
         reference = spec.reference
         parts = [reference.q, reference.qd, reference.qdd] + ([reference.position] if spec.cartesian else [])
         self.reference = torch.cat(parts, 1).to(spec.dtype).contiguous()
+
+    def _scratch_for(self, threads: int) -> torch.Tensor:
+        """Scratch space for ``threads`` threads (each its own ``T``, found by its thread number)."""
+        return aligned_empty((threads, self._scratch_vectors, self.spec.width), self.spec.dtype)
 
     def threads(self) -> int:
         """The cores this process may use, but at least 8 vectors of seeds per thread."""
@@ -93,6 +98,8 @@ class KernelRun:
         (tested)."""
         spec = self.spec
         threads = threads if threads is not None else self.threads()
+        if threads > self.scratch.shape[0]:  # more threads than cores asked for (sim.num_threads): each its own T
+            self.scratch = self._scratch_for(threads)
         total, most = spec.settings.num_samples, self._most_samples_per_call()
         longest = min(total, most or total)
         # one buffer per tap for the whole run, as many rows as the longest call records: reused, so
