@@ -327,3 +327,17 @@ def test_every_per_sample_torch_nn_layer_fuses_forward_and_vjp(unroll_limit):
             torch.testing.assert_close(got[name][b: b + 1], value, rtol=1e-12, atol=1e-13,
                                        msg=lambda m, name=name: f"{name}: {m}")
     assert {name.split(" ")[0] for name in got} >= set(ACTIVATIONS) | {"Linear", "Bilinear", "LayerNorm", "RMSNorm"}
+
+
+def test_constant_arrays_in_the_array_form_keep_their_values_exactly():
+    """Compile-time arrays: all equal is one number (its sign of zero kept: −0.0 and 0.0 differ),
+    a boolean array gives bools at a known position and masks at a loop's."""
+    f = Function("double")
+    mixed = arrays.as_view(f, np.array([-0.0, 0.0, -0.0], dtype=object))
+    assert not isinstance(mixed.source, arrays.Uniform)
+    assert [repr(mixed.element([i])) for i in range(3)] == ["-0.0", "0.0", "-0.0"]
+    zeros = arrays.as_view(f, np.array([-0.0, -0.0], dtype=object))
+    assert isinstance(zeros.source, arrays.Uniform) and repr(zeros.element([1])) == "-0.0"
+    mask = arrays.as_view(f, np.array([True, False], dtype=object))
+    assert mask.element([0]) is True and mask.element([1]) is False
+    assert type(mask.element([arrays.Index.of("i0")])).__name__ == "Mask"

@@ -148,7 +148,8 @@ class Numbers:
 
     def element(self, index: Sequence[Index]):
         if index[0].is_constant:
-            return self.values[index[0].const]
+            value = self.values[index[0].const]
+            return bool(value) if self.boolean else value
         name = self.f.number_array(tuple(float(v) for v in self.values))
         value = self.f.broadcast(f"{name}[{index[0]}]")
         return value != 0.0 if self.boolean else value
@@ -481,7 +482,7 @@ def as_view(f: Function, value) -> View:
     array = np.asarray(value, dtype=object) if not isinstance(value, np.ndarray) else value
     flat = list(array.reshape(-1))
     if not any(isinstance(x, Var) for x in flat):
-        if flat and all(type(x) is type(flat[0]) and x == flat[0] and (x == x) for x in flat):
+        if flat and all(type(x) is type(flat[0]) and repr(x) == repr(flat[0]) for x in flat):  # −0.0 is not 0.0
             return View(Uniform(f, flat[0]), array.shape, (), [()] * array.ndim)
         if not flat:
             return View(Uniform(f, 0.0), array.shape, (), [()] * array.ndim)
