@@ -4,6 +4,7 @@ forward values and the VJPs autograd writes for them, in one generated kernel pe
 from __future__ import annotations
 
 import functools
+import math
 import re
 from pathlib import Path
 
@@ -341,3 +342,77 @@ def test_constant_arrays_in_the_array_form_keep_their_values_exactly():
     mask = arrays.as_view(f, np.array([True, False], dtype=object))
     assert mask.element([0]) is True and mask.element([1]) is False
     assert type(mask.element([arrays.Index.of("i0")])).__name__ == "Mask"
+
+
+def _stored_in_place(values: dict[str, torch.Tensor], new_values) -> tuple[dict[str, torch.Tensor], str]:
+    """Run :func:`arrays.store_arrays` on state arrays ``values`` (name: (B, 8, 8)) held in one
+    in-place array L: ``new_values(views)`` gives each one's new value from views of the old ones.
+    Returns the arrays after the kernel and its body's code."""
+    f, names = Function("double"), list(values)
+    size = 64
+    views = {name: arrays.View(arrays.Buffer(f, "L", i * size, size), (8, 8)) for i, name in enumerate(names)}
+    new = new_values(views)
+    arrays.store_arrays(f, [(views[name].source, new[name]) for name in names])
+    padded = -(-B // WIDTH) * WIDTH
+    rows = len(names) * size
+    source = f"""
+using V = at::vec::Vectorized<double>;
+{helpers_source("double")}
+extern "C" void kernel(double* state, int64_t padded) {{
+{chr(10).join(f.constant_lines())}
+    for (int64_t b = 0; b < padded; b += V::size()) {{
+        V T[{max(1, f.scratch)}];
+        V L[{rows}];
+        for (int64_t j = 0; j < {rows}; ++j) L[j] = V::loadu(state + j * padded + b);
+{chr(10).join(f.lines)}
+        for (int64_t j = 0; j < {rows}; ++j) L[j].store(state + j * padded + b);
+    }}
+}}
+"""
+    kernel, _ = cpu_kernel.build(source, ["double*", "int64_t"])
+    table = torch.cat([values[name].reshape(B, size).t() for name in names])
+    table = torch.cat([table, table[:, -1:].expand(-1, padded - B)], 1).contiguous()
+    kernel(table, padded)
+    out = {name: table[i * size:(i + 1) * size, :B].t().reshape(B, 8, 8) for i, name in enumerate(names)}
+    return out, "\n".join(f.lines)
+
+
+def test_in_place_stores_of_one_shape_share_a_loop_only_where_their_reads_allow():
+    """A weight and its momentum updated in place from each other's old values at the same
+    position: one loop writes both. A value that reads another's target elsewhere (transposed)
+    must be stored in order, in loops of their own; both give what torch's simultaneous update gives."""
+    g = torch.Generator().manual_seed(1)
+    w, m, a = (torch.randn(B, 8, 8, generator=g, dtype=torch.float64) for _ in range(3))
+
+    def aligned(v):
+        return {"w": arrays.elementwise(lambda x, y: x + 0.5 * y, v["w"], v["m"]),
+                "m": arrays.elementwise(lambda x, y: 0.9 * y - 0.1 * x, v["w"], v["m"])}
+
+    got, code = _stored_in_place({"w": w, "m": m}, aligned)
+    torch.testing.assert_close(got["w"], w + 0.5 * m, rtol=1e-15, atol=0)
+    torch.testing.assert_close(got["m"], 0.9 * m - 0.1 * w, rtol=1e-15, atol=0)
+    assert code.count("for (") == 2  # one loop nest of two dimensions for both stores
+
+    def transposed(v):  # w reads m's old value at the mirrored position, so w is stored first
+        return {"w": arrays.elementwise(lambda x, y: x + y, v["w"], v["m"].transpose(1, 0)),
+                "m": arrays.elementwise(lambda x, y: 2.0 * y, v["a"], v["m"]), "a": v["a"]}
+
+    got, code = _stored_in_place({"w": w, "m": m, "a": a}, transposed)
+    torch.testing.assert_close(got["w"], w + m.transpose(1, 2), rtol=1e-15, atol=0)
+    torch.testing.assert_close(got["m"], 2.0 * m, rtol=1e-15, atol=0)
+    torch.testing.assert_close(got["a"], a, rtol=0, atol=0)
+    assert code.count("for (") == 4  # two loop nests, in order
+    stored = re.findall(r"^L\[(.*)\] = ", code, re.MULTILINE)
+    assert len(stored) == 2 and stored[0].endswith("i0") and stored[1].endswith("+ 64")  # w, then m
+
+
+def test_torch_isfinite_is_captured_whole():
+    """torch.isfinite is composite (decomposed before a decomposition table sees it): it is folded
+    back into one node, and lowered as x − x == 0 (the decomposition is 4 statements)."""
+    captured = capture(lambda x: {"all": torch.isfinite(x).all(-1)}, {"x": torch.zeros(1, 4, dtype=torch.float64)})
+    targets = [str(node.target) for node in captured.graph.graph.nodes if node.op == "call_function"]
+    assert targets == ["aten.isfinite.default", "aten.all.dim"]
+    x = torch.tensor([[1.0, -0.0, 2.0, 3.0]] * B, dtype=torch.float64)
+    x[1, 2], x[2, 0], x[3, 3] = math.inf, -math.inf, math.nan
+    got = lowered(lambda x: {"finite": torch.isfinite(x)}, {"x": x})
+    assert torch.equal(got["finite"].bool(), torch.isfinite(x))

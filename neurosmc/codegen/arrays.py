@@ -557,11 +557,27 @@ def _flat(index: Sequence[Index], shape: Sequence[int]) -> Index:
 
 def store(view: View, target: Buffer) -> None:
     """A loop writing ``view``'s elements into ``target`` in row-major order."""
-    f = view.f
-    with _Loops(f, view.shape) as index:
-        value = view.element(index)
-        operand = f.mask_operand(value) if target.mask else f.operand(_number(value))
-        f.statement(f"{target.name}[{Index(target.first) + _flat(index, view.shape)}] = {operand};")
+    store_together([(target, view)])
+
+
+def store_together(stores: Sequence[tuple[Buffer, View]]) -> None:
+    """One loop writing each view of ``stores`` (all of one shape) into its target: every
+    element's values are computed (their common parts once) before any of them is written, so a
+    value may read another's target at the position it writes."""
+    f, shape = stores[0][1].f, stores[0][1].shape
+    with _Loops(f, shape) as index:
+        written = []
+        for target, view in stores:
+            value = view.element(index)
+            if target.mask:
+                operand = f.mask_operand(value)
+                operand = f.emit_mask(operand).name if len(stores) > 1 else operand
+            else:
+                operand = f.operand(_number(value))
+                operand = f.emit(operand).name if len(stores) > 1 else operand
+            written.append((target, operand))
+        for target, operand in written:
+            f.statement(f"{target.name}[{Index(target.first) + _flat(index, shape)}] = {operand};")
 
 
 def _is_mask_valued(view: View) -> bool:
@@ -882,10 +898,12 @@ def store_arrays(f: Function, stores: Sequence[tuple[Buffer, object]]) -> None:
     """Write each value (a view or an object array of the target's size) into its target, a
     region of a buffer the values may themselves read (a state array updated in place).
 
-    A store must not overwrite what a later one still reads: a value that reads another target
-    is stored before it, a value that reads its own target anywhere but at the position it
-    writes (or that sits on a cycle of such reads) is first computed into scratch space. Object
-    arrays (small values, element by element) are computed first, before any store."""
+    Values of one shape that read each other's targets only at the position they write (a weight
+    and its momentum) are stored by one loop (:func:`store_together`). Otherwise a store must not
+    overwrite what a later one still reads: a value that reads another target is stored before
+    it, a value that reads its own target anywhere but at the position it writes (or that sits on
+    a cycle of such reads) is first computed into scratch space. Object arrays (small values,
+    element by element) are computed first, before any store."""
     pending = []
     for target, value in stores:
         shape = value.shape if isinstance(value, View | np.ndarray) else ()
@@ -898,51 +916,70 @@ def store_arrays(f: Function, stores: Sequence[tuple[Buffer, object]]) -> None:
     names = {id(t): [f"j{d}" for d in range(v.ndim)] for t, v in pending}
     copied: set[int] = set()
 
-    def reads(target, view):
-        """[(the target it reads, whether only at the position written)] for a value not copied."""
+    def reads(target, view, together=()) -> list[tuple[Buffer, bool]]:
+        """[(a target it reads, whether only at the position it is written)] for a value not
+        copied: ``target``'s own position, or that of a target of ``together`` (one shape, one
+        loop: written in the same iteration)."""
         if id(target) in copied:
             return []
         index = [Index.of(n) for n in names[id(target)]]
-        written = Index(target.first) + _flat(index, view.shape)
         out = []
         for buffer, position in view.reads(index):
             low, high = _span(position, view.shape, names[id(target)])
             for other, _ in pending:
                 if buffer.name == other.name and low < other.first + other.size and other.first <= high:
-                    out.append((other, other is target and position == written))
+                    at = Index(other.first) + _flat(index, view.shape)
+                    out.append((other, (other is target or any(other is t for t in together)) and position == at))
         return out
 
     while True:  # copy what sits on a cycle until the stores can be ordered
+        groups = _store_groups(pending, reads)
         order, done = [], set()
-        remaining = list(pending)
+        remaining = list(groups)
         blocked = None
-        while remaining:
-            ready = [(t, v) for t, v in remaining
-                     if all(other is t or id(other) in done for other, _ in _readers_of(t, remaining, reads))]
+        while remaining:  # a group is stored once every other group reading its targets is
+            ready = [g for g in remaining if all(id(r) in done for r in _readers_of(g, remaining, reads))]
             if not ready:
                 blocked = remaining[0]
                 break
-            for t, v in ready:
-                order.append((t, v))
-                done.add(id(t))
-            remaining = [(t, v) for t, v in remaining if id(t) not in done]
-        bad_self = [(t, v) for t, v in pending if id(t) not in copied
-                    and any(other is t and not same for other, same in reads(t, v))]
+            order.extend(ready)
+            done.update(id(g) for g in ready)
+            remaining = [g for g in remaining if id(g) not in done]
+        bad_self = [t for g in groups for t, v in g for other, same in reads(t, v, [m for m, _ in g])
+                    if not same and any(other is m for m, _ in g)]
         if bad_self:
-            copied.add(id(bad_self[0][0]))
+            copied.add(id(bad_self[0]))
             continue
         if blocked is None:
             break
-        copied.add(id(blocked[0]))
-    pending_views = {id(t): v for t, v in pending}
+        copied.add(id(next(t for t, v in blocked if reads(t, v))))
+    views = {id(t): v for t, v in pending}
     for target, view in pending:  # the copies first, while every target still holds its old values
         if id(target) in copied:
-            pending_views[id(target)] = materialize(view)
-    for target, _ in order:
-        store(pending_views[id(target)], target)
+            views[id(target)] = materialize(view)
+    for group in order:
+        store_together([(t, views[id(t)]) for t, _ in group])
 
 
-def _readers_of(target, remaining, reads) -> list:
-    """The targets of ``remaining`` whose values read ``target``'s region (each must be stored
-    first): as (reader, _) pairs."""
-    return [(t, None) for t, v in remaining if t is not target and any(other is target for other, _ in reads(t, v))]
+def _store_groups(pending: list, reads: Callable) -> list[list]:
+    """``pending``'s stores in groups one loop each can store: of one shape, connected by reads of
+    each other's targets, each read only at the position written."""
+    groups: list[list] = []
+    for target, view in pending:
+        for group in groups:
+            together = [t for t, _ in group] + [target]
+            between = [same for other, same in reads(target, view, together) if any(other is t for t, _ in group)]
+            between += [same for t, v in group for other, same in reads(t, v, together) if other is target]
+            if group[0][1].shape == view.shape and between and all(between):
+                group.append((target, view))
+                break
+        else:
+            groups.append([(target, view)])
+    return groups
+
+
+def _readers_of(group: list, remaining: list, reads: Callable) -> list:
+    """The groups of ``remaining`` other than ``group`` whose values read a target of ``group``
+    (each must be stored first)."""
+    return [g for g in remaining if g is not group
+            and any(any(other is m for m, _ in group) for t, v in g for other, _ in reads(t, v))]

@@ -28,6 +28,7 @@ import fcntl
 import functools
 import hashlib
 import importlib.util
+import math
 import os
 import platform
 import re
@@ -74,8 +75,33 @@ def make_fx(function: Callable) -> Callable:
     :func:`decompositions`: composite operations arrive as the primitive ones they are made of."""
     from torch.fx.experimental.proxy_tensor import make_fx as capture
 
-    return capture(torch.func.functionalize(function, remove="mutations"), tracing_mode="real",
-                   decomposition_table=decompositions())
+    traced = capture(torch.func.functionalize(function, remove="mutations"), tracing_mode="real",
+                     decomposition_table=decompositions())
+
+    def graph(*arguments):
+        module = traced(*arguments)
+        _fold_isfinite(module)
+        return module
+
+    return graph
+
+
+def _decomposed_isfinite(x):  # what torch.isfinite arrives as (it is CompositeImplicitAutograd)
+    aten = torch.ops.aten
+    return aten.mul.Tensor(aten.eq.Tensor(x, x), aten.ne.Scalar(aten.abs.default(x), math.inf))
+
+
+def _isfinite(x):
+    return torch.ops.aten.isfinite.default(x)
+
+
+def _fold_isfinite(module: torch.fx.GraphModule) -> None:
+    """``torch.isfinite`` whole again: a composite operation is decomposed before a decomposition
+    table can keep it, into (x == x) & (|x| != inf), 4 statements where the lowering's isfinite is
+    2 (x − x == 0), once per learned weight and memory element in the divergence check."""
+    from torch.fx import subgraph_rewriter
+
+    subgraph_rewriter.replace_pattern(module, _decomposed_isfinite, _isfinite)
 
 
 # Composite operations that torch's core ATen set keeps whole (an inference graph wants them as one
@@ -86,10 +112,10 @@ _ALSO_DECOMPOSED = ("native_layer_norm", "native_layer_norm_backward", "_softmax
                     "leaky_relu", "leaky_relu_backward", "celu", "selu", "relu6", "glu", "prelu", "threshold",
                     "logsumexp", "rrelu_with_noise_backward")
 # lowered whole: one reduction each, fewer statements than their parts (the decomposition of all is
-# not-any-not: the divergence check's 3 statements for 2; isfinite is x − x == 0, 2 statements for
-# the decomposition's 4, once per learned weight in the divergence check); hardsigmoid_backward
+# not-any-not: the divergence check's 3 statements for 2; isfinite, composite, is folded back after
+# the capture instead, by :func:`_fold_isfinite`); hardsigmoid_backward
 # because torch's own kernel scales by 1/6 rounded to float32 in every dtype and its decomposition does not
-_LOWERED_WHOLE = ("var", "var_mean", "std", "hardsigmoid_backward", "all", "any", "isfinite")
+_LOWERED_WHOLE = ("var", "var_mean", "std", "hardsigmoid_backward", "all", "any")
 
 
 @functools.cache

@@ -13,6 +13,7 @@ Shapes: q, qd: (B, n); q_d, qd_d, qdd_d: (n,) (shared by the seeds); params and 
 from __future__ import annotations
 
 import dataclasses
+import functools
 
 import torch
 from torch import nn
@@ -93,8 +94,12 @@ def advance(q: torch.Tensor, qd: torch.Tensor, q_next: torch.Tensor, qd_next: to
     healthy = (torch.isfinite(q_next).all(-1) & torch.isfinite(qd_next).all(-1)
                & (qd_next.abs() <= limit).all(-1))
     learned_next = learned_next or {}
+    of_shape: dict[torch.Size, list[torch.Tensor]] = {}  # a parameter and its memory: checked in one pass
     for value in learned_next.values():
-        healthy = healthy & torch.isfinite(value.reshape(value.shape[0], -1)).all(-1)
+        of_shape.setdefault(value.shape, []).append(value)
+    for values in of_shape.values():
+        finite = functools.reduce(torch.logical_and, [torch.isfinite(value) for value in values])
+        healthy = healthy & finite.reshape(finite.shape[0], -1).all(-1)
     caught = active & ~healthy  # diverged at this sample
     diverged_at = torch.where(caught, k, diverged_at)
     active = active & healthy
