@@ -28,6 +28,8 @@ animation: false            # true: arm.gif, the recorded seeds' arm following t
 resume: false               # true: a multirun re-run with the same command continues its newest sweep directory:
                             # complete jobs are skipped, the missing, failed and interrupted ones run again
 record_every: auto          # samples between the figures' recorded points; auto: at most 5000 points a run
+grid: null                  # numbers swept inside one batch, every cell on the same seeds (B = cells x num_seeds):
+                            # grid='{controller.Ks: [10, 100], learning.momentum: [0, 0.9]}'; per cell: summary.csv
 metrics:                    # a seed is on track when its max joint error from settle_time on stays under
   settle_time: 1.0          # s
   on_track_threshold: 0.05  # rad
@@ -53,6 +55,7 @@ hydra:
       logger=tensorboard   logger=none: no event files; logger.csv=true: scalars.csv beside them
       metrics.*            settle_time, on_track_threshold, stability, sliding_band
       perturbation.*       per-seed plant and sensor perturbations, off by default
+      grid={KEY: [..]}     controller.* and learning.* numbers swept inside one batch (summary.csv per cell)
       experiment=NAME      a file of configs/experiment/ that sets several of the above
       debug=fast           a 1 s run of 2 seeds; debug=dry prints the resolved config and exits
 

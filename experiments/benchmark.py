@@ -39,6 +39,9 @@ Sections:
               peak that the products of the network's forward pass and VJP reach (flops counted
               by torch.utils.flop_counter, 2 per multiply-add; the peak: cores x 2 FMA units x
               the vector's doubles x 2 flops x the clock /proc/cpuinfo gives).
+  grid        run.py with grid= (12 cells of Ks x momentum in one batch of --num-seeds seeds a
+              cell) against the same cells as a --multirun (a job per cell), default options
+              otherwise, each a process, kernels cached: wall times and the ratio.
 
 Every run writes a record of its machine (CPU, instruction set, cores, clock), versions and
 numbers to benchmarks/results/ (--record; the committed records are what the README quotes:
@@ -49,6 +52,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import os
 import statistics
 import subprocess
@@ -373,7 +377,7 @@ def peak_flops() -> dict:
 _WARM_UP = "from neurosmc.codegen.cpu_kernel import vector_width; vector_width('double'); vector_width('float')"
 
 
-def network_section(batch: int, samples: int, repeats: int, echo=print) -> dict:
+def network_section(batch: int, seconds: float, repeats: int, echo=print) -> dict:
     """Each of :data:`NETWORKS` in a process of its own with empty kernel caches (this project's
     and torch's), after a process that built only the probes (so the compiler's precompiled
     header exists, as on any machine that has built one kernel, and the measured process's
@@ -386,7 +390,7 @@ def network_section(batch: int, samples: int, repeats: int, echo=print) -> dict:
             subprocess.run([sys.executable, "-c", _WARM_UP], capture_output=True, check=True, env=env,
                            cwd=Path(__file__).resolve().parent.parent)
             command = [sys.executable, str(Path(__file__).resolve().parent / "network_size.py"), "--network", network,
-                       "--batch", str(batch), "--samples", str(samples), "--repeats", str(repeats)]
+                       "--batch", str(batch), "--seconds", str(seconds), "--repeats", str(repeats)]
             if hidden:
                 command += ["--hidden", *map(str, hidden)]
             done = subprocess.run(command, capture_output=True, text=True, env=env)
@@ -399,7 +403,7 @@ def network_section(batch: int, samples: int, repeats: int, echo=print) -> dict:
         echo(f"  {label:<42} {row['learned_parameters']:>6} weights  build {row['build_s']:.1f} s "
              f"({row['compiler_peak_mib']:.0f} MiB)  {row['samples_per_s']:.3g} samples/s  "
              f"{100 * (row['peak_share'] or 0):.1f}% of peak")
-    return {"section": "networks", "setup": {"batch": batch, "samples": samples, "repeats": repeats, **peak},
+    return {"section": "networks", "setup": {"batch": batch, "seconds": seconds, "repeats": repeats, **peak},
             "rows": rows}
 
 
@@ -410,12 +414,12 @@ def networks_markdown(result: dict) -> str:
              f"{setup['cores']} cores x 2 FMA x {setup['doubles_per_vector']} doubles x 2 x {setup['mhz']:.0f} MHz)"
              if peak else f"### networks (neuro-SMC, B = {setup['batch']}, float64)", "",
              "| network | learned weights | kernel build (s) | compiler peak (MiB) | samples/s | product flops "
-             "per sample | share of peak |", "|---|---|---|---|---|---|---|"]
+             "per sample | share of peak | η′ | seeds diverged |", "|---|---|---|---|---|---|---|---|---|"]
     for r in result["rows"]:
         share = "—" if r["peak_share"] is None else f"{100 * r['peak_share']:.1f}%"
         lines.append(f"| {r['network']} | {r['learned_parameters']} | {r['build_s']:.1f} | "
                      f"{r['compiler_peak_mib']:.0f} | {r['samples_per_s']:.3g} | {r['product_flops_per_sample']} "
-                     f"| {share} |")
+                     f"| {share} | {r.get('learning_rate', '—')} | {r.get('diverged', '—')} of {setup['batch']} |")
     return "\n".join(lines) + "\n"
 
 
@@ -439,6 +443,52 @@ def reproduce_section(repeats: int, echo=print) -> dict:
     return {"section": "reproduce", "setup": {"repeats": repeats}, "rows": rows}
 
 
+GRID = {"controller.Ks": [5, 10, 20, 50, 100, 200], "learning.momentum": [0, 0.9]}
+
+
+def grid_section(seeds: int, repeats: int, echo=print) -> dict:
+    """experiments/run.py with ``grid=`` (:data:`GRID`'s cells in one batch) against the same cells
+    as a Hydra multirun (one job per cell, Hydra's basic launcher), both on ``seeds`` seeds and
+    otherwise default options, as processes with the kernels cached (a first run of each builds
+    them); ``repeats`` alternating pairs."""
+    script = str(Path(__file__).resolve().parent / "run.py")
+    cells = math.prod(len(v) for v in GRID.values())
+    literal = "{" + ", ".join(f"{k}: [{', '.join(map(str, v))}]" for k, v in GRID.items()) + "}"
+    commands = {
+        "grid": [sys.executable, script, f"grid={literal}", f"sim.num_seeds={seeds}"],
+        "multirun": [sys.executable, script, "--multirun", *(f"{k}={','.join(map(str, v))}" for k, v in GRID.items()),
+                     f"sim.num_seeds={seeds}"],
+    }
+    rows = []
+    with tempfile.TemporaryDirectory() as tmp:
+        for run in range(1 + repeats):  # the first pair builds the kernels
+            for name, command in commands.items():
+                where = f"hydra.run.dir={tmp}/{name}{run}" if name == "grid" else f"hydra.sweep.dir={tmp}/{name}{run}"
+                start = time.perf_counter()
+                done = subprocess.run([*command, where], capture_output=True, text=True)
+                wall = time.perf_counter() - start
+                if done.returncode != 0:
+                    last = done.stderr.strip().splitlines()[-1:]
+                    raise RuntimeError(f"{name}: exited with {done.returncode}: {last}")
+                if run:
+                    rows.append({"variant": name, "wall_s": wall})
+                    echo(f"  {name}: {wall:.1f} s")
+    return {"section": "grid", "setup": {"grid": GRID, "cells": cells, "seeds_per_cell": seeds, "repeats": repeats},
+            "rows": rows}
+
+
+def grid_markdown(result: dict) -> str:
+    setup = result["setup"]
+    walls = {v: [r["wall_s"] for r in result["rows"] if r["variant"] == v] for v in ("grid", "multirun")}
+    grid, multirun = statistics.median(walls["grid"]), statistics.median(walls["multirun"])
+    keys = " x ".join(f"{k} ({len(v)})" for k, v in setup["grid"].items())
+    return (f"### grid ({setup['cells']} cells of {keys}, {setup['seeds_per_cell']} seeds each, run.py defaults)\n\n"
+            "| how | wall time (s), median of " + str(len(walls["grid"])) + " | |\n|---|---|---|\n"
+            f"| `grid=` (one batch of {setup['cells'] * setup['seeds_per_cell']} seeds) | {grid:.1f} | "
+            f"{multirun / grid:.1f}x faster |\n"
+            f"| `--multirun` (one job per cell) | {multirun:.1f} | |\n")
+
+
 def reproduce_markdown(result: dict) -> str:
     cached = [r["wall_s"] for r in result["rows"] if r["cache"] == "cached"]
     first = [r["wall_s"] for r in result["rows"] if r["cache"] == "empty"]
@@ -456,6 +506,8 @@ def to_markdown(result: dict) -> str:
         return memory_markdown(result)
     if result["section"] == "networks":
         return networks_markdown(result)
+    if result["section"] == "grid":
+        return grid_markdown(result)
     setup = ", ".join(f"{k}={v}" for k, v in result["setup"].items())
     lines = [f"### {result['section']} ({setup})", "", "| variant | median wall time (s) | overhead |", "|---|---|---|"]
     for row in result["rows"]:
@@ -468,9 +520,10 @@ def to_markdown(result: dict) -> str:
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--section", choices=["throughput", "logging", "monitors", "constants", "memory", "networks",
-                                              "reproduce", "all"], default="all")
+                                              "reproduce", "grid", "all"], default="all")
     parser.add_argument("--network-seeds", type=int, default=1024, help="networks: seeds of each run")
-    parser.add_argument("--network-samples", type=int, default=200, help="networks: control samples of each run")
+    parser.add_argument("--network-seconds", type=float, default=3.0,
+                        help="networks: about how long each timed run takes (its samples follow)")
     parser.add_argument("--record", type=Path, default=records.RESULTS,
                         help="where the run's record goes (default benchmarks/results)")
     parser.add_argument("--no-record", action="store_true", help="write no record")
@@ -542,8 +595,11 @@ def main(argv: list[str] | None = None) -> int:
     if args.section in ("networks", "all"):
         print(f"networks: neuro-SMC at B = {args.network_seeds}, each network's kernel built from an empty cache",
               flush=True)
-        results.append(network_section(args.network_seeds, args.network_samples, min(args.repeats, 3),
+        results.append(network_section(args.network_seeds, args.network_seconds, min(args.repeats, 3),
                                        echo=lambda line: print(line, flush=True)))
+    if args.section in ("grid", "all"):
+        print(f"grid: run.py grid= against --multirun, {args.num_seeds} seeds a cell", flush=True)
+        results.append(grid_section(args.num_seeds, min(args.repeats, 3), echo=lambda line: print(line, flush=True)))
     text = "\n".join(to_markdown(r) for r in results)
     print(text)
     args.out.mkdir(parents=True, exist_ok=True)

@@ -168,7 +168,7 @@ def _targets(directory: Path) -> str:
 def block(name: str, directory: Path = RESULTS) -> str:
     """The README's block ``name`` (``throughput``, ``networks``, ``memory``, ``targets``) as
     generated from the records."""
-    from experiments.benchmark import memory_markdown, networks_markdown, reproduce_markdown
+    from experiments.benchmark import grid_markdown, memory_markdown, networks_markdown, reproduce_markdown
 
     if name == "targets":
         sources = [source_line(found[0], found[1]) for section in ("networks", "throughput")
@@ -186,6 +186,8 @@ def block(name: str, directory: Path = RESULTS) -> str:
         body = memory_markdown(result).split("\n", 2)[2].rstrip()
     elif name == "reproduce":
         body = reproduce_markdown(result).split("\n", 2)[2].rstrip()
+    elif name == "grid":
+        body = grid_markdown(result).split("\n", 2)[2].rstrip()
     else:
         raise ValueError(f"no README block {name!r}")
     return f"{source_line(path, record)}\n\n{body}\n"

@@ -11,13 +11,16 @@ from omegaconf import DictConfig
 
 from experiments.wiring import (
     Interrupts,
+    build_controller,
     build_logger,
     dry_run,
     exit_if_all_diverged,
     exit_if_interrupted,
+    grid_of,
     guarded,
     headline_metrics,
     job_overrides,
+    learning_rule,
     log,
     preflight,
     prepare,
@@ -30,14 +33,20 @@ from experiments.wiring import (
     write_json,
 )
 from neurosmc.experiment import run_configuration
+from neurosmc.grid import run_grid
+from neurosmc.metrics.sweep import job_row, write_summary
 from neurosmc.metrics.track import on_track_seeds
 from neurosmc.plots import animate_arm, figure_compensation, figure_tracking
+from neurosmc.plots.sweep import figure_sweep, numeric_swept_keys
 from neurosmc.progress import Progress
 
 
 def run(cfg: DictConfig, stop=None) -> dict:
     """Run the configuration; returns the metrics document (also written to metrics.json).
     ``stop``: asked at the loop's sample boundaries (a signal's request, :class:`Interrupts`)."""
+    grid = grid_of(cfg)
+    if grid is not None:
+        return run_cells(cfg, grid, stop)
     out_dir = run_dir()
     parts, controller = prepare(cfg)  # built and checked before the logger writes a file
     settings, seeds = parts["settings"], parts["seeds"]
@@ -81,6 +90,45 @@ def run(cfg: DictConfig, stop=None) -> dict:
     return document
 
 
+def run_cells(cfg: DictConfig, grid, stop=None) -> dict:
+    """Every cell of ``grid`` on the configured seeds, as one batch: metrics.json (every cell's
+    metrics, the grid, the cell of each seed), summary.csv / summary.md (a row per cell, as a
+    multirun writes) and sweep_<key>.png for each key."""
+    out_dir = run_dir()
+    parts, _ = prepare(cfg)  # the configuration itself built and checked (one seed, the config's numbers)
+    settings, seeds = parts["settings"], parts["seeds"]
+    n = parts["robot"].n_joints
+    controller = build_controller(cfg, parts, **grid.arguments("controller", len(seeds), n))
+    learning = learning_rule(cfg, **grid.arguments("learning", len(seeds), n)) if grid.parameters("learning") \
+        else parts["learning"]
+    if grid.parameters("learning") and learning is None:
+        raise ValueError("the grid sweeps learning.* but learning=fixed: this run has no rule")
+    log.info("%s: a grid of %d cells x %d seeds in one batch (%s), %.3g s at dt=%g, output %s", controller,
+             len(grid), len(seeds), ", ".join(grid.keys), settings.duration, settings.dt, out_dir)
+    output = run_grid(parts["plant_for"], parts["reference"], controller, settings, parts["q0"], seeds, grid,
+                      network_factory=parts["network_factory"], learning=learning,
+                      record_every=record_every(cfg, settings.num_samples), metrics=parts["metrics"](),
+                      progress=Progress(f"grid of {len(grid)}", settings.duration), stop=stop)
+    name = cfg.controller._target_.rsplit(".", 1)[-1]
+    cells = [{"cell": c, "values": grid.label(c), **doc} for c, doc in enumerate(output.cells)]
+    document = {"controller": name, "grid": {k: [cell[i] for cell in grid.cells] for i, k in enumerate(grid.keys)},
+                "num_cells": len(grid), "seeds_per_cell": len(seeds), "cell_of_seed": grid.cell_of_seeds(len(seeds)),
+                "wall_time_s": output.result.wall_time_s, "execution": cells[0]["execution"], "cells": cells}
+    write_json(out_dir / "metrics.json", document)
+    rows = [job_row(str(c), {k: str(v) for k, v in grid.label(c).items()}, doc) for c, doc in enumerate(output.cells)]
+    _, md = write_summary(out_dir, rows, rows_are="cells of one batch")
+    if cfg.figures:
+        for key in numeric_swept_keys(rows):
+            figure_sweep(rows, key, out_dir / f"sweep_{key}.png")
+    write_json(out_dir / "run_info.json", run_info(cfg, seeds, document["execution"]))
+    diverged = sum(doc["diverged"] for doc in output.cells)
+    log.info("grid of %d cells: summary %s; diverged %d/%d seeds, %.1f s wall", len(grid), md, diverged,
+             len(grid) * len(seeds), output.result.wall_time_s)
+    for cell in cells:
+        warn_if_seeds_lost(cell, f"cell {cell['cell']} ({', '.join(f'{k}={v}' for k, v in cell['values'].items())})")
+    return document
+
+
 @hydra.main(version_base="1.3", config_path="../configs", config_name="run")
 def main(cfg: DictConfig) -> float | None:
     with Interrupts() as interrupts:  # SIGINT / SIGTERM: stop at a sample boundary, keep what was done
@@ -89,8 +137,9 @@ def main(cfg: DictConfig) -> float | None:
         document = guarded(lambda: resumed(cfg) or run(cfg, interrupts))  # resume=true: a complete job is skipped
     if document is None:  # a failed job of a multirun
         return None
-    exit_if_interrupted(interrupts, [document])
-    exit_if_all_diverged([document])
+    documents = document.get("cells", [document])  # a grid's cells, each a run's metrics
+    exit_if_interrupted(interrupts, documents)
+    exit_if_all_diverged(documents)
     return document.get("rms_cartesian_error", {}).get("mean")  # the swept metric for Hydra multirun
 
 

@@ -313,16 +313,17 @@ def prepare(cfg: DictConfig, controller_for: Callable | None = None) -> tuple[di
     return parts, controller
 
 
-def build_controller(cfg: DictConfig, parts: dict):
+def build_controller(cfg: DictConfig, parts: dict, **per_seed):
     """The configured controller; a model-based one (a class that takes ``robot``) gets the arm
-    and the plant's friction module to build its model from."""
+    and the plant's friction module to build its model from. ``per_seed``: constructor arguments
+    that replace the config's (a grid's per-seed numbers)."""
     import inspect
 
     target = hydra_target(cfg.controller)
     extra = {}
     if target is not None and "robot" in inspect.signature(target).parameters:
         extra = {"robot": parts["robot"], "friction": parts["friction"]}
-    return instantiate(cfg.controller, **extra)
+    return _instantiated(cfg.controller, per_seed, **extra)
 
 
 def hydra_target(node):
@@ -333,11 +334,44 @@ def hydra_target(node):
     return None if name is None else get_object(name)
 
 
-def learning_rule(cfg: DictConfig):
-    """The configured learning rule, or None for ``learning=fixed`` (the network keeps its weights)."""
+def learning_rule(cfg: DictConfig, **per_seed):
+    """The configured learning rule, or None for ``learning=fixed`` (the network keeps its weights);
+    ``per_seed``: constructor arguments that replace the config's (a grid's per-seed numbers)."""
     if cfg.get("learning") is None or cfg.learning.get("_target_") is None:
         return None
-    return instantiate(cfg.learning)
+    return _instantiated(cfg.learning, per_seed)
+
+
+def _instantiated(node: DictConfig, per_seed: dict, **extra):
+    """``node``'s object with ``per_seed`` tensors for some of its arguments (given past the
+    config, whose typed schema takes numbers only)."""
+    if not per_seed:
+        return instantiate(node, **extra)
+    return instantiate(node, _partial_=True, **extra)(**per_seed)
+
+
+def grid_of(cfg: DictConfig):
+    """The run's :class:`~neurosmc.grid.Grid` (None without ``grid``): every key a number the
+    configured controller or learning rule has, checked before anything is built."""
+    from neurosmc.grid import Grid
+
+    spec = cfg.get("grid")
+    if not spec:
+        return None
+    try:
+        grid = Grid.of(OmegaConf.to_container(spec, resolve=True))
+    except ValueError as exc:
+        raise ConfigError(str(exc)) from None
+    for key in grid.keys:
+        group, _, parameter = key.partition(".")
+        node = cfg.get(group)
+        if node is None or node.get("_target_") is None:
+            raise ConfigError(f"grid key {key!r}: this run has no {group} to sweep")
+        if parameter not in node:
+            known = ", ".join(k for k in node if not str(k).startswith("_"))
+            raise ConfigError(f"grid key {key!r}: {node._target_.rsplit('.', 1)[-1]} has no {parameter!r} "
+                              f"(its parameters: {known})")
+    return grid
 
 
 def network_factory(cfg: DictConfig):

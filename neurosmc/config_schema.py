@@ -265,6 +265,7 @@ class RunConfig:
     resume: bool = False  # a multirun re-run continues its newest sweep: complete jobs are skipped
     record_every: Any = "auto"  # samples between the figures' recorded points, or auto (at most 5000 points)
     metrics: MetricsConfig = dataclasses.field(default_factory=MetricsConfig)
+    grid: Any = None  # {controller.Ks: [...], ...}: cells in one batch (None, not {}: a struct dict takes no new key)
 
 
 # (group, schema name, dataclass): the option files of each group extend these

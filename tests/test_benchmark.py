@@ -65,15 +65,17 @@ def test_the_networks_section_builds_each_network_from_empty_caches(tmp_path, mo
     """One network (the paper's) at 8 seeds: its learned weights, the flops of its products (forward
     6 x 9 + 6 x 3 multiply-adds, the VJP's outer product 6 x 3, 2 flops each), a build and a rate."""
     monkeypatch.setattr(benchmark, "NETWORKS", benchmark.NETWORKS[:1])
-    code = benchmark.main(["--section", "networks", "--network-seeds", "8", "--network-samples", "10",
+    code = benchmark.main(["--section", "networks", "--network-seeds", "8", "--network-seconds", "0.05",
                            "--repeats", "1", "--out", str(tmp_path), "--record", str(tmp_path / "records")])
     assert code == 0
     (result,) = json.loads((tmp_path / "benchmark.json").read_text())
     (row,) = result["rows"]
     assert row["learned_parameters"] == 6 * 3 + 3 and row["product_flops_per_sample"] == 2 * (6 * 9 + 6 * 3 + 6 * 3)
     assert row["kernel"] == "built" and row["build_s"] > 0 and row["samples_per_s"] > 0 and row["diverged"] == 0
+    assert row["samples"] >= 50  # at least the probe's: long enough for a rate
     assert 0 < row["peak_share"] < 1 and result["setup"]["flops_per_s"] > 0
-    assert "| the paper's RBF-like network (6 hidden) | 21 |" in (tmp_path / "benchmark.md").read_text()
+    table = (tmp_path / "benchmark.md").read_text()
+    assert "| the paper's RBF-like network (6 hidden) | 21 |" in table and "| 0 of 8 |" in table
 
 
 def test_the_readme_benchmark_tables_are_the_committed_records():

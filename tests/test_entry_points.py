@@ -66,6 +66,26 @@ def test_run_writes_metrics(tmp_path, controller):
         assert min(doc["rms_joint_error"]["std"]) > 0
 
 
+def test_a_grid_runs_its_cells_in_one_batch_and_summarises_them(tmp_path):
+    """grid= as the README writes it: one run of 4 cells x 3 seeds, every cell's metrics, the cell of
+    each seed, a summary row per cell and a figure per key."""
+    out = tmp_path / "grid"
+    proc = _run("run.py", out, *TINY, "logger=none", "grid={controller.Ks: [20, 100], learning.momentum: [0, 0.9]}")
+    assert proc.returncode == 0, proc.stderr
+    doc = json.loads((out / "metrics.json").read_text())
+    assert doc["num_cells"] == 4 and doc["seeds_per_cell"] == 3
+    assert doc["cell_of_seed"] == [0] * 3 + [1] * 3 + [2] * 3 + [3] * 3
+    assert [c["values"] for c in doc["cells"]] == [{"controller.Ks": ks, "learning.momentum": m}
+                                                   for ks in (20, 100) for m in (0, 0.9)]
+    for cell in doc["cells"]:
+        _check_run_metrics(cell, 3)
+    summary = (out / "summary.csv").read_text().splitlines()
+    assert len(summary) == 5 and summary[0].startswith("job,controller.Ks,learning.momentum,")
+    assert summary[4].startswith("3,100,0.9,")
+    assert (out / "sweep_controller.Ks.png").is_file() and (out / "sweep_learning.momentum.png").is_file()
+    assert (out / "run_info.json").is_file()
+
+
 def test_run_with_the_documented_overrides(tmp_path):
     out = tmp_path / "overrides"
     proc = _run("run.py", out, "controller=smc", "robot=three_link_point_masses", "controller.Ks=50",
@@ -127,6 +147,9 @@ def test_reproduce_writes_tables_metrics_and_figures(tmp_path):
         ("perturbation.sensor_noise_q=-1", "sensor_noise_q must be a non-negative number"),
         ("metrics.settle_time=-1", "settle_time must be a non-negative number"),  # before the event file
         ("trajectory.singular_tolerance=0.5", "the path passes through a singular configuration of the arm"),
+        ("grid={controller.Kx: [1, 2]}", "grid key 'controller.Kx': NeuroSlidingModeController has no 'Kx'"),
+        ("grid={network.hidden: [[8], [16]]}", "sweep anything else (a controller type, a network size) with"),
+        ("grid={controller.Ks: [-1, 10]}", "gain Ks must be finite and non-negative"),
     ],
 )
 def test_bad_input_is_one_line_and_nonzero_exit(tmp_path, override, words):

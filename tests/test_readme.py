@@ -218,4 +218,6 @@ def test_the_readme_runs_track_over_their_whole_duration(tmp_path, arguments):
     assert proc.returncode == 0, proc.stderr
     assert "warning:" not in proc.stderr, proc.stderr
     metrics = json.loads((out / "metrics.json").read_text())
-    assert metrics["track"]["on_track_fraction"] == 1.0 and metrics["execution"]["path"] == "fused"
+    assert metrics["execution"]["path"] == "fused"
+    for run in metrics.get("cells", [metrics]):  # a grid's cells, each a run's metrics
+        assert run["track"]["on_track_fraction"] == 1.0

@@ -19,12 +19,36 @@ def checked_gain(value: float | Sequence[float], name: str) -> float | Sequence[
     return value
 
 
-def gain_vector(value: float | Sequence[float], n: int, name: str, dtype, device) -> torch.Tensor:
-    """(n,) tensor of a diagonal gain matrix; a clear ``ValueError`` for a wrong length or value."""
+def gain_vector(value: float | Sequence[float] | torch.Tensor, n: int, name: str, dtype, device) -> torch.Tensor:
+    """(n,) tensor of a diagonal gain matrix, or (B, n) for a gain per seed (a (B, 1) or (B, n)
+    tensor: configurations batched in one run); a clear ``ValueError`` for a wrong length or value."""
     checked_gain(value, name)
-    t = torch.as_tensor(value, dtype=dtype, device=device).flatten()
+    t = torch.as_tensor(value, dtype=dtype, device=device)
+    if t.dim() == 2:  # per seed
+        if t.shape[1] not in (1, n):
+            raise ValueError(f"gain {name} per seed has {t.shape[1]} entries a seed, the arm has {n} joints")
+        return t.expand(-1, n).clone()
+    t = t.flatten()
     if t.numel() == 1:
         t = t.expand(n).clone()
     if t.numel() != n:
         raise ValueError(f"gain {name} has {t.numel()} entries, the arm has {n} joints")
     return t
+
+
+def positive_scalar(value: float | torch.Tensor, name: str) -> float | torch.Tensor:
+    """A positive number as a float, or one per seed as a (B, 1) float64 tensor; else a clear
+    ``ValueError``."""
+    t = torch.as_tensor(value, dtype=torch.float64)
+    if t.dim() not in (0, 2) or t.dim() == 2 and t.shape[1] != 1:
+        raise ValueError(f"{name} must be a number, or a (B, 1) tensor of one per seed, got shape {tuple(t.shape)}")
+    if not bool(torch.isfinite(t).all()) or not bool((t > 0).all()):
+        raise ValueError(f"{name} must be positive, got {value}")
+    return float(t) if t.dim() == 0 else t.detach().clone()
+
+
+def shown_gain(value) -> str:
+    """A gain as a repr shows it: as given, or ``per seed (B)``."""
+    if isinstance(value, torch.Tensor) and value.dim() == 2:
+        return f"per seed ({value.shape[0]})"
+    return repr(value)

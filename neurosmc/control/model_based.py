@@ -14,6 +14,7 @@ from collections.abc import Mapping, Sequence
 import torch
 
 from neurosmc.control.arm_model import ArmModel, ModelError
+from neurosmc.control.gains import shown_gain
 from neurosmc.control.pd import ProportionalDerivativeGains
 from neurosmc.control.sliding_mode import ControlOutput, SlidingModeController, sliding_surface
 
@@ -100,4 +101,5 @@ class ModelSlidingModeController(SlidingModeController):
                              switching=switching, surface=s)
 
     def __repr__(self) -> str:
-        return f"{type(self).__name__}(lam={self.lam}, Ks={self.Ks}, model_error={self.model.error})"
+        return (f"{type(self).__name__}(lam={shown_gain(self.lam)}, Ks={shown_gain(self.Ks)}, "
+                f"model_error={self.model.error})")

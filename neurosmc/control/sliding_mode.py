@@ -1,5 +1,6 @@
 """Non-model-based sliding mode control (eq. 17) and its neuro version by reference compensation
-(eq. 20). Batched: e, ė, q_n are (B, n); gains are diagonal, stored as (n,) vectors.
+(eq. 20). Batched: e, ė, q_n are (B, n); gains are diagonal, stored as (n,) vectors, or (B, n)
+per seed (a (B, 1) or (B, n) tensor given for Kc, Ks, φ; (B, 1) for λ: a grid of gains in one batch).
 
 The laws are ordinary torch code; the fused kernel of the fast path is generated from this same
 code (captured as a graph for one seed). Gains and λ are held as tensors, so the kernel takes them
@@ -24,7 +25,7 @@ from collections.abc import Sequence
 
 import torch
 
-from neurosmc.control.gains import checked_gain, gain_vector
+from neurosmc.control.gains import checked_gain, gain_vector, positive_scalar, shown_gain
 from neurosmc.control.switching import SWITCHING, switching_function
 
 
@@ -71,11 +72,9 @@ class SlidingModeController:
 
     def __init__(self, lam: float = 10.0, Kc: float | Sequence[float] = 1.0, Ks: float | Sequence[float] = 100.0,
                  switching: str = "sign", boundary_layer: float | Sequence[float] = 0.05):
-        if not lam > 0:
-            raise ValueError(f"lambda must be positive, got {lam}")
         if switching not in SWITCHING:
             raise ValueError(f"switching must be one of {SWITCHING}, got {switching!r}")
-        self.lam = float(lam)
+        self.lam = positive_scalar(lam, "lambda")
         self.Kc = checked_gain(Kc, "Kc")
         self.Ks = checked_gain(Ks, "Ks")
         self.switching = switching
@@ -85,13 +84,14 @@ class SlidingModeController:
         self._gains: dict = {}
 
     def gains(self, n: int, dtype, device) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:
-        """(Kc, Ks) as (n,) tensors and λ as a 0-d tensor, cached per dtype and device."""
+        """(Kc, Ks) as (n,) tensors and λ as a 0-d tensor (per seed: (B, n), (B, n), (B, 1)),
+        cached per dtype and device."""
         key = (n, dtype, str(device))
         if key not in self._gains:
             self._gains[key] = (
                 gain_vector(self.Kc, n, "Kc", dtype, device),
                 gain_vector(self.Ks, n, "Ks", dtype, device),
-                torch.tensor(self.lam, dtype=dtype, device=device),
+                torch.as_tensor(self.lam, dtype=dtype, device=device).clone(),
                 gain_vector(self.boundary_layer, n, "boundary_layer", dtype, device),
             )
         return self._gains[key][:3]
@@ -105,12 +105,13 @@ class SlidingModeController:
         return s, switching, kc * s + switching, kc, lam
 
     def surface_gain(self, n: int, dtype, device) -> torch.Tensor:
-        """λ of s = ė + λ e as an (n,) tensor (the stability monitors' ṡ)."""
-        return self.gains(n, dtype, device)[2].expand(n)
+        """λ of s = ė + λ e as an (n,) tensor, (B, n) per seed (the stability monitors' ṡ)."""
+        lam = self.gains(n, dtype, device)[2]
+        return lam.expand(n) if lam.dim() == 0 else lam.expand(-1, n)
 
     def switching_bound(self, n: int, dtype, device) -> torch.Tensor:
-        """k_m of eqs. (16), (19), (39): the smallest switching gain, a 0-d tensor."""
-        return self.gains(n, dtype, device)[1].min()
+        """k_m of eqs. (16), (19), (39): the smallest switching gain, a 0-d tensor ((B,) per seed)."""
+        return self.gains(n, dtype, device)[1].amin(-1)
 
     def switching_term(self, s: torch.Tensor, ks: torch.Tensor) -> torch.Tensor:
         """Ks f(s): (B, n)."""
@@ -127,8 +128,9 @@ class SlidingModeController:
 
     def __repr__(self) -> str:
         shown = ("" if self.switching == "sign"
-                 else f", switching={self.switching!r}, boundary_layer={self.boundary_layer}")
-        return f"{type(self).__name__}(lam={self.lam}, Kc={self.Kc}, Ks={self.Ks}{shown})"
+                 else f", switching={self.switching!r}, boundary_layer={shown_gain(self.boundary_layer)}")
+        return (f"{type(self).__name__}(lam={shown_gain(self.lam)}, Kc={shown_gain(self.Kc)}, "
+                f"Ks={shown_gain(self.Ks)}{shown})")
 
 
 class NeuroSlidingModeController(SlidingModeController):

@@ -39,7 +39,7 @@ class MomentumFeedbackLearning(LearningRule):
             0.0002 is the literal reading of the paper's "learning rate of 0.0002"). A (B,) tensor
             gives every seed its own rate (configurations batched in one run; 0 keeps a seed's
             network at its initial weights).
-        momentum: α (default 0.9).
+        momentum: α (default 0.9), in [0, 1); a (B,) tensor: one per seed.
     """
 
     def __init__(self, learning_rate: float | torch.Tensor = 0.002, momentum: float | torch.Tensor = 0.9):
@@ -48,14 +48,14 @@ class MomentumFeedbackLearning(LearningRule):
         if rate.dim() > 1 or not bool(torch.isfinite(rate).all()) or bool((rate < 0).any()):
             raise ValueError(f"learning_rate must be finite and non-negative (a number or one per seed), "
                              f"got {learning_rate}")
-        alpha = float(momentum)
-        if not 0 <= alpha < 1:
-            raise ValueError(f"momentum must be in [0, 1), got {momentum}")
-        if rate.dim() == 1:
-            self.register_buffer("learning_rate", rate)  # per seed: (B,)
-        else:
-            self.learning_rate = rate  # shared: 0-d
-        self.momentum = torch.tensor(alpha, dtype=torch.float64)
+        alpha = torch.as_tensor(momentum, dtype=torch.float64).detach().clone()
+        if alpha.dim() > 1 or not bool(((alpha >= 0) & (alpha < 1)).all()):
+            raise ValueError(f"momentum must be in [0, 1) (a number or one per seed), got {momentum}")
+        for name, value in (("learning_rate", rate), ("momentum", alpha)):
+            if value.dim() == 1:
+                self.register_buffer(name, value)  # per seed: (B,)
+            else:
+                setattr(self, name, value)  # shared: 0-d
 
     # --- the protocol: pure functions ------------------------------------------------------------
 
@@ -77,7 +77,7 @@ class MomentumFeedbackLearning(LearningRule):
         for name, p in params.items():
             g = grads[name]
             delta = per_seed(self.learning_rate, g) * g  # Δw(t), eq. (25)
-            increment = delta + self.momentum.to(g) * memory[name]  # eq. (26)
+            increment = delta + per_seed(self.momentum, g).to(g) * memory[name]  # eq. (26)
             new_params[name] = p + masked_step(increment, active)
             new_memory[name] = masked_step(delta, active)
         return new_params, new_memory
@@ -114,6 +114,7 @@ class MomentumFeedbackLearning(LearningRule):
         self.last_update_norm, self.last_weight_norm = self.norms(updated, self._memory)
 
     def extra_repr(self) -> str:
-        rate = self.learning_rate
-        shown = float(rate) if rate.dim() == 0 else f"per seed ({rate.shape[0]})"
-        return f"learning_rate={shown}, momentum={float(self.momentum)}"
+        def shown(value):
+            return float(value) if value.dim() == 0 else f"per seed ({value.shape[0]})"
+
+        return f"learning_rate={shown(self.learning_rate)}, momentum={shown(self.momentum)}"

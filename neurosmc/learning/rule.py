@@ -52,7 +52,7 @@ def per_seed(rate: torch.Tensor, like: torch.Tensor) -> torch.Tensor:
     if rate.dim() == 0:
         return rate
     if rate.shape[0] != like.shape[0]:
-        raise ValueError(f"{rate.shape[0]} learning rates for {like.shape[0]} seeds")
+        raise ValueError(f"{rate.shape[0]} per-seed values (a rate or a momentum) for {like.shape[0]} seeds")
     return rate.view(-1, *([1] * (like.dim() - 1)))
 
 

@@ -33,19 +33,24 @@ def collect_jobs(sweep_dir: str | Path) -> list[dict]:
     rows = []
     dirs = [p for p in Path(sweep_dir).iterdir() if p.is_dir() and (p / ".hydra" / "overrides.yaml").is_file()]
     for job_dir in sorted(dirs, key=lambda p: (not p.name.isdigit(), int(p.name) if p.name.isdigit() else p.name)):
-        row = {"job": job_dir.name, "overrides": _overrides(job_dir), "status": "ok", "metrics": None}
         metrics = job_dir / "metrics.json"
         if metrics.is_file():
-            row["metrics"] = json.loads(metrics.read_text())
-            row["status"] = track_status(row["metrics"].get("track"))
-            if row["metrics"].get("diverged") == row["metrics"].get("num_seeds"):
-                row["status"] = "all seeds diverged"
+            rows.append(job_row(job_dir.name, _overrides(job_dir), json.loads(metrics.read_text())))
         else:
             error = job_dir / "error.txt"
             reason = error.read_text().strip() if error.is_file() else "no metrics.json (crashed or still running)"
-            row["status"] = f"failed: {reason}"
-        rows.append(row)
+            rows.append({"job": job_dir.name, "overrides": _overrides(job_dir), "status": f"failed: {reason}",
+                         "metrics": None})
     return rows
+
+
+def job_row(job: str, overrides: dict[str, str], metrics: dict) -> dict:
+    """A summary row of a job (or a grid's cell) that wrote ``metrics``: its status from its track
+    (``all seeds diverged`` where none is left)."""
+    status = track_status(metrics.get("track"))
+    if metrics.get("diverged") == metrics.get("num_seeds"):
+        status = "all seeds diverged"
+    return {"job": job, "overrides": overrides, "status": status, "metrics": metrics}
 
 
 def swept_keys(rows: list[dict]) -> list[str]:
@@ -100,8 +105,9 @@ def summary_table(rows: list[dict]) -> tuple[list[str], list[list]]:
     return header, table
 
 
-def write_summary(sweep_dir: str | Path, rows: list[dict]) -> tuple[Path, Path]:
-    """summary.csv and summary.md in the sweep directory; returns their paths."""
+def write_summary(sweep_dir: str | Path, rows: list[dict], rows_are: str = "jobs") -> tuple[Path, Path]:
+    """summary.csv and summary.md in the sweep directory (``rows_are``: what a row is, ``jobs`` of a
+    multirun or ``cells`` of a grid); returns their paths."""
     sweep_dir = Path(sweep_dir)
     header, table = summary_table(rows)
     buf = io.StringIO()
@@ -116,7 +122,7 @@ def write_summary(sweep_dir: str | Path, rows: list[dict]) -> tuple[Path, Path]:
         return f"{v:.3e}" if isinstance(v, float) else str(v)
 
     failed = sum(1 for r in rows if r["status"].startswith("failed"))
-    lines = [f"# Sweep summary: {len(rows)} jobs, {failed} failed", "",
+    lines = [f"# Sweep summary: {len(rows)} {rows_are}, {failed} failed", "",
              "Metrics: mean over the seeds that did not diverge and the 95% CI half-width; errors in m "
              "(Cartesian) and rad (joints). diverged_fraction and on_track_fraction are of all seeds (on track: "
              "the joint error stayed under metrics.on_track_threshold from metrics.settle_time on).", "",

@@ -19,7 +19,8 @@ the eager loop runs it on (B,) tensors, the fused kernel on its symbolic lanes.
 
 A controller offers the gains this needs by two methods (the controller protocol's optional part):
 ``surface_gain(n, dtype, device) -> (n,)`` λ of s = ė + λ e, and ``switching_bound(n, dtype, device)
--> ()`` k_m. A run whose controller has neither has no stability quantities.
+-> ()`` k_m ((B, n) and (B,) for gains per seed). A run whose controller has neither has no
+stability quantities.
 """
 
 from __future__ import annotations
@@ -52,20 +53,24 @@ def stability_terms(model: unrolled.UnrolledModel, q: list, qd: list, qdd: list,
 
 
 def controller_gains(controller, n: int, dtype, device) -> tuple[torch.Tensor, torch.Tensor] | None:
-    """(λ (n,), k_m ()) from the controller's ``surface_gain`` and ``switching_bound``; None if it
-    has not both."""
+    """(λ (n,), k_m ()) from the controller's ``surface_gain`` and ``switching_bound`` ((B, n) and
+    (B,) where they are per seed); None if it has not both."""
     if not (hasattr(controller, "surface_gain") and hasattr(controller, "switching_bound")):
         return None
-    lam = torch.as_tensor(controller.surface_gain(n, dtype, device), dtype=dtype, device=device).expand(n)
-    k_m = torch.as_tensor(controller.switching_bound(n, dtype, device), dtype=dtype, device=device).reshape(())
-    return lam, k_m
+    lam = torch.as_tensor(controller.surface_gain(n, dtype, device), dtype=dtype, device=device)
+    k_m = torch.as_tensor(controller.switching_bound(n, dtype, device), dtype=dtype, device=device)
+    per_seed = lam.dim() == 2 or k_m.dim() == 1
+    if not per_seed:
+        return lam.expand(n), k_m.reshape(())
+    batch = lam.shape[0] if lam.dim() == 2 else k_m.shape[0]
+    return lam.expand(batch, n), k_m.expand(batch)
 
 
 def stability_quantities(chain, q: torch.Tensor, qd: torch.Tensor, qdd: torch.Tensor, qdd_d: torch.Tensor,
                          ed: torch.Tensor, s: torch.Tensor, switching: torch.Tensor, lam: torch.Tensor,
                          k_m: torch.Tensor) -> dict[str, torch.Tensor]:
     """:func:`stability_terms` on tensors: q, qd, qdd, ed, s, switching: (B, n); qdd_d: (n,) or
-    (B, n); lam: (n,); k_m: (); ``chain`` the plant's :class:`~neurosmc.robot.chain_model.ChainModel`.
+    (B, n); lam: (n,) or (B, n); k_m: () or (B,); ``chain`` the plant's :class:`~neurosmc.robot.chain_model.ChainModel`.
     Returns lyapunov, sliding, margin: (B,); uncovered: (B, n)."""
     batch = q.shape[0]
 
@@ -73,6 +78,7 @@ def stability_quantities(chain, q: torch.Tensor, qd: torch.Tensor, qdd: torch.Te
         return list(x.expand(batch, -1).unbind(-1))
 
     out = stability_terms(unrolled.model_constants(chain), columns(q), columns(qd), columns(qdd), columns(qdd_d),
-                          columns(ed), columns(s), columns(switching), lam.tolist(), k_m)
+                          columns(ed), columns(s), columns(switching),
+                          lam.tolist() if lam.dim() == 1 else list(lam.unbind(-1)), k_m)
     return {"lyapunov": out["lyapunov"], "sliding": out["sliding"], "uncovered": torch.stack(out["uncovered"], -1),
             "margin": out["margin"]}

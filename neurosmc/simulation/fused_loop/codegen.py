@@ -344,7 +344,8 @@ class KernelCode:
         """The sample's stability quantities, :func:`~neurosmc.simulation.stability.stability_terms`
         on the lanes with the plant's unrolled constants (per-seed ones as data)."""
         f, values = sample.f, sample.values
-        lam, k_m = (self.data(f, t, per_seed=False) for t in self.spec.stability_gains)
+        lam, k_m = (self.data(f, t, per_seed=t.dim() == shared + 1)  # per seed: (B, n) and (B,)
+                    for t, shared in zip(self.spec.stability_gains, (1, 0), strict=True))
         rows = {name: _lanes(values.get(name)) for name in ("q", "qd", "qdd", "ed", "surface", "switching")}
         out = stability.stability_terms(self._model_now(f), rows["q"], rows["qd"], rows["qdd"],
                                         list(values.get("qdd_d").reshape(-1)), rows["ed"], rows["surface"],

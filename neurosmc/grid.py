@@ -1,0 +1,159 @@
+"""A grid of configurations in one batch: every cell of the grid on the same seeds, B = cells × seeds.
+
+A grid maps parameters of the controller or the learning rule (``controller.Ks``,
+``learning.momentum``) to the values each takes; its cells are their Cartesian product, first key
+slowest. Instead of a process, a kernel build and a start-up per cell (a Hydra multirun), the cells
+run as one simulation: the components hold the swept numbers per seed (a gain of shape (B, 1) or
+(B, n), a learning rate or momentum of shape (B,)), which the fused kernel reads as per-seed data,
+and seed b of every cell sees the same plant, reference and initial network (the seed values are
+repeated per cell). What changes structure (the controller's type, the network's architecture, a
+hidden width) is not a number per seed: that stays a multirun, which a grid composes with.
+
+Batch layout: cell c holds the seeds at ``c * num_seeds .. (c + 1) * num_seeds - 1``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import itertools
+import math
+from collections.abc import Callable, Mapping, Sequence
+
+import torch
+
+from neurosmc.experiment import make_network, metrics_document, network_summary, seeds_track
+from neurosmc.metrics import TrackingMetrics
+from neurosmc.simulation import SimulationSettings, TrajectoryRecorder, simulate
+
+# the components a grid can reach, and how each holds a number per seed: the controllers' gains
+# and λ as (B, 1) (a list of n numbers as (B, n)), the learning rules' numbers as (B,)
+PER_SEED_DIMS = {"controller": 2, "learning": 1}
+
+
+@dataclasses.dataclass(frozen=True)
+class Grid:
+    """``keys`` (``group.parameter``) and ``cells``: one value per key each (a number, or for a
+    controller gain a list of one per joint)."""
+
+    keys: tuple[str, ...]
+    cells: tuple[tuple, ...]
+
+    @staticmethod
+    def of(spec: Mapping[str, Sequence]) -> Grid:
+        """The grid of ``{key: [values]}``; a clear ``ValueError`` for a key outside
+        :data:`PER_SEED_DIMS`'s groups or a value that is not a number (or list of numbers)."""
+        keys, axes = [], []
+        for key, values in spec.items():
+            group, _, parameter = str(key).partition(".")
+            if group not in PER_SEED_DIMS or not parameter or "." in parameter:
+                raise ValueError(f"grid key {key!r}: a grid sweeps numbers a component holds per seed, "
+                                 f"{' or '.join(f'{g}.<parameter>' for g in PER_SEED_DIMS)}; sweep anything else "
+                                 "(a controller type, a network size) with --multirun")
+            if isinstance(values, str | bytes) or not isinstance(values, Sequence) or len(values) == 0:
+                raise ValueError(f"grid key {key!r} needs a non-empty list of values, got {values!r}")
+            for value in values:
+                _check_number(key, value, allow_list=group == "controller")
+            keys.append(str(key))
+            axes.append(tuple(values))
+        if not keys:
+            raise ValueError("the grid is empty: give it at least one key and its values")
+        return Grid(tuple(keys), tuple(itertools.product(*axes)))
+
+    def __len__(self) -> int:
+        return len(self.cells)
+
+    def label(self, cell: int) -> dict[str, object]:
+        """Cell ``cell``'s values by key."""
+        return dict(zip(self.keys, self.cells[cell], strict=True))
+
+    def cell_of_seeds(self, num_seeds: int) -> list[int]:
+        """The cell of each seed of the batch: (B,) as a list."""
+        return [c for c in range(len(self)) for _ in range(num_seeds)]
+
+    def arguments(self, group: str, num_seeds: int, n_joints: int) -> dict[str, torch.Tensor]:
+        """The constructor arguments of ``group``'s component that the grid sets, each a float64
+        tensor of one value per seed of the batch ((B, 1) or (B, n) for the controller, (B,) for the
+        learning rule)."""
+        out = {}
+        for i, key in enumerate(self.keys):
+            if not key.startswith(group + "."):
+                continue
+            rows = []
+            for cell in self.cells:
+                value = torch.as_tensor(cell[i], dtype=torch.float64).reshape(-1)
+                if PER_SEED_DIMS[group] == 1:
+                    value = value.reshape(())
+                elif value.numel() not in (1, n_joints):
+                    raise ValueError(f"grid key {key!r}: {value.numel()} values in one cell, the arm has "
+                                     f"{n_joints} joints")
+                rows.append(value)
+            width = max(r.numel() for r in rows)
+            stacked = torch.stack([r.expand(width) if r.dim() else r for r in rows])  # (cells, ...)
+            out[key.partition(".")[2]] = stacked.repeat_interleave(num_seeds, 0)
+        return out
+
+    def parameters(self, group: str) -> list[str]:
+        """The parameters of ``group`` the grid sweeps."""
+        return [key.partition(".")[2] for key in self.keys if key.startswith(group + ".")]
+
+
+def _check_number(key: str, value, allow_list: bool) -> None:
+    items = value if allow_list and isinstance(value, Sequence) and not isinstance(value, str | bytes) else [value]
+    for item in items:
+        if isinstance(item, bool) or not isinstance(item, int | float) or not math.isfinite(item):
+            raise ValueError(f"grid key {key!r}: every value must be a finite number"
+                             f"{' (or one per joint)' if allow_list else ''}, got {value!r}")
+
+
+@dataclasses.dataclass(frozen=True)
+class GridOutput:
+    """One metrics document per cell (as :func:`~neurosmc.experiment.run_configuration` writes one
+    run's), the recording of the first seed of the first cell, and the joint run's result."""
+
+    cells: list[dict]
+    recording: dict
+    result: object
+
+
+def run_grid(
+    plant_for: Callable[[Sequence[int]], object],
+    reference,
+    controller,
+    settings: SimulationSettings,
+    q0,
+    seeds: Sequence[int],
+    grid: Grid,
+    network_factory=None,
+    learning=None,
+    record_every: int = 1,
+    observers: Sequence = (),
+    progress: Callable[[int, int], None] | None = None,
+    metrics: TrackingMetrics | None = None,
+    stop: Callable[[], bool] | None = None,
+) -> GridOutput:
+    """Every cell of ``grid`` over ``seeds`` in one batched simulation of len(grid) × len(seeds).
+
+    ``controller`` and ``learning`` hold the grid's numbers per seed already (built from
+    :meth:`Grid.arguments`); ``plant_for(seed_values)`` builds the plant of a list of seed values (it
+    gets every cell's seeds, so seed b sees the same plant in each). Each cell's metrics are those
+    of its seeds alone (the wall time is the joint run's)."""
+    seeds = list(seeds)
+    batch_seeds = seeds * len(grid)
+    plant = plant_for(batch_seeds)
+    network = None
+    if controller.uses_network and network_factory is not None:
+        network = make_network(network_factory, controller, batch_seeds, plant.robot, reference)
+    metrics = metrics if metrics is not None else TrackingMetrics()
+    recorder = TrajectoryRecorder((0,), record_every)
+    result = simulate(plant, reference, controller, settings, q0, batch=len(batch_seeds), network=network,
+                      learning=learning if network is not None else None,
+                      observers=[metrics, recorder, *observers], progress=progress, stop=stop)
+    cells = []
+    for c in range(len(grid)):
+        part = slice(c * len(seeds), (c + 1) * len(seeds))
+        doc = metrics_document(metrics.summary(part), result.diverged[part], result, result.diverged_at[part],
+                               seeds_track(metrics, result, settings.dt, part))
+        doc["network"] = network_summary(network)
+        cells.append(doc)
+    return GridOutput(cells, recorder.data, result)
+

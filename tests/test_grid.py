@@ -1,0 +1,101 @@
+"""A grid of gains and learning numbers inside one batch: each cell's metrics equal a separate run
+of that cell, on the fused kernel and the eager loop; the grid's keys and values checked."""
+
+from __future__ import annotations
+
+import pytest
+import torch
+from conftest import PAPER_Q0
+
+from neurosmc.control import NeuroSlidingModeController
+from neurosmc.experiment import build_plant, build_reference, run_configuration
+from neurosmc.grid import Grid, run_grid
+from neurosmc.learning import MomentumFeedbackLearning
+from neurosmc.networks import RBFLikeNetwork
+from neurosmc.robot import JointFriction
+from neurosmc.simulation import SimulationSettings
+from neurosmc.trajectories import SlantedCircle
+
+SEEDS = [0, 1, 2]
+METRICS = ("rms_joint_error", "rms_cartesian_error", "max_abs_torque", "chattering", "max_cartesian_error",
+           "lyapunov_max", "stability_margin", "uncovered_max", "sliding_condition_fraction")
+
+
+def _settings(fast) -> SimulationSettings:
+    return SimulationSettings(dt=1e-3, duration=0.08, fast=fast)
+
+
+@pytest.fixture(scope="module")
+def reference(paper_arm):
+    return build_reference(paper_arm, SlantedCircle(), _settings(False), torch.tensor(PAPER_Q0))
+
+
+def _plant_for(paper_arm):
+    def plant_for(seeds):  # per-seed model error: each cell must see seed b's own plant
+        return build_plant(paper_arm, JointFriction(1.0, 1.0), seeds, friction_scale_std=0.3, payload_mass_max=2.0)
+    return plant_for
+
+
+def _per_seed(stat):
+    return torch.tensor(stat["per_seed"], dtype=torch.float64)
+
+
+@pytest.mark.parametrize("fast", [True, False], ids=["fused", "eager"])
+def test_each_cell_of_a_grid_is_the_run_of_that_cell(paper_arm, reference, fast):
+    """Ks x momentum x a per-joint Kc, as one batch of 4 x 3 seeds: every cell's per-seed metrics are
+    those of a separate run of its numbers on the same seeds (to round-off: the numbers are run-time
+    data in both)."""
+    grid = Grid.of({"controller.Ks": [20.0, 100.0], "learning.momentum": [0.0, 0.9],
+                    "controller.Kc": [[1.0, 2.0, 1.5]]})
+    assert len(grid) == 4 and grid.cell_of_seeds(len(SEEDS)) == [0] * 3 + [1] * 3 + [2] * 3 + [3] * 3
+    args = grid.arguments("controller", len(SEEDS), 3)
+    assert args["Ks"].shape == (12, 1) and args["Kc"].shape == (12, 3)
+    controller = NeuroSlidingModeController(**args)
+    learning = MomentumFeedbackLearning(**grid.arguments("learning", len(SEEDS), 3))
+    settings = _settings(fast)
+    out = run_grid(_plant_for(paper_arm), reference, controller, settings, torch.tensor(PAPER_Q0), SEEDS, grid,
+                   network_factory=RBFLikeNetwork, learning=learning)
+    assert out.result.path == ("fused" if fast else "eager")
+    means = []
+    for c, doc in enumerate(out.cells):
+        values = grid.label(c)
+        alone = run_configuration(_plant_for(paper_arm)(SEEDS), reference, NeuroSlidingModeController(
+            Ks=values["controller.Ks"], Kc=values["controller.Kc"]), settings, torch.tensor(PAPER_Q0), SEEDS,
+            network_factory=RBFLikeNetwork, learning=MomentumFeedbackLearning(momentum=values["learning.momentum"]))
+        assert alone.result.path == out.result.path and doc["num_seeds"] == len(SEEDS)
+        for key in METRICS:
+            torch.testing.assert_close(_per_seed(doc[key]), _per_seed(alone.metrics[key]), rtol=1e-10, atol=1e-14,
+                                       msg=f"cell {c} ({values}), {key}")
+        means.append(doc["rms_joint_error"]["mean"])
+    assert len({str(m) for m in means}) == 4  # the cells differ: the numbers reached the seeds
+
+
+def test_a_grid_takes_numbers_of_the_controller_and_the_rule_only():
+    with pytest.raises(ValueError, match="sweep anything else"):
+        Grid.of({"network.hidden": [[8], [16]]})
+    with pytest.raises(ValueError, match="needs a non-empty list"):
+        Grid.of({"controller.Ks": []})
+    with pytest.raises(ValueError, match="every value must be a finite number"):
+        Grid.of({"learning.momentum": ["high"]})
+    with pytest.raises(ValueError, match=r"every value must be a finite number \(or one per joint\)"):
+        Grid.of({"controller.Ks": [float("nan")]})
+    with pytest.raises(ValueError, match="the grid is empty"):
+        Grid.of({})
+    with pytest.raises(ValueError, match="2 values in one cell, the arm has 3 joints"):
+        Grid.of({"controller.Ks": [[1.0, 2.0]]}).arguments("controller", 2, 3)
+    grid = Grid.of({"learning.learning_rate": [0.001, 0.002], "controller.lam": [5.0, 10.0, 20.0]})
+    assert len(grid) == 6 and grid.label(1) == {"learning.learning_rate": 0.001, "controller.lam": 10.0}
+    rates = grid.arguments("learning", 2, 3)["learning_rate"]
+    assert rates.shape == (12,) and rates[:6].eq(0.001).all() and rates[6:].eq(0.002).all()
+
+
+def test_per_seed_gains_are_checked_like_shared_ones():
+    with pytest.raises(ValueError, match="gain Ks must be finite and non-negative"):
+        NeuroSlidingModeController(Ks=torch.tensor([[10.0], [-1.0]]))
+    with pytest.raises(ValueError, match="lambda must be positive"):
+        NeuroSlidingModeController(lam=torch.tensor([[10.0], [0.0]]))
+    with pytest.raises(ValueError, match=r"momentum must be in \[0, 1\)"):
+        MomentumFeedbackLearning(momentum=torch.tensor([0.5, 1.0]))
+    law = NeuroSlidingModeController(Ks=torch.tensor([[10.0], [20.0]]))
+    assert "Ks=per seed (2)" in repr(law)
+    assert law.switching_bound(3, torch.float64, "cpu").tolist() == [10.0, 20.0]
