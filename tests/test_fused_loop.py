@@ -495,7 +495,7 @@ def test_bad_shapes_are_clear_errors(paper_arm, reference):
     with pytest.raises(ValueError, match="does not take the controller's 6 inputs"):
         simulate(plant, reference, NeuroSlidingModeController(network_inputs="error"), settings,
                  torch.tensor(PAPER_Q0), network=RBFLikeNetwork(SEEDS[:3], 9, 3))
-    with pytest.raises(ValueError, match=r"2 per-seed values \(a rate or a momentum\) for 3 seeds"):
+    with pytest.raises(ValueError, match="2 per-seed values of the rule's learning_rate for 3 seeds"):
         simulate(plant, reference, NeuroSlidingModeController(), settings, torch.tensor(PAPER_Q0),
                  network=RBFLikeNetwork(SEEDS[:3], 9, 3), learning=MomentumFeedbackLearning(torch.tensor([0.1, 0.2])))
 

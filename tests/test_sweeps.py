@@ -59,3 +59,21 @@ def test_joblib_sweep_over_gains_builds_one_kernel(tmp_path):
     assert [e["path"] for e in executions] == ["fused", "fused"]
     assert [e["kernel"] for e in executions].count("built") <= 1
     assert all(e["threads"] >= 1 and e["build_s"] >= 0 for e in executions)
+
+
+def test_a_multirun_of_grids_summarises_every_cell_of_every_job(tmp_path):
+    """What changes structure swept by the multirun (the controller), the gain inside each job's
+    batch (grid=): the sweep's summary has a row per job and cell, the cell's value a column."""
+    sweep = tmp_path / "sweep"
+    cmd = [sys.executable, str(ROOT / "experiments" / "run.py"), "--multirun", "controller=smc,nsmc",
+           "grid={controller.Ks: [20, 100]}", "sim.duration=0.01", "sim.num_seeds=2", "figures=false", "logger=none",
+           f"hydra.sweep.dir={sweep}"]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    with open(sweep / "summary.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert [(r["job"], r["controller"], r["controller.Ks"]) for r in rows] == [
+        ("0.0", "smc", "20"), ("0.1", "smc", "100"), ("1.0", "nsmc", "20"), ("1.1", "nsmc", "100")]
+    assert "grid" not in rows[0] and all(r["status"] == "ok" and r["num_seeds"] == "2" for r in rows)
+    assert len({r["rms_cartesian_error_mean"] for r in rows}) == 4
+    assert (sweep / "sweep_controller.Ks.png").is_file()

@@ -1,4 +1,4 @@
-"""Mean, standard deviation and 95% confidence interval over seeds."""
+"""Mean, standard deviation and 95% confidence interval over seeds (Student's t from scipy.stats)."""
 
 from __future__ import annotations
 
@@ -6,21 +6,14 @@ import math
 
 import torch
 
-# two-sided 97.5% quantiles of Student's t for 1..30 degrees of freedom
-_T975 = [
-    12.706, 4.303, 3.182, 2.776, 2.571, 2.447, 2.365, 2.306, 2.262, 2.228, 2.201, 2.179, 2.160, 2.145, 2.131,
-    2.120, 2.110, 2.101, 2.093, 2.086, 2.080, 2.074, 2.069, 2.064, 2.060, 2.056, 2.052, 2.048, 2.045, 2.042,
-]
-
 
 def t_quantile_975(dof: int) -> float:
-    """Student t 0.975 quantile; beyond 30 degrees of freedom a series in 1/dof around 1.96."""
+    """Student's t 0.975 quantile at ``dof`` degrees of freedom (``scipy.stats.t``)."""
+    from scipy import stats
+
     if dof < 1:
         raise ValueError("need at least one degree of freedom")
-    if dof <= len(_T975):
-        return _T975[dof - 1]
-    z = 1.959963984540054
-    return z + (z**3 + z) / (4 * dof) + (5 * z**5 + 16 * z**3 + 3 * z) / (96 * dof**2)
+    return float(stats.t.ppf(0.975, dof))
 
 
 def summarize(per_seed: torch.Tensor, valid: torch.Tensor) -> dict:

@@ -29,13 +29,22 @@ def _overrides(job_dir: Path) -> dict[str, str]:
 
 
 def collect_jobs(sweep_dir: str | Path) -> list[dict]:
-    """One dict per job directory (sorted by job number): job, status, overrides, metrics."""
+    """One dict per job directory (sorted by job number): job, status, overrides, metrics; a job
+    that ran a grid gives one per cell (job ``<job>.<cell>``, the cell's values among its overrides)."""
     rows = []
     dirs = [p for p in Path(sweep_dir).iterdir() if p.is_dir() and (p / ".hydra" / "overrides.yaml").is_file()]
     for job_dir in sorted(dirs, key=lambda p: (not p.name.isdigit(), int(p.name) if p.name.isdigit() else p.name)):
         metrics = job_dir / "metrics.json"
         if metrics.is_file():
-            rows.append(job_row(job_dir.name, _overrides(job_dir), json.loads(metrics.read_text())))
+            document = json.loads(metrics.read_text())
+            overrides = _overrides(job_dir)
+            if "cells" in document:  # a job that ran a grid: a row per cell, its values as overrides
+                overrides.pop("grid", None)
+                rows.extend(job_row(f"{job_dir.name}.{cell['cell']}",
+                                    {**overrides, **{k: str(v) for k, v in cell["values"].items()}}, cell)
+                            for cell in document["cells"])
+            else:
+                rows.append(job_row(job_dir.name, overrides, document))
         else:
             error = job_dir / "error.txt"
             reason = error.read_text().strip() if error.is_file() else "no metrics.json (crashed or still running)"

@@ -50,9 +50,10 @@ def check_network(network, controller, learning, batch: int, n: int, dtype: torc
                          f"({str(exc).splitlines()[0]})") from None
     if tuple(out.shape) != (batch, n):
         raise ValueError(f"the network gives outputs of shape {tuple(out.shape)}, the loop needs ({batch}, {n})")
-    rate = getattr(learning, "learning_rate", None)
-    if isinstance(rate, torch.Tensor) and rate.dim() == 1 and rate.shape[0] != batch:
-        raise ValueError(f"{rate.shape[0]} learning rates for {batch} seeds")
+    for name in ("learning_rate", "momentum"):
+        value = getattr(learning, name, None)
+        if isinstance(value, torch.Tensor) and value.dim() == 1 and value.shape[0] != batch:
+            raise ValueError(f"{value.shape[0]} per-seed values of the rule's {name} for {batch} seeds")
     if batch >= 2:
         check_seed_independence(network, controller.input_size(n), dtype)
 
