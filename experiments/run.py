@@ -120,6 +120,7 @@ def run_cells(cfg: DictConfig, grid, stop=None) -> dict:
     if cfg.figures:
         for key in numeric_swept_keys(rows):
             figure_sweep(rows, key, out_dir / f"sweep_{key}.png")
+            figure_sweep(rows, key, out_dir / f"sweep_{key}_on_track.png", "on_track_fraction")
     write_json(out_dir / "run_info.json", run_info(cfg, seeds, document["execution"]))
     diverged = sum(doc["diverged"] for doc in output.cells)
     log.info("grid of %d cells: summary %s; diverged %d/%d seeds, %.1f s wall", len(grid), md, diverged,

@@ -52,8 +52,10 @@ def _override_value(text: str) -> str:
 
 
 class SweepSummary(Callback):
-    """Writes summary.csv, summary.md and sweep_<param>.png (one per swept numeric parameter) to
-    the sweep directory; a failed job is a row that says so. Exits non-zero when a job failed."""
+    """Writes summary.csv, summary.md, sweep_<param>.png and sweep_<param>_on_track.png (the metric
+    and the fraction of seeds on track, one of each per swept numeric parameter; the second where
+    the runs are long enough to judge the track) to the sweep directory; a failed job is a row that
+    says so. Exits non-zero when a job failed."""
 
     def __init__(self, metric: str = "rms_cartesian_error"):
         self.metric = metric
@@ -65,7 +67,9 @@ class SweepSummary(Callback):
             return
         _, md = write_summary(sweep_dir, rows)
         for param in numeric_swept_keys(rows):
-            figure_sweep(rows, param, sweep_dir / f"sweep_{param.replace('/', '_')}.png", self.metric)
+            name = param.replace("/", "_")
+            figure_sweep(rows, param, sweep_dir / f"sweep_{name}.png", self.metric)
+            figure_sweep(rows, param, sweep_dir / f"sweep_{name}_on_track.png", "on_track_fraction")
         failed = [r["job"] for r in rows if r["status"].startswith("failed")]
         log.info("sweep summary: %s", md)
         if failed:

@@ -221,7 +221,9 @@ def test_every_experiment_file_runs(tmp_path, experiment):
     out = tmp_path / experiment
     proc = _run("run.py", out, f"experiment={experiment}", *TINY, "figures=false")
     assert proc.returncode == 0, proc.stderr
-    _check_run_metrics(json.loads((out / "metrics.json").read_text()), 3)
+    doc = json.loads((out / "metrics.json").read_text())
+    for run in doc.get("cells", [doc]):  # a study's grid: each cell a run's metrics
+        _check_run_metrics(run, 3)
 
 
 @pytest.mark.parametrize("overrides", [["robot=panda"], ["robot=panda", "trajectory=joint_sinusoid", "sim.fast=false"]],

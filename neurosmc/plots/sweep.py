@@ -23,19 +23,33 @@ def numeric_swept_keys(rows: list[dict]) -> list[str]:
 LOG_SPAN = 10.0  # largest over smallest value from which an axis is logarithmic
 
 
-def figure_sweep(rows: list[dict], param: str, path: Path, metric: str = "rms_cartesian_error") -> Path:
-    """``metric`` (mean over seeds, 95% CI band) against ``param``, one line per combination of
-    the other swept parameters; failed jobs are left out. An axis whose values span at least
-    :data:`LOG_SPAN` (all positive) is logarithmic."""
+def _statistic(metrics: dict | None, metric: str) -> tuple[float, float] | None:
+    """(mean, 95% CI half-width) of ``metric`` in a run's metrics: a statistic over seeds, or a
+    fraction of its track (``on_track_fraction``, ``diverged_fraction``: no band); None if absent."""
+    if not metrics:
+        return None
+    stat = metrics.get(metric)
+    if isinstance(stat, dict) and stat.get("mean") is not None and not isinstance(stat["mean"], list):
+        return stat["mean"], stat.get("ci95") or 0.0
+    fraction = (metrics.get("track") or {}).get(metric)
+    return None if fraction is None else (fraction, 0.0)
+
+
+def figure_sweep(rows: list[dict], param: str, path: Path, metric: str = "rms_cartesian_error") -> Path | None:
+    """``metric`` (mean over seeds, 95% CI band; or a fraction of the seeds, ``on_track_fraction``)
+    against ``param``, one line per combination of the other swept parameters; failed jobs are
+    left out. An axis whose values span at least :data:`LOG_SPAN` (all positive) is logarithmic.
+    None (no file) when no row has the metric."""
     others = [k for k in swept_keys(rows) if k != param]
     lines: dict[str, list[tuple[float, float, float]]] = {}
     for row in rows:
-        m = row["metrics"]
-        if not m or metric not in m or m[metric]["mean"] is None:
+        value = _statistic(row["metrics"], metric)
+        if value is None:
             continue
         label = ", ".join(f"{k}={row['overrides'].get(k)}" for k in others) or metric
-        ci = m[metric]["ci95"] or 0.0
-        lines.setdefault(label, []).append((float(row["overrides"][param]), m[metric]["mean"], ci))
+        lines.setdefault(label, []).append((float(row["overrides"][param]), *value))
+    if not lines:
+        return None
     fig, ax = plt.subplots(figsize=(6.5, 4))
     means = [p[1] for points in lines.values() for p in points]
     log_y = bool(means) and min(means) > 0 and max(means) / min(means) >= LOG_SPAN
@@ -48,7 +62,8 @@ def figure_sweep(rows: list[dict], param: str, path: Path, metric: str = "rms_ca
         lo = [max(p[1] - p[2], p[1] / 10) if log_y else p[1] - p[2] for p in points]  # a band below 0 on a log axis
         hi = [p[1] + p[2] for p in points]
         color = JOINT_COLORS[i % len(JOINT_COLORS)]
-        ax.plot(x, y, "-o", color=color, label=label)
+        style = ("-", "--", ":", "-.")[(i // len(JOINT_COLORS)) % 4]  # more lines than colours
+        ax.plot(x, y, style, marker="o", color=color, label=label)
         ax.fill_between(x, lo, hi, color=color, alpha=0.2)
     if log_y:  # errors spanning decades: a linear axis flattens the smaller ones at zero
         ax.set_yscale("log")
@@ -60,8 +75,7 @@ def figure_sweep(rows: list[dict], param: str, path: Path, metric: str = "rms_ca
         ax.xaxis.set_minor_formatter(NullFormatter())
     ax.grid(True, which="major", alpha=0.3)
     ax.set_xlabel(param)
-    ax.set_ylabel(f"{metric} (mean, 95% CI)")
+    ax.set_ylabel(metric if metric.endswith("_fraction") else f"{metric} (mean, 95% CI)")
     ax.set_title(f"{metric} against {param}")
-    if lines:
-        ax.legend(fontsize=8, loc="best", framealpha=0.8)
+    ax.legend(fontsize=8, loc="best", framealpha=0.8)
     return save(fig, path)
