@@ -3,7 +3,9 @@
     python experiments/reproduce.py                 # 32 seeds, 10 s, the paper's gains
     python experiments/reproduce.py sim.num_seeds=8 robot=three_link_point_masses
 
-Writes tables.md, metrics.json ({"smc", "nsmc", "paper"}), run_info.json and fig4..fig7 PNGs to
+Writes tables.md, paired.md / paired.csv (the two on the same seeds: per-seed ratios with bootstrap
+CIs, signed-rank tests, the fraction of seeds where neuro-SMC is better) and paired.png, metrics.json
+({"smc", "nsmc", "paired", "paper"}), run_info.json and fig4..fig7 PNGs to
 the Hydra run directory, TensorBoard events of each half into its tensorboard/smc and
 tensorboard/nsmc (``logger=none`` to skip), and prints the tables.
 """
@@ -41,9 +43,11 @@ from experiments.wiring import (
 )
 from neurosmc.control import NeuroSlidingModeController
 from neurosmc.experiment import run_comparison
+from neurosmc.metrics.paired import paired_tables, write_paired
 from neurosmc.metrics.tables import comparison_tables
 from neurosmc.paper import paper_values
 from neurosmc.plots import animate_arm, figure_compensation, figure_desired_trajectory, figure_tracking
+from neurosmc.plots.paired import figure_paired
 from neurosmc.progress import Progress
 
 
@@ -71,9 +75,11 @@ def reproduce(cfg: DictConfig, stop=None) -> dict:
             nsmc_observers=[loggers["nsmc"]] if loggers["nsmc"] else [], metrics=parts["metrics"](), stop=stop,
         )
         tables = comparison_tables(smc.metrics, nsmc.metrics)
-        document = {"smc": smc.metrics, "nsmc": nsmc.metrics, "paper": paper_values()}
+        paired = paired_tables(smc.metrics, nsmc.metrics)  # the same seeds: per-seed ratios and tests
+        document = {"smc": smc.metrics, "nsmc": nsmc.metrics, "paired": paired, "paper": paper_values()}
         write_json(out_dir / "metrics.json", document)  # before the figures: a finished run keeps its numbers
         write_text(out_dir / "tables.md", tables)
+        paired_md = write_paired(out_dir, paired)
         figures = {"smc": {}, "nsmc": {}}
         if cfg.figures and not smc.result.interrupted:  # a stopped run exits at once, its metrics written
             jobs = {
@@ -85,6 +91,8 @@ def reproduce(cfg: DictConfig, stop=None) -> dict:
                                              parts["reference"].position, path=out_dir / "fig4_trajectory.png"),
                 "fig7_compensation": FigureJob(figure_compensation, nsmc.recording,
                                                path=out_dir / "fig7_compensation.png"),
+                "paired": FigureJob(figure_paired, smc.metrics["rms_cartesian_error"]["per_seed"],
+                                    nsmc.metrics["rms_cartesian_error"]["per_seed"], path=out_dir / "paired.png"),
             }
             if cfg.animation:
                 jobs["arm"] = FigureJob(animate_arm, parts["robot"], [("SMC", smc.recording), ("neuro-SMC",
@@ -103,6 +111,7 @@ def reproduce(cfg: DictConfig, stop=None) -> dict:
                 logger.close()
     write_json(out_dir / "run_info.json", run_info(cfg, seeds, smc.metrics["execution"]))  # last: the run is complete
     print(tables)
+    print(paired_md)
     print(f"Written to {out_dir}")
     warn_if_seeds_lost(smc.metrics, "SMC")
     warn_if_seeds_lost(nsmc.metrics, "neuro-SMC")

@@ -175,7 +175,8 @@ def test_energy_conserved_without_friction(paper_arm):
     relative = drift / (e0.abs() + k_max)
     relative_kinetic = drift / k_max
     print(
-        f"energy drift over {steps * dt:g} s (RK4, dt = 1 ms, tau = 0, 3 states): max |dE| = {drift.max().item():.3g} J, "
+        f"energy drift over {steps * dt:g} s (RK4, dt = 1 ms, tau = 0, 3 states): "
+        f"max |dE| = {drift.max().item():.3g} J, "
         f"relative to |E0| + K_max = {relative.max().item():.3g}, "
         f"relative to K_max = {relative_kinetic.max().item():.3g} "
         f"(|E0| = {e0.abs().min().item():.0f}..{e0.abs().max().item():.0f} J, "

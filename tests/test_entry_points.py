@@ -103,13 +103,18 @@ def test_reproduce_writes_tables_metrics_and_figures(tmp_path):
     proc = _run("reproduce.py", out, *TINY)
     assert proc.returncode == 0, proc.stderr
     doc = json.loads((out / "metrics.json").read_text())
-    assert set(doc) == {"smc", "nsmc", "paper"}
+    assert set(doc) == {"smc", "nsmc", "paired", "paper"}
     _check_run_metrics(doc["smc"], 3)
     _check_run_metrics(doc["nsmc"], 3)
     assert doc["paper"]["table2_rms_joint_error_rad"]["smc"] == [4.9740e-04, 0.0048, 0.0046]
     tables = (out / "tables.md").read_text()
     assert "Table 1" in tables and "Table 2" in tables and tables in proc.stdout
-    for name in ("fig4_trajectory", "fig5_smc", "fig6_nsmc", "fig7_compensation"):
+    paired = (out / "paired.md").read_text()
+    assert paired in proc.stdout and len(doc["paired"]) == 5 and all(r["seeds"] == 3 for r in doc["paired"])
+    smc = doc["smc"]["rms_cartesian_error"]["per_seed"]
+    nsmc = doc["nsmc"]["rms_cartesian_error"]["per_seed"]
+    assert doc["paired"][0]["better_fraction"] == sum(b < a for a, b in zip(smc, nsmc, strict=True)) / 3
+    for name in ("fig4_trajectory", "fig5_smc", "fig6_nsmc", "fig7_compensation", "paired"):
         assert (out / f"{name}.png").stat().st_size > 10_000
     # each half has its own TensorBoard run; the final scalars are that half's metrics
     from tensorboard.backend.event_processing.event_accumulator import EventAccumulator

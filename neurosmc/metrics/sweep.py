@@ -30,7 +30,8 @@ def _overrides(job_dir: Path) -> dict[str, str]:
 
 def collect_jobs(sweep_dir: str | Path) -> list[dict]:
     """One dict per job directory (sorted by job number): job, status, overrides, metrics; a job
-    that ran a grid gives one per cell (job ``<job>.<cell>``, the cell's values among its overrides)."""
+    that ran a grid gives one per cell (job ``<job>.<cell>``, the cell's values among its overrides),
+    a reproduction one per half (``<job>.smc``, ``<job>.nsmc``: override ``half``)."""
     rows = []
     dirs = [p for p in Path(sweep_dir).iterdir() if p.is_dir() and (p / ".hydra" / "overrides.yaml").is_file()]
     for job_dir in sorted(dirs, key=lambda p: (not p.name.isdigit(), int(p.name) if p.name.isdigit() else p.name)):
@@ -43,6 +44,9 @@ def collect_jobs(sweep_dir: str | Path) -> list[dict]:
                 rows.extend(job_row(f"{job_dir.name}.{cell['cell']}",
                                     {**overrides, **{k: str(v) for k, v in cell["values"].items()}}, cell)
                             for cell in document["cells"])
+            elif "smc" in document and "nsmc" in document:  # a reproduction: a row per half
+                rows.extend(job_row(f"{job_dir.name}.{half}", {**overrides, "half": half}, document[half])
+                            for half in ("smc", "nsmc"))
             else:
                 rows.append(job_row(job_dir.name, overrides, document))
         else:

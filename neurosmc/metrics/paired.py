@@ -1,0 +1,122 @@
+"""Paired comparisons of two controllers on the same seeds (seed b of each saw the same plant):
+per-seed ratios with a bootstrap confidence interval, the Wilcoxon signed-rank test and the
+fraction of seeds where the second is better, from ``scipy.stats``.
+
+A seed enters a comparison when both runs kept it (neither diverged: its metric is a number in
+both); lower is better (errors).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+from neurosmc.files import write_text
+
+BOOTSTRAP_RESAMPLES = 9999
+# (metric, joint index or None, label) of the paired table: the paper's Tables 1 and 2
+PAIRED_METRICS = (("rms_cartesian_error", None, "Cartesian RMS error (m)"),
+                  ("max_cartesian_error", None, "Cartesian max error (m)"),
+                  ("rms_joint_error", 0, "joint 1 RMS error (rad)"),
+                  ("rms_joint_error", 1, "joint 2 RMS error (rad)"),
+                  ("rms_joint_error", 2, "joint 3 RMS error (rad)"))
+
+
+def paired_comparison(baseline: Sequence[float | None], other: Sequence[float | None], seed: int = 0) -> dict:
+    """``other`` against ``baseline``, seed by seed (None: the seed diverged in that run).
+
+    Returns ``seeds`` (both kept), ``ratio`` (the geometric mean of other / baseline), ``ratio_ci95``
+    ([low, high], a BCa bootstrap of the mean log ratio, seeded), ``better_fraction`` (the seeds where
+    other < baseline), ``signed_rank_p`` (two-sided Wilcoxon signed-rank test of the differences;
+    None where every difference is 0). Fewer than two kept seeds: ratio and p-value only where
+    they are defined, the interval None."""
+    from scipy import stats
+
+    pairs = [(float(a), float(b)) for a, b in zip(baseline, other, strict=True)
+             if a is not None and b is not None and math.isfinite(a) and math.isfinite(b)]
+    out = {"seeds": len(pairs), "ratio": None, "ratio_ci95": None, "better_fraction": None, "signed_rank_p": None}
+    if not pairs:
+        return out
+    a, b = np.array(pairs).T
+    out["better_fraction"] = float(np.mean(b < a))
+    positive = (a > 0) & (b > 0)
+    if positive.all():
+        logs = np.log(b / a)
+        out["ratio"] = float(np.exp(logs.mean()))
+        if len(logs) >= 2 and np.ptp(logs) > 0:
+            ci = stats.bootstrap((logs,), np.mean, n_resamples=BOOTSTRAP_RESAMPLES, method="BCa",
+                                 random_state=np.random.default_rng(seed)).confidence_interval
+            out["ratio_ci95"] = [float(np.exp(ci.low)), float(np.exp(ci.high))]
+        elif len(logs) >= 2:
+            out["ratio_ci95"] = [out["ratio"], out["ratio"]]
+    if len(pairs) >= 2 and np.any(a != b):
+        out["signed_rank_p"] = float(stats.wilcoxon(b, a).pvalue)
+    return out
+
+
+def _per_seed(metrics: dict, key: str, joint: int | None) -> list[float | None]:
+    rows = metrics[key]["per_seed"]
+    return [None if r is None else (r if joint is None else r[joint]) for r in rows]
+
+
+def paired_tables(baseline: dict, other: dict, names: tuple[str, str] = ("SMC", "neuro-SMC")) -> list[dict]:
+    """A row per metric of :data:`PAIRED_METRICS`: each run's mean and 95% CI over its kept seeds,
+    and :func:`paired_comparison` of the two on the seeds both kept."""
+    rows = []
+    for key, joint, label in PAIRED_METRICS:
+        if key not in baseline or key not in other:
+            continue
+        row = {"metric": label}
+        for name, metrics in zip(names, (baseline, other), strict=True):
+            mean, ci = metrics[key]["mean"], metrics[key]["ci95"]
+            if joint is not None:
+                mean, ci = (None if mean is None else mean[joint]), (None if ci is None else ci[joint])
+            row[f"{name} mean"], row[f"{name} ci95"] = mean, ci
+        row.update(paired_comparison(_per_seed(baseline, key, joint), _per_seed(other, key, joint)))
+        rows.append(row)
+    return rows
+
+
+def _shown(value) -> str:
+    if value is None:
+        return "—"
+    if isinstance(value, list):
+        return f"[{value[0]:.3g}, {value[1]:.3g}]"
+    return f"{value:.3g}" if isinstance(value, float) else str(value)
+
+
+def write_paired(directory, rows: list[dict], names: tuple[str, str] = ("SMC", "neuro-SMC")) -> str:
+    """paired.csv and paired.md in ``directory``; returns the markdown."""
+    first, second = names
+    header = ["metric", f"{first} mean", f"{first} ci95", f"{second} mean", f"{second} ci95", "seeds", "ratio",
+              "ratio_ci95", "better_fraction", "signed_rank_p"]
+    buffer = io.StringIO()
+    writer = csv.writer(buffer)
+    writer.writerow(header)
+    for row in rows:
+        writer.writerow(["" if row[h] is None else (" ".join(map(str, row[h])) if isinstance(row[h], list)
+                                                   else row[h]) for h in header])
+    write_text(directory / "paired.csv", buffer.getvalue())
+    lines = [f"Paired: {second} against {first} on the same seeds (seed b of each saw the same plant). Ratio: "
+             f"the geometric mean over the seeds both kept of {second} / {first} (below 1: {second} is better), "
+             "with a BCa bootstrap 95% CI; better on: the fraction of those seeds where its error is lower; "
+             "p: the two-sided Wilcoxon signed-rank test.", "",
+             f"| metric | {first} (mean ± 95% CI) | {second} (mean ± 95% CI) | seeds | ratio | ratio 95% CI | "
+             f"{second} better on | p |", "|---|---|---|---|---|---|---|---|"]
+
+    def pm(row, name):
+        mean, ci = row[f"{name} mean"], row[f"{name} ci95"]
+        return "—" if mean is None else f"{mean:.3e}" + ("" if ci is None else f" ± {ci:.1e}")
+
+    for row in rows:
+        better = "—" if row["better_fraction"] is None else f"{100 * row['better_fraction']:.0f}%"
+        lines.append(f"| {row['metric']} | {pm(row, first)} | {pm(row, second)} | {row['seeds']} | "
+                     f"{_shown(row['ratio'])} | "
+                     f"{_shown(row['ratio_ci95'])} | {better} | {_shown(row['signed_rank_p'])} |")
+    text = "\n".join(lines) + "\n"
+    write_text(directory / "paired.md", text)
+    return text

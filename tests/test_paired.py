@@ -1,0 +1,53 @@
+"""The paired statistics of two controllers on the same seeds, against scipy and by construction."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from scipy import stats
+
+from neurosmc.metrics.paired import paired_comparison, paired_tables, write_paired
+
+
+def test_a_paired_comparison_is_the_ratio_its_interval_and_the_signed_rank_test():
+    rng = np.random.default_rng(3)
+    baseline = rng.uniform(1.0, 2.0, 40)
+    other = baseline * np.exp(rng.normal(np.log(0.5), 0.1, 40))  # half the error, seed by seed
+    out = paired_comparison(list(baseline), list(other))
+    assert out["seeds"] == 40 and out["better_fraction"] == 1.0
+    assert out["ratio"] == pytest.approx(math.exp(np.mean(np.log(other / baseline))), rel=1e-12)
+    low, high = out["ratio_ci95"]
+    assert low < out["ratio"] < high and 0.45 < low and high < 0.55
+    assert out["signed_rank_p"] == pytest.approx(stats.wilcoxon(other, baseline).pvalue, rel=1e-12)
+    assert out["signed_rank_p"] < 1e-6
+
+
+def test_seeds_a_run_lost_are_left_out_and_equal_runs_have_no_test():
+    out = paired_comparison([1.0, None, 2.0, 4.0], [0.5, 1.0, None, 8.0])
+    assert out["seeds"] == 2 and out["better_fraction"] == 0.5
+    assert out["ratio"] == pytest.approx(1.0)  # sqrt(0.5 * 2)
+    same = paired_comparison([1.0, 2.0, 3.0], [1.0, 2.0, 3.0])
+    assert same["signed_rank_p"] is None and same["ratio"] == 1.0 and same["ratio_ci95"] == [1.0, 1.0]
+    assert same["better_fraction"] == 0.0
+    none = paired_comparison([None], [None])
+    assert none == {"seeds": 0, "ratio": None, "ratio_ci95": None, "better_fraction": None, "signed_rank_p": None}
+
+
+def test_the_paired_table_has_a_row_per_metric_of_the_papers_tables(tmp_path):
+    def run(cartesian, joints):
+        return {"rms_cartesian_error": {"mean": float(np.mean(cartesian)), "ci95": 0.1, "per_seed": cartesian},
+                "max_cartesian_error": {"mean": 2.0, "ci95": None, "per_seed": [2 * c for c in cartesian]},
+                "rms_joint_error": {"mean": [1.0, 2.0, 3.0], "ci95": [0.1, 0.2, 0.3], "per_seed": joints}}
+
+    smc = run([1.0, 2.0, 3.0], [[1.0, 2.0, 3.0]] * 3)
+    nsmc = run([0.5, 1.0, 4.0], [[0.5, 2.0, 6.0]] * 3)
+    rows = paired_tables(smc, nsmc)
+    assert [r["metric"] for r in rows] == ["Cartesian RMS error (m)", "Cartesian max error (m)",
+                                           "joint 1 RMS error (rad)", "joint 2 RMS error (rad)",
+                                           "joint 3 RMS error (rad)"]
+    assert rows[0]["better_fraction"] == pytest.approx(2 / 3) and rows[0]["SMC mean"] == 2.0
+    assert rows[2]["ratio"] == pytest.approx(0.5) and rows[4]["ratio"] == pytest.approx(2.0)
+    text = write_paired(tmp_path, rows)
+    assert "| joint 3 RMS error (rad) |" in text and (tmp_path / "paired.csv").read_text().count("\n") == 6
