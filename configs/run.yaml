@@ -7,21 +7,13 @@ defaults:
   - network: rbf_like
   - learning: momentum
   - sim: default
+  - perturbation: none      # per-seed plant and sensor perturbations: none, uncertain (perturbation.<key>=...)
   - logger: tensorboard
   - _self_
   - experiment: null        # experiment=<name>: a file of configs/experiment/ that only overrides
   - debug: null             # debug=fast: 1 s, 2 seeds; debug=dry: print the resolved config and exit
 
 seed: 0                     # seeds seed .. seed + num_seeds - 1
-perturbation:               # per-seed plant perturbations, off by default
-  friction_scale_std: 0.0   # k1, k2 scaled by 1 + std * N(0, 1)
-  payload_mass_max: 0.0     # kg, U(0, max) at the end effector
-  mass_scale_std: 0.0       # every link's mass and inertia scaled by 1 + std * N(0, 1) (at least 0.1)
-  friction_coefficient_std: 0.0  # each joint's k1 and k2 scaled by their own 1 + std * N(0, 1) (at least 0)
-  payload_step_mass_max: 0.0     # kg, U(0, max) picked up at the end effector at payload_step_time
-  payload_step_time: 5.0         # s
-  sensor_noise_q: 0.0            # rad: std of seeded Gaussian noise on the measured q (the controller's view)
-  sensor_noise_qd: 0.0           # rad/s: on the measured q̇
 dry_run: false              # true (debug=dry): print the resolved config and exit, nothing written
 figures: true               # false: no PNG figures (metrics, logs and tables only)
 animation: false            # true: arm.gif, the recorded seeds' arm following the path (reproduce.py: true)
@@ -54,7 +46,7 @@ hydra:
       dry_run=false        true: print the resolved config and exit (what debug=dry sets)
       logger=tensorboard   logger=none: no event files; logger.csv=true: scalars.csv beside them
       metrics.*            settle_time, on_track_threshold, stability, sliding_band
-      perturbation.*       per-seed plant and sensor perturbations, off by default
+      perturbation.*       per-seed plant and sensor perturbations (the group's keys), off by default
       grid={KEY: [..]}     controller.* and learning.* numbers swept inside one batch (summary.csv per cell)
       experiment=NAME      a file of configs/experiment/ that sets several of the above
       debug=fast           a 1 s run of 2 seeds; debug=dry prints the resolved config and exits

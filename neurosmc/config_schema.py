@@ -290,5 +290,6 @@ SCHEMAS = (
     ("learning", "fixed_schema", FixedLearningConfig),
     ("sim", "sim_schema", SimConfig),
     ("logger", "logger_schema", LoggerConfig),
+    ("perturbation", "perturbation_schema", PerturbationConfig),
     (None, "run_schema", RunConfig),
 )

@@ -1,6 +1,6 @@
 # @package _global_
 # The stability map (the paper's central claim: the network relieves Ks). Every Ks in one batch per
-# job (grid), the jobs the four controllers on the nominal plant and with 10% per-seed mass error:
+# job (grid), the jobs the four controllers on the nominal plant and with model error (perturbation=uncertain):
 #   python experiments/run.py --multirun experiment=stability_map
 # The sweep directory's summary.csv / summary.md has a row per (controller, plant, Ks): seeds on track,
 # Cartesian and joint RMS errors with 95% CIs; sweep_controller.Ks.png the error against Ks, a line each.
@@ -12,4 +12,4 @@ hydra:
   sweeper:
     params:
       controller: smc,nsmc,torque_nn,model_smc
-      perturbation.mass_scale_std: 0.0,0.1
+      perturbation: none,uncertain

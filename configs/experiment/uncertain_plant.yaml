@@ -1,16 +1,9 @@
 # @package _global_
-# A realistic mix of per-seed uncertainty on the paper's circle: links' masses off by ~10%, a payload
-# of up to 0.5 kg, another of up to 1 kg picked up at 5 s, friction off by ~20% overall and ~20% per
-# joint and coefficient, and encoder-like noise on the measured q and q̇ (each seed its own, seeded).
+# The paper's loop on a plant that is not the controller's: perturbation=uncertain (masses off by
+# ~10%, payloads, friction off by ~20%, sensor noise; each seed its own), 16 seeds.
 #   python experiments/run.py experiment=uncertain_plant
-perturbation:
-  mass_scale_std: 0.1
-  payload_mass_max: 0.5
-  payload_step_mass_max: 1.0
-  payload_step_time: 5.0
-  friction_scale_std: 0.2
-  friction_coefficient_std: 0.2
-  sensor_noise_q: 1.0e-4     # rad
-  sensor_noise_qd: 1.0e-2    # rad/s
+defaults:
+  - override /perturbation: uncertain
+
 sim:
   num_seeds: 16
