@@ -191,8 +191,12 @@ def test_make_test_fast_leaves_out_the_slow_tests():
     assert collected and all(line.startswith("tests/test_track.py::") for line in collected), proc.stdout
 
 
-def _plain_run_commands() -> list[list[str]]:
-    """The README's single run.py commands (no sweep, no user directory), as argument lists."""
+LOSES_SEEDS = "# a study: some cells lose seeds"  # the README's mark on a command that reports lost seeds
+
+
+def _plain_run_commands() -> list[tuple[list[str], bool]]:
+    """The README's single run.py commands (no sweep, no user directory), as argument lists, each
+    with whether the README marks it as losing seeds by design (:data:`LOSES_SEEDS`)."""
     import shlex
 
     commands = []
@@ -201,23 +205,26 @@ def _plain_run_commands() -> list[list[str]]:
             words = shlex.split(line.split("  #", 1)[0])
             sweep_or_user_dir = "--multirun" in words or any("searchpath" in w for w in words)
             if "experiments/run.py" in words and not sweep_or_user_dir:
-                arguments = words[words.index("experiments/run.py") + 1:]
+                arguments = (words[words.index("experiments/run.py") + 1:], LOSES_SEEDS in line)
                 if arguments not in commands:
                     commands.append(arguments)
     return commands
 
 
-@pytest.mark.parametrize("arguments", _plain_run_commands(), ids=lambda a: " ".join(a)[:60])
-def test_the_readme_runs_track_over_their_whole_duration(tmp_path, arguments):
+@pytest.mark.parametrize("arguments, loses_seeds", _plain_run_commands(), ids=lambda a: " ".join(a)[:60]
+                         if isinstance(a, list) else str(a))
+def test_the_readme_runs_track_over_their_whole_duration(tmp_path, arguments, loses_seeds):
     """Each single run the README prints, as printed (into a temporary directory, without the
     dashboards and figures): it finishes and keeps every seed on track, and says nothing about
-    lost seeds."""
+    lost seeds; one the README marks as losing seeds says so, a line per cell that lost some."""
     out = tmp_path / "run"
     proc = subprocess.run([sys.executable, str(ROOT / "experiments" / "run.py"), *arguments, f"hydra.run.dir={out}",
                            "logger=none", "figures=false"], capture_output=True, text=True, timeout=600, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
-    assert "warning:" not in proc.stderr, proc.stderr
     metrics = json.loads((out / "metrics.json").read_text())
     assert metrics["execution"]["path"] == "fused"
-    for run in metrics.get("cells", [metrics]):  # a grid's cells, each a run's metrics
-        assert run["track"]["on_track_fraction"] == 1.0
+    runs = metrics.get("cells", [metrics])  # a grid's cells, each a run's metrics
+    lost = [run for run in runs if run["track"]["on_track_fraction"] != 1.0]
+    warnings = [line for line in proc.stderr.splitlines() if line.startswith("warning:")]
+    assert len(warnings) == len(lost), proc.stderr
+    assert bool(lost) == loses_seeds, proc.stderr
