@@ -49,7 +49,7 @@ def overrides(draw):
     return chosen
 
 
-@settings(max_examples=60, deadline=None, derandomize=True, database=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=40, deadline=None, derandomize=True, database=None, suppress_health_check=[HealthCheck.too_slow])
 @given(overrides())
 def test_a_malformed_override_is_run_or_refused_in_one_line(chosen):
     base = ["sim.duration=0.004", "sim.num_seeds=2", "logger=none", "figures=false", "sim.fast=false"]

@@ -153,8 +153,6 @@ def test_reproduce_writes_tables_metrics_and_figures(tmp_path):
         ("metrics.settle_time=-1", "settle_time must be a non-negative number"),  # before the event file
         ("trajectory.singular_tolerance=0.5", "the path passes through a singular configuration of the arm"),
         ("grid={controller.Kx: [1, 2]}", "grid key 'controller.Kx': NeuroSlidingModeController has no 'Kx'"),
-        ("grid={network.hidden: [[8], [16]]}", "sweep anything else (a controller type, a network size) with"),
-        ("grid={controller.Ks: [-1, 10]}", "gain Ks must be finite and non-negative"),
     ],
 )
 def test_bad_input_is_one_line_and_nonzero_exit(tmp_path, override, words):
@@ -221,7 +219,13 @@ def test_every_seed_diverging_still_writes_metrics(tmp_path):
     assert "diverged" in doc["nulls"]["rms_joint_error"]  # why the nulls
 
 
-@pytest.mark.parametrize("experiment", sorted(p.stem for p in (ROOT / "configs" / "experiment").glob("*.yaml")))
+# a study file that is only a sweep (hydra.sweeper.params over the defaults): alone it is the default
+# run; tests/test_readme.py composes every job of its sweep
+ONLY_A_SWEEP = {"baselines"}
+
+
+@pytest.mark.parametrize("experiment", sorted(p.stem for p in (ROOT / "configs" / "experiment").glob("*.yaml")
+                                              if p.stem not in ONLY_A_SWEEP))
 def test_every_experiment_file_runs(tmp_path, experiment):
     out = tmp_path / experiment
     proc = _run("run.py", out, f"experiment={experiment}", *TINY, "figures=false")

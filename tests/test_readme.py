@@ -178,6 +178,11 @@ def test_every_command_in_the_readme_composes():
             for job in jobs:
                 cfg = compose(config_name=Path(script).stem, overrides=job, return_hydra_config=True)
                 wiring.check_finite(cfg)
+                study = cfg.hydra.sweeper.get("params") if multirun else None  # a study file's own sweep
+                for study_job in wiring._expanded_overrides([f"{k}={v}" for k, v in (study or {}).items()]):
+                    study_cfg = compose(config_name=Path(script).stem, overrides=[*job, *study_job])
+                    wiring.check_finite(study_cfg)
+                    wiring.grid_of(study_cfg)  # its grid's keys are numbers of that job's components
 
 
 def test_make_test_fast_leaves_out_the_slow_tests():
