@@ -219,9 +219,10 @@ def test_every_seed_diverging_still_writes_metrics(tmp_path):
     assert "diverged" in doc["nulls"]["rms_joint_error"]  # why the nulls
 
 
-# a study file that is only a sweep (hydra.sweeper.params over the defaults): alone it is the default
-# run; tests/test_readme.py composes every job of its sweep
-ONLY_A_SWEEP = {"baselines"}
+# the study files that are sweeps (hydra.sweeper.params): alone, one job of them (baselines the
+# default run, stability_map a grid as tests/test_grid.py and the README's grid command run);
+# tests/test_readme.py composes every job of each, grid included
+ONLY_A_SWEEP = {"baselines", "stability_map"}
 
 
 @pytest.mark.parametrize("experiment", sorted(p.stem for p in (ROOT / "configs" / "experiment").glob("*.yaml")
