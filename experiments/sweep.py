@@ -13,7 +13,7 @@ from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf, read_write
 
 from neurosmc.metrics.sweep import collect_jobs, write_summary
-from neurosmc.plots.sweep import figure_sweep, numeric_swept_keys
+from neurosmc.plots.sweep import figure_sweep, figure_tradeoff, numeric_swept_keys
 from neurosmc.resume import latest_sweep
 
 log = logging.getLogger("neurosmc")
@@ -54,8 +54,9 @@ def _override_value(text: str) -> str:
 class SweepSummary(Callback):
     """Writes summary.csv, summary.md, sweep_<param>.png and sweep_<param>_on_track.png (the metric
     and the fraction of seeds on track, one of each per swept numeric parameter; the second where
-    the runs are long enough to judge the track) to the sweep directory; a failed job is a row that
-    says so. Exits non-zero when a job failed."""
+    the runs are long enough to judge the track) and tradeoff_chattering.png (the Cartesian RMS
+    error against chattering, a point per job or cell) to the sweep directory; a failed job is a
+    row that says so. Exits non-zero when a job failed."""
 
     def __init__(self, metric: str = "rms_cartesian_error"):
         self.metric = metric
@@ -70,6 +71,7 @@ class SweepSummary(Callback):
             name = param.replace("/", "_")
             figure_sweep(rows, param, sweep_dir / f"sweep_{name}.png", self.metric)
             figure_sweep(rows, param, sweep_dir / f"sweep_{name}_on_track.png", "on_track_fraction")
+        figure_tradeoff(rows, sweep_dir / "tradeoff_chattering.png")
         failed = [r["job"] for r in rows if r["status"].startswith("failed")]
         log.info("sweep summary: %s", md)
         if failed:

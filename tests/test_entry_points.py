@@ -222,7 +222,7 @@ def test_every_seed_diverging_still_writes_metrics(tmp_path):
 # the study files that are sweeps (hydra.sweeper.params): alone, one job of them (baselines the
 # default run, stability_map a grid as tests/test_grid.py and the README's grid command run);
 # tests/test_readme.py composes every job of each, grid included
-ONLY_A_SWEEP = {"baselines", "stability_map"}
+ONLY_A_SWEEP = {"baselines", "chattering", "stability_map"}
 
 
 @pytest.mark.parametrize("experiment", sorted(p.stem for p in (ROOT / "configs" / "experiment").glob("*.yaml")

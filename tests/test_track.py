@@ -122,6 +122,32 @@ def test_a_sweep_whose_errors_span_decades_is_drawn_on_log_axes(monkeypatch, tmp
     assert figures[1].axes[0].get_yscale() == "linear"
 
 
+def test_the_chattering_trade_off_is_a_point_per_run_and_the_track_fraction_a_line(monkeypatch, tmp_path):
+    """tradeoff: each row's Cartesian RMS error against its chattering averaged over joints, labelled
+    with its swept values; a row without both is left out, and fewer than two points draw nothing.
+    The sweep figure of a track fraction reads it from the run's track."""
+    from neurosmc.plots import sweep as sweep_plots
+
+    figures = _captured(monkeypatch, sweep_plots)
+    rows = [{"job": str(i), "status": "ok", "overrides": {"controller.switching": sw, "controller.boundary_layer": phi},
+             "metrics": {"rms_cartesian_error": {"mean": rms, "ci95": 0.0}, "chattering": {"mean": chat, "ci95": None},
+                         "track": {"on_track_fraction": on}}}
+            for i, (sw, phi, rms, chat, on) in enumerate([("sign", "0.01", 2e-3, [100.0, 200.0, 300.0], 1.0),
+                                                          ("tanh", "0.01", 3e-3, [10.0, 20.0, 30.0], 0.5),
+                                                          ("tanh", "0.1", 9e-3, [1.0, 2.0, 3.0], 0.0)])]
+    rows.append({"job": "3", "status": "failed: x", "overrides": {"controller.switching": "tanh",
+                                                                   "controller.boundary_layer": "1"}, "metrics": None})
+    assert sweep_plots.figure_tradeoff(rows, tmp_path / "tradeoff.png") == tmp_path / "tradeoff.png"
+    (ax,) = figures[0].axes
+    xs, ys = zip(*[c.get_offsets()[0] for c in ax.collections], strict=True)
+    assert list(xs) == [200.0, 20.0, 2.0] and list(ys) == [2e-3, 3e-3, 9e-3] and ax.get_xscale() == "log"
+    assert [t.get_text() for t in ax.texts][1] == "switching=tanh, boundary_layer=0.01"
+    assert sweep_plots.figure_tradeoff(rows[:1], tmp_path / "one.png") is None
+    sweep_plots.figure_sweep(rows, "controller.boundary_layer", tmp_path / "on_track.png", "on_track_fraction")
+    (line,) = [line for line in figures[1].axes[0].lines if line.get_label() == "controller.switching=tanh"]
+    assert list(line.get_ydata()) == [0.5, 0.0]
+
+
 def _recording(steps: int = 50) -> dict:
     t = torch.linspace(0, 1, steps, dtype=torch.float64)
     q_d = torch.stack([torch.sin(t), torch.cos(t), t], 1)

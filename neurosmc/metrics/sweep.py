@@ -79,6 +79,8 @@ def _headline_columns(rows: list[dict]) -> list[tuple[str, str, int | None]]:
     cols = [(key, key, None) for key in HEADLINES if any(r["metrics"] and key in r["metrics"] for r in rows)]
     joints = max((len(r["metrics"]["rms_joint_error"]["mean"] or []) for r in rows if r["metrics"]), default=0)
     cols += [(f"rms_joint_error_{j + 1}", "rms_joint_error", j) for j in range(joints)]
+    if any(r["metrics"] and "chattering" in r["metrics"] for r in rows):  # the mean |τ_k − τ_{k−1}|, per joint
+        cols += [(f"chattering_{j + 1}", "chattering", j) for j in range(joints)]
     return cols
 
 

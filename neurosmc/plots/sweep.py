@@ -79,3 +79,35 @@ def figure_sweep(rows: list[dict], param: str, path: Path, metric: str = "rms_ca
     ax.set_title(f"{metric} against {param}")
     ax.legend(fontsize=8, loc="best", framealpha=0.8)
     return save(fig, path)
+
+
+def figure_tradeoff(rows: list[dict], path: Path, x_metric: str = "chattering",
+                    y_metric: str = "rms_cartesian_error") -> Path | None:
+    """One point per row (job or cell): ``y_metric``'s mean against ``x_metric``'s (averaged over
+    joints where it is per joint), each labelled with its swept values; a point for each choice of
+    the swept parameters, so the trade-off between the two reads off the figure. Logarithmic axes
+    where the values span :data:`LOG_SPAN`. None (no file) when fewer than two rows have both."""
+    keys = swept_keys(rows)
+    points = []
+    for row in rows:
+        m = row["metrics"] or {}
+        x, y = (m.get(k, {}).get("mean") if isinstance(m.get(k), dict) else None for k in (x_metric, y_metric))
+        if isinstance(x, list):
+            x = None if any(v is None for v in x) else sum(x) / len(x)
+        if x is None or y is None or isinstance(y, list):
+            continue
+        points.append((x, y, ", ".join(f"{k.split('.')[-1]}={row['overrides'].get(k)}" for k in keys)))
+    if len(points) < 2:
+        return None
+    fig, ax = plt.subplots(figsize=(6.5, 4.5))
+    for i, (x, y, label) in enumerate(points):
+        ax.scatter([x], [y], color=JOINT_COLORS[i % len(JOINT_COLORS)], s=24)
+        ax.annotate(label, (x, y), fontsize=6, xytext=(3, 3), textcoords="offset points")
+    for axis, values in (("x", [p[0] for p in points]), ("y", [p[1] for p in points])):
+        if min(values) > 0 and max(values) / min(values) >= LOG_SPAN:
+            getattr(ax, f"set_{axis}scale")("log")
+    ax.set_xlabel(f"{x_metric} (mean over seeds and joints)")
+    ax.set_ylabel(f"{y_metric} (mean over seeds)")
+    ax.set_title(f"{y_metric} against {x_metric}, a point per run")
+    ax.grid(True, which="major", alpha=0.3)
+    return save(fig, path)
