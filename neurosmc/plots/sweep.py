@@ -81,6 +81,16 @@ def figure_sweep(rows: list[dict], param: str, path: Path, metric: str = "rms_ca
     return save(fig, path)
 
 
+def _mean(metrics: dict | None, metric: str) -> float | None:
+    """``metric``'s mean over seeds in a run's metrics, averaged over joints where it is per joint;
+    None where absent (or any joint's is)."""
+    stat = (metrics or {}).get(metric)
+    mean = stat.get("mean") if isinstance(stat, dict) else None
+    if isinstance(mean, list):
+        return None if not mean or any(v is None for v in mean) else sum(mean) / len(mean)
+    return mean
+
+
 def figure_tradeoff(rows: list[dict], path: Path, x_metric: str = "chattering",
                     y_metric: str = "rms_cartesian_error") -> Path | None:
     """One point per row (job or cell): ``y_metric``'s mean against ``x_metric``'s (averaged over
@@ -90,13 +100,9 @@ def figure_tradeoff(rows: list[dict], path: Path, x_metric: str = "chattering",
     keys = swept_keys(rows)
     points = []
     for row in rows:
-        m = row["metrics"] or {}
-        x, y = (m.get(k, {}).get("mean") if isinstance(m.get(k), dict) else None for k in (x_metric, y_metric))
-        if isinstance(x, list):
-            x = None if any(v is None for v in x) else sum(x) / len(x)
-        if x is None or y is None or isinstance(y, list):
-            continue
-        points.append((x, y, ", ".join(f"{k.split('.')[-1]}={row['overrides'].get(k)}" for k in keys)))
+        x, y = _mean(row["metrics"], x_metric), _mean(row["metrics"], y_metric)
+        if x is not None and y is not None:
+            points.append((x, y, ", ".join(f"{k.split('.')[-1]}={row['overrides'].get(k)}" for k in keys)))
     if len(points) < 2:
         return None
     fig, ax = plt.subplots(figsize=(6.5, 4.5))
