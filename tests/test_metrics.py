@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -179,3 +180,17 @@ def test_on_track_judges_the_max_joint_error_after_settling():
     assert "on_track" not in short.per_seed()  # a run that ends before settling judges nothing
     with pytest.raises(ValueError, match="on_track_threshold"):
         TrackingMetrics(on_track_threshold=0.0)
+
+
+def test_the_compensations_size_is_its_max_and_its_value_at_each_seeds_last_sample():
+    """max |q_n| per joint over the samples a seed was active, and |q_n| at its last one; absent
+    without a network."""
+    samples, *_ = make_samples(True, 2)  # seed 1 inactive from sample 2 on
+    q_n = np.random.default_rng(5).normal(size=(T, B, N))
+    with_network = [dataclasses.replace(s, q_n=torch.tensor(q_n[k])) for k, s in enumerate(samples)]
+    out = run_metrics(with_network).per_seed()
+    np.testing.assert_allclose(out["max_abs_compensation"][0].numpy(), np.abs(q_n[:, 0]).max(0), rtol=1e-12)
+    np.testing.assert_allclose(out["max_abs_compensation"][1].numpy(), np.abs(q_n[:2, 1]).max(0), rtol=1e-12)
+    np.testing.assert_allclose(out["final_abs_compensation"][0].numpy(), np.abs(q_n[-1, 0]), rtol=1e-12)
+    np.testing.assert_allclose(out["final_abs_compensation"][1].numpy(), np.abs(q_n[1, 1]), rtol=1e-12)
+    assert "max_abs_compensation" not in run_metrics(samples).per_seed()

@@ -26,6 +26,8 @@ class TrackingMetrics:
     - RMS joint error per joint over the run (the paper's Table 2);
     - Cartesian error ‖x_d − FK(q)‖ as RMS and as max (Table 1; the paper does not say which);
     - max |τ| per joint; chattering = mean |τ_k − τ_{k−1}| per sample, per joint;
+    - with a network: the compensation's size, max |q_n| per joint over the run and |q_n| at the
+      seed's last sample (``max_abs_compensation``, ``final_abs_compensation``);
     - on track: whether the seed's max joint error from ``settle_time`` on stays under
       ``on_track_threshold`` (a seed can be off track without diverging), and that max error;
     - the stability monitors (:class:`~neurosmc.metrics.stability.StabilityMonitors`), with ``stability``.
@@ -66,6 +68,7 @@ class TrackingMetrics:
                 "sq_joint": zeros(n_joints), "max_tau": zeros(n_joints), "prev_tau": zeros(n_joints),
                 "abs_dtau": zeros(n_joints), "dtau_count": zeros(), "sq_cart": zeros(), "max_cart": zeros(),
                 "max_settled": zeros(), "settled": zeros(), "left_track": zeros() - 1.0,
+                "network": zeros(), "max_qn": zeros(n_joints), "last_qn": zeros(n_joints),
                 **self._stability_state(batch, device)}
 
     def _stability_state(self, batch: int, device) -> State:
@@ -100,6 +103,11 @@ class TrackingMetrics:
             out["cartesian"] = torch.ones_like(w)
             out["sq_cart"] = state["sq_cart"] + w * err.square()
             out["max_cart"] = torch.maximum(state["max_cart"], w * err)
+        if s.q_n is not None:  # the network's correction (eq. 20's q_n, or its torque at the torque level)
+            q_n = s.q_n.to(torch.float64).abs()
+            out["network"] = torch.ones_like(w)
+            out["max_qn"] = torch.maximum(state["max_qn"], w[:, None] * q_n)
+            out["last_qn"] = torch.where(w[:, None] > 0, q_n, state["last_qn"])
         if self.stability is not None:
             mine = {k.removeprefix(_STABILITY): v for k, v in state.items() if k.startswith(_STABILITY)}
             out.update({_STABILITY + k: v for k, v in self.stability.accumulate(mine, s).items()})
@@ -129,6 +137,9 @@ class TrackingMetrics:
         if bool(st["settled"].any()):  # the run lasted past settle_time
             out["max_joint_error_settled"] = st["max_settled"].clone()
             out["on_track"] = (st["max_settled"] < self.on_track_threshold).to(torch.float64)
+        if bool(st["network"].any()):
+            out["max_abs_compensation"] = st["max_qn"].clone()
+            out["final_abs_compensation"] = st["last_qn"].clone()
         if bool(st["cartesian"].any()):
             out["rms_cartesian_error"] = (st["sq_cart"] / count).sqrt()
             out["max_cartesian_error"] = st["max_cart"].clone()
@@ -136,6 +147,20 @@ class TrackingMetrics:
             out.update(self.stability.per_seed(
                 {k.removeprefix(_STABILITY): v for k, v in st.items() if k.startswith(_STABILITY)}))
         return {k: v.cpu() for k, v in out.items()}
+
+    def names(self, n_joints: int = 1) -> list[str]:
+        """Every per-seed metric a run can report (one with a network and a Cartesian path, past
+        the settle time), as :meth:`per_seed` names them: what an objective may name."""
+        saved = getattr(self, "state", None)
+        state = self.initial_state(1, n_joints)
+        for flag in ("samples", "count", "settled", "cartesian", "network", _STABILITY + "present"):
+            if flag in state:
+                state[flag] = torch.ones(1, dtype=torch.float64)
+        self.state = state
+        try:
+            return list(self.per_seed())
+        finally:
+            self.state = saved
 
     def left_track_time(self) -> torch.Tensor:
         """(B,) on the CPU: the time (s) each seed's joint error first reached
