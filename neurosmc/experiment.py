@@ -31,6 +31,7 @@ from neurosmc.simulation import (
     fused_loop_or_reason,
     simulate,
 )
+from neurosmc.simulation.perturbations import Amount, is_on, per_seed_amount
 from neurosmc.trajectories import CartesianPath, JointReference, joint_reference_from_cartesian
 
 MAX_SEEDS = 1 << 22  # seeds in one batch (4 M): past that, split the run into jobs of a sweep over seed
@@ -68,39 +69,42 @@ def build_plant(
     robot: RigidBodyRobot,
     friction: JointFriction | None,
     seeds: Sequence[int],
-    friction_scale_std: float = 0.0,
-    payload_mass_max: float = 0.0,
-    mass_scale_std: float = 0.0,
-    friction_coefficient_std: float = 0.0,
-    payload_step_mass_max: float = 0.0,
+    friction_scale_std: Amount = 0.0,
+    payload_mass_max: Amount = 0.0,
+    mass_scale_std: Amount = 0.0,
+    friction_coefficient_std: Amount = 0.0,
+    payload_step_mass_max: Amount = 0.0,
     payload_step_time: float = 5.0,
-    sensor_noise_q: float = 0.0,
-    sensor_noise_qd: float = 0.0,
+    sensor_noise_q: Amount = 0.0,
+    sensor_noise_qd: Amount = 0.0,
 ) -> Plant:
     """The plant, with per-seed friction scale, per-joint friction coefficients, link mass scale,
     payload and a payload step (an extra payload from ``payload_step_time`` seconds on) when those
     are switched on (:func:`~neurosmc.simulation.draw_perturbations`), and seeded sensor noise of
-    those standard deviations on the measured q and q̇ (:class:`~neurosmc.simulation.SensorNoise`)."""
+    those standard deviations on the measured q and q̇ (:class:`~neurosmc.simulation.SensorNoise`).
+    Every amount but the step's time is a number or one per seed ((B,), a grid's cells)."""
     sensor = None
-    if sensor_noise_q != 0 or sensor_noise_qd != 0:  # (a negative or NaN one is refused there)
+    for name, value in (("sensor_noise_q", sensor_noise_q), ("sensor_noise_qd", sensor_noise_qd)):
+        per_seed_amount(name, value, len(seeds))  # a negative, NaN or wrongly sized one refused in one line
+    if is_on(sensor_noise_q) or is_on(sensor_noise_qd):
         sensor = SensorNoise(seeds, robot.n_joints, sensor_noise_q, sensor_noise_qd)
     perturb = draw_perturbations(seeds, friction_scale_std, payload_mass_max, mass_scale_std,
                                  friction_coefficient_std, payload_step_mass_max, robot.n_joints)
     change = None
     if perturb is not None:
-        if mass_scale_std > 0:
+        if is_on(mass_scale_std):
             robot = robot.with_mass_scale(perturb.mass_scale)
-        if payload_mass_max > 0:
+        if is_on(payload_mass_max):
             robot = robot.with_payload(perturb.payload_mass)
         like = {"dtype": robot.dtype, "device": robot.device}
-        if friction is not None and (friction_scale_std > 0 or friction_coefficient_std > 0):
+        if friction is not None and (is_on(friction_scale_std) or is_on(friction_coefficient_std)):
             common = perturb.friction_scale.to(**like)  # (B, 1)
-            if friction_coefficient_std > 0:  # and each joint's coefficients their own, (B, n)
+            if is_on(friction_coefficient_std):  # and each joint's coefficients their own, (B, n)
                 friction = friction.scaled(common * perturb.viscous_scale.to(**like),
                                            common * perturb.coulomb_scale.to(**like))
             else:
                 friction = friction.scaled(common)
-        if payload_step_mass_max > 0:  # on top of the seed's payload (payloads compose)
+        if is_on(payload_step_mass_max):  # on top of the seed's payload (payloads compose)
             change = PlantChange(float(payload_step_time), robot.with_payload(perturb.payload_step))
     return Plant(robot, friction, change, sensor)
 

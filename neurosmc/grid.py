@@ -1,12 +1,14 @@
 """A grid of configurations in one batch: every cell of the grid on the same seeds, B = cells × seeds.
 
-A grid maps parameters of the controller or the learning rule (``controller.Ks``,
-``learning.momentum``) to the values each takes; its cells are their Cartesian product, first key
-slowest. Instead of a process, a kernel build and a start-up per cell (a Hydra multirun), the cells
-run as one simulation: the components hold the swept numbers per seed (a gain of shape (B, 1) or
-(B, n), a learning rate or momentum of shape (B,)), which the fused kernel reads as per-seed data,
-and seed b of every cell sees the same plant, reference and initial network (the seed values are
-repeated per cell). What changes structure (the controller's type, the network's architecture, a
+A grid maps parameters of the controller, the learning rule or the plant's perturbations
+(``controller.Ks``, ``learning.momentum``, ``perturbation.mass_scale_std``) to the values each
+takes; its cells are their Cartesian product, first key slowest. Instead of a process, a kernel
+build and a start-up per cell (a Hydra multirun), the cells run as one simulation: the components
+hold the swept numbers per seed (a gain of shape (B, 1) or (B, n), a learning rate or momentum of
+shape (B,), a perturbation's amount of shape (B,), from which each seed draws its plant), which the
+fused kernel reads as per-seed data, and seed b of every cell sees the same reference, initial
+network and random draws (the seed values are repeated per cell; its plant differs between cells
+only by a swept amount). What changes structure (the controller's type, the network's architecture, a
 hidden width) is not a number per seed: that stays a multirun, which a grid composes with.
 
 Batch layout: cell c holds the seeds at ``c * num_seeds .. (c + 1) * num_seeds - 1``.
@@ -26,8 +28,11 @@ from neurosmc.metrics import TrackingMetrics
 from neurosmc.simulation import SimulationSettings, TrajectoryRecorder, simulate
 
 # the components a grid can reach, and how each holds a number per seed: the controllers' gains
-# and λ as (B, 1) (a list of n numbers as (B, n)), the learning rules' numbers as (B,)
-PER_SEED_DIMS = {"controller": 2, "learning": 1}
+# and λ as (B, 1) (a list of n numbers as (B, n)), the learning rules' numbers and the plant's
+# perturbation amounts as (B,)
+PER_SEED_DIMS = {"controller": 2, "learning": 1, "perturbation": 1}
+# what a grid cannot put per seed: the time of the payload step (the kernel changes the arm at one sample)
+NOT_PER_SEED = {"perturbation.payload_step_time": "the payload step's time is one sample for the whole batch"}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -47,12 +52,16 @@ class Grid:
             group, _, parameter = str(key).partition(".")
             if group not in PER_SEED_DIMS or not parameter or "." in parameter:
                 raise ValueError(f"grid key {key!r}: a grid sweeps numbers a component holds per seed, "
-                                 f"{' or '.join(f'{g}.<parameter>' for g in PER_SEED_DIMS)}; sweep anything else "
+                                 f"{', '.join(f'{g}.<parameter>' for g in PER_SEED_DIMS)}; sweep anything else "
                                  "(a controller type, a network size) with --multirun")
+            if key in NOT_PER_SEED:
+                raise ValueError(f"grid key {key!r}: {NOT_PER_SEED[key]}; sweep it with --multirun")
             if isinstance(values, str | bytes) or not isinstance(values, Sequence) or len(values) == 0:
                 raise ValueError(f"grid key {key!r} needs a non-empty list of values, got {values!r}")
             for value in values:
                 _check_number(key, value, allow_list=group == "controller")
+                if group == "perturbation" and value < 0:
+                    raise ValueError(f"grid key {key!r}: a perturbation's amount is non-negative, got {value!r}")
             keys.append(str(key))
             axes.append(tuple(values))
         if not keys:

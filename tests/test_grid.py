@@ -70,9 +70,57 @@ def test_each_cell_of_a_grid_is_the_run_of_that_cell(paper_arm, reference, fast)
     assert len({str(m) for m in means}) == 4  # the cells differ: the numbers reached the seeds
 
 
-def test_a_grid_takes_numbers_of_the_controller_and_the_rule_only():
+@pytest.mark.parametrize("fast", [True, False], ids=["fused", "eager"])
+def test_each_cell_of_a_grid_of_plant_perturbations_is_the_run_of_that_cell(paper_arm, reference, fast):
+    """The plant's amounts per seed (mass scale x sensor noise x a payload, 4 cells x 3 seeds): each
+    cell's per-seed metrics are those of a separate run with the cell's amounts as plain numbers,
+    every seed drawing what it draws alone (the draws do not depend on the amounts)."""
+    grid = Grid.of({"perturbation.mass_scale_std": [0.0, 0.2], "perturbation.sensor_noise_q": [1e-4, 1e-3],
+                    "perturbation.payload_mass_max": [1.0]})  # every cell noisy and loaded: one kernel for all
+    amounts = grid.arguments("perturbation", len(SEEDS), 3)
+    assert set(amounts) == {"mass_scale_std", "sensor_noise_q", "payload_mass_max"}
+    assert amounts["mass_scale_std"].shape == (12,)
+
+    def plant_for(seeds, **per_seed):
+        return build_plant(paper_arm, JointFriction(1.0, 1.0), seeds, friction_scale_std=0.3, **per_seed)
+
+    settings = _settings(fast)
+    out = run_grid(lambda seeds: plant_for(seeds, **amounts), reference, NeuroSlidingModeController(), settings,
+                   torch.tensor(PAPER_Q0), SEEDS, grid, network_factory=RBFLikeNetwork,
+                   learning=MomentumFeedbackLearning())
+    assert out.result.path == ("fused" if fast else "eager")
+    means = []
+    for c, doc in enumerate(out.cells):
+        values = {k.partition(".")[2]: v for k, v in grid.label(c).items()}
+        alone = run_configuration(plant_for(SEEDS, **values), reference, NeuroSlidingModeController(), settings,
+                                  torch.tensor(PAPER_Q0), SEEDS, network_factory=RBFLikeNetwork,
+                                  learning=MomentumFeedbackLearning())
+        assert alone.result.path == out.result.path
+        for key in METRICS:
+            torch.testing.assert_close(_per_seed(doc[key]), _per_seed(alone.metrics[key]), rtol=1e-10, atol=1e-14,
+                                       msg=f"cell {c} ({values}), {key}")
+        means.append(doc["rms_joint_error"]["mean"])
+    assert len({str(m) for m in means}) == 4  # the cells differ: the amounts reached the plant
+
+
+def test_a_grid_of_plant_amounts_refuses_what_is_not_per_seed_and_bad_amounts(paper_arm):
+    with pytest.raises(ValueError, match="the payload step's time is one sample for the whole batch"):
+        Grid.of({"perturbation.payload_step_time": [2.0, 5.0]})
+    with pytest.raises(ValueError, match="'perturbation.mass_scale_std': a perturbation's amount is non-negative, "
+                                         "got -0.1"):
+        Grid.of({"perturbation.mass_scale_std": [-0.1, 0.1]})
+    with pytest.raises(ValueError, match=r"perturbation.mass_scale_std must be a non-negative number \(or one per "
+                                         r"seed of the 2\), got per seed, shape \(3,\)"):
+        build_plant(paper_arm, None, [0, 1], mass_scale_std=torch.tensor([0.1, 0.2, 0.3]))
+    with pytest.raises(ValueError, match="perturbation.sensor_noise_qd must be a non-negative number"):
+        build_plant(paper_arm, None, [0, 1], sensor_noise_qd=torch.tensor([0.1, -1.0]))
+
+
+def test_a_grid_takes_only_numbers_a_component_holds_per_seed():
     with pytest.raises(ValueError, match="sweep anything else"):
         Grid.of({"network.hidden": [[8], [16]]})
+    with pytest.raises(ValueError, match="every value must be a finite number, got"):
+        Grid.of({"perturbation.mass_scale_std": [[0.1, 0.2]]})  # one amount a seed, not one per joint
     with pytest.raises(ValueError, match="needs a non-empty list"):
         Grid.of({"controller.Ks": []})
     with pytest.raises(ValueError, match="every value must be a finite number"):

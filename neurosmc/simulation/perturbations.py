@@ -9,7 +9,6 @@ later come after the earlier ones, so switching one on leaves the others' values
 from __future__ import annotations
 
 import dataclasses
-import math
 from collections.abc import Sequence
 
 import torch
@@ -32,40 +31,62 @@ class SeedPerturbations:
     payload_step: torch.Tensor | None = None
 
 
+Amount = float | torch.Tensor  # a number for every seed, or one per seed ((B,): a grid's cells)
+
+
+def per_seed_amount(name: str, value: Amount, batch: int) -> torch.Tensor:
+    """``value`` as (B,) float64, one per seed; a one-line ``ValueError`` naming
+    ``perturbation.<name>`` for a negative, non-finite or wrongly sized one."""
+    ok_type = isinstance(value, torch.Tensor) or (isinstance(value, int | float) and not isinstance(value, bool))
+    amount = torch.as_tensor(value, dtype=torch.float64).detach().cpu() if ok_type else None
+    if amount is None or amount.dim() > 1 or (amount.dim() == 1 and amount.shape[0] != batch) \
+            or not bool(torch.isfinite(amount).all()) or bool((amount < 0).any()):
+        shown = f"per seed, shape {tuple(amount.shape)}" if amount is not None and amount.dim() else value
+        raise ValueError(f"perturbation.{name} must be a non-negative number (or one per seed of the {batch}), "
+                         f"got {shown}")
+    return amount.expand(batch) if amount.dim() == 0 else amount
+
+
+def is_on(value: Amount) -> bool:
+    """Whether a perturbation's amount is above zero for some seed."""
+    return bool((torch.as_tensor(value) > 0).any())
+
+
 def draw_perturbations(
-    seeds: Sequence[int], friction_scale_std: float = 0.0, payload_mass_max: float = 0.0,
-    mass_scale_std: float = 0.0, friction_coefficient_std: float = 0.0, payload_step_mass_max: float = 0.0,
+    seeds: Sequence[int], friction_scale_std: Amount = 0.0, payload_mass_max: Amount = 0.0,
+    mass_scale_std: Amount = 0.0, friction_coefficient_std: Amount = 0.0, payload_step_mass_max: Amount = 0.0,
     n_joints: int | None = None,
 ) -> SeedPerturbations | None:
     """Friction scale 1 + std·N(0, 1) (clamped at 0), payload U(0, max), link mass scale
     1 + std·N(0, 1) (clamped at 0.1), per-joint friction coefficient scales 1 + std·N(0, 1) each
     (clamped at 0; they need ``n_joints``) and a payload step U(0, max), per seed; None when all
-    are off."""
+    are off. Each amount is a number or one per seed ((B,)); a seed's draws are the same whatever
+    the amounts, so seed b of two cells of a grid differ only by them."""
     values = {"friction_scale_std": friction_scale_std, "payload_mass_max": payload_mass_max,
               "mass_scale_std": mass_scale_std, "friction_coefficient_std": friction_coefficient_std,
               "payload_step_mass_max": payload_step_mass_max}
-    for name, value in values.items():
-        if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
-            raise ValueError(f"perturbation.{name} must be a non-negative number, got {value}")
-    if not any(values.values()):
+    amounts = {name: per_seed_amount(name, value, len(seeds)) for name, value in values.items()}
+    if not any(is_on(a) for a in amounts.values()):
         return None
-    if friction_coefficient_std > 0 and not (isinstance(n_joints, int) and n_joints > 0):
+    friction_scale_std, payload_mass_max, mass_scale_std, friction_coefficient_std, payload_step_mass_max = (
+        amounts[name] for name in values)
+    if is_on(friction_coefficient_std) and not (isinstance(n_joints, int) and n_joints > 0):
         raise ValueError("per-joint friction coefficients need the number of joints")
     n = n_joints or 1
     scales, payloads, masses, viscous, coulomb, steps = [], [], [], [], [], []
-    for seed in seeds:
+    for b, seed in enumerate(seeds):
         gen = torch.Generator().manual_seed(int(seed) + _STREAM)
         draw = torch.rand(2, generator=gen, dtype=torch.float64)
         normal = torch.randn(1, generator=gen, dtype=torch.float64)
         mass_normal = torch.randn(1, generator=gen, dtype=torch.float64)  # drawn after: the others as before
         step = torch.rand(1, generator=gen, dtype=torch.float64)
         coefficients = torch.randn(2, n, generator=gen, dtype=torch.float64)  # last: its size is the arm's
-        scales.append((1.0 + friction_scale_std * normal).clamp_min(0.0))
-        payloads.append(payload_mass_max * draw[0])
-        masses.append((1.0 + mass_scale_std * mass_normal[0]).clamp_min(0.1))
-        viscous.append((1.0 + friction_coefficient_std * coefficients[0]).clamp_min(0.0))
-        coulomb.append((1.0 + friction_coefficient_std * coefficients[1]).clamp_min(0.0))
-        steps.append(payload_step_mass_max * step[0])
+        scales.append((1.0 + friction_scale_std[b] * normal).clamp_min(0.0))
+        payloads.append(payload_mass_max[b] * draw[0])
+        masses.append((1.0 + mass_scale_std[b] * mass_normal[0]).clamp_min(0.1))
+        viscous.append((1.0 + friction_coefficient_std[b] * coefficients[0]).clamp_min(0.0))
+        coulomb.append((1.0 + friction_coefficient_std[b] * coefficients[1]).clamp_min(0.0))
+        steps.append(payload_step_mass_max[b] * step[0])
     per_joint = n_joints is not None
     return SeedPerturbations(torch.stack(scales), torch.stack(payloads), torch.stack(masses),
                              torch.stack(viscous) if per_joint else None, torch.stack(coulomb) if per_joint else None,

@@ -98,18 +98,26 @@ class SensorNoise:
     Args:
         seeds: the run's seeds (batch order).
         n_joints: n.
-        q_std: standard deviation on each joint angle (rad), non-negative.
-        qd_std: standard deviation on each joint velocity (rad/s), non-negative.
+        q_std: standard deviation on each joint angle (rad), non-negative: a number, or one per
+            seed ((B,): a grid's cells).
+        qd_std: standard deviation on each joint velocity (rad/s), likewise.
     """
 
-    def __init__(self, seeds: Sequence[int], n_joints: int, q_std: float = 0.0, qd_std: float = 0.0):
-        for name, value in (("sensor_noise_q", q_std), ("sensor_noise_qd", qd_std)):
-            if not (isinstance(value, int | float) and math.isfinite(value) and value >= 0):
-                raise ValueError(f"perturbation.{name} must be a non-negative number, got {value}")
+    def __init__(self, seeds: Sequence[int], n_joints: int, q_std=0.0, qd_std=0.0):
+        from neurosmc.simulation.perturbations import per_seed_amount
+
+        seeds = list(seeds)
+        q, qd = (per_seed_amount(name, value, len(seeds))
+                 for name, value in (("sensor_noise_q", q_std), ("sensor_noise_qd", qd_std)))
         self.n = int(n_joints)
-        self.q_std, self.qd_std = float(q_std), float(qd_std)
         self.keys = _mix(torch.tensor([int(s) + _STREAM for s in seeds], dtype=torch.int64) * _GOLDEN)  # (B,)
-        self.scale = torch.tensor([self.q_std] * self.n + [self.qd_std] * self.n, dtype=torch.float64)  # (2n,)
+        if not seeds:
+            raise ValueError("sensor noise needs at least one seed")
+        shared = bool((q == q[0]).all() and (qd == qd[0]).all())
+        self.q_std, self.qd_std = (float(q[0]), float(qd[0])) if shared else (q, qd)
+        # the standard deviation of each channel: (2n,) for every seed, else (2n, B) per seed
+        per_channel = torch.stack([q, qd]).repeat_interleave(self.n, 0)  # (2n, B)
+        self.scale = per_channel[:, 0].contiguous() if shared else per_channel
 
     @property
     def batch(self) -> int:
@@ -124,8 +132,9 @@ class SensorNoise:
             return self.block_in_torch(first, count)
         out = torch.empty(count, 2 * self.n, self.batch, dtype=torch.float64)
         threads = max(1, min(available_cores(), count // 16))  # rows of samples split over the cores
-        kernel(self.keys, self.scale, out, int(first), int(count), 2 * self.n, self.batch, threads)
-        return out
+        shared = self.scale if self.scale.dim() == 1 else torch.ones(2 * self.n, dtype=torch.float64)
+        kernel(self.keys, shared, out, int(first), int(count), 2 * self.n, self.batch, threads)
+        return out if self.scale.dim() == 1 else out.mul_(self.scale)  # per seed: (2n, B) on each sample
 
     def block_in_torch(self, first: int, count: int) -> torch.Tensor:
         """:meth:`block` in torch operations."""
@@ -134,7 +143,7 @@ class SensorNoise:
                    + torch.arange(channels, dtype=torch.int64)[None, :])  # (count, 2n)
         u1, u2 = _uniforms(_mix(self.keys[None, None, :] + counter[..., None] * _GOLDEN))  # (count, 2n, B)
         normal = torch.sqrt(-2.0 * torch.log(u1)) * torch.cos(2.0 * math.pi * u2)  # Box–Muller
-        return normal * self.scale[None, :, None]
+        return normal * (self.scale[None, :, None] if self.scale.dim() == 1 else self.scale[None])
 
     def sample(self, k: int) -> torch.Tensor:
         """The noise of sample k: (B, 2n) (q's n channels, then q̇'s)."""
@@ -150,4 +159,5 @@ class SensorNoise:
         return q + noise[:, : self.n], qd + noise[:, self.n:]
 
     def __repr__(self) -> str:
-        return f"SensorNoise(q_std={self.q_std}, qd_std={self.qd_std}, seeds={self.batch})"
+        shown = [v if isinstance(v, float) else "per seed" for v in (self.q_std, self.qd_std)]
+        return f"SensorNoise(q_std={shown[0]}, qd_std={shown[1]}, seeds={self.batch})"
