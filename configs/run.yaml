@@ -11,6 +11,7 @@ defaults:
   - logger: tensorboard
   - _self_
   - experiment: null        # experiment=<name>: a file of configs/experiment/ that only overrides
+  - variant: null           # variant=<study>/<name>: one job of a study's sweep (configs/variant/), after experiment
   - debug: null             # debug=fast: 1 s, 2 seeds; debug=dry: print the resolved config and exit
 
 seed: 0                     # seeds seed .. seed + num_seeds - 1
@@ -22,6 +23,10 @@ resume: false               # true: a multirun re-run with the same command cont
 record_every: auto          # samples between the figures' recorded points; auto: at most 5000 points a run
 grid: null                  # numbers swept inside one batch, every cell on the same seeds (B = cells x num_seeds):
                             # grid='{controller.Ks: [10, 100], learning.momentum: [0, 0.9]}'; per cell: summary.csv
+objective: rms_cartesian_error  # what run.py returns to a sweeper (Optuna's): this metric's mean over the seeds
+                            # (joint metrics: over the joints too); inf where a seed diverged or the job failed
+findings: null              # a directory a multirun's summary tables and figures are also copied into at its end
+                            # (the docs' Findings pages: findings=docs/findings/<study>, from the repository root)
 metrics:                    # a seed is on track when its max joint error from settle_time on stays under
   settle_time: 1.0          # s
   on_track_threshold: 0.05  # rad
@@ -47,8 +52,11 @@ hydra:
       logger=tensorboard   logger=none: no event files; logger.csv=true: scalars.csv beside them
       metrics.*            settle_time, on_track_threshold, stability, sliding_band
       perturbation.*       per-seed plant and sensor perturbations (the group's keys), off by default
-      grid={KEY: [..]}     controller.* and learning.* numbers swept inside one batch (summary.csv per cell)
+      grid={KEY: [..]}     controller.*, learning.* and perturbation.* numbers swept inside one batch (summary.csv per cell)
+      objective=rms_cartesian_error  what run.py returns to a sweeper (Optuna's): that metric's mean, inf if a seed is lost
+      findings=DIR         in a --multirun: the sweep's tables and figures also copied into DIR (docs/findings/<study>)
       experiment=NAME      a file of configs/experiment/ that sets several of the above
+      variant=STUDY/NAME   a file of configs/variant/: one job of a study's sweep, after experiment
       debug=fast           a 1 s run of 2 seeds; debug=dry prints the resolved config and exits
 
       == Config (override anything: key.sub=value) ==

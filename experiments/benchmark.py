@@ -44,8 +44,8 @@ Sections:
               otherwise, each a process, kernels cached: wall times and the ratio.
 
 Every run writes a record of its machine (CPU, instruction set, cores, clock), versions and
-numbers to benchmarks/results/ (--record; the committed records are what the README quotes:
-``--readme`` rewrites the README's benchmark tables from the newest record of each section).
+numbers to benchmarks/results/ (--record; the committed records are what the documentation quotes:
+``--readme`` rewrites its benchmark tables, README and docs/, from the newest record of each section).
 """
 
 from __future__ import annotations
@@ -528,7 +528,7 @@ def main(argv: list[str] | None = None) -> int:
                         help="where the run's record goes (default benchmarks/results)")
     parser.add_argument("--no-record", action="store_true", help="write no record")
     parser.add_argument("--readme", action="store_true",
-                        help="rewrite the README's benchmark tables from the committed records, and run nothing")
+                        help="rewrite the documentation's benchmark tables from the committed records, and run nothing")
     parser.add_argument("--batch-sizes", type=int, nargs="+", default=[1, 64, 1024, 16384, 65536])
     parser.add_argument("--seconds", type=float, default=2.0, help="about how long each throughput run takes")
     parser.add_argument("--threads", type=int, default=2, help="torch, MuJoCo and Pinocchio threads")
@@ -552,8 +552,8 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if args.readme:
         changed = records.update_readme()
-        print("README.md: the benchmark tables " + ("rewritten from " + ", ".join(changed) if changed else
-                                                  "already match the records"))
+        print("the documentation's benchmark tables " + ("rewritten from " + ", ".join(changed) if changed else
+                                                        "already match the records"))
         return 0
     numbers = [args.duration, args.num_seeds, args.repeats, args.every, args.seconds, args.threads,
                args.max_python_seeds, *args.batch_sizes, args.memory_seeds, *args.memory_durations]

@@ -3,9 +3,10 @@
 A run of ``experiments/benchmark.py`` writes one JSON file to ``benchmarks/results/`` (committed):
 ``{"date", "machine": {cpu, isa, doubles_per_vector, cores, logical_cpus, mhz}, "versions":
 {python, torch, numpy, mujoco, pinocchio, commit}, "results": [one dict per section]}``. The
-README's benchmark tables sit between ``<!-- benchmark:<name> -->`` and ``<!-- /benchmark:<name> -->``
-and are generated from the newest record holding the section they show (:func:`update_readme`;
-``tests/test_benchmark.py`` checks that the committed README and records agree).
+documentation's benchmark tables (on any page: the README, ``docs/``) sit between ``<!--
+benchmark:<name> -->`` and ``<!-- /benchmark:<name> -->`` and are generated from the newest record
+holding the section they show (:func:`update_readme`; ``tests/test_benchmark.py`` checks that the
+committed pages and records agree).
 """
 
 from __future__ import annotations
@@ -20,7 +21,6 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
 RESULTS = ROOT / "benchmarks" / "results"
-README = ROOT / "README.md"
 _BLOCK = re.compile(r"(<!-- benchmark:(\w+) -->\n)(.*?)(<!-- /benchmark:\2 -->)", re.S)
 
 
@@ -166,7 +166,7 @@ def _targets(directory: Path) -> str:
 
 
 def block(name: str, directory: Path = RESULTS) -> str:
-    """The README's block ``name`` (``throughput``, ``networks``, ``memory``, ``targets``) as
+    """The documentation's block ``name`` (``throughput``, ``networks``, ``memory``, ``targets``) as
     generated from the records."""
     from experiments.benchmark import grid_markdown, memory_markdown, networks_markdown, reproduce_markdown
 
@@ -189,17 +189,27 @@ def block(name: str, directory: Path = RESULTS) -> str:
     elif name == "grid":
         body = grid_markdown(result).split("\n", 2)[2].rstrip()
     else:
-        raise ValueError(f"no README block {name!r}")
+        raise ValueError(f"no benchmark block {name!r}")
     return f"{source_line(path, record)}\n\n{body}\n"
 
 
 def readme_blocks(text: str) -> dict[str, str]:
-    """The README's benchmark blocks by name, as they stand."""
+    """The benchmark blocks of a page's ``text`` by name, as they stand."""
     return {m.group(2): m.group(3) for m in _BLOCK.finditer(text)}
 
 
-def update_readme(readme: Path = README, directory: Path = RESULTS) -> list[str]:
-    """Rewrite every benchmark block of the README from the records; the names of those that changed."""
+def update_readme(readme: Path | None = None, directory: Path = RESULTS) -> list[str]:
+    """Rewrite every benchmark block of the documentation (``readme``: one page instead; default:
+    every page, :func:`experiments.docs_pages.pages`) from the records; the names of those that changed."""
+    from experiments.docs_pages import pages
+
+    changed = []
+    for page in [readme] if readme is not None else pages():
+        changed += _update_page(page, directory)
+    return changed
+
+
+def _update_page(readme: Path, directory: Path) -> list[str]:
     from experiments.wiring import write_text
 
     text = readme.read_text()

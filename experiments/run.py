@@ -6,6 +6,8 @@
 from __future__ import annotations  # noqa: I001 (experiments.startup first, below)
 
 import experiments.startup  # noqa: F401 - first: Ctrl-C while torch and Hydra load is one line
+import math
+
 import hydra
 from omegaconf import DictConfig
 
@@ -34,7 +36,7 @@ from experiments.wiring import (
 )
 from neurosmc.experiment import run_configuration
 from neurosmc.grid import run_grid
-from neurosmc.metrics.sweep import job_row, write_summary
+from neurosmc.metrics.sweep import job_row, objective, write_summary
 from neurosmc.metrics.track import on_track_seeds
 from neurosmc.plots import animate_arm, figure_compensation, figure_tracking
 from neurosmc.plots.sweep import figure_sweep, figure_tradeoff, numeric_swept_keys
@@ -105,7 +107,12 @@ def run_cells(cfg: DictConfig, grid, stop=None) -> dict:
         raise ValueError("the grid sweeps learning.* but learning=fixed: this run has no rule")
     log.info("%s: a grid of %d cells x %d seeds in one batch (%s), %.3g s at dt=%g, output %s", controller,
              len(grid), len(seeds), ", ".join(grid.keys), settings.duration, settings.dt, out_dir)
-    output = run_grid(parts["plant_for"], parts["reference"], controller, settings, parts["q0"], seeds, grid,
+    amounts = grid.arguments("perturbation", len(seeds), n)  # the plant's swept amounts, (B,) each
+
+    def plant_for(seed_values):
+        return parts["plant_for"](seed_values, **amounts)
+
+    output = run_grid(plant_for, parts["reference"], controller, settings, parts["q0"], seeds, grid,
                       network_factory=parts["network_factory"], learning=learning,
                       record_every=record_every(cfg, settings.num_samples), metrics=parts["metrics"](),
                       progress=Progress(f"grid of {len(grid)}", settings.duration), stop=stop)
@@ -133,16 +140,20 @@ def run_cells(cfg: DictConfig, grid, stop=None) -> dict:
 
 @hydra.main(version_base="1.3", config_path="../configs", config_name="run")
 def main(cfg: DictConfig) -> float | None:
+    """The run (or its grid); returns ``objective``'s value for a sweeper (None for a grid or a dry run)."""
     with Interrupts() as interrupts:  # SIGINT / SIGTERM: stop at a sample boundary, keep what was done
         if dry_run(cfg):  # debug=dry: the resolved config, nothing run
             return None
         document = guarded(lambda: resumed(cfg) or run(cfg, interrupts))  # resume=true: a complete job is skipped
-    if document is None:  # a failed job of a multirun
-        return None
+    if document is None:  # a failed job of a multirun: the worst value for a sweeper that minimises
+        return math.inf
     documents = document.get("cells", [document])  # a grid's cells, each a run's metrics
     exit_if_interrupted(interrupts, documents)
     exit_if_all_diverged(documents)
-    return document.get("rms_cartesian_error", {}).get("mean")  # the swept metric for Hydra multirun
+    if "cells" in document:  # a grid has a value per cell (its summary), no single objective
+        return None
+    value = guarded(lambda: objective(document, cfg.objective))  # what a sweeper (Optuna's) minimises
+    return math.inf if value is None else value
 
 
 if __name__ == "__main__":

@@ -12,8 +12,10 @@ from typing import Any
 from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf, read_write
 
-from neurosmc.metrics.sweep import collect_jobs, write_summary
-from neurosmc.plots.sweep import figure_sweep, figure_tradeoff, numeric_swept_keys
+from neurosmc.files import copy_results
+from neurosmc.metrics.paired import write_paired_sweep
+from neurosmc.metrics.sweep import collect_jobs, collect_reproductions, write_summary
+from neurosmc.plots.sweep import figure_network_size, figure_sweep, figure_tradeoff, numeric_swept_keys
 from neurosmc.resume import latest_sweep
 
 log = logging.getLogger("neurosmc")
@@ -55,7 +57,10 @@ class SweepSummary(Callback):
     """Writes summary.csv, summary.md, sweep_<param>.png and sweep_<param>_on_track.png (the metric
     and the fraction of seeds on track, one of each per swept numeric parameter; the second where
     the runs are long enough to judge the track) and tradeoff_chattering.png (the Cartesian RMS
-    error against chattering, a point per job or cell) to the sweep directory; a failed job is a
+    error against chattering, a point per job or cell), network_size.png (the error against the
+    learned parameters, where networks come in sizes) to the sweep directory, and for a sweep of
+    reproductions paired_summary.csv / .md (neuro-SMC / SMC per job); with ``findings`` set, those
+    tables and figures are copied there too when no job failed (a docs page's, regenerated); a failed job is a
     row that says so. Exits non-zero when a job failed."""
 
     def __init__(self, metric: str = "rms_cartesian_error"):
@@ -72,8 +77,22 @@ class SweepSummary(Callback):
             figure_sweep(rows, param, sweep_dir / f"sweep_{name}.png", self.metric)
             figure_sweep(rows, param, sweep_dir / f"sweep_{name}_on_track.png", "on_track_fraction")
         figure_tradeoff(rows, sweep_dir / "tradeoff_chattering.png")
+        figure_network_size(rows, sweep_dir / "network_size.png", self.metric)  # where networks come in sizes
+        reproductions = collect_reproductions(sweep_dir)
+        if reproductions:  # a sweep of reproduce.py: the paired neuro-SMC / SMC ratios, a row per job
+            write_paired_sweep(sweep_dir, reproductions)
         failed = [r["job"] for r in rows if r["status"].startswith("failed")]
         log.info("sweep summary: %s", md)
+        if config.get("findings") and not failed:  # a Findings page's tables and figures, regenerated
+            try:
+                copies = copy_results(sweep_dir, config.findings)
+            except OSError as exc:
+                print(f"error: findings={config.findings}: the tables and figures were not copied there "
+                      f"({exc.strerror or exc}); they are in {sweep_dir}", file=sys.stderr)
+                sys.exit(1)
+            log.info("tables and figures copied to %s (%d files)", config.findings, len(copies))
+        elif config.get("findings"):
+            log.info("findings=%s: not copied, %d jobs failed", config.findings, len(failed))
         if failed:
             print(f"error: {len(failed)} of {len(rows)} jobs failed (jobs {', '.join(failed)}); see {md}",
                   file=sys.stderr)

@@ -248,13 +248,16 @@ def build_cheap_components(cfg: DictConfig) -> dict:
     seeds = seed_list(int(cfg.seed), int(cfg.sim.num_seeds))
     perturbation = cfg.get("perturbation", {})
 
-    def plant_for(seed_values):
-        return build_plant(robot, friction, seed_values, **{key: float(value) for key, value in perturbation.items()})
+    def plant_for(seed_values, **per_seed):  # per_seed: (B,) amounts that replace the config's (a grid's)
+        amounts = {key: float(value) for key, value in perturbation.items()}
+        return build_plant(robot, friction, seed_values, **{**amounts, **per_seed})
 
     def metrics():
         return TrackingMetrics(**dict(cfg.get("metrics") or {}))
 
-    metrics()  # built once now: a bad metrics.* value is refused before any file is written
+    names = metrics().names()  # built once now: a bad metrics.* value is refused before any file is written
+    if cfg.get("objective") is not None and cfg.objective not in names:  # (run.py's, for a sweeper)
+        raise ConfigError(f"objective={cfg.objective!r} is not a metric a run reports; one of: {', '.join(names)}")
     return {
         "robot": robot, "friction": friction, "settings": settings, "seeds": seeds, "q0": q0,
         "path": instantiate(cfg.trajectory.path), "plant_for": plant_for, "network_factory": network_factory(cfg),
@@ -352,7 +355,7 @@ def _instantiated(node: DictConfig, per_seed: dict, **extra):
 
 def grid_of(cfg: DictConfig):
     """The run's :class:`~neurosmc.grid.Grid` (None without ``grid``): every key a number the
-    configured controller or learning rule has, checked before anything is built."""
+    configured controller, learning rule or perturbation group has, checked before anything is built."""
     from neurosmc.grid import Grid
 
     spec = cfg.get("grid")
@@ -365,12 +368,13 @@ def grid_of(cfg: DictConfig):
     for key in grid.keys:
         group, _, parameter = key.partition(".")
         node = cfg.get(group)
-        if node is None or node.get("_target_") is None:
+        component = group == "perturbation" or (node is not None and node.get("_target_") is not None)
+        if node is None or not component:
             raise ConfigError(f"grid key {key!r}: this run has no {group} to sweep")
         if parameter not in node:
             known = ", ".join(k for k in node if not str(k).startswith("_"))
-            raise ConfigError(f"grid key {key!r}: {node._target_.rsplit('.', 1)[-1]} has no {parameter!r} "
-                              f"(its parameters: {known})")
+            name = "the perturbation group" if group == "perturbation" else node._target_.rsplit(".", 1)[-1]
+            raise ConfigError(f"grid key {key!r}: {name} has no {parameter!r} (its parameters: {known})")
     return grid
 
 

@@ -266,6 +266,8 @@ class RunConfig:
     record_every: Any = "auto"  # samples between the figures' recorded points, or auto (at most 5000 points)
     metrics: MetricsConfig = dataclasses.field(default_factory=MetricsConfig)
     grid: Any = None  # {controller.Ks: [...], ...}: cells in one batch (None, not {}: a struct dict takes no new key)
+    objective: str = "rms_cartesian_error"  # what run.py returns to a sweeper (inf where a seed was lost)
+    findings: str | None = None  # a directory a sweep's tables and figures are also copied into (docs/findings/..)
 
 
 # (group, schema name, dataclass): the option files of each group extend these

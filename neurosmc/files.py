@@ -37,3 +37,19 @@ def write_json(path: str | Path, document: dict) -> Path:
     """``document`` as JSON, atomically (:func:`write_text`); NaN and inf are refused before anything
     is written."""
     return write_text(path, json.dumps(document, indent=2, allow_nan=False) + "\n")
+
+
+def copy_results(source: str | Path, destination: str | Path, suffixes=(".md", ".csv", ".png")) -> list[Path]:
+    """The tables and figures directly in ``source`` (files ending in one of ``suffixes``) copied
+    into ``destination`` (made if missing), each written whole; returns the copies' paths."""
+    import shutil
+
+    destination = Path(destination)
+    destination.mkdir(parents=True, exist_ok=True)
+    copies = []
+    for path in sorted(Path(source).iterdir()):
+        if path.is_file() and path.suffix in suffixes and not path.name.startswith("."):
+            with replacing(destination / path.name) as tmp:
+                shutil.copyfile(path, tmp)
+            copies.append(destination / path.name)
+    return copies

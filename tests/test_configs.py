@@ -27,7 +27,9 @@ from neurosmc.robot import JointFriction, RigidBodyRobot
 ROOT = Path(__file__).resolve().parent.parent
 CONFIGS = ROOT / "configs"
 
-GROUPS = {g.name: sorted(p.stem for p in g.glob("*.yaml")) for g in CONFIGS.iterdir() if g.is_dir()}
+# every option of every group, those in a group's folders as Hydra names them (variant=readings/euler)
+GROUPS = {g.name: sorted(str(p.relative_to(g).with_suffix("")) for p in g.rglob("*.yaml"))
+          for g in CONFIGS.iterdir() if g.is_dir()}
 
 
 def _compose(*overrides: str, name: str = "run"):

@@ -153,6 +153,7 @@ def test_reproduce_writes_tables_metrics_and_figures(tmp_path):
         ("metrics.settle_time=-1", "settle_time must be a non-negative number"),  # before the event file
         ("trajectory.singular_tolerance=0.5", "the path passes through a singular configuration of the arm"),
         ("grid={controller.Kx: [1, 2]}", "grid key 'controller.Kx': NeuroSlidingModeController has no 'Kx'"),
+        ("objective=rms_error", "objective='rms_error' is not a metric a run reports; one of: rms_joint_error"),
     ],
 )
 def test_bad_input_is_one_line_and_nonzero_exit(tmp_path, override, words):
@@ -221,8 +222,9 @@ def test_every_seed_diverging_still_writes_metrics(tmp_path):
 
 # the study files that are sweeps (hydra.sweeper.params): alone, one job of them (baselines the
 # default run, stability_map a grid as tests/test_grid.py and the README's grid command run);
-# tests/test_readme.py composes every job of each, grid included
-ONLY_A_SWEEP = {"baselines", "chattering", "stability_map"}
+# tests/test_readme.py composes every job of each, grid included, and tests/test_sweeps.py runs
+# the readings and tuning studies at tiny size
+ONLY_A_SWEEP = {"architectures", "baselines", "chattering", "learning_rule", "readings", "stability_map"}
 
 
 @pytest.mark.parametrize("experiment", sorted(p.stem for p in (ROOT / "configs" / "experiment").glob("*.yaml")

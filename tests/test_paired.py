@@ -8,7 +8,13 @@ import numpy as np
 import pytest
 from scipy import stats
 
-from neurosmc.metrics.paired import paired_comparison, paired_tables, write_paired
+from neurosmc.metrics.paired import (
+    paired_comparison,
+    paired_sweep_rows,
+    paired_tables,
+    write_paired,
+    write_paired_sweep,
+)
 
 
 def test_a_paired_comparison_is_the_ratio_its_interval_and_the_signed_rank_test():
@@ -51,3 +57,30 @@ def test_the_paired_table_has_a_row_per_metric_of_the_papers_tables(tmp_path):
     assert rows[2]["ratio"] == pytest.approx(0.5) and rows[4]["ratio"] == pytest.approx(2.0)
     text = write_paired(tmp_path, rows)
     assert "| joint 3 RMS error (rad) |" in text and (tmp_path / "paired.csv").read_text().count("\n") == 6
+
+
+def test_a_sweep_of_reproductions_has_a_paired_row_per_job(tmp_path):
+    """The sweep-level table: each job's ratios as its own paired comparison gives them, the swept
+    override a column (the one every job shares left out), each half's diverged seeds."""
+    def run(cartesian, joints, diverged=0):
+        return {"rms_cartesian_error": {"mean": float(np.mean(cartesian)), "ci95": 0.1, "per_seed": cartesian},
+                "rms_joint_error": {"mean": [1.0, 2.0, 3.0], "ci95": None, "per_seed": joints},
+                "diverged": diverged, "num_seeds": 3, "track": {"on_track_fraction": 1.0}}
+
+    smc = run([1.0, 2.0, 3.0], [[1.0, 2.0, 3.0]] * 3)
+    jobs = []
+    for name, nsmc in (("a", run([0.5, 1.0, 1.5], [[0.5, 1.0, 6.0]] * 3)),
+                       ("b", run([2.0, 4.0, 6.0], [[2.0] * 3] * 3, 1))):
+        jobs.append({"job": str(len(jobs)), "overrides": {"variant": f"readings/{name}", "experiment": "readings"},
+                     "document": {"smc": smc, "nsmc": nsmc, "paired": paired_tables(smc, nsmc)}})
+    header, table = paired_sweep_rows(jobs)
+    assert header[:2] == ["job", "variant"] and "experiment" not in header
+    at = {h: i for i, h in enumerate(header)}
+    assert [line[at["cartesian_ratio"]] for line in table] == [pytest.approx(0.5), pytest.approx(2.0)]
+    assert table[0][at["joint_3_ratio"]] == pytest.approx(2.0) and table[0][at["cartesian_better_fraction"]] == 1.0
+    assert [line[at["nsmc_diverged"]] for line in table] == [0, 1]
+    text = write_paired_sweep(tmp_path, jobs)
+    assert "| 1 | readings/b | 2 [" in text and "0 / 1 of 3" in text
+    assert (tmp_path / "paired_summary.csv").read_text().count("\n") == 3
+    one = write_paired_sweep(tmp_path, jobs[:1]).splitlines()  # one job: no swept key, the columns still agree
+    assert [line.count("|") for line in one[4:]] == [9, 9, 9]

@@ -77,3 +77,55 @@ def test_a_multirun_of_grids_summarises_every_cell_of_every_job(tmp_path):
     assert "grid" not in rows[0] and all(r["status"] == "ok" and r["num_seeds"] == "2" for r in rows)
     assert len({r["rms_cartesian_error_mean"] for r in rows}) == 4
     assert (sweep / "sweep_controller.Ks.png").is_file()
+
+
+def test_a_study_of_readings_writes_a_paired_row_per_reading_and_copies_its_findings(tmp_path):
+    """The readings study at tiny size (two of its readings, the nominal plant): reproduce.py's
+    multirun, a paired_summary row per job with the job's own paired ratios, and its tables and
+    figure copied to ``findings``."""
+    import json
+
+    sweep, findings = tmp_path / "sweep", tmp_path / "docs" / "readings"
+    cmd = [sys.executable, str(ROOT / "experiments" / "reproduce.py"), "--multirun", "experiment=readings",
+           "variant=readings/paper_default,readings/hidden_identical", "perturbation=none", "sim.duration=0.05",
+           "sim.fast=false",  # the study's code path, not the kernel's (tested elsewhere): no kernel to build
+           "sim.num_seeds=2", "logger=none", f"hydra.sweep.dir={sweep}", f"findings={findings}"]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    with open(sweep / "paired_summary.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert [r["variant"] for r in rows] == ["readings/paper_default", "readings/hidden_identical"]
+    for job, row in enumerate(rows):
+        paired = json.loads((sweep / str(job) / "metrics.json").read_text())["paired"]
+        assert float(row["cartesian_ratio"]) == paired[0]["ratio"] and row["num_seeds"] == "2"
+    assert {p.name for p in findings.iterdir()} >= {"paired_summary.md", "paired_summary.csv", "summary.md",
+                                                     "summary.csv", "tradeoff_chattering.png"}
+    assert (findings / "paired_summary.md").read_text() == (sweep / "paired_summary.md").read_text()
+
+
+def test_optuna_tunes_through_run_pys_objective_and_tune_py_evaluates_on_held_out_seeds(tmp_path):
+    """The tuning study at tiny size: Optuna's trials are run.py jobs minimising its objective (the
+    best value is the best trial's Cartesian RMS error), and the held-out runs of the default and
+    the best setting are paired in tuning.md / tuning.csv, with the figure."""
+    import json
+
+    from omegaconf import OmegaConf
+
+    out = tmp_path / "tune"
+    cmd = [sys.executable, str(ROOT / "experiments" / "tune.py"), "trials=2", "architectures=[rbf_like]",
+           'overrides=["sim.duration=0.05","sim.fast=false"]', "tuning_seeds=2", "held_out.num_seeds=3", f"hydra.run.dir={out}"]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    search = out / "rbf_like" / "search"
+    found = OmegaConf.load(search / "optimization_results.yaml")
+    trials = [json.loads((search / str(k) / "metrics.json").read_text())["rms_cartesian_error"]["mean"]
+              for k in range(2)]
+    assert float(found.best_value) == min(trials)
+    with open(out / "tuning.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert [(r["architecture"], r["setting"]) for r in rows] == [("rbf_like", "default"), ("rbf_like", "tuned")]
+    tuned = json.loads((out / "rbf_like" / "tuned" / "metrics.json").read_text())
+    assert float(rows[1]["held_out_rms_cartesian_mean"]) == tuned["rms_cartesian_error"]["mean"]
+    assert float(rows[1]["learning_rate"]) == found.best_params["learning.learning_rate"]
+    assert rows[0]["learning_rate"] == "0.002" and rows[1]["num_seeds"] == "3" and rows[1]["ratio"]
+    assert (out / "tuning.png").is_file() and "| rbf_like | tuned |" in (out / "tuning.md").read_text()

@@ -11,7 +11,7 @@ import pytest
 import torch
 
 from neurosmc.metrics import TrackingMetrics
-from neurosmc.metrics.sweep import collect_jobs, summary_table
+from neurosmc.metrics.sweep import collect_jobs, objective, summary_table
 from neurosmc.metrics.track import track_status, track_summary, track_warning
 from neurosmc.simulation import Sample
 
@@ -148,6 +148,50 @@ def test_the_chattering_trade_off_is_a_point_per_run_and_the_track_fraction_a_li
     assert list(line.get_ydata()) == [0.5, 0.0]
 
 
+def test_the_size_figure_is_a_line_per_architecture_and_the_rest_of_the_sweep(monkeypatch, tmp_path):
+    """network_size: each row's error at its learned parameters, a line per (network class, the
+    swept overrides that do not set the network), in order of size; nothing without two sizes."""
+    from neurosmc.plots import sweep as sweep_plots
+
+    figures = _captured(monkeypatch, sweep_plots)
+
+    def row(variant, controller, architecture, learned, rms):
+        return {"job": variant + controller, "status": "ok",
+                "overrides": {"variant": variant, "controller": controller},
+                "metrics": {"rms_cartesian_error": {"mean": rms, "ci95": 1e-4},
+                            "network": {"architecture": architecture, "learned_parameters": learned}}}
+
+    rows = [row("a/big", "nsmc", "RBF", 75, 1e-3), row("a/small", "nsmc", "RBF", 21, 2e-3),
+            row("a/small", "torque_nn", "RBF", 21, 3e-3), row("a/mlp", "nsmc", "MLP", 211, 4e-3)]
+    assert sweep_plots.figure_network_size(rows, tmp_path / "size.png") == tmp_path / "size.png"
+    lines = {c.get_label(): c for c in figures[0].axes[0].containers}
+    assert set(lines) == {"RBF, controller=nsmc", "RBF, controller=torque_nn", "MLP, controller=nsmc"}
+    x, y = lines["RBF, controller=nsmc"].lines[0].get_data()
+    assert list(x) == [21, 75] and list(y) == [2e-3, 1e-3] and figures[0].axes[0].get_xscale() == "log"
+    assert sweep_plots.figure_network_size(rows[1:], tmp_path / "none.png") is None  # one size of each
+
+
+def test_a_number_swept_in_some_rows_only_is_drawn_over_those_rows(monkeypatch, tmp_path):
+    """A multirun of two rules' grids: η′ in one job's cells, Γ in the other's; each is a numeric
+    swept key and its figure has the rows that have it, labelled by what else those rows sweep."""
+    from neurosmc.plots import sweep as sweep_plots
+
+    figures = _captured(monkeypatch, sweep_plots)
+
+    def row(overrides, rms):
+        return {"job": str(rms), "status": "ok", "overrides": overrides,
+                "metrics": {"rms_cartesian_error": {"mean": rms, "ci95": 0.0}}}
+
+    rows = [row({"variant": "momentum", "learning.learning_rate": "0.002"}, 2.0),
+            row({"variant": "momentum", "learning.learning_rate": "0.02"}, 3.0),
+            row({"variant": "lyapunov", "learning.gamma": "1.0"}, 4.0),
+            row({"variant": "lyapunov", "learning.gamma": "10.0"}, 5.0)]
+    assert sweep_plots.numeric_swept_keys(rows) == ["learning.learning_rate", "learning.gamma"]
+    sweep_plots.figure_sweep(rows, "learning.gamma", tmp_path / "gamma.png")
+    (line,) = [c for c in figures[0].axes[0].lines if c.get_label() == "variant=lyapunov"]
+    assert list(line.get_xdata()) == [1.0, 10.0] and list(line.get_ydata()) == [4.0, 5.0]
+
+
 def _recording(steps: int = 50) -> dict:
     t = torch.linspace(0, 1, steps, dtype=torch.float64)
     q_d = torch.stack([torch.sin(t), torch.cos(t), t], 1)
@@ -221,3 +265,16 @@ def test_the_kernel_cache_is_the_users_own_and_the_environment_moves_it(monkeypa
     monkeypatch.setenv("NEUROSMC_CACHE_DIR", str(tmp_path / "mine"))
     assert torch_api.cache_dir() == tmp_path / "mine"
     assert "torchinductor" not in str(torch_api.cache_dir())
+
+
+def test_the_objective_a_sweeper_minimises_is_infinite_where_a_seed_was_lost():
+    """The mean over the seeds (and over the joints of a per-joint metric); inf for a lost seed
+    or a failed job, so a setting cannot win on the seeds it kept; an unknown metric named."""
+    document = {"diverged": 0, "rms_cartesian_error": {"mean": 0.002}, "rms_joint_error": {"mean": [1.0, 2.0, 6.0]}}
+    assert objective(document) == 0.002
+    assert objective(document, "rms_joint_error") == 3.0
+    assert objective({**document, "diverged": 1}) == math.inf and objective(None) == math.inf
+    assert objective({**document, "rms_joint_error": {"mean": [1.0, None, 2.0]}}, "rms_joint_error") == math.inf
+    with pytest.raises(ValueError, match="'rms_error' is not a metric of this run; one of: rms_cartesian_error, "
+                                         "rms_joint_error"):
+        objective(document, "rms_error")

@@ -1,10 +1,11 @@
 # @package _global_
-# The learning rule's two numbers (eqs. 25-26): eta' x alpha in one batch, the paper's literal
-# eta' = 0.0002 and alpha = 0 among them, 32 seeds a cell:
-#   python experiments/run.py experiment=learning_rule
-# Its summary.csv / summary.md: a row per (eta', alpha); eq. 35 for comparison: learning=lyapunov.
-grid:
-  learning.learning_rate: [0.0002, 0.002, 0.02]
-  learning.momentum: [0.0, 0.5, 0.9]
+# The learning rule: eqs. (25)-(26)'s eta' x alpha (the paper's literal eta' = 0.0002 and alpha = 0 among
+# them) in one batch, and eq. (35)'s law at nine gains Gamma in another, 32 seeds a cell:
+#   python experiments/run.py --multirun experiment=learning_rule
+# The sweep directory's summary.csv / summary.md: a row per (rule, cell).
 sim:
   num_seeds: 32
+hydra:
+  sweeper:
+    params:
+      variant: learning_rule/momentum,learning_rule/lyapunov

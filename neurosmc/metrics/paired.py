@@ -120,3 +120,78 @@ def write_paired(directory, rows: list[dict], names: tuple[str, str] = ("SMC", "
     text = "\n".join(lines) + "\n"
     write_text(directory / "paired.md", text)
     return text
+
+
+# (paired-table metric label, short column name) of the sweep-level table
+SWEEP_RATIOS = (("Cartesian RMS error (m)", "cartesian"), ("joint 1 RMS error (rad)", "joint_1"),
+                ("joint 2 RMS error (rad)", "joint_2"), ("joint 3 RMS error (rad)", "joint_3"))
+
+
+def paired_sweep_rows(jobs: list[dict]) -> tuple[list[str], list[list]]:
+    """The paired comparisons of a sweep of reproductions, a row per job: ``jobs`` as
+    ``{"job", "overrides", "document"}`` (the job's metrics.json: ``smc``, ``nsmc``, ``paired``),
+    the overrides the swept keys. Returns a header and rows: job, swept keys, per metric of
+    :data:`SWEEP_RATIOS` the ratio, its CI bounds and the fraction of seeds where neuro-SMC is
+    better, then each half's diverged and on-track fraction."""
+    keys: list[str] = []
+    for job in jobs:
+        keys.extend(k for k in job["overrides"] if k not in keys)
+    keys = [k for k in keys if len({j["overrides"].get(k) for j in jobs}) > 1]
+    header = ["job", *keys]
+    for _, name in SWEEP_RATIOS:
+        header += [f"{name}_ratio", f"{name}_ratio_low", f"{name}_ratio_high", f"{name}_better_fraction"]
+    header += ["smc_diverged", "nsmc_diverged", "smc_on_track_fraction", "nsmc_on_track_fraction", "num_seeds"]
+    table = []
+    for job in jobs:
+        doc = job["document"]
+        by_label = {row["metric"]: row for row in doc["paired"]}
+        line = [job["job"], *(job["overrides"].get(k) for k in keys)]
+        for label, _ in SWEEP_RATIOS:
+            row = by_label.get(label, {})
+            ci = row.get("ratio_ci95") or [None, None]
+            line += [row.get("ratio"), ci[0], ci[1], row.get("better_fraction")]
+        line += [doc["smc"]["diverged"], doc["nsmc"]["diverged"],
+                 (doc["smc"].get("track") or {}).get("on_track_fraction"),
+                 (doc["nsmc"].get("track") or {}).get("on_track_fraction"), doc["nsmc"]["num_seeds"]]
+        table.append(line)
+    return header, table
+
+
+def write_paired_sweep(directory, jobs: list[dict]) -> str:
+    """paired_summary.csv and paired_summary.md in ``directory`` (a sweep of reproductions, see
+    :func:`paired_sweep_rows`); returns the markdown."""
+    header, table = paired_sweep_rows(jobs)
+    buffer = io.StringIO()
+    csv.writer(buffer).writerows([header, *[["" if v is None else v for v in line] for line in table]])
+    write_text(directory / "paired_summary.csv", buffer.getvalue())
+    keys = header[1:header.index(f"{SWEEP_RATIOS[0][1]}_ratio")]
+    lines = ["# Paired neuro-SMC / SMC per job", "",
+             "Ratio: the geometric mean over the seeds both kept of neuro-SMC / SMC (below 1: neuro-SMC is "
+             "better) with its BCa bootstrap 95% CI; better: the fraction of those seeds where neuro-SMC's "
+             "error is lower; diverged: seeds lost by each half, of num_seeds.", "",
+             "| " + " | ".join(["job", *keys, *(f"{label.split(' (')[0]} ratio" for label, _ in SWEEP_RATIOS),
+                                 "Cartesian better", "diverged SMC / neuro-SMC", "on track SMC / neuro-SMC"]) + " |",
+             "|" + "---|" * (1 + len(keys) + len(SWEEP_RATIOS) + 3)]
+
+    def ratio(line, name):
+        i = header.index(f"{name}_ratio")
+        value, low, high = line[i : i + 3]
+        if value is None:
+            return "—"
+        return f"{value:.3g}" + ("" if low is None else f" [{low:.3g}, {high:.3g}]")
+
+    def fraction(value):
+        return "—" if value is None else f"{100 * value:.0f}%"
+
+    at = {name: header.index(name) for name in header}
+    for line in table:
+        lines.append("| " + " | ".join([str(line[0]), *(str(line[at[k]]) for k in keys),
+                                        *(ratio(line, name) for _, name in SWEEP_RATIOS),
+                                        fraction(line[at["cartesian_better_fraction"]]),
+                                        f"{line[at['smc_diverged']]} / {line[at['nsmc_diverged']]} of "
+                                        f"{line[at['num_seeds']]}",
+                                        f"{fraction(line[at['smc_on_track_fraction']])} / "
+                                        f"{fraction(line[at['nsmc_on_track_fraction']])}"]) + " |")
+    text = "\n".join(lines) + "\n"
+    write_text(directory / "paired_summary.md", text)
+    return text

@@ -9,12 +9,16 @@ from __future__ import annotations
 import csv
 import io
 import json
+import math
 from pathlib import Path
 
 from neurosmc.files import write_text
 from neurosmc.metrics.track import track_status
 
 HEADLINES = ("rms_cartesian_error", "max_cartesian_error")
+# the stability monitors' run-level numbers a summary shows: min k_m − ‖Δ‖∞ (negative where eq. 16, 19
+# or 39 failed) and the fraction of samples with sᵀṡ < 0
+STABILITY_COLUMNS = ("stability_margin", "sliding_condition_fraction")
 
 
 def _overrides(job_dir: Path) -> dict[str, str]:
@@ -28,13 +32,32 @@ def _overrides(job_dir: Path) -> dict[str, str]:
     return out
 
 
+def _job_dirs(sweep_dir: str | Path) -> list[Path]:
+    """The job directories of a sweep (those with Hydra's overrides.yaml), by job number."""
+    dirs = [p for p in Path(sweep_dir).iterdir() if p.is_dir() and (p / ".hydra" / "overrides.yaml").is_file()]
+    return sorted(dirs, key=lambda p: (not p.name.isdigit(), int(p.name) if p.name.isdigit() else p.name))
+
+
+def collect_reproductions(sweep_dir: str | Path) -> list[dict]:
+    """The jobs of a sweep that were reproductions (their metrics.json has a paired comparison),
+    as ``{"job", "overrides", "document"}``, by job number; failed jobs are left out (the summary
+    names them)."""
+    out = []
+    for job_dir in _job_dirs(sweep_dir):
+        metrics = job_dir / "metrics.json"
+        if metrics.is_file():
+            document = json.loads(metrics.read_text())
+            if "paired" in document:
+                out.append({"job": job_dir.name, "overrides": _overrides(job_dir), "document": document})
+    return out
+
+
 def collect_jobs(sweep_dir: str | Path) -> list[dict]:
     """One dict per job directory (sorted by job number): job, status, overrides, metrics; a job
     that ran a grid gives one per cell (job ``<job>.<cell>``, the cell's values among its overrides),
     a reproduction one per half (``<job>.smc``, ``<job>.nsmc``: override ``half``)."""
     rows = []
-    dirs = [p for p in Path(sweep_dir).iterdir() if p.is_dir() and (p / ".hydra" / "overrides.yaml").is_file()]
-    for job_dir in sorted(dirs, key=lambda p: (not p.name.isdigit(), int(p.name) if p.name.isdigit() else p.name)):
+    for job_dir in _job_dirs(sweep_dir):
         metrics = job_dir / "metrics.json"
         if metrics.is_file():
             document = json.loads(metrics.read_text())
@@ -81,7 +104,16 @@ def _headline_columns(rows: list[dict]) -> list[tuple[str, str, int | None]]:
     cols += [(f"rms_joint_error_{j + 1}", "rms_joint_error", j) for j in range(joints)]
     if any(r["metrics"] and "chattering" in r["metrics"] for r in rows):  # the mean |τ_k − τ_{k−1}|, per joint
         cols += [(f"chattering_{j + 1}", "chattering", j) for j in range(joints)]
+    if any(r["metrics"] and "max_abs_torque" in r["metrics"] for r in rows):  # the peak |τ|, per joint
+        cols += [(f"max_abs_torque_{j + 1}", "max_abs_torque", j) for j in range(joints)]
+    if any(r["metrics"] and "final_abs_compensation" in r["metrics"] for r in rows):  # |q_n| at the end, per joint
+        cols += [(f"final_abs_compensation_{j + 1}", "final_abs_compensation", j) for j in range(joints)]
+    cols += [(key, key, None) for key in STABILITY_COLUMNS if any(r["metrics"] and key in r["metrics"] for r in rows)]
     return cols
+
+
+def _learned_parameters(metrics: dict | None) -> int | None:
+    return ((metrics or {}).get("network") or {}).get("learned_parameters")
 
 
 def _value(metrics: dict | None, key: str, index: int | None, field: str):
@@ -101,17 +133,19 @@ def _fraction(metrics: dict | None, key: str) -> float | None:
 def summary_table(rows: list[dict]) -> tuple[list[str], list[list]]:
     """Header and rows: job, the swept overrides, the fractions of seeds diverged and on track
     (of all seeds; the errors are over those that did not diverge), each headline metric's mean
-    and ci95, diverged, status."""
+    and ci95, diverged, status; the parameters one seed's network learns where a row has a network."""
     keys = swept_keys(rows)
     cols = _headline_columns(rows)
-    header = ["job", *keys, "diverged_fraction", "on_track_fraction"]
+    networks = any(_learned_parameters(r["metrics"]) for r in rows)
+    header = ["job", *keys, *(["learned_parameters"] if networks else []), "diverged_fraction", "on_track_fraction"]
     for name, _, _ in cols:
         header += [f"{name}_mean", f"{name}_ci95"]
     header += ["diverged", "num_seeds", "status"]
     table = []
     for row in rows:
         m = row["metrics"]
-        line = [row["job"], *(row["overrides"].get(k) for k in keys), _fraction(m, "diverged_fraction"),
+        line = [row["job"], *(row["overrides"].get(k) for k in keys),
+                *([_learned_parameters(m)] if networks else []), _fraction(m, "diverged_fraction"),
                 _fraction(m, "on_track_fraction")]
         for _, key, index in cols:
             line += [_value(m, key, index, "mean"), _value(m, key, index, "ci95")]
@@ -145,3 +179,22 @@ def write_summary(sweep_dir: str | Path, rows: list[dict], rows_are: str = "jobs
     lines += ["| " + " | ".join(cell(v) for v in line) + " |" for line in table]
     write_text(sweep_dir / "summary.md", "\n".join(lines) + "\n")
     return sweep_dir / "summary.csv", sweep_dir / "summary.md"
+
+
+def objective(document: dict | None, metric: str = "rms_cartesian_error") -> float:
+    """What a run returns to a sweeper that minimises: ``metric``'s mean over the seeds (a per-joint
+    metric's over the joints too); ``inf`` where the run failed (``document`` None) or lost a seed,
+    so a setting that keeps most seeds cannot win on the ones it kept. A ``ValueError`` names the
+    metrics there are when ``metric`` is none of them."""
+    if document is None:
+        return math.inf
+    if metric not in document or not isinstance(document[metric], dict) or "mean" not in document[metric]:
+        known = sorted(k for k, v in document.items() if isinstance(v, dict) and "mean" in v)
+        raise ValueError(f"objective={metric!r} is not a metric of this run; one of: {', '.join(known)}")
+    if document.get("diverged"):
+        return math.inf
+    mean = document[metric]["mean"]
+    values = mean if isinstance(mean, list) else [mean]
+    if not values or any(v is None or not math.isfinite(v) for v in values):
+        return math.inf
+    return float(sum(values) / len(values))

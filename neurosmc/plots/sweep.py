@@ -16,8 +16,14 @@ def _number(value: str | None) -> float | None:
 
 
 def numeric_swept_keys(rows: list[dict]) -> list[str]:
-    """Swept override keys whose every value is a number."""
-    return [k for k in swept_keys(rows) if all(_number(r["overrides"].get(k)) is not None for r in rows)]
+    """Swept override keys whose every value is a number, in the rows that have the key (a
+    multirun of two rules' grids: each rule's numbers in its own rows), two values at least."""
+    out = []
+    for k in swept_keys(rows):
+        present = [r["overrides"][k] for r in rows if r["overrides"].get(k) is not None]
+        if len(set(present)) > 1 and all(_number(v) is not None for v in present):
+            out.append(k)
+    return out
 
 
 LOG_SPAN = 10.0  # largest over smallest value from which an axis is logarithmic
@@ -37,16 +43,17 @@ def _statistic(metrics: dict | None, metric: str) -> tuple[float, float] | None:
 
 def figure_sweep(rows: list[dict], param: str, path: Path, metric: str = "rms_cartesian_error") -> Path | None:
     """``metric`` (mean over seeds, 95% CI band; or a fraction of the seeds, ``on_track_fraction``)
-    against ``param``, one line per combination of the other swept parameters; failed jobs are
-    left out. An axis whose values span at least :data:`LOG_SPAN` (all positive) is logarithmic.
-    None (no file) when no row has the metric."""
+    against ``param``, one line per combination of the other swept parameters (those the row
+    has); failed jobs and rows without ``param`` are left out. An axis whose values span at least
+    :data:`LOG_SPAN` (all positive) is logarithmic. None (no file) when no row has the metric."""
     others = [k for k in swept_keys(rows) if k != param]
     lines: dict[str, list[tuple[float, float, float]]] = {}
     for row in rows:
         value = _statistic(row["metrics"], metric)
-        if value is None:
+        if value is None or row["overrides"].get(param) is None:
             continue
-        label = ", ".join(f"{k}={row['overrides'].get(k)}" for k in others) or metric
+        label = ", ".join(f"{k}={row['overrides'][k]}" for k in others if row["overrides"].get(k) is not None) \
+            or metric
         lines.setdefault(label, []).append((float(row["overrides"][param]), *value))
     if not lines:
         return None
@@ -116,4 +123,38 @@ def figure_tradeoff(rows: list[dict], path: Path, x_metric: str = "chattering",
     ax.set_ylabel(f"{y_metric} (mean over seeds)")
     ax.set_title(f"{y_metric} against {x_metric}, a point per run")
     ax.grid(True, which="major", alpha=0.3)
+    return save(fig, path)
+
+
+def figure_network_size(rows: list[dict], path: Path, metric: str = "rms_cartesian_error") -> Path | None:
+    """``metric``'s mean (with its 95% CI) against the parameters one seed's network learns, a
+    line per architecture (the network's class: its colour) and choice of the other swept
+    overrides that do not set the network (the controller, the plant: its line style), so accuracy
+    per learned weight reads off the figure. None (no file) unless an architecture comes in two
+    sizes or more."""
+    keys = [k for k in swept_keys(rows) if k not in ("variant", "network") and not k.startswith("network.")]
+    lines: dict[tuple[str, str], list[tuple[int, float, float]]] = {}
+    for row in rows:
+        network = (row["metrics"] or {}).get("network") or {}
+        stat = _statistic(row["metrics"], metric)
+        if not network.get("learned_parameters") or stat is None:
+            continue
+        rest = ", ".join(f"{k.split('.')[-1]}={row['overrides'].get(k)}" for k in keys)
+        lines.setdefault((str(network.get("architecture")), rest), []).append((network["learned_parameters"], *stat))
+    if not any(len({p[0] for p in points}) > 1 for points in lines.values()):
+        return None
+    colours = {a: JOINT_COLORS[i % len(JOINT_COLORS)] for i, a in enumerate(sorted({a for a, _ in lines}))}
+    styles = {r: ("-", "--", ":", "-.")[i % 4] for i, r in enumerate(sorted({r for _, r in lines}))}
+    fig, ax = plt.subplots(figsize=(7.5, 4.8))
+    for (architecture, rest), points in sorted(lines.items()):
+        points.sort()
+        x, y, ci = zip(*points, strict=True)
+        ax.errorbar(x, y, yerr=ci, marker="o", ms=4, capsize=2, lw=1.2, color=colours[architecture],
+                    ls=styles[rest], label=", ".join(filter(None, [architecture, rest])))
+    ax.set_xscale("log")
+    ax.set_xlabel("learned parameters per seed")
+    ax.set_ylabel(f"{metric} (mean over seeds, 95% CI)")
+    ax.set_title(f"{metric} against the network's size")
+    ax.legend(fontsize=6, loc="center left", bbox_to_anchor=(1.01, 0.5))
+    ax.grid(True, which="both", alpha=0.3)
     return save(fig, path)

@@ -1,0 +1,140 @@
+"""Study 8, tuning: Hydra's Optuna sweeper tunes each architecture on tuning seeds; the default and
+the tuned setting then run on held-out seeds, paired.
+
+    python experiments/tune.py                  # rbf_like, gaussian_rbf, mlp: 20 trials each
+    python experiments/tune.py trials=5 'architectures=[rbf_like]' 'overrides=["sim.duration=2"]'
+
+A sweep cannot say "tune, then evaluate the winner elsewhere", so this script runs three commands
+per architecture, each an ordinary ``run.py`` one: the search (``--multirun
+experiment=tuning/<architecture>``, its trials and summary.csv under ``<out>/<architecture>/search``,
+Optuna's ``optimization_results.yaml`` there), then the default and the best setting on the
+held-out seeds (``<out>/<architecture>/default``, ``.../tuned``). Writes tuning.md, tuning.csv and
+tuning.png to its run directory (``outputs/tune/<time>``) and prints the table. Each command's
+output goes to a ``.log`` beside its directory; a failed one is named in one line and the script
+exits non-zero after the others.
+"""
+
+from __future__ import annotations  # noqa: I001 (experiments.startup first, below)
+
+import experiments.startup  # noqa: F401 - first: Ctrl-C while torch and Hydra load is one line
+import json
+import math
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import hydra
+from omegaconf import DictConfig, OmegaConf
+
+from experiments.wiring import CONFIG_DIR, ConfigError, guarded, log, preflight, run_and_exit, run_dir
+from neurosmc.files import copy_results
+from neurosmc.metrics.tuning import write_tuning
+from neurosmc.plots.tuning import figure_tuning
+
+RUN = Path(__file__).resolve().parent / "run.py"
+
+
+def check(cfg: DictConfig) -> None:
+    """One-line errors for a study that cannot run: an unknown architecture, trials or seeds below one."""
+    known = sorted(p.stem for p in (CONFIG_DIR / "experiment" / "tuning").glob("*.yaml") if p.stem != "search")
+    unknown = [a for a in cfg.architectures if a not in known]
+    if not cfg.architectures or unknown:
+        raise ConfigError(f"architectures: {unknown or 'none given'}; known: {', '.join(known)} "
+                          "(configs/experiment/tuning/<name>.yaml)")
+    if int(cfg.trials) < 1 or int(cfg.tuning_seeds) < 1 or int(cfg.held_out.num_seeds) < 2:
+        raise ConfigError(f"trials and tuning_seeds must be at least 1 and held_out.num_seeds at least 2, got "
+                          f"{cfg.trials}, {cfg.tuning_seeds} and {cfg.held_out.num_seeds}")
+    seeded = [o for o in cfg.overrides if str(o).split("=", 1)[0].lstrip("+~") in ("seed", "sim.num_seeds")]
+    if seeded:
+        raise ConfigError(f"overrides {seeded}: the seeds are tuning_seeds and held_out's, not overrides")
+    if int(cfg.held_out.seed) < int(cfg.tuning_seeds):
+        raise ConfigError(f"held_out.seed={cfg.held_out.seed} overlaps the tuning seeds 0 .. "
+                          f"{int(cfg.tuning_seeds) - 1}")
+
+
+def run_py(args: list[str], log_path: Path) -> bool:
+    """``run.py`` with ``args``, its output into ``log_path``; the trial lines shown as they come."""
+    with open(log_path, "w") as out:
+        process = subprocess.Popen([sys.executable, str(RUN), *args], stdout=subprocess.PIPE,
+                                   stderr=subprocess.STDOUT, text=True)
+        for line in process.stdout:
+            out.write(line)
+            if "[HYDRA] \t#" in line:  # a trial starting
+                print("   ", line.split("\t", 1)[1].strip()[:140], flush=True)
+        return process.wait() == 0
+
+
+def setting(run_directory: Path) -> dict:
+    """η′, α and the hidden width a run used, from its resolved config."""
+    cfg = OmegaConf.load(run_directory / ".hydra" / "config.yaml")
+    network = cfg.network
+    width = network.get("hidden_units") if "hidden_units" in network else network.get("hidden")
+    return {"learning_rate": cfg.learning.learning_rate, "momentum": cfg.learning.momentum,
+            "width": width if not OmegaConf.is_list(width) else "x".join(str(w) for w in width)}
+
+
+def tune_one(cfg: DictConfig, architecture: str, out: Path) -> dict | None:
+    """The search and the two held-out runs of one architecture (None where a command failed)."""
+    here = out / architecture
+    here.mkdir(parents=True, exist_ok=True)
+    extra = list(cfg.overrides)
+    started = time.perf_counter()
+    print(f"{architecture}: searching, {cfg.trials} trials on {cfg.tuning_seeds} tuning seeds", flush=True)
+    search = here / "search"
+    if not run_py(["--multirun", f"experiment=tuning/{architecture}", f"hydra.sweep.dir={search}",
+                   f"hydra.sweeper.n_trials={int(cfg.trials)}", "seed=0", f"sim.num_seeds={int(cfg.tuning_seeds)}",
+                   *extra], here / "search.log"):
+        print(f"error: {architecture}: the search failed; see {here / 'search.log'}", file=sys.stderr)
+        return None
+    found = OmegaConf.load(search / "optimization_results.yaml")
+    if not math.isfinite(float(found.best_value)):  # every trial lost a seed or failed: nothing to evaluate
+        print(f"error: {architecture}: no trial kept every tuning seed (best objective {found.best_value}); see "
+              f"{search / 'summary.md'}", file=sys.stderr)
+        return None
+    best = {str(k): v for k, v in found.best_params.items()}
+    print(f"{architecture}: best {float(found.best_value):.3e} m ({', '.join(f'{k}={v}' for k, v in best.items())}), "
+          f"{time.perf_counter() - started:.0f} s; held-out runs", flush=True)
+    held = [f"experiment=tuning/{architecture}", f"seed={int(cfg.held_out.seed)}",
+            f"sim.num_seeds={int(cfg.held_out.num_seeds)}", *extra]
+    runs = {}
+    for which, more in (("default", []), ("tuned", [f"{k}={v}" for k, v in best.items()])):
+        directory = here / which
+        if not run_py([*held, *more, f"hydra.run.dir={directory}"], here / f"{which}.log"):
+            print(f"error: {architecture}: the {which} held-out run failed; see {here / f'{which}.log'}",
+                  file=sys.stderr)
+            return None
+        runs[which] = {"setting": setting(directory), "metrics": json.loads((directory / "metrics.json").read_text())}
+    return {"architecture": architecture, **runs, "search": {"trials": int(cfg.trials),
+                                                             "best_value": float(found.best_value)}}
+
+
+def tune(cfg: DictConfig) -> list[dict]:
+    check(cfg)
+    out = run_dir()
+    log.info("tuning %s, %d trials each, output %s", ", ".join(cfg.architectures), cfg.trials, out)
+    studies, failed = [], []
+    for architecture in cfg.architectures:
+        study = tune_one(cfg, architecture, out)
+        (studies if study is not None else failed).append(study or architecture)
+    if studies:
+        print(write_tuning(out, studies))
+        figure_tuning(studies, out / "tuning.png")
+        print(f"Written to {out}")
+        if cfg.findings:  # the docs' Findings page: its table and figure regenerated
+            copy_results(out, cfg.findings)
+    if failed:
+        print(f"error: {len(failed)} of {len(cfg.architectures)} architectures failed: {', '.join(failed)}",
+              file=sys.stderr)
+        sys.exit(1)
+    return studies
+
+
+@hydra.main(version_base="1.3", config_path="../configs", config_name="tune")
+def main(cfg: DictConfig) -> None:
+    guarded(lambda: tune(cfg))
+
+
+if __name__ == "__main__":
+    preflight("tune")
+    run_and_exit(main)

@@ -1,0 +1,90 @@
+"""The tuning study's table: each architecture at its default and at its tuned setting, on held-out
+seeds, and the two compared seed by seed (:func:`~neurosmc.metrics.paired.paired_comparison`).
+
+Plain data in, files out: a row per architecture of ``{"architecture", "default", "tuned",
+"search"}``, where ``default`` and ``tuned`` are ``{"setting": {name: value}, "metrics": the
+held-out run's metrics.json}`` and ``search`` is ``{"trials", "best_value"}`` (the tuning seeds'
+objective of the tuned setting).
+"""
+
+from __future__ import annotations
+
+import csv
+import io
+from pathlib import Path
+
+from neurosmc.files import write_text
+from neurosmc.metrics.paired import paired_comparison
+
+METRIC = "rms_cartesian_error"
+
+
+def _mean(metrics: dict) -> tuple[float | None, float | None]:
+    stat = metrics.get(METRIC) or {}
+    return stat.get("mean"), stat.get("ci95")
+
+
+def tuning_rows(studies: list[dict]) -> tuple[list[str], list[list]]:
+    """Header and rows: a row per (architecture, default or tuned): its η′, α, width and learned
+    parameters, the held-out Cartesian RMS error (mean, CI half-width), diverged seeds, and for
+    the tuned row the tuning seeds' best objective and the paired tuned / default ratio (geometric
+    mean with a bootstrap CI) and the fraction of held-out seeds where tuned is better."""
+    header = ["architecture", "setting", "learning_rate", "momentum", "width", "learned_parameters",
+              "held_out_rms_cartesian_mean", "held_out_rms_cartesian_ci95", "diverged", "num_seeds",
+              "tuning_objective", "trials", "ratio", "ratio_low", "ratio_high", "better_fraction"]
+    table = []
+    for study in studies:
+        default, tuned = study["default"]["metrics"], study["tuned"]["metrics"]
+        paired = paired_comparison(default[METRIC]["per_seed"], tuned[METRIC]["per_seed"])
+        for which, run in (("default", study["default"]), ("tuned", study["tuned"])):
+            setting, metrics = run["setting"], run["metrics"]
+            mean, ci = _mean(metrics)
+            line = [study["architecture"], which, setting.get("learning_rate"), setting.get("momentum"),
+                    setting.get("width"), (metrics.get("network") or {}).get("learned_parameters"), mean, ci,
+                    metrics["diverged"], metrics["num_seeds"]]
+            if which == "tuned":
+                low, high = paired["ratio_ci95"] or (None, None)
+                line += [study["search"]["best_value"], study["search"]["trials"], paired["ratio"], low, high,
+                         paired["better_fraction"]]
+            else:
+                line += [None] * 6
+            table.append(line)
+    return header, table
+
+
+def write_tuning(directory: str | Path, studies: list[dict]) -> str:
+    """tuning.csv and tuning.md in ``directory``; returns the markdown."""
+    directory = Path(directory)
+    header, table = tuning_rows(studies)
+    buffer = io.StringIO()
+    csv.writer(buffer).writerows([header, *[["" if v is None else v for v in line] for line in table]])
+    write_text(directory / "tuning.csv", buffer.getvalue())
+
+    def number(value):
+        return "—" if value is None else (f"{value:.3g}" if isinstance(value, float) else str(value))
+
+    at = {name: i for i, name in enumerate(header)}
+    lines = ["# Tuned against default, on held-out seeds", "",
+             "Cartesian RMS error (m) over the held-out seeds that did not diverge (mean ± 95% CI); tuning "
+             "objective: the same error over the tuning seeds (Optuna's best trial); ratio: tuned / default, the "
+             "geometric mean over the held-out seeds both kept, with a BCa bootstrap 95% CI; better: the "
+             "fraction of those seeds where tuned is lower.", "",
+             "| architecture | setting | η′ | α | width | learned | held-out RMS (m) | diverged | tuning objective "
+             "(trials) | tuned / default | better |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+    for line in table:
+        mean, ci = line[at["held_out_rms_cartesian_mean"]], line[at["held_out_rms_cartesian_ci95"]]
+        held = "—" if mean is None else f"{mean:.3e}" + ("" if ci is None else f" ± {ci:.1e}")
+        ratio = line[at["ratio"]]
+        shown_ratio = "" if ratio is None else number(ratio) + (
+            "" if line[at["ratio_low"]] is None else f" [{line[at['ratio_low']]:.3g}, {line[at['ratio_high']]:.3g}]")
+        better = line[at["better_fraction"]]
+        objective = line[at["tuning_objective"]]
+        lines.append("| " + " | ".join([
+            line[0], line[1], number(line[at["learning_rate"]]), number(line[at["momentum"]]),
+            number(line[at["width"]]), number(line[at["learned_parameters"]]), held,
+            f"{line[at['diverged']]} of {line[at['num_seeds']]}",
+            "" if objective is None else f"{objective:.3e} ({line[at['trials']]})", shown_ratio,
+            "" if better is None else f"{100 * better:.0f}%"]) + " |")
+    text = "\n".join(lines) + "\n"
+    write_text(directory / "tuning.md", text)
+    return text
