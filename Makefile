@@ -10,12 +10,12 @@ PY := $(VENV)/bin/python
 PIP := $(PY) -m pip install --quiet --disable-pip-version-check -c constraints.txt
 TORCH_INDEX ?= https://download.pytorch.org/whl/cpu
 
-.PHONY: reproduce test test-fast lint clean-venv clean-cache
+.PHONY: reproduce test test-fast docs lint clean-venv clean-cache
 
 $(VENV)/.installed: pyproject.toml constraints.txt
 	test -x $(PY) || $(PYTHON) -m venv $(VENV)
 	$(PIP) "torch==2.13.0+cpu" 2>/dev/null || $(PIP) --extra-index-url $(TORCH_INDEX) "torch==2.13.0+cpu"
-	$(PIP) -e ".[dev]"
+	$(PIP) -e ".[dev,docs]"
 	touch $@
 
 reproduce: $(VENV)/.installed
@@ -32,12 +32,18 @@ OTHER_ISAS = $(shell $(PY) -c "from neurosmc.codegen.torch_api import instructio
 
 test: $(VENV)/.installed
 	$(PY) -m ruff check neurosmc experiments tests
+	NO_MKDOCS_2_WARNING=1 $(PY) -m mkdocs build --strict --quiet --site-dir "$${TMPDIR:-/tmp}/neurosmc-site-$$(id -u)"
 	$(PY) -m pytest -n $(JOBS) $(ARGS)
 	@if [ -z "$(ARGS)" ]; then for isa in $(OTHER_ISAS); do \
 		echo "fused-against-eager tests at ATEN_CPU_CAPABILITY=$$isa"; \
 		ATEN_CPU_CAPABILITY=$$isa NEUROSMC_CACHE_DIR="$${TMPDIR:-/tmp}/neurosmc-test-$$isa-$$(id -u)" \
 			$(PY) -m pytest -n $(JOBS) -m every_isa -q || exit 1; \
 	done; fi
+
+# the documentation site into site/ (mkdocs.yml; warnings are errors): open site/index.html, or
+# .venv/bin/mkdocs serve for a live preview
+docs: $(VENV)/.installed
+	NO_MKDOCS_2_WARNING=1 $(PY) -m mkdocs build --strict
 
 # the edit-test loop: the suite without the tests marked slow (processes end to end, long runs), at this
 # CPU's own instruction set; make test stays the full suite (and CI's)

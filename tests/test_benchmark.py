@@ -6,7 +6,7 @@ import json
 
 import pytest
 
-from experiments import benchmark, records
+from experiments import benchmark, docs_pages, records
 
 pytestmark = pytest.mark.slow  # processes end to end: left out of make test-fast
 
@@ -79,13 +79,14 @@ def test_the_networks_section_builds_each_network_from_empty_caches(tmp_path, mo
 
 
 def test_the_readme_benchmark_tables_are_the_committed_records():
-    """Every benchmark block of the README is what --readme generates from benchmarks/results/,
-    and names the record it comes from."""
-    text = records.README.read_text()
-    blocks = records.readme_blocks(text)
-    assert {"throughput", "networks", "memory", "targets", "reproduce"} <= set(blocks)
+    """Every benchmark block of the documentation (README and docs/) is what --readme generates
+    from benchmarks/results/, and names the record it comes from."""
+    blocks = {}
+    for page in docs_pages.pages():
+        blocks.update(records.readme_blocks(page.read_text()))
+    assert {"throughput", "networks", "memory", "targets", "reproduce", "grid"} <= set(blocks)
     for name, content in blocks.items():
-        assert content == records.block(name), f"the README's {name} block differs from its record: " \
+        assert content == records.block(name), f"the documentation's {name} block differs from its record: " \
                                                "python experiments/benchmark.py --readme"
         named = [p for p in records.RESULTS.glob("*.json") if f"benchmarks/results/{p.name}" in content]
         assert named, f"the {name} block names no committed record"

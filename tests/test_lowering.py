@@ -6,12 +6,12 @@ from __future__ import annotations
 import functools
 import math
 import re
-from pathlib import Path
 
 import numpy as np
 import pytest
 import torch
 
+from experiments import docs_pages
 from neurosmc.codegen import arrays, cpu_kernel
 from neurosmc.codegen.capture import CaptureError, capture
 from neurosmc.codegen.lowering import SUPPORTED, Lowering, UnsupportedOperation, supported_markdown
@@ -20,7 +20,6 @@ from neurosmc.simulation import fused_loop
 
 WIDTH = fused_loop.vector_width("double")
 B = 3 * WIDTH + 3  # three vectors of seeds and a remainder
-README = Path(__file__).resolve().parent.parent / "README.md"
 # the lowering's two forms: element by element (the default limit, for these small tensors) and
 # the array form's loops (every tensor, at limit 0)
 FORMS = pytest.mark.parametrize("unroll_limit", [None, 0], ids=["unrolled", "loops"])
@@ -219,10 +218,10 @@ def test_code_that_branches_on_a_value_is_a_capture_error():
         capture(code, {"x": torch.ones(1, 2)})
 
 
-def test_the_readme_lists_the_supported_operations():
-    """The README's list is the one generated from the lowering's table (paste
+def test_the_docs_list_the_supported_operations():
+    """The documentation's list is the one generated from the lowering's table (paste
     ``supported_markdown()`` into it when an operation is added)."""
-    section = README.read_text().split("### Supported operations", 1)[1].split("\n#", 1)[0]
+    section = docs_pages.section("Supported operations")
     assert supported_markdown() in section
     listed = set(re.findall(r"`([a-z_0-9]+)`", supported_markdown()))
     assert listed == set(SUPPORTED)

@@ -1,5 +1,6 @@
-"""The README's worked example of a new network runs as printed, on the fused kernel: as a module
-and a YAML file of the user's own, through run.py and Hydra's search path, and from Python."""
+"""The documentation runs as printed (the README and the pages of docs/): the worked example of a
+new network on the fused kernel, as a module and a YAML file of the user's own, through run.py and
+Hydra's search path, and from Python; every command composes; every single run tracks."""
 
 from __future__ import annotations
 
@@ -14,15 +15,16 @@ from pathlib import Path
 
 import pytest
 
+from experiments import docs_pages
+
 pytestmark = pytest.mark.slow  # processes end to end: left out of make test-fast
 
-README = Path(__file__).resolve().parent.parent / "README.md"
-ROOT = README.parent
+ROOT = docs_pages.ROOT
+EXAMPLE = "A new network, from the user's own code"  # the worked example's section
 
 
 def _blocks(language: str) -> list[str]:
-    section = README.read_text().split("### A new network, from the user's own code", 1)[1].split("\n### ", 1)[0]
-    return re.findall(rf"```{language}\n(.*?)```", section, re.S)
+    return docs_pages.code_blocks(language, docs_pages.section(EXAMPLE))
 
 
 def test_a_network_from_the_users_own_package_runs_through_run_py_fused(tmp_path):
@@ -51,7 +53,7 @@ def test_a_network_from_the_users_own_package_runs_through_run_py_fused(tmp_path
 
 
 def _user_package(tmp_path) -> Path:
-    """The README's module as the user's package my_networks.fourier, under tmp_path."""
+    """The documentation's module as the user's package my_networks.fourier, under tmp_path."""
     package = tmp_path / "my_networks"
     package.mkdir(exist_ok=True)
     (package / "__init__.py").write_text("")
@@ -66,7 +68,7 @@ def test_the_worked_example_from_python_runs_fused(tmp_path, monkeypatch):
     monkeypatch.syspath_prepend(str(_user_package(tmp_path)))
     namespace: dict = {}
     with contextlib.redirect_stdout(io.StringIO()) as printed:
-        exec(compile(blocks[1], str(README), "exec"), namespace)  # noqa: S102 - the README's own code
+        exec(compile(blocks[1], EXAMPLE, "exec"), namespace)  # noqa: S102 - the documentation's own code
     out = namespace["out"]
     assert out.metrics["execution"]["path"] == "fused"
     assert "'path': 'fused'" in printed.getvalue()
@@ -75,7 +77,7 @@ def test_the_worked_example_from_python_runs_fused(tmp_path, monkeypatch):
 
 
 def test_the_sequential_command_runs_fused(tmp_path):
-    """The README's network=sequential command, its layers as printed."""
+    """The documentation's network=sequential command, its layers as printed."""
     _, command = _blocks("bash")
     arguments = " ".join(command.replace("\\\n", " ").split("experiments/run.py", 1)[1].split())
     assert arguments.startswith("network=sequential '") and arguments.endswith("'")
@@ -91,11 +93,11 @@ def test_the_sequential_command_runs_fused(tmp_path):
 
 
 def _section(title: str) -> str:
-    return README.read_text().split(f"### {title}", 1)[1].split("\n### ", 1)[0]
+    return docs_pages.section(title)
 
 
 def test_the_tensorboard_tags_are_those_a_run_writes_and_the_csv_holds_the_same_scalars(tmp_path):
-    """The README's list is the one generated from the tag table, and it names exactly the scalars
+    """The documentation's list is the one generated from the tag table, and it names exactly the scalars
     a run's event file holds (<j> and <b> for the joints and seeds); logger.csv=true writes the
     same scalars, the same values, to scalars.csv."""
     import csv
@@ -149,14 +151,14 @@ def test_every_top_level_option_is_in_the_readme_table():
 
 
 def test_every_command_in_the_readme_composes():
-    """Every run.py and reproduce.py command printed in the README (each job of a --multirun)
+    """Every run.py and reproduce.py command printed in the documentation (each job of a --multirun)
     composes with Hydra as printed: its options exist and its values have their types."""
     from hydra import compose, initialize_config_dir
 
     from experiments import wiring
 
     commands = []
-    for block in re.findall(r"```bash\n(.*?)```", README.read_text(), re.S):
+    for block in docs_pages.code_blocks("bash"):
         for line in block.replace("\\\n", " ").splitlines():
             line = line.split("  #", 1)[0].strip()
             if "experiments/run.py" in line or "experiments/reproduce.py" in line:
@@ -196,16 +198,16 @@ def test_make_test_fast_leaves_out_the_slow_tests():
     assert collected and all(line.startswith("tests/test_track.py::") for line in collected), proc.stdout
 
 
-LOSES_SEEDS = "# a study: some cells lose seeds"  # the README's mark on a command that reports lost seeds
+LOSES_SEEDS = "# a study: some cells lose seeds"  # the documentation's mark on a command that reports lost seeds
 
 
 def _plain_run_commands() -> list[tuple[list[str], bool]]:
-    """The README's single run.py commands (no sweep, no user directory), as argument lists, each
-    with whether the README marks it as losing seeds by design (:data:`LOSES_SEEDS`)."""
+    """The documentation's single run.py commands (no sweep, no user directory), as argument lists, each
+    with whether the documentation marks it as losing seeds by design (:data:`LOSES_SEEDS`)."""
     import shlex
 
     commands = []
-    for block in re.findall(r"```bash\n(.*?)```", README.read_text(), re.S):
+    for block in docs_pages.code_blocks("bash"):
         for line in block.replace("\\\n", " ").splitlines():
             words = shlex.split(line.split("  #", 1)[0])
             sweep_or_user_dir = "--multirun" in words or any("searchpath" in w for w in words)
@@ -219,9 +221,9 @@ def _plain_run_commands() -> list[tuple[list[str], bool]]:
 @pytest.mark.parametrize("arguments, loses_seeds", _plain_run_commands(), ids=lambda a: " ".join(a)[:60]
                          if isinstance(a, list) else str(a))
 def test_the_readme_runs_track_over_their_whole_duration(tmp_path, arguments, loses_seeds):
-    """Each single run the README prints, as printed (into a temporary directory, without the
+    """Each single run the documentation prints, as printed (into a temporary directory, without the
     dashboards and figures): it finishes and keeps every seed on track, and says nothing about
-    lost seeds; one the README marks as losing seeds says so, a line per cell that lost some."""
+    lost seeds; one the documentation marks as losing seeds says so, a line per cell that lost some."""
     out = tmp_path / "run"
     proc = subprocess.run([sys.executable, str(ROOT / "experiments" / "run.py"), *arguments, f"hydra.run.dir={out}",
                            "logger=none", "figures=false"], capture_output=True, text=True, timeout=600, cwd=tmp_path)
