@@ -113,7 +113,8 @@ def test_optuna_tunes_through_run_pys_objective_and_tune_py_evaluates_on_held_ou
 
     out = tmp_path / "tune"
     cmd = [sys.executable, str(ROOT / "experiments" / "tune.py"), "trials=2", "architectures=[rbf_like]",
-           'overrides=["sim.duration=0.05","sim.fast=false"]', "tuning_seeds=2", "held_out.num_seeds=3", f"hydra.run.dir={out}"]
+           'overrides=["sim.duration=0.05","sim.fast=false"]', "tuning_seeds=2", "held_out.num_seeds=3",
+           f"hydra.run.dir={out}"]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     search = out / "rbf_like" / "search"
