@@ -13,8 +13,9 @@ from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf, read_write
 
 from neurosmc.files import copy_results
-from neurosmc.metrics.paired import write_paired_sweep
+from neurosmc.metrics.paired import paired_sweep_rows, write_paired_sweep
 from neurosmc.metrics.sweep import collect_jobs, collect_reproductions, write_summary
+from neurosmc.plots.paired import figure_paired_sweep
 from neurosmc.plots.sweep import figure_network_size, figure_sweep, figure_tradeoff, numeric_swept_keys
 from neurosmc.resume import latest_sweep
 
@@ -59,7 +60,7 @@ class SweepSummary(Callback):
     the runs are long enough to judge the track) and tradeoff_chattering.png (the Cartesian RMS
     error against chattering, a point per job or cell), network_size.png (the error against the
     learned parameters, where networks come in sizes) to the sweep directory, and for a sweep of
-    reproductions paired_summary.csv / .md (neuro-SMC / SMC per job); with ``findings`` set, those
+    reproductions paired_summary.csv / .md / .png (neuro-SMC / SMC per job); with ``findings`` set, those
     tables and figures are copied there too when no job failed (a docs page's, regenerated); a failed job is a
     row that says so. Exits non-zero when a job failed."""
 
@@ -81,6 +82,7 @@ class SweepSummary(Callback):
         reproductions = collect_reproductions(sweep_dir)
         if reproductions:  # a sweep of reproduce.py: the paired neuro-SMC / SMC ratios, a row per job
             write_paired_sweep(sweep_dir, reproductions)
+            figure_paired_sweep(*paired_sweep_rows(reproductions), sweep_dir / "paired_summary.png")
         failed = [r["job"] for r in rows if r["status"].startswith("failed")]
         log.info("sweep summary: %s", md)
         if config.get("findings") and not failed:  # a Findings page's tables and figures, regenerated

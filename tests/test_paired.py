@@ -59,7 +59,7 @@ def test_the_paired_table_has_a_row_per_metric_of_the_papers_tables(tmp_path):
     assert "| joint 3 RMS error (rad) |" in text and (tmp_path / "paired.csv").read_text().count("\n") == 6
 
 
-def test_a_sweep_of_reproductions_has_a_paired_row_per_job(tmp_path):
+def test_a_sweep_of_reproductions_has_a_paired_row_per_job(tmp_path, monkeypatch):
     """The sweep-level table: each job's ratios as its own paired comparison gives them, the swept
     override a column (the one every job shares left out), each half's diverged seeds."""
     def run(cartesian, joints, diverged=0):
@@ -84,3 +84,16 @@ def test_a_sweep_of_reproductions_has_a_paired_row_per_job(tmp_path):
     assert (tmp_path / "paired_summary.csv").read_text().count("\n") == 3
     one = write_paired_sweep(tmp_path, jobs[:1]).splitlines()  # one job: no swept key, the columns still agree
     assert [line.count("|") for line in one[4:]] == [9, 9, 9]
+    # the figure: a row per job, labelled by its swept value, each ratio with its interval
+    import matplotlib
+
+    matplotlib.use("Agg")
+    from neurosmc.plots import paired as paired_plots
+
+    drawn = []
+    monkeypatch.setattr(paired_plots, "save", lambda fig, path: drawn.append(fig) or path)
+    assert paired_plots.figure_paired_sweep(header, table, tmp_path / "p.png") == tmp_path / "p.png"
+    cartesian = drawn[0].axes[0]
+    assert [t.get_text() for t in cartesian.get_yticklabels()] == ["a", "b"]
+    assert sorted(c.lines[0].get_xdata()[0] for c in cartesian.containers) == [pytest.approx(0.5), pytest.approx(2.0)]
+    assert paired_plots.figure_paired_sweep(header, [], tmp_path / "none.png") is None

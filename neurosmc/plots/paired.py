@@ -29,3 +29,37 @@ def figure_paired(baseline: Sequence[float | None], other: Sequence[float | None
     ax.set_title(f"{len(points)} seeds, paired")
     ax.grid(True, which="major", alpha=0.3)
     return save(fig, path)
+
+
+def figure_paired_sweep(header: list[str], table: list[list], path: Path,
+                        metrics: tuple[tuple[str, str], ...] = (("cartesian", "Cartesian RMS error"),
+                                                                ("joint_1", "joint 1 RMS error"))) -> Path | None:
+    """A panel per metric: each job's paired ratio neuro-SMC / SMC with its 95% CI, a row per job
+    (labelled with its swept values), on a log axis with the line of equal errors at 1; a job
+    without a ratio (a half lost every seed) says so in its row. ``header`` and ``table`` as
+    :func:`neurosmc.metrics.paired.paired_sweep_rows` gives them. None (no file) without a job."""
+    if not table:
+        return None
+    at = {name: i for i, name in enumerate(header)}
+    keys = header[1:at[f"{metrics[0][0]}_ratio"]]
+    labels = [", ".join(str(line[at[k]]).rsplit("/", 1)[-1] for k in keys) or str(line[0]) for line in table]
+    fig, axes = plt.subplots(1, len(metrics), figsize=(4.2 * len(metrics), 0.8 + 0.28 * len(table)), sharey=True,
+                             squeeze=False)
+    rows = list(range(len(table)))[::-1]  # the first job at the top
+    for ax, (name, title) in zip(axes[0], metrics, strict=True):
+        for y, line in zip(rows, table, strict=True):
+            ratio, low, high = (line[at[f"{name}_ratio{suffix}"]] for suffix in ("", "_low", "_high"))
+            if ratio is None:
+                ax.text(1.0, y, "no ratio: a half lost every seed", fontsize=6, va="center", ha="center",
+                        color="tab:red")
+                continue
+            err = None if low is None else [[ratio - low], [high - ratio]]
+            ax.errorbar([ratio], [y], xerr=err, fmt="o", ms=4, capsize=2,
+                        color="tab:blue" if ratio < 1 else "tab:orange")
+        ax.axvline(1.0, color="0.4", ls="--", lw=1)
+        ax.set_xscale("log")
+        ax.set_xlabel(f"{title}: neuro-SMC / SMC")
+        ax.grid(True, axis="x", which="major", alpha=0.3)
+    axes[0][0].set_yticks(rows, labels, fontsize=7)
+    fig.suptitle("paired ratio per job (below 1: neuro-SMC better), 95% CI", fontsize=9)
+    return save(fig, path)
