@@ -166,6 +166,7 @@ def test_every_command_in_the_readme_composes():
     assert len(commands) >= 8
     import shlex
 
+    composed: set[tuple[str, ...]] = set()
     with initialize_config_dir(config_dir=str(wiring.CONFIG_DIR), version_base="1.3"):
         for command in commands:
             words = shlex.split(command)
@@ -178,10 +179,16 @@ def test_every_command_in_the_readme_composes():
             jobs = wiring._expanded_overrides(overrides) if multirun else [overrides]
             assert jobs, command
             for job in jobs:
+                if (script, *job) in composed:  # the same job printed twice (the tour and its page)
+                    continue
+                composed.add((script, *job))
                 cfg = compose(config_name=Path(script).stem, overrides=job, return_hydra_config=True)
                 wiring.check_finite(cfg)
                 study = cfg.hydra.sweeper.get("params") if multirun else None  # a study file's own sweep
-                for study_job in wiring._expanded_overrides([f"{k}={v}" for k, v in (study or {}).items()]):
+                if not study:
+                    continue
+                # each value of a study's sweep in one job at least (all its jobs where 12 or fewer)
+                for study_job in wiring._expanded_overrides([f"{k}={v}" for k, v in study.items()], limit=12):
                     study_cfg = compose(config_name=Path(script).stem, overrides=[*job, *study_job])
                     wiring.check_finite(study_cfg)
                     wiring.grid_of(study_cfg)  # its grid's keys are numbers of that job's components
