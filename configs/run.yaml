@@ -38,7 +38,7 @@ hydra:
     template: |
       ${hydra.help.app_name}: neuro-sliding mode control runs (python experiments/${hydra.help.app_name}.py [overrides]).
 
-      == Config groups (group=option) ==
+      == Config groups (group=option; a folder's, group/folder: option, as group=folder/option) ==
       ${neurosmc_choices:}
 
       == Top-level options ==

@@ -65,10 +65,16 @@ def choices_help() -> str:
         return ""
     loader = GlobalHydra.instance().config_loader()
     lines = []
-    for group in sorted(g for g in loader.list_groups("") if g != "hydra"):
+
+    def listed(group: str) -> None:  # a group's options, then its folders' (variant=readings/<option>)
         options = [o for o in loader.get_group_options(group) if not o.endswith("_schema")]
         if options:
             lines.append(f"{group}: {', '.join(options)}")
+        for sub in sorted(loader.list_groups(group)):
+            listed(f"{group}/{sub}")
+
+    for group in sorted(g for g in loader.list_groups("") if g != "hydra"):
+        listed(group)
     return "\n".join(lines)
 
 

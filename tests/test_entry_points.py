@@ -436,6 +436,7 @@ def test_help_lists_what_a_user_can_choose(tmp_path):
     assert proc.returncode == 0, proc.stderr
     assert "_schema" not in proc.stdout
     assert "controller: computed_torque, model_smc, nsmc, pd, smc, torque_nn" in proc.stdout
+    assert "\nvariant/learning_rule: lyapunov, momentum\n" in proc.stdout  # a group's folders, each on its line
     from neurosmc.config_schema import RunConfig
 
     groups = {"robot", "trajectory", "controller", "network", "learning", "sim", "logger"}
