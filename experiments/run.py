@@ -39,7 +39,7 @@ from neurosmc.grid import run_grid
 from neurosmc.metrics.sweep import job_row, objective, write_summary
 from neurosmc.metrics.track import on_track_seeds
 from neurosmc.plots import animate_arm, figure_compensation, figure_tracking
-from neurosmc.plots.sweep import figure_sweep, figure_tradeoff, numeric_swept_keys
+from neurosmc.plots.sweep import sweep_figures
 from neurosmc.progress import Progress
 
 
@@ -125,10 +125,7 @@ def run_cells(cfg: DictConfig, grid, stop=None) -> dict:
     rows = [job_row(str(c), {k: str(v) for k, v in grid.label(c).items()}, doc) for c, doc in enumerate(output.cells)]
     _, md = write_summary(out_dir, rows, rows_are="cells of one batch")
     if cfg.figures:
-        for key in numeric_swept_keys(rows):
-            figure_sweep(rows, key, out_dir / f"sweep_{key}.png")
-            figure_sweep(rows, key, out_dir / f"sweep_{key}_on_track.png", "on_track_fraction")
-        figure_tradeoff(rows, out_dir / "tradeoff_chattering.png")
+        sweep_figures(rows, out_dir)
     write_json(out_dir / "run_info.json", run_info(cfg, seeds, document["execution"]))
     diverged = sum(doc["diverged"] for doc in output.cells)
     log.info("grid of %d cells: summary %s; diverged %d/%d seeds, %.1f s wall", len(grid), md, diverged,

@@ -16,7 +16,7 @@ from neurosmc.files import copy_results
 from neurosmc.metrics.paired import paired_sweep_rows, write_paired_sweep
 from neurosmc.metrics.sweep import collect_jobs, collect_reproductions, write_summary
 from neurosmc.plots.paired import figure_paired_sweep
-from neurosmc.plots.sweep import figure_network_size, figure_sweep, figure_tradeoff, numeric_swept_keys
+from neurosmc.plots.sweep import sweep_figures
 from neurosmc.resume import latest_sweep
 
 log = logging.getLogger("neurosmc")
@@ -73,12 +73,7 @@ class SweepSummary(Callback):
         if not rows:
             return
         _, md = write_summary(sweep_dir, rows)
-        for param in numeric_swept_keys(rows):
-            name = param.replace("/", "_")
-            figure_sweep(rows, param, sweep_dir / f"sweep_{name}.png", self.metric)
-            figure_sweep(rows, param, sweep_dir / f"sweep_{name}_on_track.png", "on_track_fraction")
-        figure_tradeoff(rows, sweep_dir / "tradeoff_chattering.png")
-        figure_network_size(rows, sweep_dir / "network_size.png", self.metric)  # where networks come in sizes
+        sweep_figures(rows, sweep_dir, self.metric)
         reproductions = collect_reproductions(sweep_dir)
         if reproductions:  # a sweep of reproduce.py: the paired neuro-SMC / SMC ratios, a row per job
             write_paired_sweep(sweep_dir, reproductions)

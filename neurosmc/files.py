@@ -39,6 +39,20 @@ def write_json(path: str | Path, document: dict) -> Path:
     return write_text(path, json.dumps(document, indent=2, allow_nan=False) + "\n")
 
 
+def write_csv(path: str | Path, header: list[str], rows: list[list]) -> Path:
+    """A table as CSV, atomically (:func:`write_text`): None as an empty cell, a list as its items
+    separated by spaces."""
+    import csv
+    import io
+
+    buffer = io.StringIO()
+    writer = csv.writer(buffer)
+    writer.writerow(header)
+    writer.writerows([["" if v is None else " ".join(map(str, v)) if isinstance(v, list) else v for v in row]
+                      for row in rows])
+    return write_text(path, buffer.getvalue())
+
+
 def copy_results(source: str | Path, destination: str | Path, suffixes=(".md", ".csv", ".png")) -> list[Path]:
     """The tables and figures directly in ``source`` (files ending in one of ``suffixes``) copied
     into ``destination`` (made if missing), each written whole; returns the copies' paths."""

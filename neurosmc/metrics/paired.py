@@ -8,14 +8,12 @@ both); lower is better (errors).
 
 from __future__ import annotations
 
-import csv
-import io
 import math
 from collections.abc import Sequence
 
 import numpy as np
 
-from neurosmc.files import write_text
+from neurosmc.files import write_csv, write_text
 
 BOOTSTRAP_RESAMPLES = 9999
 # (metric, joint index or None, label) of the paired table: the paper's Tables 1 and 2
@@ -94,13 +92,7 @@ def write_paired(directory, rows: list[dict], names: tuple[str, str] = ("SMC", "
     first, second = names
     header = ["metric", f"{first} mean", f"{first} ci95", f"{second} mean", f"{second} ci95", "seeds", "ratio",
               "ratio_ci95", "better_fraction", "signed_rank_p"]
-    buffer = io.StringIO()
-    writer = csv.writer(buffer)
-    writer.writerow(header)
-    for row in rows:
-        writer.writerow(["" if row[h] is None else (" ".join(map(str, row[h])) if isinstance(row[h], list)
-                                                   else row[h]) for h in header])
-    write_text(directory / "paired.csv", buffer.getvalue())
+    write_csv(directory / "paired.csv", header, [[row[h] for h in header] for row in rows])
     lines = [f"Paired: {second} against {first} on the same seeds (seed b of each saw the same plant). Ratio: "
              f"the geometric mean over the seeds both kept of {second} / {first} (below 1: {second} is better), "
              "with a BCa bootstrap 95% CI; better on: the fraction of those seeds where its error is lower; "
@@ -133,10 +125,9 @@ def paired_sweep_rows(jobs: list[dict]) -> tuple[list[str], list[list]]:
     the overrides the swept keys. Returns a header and rows: job, swept keys, per metric of
     :data:`SWEEP_RATIOS` the ratio, its CI bounds and the fraction of seeds where neuro-SMC is
     better, then each half's diverged and on-track fraction."""
-    keys: list[str] = []
-    for job in jobs:
-        keys.extend(k for k in job["overrides"] if k not in keys)
-    keys = [k for k in keys if len({j["overrides"].get(k) for j in jobs}) > 1]
+    from neurosmc.metrics.sweep import swept_keys
+
+    keys = swept_keys(jobs)
     header = ["job", *keys]
     for _, name in SWEEP_RATIOS:
         header += [f"{name}_ratio", f"{name}_ratio_low", f"{name}_ratio_high", f"{name}_better_fraction"]
@@ -161,9 +152,7 @@ def write_paired_sweep(directory, jobs: list[dict]) -> str:
     """paired_summary.csv and paired_summary.md in ``directory`` (a sweep of reproductions, see
     :func:`paired_sweep_rows`); returns the markdown."""
     header, table = paired_sweep_rows(jobs)
-    buffer = io.StringIO()
-    csv.writer(buffer).writerows([header, *[["" if v is None else v for v in line] for line in table]])
-    write_text(directory / "paired_summary.csv", buffer.getvalue())
+    write_csv(directory / "paired_summary.csv", header, table)
     keys = header[1:header.index(f"{SWEEP_RATIOS[0][1]}_ratio")]
     lines = ["# Paired neuro-SMC / SMC per job", "",
              "Ratio: the geometric mean over the seeds both kept of neuro-SMC / SMC (below 1: neuro-SMC is "

@@ -6,13 +6,11 @@ Reads what each job left in its directory (``.hydra/overrides.yaml``, ``metrics.
 
 from __future__ import annotations
 
-import csv
-import io
 import json
 import math
 from pathlib import Path
 
-from neurosmc.files import write_text
+from neurosmc.files import write_csv, write_text
 from neurosmc.metrics.track import track_status
 
 HEADLINES = ("rms_cartesian_error", "max_cartesian_error")
@@ -159,11 +157,7 @@ def write_summary(sweep_dir: str | Path, rows: list[dict], rows_are: str = "jobs
     multirun or ``cells`` of a grid); returns their paths."""
     sweep_dir = Path(sweep_dir)
     header, table = summary_table(rows)
-    buf = io.StringIO()
-    writer = csv.writer(buf)
-    writer.writerow(header)
-    writer.writerows([["" if v is None else v for v in line] for line in table])
-    write_text(sweep_dir / "summary.csv", buf.getvalue())
+    write_csv(sweep_dir / "summary.csv", header, table)
 
     def cell(v):
         if v is None:
@@ -193,8 +187,15 @@ def objective(document: dict | None, metric: str = "rms_cartesian_error") -> flo
         raise ValueError(f"objective={metric!r} is not a metric of this run; one of: {', '.join(known)}")
     if document.get("diverged"):
         return math.inf
-    mean = document[metric]["mean"]
-    values = mean if isinstance(mean, list) else [mean]
-    if not values or any(v is None or not math.isfinite(v) for v in values):
-        return math.inf
-    return float(sum(values) / len(values))
+    mean = mean_over_joints(document, metric)
+    return math.inf if mean is None or not math.isfinite(mean) else float(mean)
+
+
+def mean_over_joints(metrics: dict | None, metric: str) -> float | None:
+    """``metric``'s mean over seeds in a run's metrics, averaged over the joints where it is per
+    joint; None where absent (or any joint's is)."""
+    stat = (metrics or {}).get(metric)
+    mean = stat.get("mean") if isinstance(stat, dict) else None
+    if isinstance(mean, list):
+        return None if not mean or any(v is None for v in mean) else sum(mean) / len(mean)
+    return mean

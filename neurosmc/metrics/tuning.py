@@ -9,11 +9,9 @@ objective of the tuned setting).
 
 from __future__ import annotations
 
-import csv
-import io
 from pathlib import Path
 
-from neurosmc.files import write_text
+from neurosmc.files import write_csv, write_text
 from neurosmc.metrics.paired import paired_comparison
 
 METRIC = "rms_cartesian_error"
@@ -56,9 +54,7 @@ def write_tuning(directory: str | Path, studies: list[dict]) -> str:
     """tuning.csv and tuning.md in ``directory``; returns the markdown."""
     directory = Path(directory)
     header, table = tuning_rows(studies)
-    buffer = io.StringIO()
-    csv.writer(buffer).writerows([header, *[["" if v is None else v for v in line] for line in table]])
-    write_text(directory / "tuning.csv", buffer.getvalue())
+    write_csv(directory / "tuning.csv", header, table)
 
     def number(value):
         return "—" if value is None else (f"{value:.3g}" if isinstance(value, float) else str(value))

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from neurosmc.metrics.sweep import swept_keys
+from neurosmc.metrics.sweep import mean_over_joints, swept_keys
 from neurosmc.plots.style import JOINT_COLORS, plt, save
 
 
@@ -27,6 +27,11 @@ def numeric_swept_keys(rows: list[dict]) -> list[str]:
 
 
 LOG_SPAN = 10.0  # largest over smallest value from which an axis is logarithmic
+
+
+def _spans_decades(values: list[float]) -> bool:
+    """Whether an axis of ``values`` is logarithmic: all positive, spanning :data:`LOG_SPAN`."""
+    return bool(values) and min(values) > 0 and max(values) / min(values) >= LOG_SPAN
 
 
 def _statistic(metrics: dict | None, metric: str) -> tuple[float, float] | None:
@@ -59,9 +64,9 @@ def figure_sweep(rows: list[dict], param: str, path: Path, metric: str = "rms_ca
         return None
     fig, ax = plt.subplots(figsize=(6.5, 4))
     means = [p[1] for points in lines.values() for p in points]
-    log_y = bool(means) and min(means) > 0 and max(means) / min(means) >= LOG_SPAN
+    log_y = _spans_decades(means)
     xs = [p[0] for points in lines.values() for p in points]
-    log_x = bool(xs) and min(xs) > 0 and max(xs) / min(xs) >= LOG_SPAN
+    log_x = _spans_decades(xs)
     for i, (label, points) in enumerate(sorted(lines.items())):
         points.sort()
         x = [p[0] for p in points]
@@ -88,16 +93,6 @@ def figure_sweep(rows: list[dict], param: str, path: Path, metric: str = "rms_ca
     return save(fig, path)
 
 
-def _mean(metrics: dict | None, metric: str) -> float | None:
-    """``metric``'s mean over seeds in a run's metrics, averaged over joints where it is per joint;
-    None where absent (or any joint's is)."""
-    stat = (metrics or {}).get(metric)
-    mean = stat.get("mean") if isinstance(stat, dict) else None
-    if isinstance(mean, list):
-        return None if not mean or any(v is None for v in mean) else sum(mean) / len(mean)
-    return mean
-
-
 def figure_tradeoff(rows: list[dict], path: Path, x_metric: str = "chattering",
                     y_metric: str = "rms_cartesian_error") -> Path | None:
     """One point per row (job or cell): ``y_metric``'s mean against ``x_metric``'s (averaged over
@@ -107,7 +102,7 @@ def figure_tradeoff(rows: list[dict], path: Path, x_metric: str = "chattering",
     keys = swept_keys(rows)
     points = []
     for row in rows:
-        x, y = _mean(row["metrics"], x_metric), _mean(row["metrics"], y_metric)
+        x, y = mean_over_joints(row["metrics"], x_metric), mean_over_joints(row["metrics"], y_metric)
         if x is not None and y is not None:
             points.append((x, y, ", ".join(f"{k.split('.')[-1]}={row['overrides'].get(k)}" for k in keys)))
     if len(points) < 2:
@@ -117,7 +112,7 @@ def figure_tradeoff(rows: list[dict], path: Path, x_metric: str = "chattering",
         ax.scatter([x], [y], color=JOINT_COLORS[i % len(JOINT_COLORS)], s=24)
         ax.annotate(label, (x, y), fontsize=6, xytext=(3, 3), textcoords="offset points")
     for axis, values in (("x", [p[0] for p in points]), ("y", [p[1] for p in points])):
-        if min(values) > 0 and max(values) / min(values) >= LOG_SPAN:
+        if _spans_decades(values):
             getattr(ax, f"set_{axis}scale")("log")
     ax.set_xlabel(f"{x_metric} (mean over seeds and joints)")
     ax.set_ylabel(f"{y_metric} (mean over seeds)")
@@ -158,3 +153,17 @@ def figure_network_size(rows: list[dict], path: Path, metric: str = "rms_cartesi
     ax.legend(fontsize=6, loc="center left", bbox_to_anchor=(1.01, 0.5))
     ax.grid(True, which="both", alpha=0.3)
     return save(fig, path)
+
+
+def sweep_figures(rows: list[dict], directory: Path, metric: str = "rms_cartesian_error") -> list[Path]:
+    """The figures of a sweep's rows (a multirun's jobs or a grid's cells) in ``directory``:
+    sweep_<key>.png and sweep_<key>_on_track.png per swept number, tradeoff_chattering.png, and
+    network_size.png where networks come in sizes; the paths of those drawn."""
+    drawn = []
+    for key in numeric_swept_keys(rows):
+        name = key.replace("/", "_")
+        drawn += [figure_sweep(rows, key, directory / f"sweep_{name}.png", metric),
+                  figure_sweep(rows, key, directory / f"sweep_{name}_on_track.png", "on_track_fraction")]
+    drawn += [figure_tradeoff(rows, directory / "tradeoff_chattering.png"),
+              figure_network_size(rows, directory / "network_size.png", metric)]
+    return [p for p in drawn if p is not None]
