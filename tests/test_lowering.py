@@ -415,3 +415,29 @@ def test_torch_isfinite_is_captured_whole():
     x[1, 2], x[2, 0], x[3, 3] = math.inf, -math.inf, math.nan
     got = lowered(lambda x: {"finite": torch.isfinite(x)}, {"x": x})
     assert torch.equal(got["finite"].bool(), torch.isfinite(x))
+
+
+@pytest.mark.every_isa
+@pytest.mark.parametrize("columns", [6, 40], ids=["unrolled", "loops"])
+def test_all_of_isfinite_tests_matches_torch(columns):
+    """``all`` over isfinite tests (the divergence check of every learned weight) or-s the tests'
+    residues x − x; it must still be false exactly where torch's is, for every kind of value."""
+    g = torch.Generator().manual_seed(3)
+    a = torch.randn(B, 2, columns, generator=g, dtype=torch.float64) * 1e300
+    b = torch.randn(B, 2, columns, generator=g, dtype=torch.float64)
+    a[0, 0, 0], a[1, 1, -1], a[2, 0, 3], b[3, 1, 2], b[4, 0, 0] = math.inf, -math.inf, math.nan, math.nan, math.inf
+    a[5, 0, 1], b[5, 1, 1], a[6, 1, 0] = 5e-324, -0.0, 1.7e308  # a denormal, −0 and the largest finite: finite
+    a[7] = a[7] * 1e10  # overflows to ±inf where |a| > 1.8e298
+    a[8, 0] = a[8, 0] * 0.0 + math.inf
+
+    def code(a, b):
+        return {"both": (torch.isfinite(a) & torch.isfinite(b)).all(-1),
+                "every": torch.isfinite(a * 2.0).reshape(a.shape[0], -1).all(-1),
+                "with_a_comparison": (torch.isfinite(a) & (b < 3.0)).all(-1),
+                "none": (~torch.isfinite(b)).any(-1)}
+
+    got = lowered(code, {"a": a, "b": b})
+    expected = code(a, b)
+    assert expected["both"].logical_not().any() and expected["both"].any()
+    for key, value in expected.items():
+        assert torch.equal(got[key].bool(), value), key

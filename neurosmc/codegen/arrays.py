@@ -34,7 +34,7 @@ from collections.abc import Callable, Iterator, Sequence
 
 import numpy as np
 
-from neurosmc.codegen.symbolic import Function, Mask, Var
+from neurosmc.codegen.symbolic import Finite, Function, Mask, Var
 
 UNROLL_LIMIT = 64  # a tensor of more elements than this (a product of more multiply-adds) is lowered as loops
 
@@ -668,16 +668,36 @@ def reduce(x: View, dims: tuple[int, ...], keepdim: bool, combine: Callable, ide
     reduced_shape = tuple(x.shape[d] for d in dims)
     mask = isinstance(identity, bool)
     out = Buffer(f, "T", f.reserve(max(1, math.prod(kept_shape))), math.prod(kept_shape), mask)
+    if identity is True and isinstance(_probe(moved, Function(f.ctype)), Finite):
+        _all_finite(f, moved, kept_shape, reduced_shape, combine, out)
+    else:
+        _reduce_loops(f, moved, kept_shape, reduced_shape, combine, identity, out)
+    result = View(out, kept_shape)
+    if keepdim:
+        result = result.reshape([1 if d in dims else s for d, s in enumerate(x.shape)])
+    return result
+
+
+def _reduce_loops(f, moved: View, kept_shape, reduced_shape, combine, identity, out: Buffer) -> None:
+    mask = isinstance(identity, bool)
     with _Loops(f, kept_shape) as outer:
         accumulator = f.emit_mask(f.mask_operand(identity)) if mask else f.emit(f.operand(identity))
         with _Loops(f, reduced_shape) as inner:
             value = combine(accumulator, moved.element([*outer, *inner]))
             f.statement(f"{accumulator.name} = {f.mask_operand(value) if mask else f.operand(_number(value))};")
         f.statement(f"T[{Index(out.first) + _flat(outer, kept_shape)}] = {accumulator.name};")
-    result = View(out, kept_shape)
-    if keepdim:
-        result = result.reshape([1 if d in dims else s for d, s in enumerate(x.shape)])
-    return result
+
+
+def _all_finite(f, moved: View, kept_shape, reduced_shape, combine, out: Buffer) -> None:
+    """``all`` of isfinite tests (:class:`~neurosmc.codegen.symbolic.Finite`): their residues
+    or-ed into one accumulator, compared with 0 once after the loop (two statements an element
+    fewer, and a chain of ors, one cycle each)."""
+    with _Loops(f, kept_shape) as outer:
+        accumulator = Finite(f, f.emit(f.constant(0.0)))
+        with _Loops(f, reduced_shape) as inner:
+            value = combine(accumulator, moved.element([*outer, *inner]))
+            f.statement(f"{accumulator.residue.name} = {value.residue.name};")
+        f.statement(f"T[{Index(out.first) + _flat(outer, kept_shape)}] = {Finite(f, accumulator.residue).name};")
 
 
 def _unflattened(x: View, dims: tuple[int, ...]) -> tuple[View, tuple[int, ...]] | None:

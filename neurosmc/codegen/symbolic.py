@@ -368,9 +368,9 @@ class Var:
         positive = f"V::blendv({zero}, {one}, {zero} < {self.name})"
         return f.emit(f"{positive} - V::blendv({zero}, {one}, {self.name} < {zero})")
 
-    def is_finite(self) -> Mask:
+    def is_finite(self) -> Finite:
         """A mask: set where the value is neither infinite nor NaN (x − x is 0 exactly then)."""
-        return (self - self) == 0.0
+        return Finite(self.function, self - self)
 
     def __eq__(self, other):  # a mask, like the other comparisons (Vars are not hashable)
         return self._binary(other, "==", result=Mask)
@@ -419,6 +419,32 @@ class Mask(Var):
 
     def __repr__(self) -> str:
         return f"Mask({self.name})"
+
+
+class Finite(Mask):
+    """``torch.isfinite`` as a mask that keeps its residue x − x: +0 (no bit set) where x is
+    finite, NaN elsewhere. A conjunction of such tests is the bitwise or of their residues, one
+    statement where comparisons and ands take three, and ``all`` over a weight tensor accumulates
+    residues (what the divergence check does for every learned weight and sample). The comparison
+    is written at once; the C++ compiler drops it where only the residue is used."""
+
+    __slots__ = ("residue",)
+
+    def __init__(self, function: Function, residue: Var):
+        super().__init__(function, function.emit_mask(f"{residue.name} == {function.constant(0.0)}").name)
+        self.residue = residue
+
+    def _logical(self, other, op: str) -> Mask | bool:
+        if op == "&" and isinstance(other, Finite):
+            f = self.function
+            return Finite(f, f.emit(f"{self.residue.name} | {other.residue.name}"))
+        return super()._logical(other, op)
+
+    def __and__(self, other): return self._logical(other, "&")
+    __rand__ = __and__
+
+    def __repr__(self) -> str:
+        return f"Finite({self.name})"
 
 
 Scalar = Var | float
