@@ -381,8 +381,16 @@ def network_section(batch: int, seconds: float, repeats: int, echo=print) -> dic
     """Each of :data:`NETWORKS` in a process of its own with empty kernel caches (this project's
     and torch's), after a process that built only the probes (so the compiler's precompiled
     header exists, as on any machine that has built one kernel, and the measured process's
-    compiler is the network kernel's alone)."""
+    compiler is the network kernel's alone). Beside each, in this process: the traffic floors of
+    its learned arrays (:mod:`experiments.roofline`), against the peak measured here."""
+    from experiments import roofline
+    from neurosmc.codegen.cpu_kernel import available_cores
+
     peak = peak_flops()
+    threads = available_cores() if batch >= 64 else 1  # as sim.num_threads=auto gives the kernel at B
+    peak["threads"] = threads
+    peak["measured_flops_per_s"] = roofline.measured_peak(threads)
+    echo(f"  measured peak: {peak['measured_flops_per_s'] / 1e9:.1f} GFlop/s on {threads} threads")
     rows = []
     for label, network, hidden in NETWORKS:
         with tempfile.TemporaryDirectory() as cache:
@@ -398,28 +406,47 @@ def network_section(batch: int, seconds: float, repeats: int, echo=print) -> dic
             raise RuntimeError(f"{label}: {done.stderr.strip().splitlines()[-1:]}")
         row = {"network": label, "hidden": list(hidden), **json.loads(done.stdout.strip().splitlines()[-1])}
         flops = row["product_flops_per_sample"] * row["samples_per_s"]
-        row["peak_share"] = None if peak["flops_per_s"] is None else flops / peak["flops_per_s"]
+        row["peak_share"] = flops / peak["measured_flops_per_s"]
+        row["nominal_peak_share"] = None if peak["flops_per_s"] is None else flops / peak["flops_per_s"]
+        for key, passes in (("floor_kernel_passes", roofline.KERNEL_PASSES), ("floor_fewest_passes",
+                                                                              roofline.EXACT_PASSES)):
+            rate = roofline.traffic_floor(passes, row["learned_parameters"], batch, threads)
+            row[key] = {"samples_per_s": rate,
+                        "peak_share": row["product_flops_per_sample"] * rate / peak["measured_flops_per_s"]}
         rows.append(row)
         echo(f"  {label:<42} {row['learned_parameters']:>6} weights  build {row['build_s']:.1f} s "
              f"({row['compiler_peak_mib']:.0f} MiB)  {row['samples_per_s']:.3g} samples/s  "
-             f"{100 * (row['peak_share'] or 0):.1f}% of peak")
+             f"{100 * row['peak_share']:.1f}% of peak (its traffic floor "
+             f"{100 * row['floor_fewest_passes']['peak_share']:.0f}%)")
     return {"section": "networks", "setup": {"batch": batch, "seconds": seconds, "repeats": repeats, **peak},
             "rows": rows}
 
 
 def networks_markdown(result: dict) -> str:
     setup = result["setup"]
-    peak = setup["flops_per_s"]
-    lines = [f"### networks (neuro-SMC, B = {setup['batch']}, float64; peak {peak / 1e9:.1f} GFlop/s = "
-             f"{setup['cores']} cores x 2 FMA x {setup['doubles_per_vector']} doubles x 2 x {setup['mhz']:.0f} MHz)"
-             if peak else f"### networks (neuro-SMC, B = {setup['batch']}, float64)", "",
-             "| network | learned weights | kernel build (s) | compiler peak (MiB) | samples/s | product flops "
-             "per sample | share of peak | η′ | seeds diverged |", "|---|---|---|---|---|---|---|---|---|"]
+    measured = setup.get("measured_flops_per_s")
+    nominal = ""
+    if setup.get("flops_per_s"):
+        nominal = (f"; nominal {setup['flops_per_s'] / 1e9:.1f} GFlop/s = {setup['cores']} cores x 2 FMA x "
+                   f"{setup['doubles_per_vector']} doubles x 2 x {setup['mhz']:.0f} MHz")
+    peak = (f"; peak {measured / 1e9:.1f} GFlop/s measured on {setup['threads']} threads{nominal}" if measured
+            else nominal)
+    lines = [f"### networks (neuro-SMC, B = {setup['batch']}, float64{peak})", ""]
+    floors = all("floor_fewest_passes" in r for r in result["rows"])
+    header = ("| network | learned weights | kernel build (s) | compiler peak (MiB) | samples/s | product flops "
+              "per sample | share of peak | η′ | seeds diverged |")
+    if floors:
+        header += " traffic floor, the kernel's 4 passes | the fewest passes (3) |"
+    lines += [header, "|---" * header.count(" | ") + "|---|"]
     for r in result["rows"]:
         share = "—" if r["peak_share"] is None else f"{100 * r['peak_share']:.1f}%"
-        lines.append(f"| {r['network']} | {r['learned_parameters']} | {r['build_s']:.1f} | "
-                     f"{r['compiler_peak_mib']:.0f} | {r['samples_per_s']:.3g} | {r['product_flops_per_sample']} "
-                     f"| {share} | {r.get('learning_rate', '—')} | {r.get('diverged', '—')} of {setup['batch']} |")
+        line = (f"| {r['network']} | {r['learned_parameters']} | {r['build_s']:.1f} | "
+                f"{r['compiler_peak_mib']:.0f} | {r['samples_per_s']:.3g} | {r['product_flops_per_sample']} "
+                f"| {share} | {r.get('learning_rate', '—')} | {r.get('diverged', '—')} of {setup['batch']} |")
+        if floors:
+            line += "".join(f" {r[k]['samples_per_s']:.3g} ({100 * r[k]['peak_share']:.0f}%) |"
+                            for k in ("floor_kernel_passes", "floor_fewest_passes"))
+        lines.append(line)
     return "\n".join(lines) + "\n"
 
 

@@ -150,8 +150,13 @@ def _targets(directory: Path) -> str:
                          f"{'met' if r['build_s'] < limit else 'not met'} |")
     if "mlp [64, 64]" in rows and rows["mlp [64, 64]"]["peak_share"] is not None:
         share = rows["mlp [64, 64]"]["peak_share"]
+        r = rows["mlp [64, 64]"]
+        floor = (f"; moving its weights and memory through the fewest passes an exact kernel makes allows "
+                 f"{100 * r['floor_fewest_passes']['peak_share']:.0f}%" if "floor_fewest_passes" in r else "")
+        measured = "measured " if "measured_flops_per_s" in found[2]["setup"] else ""
         lines.append(f"| [64, 64] at B = {found[2]['setup']['batch']}: at least 25% of the cores' arithmetic peak | "
-                     f"{100 * share:.1f}% (its products' flops) | {'met' if share >= 0.25 else 'not met'} |")
+                     f"{100 * share:.1f}% of the {measured}peak (its products' flops){floor} | "
+                     f"{'met' if share >= 0.25 else 'not met'} |")
     throughput = newest("throughput", directory)
     if throughput is not None:
         rate = {(r["method"], r["batch"]): r["samples_per_s"] for r in throughput[2]["rows"]}

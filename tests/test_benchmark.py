@@ -5,8 +5,10 @@ from __future__ import annotations
 import json
 
 import pytest
+import torch
 
-from experiments import benchmark, docs_pages, records
+from experiments import benchmark, docs_pages, records, roofline
+from neurosmc.codegen import cpu_kernel
 
 pytestmark = pytest.mark.slow  # processes end to end: left out of make test-fast
 
@@ -74,8 +76,37 @@ def test_the_networks_section_builds_each_network_from_empty_caches(tmp_path, mo
     assert row["kernel"] == "built" and row["build_s"] > 0 and row["samples_per_s"] > 0 and row["diverged"] == 0
     assert row["samples"] >= 50  # at least the probe's: long enough for a rate
     assert 0 < row["peak_share"] < 1 and result["setup"]["flops_per_s"] > 0
+    assert result["setup"]["measured_flops_per_s"] > 0 and result["setup"]["threads"] == 1  # B = 8: one thread
+    for floor in (row["floor_kernel_passes"], row["floor_fewest_passes"]):
+        assert floor["samples_per_s"] > 0 and floor["peak_share"] == pytest.approx(
+            floor["samples_per_s"] * row["product_flops_per_sample"] / result["setup"]["measured_flops_per_s"])
     table = (tmp_path / "benchmark.md").read_text()
     assert "| the paper's RBF-like network (6 hidden) | 21 |" in table and "| 0 of 8 |" in table
+    assert "traffic floor, the kernel's 4 passes" in table and "measured on 1 threads" in table
+
+
+def test_the_peak_kernel_does_every_multiply_add():
+    """Each chain j of every thread holds a = j m^k + c (m^k − 1)/(m − 1) after k steps a ← a m + c:
+    the compiler kept every multiply-add the peak is counted from."""
+    got = roofline.peak_values(9, threads=2, m=2.0, c=1.0)
+    chains = torch.arange(roofline.ACCUMULATORS, dtype=torch.float64)[None, :, None]
+    assert torch.equal(got, (chains * 2.0**9 + (2.0**9 - 1)).expand_as(got))
+    assert roofline.measured_peak(1, seconds=0.05, repeats=1) > 0
+
+
+def test_the_traffic_kernel_moves_the_arrays_through_its_passes():
+    """A pass reading W and M and writing their sum into both doubles them every sample; a pass
+    that only reads leaves them as they were and sums them into the output."""
+    width, groups, elements = cpu_kernel.vector_width("double"), 3, 2 * roofline.CHAINS
+    arrays = torch.cat([torch.full((groups, 1, elements, width), 1.0), torch.full((groups, 1, elements, width), 2.0)],
+                       1).double().reshape(-1)
+    out = torch.zeros(groups * width, dtype=torch.float64)
+    roofline.traffic_kernel((((0, 1), (0, 1)),), elements)(arrays, out, groups, 3, 1)
+    assert torch.equal(arrays, torch.full_like(arrays, 3.0 * 2**2))
+    roofline.traffic_kernel((((0,), ()), ((1,), ())), elements)(arrays, out, groups, 2, 2)
+    assert torch.equal(arrays, torch.full_like(arrays, 12.0))
+    torch.testing.assert_close(out, torch.full_like(out, 2 * 2 * elements * 12.0 * 1e-300), rtol=1e-12, atol=0)
+    assert roofline.traffic_floor(roofline.EXACT_PASSES, 21, 8, 1, seconds=0.02, repeats=1) > 0
 
 
 def test_the_readme_benchmark_tables_are_the_committed_records():

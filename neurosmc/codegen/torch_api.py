@@ -98,7 +98,8 @@ def _isfinite(x):
 def _fold_isfinite(module: torch.fx.GraphModule) -> None:
     """``torch.isfinite`` whole again: a composite operation is decomposed before a decomposition
     table can keep it, into (x == x) & (|x| != inf), 4 statements where the lowering's isfinite is
-    2 (x − x == 0), once per learned weight and memory element in the divergence check."""
+    one, x − x, and a conjunction of isfinite tests one more, an or (``symbolic.Finite``), once per
+    learned weight and memory element in the divergence check."""
     from torch.fx import subgraph_rewriter
 
     subgraph_rewriter.replace_pattern(module, _decomposed_isfinite, _isfinite)
