@@ -87,10 +87,12 @@ extern "C" void kernel({c}* state, const {c}* params, {c}* large_state, const {c
         for (int64_t j = 0; j < {rows["P"]}; ++j) P[j] = V::loadu(params + j * padded + b);
         V S[{rows["S"]}];
         for (int64_t j = 0; j < {rows["S"]}; ++j) S[j] = V::loadu(state + j * padded + b);
-        // the large blocks (a network's weights): this group's arrays, used in place; scratch: this thread's
-        V* L = reinterpret_cast<V*>(large_state) + (b / W) * {rows["L"]};
-        const V* Q = reinterpret_cast<const V*>(large_params) + (b / W) * {rows["Q"]};
-        V* T = reinterpret_cast<V*>(scratch) + omp_get_thread_num() * {max(1, body.scratch)};
+        // the large blocks (a network's weights): this group's arrays, used in place; scratch: this thread's.
+        // Three arrays of their own (restrict): a store into the weights does not make the compiler read
+        // a row's activation or a seed's mask in scratch again for every weight
+        V* __restrict__ L = reinterpret_cast<V*>(large_state) + (b / W) * {rows["L"]};
+        const V* __restrict__ Q = reinterpret_cast<const V*>(large_params) + (b / W) * {rows["Q"]};
+        V* __restrict__ T = reinterpret_cast<V*>(scratch) + omp_get_thread_num() * {max(1, body.scratch)};
         (void)L; (void)Q; (void)T;
         for (int64_t k = first; k < first + count; ++k) {{
             const {c}* r = reference + k * {stride};
