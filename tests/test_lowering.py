@@ -434,7 +434,9 @@ def test_all_of_isfinite_tests_matches_torch(columns):
         return {"both": (torch.isfinite(a) & torch.isfinite(b)).all(-1),
                 "every": torch.isfinite(a * 2.0).reshape(a.shape[0], -1).all(-1),
                 "with_a_comparison": (torch.isfinite(a) & (b < 3.0)).all(-1),
-                "none": (~torch.isfinite(b)).any(-1)}
+                "none": (~torch.isfinite(b)).any(-1),
+                "with_constants": (torch.isfinite(a) & (torch.arange(a.shape[-1]) != 1)).all(-1),
+                "and_true": (torch.isfinite(b) & (torch.arange(a.shape[-1]) >= 0)).all(-1)}
 
     got = lowered(code, {"a": a, "b": b})
     expected = code(a, b)

@@ -669,7 +669,7 @@ def reduce(x: View, dims: tuple[int, ...], keepdim: bool, combine: Callable, ide
     mask = isinstance(identity, bool)
     out = Buffer(f, "T", f.reserve(max(1, math.prod(kept_shape))), math.prod(kept_shape), mask)
     if identity is True and isinstance(_probe(moved, Function(f.ctype)), Finite):
-        _all_finite(f, moved, kept_shape, reduced_shape, combine, out)
+        _all_finite(f, moved, kept_shape, reduced_shape, out)
     else:
         _reduce_loops(f, moved, kept_shape, reduced_shape, combine, identity, out)
     result = View(out, kept_shape)
@@ -688,16 +688,25 @@ def _reduce_loops(f, moved: View, kept_shape, reduced_shape, combine, identity, 
         f.statement(f"T[{Index(out.first) + _flat(outer, kept_shape)}] = {accumulator.name};")
 
 
-def _all_finite(f, moved: View, kept_shape, reduced_shape, combine, out: Buffer) -> None:
+def _all_finite(f, moved: View, kept_shape, reduced_shape, out: Buffer) -> None:
     """``all`` of isfinite tests (:class:`~neurosmc.codegen.symbolic.Finite`): their residues
     or-ed into one accumulator, compared with 0 once after the loop (two statements an element
-    fewer, and a chain of ors, one cycle each)."""
+    fewer, and a chain of ors, one cycle each). An element that is some other truth value (a
+    test and-ed with a constant, say) joins as the residue it stands for: +0 where true, NaN
+    where false."""
     with _Loops(f, kept_shape) as outer:
-        accumulator = Finite(f, f.emit(f.constant(0.0)))
+        accumulator = f.emit(f.constant(0.0))
         with _Loops(f, reduced_shape) as inner:
-            value = combine(accumulator, moved.element([*outer, *inner]))
-            f.statement(f"{accumulator.residue.name} = {value.residue.name};")
-        f.statement(f"T[{Index(out.first) + _flat(outer, kept_shape)}] = {Finite(f, accumulator.residue).name};")
+            value = moved.element([*outer, *inner])
+            if isinstance(value, Finite):
+                residue = value.residue
+            elif isinstance(value, Mask):
+                residue = f.select(value, 0.0, math.nan)
+            else:
+                residue = 0.0 if value else math.nan
+            if isinstance(residue, Var) or residue != 0.0:
+                f.statement(f"{accumulator.name} = {accumulator.name} | {f.operand(residue)};")
+        f.statement(f"T[{Index(out.first) + _flat(outer, kept_shape)}] = {Finite(f, accumulator).name};")
 
 
 def _unflattened(x: View, dims: tuple[int, ...]) -> tuple[View, tuple[int, ...]] | None:
