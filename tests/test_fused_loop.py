@@ -7,6 +7,7 @@ exercised."""
 
 from __future__ import annotations
 
+import functools
 import math
 import warnings
 
@@ -27,7 +28,7 @@ from neurosmc.control import (
 from neurosmc.experiment import build_plant, build_reference, run_configuration
 from neurosmc.learning import MomentumFeedbackLearning
 from neurosmc.metrics import TrackingMetrics
-from neurosmc.networks import RBFLikeNetwork
+from neurosmc.networks import MLPNetwork, RBFLikeNetwork
 from neurosmc.robot import JointFriction
 from neurosmc.simulation import (
     FastPathError,
@@ -224,18 +225,26 @@ def test_an_architecture_nobody_else_uses_runs_fused(paper_arm, reference):
     assert (fast[2].log_width - start.log_width).abs().max() > 1e-12
 
 
-def test_a_diverging_seed_is_caught_at_the_same_sample(paper_arm, reference):
+# the paper's network (element by element) and one in the array form's loops, whose learning
+# update's loops have a copy for groups where no seed is lost or caught (arrays._specialised)
+NETWORKS_BOTH_FORMS = pytest.mark.parametrize("network_factory", [
+    RBFLikeNetwork, functools.partial(MLPNetwork, hidden=[16, 12])], ids=["unrolled", "loops"])
+
+
+@NETWORKS_BOTH_FORMS
+def test_a_diverging_seed_is_caught_at_the_same_sample(paper_arm, reference, network_factory):
     k1 = torch.ones(len(SEEDS), 1, dtype=torch.float64)
     k1[WIDTH + 1] = -3000.0  # a seed of the second vector pumps energy in
     plant = Plant(paper_arm, JointFriction(k1, 1.0))
-    fast = _run(plant, reference, NeuroSlidingModeController(), True)
-    eager = _run(plant, reference, NeuroSlidingModeController(), False)
+    fast = _run(plant, reference, NeuroSlidingModeController(), True, network_factory=network_factory)
+    eager = _run(plant, reference, NeuroSlidingModeController(), False, network_factory=network_factory)
     assert fast[0].diverged.nonzero().flatten().tolist() == [WIDTH + 1]
     assert fast[0].diverged_at[WIDTH + 1] >= 0
     _assert_same_run(fast, eager)
 
 
-def test_a_seed_whose_learning_update_is_not_finite_is_caught_at_that_sample(paper_arm, reference):
+@NETWORKS_BOTH_FORMS
+def test_a_seed_whose_learning_update_is_not_finite_is_caught_at_that_sample(paper_arm, reference, network_factory):
     """A seed whose rate is inf makes a non-finite update at sample 0 (inf·0 or inf·x), before its
     state is touched: it is marked diverged at 0 (its state would only go bad at sample 1) and keeps
     the weights and memory it had, on both paths."""
@@ -245,13 +254,15 @@ def test_a_seed_whose_learning_update_is_not_finite_is_caught_at_that_sample(pap
         return rule
 
     plant = _perturbed_plant(paper_arm)
-    fast = _run(plant, reference, NeuroSlidingModeController(), True, rule=rule())
-    eager = _run(plant, reference, NeuroSlidingModeController(), False, rule=rule())
+    fast = _run(plant, reference, NeuroSlidingModeController(), True, rule=rule(), network_factory=network_factory)
+    eager = _run(plant, reference, NeuroSlidingModeController(), False, rule=rule(),
+                 network_factory=network_factory)
+    initial = dict(network_factory(seeds=SEEDS, n_inputs=9, n_outputs=3).named_parameters())
     for result, _, network, learned in (fast, eager):
         assert result.diverged.nonzero().flatten().tolist() == [WIDTH + 1]
         assert result.diverged_at[WIDTH + 1] == 0
-        assert network.weight[WIDTH + 1].abs().max() == 0.0  # its initial weights, finite
-        assert all(bool(torch.isfinite(p).all()) for p in network.parameters())
+        for name, p in network.named_parameters():  # its initial weights, finite
+            assert torch.equal(p[WIDTH + 1], initial[name][WIDTH + 1]) and bool(torch.isfinite(p).all()), name
         assert all(bool(torch.isfinite(m).all()) for m in learned.memory.values())
     _assert_same_run(fast, eager)
 

@@ -30,6 +30,7 @@ from __future__ import annotations
 import contextlib
 import contextvars
 import math
+import re
 from collections.abc import Callable, Iterator, Sequence
 
 import numpy as np
@@ -560,10 +561,81 @@ def store(view: View, target: Buffer) -> None:
     store_together([(target, view)])
 
 
+_CONSTANT_ELEMENT = re.compile(r"^[A-Z]\[(\d+)\]$")  # an array's element at a fixed position (T[731])
+
+
+def _specialised(f: Function, emit_loops: Callable[[], None], targets: Sequence[Buffer] = ()) -> None:
+    """The loop nest ``emit_loops()`` writes, with a copy of it in front for the case every
+    selection on a mask the loops do not change (a seed's learning stops when it is lost; a seed
+    caught diverging keeps its weights) goes the way that computes: that copy has no selections,
+    and runs when each such mask is all set, or all clear, in the group's lanes. Both copies give
+    the same numbers bit for bit. A mask is taken where every selection on it prefers one side:
+    a value over a number, a computed value over an element of ``targets`` (its old value)."""
+    first_name, start, outer = f._count, len(f.lines), f.selections
+    f.selections = []
+    try:
+        emit_loops()
+        selections = f.selections
+    finally:
+        f.selections = outer
+    general = f.lines[start:]
+    assumed: dict[str, bool] = {}
+    for name, if_true, if_false in selections:
+        prefer = _preferred(if_true, if_false, targets)
+        if prefer is None or not _invariant(name, first_name, targets) or assumed.get(name, prefer) != prefer:
+            assumed[name] = None
+        else:
+            assumed[name] = prefer
+    assumed = {name: value for name, value in assumed.items() if value is not None}
+    if not assumed:
+        return
+    del f.lines[start:]
+    condition = " && ".join(f"{name}.zero_mask() == {'0' if value else '(1 << V::size()) - 1'}"
+                            for name, value in assumed.items())
+    f.statement(f"if ({condition}) {{")
+    known = f.assumed
+    f.assumed = {**known, **assumed}
+    try:
+        emit_loops()
+    finally:
+        f.assumed = known
+    f.statement("} else {")
+    f.lines.extend(general)
+    f.statement("}")
+
+
+def _preferred(if_true, if_false, targets: Sequence[Buffer]) -> bool | None:
+    """Which side of a selection computes: True for ``if_true``, False for ``if_false``, None if
+    neither is plainly so."""
+    def kind(x):  # 0: a number, 1: an old value of a target, 2: a value
+        if not isinstance(x, Var):
+            return 0
+        return 1 if any(x.name.startswith(f"{t.name}[") for t in targets) else 2
+    a, b = kind(if_true), kind(if_false)
+    return None if a == b else a > b
+
+
+def _invariant(name: str, first_name: int, targets: Sequence[Buffer]) -> bool:
+    """Whether the mask ``name`` holds the same value all through the loops: made before them
+    (t<i> with i below ``first_name``) or an array element at a fixed position no target covers."""
+    if name.startswith("t") and name[1:].isdigit():
+        return int(name[1:]) < first_name
+    found = _CONSTANT_ELEMENT.match(name)
+    if found is None:
+        return False
+    position = int(found.group(1))
+    return not any(name.startswith(f"{t.name}[") and t.first <= position < t.first + t.size for t in targets)
+
+
 def store_together(stores: Sequence[tuple[Buffer, View]]) -> None:
     """One loop writing each view of ``stores`` (all of one shape) into its target: every
     element's values are computed (their common parts once) before any of them is written, so a
-    value may read another's target at the position it writes."""
+    value may read another's target at the position it writes. Specialised for the masks it
+    selects on (:func:`_specialised`)."""
+    _specialised(stores[0][1].f, lambda: _store_loops(stores), [target for target, _ in stores])
+
+
+def _store_loops(stores: Sequence[tuple[Buffer, View]]) -> None:
     f, shape = stores[0][1].f, stores[0][1].shape
     with _Loops(f, shape) as index:
         written = []
@@ -669,7 +741,7 @@ def reduce(x: View, dims: tuple[int, ...], keepdim: bool, combine: Callable, ide
     mask = isinstance(identity, bool)
     out = Buffer(f, "T", f.reserve(max(1, math.prod(kept_shape))), math.prod(kept_shape), mask)
     if identity is True and isinstance(_probe(moved, Function(f.ctype)), Finite):
-        _all_finite(f, moved, kept_shape, reduced_shape, out)
+        _specialised(f, lambda: _all_finite(f, moved, kept_shape, reduced_shape, out))
     else:
         _reduce_loops(f, moved, kept_shape, reduced_shape, combine, identity, out)
     result = View(out, kept_shape)

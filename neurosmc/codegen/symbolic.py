@@ -113,6 +113,8 @@ class Function:
         self._loops = 0
         self.scratch = 0  # V elements of per-thread scratch space the code uses (``T[...]``, see :meth:`reserve`)
         self._arrays: dict[tuple, str] = {}  # compile-time number arrays (values -> name)
+        self.assumed: dict[str, bool] = {}  # masks known to be all set or all clear here (a loop's fast copy)
+        self.selections: list | None = None  # (mask name, if_true, if_false) of each select, while recorded
 
     def _fresh_name(self) -> str:
         self._count += 1
@@ -205,6 +207,10 @@ class Function:
         """Lane by lane, ``if_true`` where ``mask`` is set, else ``if_false`` (a Mask when both are)."""
         if isinstance(mask, bool):
             return if_true if mask else if_false
+        if mask.name in self.assumed:
+            return if_true if self.assumed[mask.name] else if_false
+        if self.selections is not None:
+            self.selections.append((mask.name, if_true, if_false))
         if isinstance(if_true, Mask | bool) and isinstance(if_false, Mask | bool):
             return self.emit_mask(f"V::blendv({self.mask_operand(if_false)}, {self.mask_operand(if_true)}, "
                                   f"{mask.name})")
