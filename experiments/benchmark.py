@@ -389,10 +389,10 @@ def network_section(batch: int, seconds: float, repeats: int, echo=print) -> dic
     peak = peak_flops()
     threads = available_cores() if batch >= 64 else 1  # as sim.num_threads=auto gives the kernel at B
     peak["threads"] = threads
-    peak["measured_flops_per_s"] = roofline.measured_peak(threads)
-    echo(f"  measured peak: {peak['measured_flops_per_s'] / 1e9:.1f} GFlop/s on {threads} threads")
+    measured = []  # the peak before each network and after the last: a core's speed varies on a shared machine
     rows = []
     for label, network, hidden in NETWORKS:
+        measured.append(roofline.measured_peak(threads))
         with tempfile.TemporaryDirectory() as cache:
             env = {**os.environ, "NEUROSMC_CACHE_DIR": f"{cache}/neurosmc", "TORCHINDUCTOR_CACHE_DIR": f"{cache}/torch"}
             subprocess.run([sys.executable, "-c", _WARM_UP], capture_output=True, check=True, env=env,
@@ -405,19 +405,23 @@ def network_section(batch: int, seconds: float, repeats: int, echo=print) -> dic
         if done.returncode != 0:
             raise RuntimeError(f"{label}: {done.stderr.strip().splitlines()[-1:]}")
         row = {"network": label, "hidden": list(hidden), **json.loads(done.stdout.strip().splitlines()[-1])}
-        flops = row["product_flops_per_sample"] * row["samples_per_s"]
-        row["peak_share"] = flops / peak["measured_flops_per_s"]
-        row["nominal_peak_share"] = None if peak["flops_per_s"] is None else flops / peak["flops_per_s"]
         for key, passes in (("floor_kernel_passes", roofline.KERNEL_PASSES), ("floor_fewest_passes",
                                                                               roofline.EXACT_PASSES)):
-            rate = roofline.traffic_floor(passes, row["learned_parameters"], batch, threads)
-            row[key] = {"samples_per_s": rate,
-                        "peak_share": row["product_flops_per_sample"] * rate / peak["measured_flops_per_s"]}
+            row[key] = {"samples_per_s": roofline.traffic_floor(passes, row["learned_parameters"], batch, threads)}
         rows.append(row)
         echo(f"  {label:<42} {row['learned_parameters']:>6} weights  build {row['build_s']:.1f} s "
              f"({row['compiler_peak_mib']:.0f} MiB)  {row['samples_per_s']:.3g} samples/s  "
-             f"{100 * row['peak_share']:.1f}% of peak (its traffic floor "
-             f"{100 * row['floor_fewest_passes']['peak_share']:.0f}%)")
+             f"(its traffic floor {row['floor_fewest_passes']['samples_per_s']:.3g})")
+    measured.append(roofline.measured_peak(threads))
+    peak["measured_flops_per_s"], peak["measured_flops_per_s_each"] = max(measured), measured
+    echo(f"  measured peak: {max(measured) / 1e9:.1f} GFlop/s on {threads} threads (the highest of "
+         f"{', '.join(f'{m / 1e9:.1f}' for m in measured)})")
+    for row in rows:
+        flops = row["product_flops_per_sample"] * row["samples_per_s"]
+        row["peak_share"] = flops / peak["measured_flops_per_s"]
+        row["nominal_peak_share"] = None if peak["flops_per_s"] is None else flops / peak["flops_per_s"]
+        for key in ("floor_kernel_passes", "floor_fewest_passes"):
+            row[key]["peak_share"] = row["product_flops_per_sample"] * row[key]["samples_per_s"] / max(measured)
     return {"section": "networks", "setup": {"batch": batch, "seconds": seconds, "repeats": repeats, **peak},
             "rows": rows}
 
@@ -429,7 +433,9 @@ def networks_markdown(result: dict) -> str:
     if setup.get("flops_per_s"):
         nominal = (f"; nominal {setup['flops_per_s'] / 1e9:.1f} GFlop/s = {setup['cores']} cores x 2 FMA x "
                    f"{setup['doubles_per_vector']} doubles x 2 x {setup['mhz']:.0f} MHz")
-    peak = (f"; peak {measured / 1e9:.1f} GFlop/s measured on {setup['threads']} threads{nominal}" if measured
+    each = setup.get("measured_flops_per_s_each", [])
+    spread = f", the highest of {len(each)} measurements from {min(each) / 1e9:.1f}" if len(each) > 1 else ""
+    peak = (f"; peak {measured / 1e9:.1f} GFlop/s measured on {setup['threads']} threads{spread}{nominal}" if measured
             else nominal)
     lines = [f"### networks (neuro-SMC, B = {setup['batch']}, float64{peak})", ""]
     floors = all("floor_fewest_passes" in r for r in result["rows"])

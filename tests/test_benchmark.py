@@ -76,7 +76,9 @@ def test_the_networks_section_builds_each_network_from_empty_caches(tmp_path, mo
     assert row["kernel"] == "built" and row["build_s"] > 0 and row["samples_per_s"] > 0 and row["diverged"] == 0
     assert row["samples"] >= 50  # at least the probe's: long enough for a rate
     assert 0 < row["peak_share"] < 1 and result["setup"]["flops_per_s"] > 0
-    assert result["setup"]["measured_flops_per_s"] > 0 and result["setup"]["threads"] == 1  # B = 8: one thread
+    assert result["setup"]["threads"] == 1  # B = 8: one thread
+    each = result["setup"]["measured_flops_per_s_each"]  # before the network and after it; the highest counts
+    assert len(each) == 2 and min(each) > 0 and result["setup"]["measured_flops_per_s"] == max(each)
     for floor in (row["floor_kernel_passes"], row["floor_fewest_passes"]):
         assert floor["samples_per_s"] > 0 and floor["peak_share"] == pytest.approx(
             floor["samples_per_s"] * row["product_flops_per_sample"] / result["setup"]["measured_flops_per_s"])
