@@ -144,11 +144,12 @@ def traffic_floor(passes: Sequence[Pass], weights: int, batch: int, threads: int
     out = torch.zeros(groups * width, dtype=torch.float64)
     start = time.perf_counter()
     kernel(arrays, out, groups, 4, threads)
-    samples = max(4, int(4 * seconds / max(time.perf_counter() - start, 1e-6)))
+    # at most 900 samples: the values stay normal numbers (×2 a sample at most, from 1e-3)
+    samples = min(900, max(4, int(4 * seconds / max(time.perf_counter() - start, 1e-6))))
     rates = []
     for _ in range(repeats):
-        arrays.fill_(1e-3)  # the values stay normal numbers: ×2 a sample at most, from 1e-3
+        arrays.fill_(1e-3)
         start = time.perf_counter()
-        kernel(arrays, out, groups, min(samples, 900), threads)
-        rates.append(groups * width * min(samples, 900) / (time.perf_counter() - start))
+        kernel(arrays, out, groups, samples, threads)
+        rates.append(groups * width * samples / (time.perf_counter() - start))
     return sorted(rates)[len(rates) // 2]

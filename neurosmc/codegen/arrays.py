@@ -571,7 +571,7 @@ def _specialised(f: Function, emit_loops: Callable[[], None], targets: Sequence[
     and runs when each such mask is all set, or all clear, in the group's lanes. Both copies give
     the same numbers bit for bit. A mask is taken where every selection on it prefers one side:
     a value over a number, a computed value over an element of ``targets`` (its old value)."""
-    first_name, start, outer = f._count, len(f.lines), f.selections
+    mark, start, outer = f.mark(), len(f.lines), f.selections
     f.selections = []
     try:
         emit_loops()
@@ -579,14 +579,11 @@ def _specialised(f: Function, emit_loops: Callable[[], None], targets: Sequence[
     finally:
         f.selections = outer
     general = f.lines[start:]
-    assumed: dict[str, bool] = {}
+    sides: dict[str, set] = {}  # each mask's preferred sides (None: no side, or the mask may change)
     for name, if_true, if_false in selections:
-        prefer = _preferred(if_true, if_false, targets)
-        if prefer is None or not _invariant(name, first_name, targets) or assumed.get(name, prefer) != prefer:
-            assumed[name] = None
-        else:
-            assumed[name] = prefer
-    assumed = {name: value for name, value in assumed.items() if value is not None}
+        invariant = f.made_before(name, mark) or _fixed_element(name, targets)
+        sides.setdefault(name, set()).add(_preferred(if_true, if_false, targets) if invariant else None)
+    assumed = {name: next(iter(side)) for name, side in sides.items() if len(side) == 1 and None not in side}
     if not assumed:
         return
     del f.lines[start:]
@@ -615,11 +612,9 @@ def _preferred(if_true, if_false, targets: Sequence[Buffer]) -> bool | None:
     return None if a == b else a > b
 
 
-def _invariant(name: str, first_name: int, targets: Sequence[Buffer]) -> bool:
-    """Whether the mask ``name`` holds the same value all through the loops: made before them
-    (t<i> with i below ``first_name``) or an array element at a fixed position no target covers."""
-    if name.startswith("t") and name[1:].isdigit():
-        return int(name[1:]) < first_name
+def _fixed_element(name: str, targets: Sequence[Buffer]) -> bool:
+    """Whether ``name`` is an array element at a fixed position that no target covers (so the
+    loops do not change it)."""
     found = _CONSTANT_ELEMENT.match(name)
     if found is None:
         return False

@@ -116,6 +116,14 @@ class Function:
         self.assumed: dict[str, bool] = {}  # masks known to be all set or all clear here (a loop's fast copy)
         self.selections: list | None = None  # (mask name, if_true, if_false) of each select, while recorded
 
+    def mark(self) -> int:
+        """A point in the code made so far, for :meth:`made_before`."""
+        return self._count
+
+    def made_before(self, name: str, mark: int) -> bool:
+        """Whether ``name`` is a value this function made before ``mark`` (not in code after it)."""
+        return name.startswith("t") and name[1:].isdigit() and int(name[1:]) < mark
+
     def _fresh_name(self) -> str:
         self._count += 1
         return f"t{self._count - 1}"
