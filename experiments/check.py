@@ -5,7 +5,9 @@
 It takes run.py's overrides, builds the components and the kernel the run would build (so the run
 then loads it from the cache), and prints one line: ``fused: ...`` (exit status 0) or ``not fused:
 <the reason>`` (exit status 1; the run would fall back to the eager loop, or fail under
-sim.fast=true). A bad override is one ``error:`` line and exit status 2, as for run.py.
+sim.fast=true), each with the components' per-seed state (``state: controller.integral (3,)``, or
+``none``). A bad override, or a component outside a protocol (one that changes itself when
+called), is one ``error:`` line and exit status 2, as for run.py.
 """
 
 from __future__ import annotations  # noqa: I001 (experiments.startup first, below)
@@ -28,9 +30,9 @@ def check(overrides: list[str]) -> int:
                               parts["q0"], parts["seeds"], parts["network_factory"], parts["learning"],
                               parts["metrics"]())
     if verdict.fused:
-        print(f"fused: {verdict.components} (kernel {verdict.kernel}, {verdict.build_s:.1f} s)")
+        print(f"fused: {verdict.components} (kernel {verdict.kernel}, {verdict.build_s:.1f} s); state: {verdict.state}")
         return 0
-    print(f"not fused: {verdict.reason}")
+    print(f"not fused: {verdict.reason}; state: {verdict.state}")
     return 1
 
 

@@ -31,6 +31,8 @@ from neurosmc.simulation import (
     fused_loop_or_reason,
     simulate,
 )
+from neurosmc.simulation.closed_loop import starting_state
+from neurosmc.simulation.component_state import describe
 from neurosmc.simulation.perturbations import Amount, is_on, per_seed_amount
 from neurosmc.trajectories import CartesianPath, JointReference, joint_reference_from_cartesian
 
@@ -245,7 +247,10 @@ def check_components(plant: Plant, reference: JointReference, controller, q0,
                      network_factory: NetworkFactory | None = None, seed: int = 0) -> None:
     """One control sample of one seed at q0, eagerly, before anything is written or compiled: the
     sizes of the gains against the arm, and the network's inputs and outputs, fail here as one-line
-    ``ValueError``s (a shape error of the components' own code too)."""
+    ``ValueError``s (a shape error of the components' own code too), and so does a component that
+    changes its own attributes when called (:mod:`neurosmc.simulation.mutation`: the sample runs
+    twice) or a state outside the protocol (:mod:`neurosmc.simulation.component_state`)."""
+    from neurosmc.simulation import component_state, mutation
     from neurosmc.simulation.control_sample import control_sample
 
     robot = plant.robot
@@ -256,10 +261,18 @@ def check_components(plant: Plant, reference: JointReference, controller, q0,
     q = torch.as_tensor(q0, dtype=robot.dtype, device=robot.device).reshape(1, n)
     params = {} if network is None else {k: p.detach() for k, p in network.named_parameters()}
     ref = reference.to(dtype=robot.dtype, device=robot.device)
+    state = component_state.declared_state("controller", controller, 1, n, robot.dtype, robot.device)
+
+    def sample():
+        out = control_sample(controller, network, None, q, torch.zeros_like(q), ref.q[0], ref.qd[0], ref.qdd[0],
+                             params, {}, torch.ones(1, dtype=torch.bool, device=robot.device), state)
+        plant.net_torque(q, torch.zeros_like(q), out.control.tau)
+        return out
+
     try:
         with torch.no_grad():
-            out = control_sample(controller, network, None, q, torch.zeros_like(q), ref.q[0], ref.qd[0], ref.qdd[0],
-                                 params, {}, torch.ones(1, dtype=torch.bool, device=robot.device))
+            out = mutation.refuse_mutation(sample, {"controller": controller, "network": network,
+                                                    "friction": plant.friction})
     except (RuntimeError, IndexError) as exc:  # a shape that does not fit, inside a component
         raise ValueError(f"{type(controller).__name__}"
                          f"{'' if network is None else ' / ' + type(network).__name__} does not fit the "
@@ -312,14 +325,16 @@ def run_configuration(
 @dataclasses.dataclass(frozen=True)
 class FastPathCheck:
     """Whether a configuration's run takes the fused kernel: ``components`` (controller / network /
-    rule), ``reason`` (one line, None when fused), ``kernel`` (``built`` now or ``cached``) and
-    ``build_s`` (seconds capturing, generating and compiling it, or loading it)."""
+    rule), ``reason`` (one line, None when fused), ``kernel`` (``built`` now or ``cached``),
+    ``build_s`` (seconds capturing, generating and compiling it, or loading it) and ``state``: the
+    components' per-seed state, ``controller.integral (3,)`` (``none`` without)."""
 
     fused: bool
     components: str
     reason: str | None = None
     kernel: str | None = None
     build_s: float = 0.0
+    state: str = "none"
 
 
 def check_fast_path(plant: Plant, reference: JointReference, controller, settings: SimulationSettings, q0,
@@ -335,21 +350,23 @@ def check_fast_path(plant: Plant, reference: JointReference, controller, setting
     names = " / ".join(n for n in (type(controller).__name__, network_summary(network)["architecture"],
                                    type(learning).__name__ if network is not None and learning is not None else None)
                        if n is not None)
+    batch, n = len(seeds), robot.n_joints
+    state = starting_state(controller, batch, n, robot.dtype, robot.device)
+    shown = describe(state)
     if settings.fast is False or not settings.fuse:
         return FastPathCheck(False, names, "sim.fast=false runs the eager loop" if settings.fast is False else
-                             "sim.fuse=false compiles the plant alone (the other components run eagerly)")
+                             "sim.fuse=false compiles the plant alone (the other components run eagerly)", state=shown)
     observers = [metrics if metrics is not None else TrackingMetrics(), TrajectoryRecorder((0,), 1)]
-    batch, n = len(seeds), robot.n_joints
     for observer in observers:
         observer.start(settings.num_samples, batch, n)
     q = torch.as_tensor(q0, dtype=robot.dtype, device=robot.device).expand(batch, n).clone()
     start = time.perf_counter()
     loop, reason = fused_loop_or_reason(plant, reference.to(dtype=robot.dtype, device=robot.device), controller,
                                         settings, q, torch.zeros_like(q), network,
-                                        learning if network is not None else None, observers)
+                                        learning if network is not None else None, observers, state)
     if loop is None:
-        return FastPathCheck(False, names, reason)
-    return FastPathCheck(True, names, kernel=loop.kernel, build_s=time.perf_counter() - start)
+        return FastPathCheck(False, names, reason, state=shown)
+    return FastPathCheck(True, names, kernel=loop.kernel, build_s=time.perf_counter() - start, state=shown)
 
 
 ProgressFactory = Callable[[str], Callable[[int, int], None]]  # label -> progress(k, total)

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import importlib
+import os
 from pathlib import Path
 
 import pytest
@@ -10,6 +12,21 @@ import torch
 from neurosmc.robot import RigidBodyRobot, asset_path
 
 torch.set_num_threads(1)
+
+ALLOW_MISSING_ORACLES = "NEUROSMC_ALLOW_MISSING_ORACLES"  # =1: a test whose oracle is not installed is skipped
+
+
+def oracle(module: str):
+    """The independent implementation a test checks against (Pinocchio), imported. Missing, the
+    test module fails to load: the suite does not pass without its oracles (the dev extra installs
+    them), unless NEUROSMC_ALLOW_MISSING_ORACLES=1 skips those tests instead."""
+    try:
+        return importlib.import_module(module)
+    except ImportError as exc:
+        if os.environ.get(ALLOW_MISSING_ORACLES) == "1":
+            pytest.skip(f"{module}, the oracle of these tests, is not installed", allow_module_level=True)
+        raise ImportError(f"{module}, the oracle of these tests, is not installed (pip install -e '.[dev]'; "
+                          f"{ALLOW_MISSING_ORACLES}=1 skips them)") from exc
 
 PAPER_Q0 = (0.6378, 0.8260, -1.2445)
 SEVEN_DOF_URDF = Path(__file__).resolve().parent / "assets" / "seven_dof_arm.urdf"

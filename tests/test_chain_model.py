@@ -15,10 +15,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 import torch
+from conftest import oracle
 
 from neurosmc.robot import RigidBodyRobot, asset_path, chain_model_from_urdf
 
-pin = pytest.importorskip("pinocchio")
+pin = oracle("pinocchio")
 
 SEVEN_DOF_URDF = Path(__file__).resolve().parent / "assets" / "seven_dof_arm.urdf"
 URDFS = {"paper_arm": asset_path("three_link_rods.urdf"), "seven_dof_arm": SEVEN_DOF_URDF}

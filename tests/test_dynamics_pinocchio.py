@@ -22,8 +22,9 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from conftest import oracle
 
-pin = pytest.importorskip("pinocchio")
+pin = oracle("pinocchio")
 
 import torch  # noqa: E402
 

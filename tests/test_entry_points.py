@@ -11,6 +11,9 @@ import time
 from pathlib import Path
 
 import pytest
+from conftest import oracle
+
+from experiments.docs_pages import code_blocks, section
 
 pytestmark = pytest.mark.slow  # processes end to end: left out of make test-fast
 
@@ -243,7 +246,7 @@ def test_every_experiment_file_runs(tmp_path, experiment):
 def test_the_panda_runs_from_one_override(tmp_path, overrides):
     """robot=panda: its own start configuration; the slanted circle by damped least squares (the
     fused kernel of a 7-joint arm), or a joint sinusoid."""
-    pytest.importorskip("pinocchio")  # (the dev extra, which also brings example-robot-data)
+    oracle("pinocchio")  # (the dev extra, which also brings example-robot-data)
     out = tmp_path / "panda"
     proc = _run("run.py", out, *overrides, *TINY, "figures=false")
     assert proc.returncode == 0, proc.stderr
@@ -304,7 +307,21 @@ def test_check_says_whether_a_configuration_fuses_without_running_it(tmp_path):
     assert "special_erfcx" in line and "special_i1" in line and "Sequential" in line
     bad = _check(tmp_path, "controller.Kx=3")
     assert bad.returncode == 2 and bad.stderr.startswith("error: ") and bad.stderr.count("\n") == 1
-    assert sorted(p.name for p in tmp_path.iterdir()) == ["user_layers"]  # no run directory, no file
+    # a controller with state: named with the verdict; one that keeps it in an attribute: refused, exit 2
+    (tmp_path / "user_controllers.py").write_text(
+        code_blocks("python", section("Components with state"))[0]
+        + "\n\nclass Rebinds(SlidingModeController):\n    def __call__(self, e, ed, q_n=None):\n"
+        "        self.z = e\n        return super().__call__(e, ed)\n")
+    user = {"PYTHONPATH": str(tmp_path)}
+    stateful = _check(tmp_path, "controller=smc", "controller._target_=user_controllers.IntegralSMC", *TINY, env=user)
+    assert stateful.returncode == 0, stateful.stderr
+    assert stateful.stdout.startswith("fused: IntegralSMC (kernel ")
+    assert stateful.stdout.rstrip().endswith("; state: controller.integral (3,)")
+    rebinds = _check(tmp_path, "controller=smc", "controller._target_=user_controllers.Rebinds", *TINY, env=user)
+    assert rebinds.returncode == 2 and rebinds.stderr.count("\n") == 1
+    assert rebinds.stderr.startswith("error: Rebinds rebinds its tensor attribute z when it is called")
+    assert sorted(p.name for p in tmp_path.iterdir() if p.name != "__pycache__") == [
+        "user_controllers.py", "user_layers"]  # no run directory, no file
 
 
 def test_a_run_that_loses_seeds_says_so_beside_its_errors(tmp_path):

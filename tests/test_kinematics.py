@@ -9,9 +9,8 @@ from __future__ import annotations
 import math
 
 import numpy as np
-import pytest
 import torch
-from conftest import PAPER_Q0, batch_sizes, robots
+from conftest import PAPER_Q0, batch_sizes, oracle, robots
 
 
 def _configurations(n: int, batch: int, seed: int) -> torch.Tensor:
@@ -64,7 +63,7 @@ def test_jacobian_linear_rows_match_finite_differences(robot, batch):
 def test_jacobian_angular_rows_match_pinocchio(robot):
     """Angular rows: the joint axes in the world frame. Pinocchio's frame Jacobian with
     LOCAL_WORLD_ALIGNED is the same object (world axes, reference point at the tool frame)."""
-    pin = pytest.importorskip("pinocchio")
+    pin = oracle("pinocchio")
     model = pin.buildModelFromUrdf(str(robot.urdf_path))
     data = model.createData()
     frame = model.getFrameId(robot.model.end_effector, pin.FrameType.BODY)

@@ -9,12 +9,12 @@ from importlib import metadata
 import numpy as np
 import pytest
 import torch
-from conftest import PAPER_Q0, assert_round_off
+from conftest import PAPER_Q0, assert_round_off, oracle
 
 from neurosmc.robot import RigidBodyRobot, unrolled
 from neurosmc.trajectories import SlantedCircle, joint_reference_from_cartesian
 
-pin = pytest.importorskip("pinocchio")
+pin = oracle("pinocchio")
 try:
     metadata.distribution("example-robot-data")
 except metadata.PackageNotFoundError:  # pragma: no cover - the dev extra installs it

@@ -13,6 +13,7 @@ from neurosmc.learning import MomentumFeedbackLearning
 from neurosmc.networks import RBFLikeNetwork
 from neurosmc.robot import JointFriction
 from neurosmc.simulation import Plant, SimulationSettings, simulate
+from neurosmc.simulation.mutation import PROBE_CALLS
 from neurosmc.trajectories import SlantedCircle
 
 SHORT = SimulationSettings(dt=1e-3, duration=0.03, plant_dt=5e-4)
@@ -92,7 +93,8 @@ def test_learning_once_per_sample_and_rk4_substeps(paper_arm, reference):
     _CountingLearning.calls = _CountingPlant.calls = 0
     simulate(_CountingPlant(paper_arm, JointFriction()), reference, controller, settings, torch.tensor(PAPER_Q0),
              network=net, learning=_CountingLearning())
-    assert _CountingLearning.calls == settings.num_samples == 10
+    # once per sample, and twice before the first (the check that no component changes itself)
+    assert _CountingLearning.calls == settings.num_samples + PROBE_CALLS == 10 + 2
     assert _CountingPlant.calls == settings.num_samples * 2 * 4  # 2 RK4 substeps of 4 stages
 
 

@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
-from conftest import PAPER_Q0, assert_round_off
+from conftest import PAPER_Q0, assert_round_off, oracle
 
 from neurosmc.control import NeuroSlidingModeController, PDController, SlidingModeController
 from neurosmc.experiment import build_plant, build_reference
@@ -19,7 +19,7 @@ from neurosmc.simulation import SimulationSettings, Tap, fused_loop, simulate
 from neurosmc.simulation.perturbations import draw_perturbations
 from neurosmc.trajectories import SlantedCircle
 
-pin = pytest.importorskip("pinocchio")
+pin = oracle("pinocchio")
 
 WIDTH = fused_loop.vector_width("double")
 SEEDS = list(range(2 * WIDTH + 3))

@@ -39,6 +39,20 @@ class CaptureError(Exception):
     """The code could not be captured as a graph (data-dependent control flow, say)."""
 
 
+class Refusal(Exception):
+    """Raised by the ``eager`` hook of :func:`capture` (a check of the caller's): passes through
+    the capture unchanged."""
+
+
+class HolderRebound(Exception):
+    """The code rebound a per-seed tensor a component holds (``where``: the holder's key and the
+    attribute path) while it was traced: a state kept in an attribute, which a graph cannot show."""
+
+    def __init__(self, key: str, where: str):
+        super().__init__(f"{key} rebinds {where}")
+        self.key, self.where = key, where
+
+
 @dataclasses.dataclass(frozen=True)
 class Captured:
     """graph: the aten graph; inputs: the placeholders' names in order (the per-seed tensors of
@@ -80,7 +94,8 @@ def module_tensors(modules: Mapping[str, nn.Module]) -> dict[str, torch.Tensor]:
 
 def capture(function: Callable[..., Mapping[str, torch.Tensor | None]], arguments: Mapping[str, torch.Tensor],
             modules: Mapping[str, nn.Module] = {}, component: str = "the code",  # noqa: B006
-            holders: Mapping[str, object] = {}, batch: int = 1) -> Captured:  # noqa: B006
+            holders: Mapping[str, object] = {}, batch: int = 1,  # noqa: B006
+            eager: Callable[[Callable[[], object]], object] | None = None) -> Captured:
     """The aten graph of ``function(**arguments)`` for one seed.
 
     Args:
@@ -93,6 +108,12 @@ def capture(function: Callable[..., Mapping[str, torch.Tensor | None]], argument
             other tensors of leading size ``batch`` when the code needs them per seed; such a tensor
             is an input of the graph under ``<key>:<where it is held>``.
         batch: B.
+        eager: runs the function's eager call before the trace (``eager(run)`` returns what
+            ``run()`` does); by default it is called once. The loop's check that a component does
+            not change itself runs it twice (:mod:`neurosmc.simulation.mutation`).
+
+    Raises :class:`CaptureError`, and :class:`HolderRebound` when the code rebinds a per-seed
+    tensor a component holds.
     """
     for module in modules.values():
         for name, t in [*module.named_parameters(), *module.named_buffers()]:
@@ -100,18 +121,18 @@ def capture(function: Callable[..., Mapping[str, torch.Tensor | None]], argument
                 raise CaptureError(f"{type(module).__name__}.{name} has shape {tuple(t.shape)}: a per-seed tensor (a "
                                    f"parameter or buffer) needs the seed dimension ({batch}) first")
     try:
-        return _capture(function, arguments, modules, component, {})
+        return _capture(function, arguments, modules, component, {}, eager)
     except CaptureError as plain:
         held = held_tensors(holders, batch, modules) if batch > 1 else {}
         if not held:
             raise
         try:
-            return _capture(function, arguments, modules, component, held)
+            return _capture(function, arguments, modules, component, held, eager)
         except CaptureError:
             raise plain from None
 
 
-def _capture(function, arguments, modules, component, held: Mapping[str, _Place]) -> Captured:
+def _capture(function, arguments, modules, component, held: Mapping[str, _Place], eager=None) -> Captured:
     holder = _Holder(modules)
     full = module_tensors(modules)
     full.update({name: place.tensor for name, place in held.items()})
@@ -135,11 +156,14 @@ def _capture(function, arguments, modules, component, held: Mapping[str, _Place]
                 values.append(value)
         return tuple(values)
 
+    def run():  # eagerly: lazily built constants exist before the trace
+        return traced(*swapped.values(), *arguments.values())
+
     try:
-        values = traced(*swapped.values(), *arguments.values())  # once eagerly: lazily built constants exist first
+        values = run() if eager is None else eager(run)
         _one_seeds(outputs, values, component)
         graph = torch_api.make_fx(traced)(*swapped.values(), *arguments.values())
-    except CaptureError:
+    except (CaptureError, HolderRebound, Refusal):
         raise
     except Exception as exc:  # tracing fails in many ways (data-dependent branches, unsupported ops)
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
@@ -243,18 +267,35 @@ def _put(container, steps: tuple, value):
     return container if rebuilt is child else _with(container, steps[0], rebuilt)
 
 
+def _get(container, steps: tuple):
+    for kind, key in steps:
+        container = vars(container)[key] if kind == "attr" else container[key]
+    return container
+
+
 class _installed:
-    """The held tensors' places hold ``values`` (in order) inside the block, their own after it."""
+    """The held tensors' places hold ``values`` (in order) inside the block, their own after it.
+    A place that no longer holds the value installed was rebound by the code: :class:`HolderRebound`."""
 
     def __init__(self, held: Mapping[str, _Place], values):
-        self.held, self.values = list(held.values()), list(values)
+        self.labels, self.held, self.values = list(held), list(held.values()), list(values)
 
     def __enter__(self):
         for place, value in zip(self.held, self.values, strict=True):
             for root, steps in place.places:
                 _put(root, steps, value)
 
-    def __exit__(self, *exc):
-        for place in self.held:
+    def __exit__(self, kind, *exc):
+        rebound = None
+        for label, place, value in zip(self.labels, self.held, self.values, strict=True):
             for root, steps in place.places:
+                try:
+                    still = _get(root, steps) is value
+                except (KeyError, IndexError, TypeError):
+                    still = False
+                if not still and rebound is None:
+                    rebound = label
                 _put(root, steps, place.tensor)
+        if rebound is not None and kind is None:
+            key, _, where = rebound.partition(":")
+            raise HolderRebound(key, where)

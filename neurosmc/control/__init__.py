@@ -2,7 +2,7 @@
 at the torque level, PD, computed torque and model-based SMC (eq. 9); switching functions."""
 
 from neurosmc.control.arm_model import ArmModel, ModelError
-from neurosmc.control.model_based import ComputedTorqueController, ControllerState, ModelSlidingModeController
+from neurosmc.control.model_based import ComputedTorqueController, Measurement, ModelSlidingModeController
 from neurosmc.control.pd import PDController
 from neurosmc.control.sliding_mode import (
     ControlOutput,
@@ -14,6 +14,6 @@ from neurosmc.control.sliding_mode import (
 from neurosmc.control.switching import SWITCHING, switching_function
 from neurosmc.control.torque_compensation import TorqueCompensationController
 
-__all__ = ["SWITCHING", "ArmModel", "ComputedTorqueController", "ControlOutput", "ControllerState", "ModelError",
+__all__ = ["SWITCHING", "ArmModel", "ComputedTorqueController", "ControlOutput", "Measurement", "ModelError",
            "ModelSlidingModeController", "NeuroSlidingModeController", "PDController", "SlidingModeController",
            "TorqueCompensationController", "sliding_surface", "switching_function", "tracking_errors"]

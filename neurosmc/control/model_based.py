@@ -1,7 +1,7 @@
 """Model-based controllers: computed torque, and the paper's model-based SMC (eq. 9).
 
-Both need the state, not only the errors: they declare ``uses_state`` and are called as
-``controller(e, ed, q_n, state=ControllerState(...))`` (:mod:`neurosmc.control.sliding_mode`'s
+Both need the measured state, not only the errors: they declare ``uses_measurement`` and are called as
+``controller(e, ed, q_n, measured=Measurement(...))`` (:mod:`neurosmc.control.sliding_mode`'s
 protocol). Their model is an :class:`~neurosmc.control.arm_model.ArmModel` of the same URDF, built
 from the ``robot`` (and ``friction``) the entry scripts pass to any controller that takes them.
 """
@@ -20,7 +20,7 @@ from neurosmc.control.sliding_mode import ControlOutput, SlidingModeController, 
 
 
 @dataclasses.dataclass(frozen=True)
-class ControllerState:
+class Measurement:
     """What a model-based controller sees besides the errors, all (B, n): the state and the
     desired trajectory."""
 
@@ -53,7 +53,7 @@ class ComputedTorqueController(ProportionalDerivativeGains):
     """
 
     uses_network = False
-    uses_state = True
+    uses_measurement = True
 
     def __init__(self, Kp: float | Sequence[float] = 400.0, Kd: float | Sequence[float] = 40.0,
                  model_error: Mapping | ModelError | None = None, robot=None, friction=None):
@@ -61,13 +61,14 @@ class ComputedTorqueController(ProportionalDerivativeGains):
         self.model = _model(robot, model_error, friction)
 
     def __call__(self, e: torch.Tensor, ed: torch.Tensor, q_n: torch.Tensor | None = None,
-                 state: ControllerState | None = None) -> ControlOutput:
-        if state is None:
-            raise ValueError("ComputedTorqueController needs the state (state=ControllerState(...))")
+                 measured: Measurement | None = None) -> ControlOutput:
+        if measured is None:
+            raise ValueError("ComputedTorqueController needs the measured state (measured=Measurement(...))")
         kp, kd = self.gains(e.shape[-1], e.dtype, e.device)
-        feedback = self.model.mass_matrix_times(state.q, kd * ed + kp * e)
-        tau = self.model.mass_matrix_times(state.q, state.qdd_d) + feedback + self.model.bias(state.q, state.qd)
-        return ControlOutput(tau=_with_friction(self.model, tau, state.q, state.qd), feedback=feedback,
+        feedback = self.model.mass_matrix_times(measured.q, kd * ed + kp * e)
+        q, qd = measured.q, measured.qd
+        tau = self.model.mass_matrix_times(q, measured.qdd_d) + feedback + self.model.bias(q, qd)
+        return ControlOutput(tau=_with_friction(self.model, tau, measured.q, measured.qd), feedback=feedback,
                              switching=torch.zeros_like(e), surface=sliding_surface(e, ed, kp / kd))
 
     def __repr__(self) -> str:
@@ -81,7 +82,7 @@ class ModelSlidingModeController(SlidingModeController):
     (eq. 9 has no Kc term); ``model_error``, ``robot``, ``friction`` as :class:`ComputedTorqueController`.
     """
 
-    uses_state = True
+    uses_measurement = True
 
     def __init__(self, lam: float = 10.0, Ks: float | Sequence[float] = 100.0, switching: str = "sign",
                  boundary_layer: float | Sequence[float] = 0.05, model_error: Mapping | ModelError | None = None,
@@ -90,14 +91,15 @@ class ModelSlidingModeController(SlidingModeController):
         self.model = _model(robot, model_error, friction)
 
     def __call__(self, e: torch.Tensor, ed: torch.Tensor, q_n: torch.Tensor | None = None,
-                 state: ControllerState | None = None) -> ControlOutput:
-        if state is None:
-            raise ValueError("ModelSlidingModeController needs the state (state=ControllerState(...))")
+                 measured: Measurement | None = None) -> ControlOutput:
+        if measured is None:
+            raise ValueError("ModelSlidingModeController needs the measured state (measured=Measurement(...))")
         s, switching, _, _, lam = self.feedback_terms(e, ed)  # (Kc = 0: eq. 9 has no linear term)
         model = self.model
-        tau = (model.mass_matrix_times(state.q, state.qdd_d + lam * ed)
-               + model.coriolis_times(state.q, state.qd, state.qd_d + lam * e) + model.gravity(state.q) + switching)
-        return ControlOutput(tau=_with_friction(model, tau, state.q, state.qd), feedback=switching,
+        q, qd = measured.q, measured.qd
+        tau = (model.mass_matrix_times(q, measured.qdd_d + lam * ed)
+               + model.coriolis_times(q, qd, measured.qd_d + lam * e) + model.gravity(q) + switching)
+        return ControlOutput(tau=_with_friction(model, tau, measured.q, measured.qd), feedback=switching,
                              switching=switching, surface=s)
 
     def __repr__(self) -> str:

@@ -13,6 +13,10 @@ loop can run, eagerly or fused):
 - with a network: ``input_size(n)`` and ``network_input(q_d, qd_d, qdd_d, e, ed) -> (B, I)``, and
   a ``training_signal`` (what the momentum rule's VJP is driven by) and a ``compensation_gain``
   (how q_n enters τ, for the Lyapunov rule) in its output;
+- with per-seed state (an integral, a filter, a delay line: :mod:`neurosmc.simulation.component_state`):
+  ``initial_state(batch, n, dtype, device) -> {name: (B, ...)}``; ``__call__`` is then also given
+  ``state=`` (that dict, as the last sample left it) and returns the new one in
+  ``ControlOutput.state``. A controller keeps nothing else between calls in its attributes;
 - optionally, for the stability monitors (:mod:`neurosmc.simulation.stability`):
   ``surface_gain(n, dtype, device) -> (n,)`` (λ of s) and ``switching_bound(n, dtype, device) -> ()``
   (k_m, the smallest switching gain; 0 for a law without one).
@@ -46,7 +50,8 @@ class ControlOutput:
     (eq. 22), the switching term Ks sgn(s), the sliding surface s, the signal the momentum rule is
     driven by (Kc v for reference compensation, eq. 25), and the gain through which q_n enters τ
     (Kc λ for reference compensation, eq. 20: what the Lyapunov rule of eq. 35 weighs s with);
-    the last two None without a network."""
+    the last two None without a network; ``state``: a controller's new per-seed state, by name
+    (:mod:`neurosmc.simulation.component_state`), None for a controller without state."""
 
     tau: torch.Tensor
     feedback: torch.Tensor
@@ -54,6 +59,7 @@ class ControlOutput:
     surface: torch.Tensor
     training_signal: torch.Tensor | None = None
     compensation_gain: torch.Tensor | None = None
+    state: dict[str, torch.Tensor] | None = None
 
 
 class SlidingModeController:

@@ -27,7 +27,7 @@ import torch
 from torch import nn
 
 from neurosmc.codegen import cpu_kernel, torch_api
-from neurosmc.simulation import fused_loop, stability
+from neurosmc.simulation import component_state, fused_loop, mutation, stability
 from neurosmc.simulation import observers as obs
 from neurosmc.simulation.compiled_plant import CompiledPlantIntegrator
 from neurosmc.simulation.control_sample import advance, control_sample, learned_state, prefixed
@@ -59,7 +59,9 @@ class SimulationResult:
     ``eager``); threads: CPU threads used; fallback: why the fused kernel did not run (None when
     it did or was not asked for); kernel: the fused kernel ``built`` for this run or ``cached``
     (None on the other paths); interrupted: the run stopped early at ``stop``'s request, after
-    ``num_samples`` samples."""
+    ``num_samples`` samples; state: the components' per-seed state at the end, (B, ...) each,
+    keyed ``<kind>.<name>`` ({} without; :mod:`neurosmc.simulation.component_state`): what a
+    next run resumes from."""
 
     q: torch.Tensor
     qd: torch.Tensor
@@ -74,6 +76,7 @@ class SimulationResult:
     fallback: str | None = None
     kernel: str | None = None
     interrupted: bool = False
+    state: dict[str, torch.Tensor] = dataclasses.field(default_factory=dict)
 
 
 def _initial_state(value: torch.Tensor, batch: int, n: int, dtype, device) -> torch.Tensor:
@@ -124,6 +127,7 @@ def simulate(
     observers: Sequence = (),
     progress: Callable[[int, int], None] | None = None,
     stop: Callable[[], bool] | None = None,
+    initial_state: dict[str, torch.Tensor] | None = None,
 ) -> SimulationResult:
     """Run the closed loop for ``settings.num_samples`` control samples.
 
@@ -143,8 +147,12 @@ def simulate(
         stop: asked at every sample boundary the loop can stop at (every sample on the eager loop,
             between the fused kernel's calls, which then last about a quarter of a second): True
             ends the run there, every observer and the network holding the samples done.
+        initial_state: the components' state to start from (a previous run's ``result.state``, to
+            resume it), else what each declares (:mod:`neurosmc.simulation.component_state`).
 
     The network's parameters and the rule's memory after the run are written back into them.
+    A component that changes its own attributes when called is refused before the first sample
+    (:class:`~neurosmc.simulation.mutation.ComponentMutation`, a ``ValueError``).
     """
     robot = plant.robot
     n, dtype, device = robot.n_joints, robot.dtype, robot.device
@@ -165,6 +173,12 @@ def simulate(
     qd = _initial_state(torch.zeros(n) if qd0 is None else qd0, batch, n, dtype, device)
     if not controller.uses_network:
         network = learning = None
+    for kind, component in (("friction model", plant.friction), ("sensor", plant.sensor), ("network", network)):
+        if component_state.declares_state(component):
+            raise ValueError(f"{component_state.component_name(component)} (the {kind}) declares a state "
+                             f"(initial_state), which the loop carries for controllers only so far "
+                             f"({component_state.PROTOCOL})")
+    state = starting_state(controller, batch, n, dtype, device, initial_state)
     for observer in observers:
         observer.start(num_samples, batch, n)
 
@@ -172,29 +186,48 @@ def simulate(
     fallback = None
     if settings.fast == "auto" or (settings.fast is True and settings.fuse):
         loop, fallback = fused_loop_or_reason(plant, reference, controller, settings, q, qd, network, learning,
-                                              observers)
+                                              observers, state)
         if loop is not None:
             return _run_fused(loop, settings, progress, setup, stop)
         if settings.fast is True:
             raise FastPathError(f"sim.fast=true: {fallback} (sim.fast=auto runs the eager loop instead)")
         warnings.warn(f"sim.fast=auto: {fallback}; running the eager loop", FastPathFallback, stacklevel=2)
     return _run_eager(plant, reference, controller, settings, q, qd, network, learning, observers, progress,
-                      setup, fallback, stop)
+                      setup, fallback, stop, state)
+
+
+def starting_state(controller, batch: int, n: int, dtype, device,
+                   given: dict[str, torch.Tensor] | None = None) -> dict[str, torch.Tensor]:
+    """The components' state a run starts from: what each declares, or ``given`` (a previous run's
+    final state) in its place, checked against the declaration: the same names and shapes."""
+    declared = component_state.declared_state("controller", controller, batch, n, dtype, device)
+    if given is None:
+        return declared
+    shapes = {k: tuple(v.shape) for k, v in given.items()}
+    if shapes != {k: tuple(v.shape) for k, v in declared.items()}:
+        raise ValueError(f"the state to resume from ({shapes or 'none'}) is not the state the components declare "
+                         f"({component_state.describe(declared)}, B = {batch})")
+    return {k: v.detach().to(dtype=dtype, device=device).clone() for k, v in given.items()}
 
 
 def fused_loop_or_reason(plant: Plant, reference: JointReference, controller, settings: SimulationSettings,
-                         q: torch.Tensor, qd: torch.Tensor, network=None, learning=None, observers: Sequence = ()
+                         q: torch.Tensor, qd: torch.Tensor, network=None, learning=None, observers: Sequence = (),
+                         state: dict[str, torch.Tensor] | None = None
                          ) -> tuple[fused_loop.FusedClosedLoop | None, str | None]:
     """The fused kernel for these components (built, or loaded from the cache), or None and the
     one-line reason it cannot be: this torch, this plant, an operation of a component, a kernel that
     does not build, or any other failure while it is generated. q, qd: (B, n); the observers
-    already started. ``ValueError`` for shapes the eager loop refuses too."""
+    already started; state: the components' starting state (what they declare by default).
+    ``ValueError`` for shapes the eager loop refuses too, and for a component that changes its own
+    attributes when called (:class:`~neurosmc.simulation.mutation.ComponentMutation`)."""
     reason = torch_api.missing() or fused_loop.unsupported(plant)
     if reason is not None:
         return None, reason
     try:
+        if state is None:
+            state = starting_state(controller, q.shape[0], q.shape[1], q.dtype, q.device)
         return fused_loop.FusedClosedLoop(plant, reference, controller, settings, q, qd, network, learning,
-                                          observers, unroll_limit=settings.unroll_limit), None
+                                          observers, unroll_limit=settings.unroll_limit, state=state), None
     except (fused_loop.NotFusable, torch_api.KernelBuildError) as exc:
         return None, str(exc)
     except ValueError:  # shapes the eager loop refuses too: the user's error, not the kernel's
@@ -218,7 +251,7 @@ def _run_fused(loop: fused_loop.FusedClosedLoop, settings: SimulationSettings, p
     return SimulationResult(q=loop.q, qd=loop.qd, diverged=~active, diverged_at=loop.diverged_at,
                             num_samples=done, wall_time_s=wall, setup_time_s=start - setup,
                             plant_path="fused", path="fused", threads=threads, kernel=loop.kernel,
-                            interrupted=done < settings.num_samples)
+                            interrupted=done < settings.num_samples, state=loop.component_state())
 
 
 class _Threads:
@@ -239,7 +272,7 @@ class _Threads:
 
 
 def _run_eager(plant, reference, controller, settings, q, qd, network, learning, observers, progress,
-               setup, fallback, stop=None) -> SimulationResult:
+               setup, fallback, stop=None, held=None) -> SimulationResult:
     batch, n = q.shape
     threads = settings.num_threads or eager_threads(batch)
     report_every = max(1, settings.num_samples // 100)  # about a hundred progress reports
@@ -252,7 +285,9 @@ def _run_eager(plant, reference, controller, settings, q, qd, network, learning,
     active = torch.ones(batch, dtype=torch.bool, device=q.device)
     diverged_at = torch.full((batch,), -1, dtype=torch.long, device=q.device)
     gains = stability.controller_gains(controller, n, q.dtype, q.device)
+    held = dict(held or {})
     with torch.no_grad(), _Threads(threads):
+        refuse_mutation(plant, reference, controller, network, learning, q, qd, params, memory, active, held)
         integrate, plant_path = _plant_integrator(plant, settings, q, qd)
         done = 0
         switch, changed = plant.change_sample(settings.dt), plant.changed()
@@ -266,7 +301,7 @@ def _run_eager(plant, reference, controller, settings, q, qd, network, learning,
                 q_d, qd_d = reference.q[k], reference.qd[k]
                 q_seen, qd_seen = plant.measured(q, qd, k)  # the sensor's noise, if any
                 out = control_sample(controller, network, learning, q_seen, qd_seen, q_d, qd_d, reference.qdd[k],
-                                     params, memory, active)
+                                     params, memory, active, held)
                 if observers:
                     norms = (None, None) if learning is None else learning.norms(out.params, out.memory)
                     sample = Sample(
@@ -274,6 +309,7 @@ def _run_eager(plant, reference, controller, settings, q, qd, network, learning,
                         control=out.control, q_n=out.q_n, position=plant.end_effector_position(q),
                         position_d=None if reference.position is None else reference.position[k],
                         active=active, update_norm=norms[0], weight_norm=norms[1], qdd_d=reference.qdd[k],
+                        state=held,
                         stability=None if gains is None else functools.partial(
                             _stability, now, q, qd, reference.qdd[k], out, gains),
                     )
@@ -285,9 +321,9 @@ def _run_eager(plant, reference, controller, settings, q, qd, network, learning,
                     for observer in watchers:
                         observer.on_sample(sample)
                 q_next, qd_next = (integrate_changed if after else integrate)(q, qd, out.control.tau)
-                q, qd, active, diverged_at, learned = advance(
+                q, qd, active, diverged_at, learned, held = advance(
                     q, qd, q_next, qd_next, active, diverged_at, k, settings.divergence_velocity,
-                    learned_state(params, memory), learned_state(out.params, out.memory))
+                    learned_state(params, memory), learned_state(out.params, out.memory), held, out.state)
                 params, memory = prefixed(learned, "param."), prefixed(learned, "memory.")
                 done = k + 1
                 if progress is not None and (k % report_every == 0 or k == settings.num_samples - 1):
@@ -306,7 +342,23 @@ def _run_eager(plant, reference, controller, settings, q, qd, network, learning,
     return SimulationResult(q=q.clone(), qd=qd.clone(), diverged=~active, diverged_at=diverged_at,
                             num_samples=done, wall_time_s=wall, setup_time_s=start - setup,
                             plant_path=plant_path, path="compiled" if plant_path == "compiled" else "eager",
-                            threads=threads, fallback=fallback, interrupted=done < settings.num_samples)
+                            threads=threads, fallback=fallback, interrupted=done < settings.num_samples,
+                            state={k: v.clone() for k, v in held.items()})
+
+
+def refuse_mutation(plant: Plant, reference: JointReference, controller, network, learning, q, qd, params, memory,
+                    active, state) -> None:
+    """The first sample's components run twice on the same inputs (the controller, the network and
+    its rule; the sensor; the friction): a component whose attributes the second call changes is
+    refused (:func:`neurosmc.simulation.mutation.refuse_mutation`). Nothing of the run is changed."""
+    def sample():
+        q_seen, qd_seen = plant.measured(q, qd, 0)
+        out = control_sample(controller, network, learning, q_seen, qd_seen, reference.q[0], reference.qd[0],
+                             reference.qdd[0], params, memory, active, state)
+        plant.net_torque(q, qd, out.control.tau)
+
+    mutation.refuse_mutation(sample, {"controller": controller, "network": network, "learning": learning,
+                                      "sensor": plant.sensor, "friction": plant.friction})
 
 
 def _stability(plant, q, qd, qdd_d, out, gains) -> dict[str, torch.Tensor]:

@@ -3,11 +3,12 @@ tensors every sample, and the fused kernel of the fast path is generated from th
 (captured for one seed and lowered, :mod:`neurosmc.simulation.fused_loop`).
 
 ``control_sample`` is steps 1–4 of the closed loop (errors, network, controller, learning);
-``advance`` is step 7 (divergence: a seed whose state or learned weights are not finite, or whose
-velocity is too high, is frozen).
+``advance`` is step 7 (divergence: a seed whose state, components' state or learned weights are
+not finite, or whose velocity is too high, is frozen).
 
 Shapes: q, qd: (B, n); q_d, qd_d, qdd_d: (n,) (shared by the seeds); params and memory: dicts of
-(B, ...) tensors; active: (B,) bool.
+(B, ...) tensors; state: the components' per-seed state, a dict of (B, ...) tensors keyed
+``<kind>.<name>`` (:mod:`neurosmc.simulation.component_state`); active: (B,) bool.
 """
 
 from __future__ import annotations
@@ -18,7 +19,8 @@ import functools
 import torch
 from torch import nn
 
-from neurosmc.control import ControllerState, ControlOutput, tracking_errors
+from neurosmc.control import ControlOutput, Measurement, tracking_errors
+from neurosmc.simulation import component_state
 
 Tensors = dict[str, torch.Tensor]
 
@@ -27,7 +29,7 @@ Tensors = dict[str, torch.Tensor]
 class ControlSampleOutput:
     """e, ed: (B, n) errors; control: the controller's output; q_n: (B, n) network output or None;
     params, memory: the network's parameters and the rule's memory after this sample's update
-    (unchanged without learning)."""
+    (unchanged without learning); state: the components' state after this sample ({} without)."""
 
     e: torch.Tensor
     ed: torch.Tensor
@@ -35,6 +37,7 @@ class ControlSampleOutput:
     q_n: torch.Tensor | None
     params: Tensors
     memory: Tensors
+    state: Tensors = dataclasses.field(default_factory=dict)
 
 
 def learned_state(params: Tensors, memory: Tensors) -> Tensors:
@@ -55,47 +58,58 @@ def network_forward(network: nn.Module, params: Tensors, u: torch.Tensor) -> tor
 
 def control_sample(controller, network: nn.Module | None, learning, q: torch.Tensor, qd: torch.Tensor,
                    q_d: torch.Tensor, qd_d: torch.Tensor, qdd_d: torch.Tensor, params: Tensors, memory: Tensors,
-                   active: torch.Tensor) -> ControlSampleOutput:
+                   active: torch.Tensor, state: Tensors | None = None) -> ControlSampleOutput:
     """Errors (eq. 2), the network's output q_n, the controller's torque (eq. 17 or 20), and one
-    learning update of the network through the VJP autograd computes (eqs. 22–26)."""
+    learning update of the network through the VJP autograd computes (eqs. 22–26). ``state``: the
+    components' state at this sample (a stateful controller's, ``controller.<name>``)."""
     e, ed = tracking_errors(q_d, qd_d, q, qd)
+    given = component_state.of_kind(state or {}, "controller")
 
     def control(q_n):
-        if getattr(controller, "uses_state", False):  # a model-based law: it sees the state too
-            state = ControllerState(q, qd, q_d.expand_as(q), qd_d.expand_as(q), qdd_d.expand_as(q))
-            return controller(e, ed, q_n, state=state)
-        return controller(e, ed) if q_n is None else controller(e, ed, q_n)
+        kwargs = {}
+        if getattr(controller, "uses_measurement", False):  # a model-based law: it sees the state too
+            kwargs["measured"] = Measurement(q, qd, q_d.expand_as(q), qd_d.expand_as(q), qdd_d.expand_as(q))
+        if given:
+            kwargs["state"] = given
+        return controller(e, ed, **kwargs) if q_n is None else controller(e, ed, q_n, **kwargs)
+
+    def output(out: ControlOutput, q_n, params, memory) -> ControlSampleOutput:
+        new = component_state.checked_step("controller", controller, given, out.state)
+        return ControlSampleOutput(e, ed, out, q_n, params, memory, new)
 
     if network is None:
-        return ControlSampleOutput(e, ed, control(None), None, params, memory)
+        return output(control(None), None, params, memory)
     u = controller.network_input(q_d.expand_as(q), qd_d.expand_as(q), qdd_d.expand_as(q), e, ed)
     if learning is None:
         q_n = network_forward(network, params, u)
-        return ControlSampleOutput(e, ed, control(q_n), q_n, params, memory)
+        return output(control(q_n), q_n, params, memory)
     q_n, pullback = torch.func.vjp(lambda p: network_forward(network, p, u), params)
     out = control(q_n)
     (grads,) = pullback(learning.signal(out))  # (∂q_n/∂w)ᵀ signal for every parameter
     params, memory = learning.update(params, grads, memory, active)
-    return ControlSampleOutput(e, ed, out, q_n, params, memory)
+    return output(out, q_n, params, memory)
 
 
 def advance(q: torch.Tensor, qd: torch.Tensor, q_next: torch.Tensor, qd_next: torch.Tensor, active: torch.Tensor,
             diverged_at: torch.Tensor, k: int | torch.Tensor, limit: float, learned: Tensors | None = None,
-            learned_next: Tensors | None = None):
+            learned_next: Tensors | None = None, state: Tensors | None = None, state_next: Tensors | None = None):
     """The state after an integration step, per seed: a seed whose new state is not finite or
     has |q̇| > ``limit``, or whose learning update left a parameter or the rule's memory not
-    finite, is marked diverged at sample ``k`` and keeps its old state (and its old weights).
+    finite, or whose components' new state is not finite, is marked diverged at sample ``k`` and
+    keeps its old state (and its old weights).
 
     learned, learned_next: the parameters and memory before and after this sample's update, dicts
-    of (B, ...) tensors with the same keys (None without learning).
-    Returns (q, qd, active, diverged_at, learned); diverged_at: (B,) the sample a seed diverged
-    at, or −1; learned: learned_next, but learned for a seed caught at this sample ({} without).
+    of (B, ...) tensors with the same keys (None without learning); state, state_next: the
+    components' state before and after this sample, the same (None without).
+    Returns (q, qd, active, diverged_at, learned, state); diverged_at: (B,) the sample a seed
+    diverged at, or −1; learned: learned_next, but learned for a seed caught at this sample ({}
+    without); state: state_next for the seeds still active, state for the others ({} without).
     """
     healthy = (torch.isfinite(q_next).all(-1) & torch.isfinite(qd_next).all(-1)
                & (qd_next.abs() <= limit).all(-1))
-    learned_next = learned_next or {}
+    learned_next, state_next = learned_next or {}, state_next or {}
     of_shape: dict[torch.Size, list[torch.Tensor]] = {}  # a parameter and its memory: checked in one pass
-    for value in learned_next.values():
+    for value in [*learned_next.values(), *state_next.values()]:
         of_shape.setdefault(value.shape, []).append(value)
     for values in of_shape.values():
         finite = functools.reduce(torch.logical_and, [torch.isfinite(value) for value in values])
@@ -108,4 +122,6 @@ def advance(q: torch.Tensor, qd: torch.Tensor, q_next: torch.Tensor, qd_next: to
     # handling of an inactive seed: no step, its momentum forgotten)
     kept = {key: torch.where(caught.view(-1, *([1] * (value.dim() - 1))), learned[key], value)
             for key, value in learned_next.items()}
-    return torch.where(keep, q_next, q), torch.where(keep, qd_next, qd), active, diverged_at, kept
+    held = {key: torch.where(active.view(-1, *([1] * (value.dim() - 1))), value, state[key])  # frozen as q is
+            for key, value in state_next.items()}
+    return torch.where(keep, q_next, q), torch.where(keep, qd_next, qd), active, diverged_at, kept, held

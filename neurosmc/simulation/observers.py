@@ -18,7 +18,9 @@ Records (``on_records``) are a dict: ``index`` (R,) the sample indices and ``tim
 per-seed fields (R, S, ...) for the tap's S seeds, in the tap's order: ``q qd e ed tau feedback
 switching surface position active q_n update_norm weight_norm lyapunov sliding uncovered margin``
 (the last four, :mod:`neurosmc.simulation.stability`, where the controller offers them); shared
-ones (R, ...): ``q_d qd_d position_d``. A field the run does not have (q_n without a network) is
+ones (R, ...): ``q_d qd_d position_d``. The field ``state`` records every component's state at
+the sample (:mod:`neurosmc.simulation.component_state`), each as ``state.<kind>.<name>`` (R, S,
+...) in its own per-seed shape. A field the run does not have (q_n without a network) is
 absent. With a ``derive`` (:class:`Tap`), also ``derived`` (R, C, S): its quantities flattened in
 their order, seeds last (each quantity's seeds contiguous, as statistics over the seeds want
 them), and ``columns``: the (name, size) of each quantity. The tensors may be views of buffers
@@ -61,6 +63,7 @@ FIELDS = {
     **{name: Field("n" if name == "uncovered" else 0, "stability") for name in STABILITY_FIELDS},
 }
 PER_SEED_FIELDS = tuple(FIELDS)
+STATE_FIELD = "state"  # a tap field: every component's state, recorded as state.<kind>.<name> (R, S, ...)
 SHARED_FIELDS = ("q_d", "qd_d", "position_d")
 NETWORK_FIELDS = tuple(name for name, field in FIELDS.items() if field.needs in ("network", "learning"))
 
@@ -74,7 +77,9 @@ class Sample:
     controller's output (τ, v, switching term, s); q_n: network output or None;
     position: (B, 3) end effector; position_d: (3,) desired end effector or None;
     active: (B,) bool, False for diverged seeds; update_norm, weight_norm: (B,) norms of Δw and
-    of the weights after this sample's update, or None without learning.
+    of the weights after this sample's update, or None without learning; state: the components'
+    per-seed state at this sample (what the controller read), (B, ...) each, keyed
+    ``<kind>.<name>`` (:mod:`neurosmc.simulation.component_state`; {} without).
     """
 
     index: int
@@ -93,6 +98,7 @@ class Sample:
     update_norm: torch.Tensor | None
     weight_norm: torch.Tensor | None = None
     qdd_d: torch.Tensor | None = None
+    state: dict[str, torch.Tensor] = dataclasses.field(default_factory=dict)
     stability: Callable[[], dict[str, torch.Tensor]] | None = dataclasses.field(default=None, repr=False,
                                                                                compare=False)
 
@@ -151,9 +157,10 @@ class Tap:
     derive: Derive | None = None
 
     def __post_init__(self):
-        unknown = [f for f in self.fields if f not in PER_SEED_FIELDS + SHARED_FIELDS]
+        known = (*PER_SEED_FIELDS, *SHARED_FIELDS, STATE_FIELD)
+        unknown = [f for f in self.fields if f not in known]
         if unknown:
-            raise ValueError(f"unknown record fields {unknown}; known: {PER_SEED_FIELDS + SHARED_FIELDS}")
+            raise ValueError(f"unknown record fields {unknown}; known: {known}")
         if int(self.every) < 1:
             raise ValueError(f"a tap's cadence must be a positive number of samples, got {self.every}")
 
@@ -178,7 +185,12 @@ def records_from_sample(sample: Sample, tap: Tap, dt: float) -> dict[str, torch.
         if seeds is not None:
             table = table.index_select(0, seeds)
         out["derived"] = table.t()[None]  # (1, C, S)
+    if STATE_FIELD in tap.fields:
+        for name, value in sample.state.items():
+            out[f"{STATE_FIELD}.{name}"] = (value if seeds is None else value.index_select(0, seeds))[None]
     for name in tap.fields:
+        if name == STATE_FIELD:
+            continue
         value = sample.field(name)
         if value is None:
             continue
@@ -207,8 +219,10 @@ def sample_from(index, time, fields: dict[str, torch.Tensor | None]) -> Sample:
     control = ControlOutput(tau=fields["tau"], feedback=fields["feedback"], switching=fields["switching"],
                             surface=fields["surface"])
     given = {name: fields[name] for name in STABILITY_FIELDS if fields.get(name) is not None}
+    state = {name[len(STATE_FIELD) + 1:]: value for name, value in fields.items()
+             if name.startswith(f"{STATE_FIELD}.")}
     return Sample(index=index, time=time, control=control, qdd_d=fields.get("qdd_d"),
-                  stability=(lambda: given) if given else None,
+                  stability=(lambda: given) if given else None, state=state,
                   **{name: fields.get(name) for name in PER_SEED_FIELDS + SHARED_FIELDS
                      if name not in ("tau", "feedback", "switching", "surface", *STABILITY_FIELDS)})
 
@@ -222,4 +236,5 @@ def samples_from_records(records: dict[str, torch.Tensor]) -> list[Sample]:
 
 def every_field(seeds: Sequence[int] | None = None) -> Tap:
     """The tap that stands in for an ``on_sample`` observer: every field at every sample."""
-    return Tap(fields=PER_SEED_FIELDS + SHARED_FIELDS, every=1, seeds=None if seeds is None else tuple(seeds))
+    return Tap(fields=(*PER_SEED_FIELDS, *SHARED_FIELDS, STATE_FIELD), every=1,
+               seeds=None if seeds is None else tuple(seeds))

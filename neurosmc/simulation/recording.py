@@ -9,7 +9,7 @@ import torch
 
 from neurosmc.simulation.observers import Tap
 
-_FIELDS = ("q", "e", "tau", "position", "q_n", "q_d", "position_d")
+_FIELDS = ("q", "e", "tau", "position", "q_n", "q_d", "position_d", "state")
 
 
 class TrajectoryRecorder:
@@ -18,7 +18,7 @@ class TrajectoryRecorder:
 
     After a run, ``data`` maps names to CPU tensors: time (T',), q, e, tau, position, q_n (if
     any): (T', R, ...) with R = len(seeds); q_d (T', n) and position_d (T', 3) (if any), shared
-    by all seeds.
+    by all seeds; the components' state (if any) as ``state.<kind>.<name>``: (T', R, ...).
     """
 
     def __init__(self, seeds: Sequence[int] = (0,), every: int = 1):

@@ -54,8 +54,9 @@ def stability_terms(model: unrolled.UnrolledModel, q: list, qd: list, qdd: list,
 
 def controller_gains(controller, n: int, dtype, device) -> tuple[torch.Tensor, torch.Tensor] | None:
     """(λ (n,), k_m ()) from the controller's ``surface_gain`` and ``switching_bound`` ((B, n) and
-    (B,) where they are per seed); None if it has not both."""
-    if not (hasattr(controller, "surface_gain") and hasattr(controller, "switching_bound")):
+    (B,) where they are per seed); None if it has not both (a subclass whose s is not ė + λ e opts
+    out by setting ``surface_gain = None``)."""
+    if getattr(controller, "surface_gain", None) is None or getattr(controller, "switching_bound", None) is None:
         return None
     lam = torch.as_tensor(controller.surface_gain(n, dtype, device), dtype=dtype, device=device)
     k_m = torch.as_tensor(controller.switching_bound(n, dtype, device), dtype=dtype, device=device)

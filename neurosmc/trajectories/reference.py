@@ -30,3 +30,10 @@ class JointReference:
             *(x.to(dtype=dtype, device=device) for x in (self.time, self.q, self.qd, self.qdd)),
             position=None if self.position is None else self.position.to(dtype=dtype, device=device),
         )
+
+    def starting_at(self, k: int) -> JointReference:
+        """The reference from sample k on (what a run resumed at sample k follows; its time still t_k)."""
+        if not 0 <= k < self.num_samples:
+            raise ValueError(f"a reference of {self.num_samples} samples has no sample {k}")
+        return JointReference(*(x[k:] for x in (self.time, self.q, self.qd, self.qdd)),
+                              position=None if self.position is None else self.position[k:])

@@ -238,7 +238,13 @@ class KernelCode:
         dt = spec.settings.dt
         given = {"q": state["q"], "qd": state["qd"], "active": active, **reference, "k": k,
                  "index": k, "time": as_array(f.broadcast(f"k * {dt!r}"))}
-        given.update({key: value for key, value in state.items() if key.startswith(LEARNED)})
+        carried = set(spec.state)  # the components' state (controller.<name>), carried like the weights
+
+        def kept(key: str) -> bool:
+            return key.startswith(LEARNED) or key in carried
+
+        given.update({key: value for key, value in state.items() if kept(key)})
+        given.update({f"{obs.STATE_FIELD}.{key}": state[key] for key in carried})  # as observers see it
 
         def resolve(key):
             if key in given:
@@ -254,7 +260,7 @@ class KernelCode:
         for key in ("e", "ed", "tau", "feedback", "switching", "surface", "q_n"):
             if key in out:
                 values.set(key, out[key])
-        for key in ("q", "qd", "active", "qdd_d"):
+        for key in ("q", "qd", "active", "qdd_d", *(f"{obs.STATE_FIELD}.{name}" for name in carried)):
             values.set(key, given[key])
         # the plant's q̈ at the sample: from the integration's first stage after it, a call of its own before
         values.define(("qdd",), lambda: {"qdd": array_of(f.call(self._helper("acceleration"), [
@@ -263,7 +269,7 @@ class KernelCode:
             values.define(stability.STABILITY_FIELDS, lambda: self._stability(sample))
         values.define(("position",), lambda: {"position": array_of(
             unrolled.end_effector_of(self._model(f), _lanes(state["q"])), (1, 3))})
-        new_state = {key: value for key, value in out.items() if key.startswith(LEARNED)}  # after the update
+        new_state = {key: value for key, value in out.items() if kept(key)}  # after the update
         if spec.learning is not None:
             values.define(("update_norm", "weight_norm"), lambda: self.lower(f, "norms", new_state.__getitem__))
         # records at each tap's cadence, before the plant's step: what they store is then not kept
@@ -285,8 +291,8 @@ class KernelCode:
             self._tap_code(values, resolve, t, self.taps[t])
         moved = {"q_next": array_of(q_next, (1, n)), "qd_next": array_of(qd_next, (1, n)),
                  "diverged_at": state["diverged_at"].reshape(1),
-                 **{f"old.{key}": given[key] for key in given if key.startswith(LEARNED)},
-                 **{f"new.{key}": value for key, value in new_state.items() if key.startswith(LEARNED)}}
+                 **{f"old.{key}": given[key] for key in given if kept(key)},
+                 **{f"new.{key}": value for key, value in new_state.items() if kept(key)}}
         after = self.lower(f, "advance", lambda key: moved[key] if key in moved else given[key])  # step 7
         new_state.update(after)  # the state, and the learned weights kept where a seed diverged
         self._stores(f, new_state)
@@ -373,7 +379,7 @@ class KernelCode:
                 value = values.get(name).reshape(-1)
                 for i in range(size):
                     element = value[i]
-                    if obs.FIELDS[name].boolean:
+                    if name in obs.FIELDS and obs.FIELDS[name].boolean:
                         element = f.select(element, 1.0, 0.0)
                     f.statement(f"    record({f.operand(element)}, o{t} + {row} * lanes{t});")
                     row += 1

@@ -13,7 +13,7 @@ import dataclasses
 import torch
 from torch import nn
 
-from neurosmc.codegen.capture import Captured, capture, one_seed
+from neurosmc.codegen.capture import Captured, HolderRebound, Refusal, capture, one_seed
 from neurosmc.codegen.lowering import unknown_operations
 from neurosmc.simulation import observers as obs
 from neurosmc.simulation import stability
@@ -21,6 +21,7 @@ from neurosmc.simulation.control_sample import advance, control_sample, prefixed
 from neurosmc.simulation.fused_loop.checks import NotFusable
 from neurosmc.simulation.fused_loop.spec import LoopSpec
 from neurosmc.simulation.fused_loop.tables import KernelTables
+from neurosmc.simulation.mutation import ComponentMutation, mutation_message, refuse_mutation
 
 
 @dataclasses.dataclass
@@ -43,16 +44,20 @@ class Components:
                    for key, node in zip(captured.inputs, placeholders, strict=True))
 
 
-def capture_components(spec: LoopSpec, tables: KernelTables, params: dict, memory: dict, taps: list) -> Components:
+def capture_components(spec: LoopSpec, tables: KernelTables, params: dict, memory: dict, taps: list,
+                       held: dict | None = None) -> Components:
     """Every component's code captured for one seed. ``params``/``memory``: the network's
-    parameters and the rule's memory, (B, ...); ``taps``: the taps' plans (their derive). The
-    accumulators' state blocks are added to ``tables`` here. Raises :class:`NotFusable` naming
-    the component, and every operation of every component the kernel lacks at once."""
+    parameters and the rule's memory, (B, ...); ``taps``: the taps' plans (their derive); ``held``:
+    the components' state (``controller.<name>``: (B, ...)). The accumulators' state blocks are
+    added to ``tables`` here. Raises :class:`NotFusable` naming the component, and every operation
+    of every component the kernel lacks at once; :class:`~neurosmc.simulation.mutation.ComponentMutation`
+    for a component that changes its own attributes when called."""
     n, dtype = spec.n, spec.dtype
     row = torch.zeros(1, n, dtype=dtype)
     active = torch.ones(1, dtype=torch.bool)
     state = {f"param.{k}": one_seed(v) for k, v in params.items()}
     state.update({f"memory.{k}": one_seed(v) for k, v in memory.items()})
+    held = {k: one_seed(v) for k, v in (held or {}).items()}
     controller, network, learning, plant = spec.controller, spec.network, spec.learning, spec.plant
     parts = [getattr(c, "architecture", type(c).__name__) for c in (controller, network, learning) if c is not None]
     names = {"control": " / ".join(parts), "advance": "the divergence check",
@@ -62,23 +67,30 @@ def capture_components(spec: LoopSpec, tables: KernelTables, params: dict, memor
     def take(name, function, arguments, components):
         components = {k: c for k, c in components.items() if c is not None}
         modules = {k: c for k, c in components.items() if isinstance(c, nn.Module)}
-        try:
-            captured[name] = capture(function, arguments, modules, names[name], components, spec.batch)
+        try:  # its eager call twice: a component that changes itself when called is refused
+            captured[name] = capture(function, arguments, modules, names[name], components, spec.batch,
+                                     eager=lambda run: refuse_mutation(run, components))
+        except Refusal:  # the user's component is outside a protocol: refused, not run eagerly
+            raise
+        except HolderRebound as exc:
+            raise ComponentMutation(mutation_message(components[exc.key], f"rebinds its tensor attribute "
+                                                                          f"{exc.where.lstrip('.')}")) from None
         except Exception as exc:  # a capture error or an error in the component's own code
             raise NotFusable(str(exc).splitlines()[0]) from exc
 
     def control(q, qd, q_d, qd_d, qdd_d, active, **tensors):  # steps 1-4, control_sample's own code
         out = control_sample(controller, network, learning, q, qd, q_d, qd_d, qdd_d,
-                             prefixed(tensors, "param."), prefixed(tensors, "memory."), active)
+                             prefixed(tensors, "param."), prefixed(tensors, "memory."), active,
+                             {k: tensors[k] for k in held})
         c = out.control
         return {"e": out.e, "ed": out.ed, "tau": c.tau, "feedback": c.feedback, "switching": c.switching,
                 "surface": c.surface, "q_n": out.q_n, **{f"param.{k}": v for k, v in out.params.items()},
-                **{f"memory.{k}": v for k, v in out.memory.items()}}
+                **{f"memory.{k}": v for k, v in out.memory.items()}, **out.state}
 
     reference = {"q_d": spec.reference.q[0].to(dtype), "qd_d": spec.reference.qd[0].to(dtype),
                  "qdd_d": spec.reference.qdd[0].to(dtype)}
     take("control", control, {"q": tables.state.example("q").to(dtype), "qd": tables.state.example("qd").to(dtype),
-                              **reference, "active": active, **state},
+                              **reference, "active": active, **state, **held},
          {"network": network, "learning": learning, "controller": controller})
     if learning is not None:
         names["norms"] = type(learning).__name__
@@ -102,13 +114,16 @@ def capture_components(spec: LoopSpec, tables: KernelTables, params: dict, memor
     limit = spec.settings.divergence_velocity
 
     def step(q, qd, q_next, qd_next, active, diverged_at, k, **tensors):  # step 7, advance's own code
-        q, qd, active, diverged_at, kept = advance(q, qd, q_next, qd_next, active, diverged_at, k, limit,
-                                                   prefixed(tensors, "old."), prefixed(tensors, "new."))
-        return {"q": q, "qd": qd, "active": active, "diverged_at": diverged_at, **kept}
+        old, new = prefixed(tensors, "old."), prefixed(tensors, "new.")
+        q, qd, active, diverged_at, kept, kept_state = advance(
+            q, qd, q_next, qd_next, active, diverged_at, k, limit, {k: v for k, v in old.items() if k not in held},
+            {k: v for k, v in new.items() if k not in held}, {k: old[k] for k in held}, {k: new[k] for k in held})
+        return {"q": q, "qd": qd, "active": active, "diverged_at": diverged_at, **kept, **kept_state}
 
     take("advance", step, {"q": row, "qd": row, "q_next": row, "qd_next": row, "active": active,
                            "diverged_at": torch.full((1,), -1, dtype=torch.long), "k": torch.tensor(0),
-                           **{f"old.{k}": v for k, v in state.items()}, **{f"new.{k}": v for k, v in state.items()}},
+                           **{f"old.{k}": v for k, v in {**state, **held}.items()},
+                           **{f"new.{k}": v for k, v in {**state, **held}.items()}},
          {})
     fields = record_examples(spec, reference)
     accumulator_dtypes = []
@@ -144,6 +159,8 @@ def record_examples(spec: LoopSpec, reference: dict) -> dict[str, torch.Tensor]:
                   1, *([] if field.size == 0 else [field.per_seed(spec.n)]), dtype=spec.dtype)
               for name, field in spec.fields().items()}
     fields.update(q_d=reference["q_d"], qd_d=reference["qd_d"], qdd_d=reference["qdd_d"])
+    fields.update({f"{obs.STATE_FIELD}.{name}": torch.zeros(1, *shape, dtype=spec.dtype)
+                   for name, shape in spec.state_shapes})  # the components' state at the sample
     if spec.cartesian:
         fields["position_d"] = torch.zeros(3, dtype=spec.dtype)
     return fields

@@ -37,6 +37,9 @@ class FusedClosedLoop:
         unroll_limit: the components' tensors of more elements than this per seed (a network's
             weights, say) are held as arrays and computed in loops; smaller ones element by
             element (default :data:`~neurosmc.codegen.arrays.UNROLL_LIMIT`).
+        state: the components' per-seed state to start from, (B, ...) each, keyed
+            ``<kind>.<name>`` (:mod:`neurosmc.simulation.component_state`): state blocks of the
+            kernel, like the weights.
 
     Raises :class:`NotFusable` (naming the component, and the operation when one is to blame) when
     some code cannot be captured or lowered, :class:`~neurosmc.codegen.cpu_kernel.KernelBuildError`
@@ -48,7 +51,8 @@ class FusedClosedLoop:
 
     def __init__(self, plant: Plant, reference: JointReference, controller, settings: SimulationSettings,
                  q: torch.Tensor, qd: torch.Tensor, network: nn.Module | None = None, learning=None,
-                 observers: Sequence = (), constants_as_data: bool = True, unroll_limit: int | None = None):
+                 observers: Sequence = (), constants_as_data: bool = True, unroll_limit: int | None = None,
+                 state: dict[str, torch.Tensor] | None = None):
         start = time.perf_counter()
         reason = unsupported(plant)  # 1. checks
         if reason is not None:
@@ -63,7 +67,8 @@ class FusedClosedLoop:
                         stability_gains=stability.controller_gains(controller, n, dtype, "cpu"),
                         switch=plant.change_sample(settings.dt),
                         unroll_limit=arrays.UNROLL_LIMIT if unroll_limit is None else int(unroll_limit),
-                        constants_as_data=constants_as_data)
+                        constants_as_data=constants_as_data,
+                        state_shapes=tuple((k, tuple(v.shape[1:])) for k, v in (state or {}).items()))
         self.spec, self.network, self.learning = spec, network, learning
         if spec.noisy:
             plant.sensor.block(0, 1)  # its routine built (or loaded) now, in the set-up time
@@ -73,8 +78,8 @@ class FusedClosedLoop:
         params = {} if network is None else {k: p.detach().clone() for k, p in network.named_parameters()}
         memory = {} if learning is None else learning.initial_memory(params)
         self.tables = KernelTables(batch, spec.unroll_limit)
-        self._initial_state(q, qd, params, memory)
-        components = capture_components(spec, self.tables, params, memory, taps)  # 2. capture
+        self._initial_state(q, qd, params, memory, state or {})
+        components = capture_components(spec, self.tables, params, memory, taps, state)  # 2. capture
         for t, columns in components.derived.items():
             taps[t].derived = columns
         self.accumulator_dtypes = components.accumulator_dtypes
@@ -89,7 +94,7 @@ class FusedClosedLoop:
         self._run = KernelRun(spec, kernel, packed, body.scratch, taps)
         self.build_time_s = time.perf_counter() - start
 
-    def _initial_state(self, q: torch.Tensor, qd: torch.Tensor, params: dict, memory: dict) -> None:
+    def _initial_state(self, q: torch.Tensor, qd: torch.Tensor, params: dict, memory: dict, state: dict) -> None:
         tables, ones = self.tables, torch.ones(self.spec.batch, dtype=torch.float64)
         tables.add_state("q", q)
         tables.add_state("qd", qd)
@@ -99,6 +104,8 @@ class FusedClosedLoop:
             tables.add_state(f"param.{name}", value, tables.large(value, per_seed=True))
         for name, value in memory.items():
             tables.add_state(f"memory.{name}", value, tables.large(value, per_seed=True))
+        for name, value in state.items():  # the components' state (controller.<name>): kept like the weights
+            tables.add_state(name, value, tables.large(value, per_seed=True))
 
     def run(self, progress: Callable[[int, int], None] | None = None, threads: int | None = None,
             stop: Callable[[], bool] | None = None) -> int:
@@ -133,6 +140,10 @@ class FusedClosedLoop:
     def diverged_at(self) -> torch.Tensor:
         """(B,) long: the sample at which a seed diverged, −1 if it did not."""
         return self.state("diverged_at").round().long()
+
+    def component_state(self) -> dict[str, torch.Tensor]:
+        """The components' state now, (B, ...) each, keyed ``<kind>.<name>``."""
+        return {name: self.state(name).to(self.spec.dtype) for name in self.spec.state}
 
     def write_back(self) -> None:
         """Put the learned weights into the network, the rule's memory into the rule and the final

@@ -8,6 +8,7 @@ the hand-over), and a call runs fewer samples where its records would pass :data
 from __future__ import annotations
 
 import dataclasses
+import math
 import time
 from collections.abc import Callable
 
@@ -41,6 +42,8 @@ def plan_tap(spec: LoopSpec, observer, tap: obs.Tap) -> TapPlan:
     """What a tap (or an ``on_sample`` observer, every field of every seed) records, and where."""
     sizes = {name: field.per_seed(spec.n) for name, field in spec.fields().items()}
     fields = [(f, sizes[f]) for f in tap.fields if f in sizes]
+    if obs.STATE_FIELD in tap.fields:  # every component's state, a field per block
+        fields += [(f"{obs.STATE_FIELD}.{name}", max(1, math.prod(shape))) for name, shape in spec.state_shapes]
     seeds = range(spec.batch) if tap.seeds is None else tap.seeds
     bad = [s for s in seeds if not 0 <= s < spec.batch]
     if bad:
@@ -160,6 +163,9 @@ class KernelRun:
         for name, size in plan.fields:
             value = table[:, row: row + size].transpose(1, 2)  # (R, S, size)
             row += size
+            if name.startswith(f"{obs.STATE_FIELD}."):  # a component's state: its own per-seed shape
+                records[name] = value.reshape(*value.shape[:2], *dict(spec.state_shapes)[name.partition(".")[2]])
+                continue
             field = obs.FIELDS[name]
             records[name] = value[..., 0] > 0.5 if field.boolean else value[..., 0] if field.size == 0 else value
         shared = {"q_d": spec.reference.q, "qd_d": spec.reference.qd, "position_d": spec.reference.position}

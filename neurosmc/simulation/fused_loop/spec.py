@@ -20,7 +20,9 @@ class LoopSpec:
     accumulating observers (the metrics), in order; batch B and joints n; ctype and width: the C
     element type and the seeds per SIMD vector; stability_gains: (λ, k_m) of the stability
     monitors, or None; switch: the sample from which a changed arm (a payload step) acts, or
-    None; unroll_limit: the array form's threshold; constants_as_data: tensor constants as data."""
+    None; unroll_limit: the array form's threshold; constants_as_data: tensor constants as data;
+    state_shapes: the components' state blocks (``controller.<name>``) with their per-seed
+    shapes, in order."""
 
     plant: Plant
     reference: JointReference
@@ -38,6 +40,12 @@ class LoopSpec:
     switch: int | None
     unroll_limit: int
     constants_as_data: bool
+    state_shapes: tuple[tuple[str, tuple[int, ...]], ...] = ()
+
+    @property
+    def state(self) -> tuple[str, ...]:
+        """The names of the components' state blocks."""
+        return tuple(name for name, _ in self.state_shapes)
 
     @property
     def padded(self) -> int:

@@ -1,0 +1,85 @@
+"""Every key of a composed config is one something reads: a key no schema or component takes is
+refused, naming it.
+
+Hydra's ``+key=value`` adds a key past the typed schemas (``neurosmc.config_schema``), and a group
+option without a schema (a user's controller or network) takes any key; either way a misspelt or
+invented option (``+sim.delay=0.001``, ``+metrics.foo=1``) would be recorded in ``run_info.json``
+and change nothing. What reads a key:
+
+- a node typed by a schema dataclass: its fields;
+- a node with a ``_target_`` (a class or function Hydra instantiates): the target's parameters (all
+  of them when it takes ``**kwargs``), besides Hydra's own ``_target_``, ``_partial_``, ``_args_``,
+  ``_recursive_`` and ``_convert_``;
+- the values of a list or of a ``grid``, and anything below a node no rule covers (left to the code
+  that reads it, as the grid's keys are checked against the components by the grid itself).
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import inspect
+
+from omegaconf import DictConfig, ListConfig, OmegaConf
+
+HYDRA_KEYS = ("_target_", "_partial_", "_args_", "_recursive_", "_convert_")
+FREE = ("grid", "hydra")  # nodes whose keys are data (the grid's swept keys) or Hydra's own
+
+
+def unread_keys(cfg: DictConfig) -> list[tuple[str, str]]:
+    """(dotted key, what would read it) for every key nothing reads, in the config's order."""
+    found: list[tuple[str, str]] = []
+
+    def walk(node, path: str) -> None:
+        if not isinstance(node, DictConfig | ListConfig) or node._is_none() or node._is_missing() \
+                or node._is_interpolation():  # an interpolation's keys are its target's, checked there
+            return
+        if isinstance(node, ListConfig):
+            for i in range(len(node)):
+                walk(node._get_node(i), f"{path}{i}.")
+            return
+        readers = _readers(node)
+        if readers is not None:
+            reader, allowed = readers
+            for key in node.keys():
+                if allowed is not None and key not in allowed and not (path == "" and key == "hydra"):
+                    found.append((f"{path}{key}", reader + _shown(allowed)))
+        for key in node.keys():
+            if path == "" and key in FREE:
+                continue
+            walk(node._get_node(key), f"{path}{key}.")
+
+    walk(cfg, "")
+    return found
+
+
+def _readers(node: DictConfig) -> tuple[str, set[str] | None] | None:
+    """(what reads the node's keys, the keys it takes or None for any), or None where no rule holds."""
+    kind = OmegaConf.get_type(node)
+    if dataclasses.is_dataclass(kind):
+        return f"the schema {kind.__name__}", {f.name for f in dataclasses.fields(kind)}
+    target = node.get("_target_") if "_target_" in node else None
+    if not isinstance(target, str):
+        return None
+    try:
+        from hydra.utils import get_object
+
+        parameters = inspect.signature(get_object(target)).parameters
+    except Exception:  # noqa: BLE001 (a target that does not import is Hydra's own error at instantiation)
+        return None
+    if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in parameters.values()):
+        return None
+    return f"{target}", {*parameters, *HYDRA_KEYS}
+
+
+def _shown(allowed: set[str]) -> str:
+    keys = sorted(k for k in allowed if k not in HYDRA_KEYS)
+    return f", which takes {', '.join(keys)}" if keys else ", which takes no option"
+
+
+def check_keys(cfg: DictConfig, error=ValueError) -> None:
+    """``error`` (one line) naming the first key of ``cfg`` nothing reads (Hydra's node left out)."""
+    unread = unread_keys(cfg)
+    if unread:
+        key, reader = unread[0]
+        more = f" (and {len(unread) - 1} more: {', '.join(k for k, _ in unread[1:4])})" if len(unread) > 1 else ""
+        raise error(f"{key} is read by nothing: it is not an option of {reader}{more}")

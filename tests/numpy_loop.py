@@ -1,0 +1,56 @@
+"""An independent closed loop for the tests: the plant is Pinocchio's ABA, everything else NumPy,
+one seed at a time, written from the equations (none of neurosmc's code runs in it).
+
+plant: q̈ = ABA(q, q̇, τ − f(q̇)), f = sgn(q̇)(k1 |q̇| + k2) (eq. 41), RK4 over the control period in
+``substeps`` steps with τ held; ``controller(k, e, ed, q_d, qd_d, qdd_d, state) -> (tau, state)``
+is the law under test, with a per-seed state of its own.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+from conftest import oracle
+
+pin = oracle("pinocchio")
+
+
+def pinocchio_model(urdf: str | Path):
+    model = pin.buildModelFromUrdf(str(urdf))
+    return model, model.createData()
+
+
+def friction(qd: np.ndarray, k1: float = 1.0, k2: float = 1.0) -> np.ndarray:
+    """Eq. (41) in q̇: viscous plus Coulomb."""
+    return np.sign(qd) * (k1 * np.abs(qd) + k2)
+
+
+def closed_loop(urdf, q0, q_d, qd_d, qdd_d, controller, state, dt=1e-3, substeps=2, k1=1.0, k2=1.0, qd0=None):
+    """One seed over len(q_d) samples from (q0, qd0 or 0): returns (errors e: (T, n), torques: (T, n),
+    final q, final q̇, final state). q_d, qd_d, qdd_d: (T, n) NumPy arrays; state: the controller's
+    initial state."""
+    model, data = pinocchio_model(urdf)
+    q = np.array(q0, dtype=np.float64)
+    qd = np.zeros(len(q0)) if qd0 is None else np.array(qd0, dtype=np.float64)
+    h = dt / substeps
+
+    def accel(q, qd, tau):
+        return pin.aba(model, data, q, qd, tau - friction(qd, k1, k2)).copy()
+
+    errors, torques = [], []
+    for k in range(len(q_d)):
+        e, ed = q_d[k] - q, qd_d[k] - qd
+        tau, state = controller(k, e, ed, q_d[k], qd_d[k], qdd_d[k], state)
+        errors.append(e)
+        torques.append(tau)
+        for _ in range(substeps):  # classical RK4 on (q, q̇), τ held
+            a1 = accel(q, qd, tau)
+            v2 = qd + 0.5 * h * a1
+            a2 = accel(q + 0.5 * h * qd, v2, tau)
+            v3 = qd + 0.5 * h * a2
+            a3 = accel(q + 0.5 * h * v2, v3, tau)
+            v4 = qd + h * a3
+            a4 = accel(q + h * v3, v4, tau)
+            q, qd = q + h / 6 * (qd + 2 * v2 + 2 * v3 + v4), qd + h / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
+    return np.array(errors), np.array(torques), q, qd, state

@@ -1,0 +1,217 @@
+"""Components with state (neurosmc.simulation.component_state): the two controllers of the
+components page, as the page prints them, on both paths against a NumPy loop on Pinocchio's
+dynamics written here from their equations; resuming; records; and the refusal of a component that
+changes its own attributes when called (neurosmc.simulation.mutation), on both paths."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+from conftest import PAPER_Q0, assert_round_off
+from numpy_loop import closed_loop
+
+from experiments.docs_pages import code_blocks, section
+from neurosmc.control import ControlOutput, SlidingModeController
+from neurosmc.experiment import build_reference
+from neurosmc.robot import JointFriction, asset_path
+from neurosmc.simulation import Plant, SimulationSettings, TrajectoryRecorder, simulate
+from neurosmc.simulation.mutation import ComponentMutation
+from neurosmc.trajectories import SlantedCircle
+
+SAMPLES = 60
+SEEDS = 5  # seeds start off the path by their own offsets, so each has an error of its own to integrate
+DT = 1e-3
+LAM, KC, KS, PHI, KI = 10.0, 1.0, 100.0, 0.05, 20.0
+
+
+@pytest.fixture(scope="module")
+def page() -> dict:
+    """The classes of the components page's 'Components with state', run as printed."""
+    namespace: dict = {}
+    exec(code_blocks("python", section("Components with state"))[0], namespace)
+    return namespace
+
+
+@pytest.fixture(scope="module")
+def reference(paper_arm):
+    settings = SimulationSettings(duration=SAMPLES * DT)
+    return build_reference(paper_arm, SlantedCircle(), settings, torch.tensor(PAPER_Q0))
+
+
+def _q0() -> torch.Tensor:
+    offsets = torch.linspace(-0.02, 0.03, SEEDS, dtype=torch.float64)[:, None] * torch.tensor([1.0, -0.5, 0.8])
+    return torch.tensor(PAPER_Q0, dtype=torch.float64) + offsets  # (B, n)
+
+
+def _qd0() -> torch.Tensor:
+    """Moving at the start: no joint's velocity is exactly zero in an integrator's stage, where the
+    Coulomb friction's sign would turn on round-off (a joint without a gravity load and no torque)."""
+    return torch.linspace(0.05, 0.1, SEEDS, dtype=torch.float64)[:, None] * torch.tensor([1.0, -1.0, 0.5])
+
+
+def _simulate(paper_arm, reference, controller, fast, samples=SAMPLES, q0=None, qd0=None, initial_state=None,
+              observers=()):
+    settings = SimulationSettings(dt=DT, duration=samples * DT, substeps=2, fast=fast)
+    recorder = TrajectoryRecorder(tuple(range(SEEDS)), every=1)
+    result = simulate(Plant(paper_arm, JointFriction(1.0, 1.0)), reference, controller, settings,
+                      _q0() if q0 is None else q0, _qd0() if qd0 is None else qd0, batch=SEEDS,
+                      observers=[recorder, *observers], initial_state=initial_state)
+    return result, recorder.data
+
+
+def _tanh_switching(s):
+    return KS * np.tanh(s / PHI)
+
+
+def _integral_smc(k, e, ed, q_d, qd_d, qdd_d, integral):
+    integral = integral + DT * e  # the rectangle rule
+    s = ed + LAM * e + KI * integral
+    return KC * s + _tanh_switching(s), integral
+
+
+def _delayed_smc(k, e, ed, q_d, qd_d, qdd_d, previous):
+    s = ed + LAM * e
+    return previous, KC * s + _tanh_switching(s)  # eq. (17) computed now, applied at the next sample
+
+
+def _numpy_runs(reference, law, state0):
+    q_d, qd_d, qdd_d = (x[:SAMPLES].numpy() for x in (reference.q, reference.qd, reference.qdd))
+    return [closed_loop(asset_path("three_link_rods.urdf"), q0.numpy(), q_d, qd_d, qdd_d, law, state0.copy(),
+                        qd0=qd0.numpy()) for q0, qd0 in zip(_q0(), _qd0(), strict=True)]
+
+
+@pytest.mark.parametrize("fast", ["auto", False])
+@pytest.mark.parametrize("name", ["IntegralSMC", "DelayedSMC"])
+def test_the_pages_stateful_controllers_match_a_numpy_loop(paper_arm, reference, page, name, fast):
+    controller = page[name](switching="tanh", boundary_layer=PHI, **({"ki": KI, "dt": DT} if name == "IntegralSMC"
+                                                                  else {}))
+    result, data = _simulate(paper_arm, reference, controller, fast)
+    assert result.path == ("fused" if fast else "eager")
+    law = _integral_smc if name == "IntegralSMC" else _delayed_smc
+    runs = _numpy_runs(reference, law, np.zeros(3))
+    errors = torch.tensor(np.stack([r[0] for r in runs], 1))  # (T, B, n)
+    torques = torch.tensor(np.stack([r[1] for r in runs], 1))
+    assert_round_off(data["e"], errors, 1e-9, "e")
+    # τ = Kc s + Ks tanh(s/φ) turns a round-off in s into (Kc + Ks/φ) times as much torque
+    assert_round_off(data["tau"], torques, 1e-9 * (KC + KS / PHI) / KS, "tau")
+    assert_round_off(result.q, torch.tensor(np.stack([r[2] for r in runs])), 1e-9, "final q")
+    (key,) = result.state
+    assert_round_off(result.state[key], torch.tensor(np.stack([r[4] for r in runs])), 1e-9, key)
+    # the record field `state`: the state each sample's call was given
+    assert data[f"state.{key}"].shape == (SAMPLES, SEEDS, 3)
+    assert torch.equal(data[f"state.{key}"][0], torch.zeros(SEEDS, 3))
+
+
+@pytest.mark.parametrize("fast", ["auto", False])
+def test_a_run_resumed_from_its_state_equals_one_run(paper_arm, reference, page, fast):
+    controller = page["IntegralSMC"](ki=KI, dt=DT, switching="tanh", boundary_layer=PHI)
+    whole, _ = _simulate(paper_arm, reference, controller, fast)
+    half = SAMPLES // 2
+    first, _ = _simulate(paper_arm, reference, controller, fast, samples=half)
+    later = reference.starting_at(half)
+    second, _ = _simulate(paper_arm, later, controller, fast, samples=SAMPLES - half, q0=first.q, qd0=first.qd,
+                          initial_state=first.state)
+    assert_round_off(second.q, whole.q, 1e-12, "q")
+    assert_round_off(second.state["controller.integral"], whole.state["controller.integral"], 1e-12, "integral")
+    # without the state, the second half starts its integral from zero: a different run
+    fresh, _ = _simulate(paper_arm, later, controller, fast, samples=SAMPLES - half, q0=first.q, qd0=first.qd)
+    assert float((fresh.q - whole.q).abs().max()) > 1e-6
+
+
+def test_a_state_of_other_names_or_shapes_is_refused(paper_arm, reference, page):
+    controller = page["IntegralSMC"]()
+    with pytest.raises(ValueError, match="not the state the components declare"):
+        _simulate(paper_arm, reference, controller, False, initial_state={"controller.integral": torch.zeros(2, 3)})
+
+    class Forgets(SlidingModeController):
+        def initial_state(self, batch, n, dtype, device):
+            return {"z": torch.zeros(batch, n, dtype=dtype, device=device)}
+
+        def __call__(self, e, ed, q_n=None, *, state):
+            return super().__call__(e, ed)
+
+    for fast in ("auto", False):
+        with pytest.raises(ValueError, match="declares a state .*z.* but its call returned none"):
+            _simulate(paper_arm, reference, Forgets(), fast)
+
+
+class _Rebinds(SlidingModeController):
+    """∫e kept in an attribute, rebound at every call."""
+
+    def __call__(self, e, ed, q_n=None):
+        self.z = e if getattr(self, "z", None) is None else self.z + DT * e
+        return super().__call__(e + self.z, ed)
+
+
+class _PerSeedRebinds(SlidingModeController):
+    """The same with the attribute made per seed ((B, n)) at construction."""
+
+    def __init__(self, batch):
+        super().__init__()
+        self.z = torch.zeros(batch, 3, dtype=torch.float64)
+
+    def __call__(self, e, ed, q_n=None):
+        self.z = self.z + DT * e
+        return super().__call__(e + self.z, ed)
+
+
+class _InPlace(SlidingModeController):
+    def __init__(self):
+        super().__init__()
+        self.z = torch.zeros(1, 3, dtype=torch.float64)
+
+    def __call__(self, e, ed, q_n=None):
+        self.z.add_(DT * e[:1])
+        return super().__call__(e + self.z, ed)
+
+
+class _Counts(SlidingModeController):
+    def __init__(self):
+        super().__init__()
+        self.k = 0
+
+    def __call__(self, e, ed, q_n=None):
+        self.k += 1
+        out = super().__call__(e, ed)
+        return ControlOutput(tau=out.tau * (1.0 if self.k > 10 else 0.5), feedback=out.feedback,
+                             switching=out.switching, surface=out.surface)
+
+
+class _Caches(SlidingModeController):
+    """A cache filled at the first call (the gains' own, and one of its own): not a state."""
+
+    def __call__(self, e, ed, q_n=None):
+        if not hasattr(self, "_scale"):
+            self._scale = torch.ones(3, dtype=e.dtype)
+        return super().__call__(self._scale * e, ed)
+
+
+@pytest.mark.parametrize("fast", ["auto", False])
+@pytest.mark.parametrize(("make", "said"), [
+    (_Rebinds, "_Rebinds rebinds its tensor attribute z when it is called"),
+    (lambda: _PerSeedRebinds(SEEDS), "_PerSeedRebinds rebinds its tensor attribute z when it is called"),
+    (_InPlace, "_InPlace writes into its tensor z in place when it is called"),
+    (_Counts, r"_Counts changes its attribute k \(\d+ to \d+\) when it is called"),
+])
+def test_a_component_that_changes_itself_is_refused_on_both_paths(paper_arm, reference, make, said, fast):
+    with pytest.raises(ComponentMutation, match=said) as refusal:
+        _simulate(paper_arm, reference, make(), fast)
+    assert "initial_state" in str(refusal.value) and "\n" not in str(refusal.value)
+
+
+def test_a_cache_filled_at_the_first_call_runs_on_both_paths(paper_arm, reference):
+    fused, _ = _simulate(paper_arm, reference, _Caches(), "auto")
+    eager, _ = _simulate(paper_arm, reference, _Caches(), False)
+    assert fused.path == "fused"
+    assert_round_off(fused.q, eager.q, 1e-11, "q")
+
+
+def test_a_friction_model_with_state_is_refused(paper_arm, reference):
+    class Bristles(JointFriction):
+        def initial_state(self, batch, n, dtype, device):
+            return {"z": torch.zeros(batch, n, dtype=dtype, device=device)}
+
+    settings = SimulationSettings(dt=DT, duration=0.01)
+    with pytest.raises(ValueError, match="Bristles .the friction model. declares a state"):
+        simulate(Plant(paper_arm, Bristles()), reference, SlidingModeController(), settings, torch.tensor(PAPER_Q0))
