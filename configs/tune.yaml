@@ -3,6 +3,10 @@
 # the tuned setting run on held-out seeds and are compared seed by seed:
 #   python experiments/tune.py
 #   python experiments/tune.py trials=5 'architectures=[rbf_like]' 'overrides=["sim.duration=2"]'
+defaults:
+  - tune_schema
+  - _self_
+
 architectures: [rbf_like, gaussian_rbf, mlp]   # each a file configs/experiment/tuning/<name>.yaml
 trials: 20             # Optuna trials per architecture (hydra.sweeper.n_trials)
 tuning_seeds: 8        # the search's seeds: 0 .. tuning_seeds - 1

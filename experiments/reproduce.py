@@ -19,7 +19,9 @@ import hydra
 from omegaconf import DictConfig
 
 from experiments.wiring import (
+    ConfigError,
     FigureJob,
+    build_controller,
     Interrupts,
     build_logger,
     dry_run,
@@ -41,7 +43,6 @@ from experiments.wiring import (
     write_json,
     write_text,
 )
-from neurosmc.control import NeuroSlidingModeController
 from neurosmc.experiment import run_comparison
 from neurosmc.metrics.paired import paired_tables, write_paired
 from neurosmc.metrics.tables import comparison_tables
@@ -51,12 +52,16 @@ from neurosmc.plots.paired import figure_paired
 from neurosmc.progress import Progress
 
 
-def comparison_controller(cfg: DictConfig, parts: dict) -> NeuroSlidingModeController:
-    """The neuro-SMC law with the configured gains (its SMC half runs it at learning rate 0)."""
-    c = cfg.controller
-    return NeuroSlidingModeController(lam=c.lam, Kc=c.Kc, Ks=c.Ks, network_inputs=c.get("network_inputs", "trajectory"),
-                                      switching=c.get("switching", "sign"),
-                                      boundary_layer=c.get("boundary_layer", 0.05))
+def comparison_controller(cfg: DictConfig, parts: dict):
+    """The configured controller (neuro-SMC by default, or any law with a network: a user's variant,
+    ``controller=torque_nn``): its SMC half runs it at learning rate 0, its neuro-SMC half learns. A
+    controller without a network has no such pair and is refused (run.py runs it alone)."""
+    controller = build_controller(cfg, parts)
+    if not controller.uses_network:
+        raise ConfigError(f"reproduce.py compares a neuro-SMC law's SMC half (learning rate 0) with its learning "
+                          f"half, and {type(controller).__name__} (controller._target_={cfg.controller._target_}) "
+                          "uses no network: experiments/run.py runs it on its own")
+    return controller
 
 
 def reproduce(cfg: DictConfig, stop=None) -> dict:

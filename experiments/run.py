@@ -95,7 +95,8 @@ def run(cfg: DictConfig, stop=None) -> dict:
 def run_cells(cfg: DictConfig, grid, stop=None) -> dict:
     """Every cell of ``grid`` on the configured seeds, as one batch: metrics.json (every cell's
     metrics, the grid, the cell of each seed), summary.csv / summary.md (a row per cell, as a
-    multirun writes) and sweep_<key>.png for each key."""
+    multirun writes), sweep_<key>.png for each key and each cell as a session of TensorBoard's
+    HParams dashboard (tensorboard/cell<c>)."""
     out_dir = run_dir()
     parts, _ = prepare(cfg)  # the configuration itself built and checked (one seed, the config's numbers)
     settings, seeds = parts["settings"], parts["seeds"]
@@ -124,8 +125,8 @@ def run_cells(cfg: DictConfig, grid, stop=None) -> dict:
     write_json(out_dir / "metrics.json", document)
     rows = [job_row(str(c), {k: str(v) for k, v in grid.label(c).items()}, doc) for c, doc in enumerate(output.cells)]
     _, md = write_summary(out_dir, rows, rows_are="cells of one batch")
-    if cfg.figures:
-        sweep_figures(rows, out_dir)
+    figures = {p.stem: p for p in sweep_figures(rows, out_dir)} if cfg.figures else {}
+    log_cells(cfg, out_dir, name, grid, output.cells, figures, len(seeds), n)
     write_json(out_dir / "run_info.json", run_info(cfg, seeds, document["execution"]))
     diverged = sum(doc["diverged"] for doc in output.cells)
     log.info("grid of %d cells: summary %s; diverged %d/%d seeds, %.1f s wall", len(grid), md, diverged,
@@ -133,6 +134,25 @@ def run_cells(cfg: DictConfig, grid, stop=None) -> dict:
     for cell in cells:
         warn_if_seeds_lost(cell, f"cell {cell['cell']} ({', '.join(f'{k}={v}' for k, v in cell['values'].items())})")
     return document
+
+
+def log_cells(cfg: DictConfig, out_dir, controller: str, grid, cells: list[dict], figures: dict, seeds: int,
+              n: int) -> None:
+    """A grid in TensorBoard: each cell a session of the HParams dashboard (its swept values and its
+    final metrics, in ``tensorboard/cell<c>``), the sweep figures in the first (``logger=none``:
+    nothing). The scalars over time are a single run's: a cell's are in ``metrics.json``."""
+    for c, doc in enumerate(cells):
+        logger = build_logger(cfg, out_dir / "tensorboard" / f"cell{c}")
+        if logger is None:
+            return
+        try:
+            logger.start(0, seeds, n)
+            if c == 0 and figures:
+                logger.log_figures(figures)
+            logger.log_hparams({"controller": controller, "num_seeds": seeds, **grid.label(c)},
+                               headline_metrics(doc))
+        finally:
+            logger.close()
 
 
 @hydra.main(version_base="1.3", config_path="../configs", config_name="run")

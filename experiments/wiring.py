@@ -30,6 +30,7 @@ from hydra.utils import instantiate
 from omegaconf import DictConfig, OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
+from experiments.config_keys import check_keys
 from neurosmc import resume as resume_state
 from neurosmc.codegen.cpu_kernel import KernelBuildError
 from neurosmc.config_schema import SCHEMAS
@@ -489,9 +490,10 @@ def _expanded_overrides(args: list[str], limit: int = 256) -> list[list[str]]:
 
 
 def preflight(config_name: str, argv: list[str] | None = None) -> None:
-    """Compose the config of every job before Hydra does, so that a wrong key, type or option is
-    one ``error:`` line and exit status 2, for a plain run and for each job of a ``--multirun``
-    (before any job starts). Runs with other Hydra flags (--cfg, --help, ...) are left to Hydra."""
+    """Compose the config of every job before Hydra does, so that a wrong key, type or option, or a
+    key nothing reads (:mod:`experiments.config_keys`), is one ``error:`` line and exit status 2,
+    for a plain run and for each job of a ``--multirun`` (before any job starts). Runs with other
+    Hydra flags (--cfg, --help, ...) are left to Hydra."""
     args = sys.argv[1:] if argv is None else argv
     one_line_notices()
     multirun = any(a in ("-m", "--multirun") for a in args)
@@ -506,7 +508,9 @@ def preflight(config_name: str, argv: list[str] | None = None) -> None:
         jobs = _expanded_overrides(overrides) if multirun else [overrides]
         with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base="1.3"):
             for job in jobs:
-                check_finite(compose(config_name=config_name, overrides=job, return_hydra_config=True))
+                cfg = compose(config_name=config_name, overrides=job, return_hydra_config=True)
+                check_finite(cfg)
+                check_keys(cfg, ConfigError)  # +sim.delay=...: a key nothing reads is refused, not recorded
     except (HydraException, OmegaConfBaseException) as exc:
         print(f"error: {_one_line(exc)}", file=sys.stderr)
         sys.exit(2)

@@ -270,6 +270,24 @@ class RunConfig:
     findings: str | None = None  # a directory a sweep's tables and figures are also copied into (docs/findings/..)
 
 
+@dataclasses.dataclass
+class HeldOutConfig:
+    seed: int = 1000  # the evaluation seeds seed .. seed + num_seeds - 1, disjoint from the tuning seeds
+    num_seeds: int = 32
+
+
+@dataclasses.dataclass
+class TuneConfig:
+    """experiments/tune.py's top level (configs/tune.yaml)."""
+
+    architectures: list[str] = dataclasses.field(default_factory=lambda: ["rbf_like", "gaussian_rbf", "mlp"])
+    trials: int = 20  # Optuna trials per architecture
+    tuning_seeds: int = 8  # the search's seeds 0 .. tuning_seeds - 1
+    held_out: HeldOutConfig = dataclasses.field(default_factory=HeldOutConfig)
+    overrides: list[str] = dataclasses.field(default_factory=list)  # given to every run
+    findings: str | None = None  # a directory the study's tables and figure are also copied into
+
+
 # (group, schema name, dataclass): the option files of each group extend these
 SCHEMAS = (
     ("robot", "robot_schema", RobotConfig),
@@ -294,4 +312,5 @@ SCHEMAS = (
     ("logger", "logger_schema", LoggerConfig),
     ("perturbation", "perturbation_schema", PerturbationConfig),
     (None, "run_schema", RunConfig),
+    (None, "tune_schema", TuneConfig),
 )

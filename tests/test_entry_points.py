@@ -71,9 +71,12 @@ def test_run_writes_metrics(tmp_path, controller):
 
 def test_a_grid_runs_its_cells_in_one_batch_and_summarises_them(tmp_path):
     """grid= as the README writes it: one run of 4 cells x 3 seeds, every cell's metrics, the cell of
-    each seed, a summary row per cell and a figure per key."""
+    each seed, a summary row per cell, a figure per key and each cell a session of TensorBoard's
+    HParams dashboard (its swept values and final metrics; the figures with the first)."""
+    from tensorboard.backend.event_processing.event_accumulator import EventAccumulator
+
     out = tmp_path / "grid"
-    proc = _run("run.py", out, *TINY, "logger=none", "grid={controller.Ks: [20, 100], learning.momentum: [0, 0.9]}")
+    proc = _run("run.py", out, *TINY, "grid={controller.Ks: [20, 100], learning.momentum: [0, 0.9]}")
     assert proc.returncode == 0, proc.stderr
     doc = json.loads((out / "metrics.json").read_text())
     assert doc["num_cells"] == 4 and doc["seeds_per_cell"] == 3
@@ -87,6 +90,14 @@ def test_a_grid_runs_its_cells_in_one_batch_and_summarises_them(tmp_path):
     assert summary[4].startswith("3,100,0.9,")
     assert (out / "sweep_controller.Ks.png").is_file() and (out / "sweep_learning.momentum.png").is_file()
     assert (out / "run_info.json").is_file()
+    assert sorted(p.name for p in (out / "tensorboard").iterdir()) == ["cell0", "cell1", "cell2", "cell3"]
+    for c, cell in enumerate(doc["cells"]):
+        events = EventAccumulator(str(out / "tensorboard" / f"cell{c}"), size_guidance={"tensors": 0}).Reload()
+        start = events.PluginTagToContent("hparams")["_hparams_/session_start_info"]
+        assert b"controller.Ks" in start and b"learning.momentum" in start
+        final = events.Scalars("final/rms_cartesian_error")[0].value
+        assert final == pytest.approx(cell["rms_cartesian_error"]["mean"], rel=1e-6)
+        assert ("figures/sweep_controller.Ks" in events.Tags()["images"]) == (c == 0)
 
 
 def test_run_with_the_documented_overrides(tmp_path):
@@ -139,28 +150,13 @@ def test_reproduce_writes_tables_metrics_and_figures(tmp_path):
 @pytest.mark.parametrize(
     "override, words",
     [
-        ("controller.Kx=1", "Key 'Kx' not in 'NeuroSlidingModeConfig'"),  # unknown key: the schema says no
-        ("sim.dt=abc", "could not be converted to Float"),  # wrong type
-        ("controller=foo", "Could not find 'controller/foo'"),  # no such option
-        ("sim.plant_dt=0.0003", "integer multiple"),
-        ("controller.lam=-1", "lambda must be positive"),
-        ("robot.model.path=missing.urdf", "URDF file not found"),
-        ("sim.num_seeds=0", "num_seeds"),
-        ("sim.dtype=float16", "sim.dtype"),
-        ("controller.Ks=abc", "gain Ks must be a number"),
-        ("robot.friction.k1=inf", "robot.friction.k1 must be a finite number, got inf"),  # before the run
-        ("sim.dt=inf", "sim.dt must be a finite number"),
-        ("sim.divergence_velocity=-1", "sim.divergence_velocity must be a positive velocity"),
-        ("controller.Kc=[1,2]", "gain Kc has 2 entries, the arm has 3 joints"),  # before the event file
-        ("perturbation.sensor_noise_q=-1", "sensor_noise_q must be a non-negative number"),
-        ("metrics.settle_time=-1", "settle_time must be a non-negative number"),  # before the event file
-        ("trajectory.singular_tolerance=0.5", "the path passes through a singular configuration of the arm"),
-        ("grid={controller.Kx: [1, 2]}", "grid key 'controller.Kx': NeuroSlidingModeController has no 'Kx'"),
-        ("objective=rms_error", "objective='rms_error' is not a metric a run reports; one of: rms_joint_error"),
+        ("controller.Kx=1", "Key 'Kx' not in 'NeuroSlidingModeConfig'"),  # at composition: the schema says no
+        ("robot.friction.k1=inf", "robot.friction.k1 must be a finite number, got inf"),  # after it, before the run
     ],
 )
 def test_bad_input_is_one_line_and_nonzero_exit(tmp_path, override, words):
-    """Exit status 2, and no run directory left behind (nothing was written)."""
+    """Exit status 2, and no run directory left behind (nothing was written): two cases end to end,
+    as processes (the others in process, tests/test_bad_input.py)."""
     out = tmp_path / "bad"
     proc = _run("run.py", out, "sim.duration=0.01", "sim.num_seeds=1", override)
     assert proc.returncode == 2

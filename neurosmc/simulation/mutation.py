@@ -11,7 +11,8 @@ first call with what it holds after the second: a cache filled at the first call
 dtype, say) is the same after the second, while a state kept in an attribute moves on. What is
 compared: every attribute, and below it the items of lists, tuples and dicts and the attributes of
 other objects (as deep as :data:`DEPTH`); a tensor by its identity and its version counter (which
-every in-place write bumps), a Python number or string by its value, anything else by identity.
+every in-place write bumps), a Python number or string by its value, a tuple by its items, anything
+else by identity.
 """
 
 from __future__ import annotations
@@ -67,7 +68,10 @@ def snapshot(component) -> dict[str, tuple]:
         if isinstance(value, dict):
             out[path] = ("dict", id(value), tuple(map(repr, value)))
             children = [(f"{path}[{k!r}]", v) for k, v in value.items()]
-        elif isinstance(value, list | tuple | set | frozenset):
+        elif isinstance(value, tuple):  # a value: a new tuple of the same items is the same (the capture rebuilds them)
+            out[path] = ("tuple", len(value))
+            children = [(f"{path}[{i}]", v) for i, v in enumerate(value)]
+        elif isinstance(value, list | set | frozenset):
             out[path] = (type(value).__name__, id(value), len(value))
             children = [(f"{path}[{i}]", v) for i, v in enumerate(value)] if not isinstance(value, set | frozenset) \
                 else []
@@ -110,8 +114,10 @@ def first_change(before: Mapping[str, tuple], after: Mapping[str, tuple]) -> str
             return f"changes its attribute {where} ({old[2]!r} to {new[2]!r})"
         if old[0] == "dict" and new[0] == "dict" and old[1] == new[1]:
             return f"changes the keys of its dict {where}"
-        if old[0] in ("list", "tuple") and old[0] == new[0] and old[1] == new[1]:
+        if old[0] == "list" and new[0] == "list" and old[1] == new[1]:
             return f"changes the length of its list {where}"
+        if old[0] == "tuple" and new[0] == "tuple":
+            return f"rebinds its tuple {where} to one of another length"
         return f"rebinds its attribute {where}"
     for path in after:
         if path not in before:

@@ -1,0 +1,98 @@
+"""Bad input to the entry scripts, in process: each refusal one ``error:`` line, exit status 2,
+nothing written (the run directory absent). ``tests/test_entry_points.py`` runs two of them as
+processes end to end; here the scripts' own ``preflight`` and ``main`` run in this process, which
+costs a fraction of a second a case instead of a process's start."""
+
+from __future__ import annotations
+
+import contextlib
+import importlib
+import io
+import sys
+from pathlib import Path
+
+import pytest
+
+from experiments.wiring import CONFIG_DIR, preflight
+
+
+def run_here(script: str, out: Path, *overrides: str) -> tuple[int, str]:
+    """``experiments/<script>.py`` with ``overrides`` in this process, into ``out``: (exit status,
+    stderr). What ``python experiments/<script>.py ...`` does but exiting the process."""
+    module = importlib.import_module(f"experiments.{script}")
+    args = [f"hydra.run.dir={out}", *overrides]
+    err = io.StringIO()
+    before = sys.argv
+    sys.argv = [f"{script}.py", f"--config-path={CONFIG_DIR}", *args]
+    try:
+        with contextlib.redirect_stderr(err):
+            try:
+                preflight(script, args)
+                module.main()
+                status = 0
+            except SystemExit as exc:
+                status = exc.code if isinstance(exc.code, int) else 1
+    finally:
+        sys.argv = before
+    return status, err.getvalue()
+
+
+BAD = [
+    ("sim.dt=abc", "could not be converted to Float"),  # wrong type
+    ("controller=foo", "Could not find 'controller/foo'"),  # no such option
+    ("sim.plant_dt=0.0003", "integer multiple"),
+    ("controller.lam=-1", "lambda must be positive"),
+    ("robot.model.path=missing.urdf", "URDF file not found"),
+    ("sim.num_seeds=0", "num_seeds"),
+    ("sim.dtype=float16", "sim.dtype"),
+    ("controller.Ks=abc", "gain Ks must be a number"),
+    ("sim.dt=inf", "sim.dt must be a finite number"),
+    ("sim.divergence_velocity=-1", "sim.divergence_velocity must be a positive velocity"),
+    ("controller.Kc=[1,2]", "gain Kc has 2 entries, the arm has 3 joints"),  # before the event file
+    ("perturbation.sensor_noise_q=-1", "sensor_noise_q must be a non-negative number"),
+    ("metrics.settle_time=-1", "settle_time must be a non-negative number"),  # before the event file
+    ("trajectory.singular_tolerance=0.5", "the path passes through a singular configuration of the arm"),
+    ("grid={controller.Kx: [1, 2]}", "grid key 'controller.Kx': NeuroSlidingModeController has no 'Kx'"),
+    ("objective=rms_error", "objective='rms_error' is not a metric a run reports; one of: rms_joint_error"),
+    # keys nothing reads: Hydra's + adds them past the schemas; refused, not recorded and ignored
+    ("+sim.delay=0.001", "sim.delay is read by nothing: it is not an option of the schema SimConfig"),
+    ("+robot.torque_limit=50", "robot.torque_limit is read by nothing: it is not an option of the schema RobotConfig"),
+    ("+foo=1", "foo is read by nothing: it is not an option of the schema RunConfig"),
+    ("+metrics.foo=1", "metrics.foo is read by nothing: it is not an option of the schema MetricsConfig"),
+    ("++controller.zz=1", "controller.zz is read by nothing"),
+]
+
+
+@pytest.mark.parametrize(("override", "words"), BAD)
+def test_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path, override, words):
+    out = tmp_path / "bad"
+    status, stderr = run_here("run", out, "sim.duration=0.01", "sim.num_seeds=1", override)
+    assert status == 2, stderr
+    assert "Traceback" not in stderr
+    errors = [line for line in stderr.splitlines() if line.startswith("error:")]
+    assert len(errors) == 1 and words in errors[0], stderr
+    assert not out.exists()
+
+
+def test_a_network_option_without_a_schema_takes_only_its_factorys_parameters(tmp_path):
+    """A group option with a _target_ and no schema (a user's, here the shipped sequential builder
+    through +): its keys are the target's parameters."""
+    status, stderr = run_here("run", tmp_path / "bad", "network=sequential", "+network.widht=3")
+    assert status == 2 and "network.widht is read by nothing" in stderr, stderr
+
+
+@pytest.mark.parametrize(("override", "words"), [
+    ("controller=pd", "PDController (controller._target_=neurosmc.control.PDController) uses no network"),
+    ("+controller.foo=1", "controller.foo is read by nothing"),
+])
+def test_reproduce_refuses_what_it_would_not_run(tmp_path, override, words):
+    """reproduce.py runs the configured neuro-SMC law, or refuses the override in one line."""
+    out = tmp_path / "bad"
+    status, stderr = run_here("reproduce", out, "sim.duration=0.01", "sim.num_seeds=1", override)
+    assert status == 2 and words in stderr and stderr.count("\n") == 1, stderr
+    assert not out.exists()
+
+
+def test_tune_refuses_a_key_it_does_not_read(tmp_path):
+    status, stderr = run_here("tune", tmp_path / "bad", "+trails=3")
+    assert status == 2 and "trails is read by nothing: it is not an option of the schema TuneConfig" in stderr
