@@ -115,6 +115,8 @@ def reproduce(cfg: DictConfig, stop=None) -> dict:
             if logger is not None:
                 logger.close()
     write_json(out_dir / "run_info.json", run_info(cfg, seeds, smc.metrics["execution"]))  # last: the run is complete
+    if smc.result.interrupted:  # no tables that read like a finished run: the caller says it stopped
+        return document
     print(tables)
     print(paired_md)
     print(f"Written to {out_dir}")

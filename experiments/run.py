@@ -82,6 +82,8 @@ def run(cfg: DictConfig, stop=None) -> dict:
         if logger is not None:
             logger.close()
     write_json(out_dir / "run_info.json", run_info(cfg, seeds, document["execution"]))  # last: the run is complete
+    if output.result.interrupted:  # no result line that reads like a finished run: the caller says it stopped
+        return document
     rms = document["rms_joint_error"]["mean"]
     shown = [f"{x:.3g}" if x is not None else "n/a" for x in rms] if isinstance(rms, list) else "n/a"
     kept = on_track_seeds(document["track"])
@@ -128,6 +130,8 @@ def run_cells(cfg: DictConfig, grid, stop=None) -> dict:
     figures = {p.stem: p for p in sweep_figures(rows, out_dir)} if cfg.figures else {}
     log_cells(cfg, out_dir, name, grid, output.cells, figures, len(seeds), n)
     write_json(out_dir / "run_info.json", run_info(cfg, seeds, document["execution"]))
+    if output.result.interrupted:  # the caller says it stopped, and after how many samples
+        return document
     diverged = sum(doc["diverged"] for doc in output.cells)
     log.info("grid of %d cells: summary %s; diverged %d/%d seeds, %.1f s wall", len(grid), md, diverged,
              len(grid) * len(seeds), output.result.wall_time_s)

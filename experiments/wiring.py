@@ -5,6 +5,7 @@ The only module besides the entry scripts that knows about Hydra.
 
 from __future__ import annotations
 
+import contextlib
 import itertools
 import json
 import logging
@@ -603,34 +604,78 @@ def _remove_what_this_run_wrote(directory: Path, before: set[str] | None) -> Non
     _remove_if_only_hydras(directory)
 
 
+class Interrupted(BaseException):
+    """A signal outside the loop's deferring section: the run stops where it is."""
+
+    def __init__(self, signum: int):
+        super().__init__(signum)
+        self.signum = signum
+
+
 class Interrupts:
-    """SIGINT and SIGTERM ask the run to stop at its next sample boundary (the loop calls this
-    object) instead of killing it; a second signal of the same kind acts as usual. A context
-    manager: the handlers are installed inside it only, and only in the main thread."""
+    """SIGINT and SIGTERM stop the run within a second at every stage. While the loop runs (inside
+    :meth:`deferring`, which ``simulate`` enters around its loop because this object is its
+    ``stop``), a signal is kept for the loop's next sample boundary, which the loop asks this
+    object about: the run stops there and keeps the metrics of the samples done. At any other stage
+    (solving the path's inverse kinematics, building the kernel, drawing the figures) it stops at
+    once (:class:`Interrupted`): one ``error:`` line, exit status 128 + the signal's number, and
+    what the run had written removed unless its metrics were. A second signal of the same kind acts
+    as usual. A context manager: the handlers are installed inside it only, and only in the main
+    thread."""
 
     def __init__(self):
         self.signal: int | None = None
         self._before: dict = {}
+        self._deferring = 0
+        self._entries: set[str] | None = None
 
     def __call__(self) -> bool:
         return self.signal is not None
 
+    @contextlib.contextmanager
+    def deferring(self):
+        """Inside: a signal waits for the loop's next sample boundary."""
+        self._deferring += 1
+        try:
+            yield self
+        finally:
+            self._deferring -= 1
+
     def _handle(self, signum, frame):
         self.signal = signum
         signal.signal(signum, self._before.get(signum, signal.SIG_DFL))  # the next one acts as usual
+        if not self._deferring:
+            raise Interrupted(signum)
 
     def __enter__(self):
         import threading
 
+        self._entries = _entries(run_dir()) if HydraConfig.initialized() else None
         if threading.current_thread() is threading.main_thread():
             for signum in (signal.SIGINT, signal.SIGTERM):
                 self._before[signum] = signal.signal(signum, self._handle)
         return self
 
-    def __exit__(self, *exc):
+    def __exit__(self, kind, exc, traceback):
         for signum, handler in self._before.items():
             signal.signal(signum, handler)
+        if isinstance(exc, Interrupted):
+            self._stopped(exc.signum)
         return False
+
+    def _stopped(self, signum: int) -> None:
+        name = signal.Signals(signum).name
+        out = run_dir() if HydraConfig.initialized() else None
+        metrics = None if out is None else out / "metrics.json"
+        if metrics is not None and metrics.exists() and "metrics.json" not in (self._entries or set()):
+            print(f"error: stopped by {name} after the run; its metrics are in {metrics} (its figures and "
+                  "run_info.json not all written)", file=sys.stderr, flush=True)
+        else:
+            print(f"error: stopped by {name} before the run finished; nothing was written", file=sys.stderr,
+                  flush=True)
+            if out is not None:
+                _remove_what_this_run_wrote(out, self._entries)
+        sys.exit(128 + signum)
 
     def exit_status(self) -> int:
         """128 + the signal's number: 130 for SIGINT, 143 for SIGTERM."""

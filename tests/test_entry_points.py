@@ -264,12 +264,12 @@ def test_a_signal_stops_the_run_at_a_sample_boundary_and_keeps_its_metrics(tmp_p
     cmd = [sys.executable, str(ROOT / "experiments" / "run.py"), f"hydra.run.dir={out}", "sim.duration=60",
            f"sim.num_seeds={seeds}", f"sim.fast={fast}", "figures=false", "logger=none"]  # tens of seconds
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path)
-    log_file, deadline = out / "run.log", time.monotonic() + 120
-    while time.monotonic() < deadline and not (log_file.exists() and "seeds" in log_file.read_text()):
-        time.sleep(0.1)  # the run's first log line: the loop is about to start
-    time.sleep(1.5)
+    seen = _stderr_until(proc, "% (t=")  # the loop's first progress line: the loop runs
+    time.sleep(1.0)
     proc.send_signal(signum)
-    _, stderr = proc.communicate(timeout=120)
+    stdout, stderr = proc.communicate(timeout=120)
+    stderr = seen + stderr
+    assert "RMS joint error" not in stdout + stderr  # no result line that reads like a finished run
     assert proc.returncode == status, stderr
     assert "Traceback" not in stderr
     errors = [line for line in stderr.splitlines() if line.startswith("error:")]
@@ -277,6 +277,34 @@ def test_a_signal_stops_the_run_at_a_sample_boundary_and_keeps_its_metrics(tmp_p
     doc = json.loads((out / "metrics.json").read_text())
     assert doc["interrupted"] is True and 0 < doc["samples_done"] < 60_000
     assert doc["rms_joint_error"]["mean"] is not None and doc["diverged"] == 0
+
+
+def _stderr_until(proc: subprocess.Popen, text: str) -> str:
+    """What the process wrote on stderr up to the line holding ``text``."""
+    seen = ""
+    while text not in seen:
+        line = proc.stderr.readline()
+        assert line, seen
+        seen += line
+    return seen
+
+
+def test_a_signal_before_the_loop_stops_the_run_at_once_and_leaves_nothing(tmp_path):
+    """Ctrl-C while a long path's inverse kinematics is solved (seconds): the run stops within a
+    second, says so in one line that no result precedes, and leaves no run directory."""
+    out = tmp_path / "early"
+    cmd = [sys.executable, str(ROOT / "experiments" / "run.py"), f"hydra.run.dir={out}", "sim.duration=300",
+           "sim.num_seeds=2"]  # 300 000 samples: about ten seconds of inverse kinematics
+    proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path)
+    seen = _stderr_until(proc, "solving the path's inverse kinematics")
+    time.sleep(0.5)
+    sent = time.monotonic()
+    proc.send_signal(signal.SIGINT)
+    stdout, stderr = proc.communicate(timeout=60)
+    assert time.monotonic() - sent < 1.0
+    assert proc.returncode == 130, seen + stderr
+    assert stderr == "error: stopped by SIGINT before the run finished; nothing was written\n"
+    assert "RMS" not in stdout + stderr and not out.exists()
 
 
 def _check(tmp_path, *overrides, env=None) -> subprocess.CompletedProcess:
@@ -431,11 +459,7 @@ def test_an_interrupted_run_exits_without_drawing_its_figures(tmp_path):
     proc = subprocess.Popen([sys.executable, str(ROOT / "experiments" / "run.py"), f"hydra.run.dir={out}",
                              "sim.duration=30", "sim.num_seeds=512", "logger=none"],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path)
-    seen = ""
-    while "% (t=" not in seen:  # the loop's first progress line
-        line = proc.stderr.readline()
-        assert line, seen
-        seen += line
+    seen = _stderr_until(proc, "% (t=")  # the loop's first progress line
     proc.send_signal(signal.SIGINT)
     _, stderr = proc.communicate(timeout=60)
     assert proc.returncode == 130, seen + stderr

@@ -17,6 +17,7 @@ one of three paths (``SimulationSettings.fast``): ``fused``, the whole loop as o
 
 from __future__ import annotations
 
+import contextlib
 import dataclasses
 import functools
 import time
@@ -108,6 +109,13 @@ def _plant_integrator(plant: Plant, settings: SimulationSettings, q: torch.Tenso
         return torch.jit.trace(period, (q, qd, torch.zeros_like(q)), check_trace=False), "traced"
 
 
+def deferring(stop):
+    """The context the loop runs in: ``stop.deferring()`` when ``stop`` has it (an entry script's
+    signal handler then keeps a signal for the loop's next sample boundary, while outside the loop
+    it stops the run at once), else nothing."""
+    return stop.deferring() if hasattr(stop, "deferring") else contextlib.nullcontext()
+
+
 def eager_threads(batch: int) -> int:
     """Threads for the eager loop: one below 4096 seeds (tiny tensor operations are slower on two
     threads than on one when the other core is busy), the available cores from there."""
@@ -146,7 +154,8 @@ def simulate(
             after one sample, then about every quarter of a second).
         stop: asked at every sample boundary the loop can stop at (every sample on the eager loop,
             between the fused kernel's calls, which then last about a quarter of a second): True
-            ends the run there, every observer and the network holding the samples done.
+            ends the run there, every observer and the network holding the samples done. When it
+            also has ``deferring()``, the loop runs inside that context (:func:`deferring`).
         initial_state: the components' state to start from (a previous run's ``result.state``, to
             resume it), else what each declares (:mod:`neurosmc.simulation.component_state`).
 
@@ -243,7 +252,8 @@ def _run_fused(loop: fused_loop.FusedClosedLoop, settings: SimulationSettings, p
     threads = settings.num_threads or loop.threads()
     start = time.perf_counter()
     try:
-        done = loop.run(progress, threads, stop)
+        with deferring(stop):
+            done = loop.run(progress, threads, stop)
     finally:  # the weights learned so far reach the network even if an observer raises
         loop.write_back()
     wall = time.perf_counter() - start
@@ -295,41 +305,42 @@ def _run_eager(plant, reference, controller, settings, q, qd, network, learning,
             integrate_changed = _plant_integrator(changed, settings, q, qd)[0]
         start = time.perf_counter()
         try:
-            for k in range(settings.num_samples):
-                after = switch is not None and k >= switch
-                now = changed if after else plant
-                q_d, qd_d = reference.q[k], reference.qd[k]
-                q_seen, qd_seen = plant.measured(q, qd, k)  # the sensor's noise, if any
-                out = control_sample(controller, network, learning, q_seen, qd_seen, q_d, qd_d, reference.qdd[k],
-                                     params, memory, active, held)
-                if observers:
-                    norms = (None, None) if learning is None else learning.norms(out.params, out.memory)
-                    sample = Sample(
-                        index=k, time=k * settings.dt, q=q, qd=qd, q_d=q_d, qd_d=qd_d, e=out.e, ed=out.ed,
-                        control=out.control, q_n=out.q_n, position=plant.end_effector_position(q),
-                        position_d=None if reference.position is None else reference.position[k],
-                        active=active, update_norm=norms[0], weight_norm=norms[1], qdd_d=reference.qdd[k],
-                        state=held,
-                        stability=None if gains is None else functools.partial(
-                            _stability, now, q, qd, reference.qdd[k], out, gains),
-                    )
-                    for i, observer in enumerate(accumulators):
-                        sums[i] = observer.accumulate(sums[i], sample)
-                    for observer, tap in taps:
-                        if k % tap.every == 0:
-                            observer.on_records(obs.records_from_sample(sample, tap, settings.dt))
-                    for observer in watchers:
-                        observer.on_sample(sample)
-                q_next, qd_next = (integrate_changed if after else integrate)(q, qd, out.control.tau)
-                q, qd, active, diverged_at, learned, held = advance(
-                    q, qd, q_next, qd_next, active, diverged_at, k, settings.divergence_velocity,
-                    learned_state(params, memory), learned_state(out.params, out.memory), held, out.state)
-                params, memory = prefixed(learned, "param."), prefixed(learned, "memory.")
-                done = k + 1
-                if progress is not None and (k % report_every == 0 or k == settings.num_samples - 1):
-                    progress(k + 1, settings.num_samples)
-                if stop is not None and done < settings.num_samples and stop():
-                    break
+            with deferring(stop):
+                for k in range(settings.num_samples):
+                    after = switch is not None and k >= switch
+                    now = changed if after else plant
+                    q_d, qd_d = reference.q[k], reference.qd[k]
+                    q_seen, qd_seen = plant.measured(q, qd, k)  # the sensor's noise, if any
+                    out = control_sample(controller, network, learning, q_seen, qd_seen, q_d, qd_d, reference.qdd[k],
+                                         params, memory, active, held)
+                    if observers:
+                        norms = (None, None) if learning is None else learning.norms(out.params, out.memory)
+                        sample = Sample(
+                            index=k, time=k * settings.dt, q=q, qd=qd, q_d=q_d, qd_d=qd_d, e=out.e, ed=out.ed,
+                            control=out.control, q_n=out.q_n, position=plant.end_effector_position(q),
+                            position_d=None if reference.position is None else reference.position[k],
+                            active=active, update_norm=norms[0], weight_norm=norms[1], qdd_d=reference.qdd[k],
+                            state=held,
+                            stability=None if gains is None else functools.partial(
+                                _stability, now, q, qd, reference.qdd[k], out, gains),
+                        )
+                        for i, observer in enumerate(accumulators):
+                            sums[i] = observer.accumulate(sums[i], sample)
+                        for observer, tap in taps:
+                            if k % tap.every == 0:
+                                observer.on_records(obs.records_from_sample(sample, tap, settings.dt))
+                        for observer in watchers:
+                            observer.on_sample(sample)
+                    q_next, qd_next = (integrate_changed if after else integrate)(q, qd, out.control.tau)
+                    q, qd, active, diverged_at, learned, held = advance(
+                        q, qd, q_next, qd_next, active, diverged_at, k, settings.divergence_velocity,
+                        learned_state(params, memory), learned_state(out.params, out.memory), held, out.state)
+                    params, memory = prefixed(learned, "param."), prefixed(learned, "memory.")
+                    done = k + 1
+                    if progress is not None and (k % report_every == 0 or k == settings.num_samples - 1):
+                        progress(k + 1, settings.num_samples)
+                    if stop is not None and done < settings.num_samples and stop():
+                        break
         finally:  # what was learned and accumulated so far reaches its owners even if an observer raises
             for observer, state in zip(accumulators, sums, strict=True):
                 observer.finish(state)
