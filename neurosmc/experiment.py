@@ -12,6 +12,7 @@ from collections.abc import Callable, Sequence
 
 import torch
 
+from neurosmc.codegen.capture import branches_message, data_dependent_site
 from neurosmc.control import NeuroSlidingModeController, SlidingModeController
 from neurosmc.metrics import TrackingMetrics
 from neurosmc.metrics.track import track_summary
@@ -274,6 +275,10 @@ def check_components(plant: Plant, reference: JointReference, controller, q0,
             out = mutation.refuse_mutation(sample, {"controller": controller, "network": network,
                                                     "friction": plant.friction})
     except (RuntimeError, IndexError) as exc:  # a shape that does not fit, inside a component
+        site = data_dependent_site(exc)
+        if site is not None:  # an `if` on a tensor's value: named as such, with the user's line
+            names = [type(controller).__name__, network_summary(network)["architecture"]]
+            raise ValueError(branches_message(" / ".join(n for n in names if n is not None), site)) from None
         raise ValueError(f"{type(controller).__name__}"
                          f"{'' if network is None else ' / ' + type(network).__name__} does not fit the "
                          f"{n}-joint arm: {str(exc).splitlines()[0]}") from None

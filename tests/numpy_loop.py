@@ -11,7 +11,8 @@ from __future__ import annotations
 from pathlib import Path
 
 import numpy as np
-from conftest import oracle
+import torch
+from conftest import PAPER_Q0, oracle
 
 pin = oracle("pinocchio")
 
@@ -54,3 +55,12 @@ def closed_loop(urdf, q0, q_d, qd_d, qdd_d, controller, state, dt=1e-3, substeps
             a4 = accel(q + h * v3, v4, tau)
             q, qd = q + h / 6 * (qd + 2 * v2 + 2 * v3 + v4), qd + h / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
     return np.array(errors), np.array(torques), q, qd, state
+
+
+def moving_starts(batch: int) -> tuple[torch.Tensor, torch.Tensor]:
+    """(q0, q̇0), (B, 3) each: the paper's q0 off by each seed's own offset, and moving. No joint's
+    velocity is then exactly zero in an integrator's stage, where the Coulomb friction's sign would
+    turn on round-off (a joint without a gravity load and no torque)."""
+    offsets = torch.linspace(-0.02, 0.03, batch, dtype=torch.float64)[:, None] * torch.tensor([1.0, -0.5, 0.8])
+    velocities = torch.linspace(0.05, 0.1, batch, dtype=torch.float64)[:, None] * torch.tensor([1.0, -1.0, 0.5])
+    return torch.tensor(PAPER_Q0, dtype=torch.float64) + offsets, velocities

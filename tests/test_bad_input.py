@@ -8,12 +8,36 @@ from __future__ import annotations
 import contextlib
 import importlib
 import io
+import logging
 import sys
+import warnings
 from pathlib import Path
 
 import pytest
 
 from experiments.wiring import CONFIG_DIR, preflight
+
+
+@contextlib.contextmanager
+def _process_kept():
+    """Logging and warnings as they were before the block: Hydra configures logging for each run (a
+    file handler in the run's directory) and the scripts show warnings their way, which must not
+    outlive the run in a process that goes on to other tests."""
+    shown = warnings.showwarning
+    loggers = [logging.getLogger(), *(lg for lg in logging.Logger.manager.loggerDict.values()
+                                      if isinstance(lg, logging.Logger))]
+    saved = [(lg, list(lg.handlers), lg.level, lg.propagate, lg.disabled) for lg in loggers]
+    try:
+        yield
+    finally:
+        warnings.showwarning = shown
+        for lg, handlers, level, propagate, disabled in saved:
+            for handler in lg.handlers:
+                if handler not in handlers:
+                    handler.close()
+            lg.handlers[:] = handlers
+            lg.setLevel(level)
+            lg.propagate, lg.disabled = propagate, disabled
 
 
 def run_here(script: str, out: Path, *overrides: str) -> tuple[int, str]:
@@ -25,7 +49,7 @@ def run_here(script: str, out: Path, *overrides: str) -> tuple[int, str]:
     before = sys.argv
     sys.argv = [f"{script}.py", f"--config-path={CONFIG_DIR}", *args]
     try:
-        with contextlib.redirect_stderr(err):
+        with contextlib.redirect_stderr(err), _process_kept():
             try:
                 preflight(script, args)
                 module.main()

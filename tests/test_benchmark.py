@@ -25,7 +25,9 @@ def test_benchmark_logging_section_writes_table(tmp_path, capsys):
     assert "overhead" in capsys.readouterr().out
 
 
-def test_benchmark_monitors_section_writes_table(tmp_path):
+def test_benchmark_monitors_section_writes_its_table_and_a_record_of_its_machine(tmp_path):
+    """One run of the monitors section: its table, and the record a benchmark run keeps of its
+    machine, versions and numbers."""
     code = benchmark.main(["--section", "monitors", "--duration", "0.01", "--num-seeds", "2", "--repeats", "1",
                            "--out", str(tmp_path), "--record", str(tmp_path / "records")])
     assert code == 0
@@ -33,6 +35,12 @@ def test_benchmark_monitors_section_writes_table(tmp_path):
     assert [r["variant"] for r in result["rows"]] == ["metrics.stability=false", "metrics.stability=true"]
     assert result["setup"]["path"] == "fused" and all(r["median_s"] > 0 for r in result["rows"])
     assert "| metrics.stability=true |" in (tmp_path / "benchmark.md").read_text()
+    (path,) = (tmp_path / "records").glob("*.json")
+    record = json.loads(path.read_text())
+    assert path.name.startswith(record["date"][:10]) and record["machine"]["isa"] in path.name
+    assert record["machine"]["cores"] >= 1 and record["machine"]["doubles_per_vector"] in (1, 2, 4, 8)
+    assert record["versions"]["torch"] and record["versions"]["python"]
+    assert record["results"] == json.loads((tmp_path / "benchmark.json").read_text())
 
 
 def test_benchmark_memory_section_measures_run_py_processes(tmp_path, capsys):
@@ -49,18 +57,6 @@ def test_benchmark_memory_section_measures_run_py_processes(tmp_path, capsys):
     assert rows[1]["rss_ratio_to_first"] == rows[1]["peak_rss_mib"] / rows[0]["peak_rss_mib"]
     table = (tmp_path / "benchmark.md").read_text()
     assert "| 0.05 | 50 |" in table and "peak RSS" in capsys.readouterr().out
-
-
-def test_a_benchmark_run_records_its_machine_versions_and_numbers(tmp_path):
-    code = benchmark.main(["--section", "monitors", "--duration", "0.01", "--num-seeds", "2", "--repeats", "1",
-                           "--out", str(tmp_path), "--record", str(tmp_path / "records")])
-    assert code == 0
-    (path,) = (tmp_path / "records").glob("*.json")
-    record = json.loads(path.read_text())
-    assert path.name.startswith(record["date"][:10]) and record["machine"]["isa"] in path.name
-    assert record["machine"]["cores"] >= 1 and record["machine"]["doubles_per_vector"] in (1, 2, 4, 8)
-    assert record["versions"]["torch"] and record["versions"]["python"]
-    assert record["results"] == json.loads((tmp_path / "benchmark.json").read_text())
 
 
 def test_the_networks_section_builds_each_network_from_empty_caches(tmp_path, monkeypatch):

@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import torch
 from conftest import PAPER_Q0, assert_round_off
-from numpy_loop import closed_loop
+from numpy_loop import closed_loop, moving_starts
 
 from experiments.docs_pages import code_blocks, section
 from neurosmc.control import ControlOutput, SlidingModeController
@@ -40,14 +40,11 @@ def reference(paper_arm):
 
 
 def _q0() -> torch.Tensor:
-    offsets = torch.linspace(-0.02, 0.03, SEEDS, dtype=torch.float64)[:, None] * torch.tensor([1.0, -0.5, 0.8])
-    return torch.tensor(PAPER_Q0, dtype=torch.float64) + offsets  # (B, n)
+    return moving_starts(SEEDS)[0]
 
 
 def _qd0() -> torch.Tensor:
-    """Moving at the start: no joint's velocity is exactly zero in an integrator's stage, where the
-    Coulomb friction's sign would turn on round-off (a joint without a gravity load and no torque)."""
-    return torch.linspace(0.05, 0.1, SEEDS, dtype=torch.float64)[:, None] * torch.tensor([1.0, -1.0, 0.5])
+    return moving_starts(SEEDS)[1]
 
 
 def _simulate(paper_arm, reference, controller, fast, samples=SAMPLES, q0=None, qd0=None, initial_state=None,

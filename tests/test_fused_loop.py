@@ -277,7 +277,12 @@ def test_float32_with_payloads_tracks_the_eager_float32_loop(paper_arm, referenc
     eager = _run(plant, ref, NeuroSlidingModeController(), False, seeds=seeds)
     assert fast[0].path == "fused" and fast[0].q.dtype == torch.float32
     torch.testing.assert_close(fast[0].q, eager[0].q, rtol=0, atol=2e-5)
-    torch.testing.assert_close(torch.stack(fast[1][0].rows), torch.stack(eager[1][0].rows), rtol=1e-3, atol=1e-3)
+    # each field against its own size, at least 1 (q, e, ė in rad, rad/s; τ: 100s of N·m): float32
+    # round-off carried over the run is at most 3.2e-6 of it here (ė, s), so 1e-5 holds; the old
+    # rtol = atol = 1e-3 passed e wrong by 46% (5e-4 rad), which this fails by 50 times
+    fields_fast, fields_eager = torch.stack(fast[1][0].rows), torch.stack(eager[1][0].rows)
+    for column in range(fields_eager.shape[-1]):
+        assert_round_off(fields_fast[..., column], fields_eager[..., column], 1e-5, f"sample field {column}")
     for name, value in eager[1][1].per_seed().items():
         # V = ½ sᵀ D s is quadratic in s (twice its relative round-off); sᵀṡ's sign may flip at round-off;
         # the margin k_m − ‖Δ‖∞ is a difference of numbers of about 100

@@ -214,7 +214,8 @@ def test_code_that_branches_on_a_value_is_a_capture_error():
     def code(x):
         return {"y": x * 2 if bool(x.sum() > 0) else x}  # data-dependent: one branch would be baked in
 
-    with pytest.raises(CaptureError, match="could not be captured"):
+    with pytest.raises(CaptureError, match=r"branches on a tensor's value at test_lowering.py:\d+ in code "
+                                           r"\(`return .* if bool\(x.sum\(\) > 0\) else x}`\)"):
         capture(code, {"x": torch.ones(1, 2)})
 
 

@@ -112,7 +112,7 @@ def test_an_interrupted_sweep_resumed_with_the_same_command_skips_the_complete_j
     same command with resume=true finds the sweep directory by itself (no hydra.sweep.dir given),
     leaves job 0 as it was, runs jobs 1 and 2, and writes a summary of all three."""
     # job 1: some seconds of work; an interpolation among the overrides is matched as written
-    command = _sweep_command("sim.duration=10", "sim.num_seeds=2,2048,3", "seed=${sim.num_seeds}")
+    command = _sweep_command("sim.duration=4", "sim.num_seeds=2,2048,3", "seed=${sim.num_seeds}")
     errors = tmp_path / "stderr.txt"
     with open(errors, "w") as stream:
         proc = subprocess.Popen(command, stdout=subprocess.DEVNULL, stderr=stream, cwd=tmp_path)

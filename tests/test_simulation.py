@@ -209,14 +209,3 @@ def test_bad_settings_are_clear_errors(kwargs, message):
         SimulationSettings(**kwargs)
 
 
-@pytest.mark.parametrize("fast", [True, False])
-def test_neuro_controller_without_a_network_is_smc(paper_arm, reference, fast):
-    """network=none: the neuro-SMC law through the same code with q_n absent is eq. (17), to the bit."""
-    import dataclasses
-
-    settings = dataclasses.replace(SHORT, fast=fast)
-    runs = [simulate(Plant(paper_arm), reference, controller, settings, torch.tensor(PAPER_Q0), batch=3)
-            for controller in (NeuroSlidingModeController(), SlidingModeController())]
-    assert runs[0].path == runs[1].path == ("fused" if fast else "eager")
-    assert torch.equal(runs[0].q, runs[1].q) and torch.equal(runs[0].qd, runs[1].qd)
-

@@ -45,19 +45,21 @@ def test_submitit_local_sweep_writes_a_summary_with_a_failed_row(tmp_path):
 
 def test_joblib_sweep_over_gains_builds_one_kernel(tmp_path):
     """Two jobs running at once in joblib workers, different gains and λ: the same kernel source
-    (gains are run-time data), built by at most one of them; the other waits and loads it. Each
-    job's metrics.json records how it executed."""
+    (gains are run-time data), built by one of them, into an empty kernel cache; the other waits and
+    loads it. Each job's metrics.json records how it executed."""
     import json
+    import os
 
     sweep = tmp_path / "sweep"
     cmd = [sys.executable, str(ROOT / "experiments" / "run.py"), "--multirun", "hydra/launcher=joblib",
            "hydra.launcher.n_jobs=2", "controller.Ks=37.5,62.5", "controller.lam=7.25", "sim.duration=0.01",
            "sim.num_seeds=3", "figures=false", "logger=none", f"hydra.sweep.dir={sweep}"]
-    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600, cwd=tmp_path)
+    env = {**os.environ, "NEUROSMC_CACHE_DIR": str(tmp_path / "kernels")}  # empty: a warm cache would build none
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600, cwd=tmp_path, env=env)
     assert proc.returncode == 0, proc.stderr
     executions = [json.loads((sweep / job / "metrics.json").read_text())["execution"] for job in ("0", "1")]
     assert [e["path"] for e in executions] == ["fused", "fused"]
-    assert [e["kernel"] for e in executions].count("built") <= 1
+    assert sorted(e["kernel"] for e in executions) == ["built", "cached"]
     assert all(e["threads"] >= 1 and e["build_s"] >= 0 for e in executions)
 
 

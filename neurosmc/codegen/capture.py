@@ -26,8 +26,11 @@ from __future__ import annotations
 
 import dataclasses
 import functools
+import sysconfig
+import traceback
 import types
 from collections.abc import Callable, Mapping
+from pathlib import Path
 
 import torch
 from torch import fx, nn
@@ -166,6 +169,9 @@ def _capture(function, arguments, modules, component, held: Mapping[str, _Place]
     except (CaptureError, HolderRebound, Refusal):
         raise
     except Exception as exc:  # tracing fails in many ways (data-dependent branches, unsupported ops)
+        site = data_dependent_site(exc)
+        if site is not None:
+            raise CaptureError(branches_message(component, site, graph_only=True)) from exc
         first = str(exc).strip().splitlines()[0] if str(exc).strip() else type(exc).__name__
         raise CaptureError(f"{component} could not be captured as a graph: {first}") from exc
     graph.graph.eliminate_dead_code()  # e.g. checks on constants the code made while it was traced
@@ -180,6 +186,48 @@ def _one_seeds(names: list[str], values, component: str) -> None:
         if shape is None or len(shape) == 0 or shape[0] != 1:
             raise CaptureError(f"{component} gives {name} of shape {shape} for one seed: every output needs the seed "
                                "dimension first (a tensor it makes or holds mixes the seeds)")
+
+
+# --- diagnoses ------------------------------------------------------------------------------------
+
+_DATA_DEPENDENT = ("data-dependent control flow", "data dependent", "_local_scalar_dense")  # torch's words for it
+_LIBRARY = (Path(torch.__file__).resolve().parent, Path(__file__).resolve().parent.parent,
+            Path(sysconfig.get_paths()["stdlib"]).resolve())  # torch, neurosmc, Python's own
+
+
+def data_dependent_site(exc: BaseException) -> str | None:
+    """Where code branched on a tensor's value (a Python ``if``, ``bool()``, ``.item()`` of a
+    tensor), for the exception torch raised there (vmap's or the tracer's): ``my_nets.py:11 in
+    forward (`if u.sum() > 0:`)``, the innermost frame outside torch, neurosmc and Python's own
+    library (else outside torch and Python's); None when the exception is not about that."""
+    chain, seen = [], exc
+    while seen is not None and seen not in chain:
+        chain.append(seen)
+        seen = seen.__cause__ or seen.__context__
+    if not any(word in str(e).lower() for e in chain for word in _DATA_DEPENDENT):
+        return None
+    frames = [f for e in chain for f in traceback.extract_tb(e.__traceback__)]
+
+    def outside(frame, roots) -> bool:
+        path = Path(frame.filename).resolve()
+        return not any(path.is_relative_to(root) for root in roots)
+
+    own = [f for f in frames if outside(f, _LIBRARY)] or [f for f in frames if outside(f, (_LIBRARY[0], _LIBRARY[2]))]
+    if not own:
+        return "in the component's code"
+    frame = own[-1]
+    line = (frame.line or "").split("  # ")[0].strip()  # the code without its trailing comment
+    code = f" (`{line}`)" if line else ""
+    return f"{Path(frame.filename).name}:{frame.lineno} in {frame.name}{code}"
+
+
+def branches_message(component: str, site: str, graph_only: bool = False) -> str:
+    """One line: where ``component`` branched on a value, and why that cannot run (``graph_only``:
+    only the fused kernel's graph cannot; else the seeds' copies under vmap cannot either)."""
+    why = ("the fused kernel is one graph per sample, which cannot branch on values" if graph_only else
+           "the loop computes every seed at once (a network's single-seed copies under torch.func.vmap) and the "
+           "fused kernel as a graph, so control flow cannot depend on values")
+    return f"{component} branches on a tensor's value at {site}: {why} (torch.where selects instead)"
 
 
 # --- tensors held by plain objects --------------------------------------------------------------

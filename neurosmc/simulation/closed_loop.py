@@ -28,6 +28,7 @@ import torch
 from torch import nn
 
 from neurosmc.codegen import cpu_kernel, torch_api
+from neurosmc.codegen.capture import branches_message, data_dependent_site
 from neurosmc.simulation import component_state, fused_loop, mutation, stability
 from neurosmc.simulation import observers as obs
 from neurosmc.simulation.compiled_plant import CompiledPlantIntegrator
@@ -367,9 +368,20 @@ def refuse_mutation(plant: Plant, reference: JointReference, controller, network
         out = control_sample(controller, network, learning, q_seen, qd_seen, reference.q[0], reference.qd[0],
                              reference.qdd[0], params, memory, active, state)
         plant.net_torque(q, qd, out.control.tau)
+        return out
 
-    mutation.refuse_mutation(sample, {"controller": controller, "network": network, "learning": learning,
-                                      "sensor": plant.sensor, "friction": plant.friction})
+    components = {"controller": controller, "network": network, "learning": learning, "sensor": plant.sensor,
+                  "friction": plant.friction}
+    try:
+        out = mutation.refuse_mutation(sample, components)
+    except RuntimeError as exc:
+        site = data_dependent_site(exc)
+        if site is None:
+            raise
+        names = " / ".join(component_state.component_name(c) for c in (controller, network) if c is not None)
+        raise ValueError(branches_message(names, site)) from None
+    if out.q_n is not None:
+        fused_loop.refuse_non_finite(network, out.q_n, "the first sample")
 
 
 def _stability(plant, q, qd, qdd_d, out, gains) -> dict[str, torch.Tensor]:

@@ -39,7 +39,7 @@ vector width (the padding repeats the last seed).
 """
 
 from neurosmc.codegen.cpu_kernel import vector_width
-from neurosmc.simulation.fused_loop.checks import CTYPES, NotFusable, unsupported
+from neurosmc.simulation.fused_loop.checks import CTYPES, NotFusable, refuse_non_finite, unsupported
 from neurosmc.simulation.fused_loop.loop import FusedClosedLoop
 
-__all__ = ["CTYPES", "FusedClosedLoop", "NotFusable", "unsupported", "vector_width"]
+__all__ = ["CTYPES", "FusedClosedLoop", "NotFusable", "refuse_non_finite", "unsupported", "vector_width"]

@@ -6,6 +6,8 @@ from __future__ import annotations
 
 import torch
 
+from neurosmc.codegen.capture import branches_message, data_dependent_site
+from neurosmc.simulation.component_state import component_name
 from neurosmc.simulation.control_sample import network_forward
 from neurosmc.simulation.plant import Plant
 
@@ -46,6 +48,9 @@ def check_network(network, controller, learning, batch: int, n: int, dtype: torc
     try:
         out = network_forward(network, dict(network.named_parameters()), u)
     except RuntimeError as exc:
+        site = data_dependent_site(exc)
+        if site is not None:  # (a network of single-seed copies runs under vmap: the eager loop cannot run it either)
+            raise ValueError(branches_message(component_name(network), site)) from None
         raise ValueError(f"the network does not take the controller's {u.shape[1]} inputs "
                          f"({str(exc).splitlines()[0]})") from None
     if tuple(out.shape) != (batch, n):
@@ -56,6 +61,16 @@ def check_network(network, controller, learning, batch: int, n: int, dtype: torc
             raise ValueError(f"{value.shape[0]} per-seed values of the rule's {name} for {batch} seeds")
     if batch >= 2:
         check_seed_independence(network, controller.input_size(n), dtype)
+
+
+def refuse_non_finite(network, q_n: torch.Tensor, where: str) -> None:
+    """``ValueError`` (one line) when the network's output ``q_n`` holds a value that is not finite
+    for finite inputs and weights: a bug of the network's, which no path runs around (every seed
+    would diverge at its first sample)."""
+    finite = torch.isfinite(q_n)
+    if not bool(finite.all()):
+        raise ValueError(f"{component_name(network)} gives a non-finite output ({float(q_n[~finite][0])}) for finite "
+                         f"inputs and weights ({where}): every seed would diverge at once")
 
 
 def check_seed_independence(network, inputs: int, dtype: torch.dtype) -> None:
@@ -75,7 +90,8 @@ def check_seed_independence(network, inputs: int, dtype: torch.dtype) -> None:
         return torch.func.functional_call(network, {k: t[part] for k, t in tensors.items()}, (u[part],))
 
     together, alone = forward(slice(0, 2)), torch.cat([forward(slice(0, 1)), forward(slice(1, 2))])
+    refuse_non_finite(network, torch.cat([together, alone]), "the probe of two seeds before the run")
     tolerance = 1000 * torch.finfo(dtype).eps  # a batched product may sum in another order
     if not torch.allclose(together, alone, rtol=tolerance, atol=tolerance):
-        raise NotFusable(f"{type(network).__name__} mixes seeds (seed 0's output changes with seed 1's "
+        raise NotFusable(f"{component_name(network)} mixes seeds (seed 0's output changes with seed 1's "
                          "tensors), and the fused kernel computes every seed alone")

@@ -1,0 +1,110 @@
+"""Diagnoses that name the cause: an `if` on a tensor's value is named as such with the line of
+the user's code; a non-finite network output at the probe stops the run as that, on every path
+(never read as a reason to run eagerly)."""
+
+from __future__ import annotations
+
+import inspect
+import warnings
+
+import pytest
+import torch
+from conftest import PAPER_Q0
+from torch import nn
+
+from neurosmc.control import NeuroSlidingModeController
+from neurosmc.experiment import build_reference, make_network
+from neurosmc.learning import MomentumFeedbackLearning
+from neurosmc.robot import JointFriction
+from neurosmc.simulation import FastPathError, FastPathFallback, Plant, SimulationSettings, simulate
+from neurosmc.trajectories import SlantedCircle
+
+SEEDS = [0, 1, 2]
+
+
+class Branches(nn.Module):
+    """A single-seed network with a Python `if` on a value: its copies run under vmap, on every path."""
+
+    def __init__(self, n_inputs, n_outputs):
+        super().__init__()
+        self.linear = nn.Linear(n_inputs, n_outputs)
+
+    def forward(self, u):
+        if u.sum() > 0:
+            return self.linear(u)
+        return -self.linear(u)
+
+
+class BatchedBranches(nn.Module):
+    """A batched network with an `if` on a value over the whole batch: the eager loop runs it."""
+
+    def __init__(self, seeds, n_inputs, n_outputs, dtype=torch.float64, device="cpu"):
+        super().__init__()
+        self.weight = nn.Parameter(torch.zeros(len(seeds), n_outputs, n_inputs, dtype=dtype, device=device))
+
+    def forward(self, u):
+        out = torch.einsum("bki,bi->bk", self.weight, u)
+        if out.abs().max() > 1e3:
+            out = out * 0
+        return out
+
+
+class NaNs(nn.Module):
+    def __init__(self, n_inputs, n_outputs):
+        super().__init__()
+        self.linear = nn.Linear(n_inputs, n_outputs)
+
+    def forward(self, u):
+        return self.linear(u) + torch.log(-torch.ones(()))
+
+
+def _line(cls, text: str) -> str:
+    """``test_diagnoses.py:<line> in forward (`<text>`)``: where ``text`` is in ``cls.forward``."""
+    lines, first = inspect.getsourcelines(cls.forward)
+    number = first + next(i for i, line in enumerate(lines) if text in line)
+    return f"test_diagnoses.py:{number} in forward (`{text}`)"
+
+
+@pytest.fixture(scope="module")
+def reference(paper_arm):
+    return build_reference(paper_arm, SlantedCircle(), SimulationSettings(duration=0.01), torch.tensor(PAPER_Q0))
+
+
+def _run(paper_arm, reference, factory, fast):
+    controller = NeuroSlidingModeController()
+    network = make_network(factory, controller, SEEDS, paper_arm, reference)
+    return simulate(Plant(paper_arm, JointFriction()), reference, controller,
+                    SimulationSettings(duration=0.01, fast=fast), torch.tensor(PAPER_Q0), batch=len(SEEDS),
+                    network=network, learning=MomentumFeedbackLearning())
+
+
+@pytest.mark.parametrize("fast", ["auto", False])
+def test_an_if_on_a_value_is_named_with_the_users_line(paper_arm, reference, fast):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", FastPathFallback)  # refused, not run around
+        with pytest.raises(ValueError) as refusal:
+            _run(paper_arm, reference, Branches, fast)
+    message = str(refusal.value)
+    assert f"branches on a tensor's value at {_line(Branches, 'if u.sum() > 0:')}" in message, message
+    assert "torch.where" in message and "inputs" not in message and "\n" not in message
+
+
+def test_an_if_on_a_value_of_a_batched_network_runs_eagerly_with_its_line(paper_arm, reference):
+    site = _line(BatchedBranches, "if out.abs().max() > 1e3:")
+    with pytest.warns(FastPathFallback) as notice:
+        result = _run(paper_arm, reference, BatchedBranches, "auto")
+    message = str(notice[0].message)
+    assert result.path == "eager" and f"branches on a tensor's value at {site}" in message, message
+    assert "one graph per sample" in message
+    with pytest.raises(FastPathError) as refusal:
+        _run(paper_arm, reference, BatchedBranches, True)
+    assert f"branches on a tensor's value at {site}" in str(refusal.value)
+
+
+@pytest.mark.parametrize("fast", ["auto", False])
+def test_a_non_finite_output_at_the_probe_stops_the_run_on_every_path(paper_arm, reference, fast):
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", FastPathFallback)  # never read as a reason to run eagerly
+        with pytest.raises(ValueError, match=r"NaNs gives a non-finite output \(nan\) for finite inputs") as refusal:
+            _run(paper_arm, reference, NaNs, fast)
+    assert "mixes seeds" not in str(refusal.value)
