@@ -212,3 +212,48 @@ def test_a_friction_model_with_state_is_refused(paper_arm, reference):
     settings = SimulationSettings(dt=DT, duration=0.01)
     with pytest.raises(ValueError, match="Bristles .the friction model. declares a state"):
         simulate(Plant(paper_arm, Bristles()), reference, SlidingModeController(), settings, torch.tensor(PAPER_Q0))
+
+
+class _FilteredSMC(SlidingModeController):
+    """A first-order low-pass filter of ė (time constant 5 ms, by the exact discretisation) in the
+    surface, its output per seed: a filter as a user writes one."""
+
+    surface_gain = None
+
+    def initial_state(self, batch, n, dtype, device):
+        return {"ed_filtered": torch.zeros(batch, n, dtype=dtype, device=device)}
+
+    def __call__(self, e, ed, q_n=None, *, state):
+        keep = float(np.exp(-DT / 5e-3))
+        filtered = keep * state["ed_filtered"] + (1.0 - keep) * ed
+        out = super().__call__(e, filtered)
+        return ControlOutput(tau=out.tau, feedback=out.feedback, switching=out.switching, surface=out.surface,
+                             state={"ed_filtered": filtered})
+
+
+class _CountingSMC(SlidingModeController):
+    """A sample counter in the protocol (a float state), ramping the switching gain up over the
+    first 20 samples: a counter as it may be kept."""
+
+    def initial_state(self, batch, n, dtype, device):
+        return {"k": torch.zeros(batch, 1, dtype=dtype, device=device)}
+
+    def __call__(self, e, ed, q_n=None, *, state):
+        out = super().__call__(e, ed)
+        ramp = torch.clamp(state["k"] / 20.0, max=1.0)
+        tau = out.feedback - out.switching * (1.0 - ramp)
+        return ControlOutput(tau=tau, feedback=out.feedback, switching=out.switching * ramp, surface=out.surface,
+                             state={"k": state["k"] + 1.0})
+
+
+@pytest.mark.parametrize("make", [_FilteredSMC, _CountingSMC])
+def test_a_filter_and_a_counter_in_the_protocol_run_fused_equal_to_eager(paper_arm, reference, make):
+    fused, fused_data = _simulate(paper_arm, reference, make(), "auto")
+    eager, eager_data = _simulate(paper_arm, reference, make(), False)
+    assert fused.path == "fused"
+    assert_round_off(fused.q, eager.q, 1e-11, "q")
+    assert_round_off(fused_data["tau"], eager_data["tau"], 1e-11, "tau")
+    (key,) = eager.state
+    assert_round_off(fused.state[key], eager.state[key], 1e-11, key)
+    if make is _CountingSMC:
+        assert torch.equal(eager.state[key], torch.full((SEEDS, 1), float(SAMPLES), dtype=torch.float64))
