@@ -12,6 +12,7 @@ from hydra.utils import instantiate
 from omegaconf.errors import ConfigAttributeError, ConfigKeyError, ValidationError
 
 from experiments import wiring as WIRING  # importing it registers the schemas with Hydra's ConfigStore
+from experiments.config_keys import unread_keys
 from neurosmc.control import (
     ComputedTorqueController,
     ModelSlidingModeController,
@@ -45,6 +46,7 @@ def test_every_group_has_options():
 @pytest.mark.parametrize("group, option", [(g, o) for g, opts in GROUPS.items() for o in opts])
 def test_every_option_composes_and_instantiates(group, option):
     cfg = _compose(f"{group}={option}", "sim.duration=0.01", "sim.num_seeds=2")
+    assert unread_keys(cfg) == []  # each of its keys one its schema or its target reads
     if group == "robot":
         robot = instantiate(cfg.robot.model, dtype=torch.float64)
         assert isinstance(robot, RigidBodyRobot) and robot.n_joints == (7 if option == "panda" else 3)

@@ -16,6 +16,7 @@ from pathlib import Path
 import pytest
 
 from experiments import docs_pages
+from experiments.config_keys import check_keys
 
 pytestmark = pytest.mark.slow  # processes end to end: left out of make test-fast
 
@@ -184,13 +185,16 @@ def test_every_command_in_the_readme_composes():
                 composed.add((script, *job))
                 cfg = compose(config_name=Path(script).stem, overrides=job, return_hydra_config=True)
                 wiring.check_finite(cfg)
+                check_keys(cfg)  # every key of it one something reads
                 study = cfg.hydra.sweeper.get("params") if multirun else None  # a study file's own sweep
                 if not study:
                     continue
                 # each value of a study's sweep in one job at least (all its jobs where 12 or fewer)
                 for study_job in wiring._expanded_overrides([f"{k}={v}" for k, v in study.items()], limit=12):
-                    study_cfg = compose(config_name=Path(script).stem, overrides=[*job, *study_job])
+                    study_cfg = compose(config_name=Path(script).stem, overrides=[*job, *study_job],
+                                        return_hydra_config=True)
                     wiring.check_finite(study_cfg)
+                    check_keys(study_cfg)
                     wiring.grid_of(study_cfg)  # its grid's keys are numbers of that job's components
 
 
