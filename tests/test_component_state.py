@@ -257,3 +257,41 @@ def test_a_filter_and_a_counter_in_the_protocol_run_fused_equal_to_eager(paper_a
     assert_round_off(fused.state[key], eager.state[key], 1e-11, key)
     if make is _CountingSMC:
         assert torch.equal(eager.state[key], torch.full((SEEDS, 1), float(SAMPLES), dtype=torch.float64))
+
+
+class _DelayLineSMC(SlidingModeController):
+    """The torque of eq. (17) applied ``delay`` samples late, through a delay line of per-seed
+    state ((B, delay, n): above the unroll limit for 30 samples, so an array of the kernel's)."""
+
+    surface_gain = None
+
+    def __init__(self, delay: int):
+        super().__init__(switching="tanh", boundary_layer=PHI)
+        self.delay = delay
+
+    def initial_state(self, batch, n, dtype, device):
+        return {"line": torch.zeros(batch, self.delay, n, dtype=dtype, device=device)}
+
+    def __call__(self, e, ed, q_n=None, *, state):
+        now = super().__call__(e, ed)
+        line = state["line"]
+        return ControlOutput(tau=line[:, 0], feedback=now.feedback, switching=now.switching, surface=now.surface,
+                             state={"line": torch.cat([line[:, 1:], now.tau[:, None]], 1)})
+
+
+@pytest.mark.parametrize("delay", [2, 30])
+def test_a_delay_line_runs_fused_equal_to_eager_and_to_numpy(paper_arm, reference, delay):
+    fused, fused_data = _simulate(paper_arm, reference, _DelayLineSMC(delay), "auto")
+    eager, _ = _simulate(paper_arm, reference, _DelayLineSMC(delay), False)
+    assert fused.path == "fused"
+    assert_round_off(fused.q, eager.q, 1e-11, "q")
+    assert_round_off(fused.state["controller.line"], eager.state["controller.line"], 1e-11, "line")
+
+    def law(k, e, ed, q_d, qd_d, qdd_d, line):
+        s = ed + LAM * e
+        return line[0], np.concatenate([line[1:], [KC * s + _tanh_switching(s)]])
+
+    runs = _numpy_runs(reference, law, np.zeros((delay, 3)))
+    assert_round_off(fused_data["tau"], torch.tensor(np.stack([r[1] for r in runs], 1)),
+                     1e-9 * (KC + KS / PHI) / KS, "tau")
+    assert torch.equal(fused_data["tau"][:delay], torch.zeros(delay, SEEDS, 3))  # nothing acts before the delay
