@@ -356,7 +356,7 @@ def check_fast_path(plant: Plant, reference: JointReference, controller, setting
                                    type(learning).__name__ if network is not None and learning is not None else None)
                        if n is not None)
     batch, n = len(seeds), robot.n_joints
-    state = starting_state(controller, batch, n, robot.dtype, robot.device)
+    state = starting_state(controller, batch, n, robot.dtype, robot.device, sensor=plant.sensor)
     shown = describe(state)
     if settings.fast is False or not settings.fuse:
         return FastPathCheck(False, names, "sim.fast=false runs the eager loop" if settings.fast is False else

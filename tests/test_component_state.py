@@ -5,6 +5,9 @@ changes its own attributes when called (neurosmc.simulation.mutation), on both p
 
 from __future__ import annotations
 
+import copy
+import dataclasses
+
 import numpy as np
 import pytest
 import torch
@@ -15,7 +18,7 @@ from experiments.docs_pages import code_blocks, section
 from neurosmc.control import ControlOutput, SlidingModeController
 from neurosmc.experiment import build_reference
 from neurosmc.robot import JointFriction, asset_path
-from neurosmc.simulation import Plant, SimulationSettings, TrajectoryRecorder, simulate
+from neurosmc.simulation import Plant, SensorNoise, SimulationSettings, TrajectoryRecorder, simulate
 from neurosmc.simulation.mutation import ComponentMutation
 from neurosmc.trajectories import SlantedCircle
 
@@ -74,7 +77,7 @@ def _delayed_smc(k, e, ed, q_d, qd_d, qdd_d, previous):
 
 def _numpy_runs(reference, law, state0):
     q_d, qd_d, qdd_d = (x[:SAMPLES].numpy() for x in (reference.q, reference.qd, reference.qdd))
-    return [closed_loop(asset_path("three_link_rods.urdf"), q0.numpy(), q_d, qd_d, qdd_d, law, state0.copy(),
+    return [closed_loop(asset_path("three_link_rods.urdf"), q0.numpy(), q_d, qd_d, qdd_d, law, copy.deepcopy(state0),
                         qd0=qd0.numpy()) for q0, qd0 in zip(_q0(), _qd0(), strict=True)]
 
 
@@ -295,3 +298,55 @@ def test_a_delay_line_runs_fused_equal_to_eager_and_to_numpy(paper_arm, referenc
     assert_round_off(fused_data["tau"], torch.tensor(np.stack([r[1] for r in runs], 1)),
                      1e-9 * (KC + KS / PHI) / KS, "tau")
     assert torch.equal(fused_data["tau"][:delay], torch.zeros(delay, SEEDS, 3))  # nothing acts before the delay
+
+
+class _DifferencingSensor(SensorNoise):
+    """An encoder's velocity: q̇ measured as the difference of the last two angles over dt, through a
+    first-order filter (time constant 5 ms); at the first sample, the true q̇. Its state per seed:
+    the last angle, the filtered velocity and whether it has started. No noise (std 0), so that the
+    NumPy loop can follow it."""
+
+    def __init__(self, seeds):
+        super().__init__(seeds, 3, 0.0, 0.0)
+
+    def initial_state(self, batch, n, dtype, device):
+        zeros = torch.zeros(batch, n, dtype=dtype, device=device)
+        return {"q_last": zeros, "qd_filtered": zeros, "started": torch.zeros(batch, 1, dtype=dtype, device=device)}
+
+    def corrupted(self, q, qd, noise, state=None):
+        keep = float(np.exp(-DT / 5e-3))
+        difference = (q - state["q_last"]) / DT
+        filtered = torch.where(state["started"] > 0.5, keep * state["qd_filtered"] + (1.0 - keep) * difference, qd)
+        return q, filtered, {"q_last": q, "qd_filtered": filtered, "started": torch.ones_like(state["started"])}
+
+
+def test_a_sensor_with_state_runs_fused_equal_to_eager_and_to_numpy(paper_arm, reference):
+    """The sensor's state is the loop's like the controller's: carried on both paths, handed back."""
+    settings = SimulationSettings(dt=DT, duration=SAMPLES * DT, substeps=2)
+    q0, qd0 = moving_starts(SEEDS)
+    runs = {}
+    for fast in ("auto", False):
+        recorder = TrajectoryRecorder(tuple(range(SEEDS)), every=1)
+        plant = Plant(paper_arm, JointFriction(1.0, 1.0), sensor=_DifferencingSensor(range(SEEDS)))
+        result = simulate(plant, reference, SlidingModeController(switching="tanh", boundary_layer=PHI),
+                          dataclasses.replace(settings, fast=fast), q0, qd0, batch=SEEDS, observers=[recorder])
+        assert result.path == ("fused" if fast else "eager")
+        runs[fast] = result, recorder.data
+    (fused, fused_data), (eager, eager_data) = runs["auto"], runs[False]
+    assert sorted(fused.state) == ["sensor.q_last", "sensor.qd_filtered", "sensor.started"]
+    for key in fused.state:
+        assert_round_off(fused.state[key], eager.state[key], 1e-11, key)
+    assert_round_off(fused_data["tau"], eager_data["tau"], 1e-11, "tau")
+
+    keep = float(np.exp(-DT / 5e-3))
+
+    def law(k, e, ed, q_d, qd_d, qdd_d, state):  # e = q_d − q exactly; ė from the differenced angle
+        q_last, filtered = state
+        q, qd_true = q_d - e, qd_d - ed
+        filtered = qd_true if k == 0 else keep * filtered + (1.0 - keep) * (q - q_last) / DT
+        s = (qd_d - filtered) + LAM * e
+        return KC * s + _tanh_switching(s), (q, filtered)
+
+    numpy_runs = _numpy_runs(reference, law, (np.zeros(3), np.zeros(3)))
+    assert_round_off(fused_data["tau"], torch.tensor(np.stack([r[1] for r in numpy_runs], 1)),
+                     1e-9 * (KC + KS / PHI) / KS, "tau")

@@ -253,15 +253,16 @@ def test_the_panda_runs_from_one_override(tmp_path, overrides):
     assert doc["stability_margin"]["mean"] is not None
 
 
-@pytest.mark.parametrize("signum, fast, seeds, status", [(signal.SIGTERM, "true", 4096, 143),
-                                                          (signal.SIGINT, "false", 64, 130)],
-                         ids=["sigterm_fused", "sigint_eager"])
-def test_a_signal_stops_the_run_at_a_sample_boundary_and_keeps_its_metrics(tmp_path, signum, fast, seeds, status):
+@pytest.mark.parametrize("signum, fast, seeds, duration, status", [(signal.SIGTERM, "true", 4096, 60, 143),
+                                                                    (signal.SIGINT, "false", 64, 6, 130)],
+                         ids=["sigterm_fused", "sigint_eager"])  # the first progress line after 10%: seconds
+def test_a_signal_stops_the_run_at_a_sample_boundary_and_keeps_its_metrics(tmp_path, signum, fast, seeds, duration,
+                                                                           status):
     """A real process: the signal arrives mid-run; the run stops at the next sample boundary,
     writes the metrics of the samples done marked interrupted, says so in one line and exits with
     128 + the signal's number."""
     out = tmp_path / "signal"
-    cmd = [sys.executable, str(ROOT / "experiments" / "run.py"), f"hydra.run.dir={out}", "sim.duration=60",
+    cmd = [sys.executable, str(ROOT / "experiments" / "run.py"), f"hydra.run.dir={out}", f"sim.duration={duration}",
            f"sim.num_seeds={seeds}", f"sim.fast={fast}", "figures=false", "logger=none"]  # tens of seconds
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path)
     seen = _stderr_until(proc, "% (t=")  # the loop's first progress line: the loop runs
@@ -275,7 +276,7 @@ def test_a_signal_stops_the_run_at_a_sample_boundary_and_keeps_its_metrics(tmp_p
     errors = [line for line in stderr.splitlines() if line.startswith("error:")]
     assert len(errors) == 1 and f"stopped by {signal.Signals(signum).name} after" in errors[0], stderr
     doc = json.loads((out / "metrics.json").read_text())
-    assert doc["interrupted"] is True and 0 < doc["samples_done"] < 60_000
+    assert doc["interrupted"] is True and 0 < doc["samples_done"] < duration * 1000
     assert doc["rms_joint_error"]["mean"] is not None and doc["diverged"] == 0
 
 

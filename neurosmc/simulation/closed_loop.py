@@ -183,12 +183,12 @@ def simulate(
     qd = _initial_state(torch.zeros(n) if qd0 is None else qd0, batch, n, dtype, device)
     if not controller.uses_network:
         network = learning = None
-    for kind, component in (("friction model", plant.friction), ("sensor", plant.sensor), ("network", network)):
+    for kind, component in (("friction model", plant.friction), ("network", network)):
         if component_state.declares_state(component):
             raise ValueError(f"{component_state.component_name(component)} (the {kind}) declares a state "
                              f"(initial_state), which the loop carries for controllers only so far "
                              f"({component_state.PROTOCOL})")
-    state = starting_state(controller, batch, n, dtype, device, initial_state)
+    state = starting_state(controller, batch, n, dtype, device, initial_state, plant.sensor)
     for observer in observers:
         observer.start(num_samples, batch, n)
 
@@ -206,11 +206,13 @@ def simulate(
                       setup, fallback, stop, state)
 
 
-def starting_state(controller, batch: int, n: int, dtype, device,
-                   given: dict[str, torch.Tensor] | None = None) -> dict[str, torch.Tensor]:
-    """The components' state a run starts from: what each declares, or ``given`` (a previous run's
-    final state) in its place, checked against the declaration: the same names and shapes."""
-    declared = component_state.declared_state("controller", controller, batch, n, dtype, device)
+def starting_state(controller, batch: int, n: int, dtype, device, given: dict[str, torch.Tensor] | None = None,
+                   sensor=None) -> dict[str, torch.Tensor]:
+    """The components' state a run starts from (the controller's and the sensor's): what each
+    declares, or ``given`` (a previous run's final state) in its place, checked against the
+    declaration: the same names and shapes."""
+    declared = {**component_state.declared_state("controller", controller, batch, n, dtype, device),
+                **component_state.declared_state("sensor", sensor, batch, n, dtype, device)}
     if given is None:
         return declared
     shapes = {k: tuple(v.shape) for k, v in given.items()}
@@ -235,7 +237,7 @@ def fused_loop_or_reason(plant: Plant, reference: JointReference, controller, se
         return None, reason
     try:
         if state is None:
-            state = starting_state(controller, q.shape[0], q.shape[1], q.dtype, q.device)
+            state = starting_state(controller, q.shape[0], q.shape[1], q.dtype, q.device, sensor=plant.sensor)
         return fused_loop.FusedClosedLoop(plant, reference, controller, settings, q, qd, network, learning,
                                           observers, unroll_limit=settings.unroll_limit, state=state), None
     except (fused_loop.NotFusable, torch_api.KernelBuildError) as exc:
@@ -311,7 +313,7 @@ def _run_eager(plant, reference, controller, settings, q, qd, network, learning,
                     after = switch is not None and k >= switch
                     now = changed if after else plant
                     q_d, qd_d = reference.q[k], reference.qd[k]
-                    q_seen, qd_seen = plant.measured(q, qd, k)  # the sensor's noise, if any
+                    q_seen, qd_seen, sensed = plant.measured(q, qd, k, held)  # the sensor's noise, if any
                     out = control_sample(controller, network, learning, q_seen, qd_seen, q_d, qd_d, reference.qdd[k],
                                          params, memory, active, held)
                     if observers:
@@ -335,7 +337,8 @@ def _run_eager(plant, reference, controller, settings, q, qd, network, learning,
                     q_next, qd_next = (integrate_changed if after else integrate)(q, qd, out.control.tau)
                     q, qd, active, diverged_at, learned, held = advance(
                         q, qd, q_next, qd_next, active, diverged_at, k, settings.divergence_velocity,
-                        learned_state(params, memory), learned_state(out.params, out.memory), held, out.state)
+                        learned_state(params, memory), learned_state(out.params, out.memory), held,
+                        {**sensed, **out.state})
                     params, memory = prefixed(learned, "param."), prefixed(learned, "memory.")
                     done = k + 1
                     if progress is not None and (k % report_every == 0 or k == settings.num_samples - 1):
@@ -364,7 +367,7 @@ def refuse_mutation(plant: Plant, reference: JointReference, controller, network
     its rule; the sensor; the friction): a component whose attributes the second call changes is
     refused (:func:`neurosmc.simulation.mutation.refuse_mutation`). Nothing of the run is changed."""
     def sample():
-        q_seen, qd_seen = plant.measured(q, qd, 0)
+        q_seen, qd_seen, _ = plant.measured(q, qd, 0, state)
         out = control_sample(controller, network, learning, q_seen, qd_seen, reference.q[0], reference.qd[0],
                              reference.qdd[0], params, memory, active, state)
         plant.net_torque(q, qd, out.control.tau)

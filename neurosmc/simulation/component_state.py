@@ -7,7 +7,9 @@ its own attributes:
 - ``initial_state(batch, n, dtype, device) -> {name: (B, ...) tensor}``: its state at the start of
   a run, a dict of per-seed tensors (floating point, B first);
 - its step takes the state and returns the new one, the same names, shapes and dtypes. For a
-  controller: ``__call__(e, ed[, q_n], state=state)`` returning ``ControlOutput(..., state=new)``.
+  controller: ``__call__(e, ed[, q_n], state=state)`` returning ``ControlOutput(..., state=new)``;
+  for a sensor (what the controller measures of the state): ``corrupted(q, qd, noise, state=state)``
+  returning ``(q, qd, new)`` (:meth:`neurosmc.simulation.Plant.sense`).
 
 The loop owns the state (:func:`neurosmc.simulation.simulate`): it starts it from
 ``initial_state`` (or from the state a previous run ended with, to resume), passes it in, keeps
@@ -18,7 +20,7 @@ beside the network's weights, from the same torch code. The learning rules' memo
 (:mod:`neurosmc.learning.momentum`) and the accumulating observers' state
 (:mod:`neurosmc.simulation.observers`) have the same shape.
 
-Keys in the loop's dict are ``<kind>.<name>`` (``controller.integral``): the names of the state
+Keys in the loop's dict are ``<kind>.<name>`` (``controller.integral``, ``sensor.q_last``): the names of the state
 blocks in the fused kernel. What a component changes in its own attributes when called is refused
 on every path (:mod:`neurosmc.simulation.mutation`).
 
@@ -33,7 +35,7 @@ from neurosmc.codegen.capture import Refusal
 
 Tensors = dict[str, torch.Tensor]
 
-KINDS = ("controller",)  # the components whose state the loop carries
+KINDS = ("controller", "sensor")  # the components whose state the loop carries
 PROTOCOL = "docs/guide/components.md, 'Components with state'"  # where a refusal points
 
 

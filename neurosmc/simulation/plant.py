@@ -46,9 +46,26 @@ class Plant:
         self.change = change
         self.sensor = sensor
 
-    def measured(self, q: torch.Tensor, qd: torch.Tensor, k: int) -> tuple[torch.Tensor, torch.Tensor]:
-        """What the controller sees of the state at sample k: (q, q̇) with the sensor's noise. (B, n)."""
-        return (q, qd) if self.sensor is None else self.sensor.measured(q, qd, k)
+    def measured(self, q: torch.Tensor, qd: torch.Tensor, k: int, state: dict | None = None):
+        """What the controller sees of the state at sample k: (q, q̇) through the sensor with its
+        noise of sample k, and the sensor's new state (:meth:`sense`). (B, n), (B, n), dict."""
+        if self.sensor is None:
+            return q, qd, {}
+        return self.sense(q, qd, self.sensor.sample(k).to(q), state)
+
+    def sense(self, q: torch.Tensor, qd: torch.Tensor, noise: torch.Tensor, state: dict | None = None):
+        """The sensor's measurement model given a sample's noise (B, 2n): its ``corrupted(q, qd,
+        noise)``, or for a sensor with per-seed state (:mod:`neurosmc.simulation.component_state`)
+        ``corrupted(q, qd, noise, state=) -> (q, qd, new state)``; the state keyed ``sensor.<name>``.
+        Returns (q, q̇, new state). The fused kernel captures this same function."""
+        from neurosmc.simulation import component_state
+
+        given = component_state.of_kind(state or {}, "sensor")
+        if not given:
+            q_seen, qd_seen = self.sensor.corrupted(q, qd, noise)
+            return q_seen, qd_seen, {}
+        q_seen, qd_seen, new = self.sensor.corrupted(q, qd, noise, state=given)
+        return q_seen, qd_seen, component_state.checked_step("sensor", self.sensor, given, new)
 
     def change_sample(self, dt: float) -> int | None:
         """The first control sample the changed arm applies at (None without a change)."""

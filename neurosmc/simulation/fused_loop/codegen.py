@@ -254,7 +254,8 @@ class KernelCode:
         seen = {}  # what the controller measures: the sensor's model of the state and this sample's noise
         if spec.noisy:
             noise = [f.emit(f"V::loadu(noise + ((k - first) * {2 * n} + {i}) * padded + b)") for i in range(2 * n)]
-            given_noise = {"q": state["q"], "qd": state["qd"], "noise": array_of(noise, (1, 2 * n))}
+            given_noise = {"q": state["q"], "qd": state["qd"], "noise": array_of(noise, (1, 2 * n)),
+                           **{key: given[key] for key in carried if key.startswith("sensor.")}}
             seen = self.lower(f, "measured", given_noise.__getitem__)
         out = self.lower(f, "control", lambda key: seen[key] if key in seen else resolve(key))  # steps 1-4
         for key in ("e", "ed", "tau", "feedback", "switching", "surface", "q_n"):
@@ -270,6 +271,7 @@ class KernelCode:
         values.define(("position",), lambda: {"position": array_of(
             unrolled.end_effector_of(self._model(f), _lanes(state["q"])), (1, 3))})
         new_state = {key: value for key, value in out.items() if kept(key)}  # after the update
+        new_state.update({key: value for key, value in seen.items() if kept(key)})  # the sensor's new state
         if spec.learning is not None:
             values.define(("update_norm", "weight_norm"), lambda: self.lower(f, "norms", new_state.__getitem__))
         # records at each tap's cadence, before the plant's step: what they store is then not kept

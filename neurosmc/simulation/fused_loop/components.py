@@ -103,11 +103,12 @@ def capture_components(spec: LoopSpec, tables: KernelTables, params: dict, memor
     if spec.noisy:  # what the controller measures: the sensor's own measurement model
         names["measured"] = type(plant.sensor).__name__
 
-        def measured(q, qd, noise):
-            q_seen, qd_seen = plant.sensor.corrupted(q, qd, noise)
-            return {"q": q_seen, "qd": qd_seen}
+        def measured(q, qd, noise, **tensors):  # the plant's own measurement, with the sensor's state
+            q_seen, qd_seen, new = plant.sense(q, qd, noise, tensors)
+            return {"q": q_seen, "qd": qd_seen, **new}
 
-        take("measured", measured, {"q": row, "qd": row, "noise": torch.zeros(1, 2 * n, dtype=dtype)},
+        sensed = {k: v for k, v in held.items() if k.startswith("sensor.")}
+        take("measured", measured, {"q": row, "qd": row, "noise": torch.zeros(1, 2 * n, dtype=dtype), **sensed},
              {"sensor": plant.sensor})
     take("net_torque", lambda q, qd, tau: {"tau": plant.net_torque(q, qd, tau)},  # τ − f(q, q̇), the plant's own code
          {"q": row, "qd": row, "tau": row}, {"friction": plant.friction})
