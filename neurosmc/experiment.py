@@ -267,7 +267,11 @@ def check_components(plant: Plant, reference: JointReference, controller, q0,
     def sample():
         out = control_sample(controller, network, None, q, torch.zeros_like(q), ref.q[0], ref.qd[0], ref.qdd[0],
                              params, {}, torch.ones(1, dtype=torch.bool, device=robot.device), state)
-        plant.net_torque(q, torch.zeros_like(q), out.control.tau)
+        friction = component_state.declared_state("friction", plant.friction, 1, n, robot.dtype, robot.device)
+        if friction:
+            plant.net_torque_and_rates(q, torch.zeros_like(q), out.control.tau, friction)
+        else:
+            plant.net_torque(q, torch.zeros_like(q), out.control.tau)
         return out
 
     try:
@@ -356,7 +360,8 @@ def check_fast_path(plant: Plant, reference: JointReference, controller, setting
                                    type(learning).__name__ if network is not None and learning is not None else None)
                        if n is not None)
     batch, n = len(seeds), robot.n_joints
-    state = starting_state(controller, batch, n, robot.dtype, robot.device, sensor=plant.sensor)
+    state = starting_state(controller, batch, n, robot.dtype, robot.device, sensor=plant.sensor,
+                           friction=plant.friction)
     shown = describe(state)
     if settings.fast is False or not settings.fuse:
         return FastPathCheck(False, names, "sim.fast=false runs the eager loop" if settings.fast is False else

@@ -27,17 +27,23 @@ def friction(qd: np.ndarray, k1: float = 1.0, k2: float = 1.0) -> np.ndarray:
     return np.sign(qd) * (k1 * np.abs(qd) + k2)
 
 
-def closed_loop(urdf, q0, q_d, qd_d, qdd_d, controller, state, dt=1e-3, substeps=2, k1=1.0, k2=1.0, qd0=None):
+def closed_loop(urdf, q0, q_d, qd_d, qdd_d, controller, state, dt=1e-3, substeps=2, k1=1.0, k2=1.0, qd0=None,
+                friction_with_state=None):
     """One seed over len(q_d) samples from (q0, qd0 or 0): returns (errors e: (T, n), torques: (T, n),
-    final q, final q̇, final state). q_d, qd_d, qdd_d: (T, n) NumPy arrays; state: the controller's
-    initial state."""
+    final q, final q̇, final state[, final friction state]). q_d, qd_d, qdd_d: (T, n) NumPy arrays;
+    state: the controller's initial state. ``friction_with_state``: (f(qd, z) -> (torque, ż), z0) in
+    place of eq. (41), z integrated with the arm by the same RK4."""
     model, data = pinocchio_model(urdf)
     q = np.array(q0, dtype=np.float64)
     qd = np.zeros(len(q0)) if qd0 is None else np.array(qd0, dtype=np.float64)
+    model_f, z = (None, np.zeros(0)) if friction_with_state is None else friction_with_state
     h = dt / substeps
 
-    def accel(q, qd, tau):
-        return pin.aba(model, data, q, qd, tau - friction(qd, k1, k2)).copy()
+    def rates(q, qd, z, tau):
+        if model_f is None:
+            return pin.aba(model, data, q, qd, tau - friction(qd, k1, k2)).copy(), z * 0
+        torque, z_rate = model_f(qd, z)
+        return pin.aba(model, data, q, qd, tau - torque).copy(), z_rate
 
     errors, torques = [], []
     for k in range(len(q_d)):
@@ -45,16 +51,18 @@ def closed_loop(urdf, q0, q_d, qd_d, qdd_d, controller, state, dt=1e-3, substeps
         tau, state = controller(k, e, ed, q_d[k], qd_d[k], qdd_d[k], state)
         errors.append(e)
         torques.append(tau)
-        for _ in range(substeps):  # classical RK4 on (q, q̇), τ held
-            a1 = accel(q, qd, tau)
-            v2 = qd + 0.5 * h * a1
-            a2 = accel(q + 0.5 * h * qd, v2, tau)
-            v3 = qd + 0.5 * h * a2
-            a3 = accel(q + 0.5 * h * v2, v3, tau)
-            v4 = qd + h * a3
-            a4 = accel(q + h * v3, v4, tau)
-            q, qd = q + h / 6 * (qd + 2 * v2 + 2 * v3 + v4), qd + h / 6 * (a1 + 2 * a2 + 2 * a3 + a4)
-    return np.array(errors), np.array(torques), q, qd, state
+        for _ in range(substeps):  # classical RK4 on (q, q̇, z), τ held
+            a1, g1 = rates(q, qd, z, tau)
+            v2, z2 = qd + 0.5 * h * a1, z + 0.5 * h * g1
+            a2, g2 = rates(q + 0.5 * h * qd, v2, z2, tau)
+            v3, z3 = qd + 0.5 * h * a2, z + 0.5 * h * g2
+            a3, g3 = rates(q + 0.5 * h * v2, v3, z3, tau)
+            v4, z4 = qd + h * a3, z + h * g3
+            a4, g4 = rates(q + h * v3, v4, z4, tau)
+            q, qd, z = (q + h / 6 * (qd + 2 * v2 + 2 * v3 + v4), qd + h / 6 * (a1 + 2 * a2 + 2 * a3 + a4),
+                        z + h / 6 * (g1 + 2 * g2 + 2 * g3 + g4))
+    out = (np.array(errors), np.array(torques), q, qd, state)
+    return out if friction_with_state is None else (*out, z)
 
 
 def moving_starts(batch: int) -> tuple[torch.Tensor, torch.Tensor]:

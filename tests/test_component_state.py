@@ -7,6 +7,7 @@ from __future__ import annotations
 
 import copy
 import dataclasses
+import warnings
 
 import numpy as np
 import pytest
@@ -207,14 +208,18 @@ def test_a_cache_filled_at_the_first_call_runs_on_both_paths(paper_arm, referenc
     assert_round_off(fused.q, eager.q, 1e-11, "q")
 
 
-def test_a_friction_model_with_state_is_refused(paper_arm, reference):
+@pytest.mark.parametrize("fast", ["auto", False])
+def test_a_friction_model_that_declares_a_state_its_call_does_not_take_is_refused(paper_arm, reference, fast):
     class Bristles(JointFriction):
         def initial_state(self, batch, n, dtype, device):
             return {"z": torch.zeros(batch, n, dtype=dtype, device=device)}
 
-    settings = SimulationSettings(dt=DT, duration=0.01)
-    with pytest.raises(ValueError, match="Bristles .the friction model. declares a state"):
-        simulate(Plant(paper_arm, Bristles()), reference, SlidingModeController(), settings, torch.tensor(PAPER_Q0))
+    settings = SimulationSettings(dt=DT, duration=0.01, fast=fast)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # refused, not run around
+        with pytest.raises(ValueError, match="Bristles declares a state .initial_state. but its call takes no state="):
+            simulate(Plant(paper_arm, Bristles()), reference, SlidingModeController(), settings,
+                     torch.tensor(PAPER_Q0))
 
 
 class _FilteredSMC(SlidingModeController):
@@ -350,3 +355,65 @@ def test_a_sensor_with_state_runs_fused_equal_to_eager_and_to_numpy(paper_arm, r
     numpy_runs = _numpy_runs(reference, law, (np.zeros(3), np.zeros(3)))
     assert_round_off(fused_data["tau"], torch.tensor(np.stack([r[1] for r in numpy_runs], 1)),
                      1e-9 * (KC + KS / PHI) / KS, "tau")
+
+
+SIGMA0, SIGMA1, SIGMA2, COULOMB, STATIC, STRIBECK = 100.0, 1.0, 1.0, 1.0, 1.5, 0.1
+
+
+class _LuGre(torch.nn.Module):
+    """LuGre friction (Canudas de Wit, Olsson, Åström and Lischinsky, IEEE TAC 1995): the bristles'
+    mean deflection z per joint, ż = q̇ − σ0 |q̇| z / g(q̇), g = Fc + (Fs − Fc) exp(−(q̇/v_s)²), and
+    f = σ0 z + σ1 ż + σ2 q̇: a friction model with continuous state, integrated with the arm."""
+
+    def initial_state(self, batch, n, dtype, device):
+        return {"z": torch.zeros(batch, n, dtype=dtype, device=device)}
+
+    def forward(self, q, qd, state=None):
+        z = state["z"]
+        g = COULOMB + (STATIC - COULOMB) * torch.exp(-(qd / STRIBECK) ** 2)
+        z_rate = qd - SIGMA0 * qd.abs() * z / g
+        return SIGMA0 * z + SIGMA1 * z_rate + SIGMA2 * qd, {"z": z_rate}
+
+
+def _lugre(qd, z):
+    g = COULOMB + (STATIC - COULOMB) * np.exp(-(qd / STRIBECK) ** 2)
+    z_rate = qd - SIGMA0 * np.abs(qd) * z / g
+    return SIGMA0 * z + SIGMA1 * z_rate + SIGMA2 * qd, z_rate
+
+
+def test_a_friction_model_with_continuous_state_is_integrated_with_the_arm_on_both_paths(paper_arm, reference):
+    """The LuGre bristles' z, by the same RK4 stages as q and q̇: fused against eager, and both
+    against the NumPy loop integrating (q, q̇, z) together on Pinocchio's dynamics."""
+    settings = SimulationSettings(dt=DT, duration=SAMPLES * DT, substeps=2)
+    q0, qd0 = moving_starts(SEEDS)
+    results = {}
+    for fast in ("auto", False):
+        recorder = TrajectoryRecorder(tuple(range(SEEDS)), every=1)
+        result = simulate(Plant(paper_arm, _LuGre()), reference, SlidingModeController(switching="tanh",
+                          boundary_layer=PHI), dataclasses.replace(settings, fast=fast), q0, qd0, batch=SEEDS,
+                          observers=[recorder])
+        assert result.path == ("fused" if fast else "eager")
+        results[fast] = result, recorder.data
+    (fused, fused_data), (eager, _) = results["auto"], results[False]
+    assert_round_off(fused.q, eager.q, 1e-11, "q")
+    assert_round_off(fused.state["friction.z"], eager.state["friction.z"], 1e-11, "z")
+    q_d, qd_d, qdd_d = (x[:SAMPLES].numpy() for x in (reference.q, reference.qd, reference.qdd))
+
+    def smc(k, e, ed, q_d, qd_d, qdd_d, state):
+        s = ed + LAM * e
+        return KC * s + _tanh_switching(s), state
+
+    runs = [closed_loop(asset_path("three_link_rods.urdf"), q0[b].numpy(), q_d, qd_d, qdd_d, smc, None,
+                        qd0=qd0[b].numpy(), friction_with_state=(_lugre, np.zeros(3))) for b in range(SEEDS)]
+    assert_round_off(fused.q, torch.tensor(np.stack([r[2] for r in runs])), 1e-9, "final q")
+    z = torch.tensor(np.stack([r[5] for r in runs]))
+    assert float(z.abs().max()) > 1e-4  # the bristles moved
+    assert_round_off(fused.state["friction.z"], z, 1e-9, "z")
+    assert_round_off(fused_data["tau"], torch.tensor(np.stack([r[1] for r in runs], 1)),
+                     1e-9 * (KC + KS / PHI) / KS, "tau")
+
+
+def test_the_compiled_plant_alone_refuses_a_friction_models_state(paper_arm, reference):
+    settings = SimulationSettings(dt=DT, duration=0.01, fast=True, fuse=False)
+    with pytest.raises(ValueError, match="sim.fuse=false compiles the plant alone, which does not carry _LuGre's"):
+        simulate(Plant(paper_arm, _LuGre()), reference, SlidingModeController(), settings, torch.tensor(PAPER_Q0))

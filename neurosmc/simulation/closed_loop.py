@@ -33,7 +33,7 @@ from neurosmc.simulation import component_state, fused_loop, mutation, stability
 from neurosmc.simulation import observers as obs
 from neurosmc.simulation.compiled_plant import CompiledPlantIntegrator
 from neurosmc.simulation.control_sample import advance, control_sample, learned_state, prefixed
-from neurosmc.simulation.integrators import INTEGRATORS, integrate
+from neurosmc.simulation.integrators import INTEGRATORS, INTEGRATORS_WITH_STATE, integrate, integrate_with_state
 from neurosmc.simulation.observers import Observer, Sample
 from neurosmc.simulation.plant import Plant
 from neurosmc.simulation.settings import SimulationSettings
@@ -90,10 +90,23 @@ def _initial_state(value: torch.Tensor, batch: int, n: int, dtype, device) -> to
     return value.clone()
 
 
-def _plant_integrator(plant: Plant, settings: SimulationSettings, q: torch.Tensor, qd: torch.Tensor):
+def _plant_integrator(plant: Plant, settings: SimulationSettings, q: torch.Tensor, qd: torch.Tensor,
+                      continuous: bool = False):
     """(q, qd, tau) -> (q, qd) after one control period with tau held: ``substeps`` steps of the
     integrator. Traced into a TorchScript graph when ``settings.trace_plant`` (shapes fixed for the
-    run; the plant's parameters become constants of the graph)."""
+    run; the plant's parameters become constants of the graph). With ``continuous`` (a friction
+    model with state), (q, qd, tau, y) -> (q, qd, y), y integrated with the arm, op by op."""
+    if continuous:
+        if settings.fast is True:
+            raise ValueError(f"sim.fuse=false compiles the plant alone, which does not carry "
+                             f"{type(plant.friction).__name__}'s state: sim.fuse=true fuses it, sim.fast=false runs it")
+        with_state = INTEGRATORS_WITH_STATE[settings.integrator]
+
+        def period_with_state(q, qd, tau, y):
+            return integrate_with_state(with_state, lambda qq, qqd, yy: plant.rates(qq, qqd, tau, yy), q, qd, y,
+                                        settings.plant_dt, settings.substeps)
+
+        return period_with_state, "eager"
     if settings.fast is True:
         return CompiledPlantIntegrator(plant, settings, q.shape[0]), "compiled"
     step = INTEGRATORS[settings.integrator]
@@ -183,12 +196,12 @@ def simulate(
     qd = _initial_state(torch.zeros(n) if qd0 is None else qd0, batch, n, dtype, device)
     if not controller.uses_network:
         network = learning = None
-    for kind, component in (("friction model", plant.friction), ("network", network)):
+    for kind, component in (("network", network),):
         if component_state.declares_state(component):
             raise ValueError(f"{component_state.component_name(component)} (the {kind}) declares a state "
                              f"(initial_state), which the loop carries for controllers only so far "
                              f"({component_state.PROTOCOL})")
-    state = starting_state(controller, batch, n, dtype, device, initial_state, plant.sensor)
+    state = starting_state(controller, batch, n, dtype, device, initial_state, plant.sensor, plant.friction)
     for observer in observers:
         observer.start(num_samples, batch, n)
 
@@ -207,12 +220,13 @@ def simulate(
 
 
 def starting_state(controller, batch: int, n: int, dtype, device, given: dict[str, torch.Tensor] | None = None,
-                   sensor=None) -> dict[str, torch.Tensor]:
-    """The components' state a run starts from (the controller's and the sensor's): what each
-    declares, or ``given`` (a previous run's final state) in its place, checked against the
-    declaration: the same names and shapes."""
+                   sensor=None, friction=None) -> dict[str, torch.Tensor]:
+    """The components' state a run starts from (the controller's, the sensor's and the friction
+    model's): what each declares, or ``given`` (a previous run's final state) in its place, checked
+    against the declaration: the same names and shapes."""
     declared = {**component_state.declared_state("controller", controller, batch, n, dtype, device),
-                **component_state.declared_state("sensor", sensor, batch, n, dtype, device)}
+                **component_state.declared_state("sensor", sensor, batch, n, dtype, device),
+                **component_state.declared_state("friction", friction, batch, n, dtype, device)}
     if given is None:
         return declared
     shapes = {k: tuple(v.shape) for k, v in given.items()}
@@ -237,7 +251,8 @@ def fused_loop_or_reason(plant: Plant, reference: JointReference, controller, se
         return None, reason
     try:
         if state is None:
-            state = starting_state(controller, q.shape[0], q.shape[1], q.dtype, q.device, sensor=plant.sensor)
+            state = starting_state(controller, q.shape[0], q.shape[1], q.dtype, q.device, sensor=plant.sensor,
+                                   friction=plant.friction)
         return fused_loop.FusedClosedLoop(plant, reference, controller, settings, q, qd, network, learning,
                                           observers, unroll_limit=settings.unroll_limit, state=state), None
     except (fused_loop.NotFusable, torch_api.KernelBuildError) as exc:
@@ -301,11 +316,12 @@ def _run_eager(plant, reference, controller, settings, q, qd, network, learning,
     held = dict(held or {})
     with torch.no_grad(), _Threads(threads):
         refuse_mutation(plant, reference, controller, network, learning, q, qd, params, memory, active, held)
-        integrate, plant_path = _plant_integrator(plant, settings, q, qd)
+        continuous = [key for key in held if key.startswith("friction.")]  # integrated with the arm
+        integrate, plant_path = _plant_integrator(plant, settings, q, qd, bool(continuous))
         done = 0
         switch, changed = plant.change_sample(settings.dt), plant.changed()
         if switch is not None:  # the arm changes at sample `switch` (a payload step)
-            integrate_changed = _plant_integrator(changed, settings, q, qd)[0]
+            integrate_changed = _plant_integrator(changed, settings, q, qd, bool(continuous))[0]
         start = time.perf_counter()
         try:
             with deferring(stop):
@@ -325,7 +341,7 @@ def _run_eager(plant, reference, controller, settings, q, qd, network, learning,
                             active=active, update_norm=norms[0], weight_norm=norms[1], qdd_d=reference.qdd[k],
                             state=held,
                             stability=None if gains is None else functools.partial(
-                                _stability, now, q, qd, reference.qdd[k], out, gains),
+                                _stability, now, q, qd, reference.qdd[k], out, gains, held),
                         )
                         for i, observer in enumerate(accumulators):
                             sums[i] = observer.accumulate(sums[i], sample)
@@ -334,11 +350,15 @@ def _run_eager(plant, reference, controller, settings, q, qd, network, learning,
                                 observer.on_records(obs.records_from_sample(sample, tap, settings.dt))
                         for observer in watchers:
                             observer.on_sample(sample)
-                    q_next, qd_next = (integrate_changed if after else integrate)(q, qd, out.control.tau)
+                    period = integrate_changed if after else integrate
+                    if continuous:
+                        q_next, qd_next, integrated = period(q, qd, out.control.tau, {k: held[k] for k in continuous})
+                    else:
+                        (q_next, qd_next), integrated = period(q, qd, out.control.tau), {}
                     q, qd, active, diverged_at, learned, held = advance(
                         q, qd, q_next, qd_next, active, diverged_at, k, settings.divergence_velocity,
                         learned_state(params, memory), learned_state(out.params, out.memory), held,
-                        {**sensed, **out.state})
+                        {**sensed, **out.state, **integrated})
                     params, memory = prefixed(learned, "param."), prefixed(learned, "memory.")
                     done = k + 1
                     if progress is not None and (k % report_every == 0 or k == settings.num_samples - 1):
@@ -370,7 +390,11 @@ def refuse_mutation(plant: Plant, reference: JointReference, controller, network
         q_seen, qd_seen, _ = plant.measured(q, qd, 0, state)
         out = control_sample(controller, network, learning, q_seen, qd_seen, reference.q[0], reference.qd[0],
                              reference.qdd[0], params, memory, active, state)
-        plant.net_torque(q, qd, out.control.tau)
+        continuous = {k: v for k, v in state.items() if k.startswith("friction.")}
+        if continuous:
+            plant.net_torque_and_rates(q, qd, out.control.tau, continuous)
+        else:
+            plant.net_torque(q, qd, out.control.tau)
         return out
 
     components = {"controller": controller, "network": network, "learning": learning, "sensor": plant.sensor,
@@ -387,10 +411,11 @@ def refuse_mutation(plant: Plant, reference: JointReference, controller, network
         fused_loop.refuse_non_finite(network, out.q_n, "the first sample")
 
 
-def _stability(plant, q, qd, qdd_d, out, gains) -> dict[str, torch.Tensor]:
+def _stability(plant, q, qd, qdd_d, out, gains, state=None) -> dict[str, torch.Tensor]:
     """A sample's stability quantities (:mod:`neurosmc.simulation.stability`), q̈ the plant's
-    acceleration at the sample under its torque."""
+    acceleration at the sample under its torque (with its friction's state, if any)."""
     c = out.control
-    qdd = plant.acceleration(q, qd, c.tau)
+    continuous = {k: v for k, v in (state or {}).items() if k.startswith("friction.")}
+    qdd = plant.rates(q, qd, c.tau, continuous)[0] if continuous else plant.acceleration(q, qd, c.tau)
     return stability.stability_quantities(plant.robot.model, q, qd, qdd, qdd_d, out.ed, c.surface, c.switching,
                                           *gains)

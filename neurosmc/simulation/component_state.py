@@ -9,7 +9,10 @@ its own attributes:
 - its step takes the state and returns the new one, the same names, shapes and dtypes. For a
   controller: ``__call__(e, ed[, q_n], state=state)`` returning ``ControlOutput(..., state=new)``;
   for a sensor (what the controller measures of the state): ``corrupted(q, qd, noise, state=state)``
-  returning ``(q, qd, new)`` (:meth:`neurosmc.simulation.Plant.sense`).
+  returning ``(q, qd, new)`` (:meth:`neurosmc.simulation.Plant.sense`); for a friction model, whose
+  state is continuous and integrated with the arm: ``friction(q, qd, state=state)`` returning
+  ``(f, rates)``, the state's time derivatives by the same names (:meth:`Plant.rates
+  <neurosmc.simulation.Plant.rates>`).
 
 The loop owns the state (:func:`neurosmc.simulation.simulate`): it starts it from
 ``initial_state`` (or from the state a previous run ended with, to resume), passes it in, keeps
@@ -35,7 +38,7 @@ from neurosmc.codegen.capture import Refusal
 
 Tensors = dict[str, torch.Tensor]
 
-KINDS = ("controller", "sensor")  # the components whose state the loop carries
+KINDS = ("controller", "sensor", "friction")  # the components whose state the loop carries
 PROTOCOL = "docs/guide/components.md, 'Components with state'"  # where a refusal points
 
 

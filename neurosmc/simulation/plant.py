@@ -85,6 +85,35 @@ class Plant:
         """q, qd, tau: (B, n) -> q̈: (B, n), with the arm before any change."""
         return dynamics.forward_dynamics(self.robot.model, q, qd, self.net_torque(q, qd, tau))
 
+    def net_torque_and_rates(self, q: torch.Tensor, qd: torch.Tensor, tau: torch.Tensor,
+                             state: dict) -> tuple[torch.Tensor, dict]:
+        """For a friction model with continuous state (``friction.<name>``, integrated with q and
+        q̇: :mod:`neurosmc.simulation.component_state`): τ less its friction and the state's rates,
+        from its ``friction(q, qd, state=) -> (f, {name: d/dt})``. The fused kernel captures this."""
+        from neurosmc.simulation import component_state
+
+        given = component_state.of_kind(state, "friction")
+        name = component_state.component_name(self.friction)
+        try:
+            out = self.friction(q, qd, state=given)
+        except TypeError as exc:
+            if "state" not in str(exc):
+                raise
+            raise component_state.StateError(
+                f"{name} declares a state (initial_state) but its call takes no state=: a friction model with "
+                f"state is called as friction(q, qd, state=) and returns (f, rates) ({component_state.PROTOCOL})"
+            ) from None
+        if not (isinstance(out, tuple) and len(out) == 2):
+            raise component_state.StateError(f"{name} declares a state but its call returned no (f, rates) pair "
+                                             f"({component_state.PROTOCOL})")
+        friction, rates = out
+        return tau - friction, component_state.checked_step("friction", self.friction, given, rates)
+
+    def rates(self, q: torch.Tensor, qd: torch.Tensor, tau: torch.Tensor, state: dict) -> tuple[torch.Tensor, dict]:
+        """(q̈, ẏ) of the plant with continuous state y (``friction.<name>``); (B, n) and (B, ...)."""
+        net, rates = self.net_torque_and_rates(q, qd, tau, state)
+        return dynamics.forward_dynamics(self.robot.model, q, qd, net), rates
+
     def end_effector_position(self, q: torch.Tensor) -> torch.Tensor:
         """(B, 3) from the dynamics' own forward kinematics (equal to pytorch-kinematics' to
         1e-15, tested; cheaper inside the loop)."""

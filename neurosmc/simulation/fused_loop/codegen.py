@@ -27,7 +27,7 @@ from neurosmc.simulation.fused_loop.checks import NotFusable
 from neurosmc.simulation.fused_loop.components import Components
 from neurosmc.simulation.fused_loop.spec import LoopSpec
 from neurosmc.simulation.fused_loop.tables import KernelTables, array_of
-from neurosmc.simulation.integrators import INTEGRATORS, integrate
+from neurosmc.simulation.integrators import INTEGRATORS, INTEGRATORS_WITH_STATE, integrate, integrate_with_state
 
 LEARNED = ("param.", "memory.")  # state blocks of the network's parameters and the rule's memory
 
@@ -145,17 +145,32 @@ class KernelCode:
                 helpers[f"acceleration_ee{suffix}"] = self._acceleration_function(end_effector=True, model=model)
         return helpers
 
+    @property
+    def continuous(self) -> list[tuple[str, tuple[int, ...]]]:
+        """The plant's continuous state (a friction model's), integrated with the arm: (name, shape)."""
+        return [(name, shape) for name, shape in self.spec.state_shapes if name.startswith("friction.")]
+
+    def _continuous_size(self) -> int:
+        return sum(int(np.prod(shape)) for _, shape in self.continuous)
+
     def _acceleration_function(self, end_effector: bool = False, model=None, dynamics: bool = False) -> Function:
         """q̈ from x = (q, q̇, τ): the plant's net torque (its own code: τ minus friction) and the
         unrolled forward dynamics of ``model`` (the plant's arm by default); with ``end_effector``
         the end effector at q too (out[n..n+2]), from the same kinematics. With ``dynamics``, x
         also holds the sliding surface s (x[3n..4n-1]) and out also M(q)'s lower triangle, row by
-        row, and C(q, q̇) s (see :meth:`_first_stage_dynamics`)."""
+        row, and C(q, q̇) s (see :meth:`_first_stage_dynamics`). With the plant's continuous state
+        (:attr:`continuous`), x ends with its values and out with their rates."""
         f, n = Function(self.spec.ctype), self.spec.n
         q, qd, tau = ([f.argument("x", j * n + i) for i in range(n)] for j in range(3))
         given = {"q": array_of(q, (1, n)), "qd": array_of(qd, (1, n)), "tau": array_of(tau, (1, n))}
+        offset = (4 if dynamics else 3) * n
+        for name, shape in self.continuous:
+            size = int(np.prod(shape))
+            given[name] = array_of([f.argument("x", offset + i) for i in range(size)], (1, *shape))
+            offset += size
         tau = self.lower(f, "net_torque", given.__getitem__)
         net = list(tau["tau"].reshape(-1))
+        rates = [value for name, _ in self.continuous for value in tau[f"rate.{name}"].reshape(-1)]
         if dynamics:
             s = [f.argument("x", 3 * n + i) for i in range(n)]
             accel, position, mass, coriolis_s = unrolled.forward_dynamics_mass_and_coriolis_of(
@@ -164,6 +179,7 @@ class KernelCode:
         else:
             accel, position = unrolled.forward_dynamics_and_end_effector_of(self._model(f, model), q, qd, net)
             outputs = [*accel, *position] if end_effector else accel
+        outputs = [*outputs, *(as_number(r) for r in rates)]
         for i, a in enumerate(outputs):
             f.statement(f"out[{i}] = {f.operand(a)};")
         return f
@@ -265,7 +281,9 @@ class KernelCode:
             values.set(key, given[key])
         # the plant's q̈ at the sample: from the integration's first stage after it, a call of its own before
         values.define(("qdd",), lambda: {"qdd": array_of(f.call(self._helper("acceleration"), [
-            *_lanes(state["q"]), *_lanes(state["qd"]), *_lanes(values.get("tau"))], n, "P"), (1, n))})
+            *_lanes(state["q"]), *_lanes(state["qd"]), *_lanes(values.get("tau")),
+            *(v for name, _ in self.continuous for v in _lanes(state[name]))], n + self._continuous_size(),
+            "P")[:n], (1, n))})
         if spec.stability_gains is not None:
             values.define(stability.STABILITY_FIELDS, lambda: self._stability(sample))
         values.define(("position",), lambda: {"position": array_of(
@@ -283,7 +301,9 @@ class KernelCode:
             if t not in late:
                 self._tap_code(values, resolve, t, plan)
         # the plant over the control period (its first stage also gives the end effector for the metrics)
-        q_next, qd_next = self._integration(sample, state)
+        q_next, qd_next, integrated = self._integration(sample, state)
+        shapes = dict(spec.state_shapes)
+        new_state.update({name: array_of(lanes, (1, *shapes[name])) for name, lanes in integrated.items()})
         for i in range(len(spec.accumulators)):  # the metrics, every sample
             dtypes = self.components.accumulator_dtypes[i]
             mine = {f"acc.{key}": state[f"acc{i}.{key}"] for key in dtypes}
@@ -317,36 +337,59 @@ class KernelCode:
         for row, value in staged:
             f.statement(f"S[{row}] = {value.name};")
 
-    def _integration(self, sample: _Sample, state: dict) -> tuple[Lanes, Lanes]:
-        """The library's integrator over the control period on the lanes, τ held. When the metrics
+    def _integration(self, sample: _Sample, state: dict) -> tuple[Lanes, Lanes, dict]:
+        """The library's integrator over the control period on the lanes, τ held; with the plant's
+        continuous state (:attr:`continuous`) that state too, by the same method. When the metrics
         want the end effector every sample, the first stage's call (at the sample's state) gives it
-        too, from the kinematics it computes anyway."""
+        too, from the kinematics it computes anyway. Returns (q, q̇, the continuous state by name)."""
         f, values, n = sample.f, sample.values, self.spec.n
         tau = _lanes(values.get("tau"))
         q, qd = _lanes(state["q"]), _lanes(state["qd"])
+        y = {name: _lanes(state[name]) for name, _ in self.continuous}
+        extra = self._continuous_size()
         first = [True]  # whether the next call is the first, at (q, qd): its q̈ is the sample's
 
-        def accel(qq, qqd):
+        def call(helper: str, arguments: list, size: int, yy: dict) -> tuple[list, dict]:
+            """A helper's outputs and, after them, the rates of the continuous state."""
+            out = f.call(self._helper(helper), arguments + [v for values_ in yy.values() for v in values_],
+                         size + extra, "P")
+            rates, at = {}, size
+            for name, shape in self.continuous:
+                width = int(np.prod(shape))
+                rates[name], at = Lanes(out[at: at + width]), at + width
+            return out[:size], rates
+
+        def rates(qq, qqd, yy):
             arguments = list(qq) + list(qqd) + list(tau)
-            if first[0] and all(a is b for a, b in zip([*qq, *qqd], [*q, *qd], strict=True)):
+            at_sample = all(a is b for a, b in zip([*qq, *qqd, *(v for vs in yy.values() for v in vs)],
+                                                   [*q, *qd, *(v for vs in y.values() for v in vs)], strict=True))
+            if first[0] and at_sample:
                 first[0] = False
                 if self.monitors_every_sample:  # M(q) and C(q, q̇) s for the monitors, from this stage
                     size = n + 3 + n * (n + 1) // 2 + n
-                    out = f.call(self._helper("acceleration_dynamics"), arguments + list(
-                        _lanes(values.get("surface"))), size, "P")
+                    out, g = call("acceleration_dynamics", arguments + list(_lanes(values.get("surface"))), size, yy)
                     values.set("position", array_of(out[n:n + 3], (1, 3)))
                     sample.dynamics = self._first_stage_dynamics(out)
                 elif self.spec.accumulators:
-                    out = f.call(self._helper("acceleration_ee"), arguments, n + 3, "P")
+                    out, g = call("acceleration_ee", arguments, n + 3, yy)
                     values.set("position", array_of(out[n:], (1, 3)))
                 else:
-                    out = f.call(self._helper("acceleration"), arguments, n, "P")
+                    out, g = call("acceleration", arguments, n, yy)
                 values.set("qdd", array_of(out[:n], (1, n)))
-                return Lanes(out[:n])
-            return Lanes(f.call(self._helper("acceleration"), arguments, n, "P"))
+                return Lanes(out[:n]), g
+            out, g = call("acceleration", arguments, n, yy)
+            return Lanes(out), g
 
-        step = INTEGRATORS[self.spec.settings.integrator]
-        return integrate(step, accel, q, qd, self.spec.settings.plant_dt, self.spec.settings.substeps)
+        settings = self.spec.settings
+        if y:
+            step = INTEGRATORS_WITH_STATE[settings.integrator]
+            return integrate_with_state(step, rates, q, qd, y, settings.plant_dt, settings.substeps)
+
+        def accel(qq, qqd):
+            return rates(qq, qqd, {})[0]
+
+        step = INTEGRATORS[settings.integrator]
+        return (*integrate(step, accel, q, qd, settings.plant_dt, settings.substeps), {})
 
     def _stability(self, sample: _Sample) -> dict[str, np.ndarray]:
         """The sample's stability quantities, :func:`~neurosmc.simulation.stability.stability_terms`
