@@ -1,7 +1,8 @@
 """Imported first by every entry script, before torch and Hydra load: Ctrl-C while the script
 starts up (imports, composing the config) is one line and exit status 130, not a traceback, and
-leaves no run directory. Once a run's loop starts, its own handler takes over
-(``experiments.wiring.Interrupts``: stop at a sample boundary, keep what was done)."""
+leaves no run directory. While a run runs, its own handler takes over
+(``experiments.wiring.Interrupts``: stop at once before its loop, at a sample boundary inside it);
+after it (a sweep between its jobs, or writing its summary) this one says so instead."""
 
 from __future__ import annotations
 
@@ -9,9 +10,13 @@ import os
 import signal
 import sys
 
+STARTING = "while starting up; nothing was run"
+phase = STARTING  # what a Ctrl-C here interrupts (experiments.wiring.Interrupts says when a run has ended)
+AFTER_A_RUN = "after a run, its files written (a sweep: resume=true runs the jobs that did not)"
+
 
 def _interrupted_while_starting(signum, frame) -> None:
-    print("error: interrupted while starting up; nothing was run", file=sys.stderr, flush=True)
+    print(f"error: interrupted {phase}", file=sys.stderr, flush=True)
     try:  # Hydra may have made this job's directory already: it holds nothing but .hydra
         from experiments.wiring import remove_empty_run_dir
 

@@ -659,6 +659,9 @@ class Interrupts:
     def __exit__(self, kind, exc, traceback):
         for signum, handler in self._before.items():
             signal.signal(signum, handler)
+        startup = sys.modules.get("experiments.startup")
+        if startup is not None:  # a Ctrl-C from here on interrupts what comes after a run, not its start
+            startup.phase = startup.AFTER_A_RUN
         if isinstance(exc, Interrupted):
             self._stopped(exc.signum)
         return False

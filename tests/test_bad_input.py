@@ -9,6 +9,7 @@ import contextlib
 import importlib
 import io
 import logging
+import signal
 import sys
 import warnings
 from pathlib import Path
@@ -23,7 +24,7 @@ def _process_kept():
     """Logging and warnings as they were before the block: Hydra configures logging for each run (a
     file handler in the run's directory) and the scripts show warnings their way, which must not
     outlive the run in a process that goes on to other tests."""
-    shown = warnings.showwarning
+    shown, handler = warnings.showwarning, signal.getsignal(signal.SIGINT)  # (importing a script sets its own)
     loggers = [logging.getLogger(), *(lg for lg in logging.Logger.manager.loggerDict.values()
                                       if isinstance(lg, logging.Logger))]
     saved = [(lg, list(lg.handlers), lg.level, lg.propagate, lg.disabled) for lg in loggers]
@@ -31,6 +32,7 @@ def _process_kept():
         yield
     finally:
         warnings.showwarning = shown
+        signal.signal(signal.SIGINT, handler)
         for lg, handlers, level, propagate, disabled in saved:
             for handler in lg.handlers:
                 if handler not in handlers:
@@ -43,13 +45,13 @@ def _process_kept():
 def run_here(script: str, out: Path, *overrides: str) -> tuple[int, str]:
     """``experiments/<script>.py`` with ``overrides`` in this process, into ``out``: (exit status,
     stderr). What ``python experiments/<script>.py ...`` does but exiting the process."""
-    module = importlib.import_module(f"experiments.{script}")
     args = [f"hydra.run.dir={out}", *overrides]
     err = io.StringIO()
     before = sys.argv
     sys.argv = [f"{script}.py", f"--config-path={CONFIG_DIR}", *args]
     try:
         with contextlib.redirect_stderr(err), _process_kept():
+            module = importlib.import_module(f"experiments.{script}")
             try:
                 preflight(script, args)
                 module.main()
@@ -120,3 +122,20 @@ def test_reproduce_refuses_what_it_would_not_run(tmp_path, override, words):
 def test_tune_refuses_a_key_it_does_not_read(tmp_path):
     status, stderr = run_here("tune", tmp_path / "bad", "+trails=3")
     assert status == 2 and "trails is read by nothing: it is not an option of the schema TuneConfig" in stderr
+
+
+def test_after_a_run_ctrl_c_no_longer_says_the_start_up_was_interrupted(tmp_path):
+    """The start-up's handler is what a signal meets between a sweep's jobs and while its summary is
+    written: once a run has been, it says that rather than 'nothing was run'."""
+    import experiments.startup as startup
+
+    startup.phase = startup.STARTING
+    status, _ = run_here("run", tmp_path / "bad", "+nothing=1")  # refused before a run: still starting
+    assert status == 2 and startup.phase == startup.STARTING
+    with _process_kept():
+        from experiments.wiring import Interrupts
+
+        with Interrupts():
+            pass
+    assert startup.phase == startup.AFTER_A_RUN and "nothing was run" not in startup.AFTER_A_RUN
+    startup.phase = startup.STARTING
