@@ -191,9 +191,15 @@ def seeds_track(metrics: TrackingMetrics, result: SimulationResult, dt: float,
 
 def network_input_range(controller, reference: JointReference) -> torch.Tensor:
     """(2, I): the lowest and highest value of each network input over the reference trajectory,
-    with zero tracking errors (what a factory taking ``input_range`` is given)."""
+    with zero tracking errors (and a stateful controller's starting state): what a factory taking
+    ``input_range`` is given."""
+    from neurosmc.simulation import component_state
+
     q_d, qd_d, qdd_d = reference.q, reference.qd, reference.qdd
-    u = controller.network_input(q_d, qd_d, qdd_d, torch.zeros_like(q_d), torch.zeros_like(q_d))
+    state = component_state.of_kind(component_state.declared_state(
+        "controller", controller, q_d.shape[0], q_d.shape[1], q_d.dtype, q_d.device), "controller")
+    u = controller.network_input(q_d, qd_d, qdd_d, torch.zeros_like(q_d), torch.zeros_like(q_d),
+                                 **({"state": state} if state else {}))
     return torch.stack([u.min(0).values, u.max(0).values]).to(torch.float64)
 
 

@@ -16,7 +16,7 @@ from conftest import PAPER_Q0, assert_round_off
 from numpy_loop import closed_loop, moving_starts
 
 from experiments.docs_pages import code_blocks, section
-from neurosmc.control import ControlOutput, SlidingModeController
+from neurosmc.control import ControlOutput, NeuroSlidingModeController, SlidingModeController
 from neurosmc.experiment import build_reference
 from neurosmc.robot import JointFriction, asset_path
 from neurosmc.simulation import Plant, SensorNoise, SimulationSettings, TrajectoryRecorder, simulate
@@ -417,3 +417,52 @@ def test_the_compiled_plant_alone_refuses_a_friction_models_state(paper_arm, ref
     settings = SimulationSettings(dt=DT, duration=0.01, fast=True, fuse=False)
     with pytest.raises(ValueError, match="sim.fuse=false compiles the plant alone, which does not carry _LuGre's"):
         simulate(Plant(paper_arm, _LuGre()), reference, SlidingModeController(), settings, torch.tensor(PAPER_Q0))
+
+
+class _IntegralInputNSMC(NeuroSlidingModeController):
+    """Neuro-SMC whose network sees the error and its integral, (e, ∫e): the network's caller reads
+    the controller's state too."""
+
+    def __init__(self):
+        super().__init__(network_inputs="error")
+
+    def initial_state(self, batch, n, dtype, device):
+        return {"integral": torch.zeros(batch, n, dtype=dtype, device=device)}
+
+    def network_input(self, q_d, qd_d, qdd_d, e, ed, state=None):
+        return torch.cat([e, state["integral"]], -1)
+
+    def __call__(self, e, ed, q_n=None, *, state):
+        out = super().__call__(e, ed, q_n)
+        return dataclasses.replace(out, state={"integral": state["integral"] + DT * e})
+
+
+def test_a_network_sees_its_controllers_state_on_both_paths(paper_arm, reference):
+    from neurosmc.learning import MomentumFeedbackLearning
+    from neurosmc.networks import RBFLikeNetwork
+
+    q0, qd0 = moving_starts(SEEDS)
+    runs = {}
+    for fast in ("auto", False):
+        controller = _IntegralInputNSMC()
+        network = RBFLikeNetwork(list(range(SEEDS)), controller.input_size(3), 3)
+        recorder = TrajectoryRecorder(tuple(range(SEEDS)), every=1)
+        result = simulate(Plant(paper_arm, JointFriction(1.0, 1.0)), reference, controller,
+                          SimulationSettings(dt=DT, duration=SAMPLES * DT, fast=fast), q0, qd0, batch=SEEDS,
+                          network=network, learning=MomentumFeedbackLearning(), observers=[recorder])
+        assert result.path == ("fused" if fast else "eager")
+        runs[fast] = result, recorder.data, network
+    (fused, fused_data, fused_net), (eager, eager_data, eager_net) = runs["auto"], runs[False]
+    assert_round_off(fused.state["controller.integral"], eager.state["controller.integral"], 1e-11, "integral")
+    assert_round_off(fused_data["q_n"], eager_data["q_n"], 1e-11, "q_n")
+    assert_round_off(fused_net.weight.detach(), eager_net.weight.detach(), 1e-11, "weights")
+    assert float(fused_data["q_n"].abs().max()) > 1e-6
+    # the network's input holds ∫e: without it (the state zero) the compensation differs
+    plain = _IntegralInputNSMC()
+    plain.network_input = lambda q_d, qd_d, qdd_d, e, ed, state=None: torch.cat([e, torch.zeros_like(e)], -1)
+    network = RBFLikeNetwork(list(range(SEEDS)), plain.input_size(3), 3)
+    recorder = TrajectoryRecorder(tuple(range(SEEDS)), every=1)
+    simulate(Plant(paper_arm, JointFriction(1.0, 1.0)), reference, plain,
+             SimulationSettings(dt=DT, duration=SAMPLES * DT, fast=False), q0, qd0, batch=SEEDS, network=network,
+             learning=MomentumFeedbackLearning(), observers=[recorder])
+    assert float((recorder.data["q_n"] - eager_data["q_n"]).abs().max()) > 1e-9

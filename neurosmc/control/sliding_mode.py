@@ -167,8 +167,10 @@ class NeuroSlidingModeController(SlidingModeController):
     def input_size(self, n: int) -> int:
         return 3 * n if self.network_inputs == "trajectory" else 2 * n
 
-    def network_input(self, q_d, qd_d, qdd_d, e, ed) -> torch.Tensor:
-        """The network's input u: (B, 3n) for ``trajectory``, (B, 2n) for ``error``."""
+    def network_input(self, q_d, qd_d, qdd_d, e, ed, state=None) -> torch.Tensor:
+        """The network's input u: (B, 3n) for ``trajectory``, (B, 2n) for ``error``. ``state``: a
+        subclass's per-seed state at this sample (what its call is given; this law has none), which
+        its network may see (∫e, a filtered error)."""
         if self.network_inputs == "trajectory":
             return torch.cat([q_d, qd_d, qdd_d], dim=-1)
         return torch.cat([e, ed], dim=-1)

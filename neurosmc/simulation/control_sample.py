@@ -79,7 +79,8 @@ def control_sample(controller, network: nn.Module | None, learning, q: torch.Ten
 
     if network is None:
         return output(control(None), None, params, memory)
-    u = controller.network_input(q_d.expand_as(q), qd_d.expand_as(q), qdd_d.expand_as(q), e, ed)
+    u = controller.network_input(q_d.expand_as(q), qd_d.expand_as(q), qdd_d.expand_as(q), e, ed,
+                                 **({"state": given} if given else {}))  # the state the call is given, too
     if learning is None:
         q_n = network_forward(network, params, u)
         return output(control(q_n), q_n, params, memory)
