@@ -13,6 +13,7 @@ import sys
 STARTING = "while starting up; nothing was run"
 phase = STARTING  # what a Ctrl-C here interrupts (experiments.wiring.Interrupts says when a run has ended)
 AFTER_A_RUN = "after a run, its files written (a sweep: resume=true runs the jobs that did not)"
+AGAIN = "a second time: stopped at once (the first is what the run was asked to stop for)"
 
 
 def _interrupted_while_starting(signum, frame) -> None:

@@ -644,6 +644,9 @@ class Interrupts:
     def _handle(self, signum, frame):
         self.signal = signum
         signal.signal(signum, self._before.get(signum, signal.SIG_DFL))  # the next one acts as usual
+        startup = sys.modules.get("experiments.startup")
+        if startup is not None:  # (which is the start-up's handler: it says this is the second)
+            startup.phase = startup.AGAIN
         if not self._deferring:
             raise Interrupted(signum)
 

@@ -32,8 +32,8 @@ from neurosmc.simulation import (
     fused_loop_or_reason,
     simulate,
 )
-from neurosmc.simulation.closed_loop import starting_state
-from neurosmc.simulation.component_state import describe
+from neurosmc.simulation.closed_loop import compiled_plant_refusal, starting_state
+from neurosmc.simulation.component_state import continuous, describe
 from neurosmc.simulation.perturbations import Amount, is_on, per_seed_amount
 from neurosmc.trajectories import CartesianPath, JointReference, joint_reference_from_cartesian
 
@@ -369,6 +369,8 @@ def check_fast_path(plant: Plant, reference: JointReference, controller, setting
     state = starting_state(controller, batch, n, robot.dtype, robot.device, sensor=plant.sensor,
                            friction=plant.friction)
     shown = describe(state)
+    if settings.fast is True and not settings.fuse and continuous(state):
+        raise ValueError(compiled_plant_refusal(plant))  # as the run refuses it
     if settings.fast is False or not settings.fuse:
         return FastPathCheck(False, names, "sim.fast=false runs the eager loop" if settings.fast is False else
                              "sim.fuse=false compiles the plant alone (the other components run eagerly)", state=shown)

@@ -19,7 +19,14 @@ from experiments.docs_pages import code_blocks, section
 from neurosmc.control import ControlOutput, NeuroSlidingModeController, SlidingModeController
 from neurosmc.experiment import build_reference
 from neurosmc.robot import JointFriction, asset_path
-from neurosmc.simulation import Plant, SensorNoise, SimulationSettings, TrajectoryRecorder, simulate
+from neurosmc.simulation import (
+    FastPathFallback,
+    Plant,
+    SensorNoise,
+    SimulationSettings,
+    TrajectoryRecorder,
+    simulate,
+)
 from neurosmc.simulation.mutation import ComponentMutation
 from neurosmc.trajectories import SlantedCircle
 
@@ -132,9 +139,18 @@ def test_a_state_of_other_names_or_shapes_is_refused(paper_arm, reference, page)
         def __call__(self, e, ed, q_n=None, *, state):
             return super().__call__(e, ed)
 
+    class TakesNone(SlidingModeController):
+        def initial_state(self, batch, n, dtype, device):
+            return {"z": torch.zeros(batch, n, dtype=dtype, device=device)}
+
     for fast in ("auto", False):
-        with pytest.raises(ValueError, match="declares a state .*z.* but its call returned none"):
-            _simulate(paper_arm, reference, Forgets(), fast)
+        with warnings.catch_warnings():
+            warnings.simplefilter("error", FastPathFallback)  # a refusal on the fused path too
+            with pytest.raises(ValueError, match="declares a state .*z.* but its call returned none"):
+                _simulate(paper_arm, reference, Forgets(), fast)
+            with pytest.raises(ValueError, match=r"TakesNone declares a state \(initial_state\) but its call takes "
+                                                 r"no state=: it is called as __call__\(e, ed\[, q_n\], state=\)"):
+                _simulate(paper_arm, reference, TakesNone(), fast)
 
 
 class _Rebinds(SlidingModeController):
@@ -196,8 +212,10 @@ class _Caches(SlidingModeController):
     (_Counts, r"_Counts changes its attribute k \(\d+ to \d+\) when it is called"),
 ])
 def test_a_component_that_changes_itself_is_refused_on_both_paths(paper_arm, reference, make, said, fast):
-    with pytest.raises(ComponentMutation, match=said) as refusal:
-        _simulate(paper_arm, reference, make(), fast)
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", FastPathFallback)  # refused by the fused path's own check, not run eagerly
+        with pytest.raises(ComponentMutation, match=said) as refusal:
+            _simulate(paper_arm, reference, make(), fast)
     assert "initial_state" in str(refusal.value) and "\n" not in str(refusal.value)
 
 
@@ -466,3 +484,34 @@ def test_a_network_sees_its_controllers_state_on_both_paths(paper_arm, reference
              SimulationSettings(dt=DT, duration=SAMPLES * DT, fast=False), q0, qd0, batch=SEEDS, network=network,
              learning=MomentumFeedbackLearning(), observers=[recorder])
     assert float((recorder.data["q_n"] - eager_data["q_n"]).abs().max()) > 1e-9
+
+
+class _Overflows(SlidingModeController):
+    """A state that overflows on one seed only: x times a per-seed factor each sample (1e10 on seed
+    0, 0.5 on the others), not in the torque. A state that is not finite counts as diverging."""
+
+    def __init__(self, batch):
+        super().__init__(switching="tanh", boundary_layer=PHI)
+        self.factor = torch.full((batch, 1), 0.5, dtype=torch.float64)
+        self.factor[0] = 1e10
+
+    def initial_state(self, batch, n, dtype, device):
+        return {"x": torch.ones(batch, 1, dtype=dtype, device=device)}
+
+    def __call__(self, e, ed, q_n=None, *, state):
+        return dataclasses.replace(super().__call__(e, ed), state={"x": state["x"] * self.factor})
+
+
+def test_a_state_that_stops_being_finite_is_a_divergence_frozen_alike_on_both_paths(paper_arm, reference):
+    fused, _ = _simulate(paper_arm, reference, _Overflows(SEEDS), "auto")
+    eager, _ = _simulate(paper_arm, reference, _Overflows(SEEDS), False)
+    assert fused.path == "fused"
+    for result in (fused, eager):
+        caught = int(result.diverged_at[0])
+        assert result.diverged.tolist() == [True] + [False] * (SEEDS - 1)
+        assert caught == 30  # 1e10 ** 31 is past float64's 1.8e308: the update of sample 30 is caught
+        assert float(result.state["controller.x"][0, 0]) == pytest.approx(1e300, rel=1e-12)  # the last finite one
+        assert torch.equal(result.state["controller.x"][1:], torch.full((SEEDS - 1, 1), 0.5 ** SAMPLES,
+                                                                        dtype=torch.float64))
+    assert torch.equal(fused.diverged_at, eager.diverged_at)
+    assert_round_off(fused.q, eager.q, 1e-11, "q")  # seed 0 frozen where it was caught, the others on

@@ -105,6 +105,34 @@ def test_an_if_on_a_value_of_a_batched_network_runs_eagerly_with_its_line(paper_
 def test_a_non_finite_output_at_the_probe_stops_the_run_on_every_path(paper_arm, reference, fast):
     with warnings.catch_warnings():
         warnings.simplefilter("error", FastPathFallback)  # never read as a reason to run eagerly
-        with pytest.raises(ValueError, match=r"NaNs gives a non-finite output \(nan\) for finite inputs") as refusal:
+        with pytest.raises(ValueError, match=r"NaNs gives a non-finite output \(nan\) on every seed at the first "
+                                             r"sample, its inputs and weights finite") as refusal:
             _run(paper_arm, reference, NaNs, fast)
     assert "mixes seeds" not in str(refusal.value)
+
+
+class NaNOnOneSeed(nn.Module):
+    """A batched network whose output is NaN on seed 1 only (a per-seed buffer): not a bug of the
+    network's for every seed, but a seed that diverges at its first sample."""
+
+    def __init__(self, seeds, n_inputs, n_outputs, dtype=torch.float64, device="cpu"):
+        super().__init__()
+        self.weight = nn.Parameter(torch.zeros(len(seeds), n_outputs, n_inputs, dtype=dtype, device=device))
+        scale = torch.ones(len(seeds), 1, dtype=dtype, device=device)
+        scale[1] = float("nan")
+        self.register_buffer("scale", scale)
+
+    def forward(self, u):
+        return torch.einsum("bki,bi->bk", self.weight, u) * self.scale
+
+
+def test_a_network_that_fails_on_one_seed_runs_and_loses_that_seed_on_both_paths(paper_arm, reference):
+    runs = {}
+    with warnings.catch_warnings():
+        warnings.simplefilter("error", FastPathFallback)
+        for fast in ("auto", False):
+            runs[fast] = _run(paper_arm, reference, NaNOnOneSeed, fast)
+    assert runs["auto"].path == "fused" and runs[False].path == "eager"
+    for result in runs.values():
+        assert result.diverged.tolist() == [False, True, False] and int(result.diverged_at[1]) == 0
+    torch.testing.assert_close(runs["auto"].q, runs[False].q, rtol=0, atol=1e-12)

@@ -125,7 +125,7 @@ def capture(function: Callable[..., Mapping[str, torch.Tensor | None]], argument
                                    f"parameter or buffer) needs the seed dimension ({batch}) first")
     try:
         return _capture(function, arguments, modules, component, {}, eager)
-    except CaptureError as plain:
+    except (CaptureError, Refusal) as plain:  # (a refusal of one seed's shapes may be a per-seed tensor's)
         held = held_tensors(holders, batch, modules) if batch > 1 else {}
         if not held:
             raise
@@ -193,6 +193,8 @@ def _one_seeds(names: list[str], values, component: str) -> None:
 _DATA_DEPENDENT = ("data-dependent control flow", "data dependent", "_local_scalar_dense")  # torch's words for it
 _LIBRARY = (Path(torch.__file__).resolve().parent, Path(__file__).resolve().parent.parent,
             Path(sysconfig.get_paths()["stdlib"]).resolve())  # torch, neurosmc, Python's own
+_INSTALLED = tuple({Path(sysconfig.get_paths()[key]).resolve() for key in ("purelib", "platlib")})  # (may lie
+# under the standard library's folder, as on a system Python: a user's installed package is theirs)
 
 
 def data_dependent_site(exc: BaseException) -> str | None:
@@ -208,11 +210,14 @@ def data_dependent_site(exc: BaseException) -> str | None:
         return None
     frames = [f for e in chain for f in traceback.extract_tb(e.__traceback__)]
 
-    def outside(frame, roots) -> bool:
+    def library(frame, with_neurosmc: bool) -> bool:
         path = Path(frame.filename).resolve()
-        return not any(path.is_relative_to(root) for root in roots)
+        torch_root, neurosmc_root, stdlib = _LIBRARY
+        if path.is_relative_to(torch_root) or (with_neurosmc and path.is_relative_to(neurosmc_root)):
+            return True
+        return path.is_relative_to(stdlib) and not any(path.is_relative_to(root) for root in _INSTALLED)
 
-    own = [f for f in frames if outside(f, _LIBRARY)] or [f for f in frames if outside(f, (_LIBRARY[0], _LIBRARY[2]))]
+    own = [f for f in frames if not library(f, True)] or [f for f in frames if not library(f, False)]
     if not own:
         return "in the component's code"
     frame = own[-1]

@@ -63,7 +63,8 @@ class SimulationResult:
     (None on the other paths); interrupted: the run stopped early at ``stop``'s request, after
     ``num_samples`` samples; state: the components' per-seed state at the end, (B, ...) each,
     keyed ``<kind>.<name>`` ({} without; :mod:`neurosmc.simulation.component_state`): what a
-    next run resumes from."""
+    next run's components resume from (``simulate(initial_state=)``; the learning rule's memory,
+    the seeds' divergence and the sample count are not part of it)."""
 
     q: torch.Tensor
     qd: torch.Tensor
@@ -98,8 +99,7 @@ def _plant_integrator(plant: Plant, settings: SimulationSettings, q: torch.Tenso
     model with state), (q, qd, tau, y) -> (q, qd, y), y integrated with the arm, op by op."""
     if continuous:
         if settings.fast is True:
-            raise ValueError(f"sim.fuse=false compiles the plant alone, which does not carry "
-                             f"{type(plant.friction).__name__}'s state: sim.fuse=true fuses it, sim.fast=false runs it")
+            raise ValueError(compiled_plant_refusal(plant))
         with_state = INTEGRATORS_WITH_STATE[settings.integrator]
 
         def period_with_state(q, qd, tau, y):
@@ -128,6 +128,12 @@ def deferring(stop):
     signal handler then keeps a signal for the loop's next sample boundary, while outside the loop
     it stops the run at once), else nothing."""
     return stop.deferring() if hasattr(stop, "deferring") else contextlib.nullcontext()
+
+
+def compiled_plant_refusal(plant: Plant) -> str:
+    """Why the compiled plant alone (``sim.fuse=false``) cannot run a plant with continuous state."""
+    return (f"sim.fuse=false compiles the plant alone, which does not carry {type(plant.friction).__name__}'s state: "
+            "sim.fuse=true fuses it, sim.fast=false runs it")
 
 
 def eager_threads(batch: int) -> int:
@@ -170,8 +176,11 @@ def simulate(
             between the fused kernel's calls, which then last about a quarter of a second): True
             ends the run there, every observer and the network holding the samples done. When it
             also has ``deferring()``, the loop runs inside that context (:func:`deferring`).
-        initial_state: the components' state to start from (a previous run's ``result.state``, to
-            resume it), else what each declares (:mod:`neurosmc.simulation.component_state`).
+        initial_state: the components' state to start from (a previous run's ``result.state``: its
+            components resume where they were), else what each declares
+            (:mod:`neurosmc.simulation.component_state`). The rest starts afresh: the samples count
+            from 0 (give the reference from where the last run ended,
+            ``JointReference.starting_at``), every seed is active, the rule's memory is zero.
 
     The network's parameters and the rule's memory after the run are written back into them.
     A component that changes its own attributes when called is refused before the first sample
@@ -199,7 +208,7 @@ def simulate(
     for kind, component in (("network", network),):
         if component_state.declares_state(component):
             raise ValueError(f"{component_state.component_name(component)} (the {kind}) declares a state "
-                             f"(initial_state), which the loop carries for controllers only so far "
+                             f"(initial_state), which the loop carries for {', '.join(component_state.KINDS)} "
                              f"({component_state.PROTOCOL})")
     state = starting_state(controller, batch, n, dtype, device, initial_state, plant.sensor, plant.friction)
     for observer in observers:
@@ -316,7 +325,7 @@ def _run_eager(plant, reference, controller, settings, q, qd, network, learning,
     held = dict(held or {})
     with torch.no_grad(), _Threads(threads):
         refuse_mutation(plant, reference, controller, network, learning, q, qd, params, memory, active, held)
-        continuous = [key for key in held if key.startswith("friction.")]  # integrated with the arm
+        continuous = list(component_state.continuous(held))  # integrated with the arm
         integrate, plant_path = _plant_integrator(plant, settings, q, qd, bool(continuous))
         done = 0
         switch, changed = plant.change_sample(settings.dt), plant.changed()
@@ -390,7 +399,7 @@ def refuse_mutation(plant: Plant, reference: JointReference, controller, network
         q_seen, qd_seen, _ = plant.measured(q, qd, 0, state)
         out = control_sample(controller, network, learning, q_seen, qd_seen, reference.q[0], reference.qd[0],
                              reference.qdd[0], params, memory, active, state)
-        continuous = {k: v for k, v in state.items() if k.startswith("friction.")}
+        continuous = component_state.continuous(state)
         if continuous:
             plant.net_torque_and_rates(q, qd, out.control.tau, continuous)
         else:
@@ -408,14 +417,18 @@ def refuse_mutation(plant: Plant, reference: JointReference, controller, network
         names = " / ".join(component_state.component_name(c) for c in (controller, network) if c is not None)
         raise ValueError(branches_message(names, site)) from None
     if out.q_n is not None:
-        fused_loop.refuse_non_finite(network, out.q_n, "the first sample")
+        u = controller.network_input(reference.q[0].expand_as(q), reference.qd[0].expand_as(q),
+                                     reference.qdd[0].expand_as(q), out.e, out.ed,
+                                     **({"state": component_state.of_kind(state, "controller")}
+                                        if component_state.of_kind(state, "controller") else {}))
+        fused_loop.refuse_non_finite(network, out.q_n, u, "at the first sample")
 
 
 def _stability(plant, q, qd, qdd_d, out, gains, state=None) -> dict[str, torch.Tensor]:
     """A sample's stability quantities (:mod:`neurosmc.simulation.stability`), q̈ the plant's
     acceleration at the sample under its torque (with its friction's state, if any)."""
     c = out.control
-    continuous = {k: v for k, v in (state or {}).items() if k.startswith("friction.")}
+    continuous = component_state.continuous(state or {})
     qdd = plant.rates(q, qd, c.tau, continuous)[0] if continuous else plant.acceleration(q, qd, c.tau)
     return stability.stability_quantities(plant.robot.model, q, qd, qdd, qdd_d, out.ed, c.surface, c.switching,
                                           *gains)

@@ -39,6 +39,7 @@ from neurosmc.codegen.capture import Refusal
 Tensors = dict[str, torch.Tensor]
 
 KINDS = ("controller", "sensor", "friction")  # the components whose state the loop carries
+CONTINUOUS = ("friction",)  # the kinds whose state is integrated with the arm (its rates, not a step's new value)
 PROTOCOL = "docs/guide/components.md, 'Components with state'"  # where a refusal points
 
 
@@ -60,6 +61,8 @@ def declared_state(kind: str, component, batch: int, n: int, dtype: torch.dtype,
     """The state ``component`` starts a run with, keyed ``<kind>.<name>``: ``initial_state``'s
     dict, checked (one-line ``ValueError``): names that are strings, (B, ...) floating-point
     tensors. {} for a component without state."""
+    if kind not in KINDS:
+        raise ValueError(f"the loop carries the state of {', '.join(KINDS)}, not of a {kind}")
     if not declares_state(component):
         return {}
     name = component_name(component)
@@ -82,10 +85,32 @@ def declared_state(kind: str, component, batch: int, n: int, dtype: torch.dtype,
     return out
 
 
+def called_with_state(component, call, form: str):
+    """``call()``, a component's step given its state: a step that takes no ``state=`` is one line
+    (:class:`StateError`) naming the form the protocol calls, not a TypeError."""
+    try:
+        return call()
+    except TypeError as exc:
+        if "state" not in str(exc):
+            raise
+        raise StateError(f"{component_name(component)} declares a state (initial_state) but its call takes no "
+                         f"state=: it is called as {form} ({PROTOCOL})") from None
+
+
 def of_kind(state: Tensors, kind: str) -> Tensors:
     """The state of one component kind, by the component's own names."""
     prefix = f"{kind}."
     return {k[len(prefix):]: v for k, v in state.items() if k.startswith(prefix)}
+
+
+def kind_of(key: str) -> str:
+    """The component kind a loop state name belongs to: ``controller`` of ``controller.integral``."""
+    return key.partition(".")[0]
+
+
+def continuous(state: dict) -> dict:
+    """The loop's state of the kinds integrated with the arm (:data:`CONTINUOUS`), by loop name."""
+    return {k: v for k, v in state.items() if kind_of(k) in CONTINUOUS}
 
 
 def checked_step(kind: str, component, before: Tensors, after: Tensors | None) -> Tensors:

@@ -61,7 +61,7 @@ def control_sample(controller, network: nn.Module | None, learning, q: torch.Ten
                    active: torch.Tensor, state: Tensors | None = None) -> ControlSampleOutput:
     """Errors (eq. 2), the network's output q_n, the controller's torque (eq. 17 or 20), and one
     learning update of the network through the VJP autograd computes (eqs. 22–26). ``state``: the
-    components' state at this sample (a stateful controller's, ``controller.<name>``)."""
+    components' state at this sample, by loop name (``<kind>.<name>``: the controller reads its own)."""
     e, ed = tracking_errors(q_d, qd_d, q, qd)
     given = component_state.of_kind(state or {}, "controller")
 
@@ -69,9 +69,11 @@ def control_sample(controller, network: nn.Module | None, learning, q: torch.Ten
         kwargs = {}
         if getattr(controller, "uses_measurement", False):  # a model-based law: it sees the state too
             kwargs["measured"] = Measurement(q, qd, q_d.expand_as(q), qd_d.expand_as(q), qdd_d.expand_as(q))
-        if given:
-            kwargs["state"] = given
-        return controller(e, ed, **kwargs) if q_n is None else controller(e, ed, q_n, **kwargs)
+        if not given:
+            return controller(e, ed, **kwargs) if q_n is None else controller(e, ed, q_n, **kwargs)
+        return component_state.called_with_state(
+            controller, lambda: controller(e, ed, state=given, **kwargs) if q_n is None
+            else controller(e, ed, q_n, state=given, **kwargs), "__call__(e, ed[, q_n], state=)")
 
     def output(out: ControlOutput, q_n, params, memory) -> ControlSampleOutput:
         new = component_state.checked_step("controller", controller, given, out.state)

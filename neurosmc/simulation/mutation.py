@@ -18,6 +18,7 @@ else by identity.
 from __future__ import annotations
 
 import functools
+import hashlib
 import types
 from collections.abc import Callable, Mapping
 
@@ -59,7 +60,7 @@ def snapshot(component) -> dict[str, tuple]:
             out[path] = ("value", type(value), value)
             return
         if isinstance(value, np.ndarray):
-            out[path] = ("array", id(value), value.tobytes()[:4096])
+            out[path] = ("array", id(value), hashlib.sha256(value.tobytes()).digest())
             return
         if isinstance(value, _OPAQUE) or depth > DEPTH or id(value) in seen:
             out[path] = ("object", id(value))
@@ -75,9 +76,9 @@ def snapshot(component) -> dict[str, tuple]:
             out[path] = (type(value).__name__, id(value), len(value))
             children = [(f"{path}[{i}]", v) for i, v in enumerate(value)] if not isinstance(value, set | frozenset) \
                 else []
-        elif hasattr(value, "__dict__"):
+        elif hasattr(value, "__dict__") or _slots(value):
             out[path] = ("object", id(value), type(value))
-            children = [(f"{path}.{k}", v) for k, v in vars(value).items()]
+            children = [(f"{path}.{k}", v) for k, v in _attributes(value)]
         else:
             out[path] = ("object", id(value))
             children = []
@@ -85,9 +86,23 @@ def snapshot(component) -> dict[str, tuple]:
             visit(child, child_path, depth + 1)
 
     seen.add(id(component))
-    for key, value in vars(component).items() if hasattr(component, "__dict__") else []:
+    for key, value in _attributes(component):
         visit(value, f".{key}", 1)
     return out
+
+
+def _slots(value) -> list[str]:
+    return [name for cls in type(value).__mro__ for name in getattr(cls, "__slots__", ())
+            if name not in ("__dict__", "__weakref__")]
+
+
+def _attributes(value) -> list[tuple[str, object]]:
+    """An object's attributes: its ``__dict__`` and its ``__slots__`` that are set."""
+    found = list(vars(value).items()) if hasattr(value, "__dict__") else []
+    for name in _slots(value):
+        if hasattr(value, name):
+            found.append((name, getattr(value, name)))
+    return found
 
 
 def _shown(path: str) -> str:

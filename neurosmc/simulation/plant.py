@@ -64,7 +64,12 @@ class Plant:
         if not given:
             q_seen, qd_seen = self.sensor.corrupted(q, qd, noise)
             return q_seen, qd_seen, {}
-        q_seen, qd_seen, new = self.sensor.corrupted(q, qd, noise, state=given)
+        out = component_state.called_with_state(self.sensor, lambda: self.sensor.corrupted(q, qd, noise, state=given),
+                                                "corrupted(q, qd, noise, state=) -> (q, qd, state)")
+        if not (isinstance(out, tuple) and len(out) == 3):
+            raise component_state.StateError(f"{component_state.component_name(self.sensor)} declares a state but "
+                                             f"its corrupted returned no (q, qd, state) ({component_state.PROTOCOL})")
+        q_seen, qd_seen, new = out
         return q_seen, qd_seen, component_state.checked_step("sensor", self.sensor, given, new)
 
     def change_sample(self, dt: float) -> int | None:
@@ -94,15 +99,8 @@ class Plant:
 
         given = component_state.of_kind(state, "friction")
         name = component_state.component_name(self.friction)
-        try:
-            out = self.friction(q, qd, state=given)
-        except TypeError as exc:
-            if "state" not in str(exc):
-                raise
-            raise component_state.StateError(
-                f"{name} declares a state (initial_state) but its call takes no state=: a friction model with "
-                f"state is called as friction(q, qd, state=) and returns (f, rates) ({component_state.PROTOCOL})"
-            ) from None
+        out = component_state.called_with_state(self.friction, lambda: self.friction(q, qd, state=given),
+                                                "friction(q, qd, state=) -> (f, rates)")
         if not (isinstance(out, tuple) and len(out) == 2):
             raise component_state.StateError(f"{name} declares a state but its call returned no (f, rates) pair "
                                              f"({component_state.PROTOCOL})")

@@ -32,7 +32,8 @@ class JointReference:
         )
 
     def starting_at(self, k: int) -> JointReference:
-        """The reference from sample k on (what a run resumed at sample k follows; its time still t_k)."""
+        """The reference from sample k on (what a run resumed at sample k follows: its sample 0 is
+        this one's k, its ``time`` still t_k, t_k+1, ...)."""
         if not 0 <= k < self.num_samples:
             raise ValueError(f"a reference of {self.num_samples} samples has no sample {k}")
         return JointReference(*(x[k:] for x in (self.time, self.q, self.qd, self.qdd)),

@@ -34,17 +34,20 @@ def unsupported(plant: Plant) -> str | None:
     return None
 
 
-def check_network(network, controller, learning, batch: int, n: int, dtype: torch.dtype) -> None:
+def check_network(network, controller, learning, batch: int, n: int, dtype: torch.dtype,
+                  u: torch.Tensor | None = None) -> None:
     """The network's tensors, inputs and outputs against the loop's (B, n), and the rule's
     learning rates against B: ``ValueError`` with one line; :class:`NotFusable` for a network
-    that mixes seeds."""
+    that mixes seeds. ``u``: (B, I) the network's input at the first sample (zeros by default),
+    at which a network whose output is not finite on any seed is refused (:func:`refuse_non_finite`,
+    as the eager loop refuses it)."""
     if network is None:
         return
     for name, t in [*network.named_parameters(), *network.named_buffers()]:
         if t.dim() == 0 or t.shape[0] != batch:
             raise ValueError(f"the network's {name} has shape {tuple(t.shape)}: every parameter and buffer "
                              f"needs the seed dimension ({batch}) first")
-    u = torch.zeros(batch, controller.input_size(n), dtype=dtype)
+    u = torch.zeros(batch, controller.input_size(n), dtype=dtype) if u is None else u
     try:
         out = network_forward(network, dict(network.named_parameters()), u)
     except RuntimeError as exc:
@@ -55,6 +58,7 @@ def check_network(network, controller, learning, batch: int, n: int, dtype: torc
                          f"({str(exc).splitlines()[0]})") from None
     if tuple(out.shape) != (batch, n):
         raise ValueError(f"the network gives outputs of shape {tuple(out.shape)}, the loop needs ({batch}, {n})")
+    refuse_non_finite(network, out, u, "at the first sample")
     for name in ("learning_rate", "momentum"):
         value = getattr(learning, name, None)
         if isinstance(value, torch.Tensor) and value.dim() == 1 and value.shape[0] != batch:
@@ -63,14 +67,18 @@ def check_network(network, controller, learning, batch: int, n: int, dtype: torc
         check_seed_independence(network, controller.input_size(n), dtype)
 
 
-def refuse_non_finite(network, q_n: torch.Tensor, where: str) -> None:
-    """``ValueError`` (one line) when the network's output ``q_n`` holds a value that is not finite
-    for finite inputs and weights: a bug of the network's, which no path runs around (every seed
-    would diverge at its first sample)."""
-    finite = torch.isfinite(q_n)
-    if not bool(finite.all()):
-        raise ValueError(f"{component_name(network)} gives a non-finite output ({float(q_n[~finite][0])}) for finite "
-                         f"inputs and weights ({where}): every seed would diverge at once")
+def refuse_non_finite(network, q_n: torch.Tensor, u: torch.Tensor, where: str) -> None:
+    """``ValueError`` (one line) when the network's output ``q_n`` (B, K) is not finite on any seed
+    for inputs ``u`` (B, I) and weights that are: a bug of the network's, which no path runs around
+    (every seed would diverge at its first sample). A network that fails on some seeds only is left
+    to the divergence check, which freezes those seeds and says so."""
+    weights_finite = all(bool(torch.isfinite(p).all()) for p in network.parameters())
+    rows = torch.isfinite(q_n.reshape(q_n.shape[0], -1)).all(-1)
+    if bool(rows.any()) or not (weights_finite and bool(torch.isfinite(u).all())):
+        return
+    bad = q_n.detach()[~torch.isfinite(q_n.detach())][0]
+    raise ValueError(f"{component_name(network)} gives a non-finite output ({float(bad)}) on every seed {where}, "
+                     "its inputs and weights finite: every seed would diverge at once")
 
 
 def check_seed_independence(network, inputs: int, dtype: torch.dtype) -> None:
@@ -90,8 +98,9 @@ def check_seed_independence(network, inputs: int, dtype: torch.dtype) -> None:
         return torch.func.functional_call(network, {k: t[part] for k, t in tensors.items()}, (u[part],))
 
     together, alone = forward(slice(0, 2)), torch.cat([forward(slice(0, 1)), forward(slice(1, 2))])
-    refuse_non_finite(network, torch.cat([together, alone]), "the probe of two seeds before the run")
     tolerance = 1000 * torch.finfo(dtype).eps  # a batched product may sum in another order
-    if not torch.allclose(together, alone, rtol=tolerance, atol=tolerance):
+    # (a value that is not finite is the same when it is so both ways: not a mixing; the divergence
+    # check and refuse_non_finite deal with it)
+    if not torch.allclose(together, alone, rtol=tolerance, atol=tolerance, equal_nan=True):
         raise NotFusable(f"{component_name(network)} mixes seeds (seed 0's output changes with seed 1's "
                          "tensors), and the fused kernel computes every seed alone")

@@ -21,8 +21,8 @@ from neurosmc.codegen import arrays
 from neurosmc.codegen.lowering import Lowering, UnsupportedOperation, as_array, as_number
 from neurosmc.codegen.symbolic import Function, Lanes
 from neurosmc.robot import unrolled
+from neurosmc.simulation import component_state, stability
 from neurosmc.simulation import observers as obs
-from neurosmc.simulation import stability
 from neurosmc.simulation.fused_loop.checks import NotFusable
 from neurosmc.simulation.fused_loop.components import Components
 from neurosmc.simulation.fused_loop.spec import LoopSpec
@@ -148,7 +148,8 @@ class KernelCode:
     @property
     def continuous(self) -> list[tuple[str, tuple[int, ...]]]:
         """The plant's continuous state (a friction model's), integrated with the arm: (name, shape)."""
-        return [(name, shape) for name, shape in self.spec.state_shapes if name.startswith("friction.")]
+        return [(name, shape) for name, shape in self.spec.state_shapes
+                if component_state.kind_of(name) in component_state.CONTINUOUS]
 
     def _continuous_size(self) -> int:
         return sum(int(np.prod(shape)) for _, shape in self.continuous)
@@ -254,7 +255,7 @@ class KernelCode:
         dt = spec.settings.dt
         given = {"q": state["q"], "qd": state["qd"], "active": active, **reference, "k": k,
                  "index": k, "time": as_array(f.broadcast(f"k * {dt!r}"))}
-        carried = set(spec.state)  # the components' state (controller.<name>), carried like the weights
+        carried = spec.state  # the components' state (<kind>.<name>), in order: carried like the weights
 
         def kept(key: str) -> bool:
             return key.startswith(LEARNED) or key in carried
@@ -271,7 +272,7 @@ class KernelCode:
         if spec.noisy:
             noise = [f.emit(f"V::loadu(noise + ((k - first) * {2 * n} + {i}) * padded + b)") for i in range(2 * n)]
             given_noise = {"q": state["q"], "qd": state["qd"], "noise": array_of(noise, (1, 2 * n)),
-                           **{key: given[key] for key in carried if key.startswith("sensor.")}}
+                           **{key: given[key] for key in carried if component_state.kind_of(key) == "sensor"}}
             seen = self.lower(f, "measured", given_noise.__getitem__)
         out = self.lower(f, "control", lambda key: seen[key] if key in seen else resolve(key))  # steps 1-4
         for key in ("e", "ed", "tau", "feedback", "switching", "surface", "q_n"):

@@ -15,8 +15,8 @@ from torch import nn
 
 from neurosmc.codegen.capture import Captured, HolderRebound, Refusal, capture, one_seed
 from neurosmc.codegen.lowering import unknown_operations
+from neurosmc.simulation import component_state, stability
 from neurosmc.simulation import observers as obs
-from neurosmc.simulation import stability
 from neurosmc.simulation.control_sample import advance, control_sample, prefixed
 from neurosmc.simulation.fused_loop.checks import NotFusable
 from neurosmc.simulation.fused_loop.spec import LoopSpec
@@ -48,7 +48,7 @@ def capture_components(spec: LoopSpec, tables: KernelTables, params: dict, memor
                        held: dict | None = None) -> Components:
     """Every component's code captured for one seed. ``params``/``memory``: the network's
     parameters and the rule's memory, (B, ...); ``taps``: the taps' plans (their derive); ``held``:
-    the components' state (``controller.<name>``: (B, ...)). The accumulators' state blocks are
+    the components' state (``<kind>.<name>``: (B, ...)). The accumulators' state blocks are
     added to ``tables`` here. Raises :class:`NotFusable` naming the component, and every operation
     of every component the kernel lacks at once; :class:`~neurosmc.simulation.mutation.ComponentMutation`
     for a component that changes its own attributes when called."""
@@ -107,10 +107,10 @@ def capture_components(spec: LoopSpec, tables: KernelTables, params: dict, memor
             q_seen, qd_seen, new = plant.sense(q, qd, noise, tensors)
             return {"q": q_seen, "qd": qd_seen, **new}
 
-        sensed = {k: v for k, v in held.items() if k.startswith("sensor.")}
+        sensed = {k: v for k, v in held.items() if component_state.kind_of(k) == "sensor"}
         take("measured", measured, {"q": row, "qd": row, "noise": torch.zeros(1, 2 * n, dtype=dtype), **sensed},
              {"sensor": plant.sensor})
-    continuous = {k: v for k, v in held.items() if k.startswith("friction.")}  # integrated with the arm
+    continuous = component_state.continuous(held)  # integrated with the arm
     if continuous:
         def net_torque(q, qd, tau, **tensors):  # τ − f(q, q̇, y) and ẏ, the plant's own code
             torque, rates = plant.net_torque_and_rates(q, qd, tau, tensors)

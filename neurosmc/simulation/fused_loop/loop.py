@@ -23,6 +23,19 @@ from neurosmc.simulation.settings import SimulationSettings
 from neurosmc.trajectories import JointReference
 
 
+def first_network_input(controller, reference: JointReference, q: torch.Tensor, qd: torch.Tensor,
+                        state: dict) -> torch.Tensor:
+    """(B, I): the network's input at the first sample (the errors at q, q̇ exact; the controller's
+    starting state where it has one)."""
+    from neurosmc.control import tracking_errors
+    from neurosmc.simulation import component_state
+
+    q_d, qd_d, qdd_d = (x[0].to(q.dtype).expand_as(q) for x in (reference.q, reference.qd, reference.qdd))
+    e, ed = tracking_errors(q_d, qd_d, q, qd)
+    given = component_state.of_kind(state, "controller")
+    return controller.network_input(q_d, qd_d, qdd_d, e, ed, **({"state": given} if given else {}))
+
+
 class FusedClosedLoop:
     """The closed loop of :func:`neurosmc.simulation.simulate` as one generated kernel.
 
@@ -59,7 +72,8 @@ class FusedClosedLoop:
             raise NotFusable(reason)
         batch, n = q.shape
         dtype = plant.robot.dtype
-        check_network(network, controller, learning, batch, n, dtype)
+        check_network(network, controller, learning, batch, n, dtype,
+                      None if network is None else first_network_input(controller, reference, q, qd, state or {}))
         ctype = CTYPES[dtype]
         spec = LoopSpec(plant=plant, reference=reference, controller=controller, network=network, learning=learning,
                         settings=settings, accumulators=tuple(o for o in observers if obs.kind(o) == "accumulator"),
@@ -104,7 +118,7 @@ class FusedClosedLoop:
             tables.add_state(f"param.{name}", value, tables.large(value, per_seed=True))
         for name, value in memory.items():
             tables.add_state(f"memory.{name}", value, tables.large(value, per_seed=True))
-        for name, value in state.items():  # the components' state (controller.<name>): kept like the weights
+        for name, value in state.items():  # the components' state (<kind>.<name>): kept like the weights
             tables.add_state(name, value, tables.large(value, per_seed=True))
 
     def run(self, progress: Callable[[int, int], None] | None = None, threads: int | None = None,

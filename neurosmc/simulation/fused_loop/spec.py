@@ -21,7 +21,7 @@ class LoopSpec:
     element type and the seeds per SIMD vector; stability_gains: (λ, k_m) of the stability
     monitors, or None; switch: the sample from which a changed arm (a payload step) acts, or
     None; unroll_limit: the array form's threshold; constants_as_data: tensor constants as data;
-    state_shapes: the components' state blocks (``controller.<name>``) with their per-seed
+    state_shapes: the components' state blocks (``<kind>.<name>``) with their per-seed
     shapes, in order."""
 
     plant: Plant
