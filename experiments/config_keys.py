@@ -1,5 +1,5 @@
 """Every key of a composed config is one something reads: a key no schema or component takes is
-refused, naming it.
+refused, naming it; so is a ``_target_`` that names nothing importable.
 
 Hydra's ``+key=value`` adds a key past the typed schemas (``neurosmc.config_schema``), and a group
 option without a schema (a user's controller or network) takes any key; either way a misspelt or
@@ -61,14 +61,50 @@ def _readers(node: DictConfig) -> tuple[str, set[str] | None] | None:
     if not isinstance(target, str):
         return None
     try:
-        from hydra.utils import get_object
-
-        parameters = inspect.signature(get_object(target)).parameters
-    except Exception:  # noqa: BLE001 (a target that does not import is Hydra's own error at instantiation)
+        parameters = inspect.signature(_target(target)).parameters
+    except (TypeError, ValueError):  # a callable whose signature Python cannot read: its own business
         return None
     if any(p.kind is inspect.Parameter.VAR_KEYWORD for p in parameters.values()):
         return None
     return f"{target}", {*parameters, *HYDRA_KEYS}
+
+
+def _target(name: str):
+    """The object a ``_target_`` names (:class:`UnknownTarget` when it does not import)."""
+    from hydra.utils import get_object
+
+    try:
+        return get_object(name)
+    except Exception as exc:  # noqa: BLE001 (any failure to import it is the same mistake)
+        cause = exc.__cause__ or exc
+        raise UnknownTarget(f"{name} does not import ({' '.join(str(cause).split()) or type(cause).__name__})") \
+            from None
+
+
+class UnknownTarget(ValueError):
+    """A ``_target_`` that names nothing importable."""
+
+
+def unknown_targets(cfg: DictConfig) -> list[tuple[str, str]]:
+    """(dotted key of a ``_target_``, why it does not import) for every one that does not."""
+    found: list[tuple[str, str]] = []
+
+    def walk(node, path: str) -> None:
+        if not isinstance(node, DictConfig | ListConfig) or node._is_none() or node._is_missing() \
+                or node._is_interpolation():
+            return
+        children = range(len(node)) if isinstance(node, ListConfig) else list(node.keys())
+        if isinstance(node, DictConfig) and isinstance(node.get("_target_"), str):
+            try:
+                _target(node._target_)
+            except UnknownTarget as exc:
+                found.append((f"{path}_target_", str(exc)))
+        for key in children:
+            if not (path == "" and key in FREE):
+                walk(node._get_node(key), f"{path}{key}.")
+
+    walk(cfg, "")
+    return found
 
 
 def _shown(allowed: set[str]) -> str:
@@ -77,7 +113,12 @@ def _shown(allowed: set[str]) -> str:
 
 
 def check_keys(cfg: DictConfig, error=ValueError) -> None:
-    """``error`` (one line) naming the first key of ``cfg`` nothing reads (Hydra's node left out)."""
+    """``error`` (one line) naming the first ``_target_`` that does not import, else the first key
+    of ``cfg`` nothing reads (Hydra's node left out)."""
+    unknown = unknown_targets(cfg)
+    if unknown:
+        key, why = unknown[0]
+        raise error(f"{key}: {why}")
     unread = unread_keys(cfg)
     if unread:
         key, reader = unread[0]

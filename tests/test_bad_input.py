@@ -86,6 +86,7 @@ BAD = [
     ("+foo=1", "foo is read by nothing: it is not an option of the schema RunConfig"),
     ("+metrics.foo=1", "metrics.foo is read by nothing: it is not an option of the schema MetricsConfig"),
     ("++controller.zz=1", "controller.zz is read by nothing"),
+    ("controller._target_=nope.Nope", "controller._target_: nope.Nope does not import (No module named 'nope')"),
 ]
 
 
