@@ -13,6 +13,7 @@ import torch
 from neurosmc.metrics import TrackingMetrics
 from neurosmc.metrics.sweep import collect_jobs, objective, summary_table
 from neurosmc.metrics.track import track_status, track_summary, track_warning
+from neurosmc.plots import plot_configuration
 from neurosmc.simulation import Sample
 
 matplotlib.use("Agg")
@@ -225,7 +226,7 @@ def test_the_tracking_figure_draws_the_desired_path_over_the_actual_one_and_its_
 
 def test_plot_of_one_configuration_puts_the_end_effector_where_the_kinematics_do(tmp_path, paper_arm):
     q = torch.tensor([0.3, 0.8, -1.1], dtype=torch.float64)
-    fig = paper_arm.plot(q)
+    fig = plot_configuration(paper_arm, q)
     ax = fig.axes[0]
     marker = [line for line in ax.get_lines() if line.get_label() == "end effector"][0]
     x, y, z = (float(v[0]) for v in marker.get_data_3d())
@@ -234,10 +235,10 @@ def test_plot_of_one_configuration_puts_the_end_effector_where_the_kinematics_do
     import matplotlib.pyplot as plt
 
     plt.close(fig)
-    path = paper_arm.plot(q, tmp_path / "arm.png")
+    path = plot_configuration(paper_arm, q, tmp_path / "arm.png")
     assert path.stat().st_size > 5_000
     with pytest.raises(ValueError, match=r"q must be \(3,\)"):
-        paper_arm.plot(torch.zeros(4))
+        plot_configuration(paper_arm, torch.zeros(4))
 
 
 def test_the_animation_follows_the_recorded_run(tmp_path, paper_arm):

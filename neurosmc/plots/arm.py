@@ -1,4 +1,4 @@
-"""Pictures of the arm itself: one configuration (``plot_configuration``, also ``robot.plot(q)``)
+"""Pictures of the arm itself: one configuration (``plot_configuration``)
 and an animation of recorded runs following their path (``animate_arm``, a GIF)."""
 
 from __future__ import annotations

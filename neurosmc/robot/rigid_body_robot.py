@@ -211,13 +211,5 @@ class RigidBodyRobot:
         """(B, 3) end-effector position from the dynamics' own kinematics (cross-checks pk)."""
         return dynamics.kinematics(self.model, q).end_effector
 
-    def plot(self, q: torch.Tensor, path=None, desired: torch.Tensor | None = None, title: str | None = None):
-        """The arm at configuration q: (n,) in 3D, with a desired end-effector path (T, 3) when
-        given: written to ``path`` (PNG), or the matplotlib figure returned
-        (:func:`neurosmc.plots.plot_configuration`)."""
-        from neurosmc.plots.arm import plot_configuration  # matplotlib only when a picture is asked for
-
-        return plot_configuration(self, q, path, desired, title)
-
     def __repr__(self) -> str:
         return f"RigidBodyRobot({self.urdf_path.name}, n_joints={self.n_joints}, dtype={self.dtype})"

@@ -1,0 +1,54 @@
+"""The library's architecture as its import graph: every import inside ``neurosmc`` (at a module's
+top or inside a function alike) goes from a package to one below it in :data:`LAYERS`, so data flow
+one way (config -> components -> simulation loop -> metrics / logs / plots) and no cycle exists;
+nothing in ``neurosmc`` imports the entry scripts or Hydra."""
+
+from __future__ import annotations
+
+import ast
+from pathlib import Path
+
+import pytest
+
+PACKAGE = Path(__file__).resolve().parent.parent / "neurosmc"
+# lowest first: each may import only those before it (and itself)
+LAYERS = ["paper", "files", "progress", "config_schema", "codegen", "robot", "trajectories", "control", "networks",
+          "learning", "simulation", "metrics", "loggers", "plots", "resume", "experiment", "grid"]
+
+
+def _imports() -> list[tuple[str, str, str, int]]:
+    """(importing module's package, imported name, file, line) for every import in neurosmc."""
+    found = []
+    for path in sorted(PACKAGE.rglob("*.py")):
+        relative = path.relative_to(PACKAGE)
+        package = relative.parts[0].removesuffix(".py") if relative.parts != ("__init__.py",) else "__init__"
+        for node in ast.walk(ast.parse(path.read_text(), str(path))):
+            if isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
+                names = [node.module]
+            elif isinstance(node, ast.Import):
+                names = [alias.name for alias in node.names]
+            else:
+                continue
+            found += [(package, name, str(relative), node.lineno) for name in names]
+    return found
+
+
+def test_every_package_is_placed_in_the_layers():
+    packages = {p.name.removesuffix(".py") for p in PACKAGE.iterdir()
+                if (p.suffix == ".py" and p.name != "__init__.py") or (p / "__init__.py").exists()}
+    assert packages == set(LAYERS), f"place these in LAYERS: {packages - set(LAYERS)}; gone: {set(LAYERS) - packages}"
+
+
+@pytest.mark.parametrize("package", LAYERS)
+def test_a_package_imports_only_the_layers_below_it(package):
+    below = set(LAYERS[: LAYERS.index(package)])
+    upward = [f"{where}:{line} imports {name}" for importer, name, where, line in _imports()
+              if importer == package and name.startswith("neurosmc.")
+              and name.split(".")[1] not in below | {package}]
+    assert not upward, f"{package} imports from a layer above it: {upward}"
+
+
+def test_the_library_imports_neither_the_entry_scripts_nor_hydra():
+    outside = [f"{where}:{line} imports {name}" for _, name, where, line in _imports()
+               if name.split(".")[0] in ("experiments", "benchmarks", "hydra")]
+    assert not outside, outside
