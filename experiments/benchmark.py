@@ -65,6 +65,7 @@ import torch
 
 from experiments import records
 from experiments.wiring import write_text
+from neurosmc import paper
 from neurosmc.codegen import torch_api
 from neurosmc.control import NeuroSlidingModeController
 from neurosmc.experiment import build_plant, build_reference, run_configuration
@@ -77,7 +78,7 @@ from neurosmc.robot import JointFriction, RigidBodyRobot, asset_path
 from neurosmc.simulation import SimulationSettings
 from neurosmc.trajectories import SlantedCircle
 
-PAPER_Q0 = (0.6378, 0.8260, -1.2445)
+PAPER_Q0 = paper.Q0
 
 
 def _paper_setup(duration: float, num_seeds: int, eager: bool = False):

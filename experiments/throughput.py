@@ -26,6 +26,7 @@ from pathlib import Path
 import numpy as np
 import torch
 
+from neurosmc import paper
 from neurosmc.control import NeuroSlidingModeController, SlidingModeController
 from neurosmc.experiment import build_plant, build_reference, make_network
 from neurosmc.learning import MomentumFeedbackLearning
@@ -34,7 +35,7 @@ from neurosmc.robot import JointFriction, RigidBodyRobot, asset_path, unrolled
 from neurosmc.simulation import SimulationSettings, rk4_step, simulate
 from neurosmc.trajectories import SlantedCircle
 
-PAPER_Q0 = (0.6378, 0.8260, -1.2445)
+PAPER_Q0 = paper.Q0
 URDF = asset_path("three_link_rods.urdf")
 DT, SUBSTEPS = 1e-3, 2
 LAM, KC, KS, K1, K2 = 10.0, 1.0, 100.0, 1.0, 1.0

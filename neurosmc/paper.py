@@ -1,6 +1,10 @@
-"""The paper's published numbers (Jung, IJCAS): Tables 1 and 2."""
+"""The paper's published numbers (Jung, IJCAS): its set-up (the initial joint angles of
+Section 6) and Tables 1 and 2. Code and tests read them here; the robot configs write q0 out
+(``configs/robot/three_link_rods.yaml``, checked equal to this by ``tests/test_configs.py``)."""
 
 from __future__ import annotations
+
+Q0 = (0.6378, 0.8260, -1.2445)  # rad: the arm's initial joint angles, on the circle's start (the IK elbow branch)
 
 PAPER_TABLE1_CARTESIAN_ERROR_M = {"smc": 0.0062, "nsmc": 0.0018}
 PAPER_TABLE2_RMS_JOINT_ERROR_RAD = {

@@ -9,6 +9,7 @@ from pathlib import Path
 import pytest
 import torch
 
+from neurosmc import paper
 from neurosmc.robot import RigidBodyRobot, asset_path
 
 torch.set_num_threads(1)
@@ -28,7 +29,7 @@ def oracle(module: str):
         raise ImportError(f"{module}, the oracle of these tests, is not installed (pip install -e '.[dev]'; "
                           f"{ALLOW_MISSING_ORACLES}=1 skips them)") from exc
 
-PAPER_Q0 = (0.6378, 0.8260, -1.2445)
+PAPER_Q0 = paper.Q0  # the paper's initial joint angles (Section 6)
 SEVEN_DOF_URDF = Path(__file__).resolve().parent / "assets" / "seven_dof_arm.urdf"
 ROBOTS = ("paper_arm", "seven_dof_arm")
 BATCH_SIZES = (1, 3, 7)

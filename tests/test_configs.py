@@ -152,3 +152,11 @@ def test_a_long_cartesian_reference_is_announced_on_stderr(monkeypatch, capsys):
     WIRING.build_components(_compose("sim.duration=0.04", "sim.num_seeds=1"))  # shorter: nothing said
     WIRING.build_components(_compose("sim.duration=0.05", "sim.num_seeds=1", "trajectory=joint_sinusoid"))
     assert capsys.readouterr().err == ""  # a joint-space path has no inverse kinematics
+
+
+@pytest.mark.parametrize("robot", ["three_link_rods", "three_link_point_masses"])
+def test_the_paper_arms_start_configuration_is_the_papers(robot):
+    """The robot configs write q0 out (a YAML reads no Python): it is neurosmc.paper.Q0."""
+    from neurosmc import paper
+
+    assert tuple(_compose(f"robot={robot}").robot.q0) == paper.Q0

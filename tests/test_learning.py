@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
+from conftest import PAPER_Q0
 
 from neurosmc.control import NeuroSlidingModeController
 from neurosmc.learning import MomentumFeedbackLearning
@@ -13,7 +14,6 @@ from neurosmc.simulation import Plant, SimulationSettings, simulate
 from neurosmc.trajectories import JointReference
 
 I, H, K = 4, 6, 3
-PAPER_Q0 = (0.6378, 0.8260, -1.2445)  # the paper's initial joint angles (Section 6)
 
 
 def np_psi(x):
