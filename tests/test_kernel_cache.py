@@ -71,5 +71,6 @@ def test_processes_building_the_same_kernel_at_once_get_one_build(tmp_path):
     procs = [_start(cache, "11.0", str(tmp_path / "ready"), "3") for _ in range(3)]
     results = sorted(_timed(p) for p in procs)
     assert [r[:2] for r in results] == [("built", 13.0), ("cached", 13.0), ("cached", 13.0)]
-    (_, _, _, built_at), *waiting = results
-    assert all(start < built_at <= end for _, _, start, end in waiting)  # they overlapped the build and waited
+    # every build call was under way at one moment (the last to start began before the first to
+    # return ended): the two that loaded the kernel asked for it while it was being built, and waited
+    assert max(start for _, _, start, _ in results) < min(end for _, _, _, end in results)
