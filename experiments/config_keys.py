@@ -25,30 +25,36 @@ HYDRA_KEYS = ("_target_", "_partial_", "_args_", "_recursive_", "_convert_")
 FREE = ("grid", "hydra")  # nodes whose keys are data (the grid's swept keys) or Hydra's own
 
 
-def unread_keys(cfg: DictConfig) -> list[tuple[str, str]]:
-    """(dotted key, what would read it) for every key nothing reads, in the config's order."""
-    found: list[tuple[str, str]] = []
-
-    def walk(node, path: str) -> None:
+def _nodes(cfg: DictConfig):
+    """(dotted path prefix, node) for every mapping of ``cfg`` a rule may cover, in the config's
+    order: lists walked into, interpolations, None and missing values not (an interpolation's keys
+    are its target's, checked there), the root's free nodes left out."""
+    def walk(node, path: str):
         if not isinstance(node, DictConfig | ListConfig) or node._is_none() or node._is_missing() \
-                or node._is_interpolation():  # an interpolation's keys are its target's, checked there
+                or node._is_interpolation():
             return
         if isinstance(node, ListConfig):
             for i in range(len(node)):
-                walk(node._get_node(i), f"{path}{i}.")
+                yield from walk(node._get_node(i), f"{path}{i}.")
             return
-        readers = _readers(node)
-        if readers is not None:
-            reader, allowed = readers
-            for key in node.keys():
-                if allowed is not None and key not in allowed and not (path == "" and key == "hydra"):
-                    found.append((f"{path}{key}", reader + _shown(allowed)))
+        yield path, node
         for key in node.keys():
-            if path == "" and key in FREE:
-                continue
-            walk(node._get_node(key), f"{path}{key}.")
+            if not (path == "" and key in FREE):
+                yield from walk(node._get_node(key), f"{path}{key}.")
 
-    walk(cfg, "")
+    yield from walk(cfg, "")
+
+
+def unread_keys(cfg: DictConfig) -> list[tuple[str, str]]:
+    """(dotted key, what would read it) for every key nothing reads, in the config's order."""
+    found: list[tuple[str, str]] = []
+    for path, node in _nodes(cfg):
+        readers = _readers(node)
+        if readers is None or readers[1] is None:
+            continue
+        reader, allowed = readers
+        found += [(f"{path}{key}", reader + _shown(allowed)) for key in node.keys()
+                  if key not in allowed and not (path == "" and key == "hydra")]
     return found
 
 
@@ -88,22 +94,12 @@ class UnknownTarget(ValueError):
 def unknown_targets(cfg: DictConfig) -> list[tuple[str, str]]:
     """(dotted key of a ``_target_``, why it does not import) for every one that does not."""
     found: list[tuple[str, str]] = []
-
-    def walk(node, path: str) -> None:
-        if not isinstance(node, DictConfig | ListConfig) or node._is_none() or node._is_missing() \
-                or node._is_interpolation():
-            return
-        children = range(len(node)) if isinstance(node, ListConfig) else list(node.keys())
-        if isinstance(node, DictConfig) and isinstance(node.get("_target_"), str):
+    for path, node in _nodes(cfg):
+        if isinstance(node.get("_target_"), str):
             try:
                 _target(node._target_)
             except UnknownTarget as exc:
                 found.append((f"{path}_target_", str(exc)))
-        for key in children:
-            if not (path == "" and key in FREE):
-                walk(node._get_node(key), f"{path}{key}.")
-
-    walk(cfg, "")
     return found
 
 

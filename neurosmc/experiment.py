@@ -194,12 +194,12 @@ def network_input_range(controller, reference: JointReference) -> torch.Tensor:
     with zero tracking errors (and a stateful controller's starting state): what a factory taking
     ``input_range`` is given."""
     from neurosmc.simulation import component_state
+    from neurosmc.simulation.control_sample import network_input
 
     q_d, qd_d, qdd_d = reference.q, reference.qd, reference.qdd
-    state = component_state.of_kind(component_state.declared_state(
-        "controller", controller, q_d.shape[0], q_d.shape[1], q_d.dtype, q_d.device), "controller")
-    u = controller.network_input(q_d, qd_d, qdd_d, torch.zeros_like(q_d), torch.zeros_like(q_d),
-                                 **({"state": state} if state else {}))
+    state = component_state.declared_state("controller", controller, q_d.shape[0], q_d.shape[1], q_d.dtype,
+                                           q_d.device)
+    u = network_input(controller, q_d, qd_d, qdd_d, torch.zeros_like(q_d), torch.zeros_like(q_d), state)
     return torch.stack([u.min(0).values, u.max(0).values]).to(torch.float64)
 
 
@@ -269,15 +269,12 @@ def check_components(plant: Plant, reference: JointReference, controller, q0,
     params = {} if network is None else {k: p.detach() for k, p in network.named_parameters()}
     ref = reference.to(dtype=robot.dtype, device=robot.device)
     state = component_state.declared_state("controller", controller, 1, n, robot.dtype, robot.device)
+    friction = component_state.declared_state("friction", plant.friction, 1, n, robot.dtype, robot.device)
 
     def sample():
         out = control_sample(controller, network, None, q, torch.zeros_like(q), ref.q[0], ref.qd[0], ref.qdd[0],
                              params, {}, torch.ones(1, dtype=torch.bool, device=robot.device), state)
-        friction = component_state.declared_state("friction", plant.friction, 1, n, robot.dtype, robot.device)
-        if friction:
-            plant.net_torque_and_rates(q, torch.zeros_like(q), out.control.tau, friction)
-        else:
-            plant.net_torque(q, torch.zeros_like(q), out.control.tau)
+        plant.net_torque_and_rates(q, torch.zeros_like(q), out.control.tau, friction)
         return out
 
     try:

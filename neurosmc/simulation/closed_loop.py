@@ -32,7 +32,7 @@ from neurosmc.codegen.capture import branches_message, data_dependent_site
 from neurosmc.simulation import component_state, fused_loop, mutation, stability
 from neurosmc.simulation import observers as obs
 from neurosmc.simulation.compiled_plant import CompiledPlantIntegrator
-from neurosmc.simulation.control_sample import advance, control_sample, learned_state, prefixed
+from neurosmc.simulation.control_sample import advance, control_sample, learned_state, network_input, prefixed
 from neurosmc.simulation.integrators import INTEGRATORS, INTEGRATORS_WITH_STATE, integrate, integrate_with_state
 from neurosmc.simulation.observers import Observer, Sample
 from neurosmc.simulation.plant import Plant
@@ -205,11 +205,10 @@ def simulate(
     qd = _initial_state(torch.zeros(n) if qd0 is None else qd0, batch, n, dtype, device)
     if not controller.uses_network:
         network = learning = None
-    for kind, component in (("network", network),):
-        if component_state.declares_state(component):
-            raise ValueError(f"{component_state.component_name(component)} (the {kind}) declares a state "
-                             f"(initial_state), which the loop carries for {', '.join(component_state.KINDS)} "
-                             f"({component_state.PROTOCOL})")
+    if component_state.declares_state(network):
+        raise ValueError(f"{component_state.component_name(network)} (the network) declares a state "
+                         f"(initial_state), which the loop carries for {', '.join(component_state.KINDS)} "
+                         f"({component_state.PROTOCOL})")
     state = starting_state(controller, batch, n, dtype, device, initial_state, plant.sensor, plant.friction)
     for observer in observers:
         observer.start(num_samples, batch, n)
@@ -399,11 +398,7 @@ def refuse_mutation(plant: Plant, reference: JointReference, controller, network
         q_seen, qd_seen, _ = plant.measured(q, qd, 0, state)
         out = control_sample(controller, network, learning, q_seen, qd_seen, reference.q[0], reference.qd[0],
                              reference.qdd[0], params, memory, active, state)
-        continuous = component_state.continuous(state)
-        if continuous:
-            plant.net_torque_and_rates(q, qd, out.control.tau, continuous)
-        else:
-            plant.net_torque(q, qd, out.control.tau)
+        plant.net_torque_and_rates(q, qd, out.control.tau, state)
         return out
 
     components = {"controller": controller, "network": network, "learning": learning, "sensor": plant.sensor,
@@ -417,10 +412,8 @@ def refuse_mutation(plant: Plant, reference: JointReference, controller, network
         names = " / ".join(component_state.component_name(c) for c in (controller, network) if c is not None)
         raise ValueError(branches_message(names, site)) from None
     if out.q_n is not None:
-        u = controller.network_input(reference.q[0].expand_as(q), reference.qd[0].expand_as(q),
-                                     reference.qdd[0].expand_as(q), out.e, out.ed,
-                                     **({"state": component_state.of_kind(state, "controller")}
-                                        if component_state.of_kind(state, "controller") else {}))
+        u = network_input(controller, reference.q[0].expand_as(q), reference.qd[0].expand_as(q),
+                          reference.qdd[0].expand_as(q), out.e, out.ed, state)
         fused_loop.refuse_non_finite(network, out.q_n, u, "at the first sample")
 
 
@@ -428,7 +421,6 @@ def _stability(plant, q, qd, qdd_d, out, gains, state=None) -> dict[str, torch.T
     """A sample's stability quantities (:mod:`neurosmc.simulation.stability`), q̈ the plant's
     acceleration at the sample under its torque (with its friction's state, if any)."""
     c = out.control
-    continuous = component_state.continuous(state or {})
-    qdd = plant.rates(q, qd, c.tau, continuous)[0] if continuous else plant.acceleration(q, qd, c.tau)
+    qdd = plant.rates(q, qd, c.tau, state)[0]
     return stability.stability_quantities(plant.robot.model, q, qd, qdd, qdd_d, out.ed, c.surface, c.switching,
                                           *gains)

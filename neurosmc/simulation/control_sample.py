@@ -56,6 +56,14 @@ def network_forward(network: nn.Module, params: Tensors, u: torch.Tensor) -> tor
     return torch.func.functional_call(network, (params, dict(network.named_buffers())), (u,))
 
 
+def network_input(controller, q_d: torch.Tensor, qd_d: torch.Tensor, qdd_d: torch.Tensor, e: torch.Tensor,
+                  ed: torch.Tensor, state: Tensors | None = None) -> torch.Tensor:
+    """The network's input u: (B, I), from the controller's ``network_input`` (all (B, n)), given
+    the controller's own state where it has one (``state``: the loop's, keyed ``<kind>.<name>``)."""
+    given = component_state.of_kind(state or {}, "controller")
+    return controller.network_input(q_d, qd_d, qdd_d, e, ed, **({"state": given} if given else {}))
+
+
 def control_sample(controller, network: nn.Module | None, learning, q: torch.Tensor, qd: torch.Tensor,
                    q_d: torch.Tensor, qd_d: torch.Tensor, qdd_d: torch.Tensor, params: Tensors, memory: Tensors,
                    active: torch.Tensor, state: Tensors | None = None) -> ControlSampleOutput:
@@ -81,8 +89,7 @@ def control_sample(controller, network: nn.Module | None, learning, q: torch.Ten
 
     if network is None:
         return output(control(None), None, params, memory)
-    u = controller.network_input(q_d.expand_as(q), qd_d.expand_as(q), qdd_d.expand_as(q), e, ed,
-                                 **({"state": given} if given else {}))  # the state the call is given, too
+    u = network_input(controller, q_d.expand_as(q), qd_d.expand_as(q), qdd_d.expand_as(q), e, ed, state)
     if learning is None:
         q_n = network_forward(network, params, u)
         return output(control(q_n), q_n, params, memory)

@@ -91,13 +91,16 @@ class Plant:
         return dynamics.forward_dynamics(self.robot.model, q, qd, self.net_torque(q, qd, tau))
 
     def net_torque_and_rates(self, q: torch.Tensor, qd: torch.Tensor, tau: torch.Tensor,
-                             state: dict) -> tuple[torch.Tensor, dict]:
-        """For a friction model with continuous state (``friction.<name>``, integrated with q and
-        q̇: :mod:`neurosmc.simulation.component_state`): τ less its friction and the state's rates,
-        from its ``friction(q, qd, state=) -> (f, {name: d/dt})``. The fused kernel captures this."""
+                             state: dict | None = None) -> tuple[torch.Tensor, dict]:
+        """τ less the friction, and the rates of a friction model's continuous state (``friction.<name>``
+        of the loop's ``state``, integrated with q and q̇: :mod:`neurosmc.simulation.component_state`)
+        from its ``friction(q, qd, state=) -> (f, {name: d/dt})``; without such state,
+        (:meth:`net_torque`, {}). The fused kernel captures this."""
         from neurosmc.simulation import component_state
 
-        given = component_state.of_kind(state, "friction")
+        given = component_state.of_kind(state or {}, "friction")
+        if not given:
+            return self.net_torque(q, qd, tau), {}
         name = component_state.component_name(self.friction)
         out = component_state.called_with_state(self.friction, lambda: self.friction(q, qd, state=given),
                                                 "friction(q, qd, state=) -> (f, rates)")
@@ -107,8 +110,10 @@ class Plant:
         friction, rates = out
         return tau - friction, component_state.checked_step("friction", self.friction, given, rates)
 
-    def rates(self, q: torch.Tensor, qd: torch.Tensor, tau: torch.Tensor, state: dict) -> tuple[torch.Tensor, dict]:
-        """(q̈, ẏ) of the plant with continuous state y (``friction.<name>``); (B, n) and (B, ...)."""
+    def rates(self, q: torch.Tensor, qd: torch.Tensor, tau: torch.Tensor,
+              state: dict | None = None) -> tuple[torch.Tensor, dict]:
+        """(q̈, ẏ) of the plant with continuous state y (``friction.<name>``); (B, n) and (B, ...);
+        without such state, (:meth:`acceleration`, {})."""
         net, rates = self.net_torque_and_rates(q, qd, tau, state)
         return dynamics.forward_dynamics(self.robot.model, q, qd, net), rates
 

@@ -110,16 +110,12 @@ def capture_components(spec: LoopSpec, tables: KernelTables, params: dict, memor
         sensed = {k: v for k, v in held.items() if component_state.kind_of(k) == "sensor"}
         take("measured", measured, {"q": row, "qd": row, "noise": torch.zeros(1, 2 * n, dtype=dtype), **sensed},
              {"sensor": plant.sensor})
-    continuous = component_state.continuous(held)  # integrated with the arm
-    if continuous:
-        def net_torque(q, qd, tau, **tensors):  # τ − f(q, q̇, y) and ẏ, the plant's own code
-            torque, rates = plant.net_torque_and_rates(q, qd, tau, tensors)
-            return {"tau": torque, **{f"rate.{k}": v for k, v in rates.items()}}
+    def net_torque(q, qd, tau, **tensors):  # τ − f(q, q̇[, y]) and ẏ, the plant's own code
+        torque, rates = plant.net_torque_and_rates(q, qd, tau, tensors)
+        return {"tau": torque, **{f"rate.{k}": v for k, v in rates.items()}}
 
-        take("net_torque", net_torque, {"q": row, "qd": row, "tau": row, **continuous}, {"friction": plant.friction})
-    else:
-        take("net_torque", lambda q, qd, tau: {"tau": plant.net_torque(q, qd, tau)},  # τ − f(q, q̇), the plant's own
-             {"q": row, "qd": row, "tau": row}, {"friction": plant.friction})
+    continuous = component_state.continuous(held)  # a friction model's state, integrated with the arm
+    take("net_torque", net_torque, {"q": row, "qd": row, "tau": row, **continuous}, {"friction": plant.friction})
     limit = spec.settings.divergence_velocity
 
     def step(q, qd, q_next, qd_next, active, diverged_at, k, **tensors):  # step 7, advance's own code

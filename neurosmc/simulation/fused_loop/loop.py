@@ -28,12 +28,10 @@ def first_network_input(controller, reference: JointReference, q: torch.Tensor, 
     """(B, I): the network's input at the first sample (the errors at q, q̇ exact; the controller's
     starting state where it has one)."""
     from neurosmc.control import tracking_errors
-    from neurosmc.simulation import component_state
+    from neurosmc.simulation.control_sample import network_input
 
     q_d, qd_d, qdd_d = (x[0].to(q.dtype).expand_as(q) for x in (reference.q, reference.qd, reference.qdd))
-    e, ed = tracking_errors(q_d, qd_d, q, qd)
-    given = component_state.of_kind(state, "controller")
-    return controller.network_input(q_d, qd_d, qdd_d, e, ed, **({"state": given} if given else {}))
+    return network_input(controller, q_d, qd_d, qdd_d, *tracking_errors(q_d, qd_d, q, qd), state)
 
 
 class FusedClosedLoop:
