@@ -18,6 +18,7 @@ nav:
   - User guide:
       - The paper reproduction: guide/reproduction.md
       - A single configuration: guide/single-run.md
+      - From Python: guide/python.md
       - Running experiments: guide/experiments.md
       - Config groups: guide/config-groups.md
       - TensorBoard: guide/tensorboard.md
@@ -44,7 +45,7 @@ nav:
       - Learning rules: reference/learning.md
       - Simulation: reference/simulation.md
       - Metrics: reference/metrics.md
-      - Grids and experiments: reference/experiment.md
+      - Runs, grids and experiments: reference/experiment.md
       - Logging and plots: reference/output.md
       - Kernel generation: reference/codegen.md
   - Layout and tests: development.md

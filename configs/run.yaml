@@ -20,6 +20,8 @@ figures: true               # false: no PNG figures (metrics, logs and tables on
 animation: false            # true: arm.gif, the recorded seeds' arm following the path (reproduce.py: true)
 resume: false               # true: a multirun re-run with the same command continues its newest sweep directory:
                             # complete jobs are skipped, the missing, failed and interrupted ones run again
+compare: false              # true: the paper's comparison (what reproduce.py runs): the law's SMC half (learning
+                            # rate 0) beside its learning half on the same seeds, in one batch
 record_every: auto          # samples between the figures' recorded points; auto: at most 5000 points a run
 grid: null                  # numbers swept inside one batch, every cell on the same seeds (B = cells x num_seeds):
                             # grid='{controller.Ks: [10, 100], learning.momentum: [0, 0.9]}'; per cell: summary.csv
@@ -46,6 +48,7 @@ hydra:
       sim.duration=10      simulated seconds (sim.dt, sim.dtype, sim.fast, sim.num_threads: see sim below)
       figures=true         false: no PNG figures (metrics, tables and logs only)
       animation=false      true: arm.gif, the recorded seed's arm following the path (reproduce: true)
+      compare=false        true: the SMC half (learning rate 0) beside the learning half on the same seeds (reproduce: true)
       record_every=auto    samples between the figures' recorded points (auto: at most 5000 a run)
       resume=false         true, in a --multirun: continue the newest sweep of the same command
       dry_run=false        true: print the resolved config and exit (what debug=dry sets)

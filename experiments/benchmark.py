@@ -64,11 +64,11 @@ from pathlib import Path
 import torch
 
 from experiments import records
-from experiments.wiring import write_text
 from neurosmc import paper
 from neurosmc.codegen import torch_api
 from neurosmc.control import NeuroSlidingModeController
 from neurosmc.experiment import build_plant, build_reference, run_configuration
+from neurosmc.files import write_text
 from neurosmc.learning import MomentumFeedbackLearning
 from neurosmc.loggers import TensorBoardLogger
 from neurosmc.metrics import TrackingMetrics

@@ -15,20 +15,23 @@ from __future__ import annotations  # noqa: I001 (experiments.startup first, bel
 import experiments.startup  # noqa: F401 - first: Ctrl-C while torch and Hydra load is one line
 import sys
 
-from hydra import compose, initialize_config_dir
+import torch
 
-from experiments.wiring import CONFIG_DIR, GUARDED, one_line_notices, preflight, prepare, run_and_exit
+from experiments.lifecycle import GUARDED, one_line_notices, preflight, run_and_exit
 from neurosmc.experiment import check_fast_path
+from neurosmc.metrics import TrackingMetrics
+from neurosmc.run import compose, from_config
+from neurosmc.run.config import threads
 
 
 def check(overrides: list[str]) -> int:
     """Print the verdict for run.py's config with ``overrides``; the exit status."""
-    with initialize_config_dir(config_dir=str(CONFIG_DIR), version_base="1.3"):
-        cfg = compose(config_name="run", overrides=overrides)
-    parts, controller = prepare(cfg)
-    verdict = check_fast_path(parts["plant_for"](parts["seeds"]), parts["reference"], controller, parts["settings"],
-                              parts["q0"], parts["seeds"], parts["network_factory"], parts["learning"],
-                              parts["metrics"]())
+    cfg = compose("run", overrides)
+    torch.set_num_threads(threads(cfg.sim.num_threads) or 1)
+    spec = from_config(cfg)
+    seeds = spec.batch_seeds()
+    verdict = check_fast_path(spec.plant(seeds), spec.reference, spec.controller, spec.settings, spec.q0, seeds,
+                              spec.network, spec.learning, TrackingMetrics(**spec.metrics))
     if verdict.fused:
         print(f"fused: {verdict.components} (kernel {verdict.kernel}, {verdict.build_s:.1f} s); state: {verdict.state}")
         return 0

@@ -66,7 +66,7 @@ def versions() -> dict:
 def write(results: list[dict], directory: Path = RESULTS) -> Path:
     """The run's record, ``<date>-<isa>-<sections>.json`` in ``directory`` (a number appended when
     such a file exists)."""
-    from experiments.wiring import write_text
+    from neurosmc.files import write_text
 
     now = datetime.datetime.now(datetime.timezone.utc)
     record = {"date": now.strftime("%Y-%m-%d %H:%M UTC"), "machine": machine(), "versions": versions(),
@@ -215,7 +215,7 @@ def update_readme(readme: Path | None = None, directory: Path = RESULTS) -> list
 
 
 def _update_page(readme: Path, directory: Path) -> list[str]:
-    from experiments.wiring import write_text
+    from neurosmc.files import write_text
 
     text = readme.read_text()
     changed = []

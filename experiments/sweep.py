@@ -27,7 +27,7 @@ class ResumeSweep(Callback):
     under the default one's parent (``outputs/multirun``) that the same command (config name and
     task overrides, unresolved) started or resumed last, if there is one. It is given to the
     sweeper and, as a Hydra override, to every job's config; the jobs then skip themselves where
-    they are complete (``experiments.wiring.resumed``)."""
+    they are complete (``experiments.lifecycle.resumed``)."""
 
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
         if not config.get("resume"):

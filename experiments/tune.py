@@ -27,7 +27,7 @@ from pathlib import Path
 import hydra
 from omegaconf import DictConfig, OmegaConf
 
-from experiments.wiring import CONFIG_DIR, ConfigError, guarded, log, preflight, run_and_exit, run_dir
+from experiments.lifecycle import CONFIG_DIR, ConfigError, guarded, log, preflight, run_and_exit, run_dir
 from neurosmc.files import copy_results
 from neurosmc.metrics.tuning import write_tuning
 from neurosmc.plots.tuning import figure_tuning

@@ -265,6 +265,8 @@ class RunConfig:
     resume: bool = False  # a multirun re-run continues its newest sweep: complete jobs are skipped
     record_every: Any = "auto"  # samples between the figures' recorded points, or auto (at most 5000 points)
     metrics: MetricsConfig = dataclasses.field(default_factory=MetricsConfig)
+    compare: bool = False  # the paper's comparison (reproduce.py): the law's SMC half (learning rate 0) and its
+    # learning half on the same seeds, one batch
     grid: Any = None  # {controller.Ks: [...], ...}: cells in one batch (None, not {}: a struct dict takes no new key)
     objective: str = "rms_cartesian_error"  # what run.py returns to a sweeper (inf where a seed was lost)
     findings: str | None = None  # a directory a sweep's tables and figures are also copied into (docs/findings/..)

@@ -8,7 +8,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 
 import torch
 
@@ -300,6 +300,100 @@ def network_summary(network) -> dict:
             "learned_parameters": learned_parameters(network)}
 
 
+@dataclasses.dataclass(frozen=True)
+class Slice:
+    """A part of a batch that reports as a run of its own (:func:`run_slices`).
+
+    Args:
+        label: its name (``smc``, ``cell3``, the controller's).
+        seeds: its seed values; the batch is the slices' seeds in order.
+        learns: False runs its seeds at a learning rate of 0 (the comparison's SMC half: the
+            network's weights stay at their initial zeros, so q_n = 0), its metrics and observers
+            without the network's quantities.
+        record: its seeds (indices into ``seeds``) whose trajectories are recorded.
+        values: what sets it apart (a grid cell's swept values).
+        observers: observers of its seeds alone (shown them as a batch of their own).
+    """
+
+    label: str
+    seeds: tuple[int, ...]
+    learns: bool = True
+    record: tuple[int, ...] = (0,)
+    values: Mapping[str, object] = dataclasses.field(default_factory=dict)
+    observers: tuple = ()
+
+    def observed_by(self, *observers) -> Slice:
+        """This slice with more observers of its own."""
+        return dataclasses.replace(self, observers=(*self.observers, *observers))
+
+
+SHARED_RECORDS = ("time", "q_d", "position_d")  # the same for every seed of a recording
+
+
+def run_slices(
+    plant_for: Callable[[Sequence[int]], Plant],
+    reference: JointReference,
+    controller,
+    settings: SimulationSettings,
+    q0,
+    slices: Sequence[Slice],
+    network_factory: NetworkFactory | None = None,
+    learning=None,
+    record_every: int = 1,
+    observers: Sequence[Observer] = (),
+    progress: Callable[[int, int], None] | None = None,
+    metrics: TrackingMetrics | None = None,
+    stop: Callable[[], bool] | None = None,
+) -> tuple[list[RunOutput], SimulationResult]:
+    """The slices as one batched simulation of all their seeds: one output per slice, each with
+    the metrics of its seeds alone and the recording of its recorded seeds (the wall time is the
+    joint run's), and the joint result.
+
+    ``plant_for(seed_values)`` builds the plant of the batch's seed values; ``controller`` and
+    ``learning`` act on the whole batch (a grid's numbers held per seed); ``observers`` see the
+    whole batch, each slice's own only its seeds."""
+    slices = list(slices)
+    parts, start = [], 0
+    for part in slices:
+        parts.append(slice(start, start + len(part.seeds)))
+        start += len(part.seeds)
+    batch_seeds = [seed for part in slices for seed in part.seeds]
+    plant = plant_for(batch_seeds)
+    if not all(part.learns for part in slices):  # some seeds at a learning rate of 0
+        if learning is not None and not hasattr(learning, "per_seed_scaled"):
+            raise ValueError(f"{type(learning).__name__} has no per_seed_scaled(scale): the comparison needs its "
+                             "SMC half not to learn (a rate of 0 there)")
+        # float64: a float32 η' would round 0.002
+        learning = None if learning is None else learning.per_seed_scaled(torch.cat(
+            [torch.full((len(part.seeds),), float(part.learns), dtype=torch.float64) for part in slices]))
+        if network_factory is None:
+            raise ValueError("the comparison needs a network for its neuro-SMC half (network=none runs SMC alone)")
+    network = None
+    if controller.uses_network and network_factory is not None:  # (without one: q_n absent, network=none)
+        network = make_network(network_factory, controller, batch_seeds, plant.robot, reference)
+    metrics = metrics if metrics is not None else TrackingMetrics()
+    recorded = [p.start + i for part, p in zip(slices, parts, strict=True) for i in part.record]
+    recorder = TrajectoryRecorder(tuple(recorded), record_every)
+    whole = slice(0, len(batch_seeds))
+    own = [o if p == whole and part.learns else SeedSubset(o, p, network=part.learns)
+           for part, p in zip(slices, parts, strict=True) for o in part.observers]
+    result = simulate(plant, reference, controller, settings, q0, batch=len(batch_seeds), network=network,
+                      learning=learning if network is not None else None,
+                      observers=[metrics, recorder, *observers, *own], progress=progress, stop=stop)
+    outputs, column = [], 0
+    for part, p in zip(slices, parts, strict=True):
+        doc = metrics_document(metrics.summary(p), result.diverged[p], result, result.diverged_at[p],
+                               seeds_track(metrics, result, settings.dt, p))
+        doc["network"] = network_summary(network if part.learns else None)
+        columns = slice(column, column + len(part.record))
+        column += len(part.record)
+        recording = {k: (v if k in SHARED_RECORDS else v[:, columns]) for k, v in recorder.data.items()}
+        if not part.learns:
+            recording.pop("q_n", None)
+        outputs.append(RunOutput(doc, recording if part.record else None, result))
+    return outputs, result
+
+
 def run_configuration(
     plant: Plant,
     reference: JointReference,
@@ -317,21 +411,13 @@ def run_configuration(
     stop: Callable[[], bool] | None = None,
 ) -> RunOutput:
     """One configuration over len(seeds) seeds in one batched simulation (``metrics``: the
-    tracking metrics' options; default ``TrackingMetrics()``; ``stop``: as for ``simulate``)."""
-    network = None
-    if controller.uses_network and network_factory is not None:  # (without one: q_n absent, network=none)
-        network = make_network(network_factory, controller, seeds, plant.robot, reference)
-    metrics = metrics if metrics is not None else TrackingMetrics()
-    recorder = TrajectoryRecorder(record_seeds, record_every)
-    result = simulate(
-        plant, reference, controller, settings, q0, batch=len(seeds), network=network,
-        learning=learning if network is not None else None, observers=[metrics, recorder, *observers],
-        progress=progress, stop=stop,
-    )
-    doc = metrics_document(metrics.summary(), result.diverged, result, result.diverged_at,
-                           seeds_track(metrics, result, settings.dt))
-    doc["network"] = network_summary(network)
-    return RunOutput(doc, recorder.data, result)
+    tracking metrics' options; default ``TrackingMetrics()``; ``stop``: as for ``simulate``): a
+    batch of one :class:`Slice`."""
+    outputs, _ = run_slices(lambda _: plant, reference, controller, settings, q0,
+                            [Slice("run", tuple(seeds), record=tuple(record_seeds))], network_factory, learning,
+                            record_every, observers, progress, metrics, stop)
+    out = outputs[0]
+    return RunOutput(out.metrics, out.recording if out.recording is not None else {}, out.result)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -415,35 +501,11 @@ def run_comparison(
     half without network quantities).
     Returns (smc, nsmc) outputs; each recording holds that half's first seed.
     """
-    seeds = list(seeds)
-    batch = len(seeds)
-    plant = plant_for(seeds + seeds)
-    if learning is not None and not hasattr(learning, "per_seed_scaled"):
-        raise ValueError(f"{type(learning).__name__} has no per_seed_scaled(scale): the comparison needs its "
-                         "SMC half not to learn (a rate of 0 there)")
-    # float64: a float32 η' would round 0.002
-    both_learning = None if learning is None else learning.per_seed_scaled(
-        torch.cat([torch.zeros(batch, dtype=torch.float64), torch.ones(batch, dtype=torch.float64)]))
-    if network_factory is None:
-        raise ValueError("the comparison needs a network for its neuro-SMC half (network=none runs SMC alone)")
-    network = make_network(network_factory, controller, seeds + seeds, plant.robot, reference)
-    metrics = metrics if metrics is not None else TrackingMetrics()
-    recorder = TrajectoryRecorder((0, batch), record_every)
-    result = simulate(
-        plant, reference, controller, settings, q0, batch=2 * batch, network=network, learning=both_learning,
-        observers=[metrics, recorder, *(SeedSubset(o, slice(0, batch), network=False) for o in smc_observers),
-                   *(SeedSubset(o, slice(batch, 2 * batch)) for o in nsmc_observers)],
-        progress=progress_for("SMC + neuro-SMC") if progress_for else None, stop=stop,
-    )
-    data = recorder.data
-    outputs = []
-    for half, column in ((slice(0, batch), 0), (slice(batch, 2 * batch), 1)):
-        doc = metrics_document(metrics.summary(half), result.diverged[half], result, result.diverged_at[half],
-                               seeds_track(metrics, result, settings.dt, half))
-        doc["network"] = network_summary(network if half.start else None)
-        shared = ("time", "q_d", "position_d")  # the same for every seed
-        recording = {k: (v if k in shared else v[:, column : column + 1]) for k, v in data.items()}
-        if half.start == 0:
-            recording.pop("q_n", None)
-        outputs.append(RunOutput(doc, recording, result))
+    seeds = tuple(seeds)
+    outputs, _ = run_slices(
+        plant_for, reference, controller, settings, q0,
+        [Slice("smc", seeds, learns=False, observers=tuple(smc_observers)),
+         Slice("nsmc", seeds, observers=tuple(nsmc_observers))],
+        network_factory, learning, record_every, (), progress_for("SMC + neuro-SMC") if progress_for else None,
+        metrics, stop)
     return outputs[0], outputs[1]

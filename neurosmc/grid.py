@@ -23,9 +23,9 @@ from collections.abc import Callable, Mapping, Sequence
 
 import torch
 
-from neurosmc.experiment import make_network, metrics_document, network_summary, seeds_track
+from neurosmc.experiment import Slice, run_slices
 from neurosmc.metrics import TrackingMetrics
-from neurosmc.simulation import SimulationSettings, TrajectoryRecorder, simulate
+from neurosmc.simulation import SimulationSettings
 
 # the components a grid can reach, and how each holds a number per seed: the controllers' gains
 # and λ as (B, 1) (a list of n numbers as (B, n)), the learning rules' numbers and the plant's
@@ -146,23 +146,8 @@ def run_grid(
     :meth:`Grid.arguments`); ``plant_for(seed_values)`` builds the plant of a list of seed values (it
     gets every cell's seeds, so seed b sees the same plant in each). Each cell's metrics are those
     of its seeds alone (the wall time is the joint run's)."""
-    seeds = list(seeds)
-    batch_seeds = seeds * len(grid)
-    plant = plant_for(batch_seeds)
-    network = None
-    if controller.uses_network and network_factory is not None:
-        network = make_network(network_factory, controller, batch_seeds, plant.robot, reference)
-    metrics = metrics if metrics is not None else TrackingMetrics()
-    recorder = TrajectoryRecorder((0,), record_every)
-    result = simulate(plant, reference, controller, settings, q0, batch=len(batch_seeds), network=network,
-                      learning=learning if network is not None else None,
-                      observers=[metrics, recorder, *observers], progress=progress, stop=stop)
-    cells = []
-    for c in range(len(grid)):
-        part = slice(c * len(seeds), (c + 1) * len(seeds))
-        doc = metrics_document(metrics.summary(part), result.diverged[part], result, result.diverged_at[part],
-                               seeds_track(metrics, result, settings.dt, part))
-        doc["network"] = network_summary(network)
-        cells.append(doc)
-    return GridOutput(cells, recorder.data, result)
-
+    seeds = tuple(seeds)
+    slices = [Slice(f"cell{c}", seeds, record=(0,) if c == 0 else (), values=grid.label(c)) for c in range(len(grid))]
+    outputs, result = run_slices(plant_for, reference, controller, settings, q0, slices, network_factory, learning,
+                                 record_every, observers, progress, metrics, stop)
+    return GridOutput([out.metrics for out in outputs], outputs[0].recording, result)

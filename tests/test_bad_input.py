@@ -16,7 +16,7 @@ from pathlib import Path
 
 import pytest
 
-from experiments.wiring import CONFIG_DIR, preflight
+from experiments.lifecycle import CONFIG_DIR, preflight
 
 
 @contextlib.contextmanager
@@ -134,7 +134,7 @@ def test_after_a_run_ctrl_c_no_longer_says_the_start_up_was_interrupted(tmp_path
     status, _ = run_here("run", tmp_path / "bad", "+nothing=1")  # refused before a run: still starting
     assert status == 2 and startup.phase == startup.STARTING
     with _process_kept():
-        from experiments.wiring import Interrupts
+        from experiments.lifecycle import Interrupts
 
         with Interrupts():
             pass

@@ -22,9 +22,9 @@ from hypothesis import strategies as st
 from omegaconf import OmegaConf
 from omegaconf.errors import OmegaConfBaseException
 
-from experiments import wiring
-from experiments.config_keys import check_keys
-from neurosmc.experiment import run_configuration
+from neurosmc.run import config as RC
+from neurosmc.run import run
+from neurosmc.run.config_keys import check_keys
 from neurosmc.simulation import FastPathFallback
 
 pytestmark = pytest.mark.slow  # processes end to end: left out of make test-fast
@@ -77,27 +77,24 @@ def test_a_malformed_override_is_run_or_refused_in_one_line(chosen):
     try:
         with initialize_config_dir(config_dir=str(CONFIGS), version_base="1.3"):
             cfg = compose(config_name="run", overrides=base + chosen)
-        check_keys(cfg, wiring.ConfigError)
+        check_keys(cfg, RC.ConfigError)
     except (HydraException, OmegaConfBaseException):
         return  # refused at composition, one line (preflight)
-    except wiring.ConfigError as exc:
+    except RC.ConfigError as exc:
         _refusal(chosen, exc)
         return
     documents = []
     for fast in (False, "auto"):  # the eager loop, then the fused kernel: the same refusal or the same numbers
         cfg.sim.fast = fast
         try:
-            parts, controller = wiring.prepare(cfg)
-        except wiring.GUARDED as exc:
+            spec = RC.from_config(cfg)
+        except RC.REFUSALS as exc:
             _refusal(chosen, exc)
             assert not documents, f"{chosen}: refused on the fused path only: {exc}"
             return
-        seeds = parts["seeds"]  # accepted: then it runs, and its metrics are a JSON document without NaN or inf
-        with warnings.catch_warnings():
+        with warnings.catch_warnings():  # accepted: then it runs, and its metrics are JSON without NaN or inf
             warnings.simplefilter("ignore", FastPathFallback)  # (a component the kernel lacks runs eagerly)
-            out = run_configuration(parts["plant_for"](seeds), parts["reference"], controller, parts["settings"],
-                                    parts["q0"], seeds, network_factory=parts["network_factory"],
-                                    learning=parts["learning"], metrics=parts["metrics"]())
+            out = run(spec, progress=False).slices[0]
         json.dumps(out.metrics, allow_nan=False)
         documents.append(out.metrics)
     eager, fused = documents

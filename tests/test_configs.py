@@ -11,8 +11,6 @@ from hydra.errors import ConfigCompositionException
 from hydra.utils import instantiate
 from omegaconf.errors import ConfigAttributeError, ConfigKeyError, ValidationError
 
-from experiments import wiring as WIRING  # importing it registers the schemas with Hydra's ConfigStore
-from experiments.config_keys import unread_keys
 from neurosmc.control import (
     ComputedTorqueController,
     ModelSlidingModeController,
@@ -24,6 +22,9 @@ from neurosmc.control import (
 from neurosmc.learning import LyapunovLearning, MomentumFeedbackLearning
 from neurosmc.networks import GaussianRBFNetwork, MLPNetwork, RBFLikeNetwork
 from neurosmc.robot import JointFriction, RigidBodyRobot
+from neurosmc.run import config as RC  # importing it registers the schemas with Hydra's ConfigStore
+from neurosmc.run import runner
+from neurosmc.run.config_keys import unread_keys
 
 ROOT = Path(__file__).resolve().parent.parent
 CONFIGS = ROOT / "configs"
@@ -53,14 +54,14 @@ def test_every_option_composes_and_instantiates(group, option):
         assert len(cfg.trajectory.q0) == robot.n_joints  # the trajectories start from the robot's own q0
         assert isinstance(instantiate(cfg.robot.friction), JointFriction)
     elif group == "controller":
-        controller = WIRING.build_controller(cfg, WIRING.build_components(cfg))
+        controller = RC.from_config(cfg).controller
         expected = {"smc": SlidingModeController, "nsmc": NeuroSlidingModeController, "pd": PDController,
                     "torque_nn": TorqueCompensationController, "computed_torque": ComputedTorqueController,
                     "model_smc": ModelSlidingModeController}[option]
         assert type(controller) is expected
         assert controller.uses_network == (option in ("nsmc", "torque_nn"))
     elif group == "network":
-        factory = WIRING.network_factory(cfg)
+        factory = RC.network_factory(cfg)
         if option == "none":
             assert factory is None
         elif option == "sequential":  # an ordinary single-seed module, its sizes filled in: stacked per seed
@@ -76,14 +77,14 @@ def test_every_option_composes_and_instantiates(group, option):
             expected = {"rbf_like": RBFLikeNetwork, "gaussian_rbf": GaussianRBFNetwork, "mlp": MLPNetwork}[option]
             assert type(net) is expected and net(torch.zeros(2, 9, dtype=torch.float64)).shape == (2, 3)
     elif group == "learning":
-        rule = WIRING.learning_rule(cfg)
+        rule = RC.learning_rule(cfg)
         expected = {"momentum": MomentumFeedbackLearning, "lyapunov": LyapunovLearning, "fixed": type(None)}[option]
         assert type(rule) is expected
         if option == "lyapunov":
             assert rule.dt == cfg.sim.dt
     # whatever the group, the whole run wires up
-    parts = WIRING.build_components(cfg)
-    assert parts["reference"].num_samples == 10 and len(parts["seeds"]) == 2
+    spec = RC.from_config(cfg)
+    assert spec.reference.num_samples == 10 and len(spec.seeds) == 2
 
 
 def test_reproduce_config_composes():
@@ -110,47 +111,48 @@ def test_unknown_keys_and_wrong_types_fail_at_composition(override, error):
 
 
 def test_simulation_settings_follow_the_config():
-    default = WIRING.settings_from(_compose())
+    default = RC.settings_from(_compose())
     assert (default.fast, default.trace_plant, default.substeps, default.num_threads) == ("auto", True, 2, None)
-    chosen = WIRING.settings_from(_compose("sim.fast=true", "sim.trace_plant=false", "sim.substeps=4",
+    chosen = RC.settings_from(_compose("sim.fast=true", "sim.trace_plant=false", "sim.substeps=4",
                                            "sim.num_threads=2"))
     assert (chosen.fast, chosen.trace_plant, chosen.substeps, chosen.num_threads) == (True, False, 4, 2)
-    assert WIRING.settings_from(_compose("sim.fast=false")).fast is False
+    assert RC.settings_from(_compose("sim.fast=false")).fast is False
     for bad in ("sim.num_threads=0", "sim.num_threads=two", "sim.num_threads=1.5"):
-        with pytest.raises(WIRING.ConfigError, match="sim.num_threads must be auto or a positive integer"):
-            WIRING.settings_from(_compose(bad))
+        with pytest.raises(RC.ConfigError, match="sim.num_threads must be auto or a positive integer"):
+            RC.settings_from(_compose(bad))
     with pytest.raises(ValueError, match="fast must be auto, true or false"):
-        WIRING.settings_from(_compose("sim.fast=sometimes"))
+        RC.settings_from(_compose("sim.fast=sometimes"))
 
 
 def test_multirun_check_expands_sweeps():
-    jobs = WIRING._expanded_overrides(["controller=smc,nsmc", "controller.Ks=20,50,100", "seed=3"])
+    jobs = RC.multirun_jobs(["controller=smc,nsmc", "controller.Ks=20,50,100", "seed=3"])
     assert len(jobs) == 6 and ["controller=nsmc", "controller.Ks=50", "seed=3"] in jobs
     # past the limit, every swept value once, the others at their first value
-    many = WIRING._expanded_overrides(["controller=smc,nsmc", "seed=range(0,300)"], limit=256)
+    many = RC.multirun_jobs(["controller=smc,nsmc", "seed=range(0,300)"], limit=256)
     assert len(many) == 1 + 1 + 299 and ["controller=nsmc", "seed=0"] in many and ["controller=smc", "seed=299"] in many
-    assert WIRING._expanded_overrides(["controller=glob(*)"]) == []  # left to Hydra, which has the config loader
+    assert RC.multirun_jobs(["controller=glob(*)"]) == []  # left to Hydra, which has the config loader
 
 
 def test_record_every_auto_keeps_the_figures_recording_bounded():
-    cfg = _compose("sim.duration=0.01")
-    assert WIRING.record_every(cfg, 10_000) == 2 and WIRING.record_every(cfg, 600_000) == 120
-    assert WIRING.record_every(cfg, 3) == 1
-    assert WIRING.record_every(_compose("record_every=7"), 600_000) == 7
-    with pytest.raises(WIRING.ConfigError, match="record_every must be a positive number of samples or auto"):
-        WIRING.record_every(_compose("record_every=0"), 10)
+    auto = RC.record_every(_compose("sim.duration=0.01"))
+    assert auto is None
+    assert runner.record_every(auto, 10_000) == 2 and runner.record_every(auto, 600_000) == 120
+    assert runner.record_every(auto, 3) == 1
+    assert runner.record_every(RC.record_every(_compose("record_every=7")), 600_000) == 7
+    with pytest.raises(RC.ConfigError, match="record_every must be a positive number of samples or auto"):
+        RC.record_every(_compose("record_every=0"))
 
 
 def test_a_long_cartesian_reference_is_announced_on_stderr(monkeypatch, capsys):
     """Seconds of inverse kinematics come before a long run's first progress report: two notice
     lines say so (stderr only: nothing is written before the components are checked)."""
-    monkeypatch.setattr(WIRING, "LONG_REFERENCE", 50)
-    WIRING.build_components(_compose("sim.duration=0.05", "sim.num_seeds=1"))
+    monkeypatch.setattr(runner, "LONG_REFERENCE", 50)
+    RC.from_config(_compose("sim.duration=0.05", "sim.num_seeds=1"))
     lines = capsys.readouterr().err.splitlines()
     assert lines[0] == "notice: solving the path's inverse kinematics over 50 control samples"
     assert lines[1].startswith("notice: the path's inverse kinematics took ")
-    WIRING.build_components(_compose("sim.duration=0.04", "sim.num_seeds=1"))  # shorter: nothing said
-    WIRING.build_components(_compose("sim.duration=0.05", "sim.num_seeds=1", "trajectory=joint_sinusoid"))
+    RC.from_config(_compose("sim.duration=0.04", "sim.num_seeds=1"))  # shorter: nothing said
+    RC.from_config(_compose("sim.duration=0.05", "sim.num_seeds=1", "trajectory=joint_sinusoid"))
     assert capsys.readouterr().err == ""  # a joint-space path has no inverse kinematics
 
 

@@ -801,17 +801,18 @@ def test_ordinary_single_seed_modules_chosen_by_config_run_fused_as_eager(paper_
     layer norm, softmax, the in-place assignment as loops over their tensors)."""
     from hydra import compose, initialize_config_dir
 
-    from experiments import wiring
     from neurosmc.experiment import make_network
     from neurosmc.networks import learned_parameters
 
     configs = user_networks / "configs" / "network"
     configs.mkdir(parents=True, exist_ok=True)
     (configs / f"{target}.yaml").write_text(f"_target_: user_networks.{target}\n_partial_: true\n")
-    with initialize_config_dir(config_dir=str(wiring.CONFIG_DIR), version_base="1.3"):
+    from neurosmc.run import config as RC
+
+    with initialize_config_dir(config_dir=str(RC.CONFIG_DIR), version_base="1.3"):
         cfg = compose(config_name="run", overrides=[f"hydra.searchpath=[file://{user_networks / 'configs'}]",
                                                     f"network={target}"])
-    factory = wiring.network_factory(cfg)
+    factory = RC.network_factory(cfg)
     controller = NeuroSlidingModeController()
 
     def network_factory(seeds, **_):

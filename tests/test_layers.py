@@ -1,7 +1,8 @@
 """The library's architecture as its import graph: every import inside ``neurosmc`` (at a module's
 top or inside a function alike) goes from a package to one below it in :data:`LAYERS`, so data flow
 one way (config -> components -> simulation loop -> metrics / logs / plots) and no cycle exists;
-nothing in ``neurosmc`` imports the entry scripts or Hydra."""
+nothing in ``neurosmc`` imports the entry scripts, and only the run layer's config modules import
+Hydra (its ``instantiate`` and compose API: :mod:`neurosmc.run.config`)."""
 
 from __future__ import annotations
 
@@ -13,7 +14,8 @@ import pytest
 PACKAGE = Path(__file__).resolve().parent.parent / "neurosmc"
 # lowest first: each may import only those before it (and itself)
 LAYERS = ["paper", "files", "progress", "config_schema", "codegen", "robot", "trajectories", "control", "networks",
-          "learning", "simulation", "metrics", "loggers", "plots", "resume", "experiment", "grid"]
+          "learning", "simulation", "metrics", "loggers", "plots", "resume", "experiment", "grid", "run"]
+HYDRA_DOORS = ("run/config.py", "run/config_keys.py")  # the library's only modules that import Hydra
 
 
 def _imports() -> list[tuple[str, str, str, int]]:
@@ -48,7 +50,8 @@ def test_a_package_imports_only_the_layers_below_it(package):
     assert not upward, f"{package} imports from a layer above it: {upward}"
 
 
-def test_the_library_imports_neither_the_entry_scripts_nor_hydra():
+def test_the_library_imports_neither_the_entry_scripts_nor_hydra_but_at_its_door():
     outside = [f"{where}:{line} imports {name}" for _, name, where, line in _imports()
-               if name.split(".")[0] in ("experiments", "benchmarks", "hydra")]
+               if name.split(".")[0] in ("experiments", "benchmarks")
+               or (name.split(".")[0] == "hydra" and where not in HYDRA_DOORS)]
     assert not outside, outside

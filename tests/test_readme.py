@@ -16,7 +16,7 @@ from pathlib import Path
 import pytest
 
 from experiments import docs_pages
-from experiments.config_keys import check_keys
+from neurosmc.run.config_keys import check_keys
 
 pytestmark = pytest.mark.slow  # processes end to end: left out of make test-fast
 
@@ -70,8 +70,8 @@ def test_the_worked_example_from_python_runs_fused(tmp_path, monkeypatch):
     namespace: dict = {}
     with contextlib.redirect_stdout(io.StringIO()) as printed:
         exec(compile(blocks[1], EXAMPLE, "exec"), namespace)  # noqa: S102 - the documentation's own code
-    out = namespace["out"]
-    assert out.metrics["execution"]["path"] == "fused"
+    out = namespace["report"].slices[0]
+    assert out.metrics["execution"]["path"] == "fused" and len(namespace["spec"].seeds) == 64
     assert "'path': 'fused'" in printed.getvalue()
     assert out.metrics["diverged"] == 0 and out.metrics["rms_cartesian_error"]["mean"] < 0.05
     assert out.metrics["network"] == {"architecture": "FourierFeatures", "learned_parameters": 16 * 3 + 3}
@@ -156,7 +156,7 @@ def test_every_command_in_the_readme_composes():
     composes with Hydra as printed: its options exist and its values have their types."""
     from hydra import compose, initialize_config_dir
 
-    from experiments import wiring
+    from neurosmc.run import config as RC
 
     commands = []
     for block in docs_pages.code_blocks("bash"):
@@ -168,7 +168,7 @@ def test_every_command_in_the_readme_composes():
     import shlex
 
     composed: set[tuple[str, ...]] = set()
-    with initialize_config_dir(config_dir=str(wiring.CONFIG_DIR), version_base="1.3"):
+    with initialize_config_dir(config_dir=str(RC.CONFIG_DIR), version_base="1.3"):
         for command in commands:
             words = shlex.split(command)
             script = next(w for w in words if w.startswith("experiments/"))
@@ -177,25 +177,25 @@ def test_every_command_in_the_readme_composes():
                 continue  # the user's own config directory: tests/test_readme.py runs that one above
             multirun = "--multirun" in arguments
             overrides = [a for a in arguments if a != "--multirun"]
-            jobs = wiring._expanded_overrides(overrides) if multirun else [overrides]
+            jobs = RC.multirun_jobs(overrides) if multirun else [overrides]
             assert jobs, command
             for job in jobs:
                 if (script, *job) in composed:  # the same job printed twice (the tour and its page)
                     continue
                 composed.add((script, *job))
                 cfg = compose(config_name=Path(script).stem, overrides=job, return_hydra_config=True)
-                wiring.check_finite(cfg)
+                RC.check_finite(cfg)
                 check_keys(cfg)  # every key of it one something reads
                 study = cfg.hydra.sweeper.get("params") if multirun else None  # a study file's own sweep
                 if not study:
                     continue
                 # each value of a study's sweep in one job at least (all its jobs where 12 or fewer)
-                for study_job in wiring._expanded_overrides([f"{k}={v}" for k, v in study.items()], limit=12):
+                for study_job in RC.multirun_jobs([f"{k}={v}" for k, v in study.items()], limit=12):
                     study_cfg = compose(config_name=Path(script).stem, overrides=[*job, *study_job],
                                         return_hydra_config=True)
-                    wiring.check_finite(study_cfg)
+                    RC.check_finite(study_cfg)
                     check_keys(study_cfg)
-                    wiring.grid_of(study_cfg)  # its grid's keys are numbers of that job's components
+                    RC.grid_of(study_cfg)  # its grid's keys are numbers of that job's components
 
 
 def test_make_test_fast_leaves_out_the_slow_tests():

@@ -87,12 +87,22 @@ def _shown(value) -> str:
     return f"{value:.3g}" if isinstance(value, float) else str(value)
 
 
+PAIRED_HEADER = ("metric", "{0} mean", "{0} ci95", "{1} mean", "{1} ci95", "seeds", "ratio", "ratio_ci95",
+                 "better_fraction", "signed_rank_p")
+
+
 def write_paired(directory, rows: list[dict], names: tuple[str, str] = ("SMC", "neuro-SMC")) -> str:
-    """paired.csv and paired.md in ``directory``; returns the markdown."""
-    first, second = names
-    header = ["metric", f"{first} mean", f"{first} ci95", f"{second} mean", f"{second} ci95", "seeds", "ratio",
-              "ratio_ci95", "better_fraction", "signed_rank_p"]
+    """paired.csv and paired.md (:func:`paired_markdown`) in ``directory``; returns the markdown."""
+    header = [h.format(*names) for h in PAIRED_HEADER]
     write_csv(directory / "paired.csv", header, [[row[h] for h in header] for row in rows])
+    text = paired_markdown(rows, names)
+    write_text(directory / "paired.md", text)
+    return text
+
+
+def paired_markdown(rows: list[dict], names: tuple[str, str] = ("SMC", "neuro-SMC")) -> str:
+    """The paired rows (:func:`paired_tables`) as a markdown table with its legend."""
+    first, second = names
     lines = [f"Paired: {second} against {first} on the same seeds (seed b of each saw the same plant). Ratio: "
              f"the geometric mean over the seeds both kept of {second} / {first} (below 1: {second} is better), "
              "with a BCa bootstrap 95% CI; better on: the fraction of those seeds where its error is lower; "
@@ -109,9 +119,7 @@ def write_paired(directory, rows: list[dict], names: tuple[str, str] = ("SMC", "
         lines.append(f"| {row['metric']} | {pm(row, first)} | {pm(row, second)} | {row['seeds']} | "
                      f"{_shown(row['ratio'])} | "
                      f"{_shown(row['ratio_ci95'])} | {better} | {_shown(row['signed_rank_p'])} |")
-    text = "\n".join(lines) + "\n"
-    write_text(directory / "paired.md", text)
-    return text
+    return "\n".join(lines) + "\n"
 
 
 # (paired-table metric label, short column name) of the sweep-level table
