@@ -226,7 +226,7 @@ def test_an_architecture_nobody_else_uses_runs_fused(paper_arm, reference):
 
 
 # the paper's network (element by element) and one in the array form's loops, whose learning
-# update's loops have a copy for groups where no seed is lost or caught (arrays._specialised)
+# update's loops have a copy for groups where no seed is lost or caught (arrays.loops._specialised)
 NETWORKS_BOTH_FORMS = pytest.mark.parametrize("network_factory", [
     RBFLikeNetwork, functools.partial(MLPNetwork, hidden=[16])], ids=["unrolled", "loops"])
 
