@@ -29,11 +29,10 @@ objective: rms_cartesian_error  # what run.py returns to a sweeper (Optuna's): t
                             # (joint metrics: over the joints too); inf where a seed diverged or the job failed
 findings: null              # a directory a multirun's summary tables and figures are also copied into at its end
                             # (the docs' Findings pages: findings=docs/findings/<study>, from the repository root)
-metrics:                    # a seed is on track when its max joint error from settle_time on stays under
-  settle_time: 1.0          # s
-  on_track_threshold: 0.05  # rad
-  stability: true           # V = ½ sᵀ D s, the sliding condition sᵀṡ < 0, the margin k_m − ‖Δ‖∞ (eqs. 10, 16, 19, 39)
-  sliding_band: 0.01        # rad/s: the sliding condition is judged where ‖s‖∞ is above this
+# metrics.*: TrackingMetrics' options, its defaults (--cfg job prints them): a seed is on track when its max
+# joint error from metrics.settle_time (s) on stays under metrics.on_track_threshold (rad); metrics.stability:
+# V = ½ sᵀ D s, the sliding condition sᵀṡ < 0, the margin k_m − ‖Δ‖∞ (eqs. 10, 16, 19, 39); metrics.sliding_band
+# (rad/s): the sliding condition is judged where ‖s‖∞ is above it.
 
 hydra:
   help:                       # --help: what a user can choose (the typed *_schema entries left out)

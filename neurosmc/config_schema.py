@@ -1,16 +1,50 @@
 """Typed schemas of the configuration, one dataclass per component.
 
-Plain dataclasses: the entry scripts register them with Hydra's ConfigStore, and the YAML options
-in ``configs/`` extend them, so a wrong type or an unknown key fails when the config is composed,
-with a message naming the key. Nothing here imports Hydra.
+Plain dataclasses: :mod:`neurosmc.run.config` registers them with Hydra's ConfigStore, and the YAML
+options in ``configs/`` extend them, so a wrong type or an unknown key fails when the config is
+composed, with a message naming the key. Nothing here imports Hydra.
+
+A field a component's constructor takes has that constructor's default (:func:`of`): the one
+definition of each default is the component's signature (the paper's numbers in
+:mod:`neurosmc.paper`), which the option files do not restate; ``--cfg job`` prints them.
 """
 
 from __future__ import annotations
 
 import dataclasses
+import inspect
 from typing import Any
 
+from neurosmc.control import (
+    ComputedTorqueController,
+    ModelSlidingModeController,
+    NeuroSlidingModeController,
+    PDController,
+    SlidingModeController,
+)
+from neurosmc.control.arm_model import ModelError
+from neurosmc.experiment import build_plant, build_reference
+from neurosmc.learning import LyapunovLearning, MomentumFeedbackLearning
+from neurosmc.loggers import TensorBoardLogger
+from neurosmc.metrics import TrackingMetrics
+from neurosmc.networks import GaussianRBFNetwork, MLPNetwork, RBFLikeNetwork, sequential
+from neurosmc.robot import JointFriction
+from neurosmc.simulation import SimulationSettings
+from neurosmc.simulation.settings import DEFAULT_SUBSTEPS
+from neurosmc.trajectories import FigureEight, JointSinusoid, SlantedCircle
+
 MISSING = "???"  # OmegaConf's marker of a required value
+
+
+def of(component, name: str):
+    """A dataclass field whose default is ``component``'s own default for its parameter ``name``
+    (a list for a tuple or list default)."""
+    default = inspect.signature(component).parameters[name].default
+    if default is inspect.Parameter.empty:
+        raise TypeError(f"{component.__qualname__} has no default for {name}")
+    if isinstance(default, tuple | list):
+        return dataclasses.field(default_factory=lambda: list(default))
+    return dataclasses.field(default=default)
 
 
 def II(key: str) -> str:  # noqa: N802 (OmegaConf's name for it)
@@ -29,9 +63,9 @@ class RobotModelConfig:
 @dataclasses.dataclass
 class FrictionConfig:
     _target_: str = "neurosmc.robot.JointFriction"
-    k1: float = 1.0
-    k2: float = 1.0
-    argument: str = "velocity"
+    k1: float = of(JointFriction, "k1")
+    k2: float = of(JointFriction, "k2")
+    argument: str = of(JointFriction, "argument")
 
 
 @dataclasses.dataclass
@@ -44,33 +78,34 @@ class RobotConfig:
 @dataclasses.dataclass
 class SlantedCircleConfig:
     _target_: str = "neurosmc.trajectories.SlantedCircle"
-    center: list[float] = dataclasses.field(default_factory=lambda: [0.408, 0.408, 0.66])
-    radius: float = 0.2
-    tilt: float = -0.7853981633974483
-    angular_rate: float = 1.0
+    center: list[float] = of(SlantedCircle, "center")
+    radius: float = of(SlantedCircle, "radius")
+    tilt: float = of(SlantedCircle, "tilt")
+    angular_rate: float = of(SlantedCircle, "angular_rate")
 
 
 @dataclasses.dataclass
 class FigureEightConfig:
     _target_: str = "neurosmc.trajectories.FigureEight"
-    center: list[float] = dataclasses.field(default_factory=lambda: [0.5494213562373095, 0.408, 0.8014213562373095])
-    amplitude: float = 0.1
-    tilt: float = -0.7853981633974483
-    angular_rate: float = 1.0
+    center: list[float] = of(FigureEight, "center")
+    amplitude: float = of(FigureEight, "amplitude")
+    tilt: float = of(FigureEight, "tilt")
+    angular_rate: float = of(FigureEight, "angular_rate")
 
 
 @dataclasses.dataclass
 class JointSinusoidConfig:
     _target_: str = "neurosmc.trajectories.JointSinusoid"
-    amplitude: Any = 0.2  # rad, a float or one per joint
-    angular_rate: Any = 1.0  # rad/s, a float or one per joint
+    amplitude: Any = of(JointSinusoid, "amplitude")  # rad, a float or one per joint
+    angular_rate: Any = of(JointSinusoid, "angular_rate")  # rad/s, a float or one per joint
 
 
 @dataclasses.dataclass
 class TrajectoryConfig:
     path: Any = MISSING  # the path's own schema is checked by its option file
     q0: list[float] = II("robot.q0")  # the start configuration; it also picks the IK branch
-    singular_tolerance: float = 1e-3  # m/rad: a Cartesian path nearer a singular configuration is refused
+    # m/rad: a Cartesian path nearer a singular configuration is refused
+    singular_tolerance: float = of(build_reference, "singular_tolerance")
 
 
 @dataclasses.dataclass
@@ -91,17 +126,17 @@ class JointSinusoidTrajectoryConfig(TrajectoryConfig):
 @dataclasses.dataclass
 class SlidingModeConfig:
     _target_: str = "neurosmc.control.SlidingModeController"
-    lam: float = 10.0
-    Kc: Any = 1.0  # a float, or one float per joint
-    Ks: Any = 100.0
-    switching: str = "sign"  # sign | saturation | tanh
-    boundary_layer: Any = 0.05  # phi of saturation and tanh
+    lam: float = of(SlidingModeController, "lam")
+    Kc: Any = of(SlidingModeController, "Kc")  # a float, or one float per joint
+    Ks: Any = of(SlidingModeController, "Ks")
+    switching: str = of(SlidingModeController, "switching")  # sign | saturation | tanh
+    boundary_layer: Any = of(SlidingModeController, "boundary_layer")  # phi of saturation and tanh
 
 
 @dataclasses.dataclass
 class NeuroSlidingModeConfig(SlidingModeConfig):
     _target_: str = "neurosmc.control.NeuroSlidingModeController"
-    network_inputs: str = "trajectory"
+    network_inputs: str = of(NeuroSlidingModeController, "network_inputs")
 
 
 @dataclasses.dataclass
@@ -112,32 +147,33 @@ class TorqueCompensationConfig(NeuroSlidingModeConfig):
 @dataclasses.dataclass
 class PDConfig:
     _target_: str = "neurosmc.control.PDController"
-    Kp: Any = 400.0  # a float, or one float per joint
-    Kd: Any = 40.0
+    Kp: Any = of(PDController, "Kp")  # a float, or one float per joint
+    Kd: Any = of(PDController, "Kd")
 
 
 @dataclasses.dataclass
 class ModelErrorConfig:
-    mass_scale: float = 1.0  # every link's mass and inertia in the controller's model times this
-    payload: float = 0.0  # kg at the end effector the model believes in
-    friction: bool = False  # the model includes the plant's friction (eq. 1 has none)
+    # every link's mass and inertia in the controller's model times this
+    mass_scale: float = of(ModelError, "mass_scale")
+    payload: float = of(ModelError, "payload")  # kg at the end effector the model believes in
+    friction: bool = of(ModelError, "friction")  # the model includes the plant's friction (eq. 1 has none)
 
 
 @dataclasses.dataclass
 class ComputedTorqueConfig:
     _target_: str = "neurosmc.control.ComputedTorqueController"
-    Kp: Any = 400.0
-    Kd: Any = 40.0
+    Kp: Any = of(ComputedTorqueController, "Kp")
+    Kd: Any = of(ComputedTorqueController, "Kd")
     model_error: ModelErrorConfig = dataclasses.field(default_factory=ModelErrorConfig)
 
 
 @dataclasses.dataclass
 class ModelSMCConfig:
     _target_: str = "neurosmc.control.ModelSlidingModeController"
-    lam: float = 10.0
-    Ks: Any = 100.0
-    switching: str = "sign"
-    boundary_layer: Any = 0.05
+    lam: float = of(ModelSlidingModeController, "lam")
+    Ks: Any = of(ModelSlidingModeController, "Ks")
+    switching: str = of(ModelSlidingModeController, "switching")
+    boundary_layer: Any = of(ModelSlidingModeController, "boundary_layer")
     model_error: ModelErrorConfig = dataclasses.field(default_factory=ModelErrorConfig)
 
 
@@ -145,26 +181,26 @@ class ModelSMCConfig:
 class RBFLikeNetworkConfig:
     _target_: str = "neurosmc.networks.RBFLikeNetwork"
     _partial_: bool = True
-    hidden_units: int = 6
-    hidden_map: str = "random"
+    hidden_units: int = of(RBFLikeNetwork, "hidden_units")
+    hidden_map: str = of(RBFLikeNetwork, "hidden_map")
 
 
 @dataclasses.dataclass
 class GaussianRBFNetworkConfig:
     _target_: str = "neurosmc.networks.GaussianRBFNetwork"
     _partial_: bool = True
-    hidden_units: int = 32
-    width: float = 1.0
-    learn_centres: bool = False
+    hidden_units: int = of(GaussianRBFNetwork, "hidden_units")
+    width: float = of(GaussianRBFNetwork, "width")
+    learn_centres: bool = of(GaussianRBFNetwork, "learn_centres")
 
 
 @dataclasses.dataclass
 class MLPNetworkConfig:
     _target_: str = "neurosmc.networks.MLPNetwork"
     _partial_: bool = True
-    hidden: list[int] = dataclasses.field(default_factory=lambda: [16])
-    activation: str = "tanh"
-    init_scale: float = 1.0
+    hidden: list[int] = of(MLPNetwork, "hidden")
+    activation: str = of(MLPNetwork, "activation")
+    init_scale: float = of(MLPNetwork, "init_scale")
 
 
 @dataclasses.dataclass
@@ -172,7 +208,7 @@ class SequentialNetworkConfig:
     _target_: str = "neurosmc.networks.sequential"
     _partial_: bool = True
     layers: list[Any] = dataclasses.field(default_factory=list)
-    zero_last: bool = True
+    zero_last: bool = of(sequential, "zero_last")
 
 
 @dataclasses.dataclass
@@ -183,15 +219,15 @@ class NoNetworkConfig:
 @dataclasses.dataclass
 class MomentumLearningConfig:
     _target_: str = "neurosmc.learning.MomentumFeedbackLearning"
-    learning_rate: float = 0.002
-    momentum: float = 0.9
+    learning_rate: float = of(MomentumFeedbackLearning, "learning_rate")
+    momentum: float = of(MomentumFeedbackLearning, "momentum")
 
 
 @dataclasses.dataclass
 class LyapunovLearningConfig:
     _target_: str = "neurosmc.learning.LyapunovLearning"
-    gamma: float = 1.0
-    dt: float = 1e-3  # the option file sets ${sim.dt}
+    gamma: float = of(LyapunovLearning, "gamma")
+    dt: float = of(LyapunovLearning, "dt")  # the option file sets ${sim.dt}
 
 
 @dataclasses.dataclass
@@ -201,49 +237,55 @@ class FixedLearningConfig:
 
 @dataclasses.dataclass
 class SimConfig:
-    dt: float = 1e-3
-    duration: float = 10.0
-    substeps: int | None = 2
+    dt: float = of(SimulationSettings, "dt")
+    duration: float = of(SimulationSettings, "duration")
+    substeps: int | None = DEFAULT_SUBSTEPS
     plant_dt: float | None = None
-    integrator: str = "rk4"
-    divergence_velocity: float = 1e3
+    integrator: str = of(SimulationSettings, "integrator")
+    divergence_velocity: float = of(SimulationSettings, "divergence_velocity")
     num_seeds: int = 32
     dtype: str = "float64"
     device: str = "cpu"
     num_threads: Any = "auto"  # auto or a positive integer
-    trace_plant: bool = True
-    fast: Any = "auto"  # auto, true or false
-    fuse: bool = True
-    unroll_limit: int = 64
+    trace_plant: bool = of(SimulationSettings, "trace_plant")
+    fast: Any = of(SimulationSettings, "fast")  # auto, true or false
+    fuse: bool = of(SimulationSettings, "fuse")
+    unroll_limit: int = of(SimulationSettings, "unroll_limit")
 
 
 @dataclasses.dataclass
 class LoggerConfig:
     _target_: str | None = "neurosmc.loggers.TensorBoardLogger"  # null: no logger
     _partial_: bool = True
-    every: int = 10  # log every k-th control sample
-    seeds_shown: list[int] = dataclasses.field(default_factory=lambda: [0, 1, 2])
-    csv: bool = False  # the same scalars in scalars.csv too
+    every: int = of(TensorBoardLogger, "every")  # log every k-th control sample
+    seeds_shown: list[int] = of(TensorBoardLogger, "seeds_shown")
+    csv: bool = of(TensorBoardLogger, "csv")  # the same scalars in scalars.csv too
 
 
 @dataclasses.dataclass
 class PerturbationConfig:
-    friction_scale_std: float = 0.0
-    payload_mass_max: float = 0.0
-    mass_scale_std: float = 0.0
-    friction_coefficient_std: float = 0.0  # each joint's k1 and k2 scaled by their own 1 + std * N(0, 1)
-    payload_step_mass_max: float = 0.0  # kg, U(0, max) added at the end effector at payload_step_time
-    payload_step_time: float = 5.0  # s
-    sensor_noise_q: float = 0.0  # rad: std of the Gaussian noise on each measured joint angle
-    sensor_noise_qd: float = 0.0  # rad/s: on each measured joint velocity
+    friction_scale_std: float = of(build_plant, "friction_scale_std")
+    payload_mass_max: float = of(build_plant, "payload_mass_max")
+    mass_scale_std: float = of(build_plant, "mass_scale_std")
+    # each joint's k1 and k2 scaled by their own 1 + std * N(0, 1)
+    friction_coefficient_std: float = of(build_plant, "friction_coefficient_std")
+    # kg, U(0, max) added at the end effector at payload_step_time
+    payload_step_mass_max: float = of(build_plant, "payload_step_mass_max")
+    payload_step_time: float = of(build_plant, "payload_step_time")  # s
+    # rad: std of the Gaussian noise on each measured joint angle
+    sensor_noise_q: float = of(build_plant, "sensor_noise_q")
+    sensor_noise_qd: float = of(build_plant, "sensor_noise_qd")  # rad/s: on each measured joint velocity
 
 
 @dataclasses.dataclass
 class MetricsConfig:
-    settle_time: float = 1.0  # s after which a seed's track is judged
-    on_track_threshold: float = 0.05  # rad: the largest joint error an on-track seed has after that
-    stability: bool = True  # the stability monitors (V, the sliding condition, the margin of eqs. 16/19/39)
-    sliding_band: float = 0.01  # rad/s: the band around s = 0 inside which the sliding condition is not judged
+    settle_time: float = of(TrackingMetrics, "settle_time")  # s after which a seed's track is judged
+    # rad: the largest joint error an on-track seed has after that
+    on_track_threshold: float = of(TrackingMetrics, "on_track_threshold")
+    # the stability monitors (V, the sliding condition, the margin of eqs. 16/19/39)
+    stability: bool = of(TrackingMetrics, "stability")
+    # rad/s: the band around s = 0 inside which the sliding condition is not judged
+    sliding_band: float = of(TrackingMetrics, "sliding_band")
 
 
 @dataclasses.dataclass

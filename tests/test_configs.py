@@ -158,7 +158,51 @@ def test_a_long_cartesian_reference_is_announced_on_stderr(monkeypatch, capsys):
 
 @pytest.mark.parametrize("robot", ["three_link_rods", "three_link_point_masses"])
 def test_the_paper_arms_start_configuration_is_the_papers(robot):
-    """The robot configs write q0 out (a YAML reads no Python): it is neurosmc.paper.Q0."""
+    """The robot configs read q0 from neurosmc.paper (the ``paper`` resolver), the one place it is written."""
     from neurosmc import paper
 
     assert tuple(_compose(f"robot={robot}").robot.q0) == paper.Q0
+    assert "${paper:Q0}" in (CONFIGS / "robot" / f"{robot}.yaml").read_text()
+    with pytest.raises(RC.ConfigError, match="neurosmc.paper has no Q1"):
+        RC.paper_value("Q1")
+
+
+def _schema_defaults(schema) -> dict:
+    """{field: default} of a schema dataclass, nested schemas as dicts (a required field left out)."""
+    import dataclasses
+
+    out = {}
+    for f in dataclasses.fields(schema):
+        value = f.default if f.default is not dataclasses.MISSING else f.default_factory() \
+            if f.default_factory is not dataclasses.MISSING else None
+        out[f.name] = _schema_defaults(type(value)) if dataclasses.is_dataclass(value) else value
+    return out
+
+
+def _restated(node: dict, defaults: dict, where: str) -> list[str]:
+    found = []
+    for key, value in node.items():
+        if key in ("defaults", "_target_", "_partial_") or key not in defaults:
+            continue
+        if isinstance(value, dict) and isinstance(defaults[key], dict):
+            found += _restated(value, defaults[key], f"{where}{key}.")
+        elif value == defaults[key] and not (isinstance(value, str) and value.startswith("${")):
+            found.append(f"{where}{key}: {value!r}")
+    return found
+
+
+@pytest.mark.parametrize("path", sorted(p for group in ("controller", "network", "learning", "robot", "trajectory",
+                                                        "sim", "perturbation", "logger")
+                                        for p in (CONFIGS / group).glob("*.yaml")), ids=lambda p: p.stem)
+def test_no_option_file_restates_a_default(path):
+    """Every default has one definition, the component's own (its schema reads it from the signature):
+    an option file that wrote a default out again would drift from it unseen."""
+    import yaml
+
+    from neurosmc.config_schema import SCHEMAS
+
+    node = yaml.safe_load(path.read_text()) or {}
+    schemas = {name: schema for _, name, schema in SCHEMAS}
+    names = [d for d in node.get("defaults", []) if isinstance(d, str) and d.endswith("_schema")]
+    assert names, f"{path.name} extends no schema"
+    assert _restated(node, _schema_defaults(schemas[names[0]]), "") == []

@@ -13,8 +13,8 @@ import pytest
 
 PACKAGE = Path(__file__).resolve().parent.parent / "neurosmc"
 # lowest first: each may import only those before it (and itself)
-LAYERS = ["paper", "files", "progress", "config_schema", "codegen", "robot", "trajectories", "control", "networks",
-          "learning", "simulation", "metrics", "loggers", "plots", "resume", "experiment", "grid", "run"]
+LAYERS = ["paper", "files", "progress", "codegen", "robot", "trajectories", "control", "networks", "learning",
+          "simulation", "metrics", "loggers", "plots", "resume", "experiment", "grid", "config_schema", "run"]
 HYDRA_DOORS = ("run/config.py", "run/config_keys.py")  # the library's only modules that import Hydra
 
 

@@ -4,9 +4,7 @@ defaults:
   - _self_
 
 _target_: neurosmc.control.ComputedTorqueController
-Kp: 400.0
-Kd: 40.0
-model_error:
-  mass_scale: 1.0    # links' masses and inertias in the model times this
-  payload: 0.0       # kg at the end effector the model believes in
-  friction: false    # true: the model includes the plant's friction
+# Kp, Kd: scalar for diag(K, K, K), or one value per joint; model_error.mass_scale: links' masses and
+# inertias in the model times this; model_error.payload: kg at the end effector the model believes in;
+# model_error.friction: true: the model includes the plant's friction.
+# Every number not set here is the class's own default; --cfg job prints them.

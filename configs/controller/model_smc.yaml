@@ -4,11 +4,6 @@ defaults:
   - _self_
 
 _target_: neurosmc.control.ModelSlidingModeController
-lam: 10.0
-Ks: 100.0
-switching: sign        # sign | saturation | tanh
-boundary_layer: 0.05
-model_error:
-  mass_scale: 1.0
-  payload: 0.0
-  friction: false
+# lam, Ks: the paper's; switching: sign | saturation | tanh; boundary_layer: phi of saturation and tanh;
+# model_error.mass_scale, .payload, .friction: as controller=computed_torque (an exact model by default).
+# Every number not set here is the class's own default (the paper's: neurosmc.paper); --cfg job prints them.

@@ -4,9 +4,8 @@ defaults:
   - _self_
 
 _target_: neurosmc.control.NeuroSlidingModeController
-lam: 10.0
-Kc: 1.0
-Ks: 100.0
-switching: sign        # sign (the paper) | saturation: sat(s / phi) | tanh: tanh(s / phi)
-boundary_layer: 0.05   # phi of saturation and tanh (scalar or per joint)
-network_inputs: trajectory   # trajectory (q_d, dq_d, ddq_d) | error (e, de)
+# lam, Kc, Ks: the paper's (Kc and Ks a scalar for diag(K, K, K), or one value per joint);
+# switching: sign (the paper) | saturation: sat(s / phi) | tanh: tanh(s / phi);
+# boundary_layer: phi of saturation and tanh (scalar or per joint);
+# network_inputs: trajectory (q_d, dq_d, ddq_d, the paper's) | error (e, de).
+# Every number not set here is the class's own default (the paper's: neurosmc.paper); --cfg job prints them.

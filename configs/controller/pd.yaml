@@ -4,5 +4,5 @@ defaults:
   - _self_
 
 _target_: neurosmc.control.PDController
-Kp: 400.0    # scalar for diag(Kp, Kp, Kp), or one value per joint
-Kd: 40.0
+# Kp, Kd: scalar for diag(K, K, K), or one value per joint.
+# Every number not set here is the class's own default; --cfg job prints them.

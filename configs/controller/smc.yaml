@@ -4,8 +4,7 @@ defaults:
   - _self_
 
 _target_: neurosmc.control.SlidingModeController
-lam: 10.0
-Kc: 1.0      # scalar for diag(Kc, Kc, Kc), or one value per joint
-Ks: 100.0
-switching: sign        # sign (the paper) | saturation: sat(s / phi) | tanh: tanh(s / phi)
-boundary_layer: 0.05   # phi of saturation and tanh (scalar or per joint)
+# lam, Kc, Ks: the paper's (Kc and Ks a scalar for diag(K, K, K), or one value per joint);
+# switching: sign (the paper) | saturation: sat(s / phi) | tanh: tanh(s / phi);
+# boundary_layer: phi of saturation and tanh (scalar or per joint).
+# Every number not set here is the class's own default (the paper's: neurosmc.paper); --cfg job prints them.

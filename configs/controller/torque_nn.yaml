@@ -5,9 +5,5 @@ defaults:
   - _self_
 
 _target_: neurosmc.control.TorqueCompensationController
-lam: 10.0
-Kc: 1.0
-Ks: 100.0
-switching: sign        # sign | saturation | tanh
-boundary_layer: 0.05   # phi of saturation and tanh
-network_inputs: trajectory   # trajectory (q_d, dq_d, ddq_d) | error (e, de)
+# lam, Kc, Ks, switching, boundary_layer, network_inputs: as controller=nsmc.
+# Every number not set here is the class's own default (the paper's: neurosmc.paper); --cfg job prints them.

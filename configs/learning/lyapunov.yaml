@@ -5,5 +5,5 @@ defaults:
   - _self_
 
 _target_: neurosmc.learning.LyapunovLearning
-gamma: 1.0        # Gamma >= 0 (0: the network stays at its initial weights, as learning=fixed)
+# gamma: Gamma >= 0 (0: the network stays at its initial weights, as learning=fixed)
 dt: ${sim.dt}     # the control period the law is discretised over

@@ -4,5 +4,6 @@ defaults:
   - _self_
 
 _target_: neurosmc.learning.MomentumFeedbackLearning
-learning_rate: 0.002   # eta' = eta * lambda with the paper's eta = 0.0002; 0.0002 is the literal reading
-momentum: 0.9
+# learning_rate: eta' = eta * lambda with the paper's eta = 0.0002 (variant=readings/literal_rate: eta itself);
+# momentum: alpha of eq. (26).
+# Every number not set here is the class's own default (the paper's: neurosmc.paper); --cfg job prints them.

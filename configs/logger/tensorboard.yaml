@@ -6,6 +6,6 @@ defaults:
 
 _target_: neurosmc.loggers.TensorBoardLogger
 _partial_: true
-every: 10             # log every k-th control sample
-seeds_shown: [0, 1, 2]
-csv: false           # true: the same scalars in scalars.csv too (a row per logged sample, for pandas)
+# every: log every k-th control sample; seeds_shown: the seeds drawn one by one beside the band;
+# csv: true: the same scalars in scalars.csv too (a row per logged sample, for pandas).
+# The numbers are TensorBoardLogger's defaults (--cfg job prints them).

@@ -5,6 +5,6 @@ defaults:
 
 _target_: neurosmc.networks.GaussianRBFNetwork
 _partial_: true
-hidden_units: 32      # Gaussian units H
-width: 1.0            # initial sigma, in units of sqrt(inputs) / 2 of the scaled input
-learn_centres: false  # true: centres and widths learn too (else only the output layer)
+# hidden_units: Gaussian units H; width: initial sigma, in units of sqrt(inputs) / 2 of the scaled input;
+# learn_centres: true: centres and widths learn too (else only the output layer).
+# Every number not set here is the class's own default; --cfg job prints them.

@@ -5,6 +5,6 @@ defaults:
 
 _target_: neurosmc.networks.MLPNetwork
 _partial_: true
-hidden: [16]        # one or two hidden layer widths, e.g. [16, 16]
-activation: tanh    # tanh | relu
-init_scale: 1.0     # hidden weights ~ N(0, init_scale^2 / fan-in)
+# hidden: the hidden layers' widths, e.g. [16, 16]; activation: tanh | relu;
+# init_scale: hidden weights ~ N(0, init_scale^2 / fan-in).
+# Every number not set here is the class's own default; --cfg job prints them.

@@ -5,5 +5,6 @@ defaults:
 
 _target_: neurosmc.networks.RBFLikeNetwork
 _partial_: true
-hidden_units: 6
-hidden_map: random   # random (V, c ~ N(0,1) per seed) | offset (c spread over [-2, 2]) | identical (literal)
+# hidden_units: the paper's 6; hidden_map: random (V, c ~ N(0,1) per seed) | offset (c spread over
+# [-2, 2]) | identical (the literal reading).
+# Every number not set here is the class's own default (the paper's: neurosmc.paper); --cfg job prints them.

@@ -14,7 +14,7 @@ friction:                      # eq. (41) with the URDF's own joint dynamics: da
   _target_: neurosmc.robot.JointFriction
   k1: 0.003
   k2: 0.0
-  argument: velocity
+  # argument: velocity (JointFriction's default)
 # on the slanted circle's start (found by damped least squares from the ready pose
 # [0, -pi/4, 0, -3pi/4, 0, pi/2, pi/4]); redundant: the circle is resolved nearest this configuration
 q0: [0.338561, 0.056043, 0.309852, -1.299625, 0.030716, 2.500311, 0.785398]

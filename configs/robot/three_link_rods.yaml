@@ -9,7 +9,5 @@ model:
   end_effector: ee_link
 friction:                      # eq. (41): f = sign(x) (k1 |x| + k2)
   _target_: neurosmc.robot.JointFriction
-  k1: 1.0
-  k2: 1.0
-  argument: velocity           # velocity (physical) | position (eq. 41 as printed)
-q0: [0.6378, 0.8260, -1.2445]  # the paper's initial joint angles (on the circle's start; the IK elbow branch)
+  # k1, k2: JointFriction's defaults; argument: velocity (physical) | position (eq. 41 as printed)
+q0: ${paper:Q0}                # the paper's initial joint angles (neurosmc.paper: on the circle's start, the IK elbow branch)

@@ -6,5 +6,5 @@ defaults:
 path:
   _target_: neurosmc.trajectories.JointSinusoid
   amplitude: 0.2              # rad, one value or one per joint
-  angular_rate: 1.0            # rad/s, per joint (or one value)
+  # angular_rate (rad/s, per joint or one value): JointSinusoid's default
 q0: ${robot.q0}                 # the arm's start configuration (its robot option's); it picks the IK branch

@@ -5,8 +5,5 @@ defaults:
 
 path:
   _target_: neurosmc.trajectories.SlantedCircle
-  center: [0.408, 0.408, 0.66]
-  radius: 0.2
-  tilt: -0.7853981633974483    # -pi/4
-  angular_rate: 1.0
+  # center, radius (m), tilt (rad), angular_rate (rad/s): SlantedCircle's defaults, eq. (40)
 q0: ${robot.q0}                 # the arm's start configuration (its robot option's); it picks the IK branch

@@ -13,10 +13,12 @@ from collections.abc import Mapping, Sequence
 
 import torch
 
+from neurosmc import paper
 from neurosmc.control.arm_model import ArmModel, ModelError
 from neurosmc.control.gains import shown_gain
 from neurosmc.control.pd import ProportionalDerivativeGains
 from neurosmc.control.sliding_mode import ControlOutput, SlidingModeController, sliding_surface
+from neurosmc.control.switching import BOUNDARY_LAYER
 
 
 @dataclasses.dataclass(frozen=True)
@@ -84,9 +86,9 @@ class ModelSlidingModeController(SlidingModeController):
 
     uses_measurement = True
 
-    def __init__(self, lam: float = 10.0, Ks: float | Sequence[float] = 100.0, switching: str = "sign",
-                 boundary_layer: float | Sequence[float] = 0.05, model_error: Mapping | ModelError | None = None,
-                 robot=None, friction=None):
+    def __init__(self, lam: float = paper.LAM, Ks: float | Sequence[float] = paper.KS, switching: str = "sign",
+                 boundary_layer: float | Sequence[float] = BOUNDARY_LAYER,
+                 model_error: Mapping | ModelError | None = None, robot=None, friction=None):
         super().__init__(lam, 0.0, Ks, switching, boundary_layer)
         self.model = _model(robot, model_error, friction)
 

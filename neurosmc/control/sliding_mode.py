@@ -29,8 +29,9 @@ from collections.abc import Sequence
 
 import torch
 
+from neurosmc import paper
 from neurosmc.control.gains import checked_gain, gain_vector, positive_scalar, shown_gain
-from neurosmc.control.switching import SWITCHING, switching_function
+from neurosmc.control.switching import BOUNDARY_LAYER, SWITCHING, switching_function
 
 
 def tracking_errors(q_d: torch.Tensor, qd_d: torch.Tensor, q: torch.Tensor,
@@ -76,8 +77,9 @@ class SlidingModeController:
 
     uses_network = False
 
-    def __init__(self, lam: float = 10.0, Kc: float | Sequence[float] = 1.0, Ks: float | Sequence[float] = 100.0,
-                 switching: str = "sign", boundary_layer: float | Sequence[float] = 0.05):
+    def __init__(self, lam: float = paper.LAM, Kc: float | Sequence[float] = paper.KC,
+                 Ks: float | Sequence[float] = paper.KS, switching: str = "sign",
+                 boundary_layer: float | Sequence[float] = BOUNDARY_LAYER):
         if switching not in SWITCHING:
             raise ValueError(f"switching must be one of {SWITCHING}, got {switching!r}")
         self.lam = positive_scalar(lam, "lambda")
@@ -152,12 +154,12 @@ class NeuroSlidingModeController(SlidingModeController):
 
     def __init__(
         self,
-        lam: float = 10.0,
-        Kc: float | Sequence[float] = 1.0,
-        Ks: float | Sequence[float] = 100.0,
+        lam: float = paper.LAM,
+        Kc: float | Sequence[float] = paper.KC,
+        Ks: float | Sequence[float] = paper.KS,
         network_inputs: str = "trajectory",
         switching: str = "sign",
-        boundary_layer: float | Sequence[float] = 0.05,
+        boundary_layer: float | Sequence[float] = BOUNDARY_LAYER,
     ):
         super().__init__(lam, Kc, Ks, switching, boundary_layer)
         if network_inputs not in self.INPUTS:

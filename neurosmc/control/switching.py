@@ -13,6 +13,7 @@ from __future__ import annotations
 import torch
 
 SWITCHING = ("sign", "saturation", "tanh")
+BOUNDARY_LAYER = 0.05  # φ of saturation and tanh, rad/s (the paper switches by sign: no φ)
 
 
 def switching_function(s: torch.Tensor, kind: str, boundary_layer: torch.Tensor | float) -> torch.Tensor:

@@ -27,6 +27,7 @@ from __future__ import annotations
 import torch
 from torch import nn
 
+from neurosmc import paper
 from neurosmc.control import ControlOutput
 from neurosmc.learning.rule import LearningRule, Tensors, masked_step, per_seed
 
@@ -42,7 +43,7 @@ class MomentumFeedbackLearning(LearningRule):
         momentum: α (default 0.9), in [0, 1); a (B,) tensor: one per seed.
     """
 
-    def __init__(self, learning_rate: float | torch.Tensor = 0.002, momentum: float | torch.Tensor = 0.9):
+    def __init__(self, learning_rate: float | torch.Tensor = paper.LEARNING_RATE, momentum: float | torch.Tensor = 0.9):
         super().__init__()
         rate = torch.as_tensor(learning_rate, dtype=torch.float64).detach().clone()
         if rate.dim() > 1 or not bool(torch.isfinite(rate).all()) or bool((rate < 0).any()):

@@ -16,6 +16,8 @@ from collections.abc import Sequence
 import torch
 from torch import nn
 
+from neurosmc import paper
+
 HIDDEN_MAPS = ("random", "offset", "identical")
 
 
@@ -44,7 +46,7 @@ class RBFLikeNetwork(nn.Module):
         seeds: Sequence[int],
         n_inputs: int,
         n_outputs: int,
-        hidden_units: int = 6,
+        hidden_units: int = paper.HIDDEN_UNITS,
         hidden_map: str = "random",
         dtype: torch.dtype = torch.float64,
         device: str | torch.device = "cpu",

@@ -62,6 +62,22 @@ def register_schemas() -> None:
 register_schemas()
 
 
+def paper_value(name: str):
+    """The ``paper`` resolver: ``${paper:Q0}`` in a config is :data:`neurosmc.paper.Q0` (a tuple
+    as a list), so the configs read the paper's numbers from their one definition."""
+    from neurosmc import paper
+
+    if not name.isupper() or not hasattr(paper, name):
+        known = ", ".join(k for k in vars(paper) if k.isupper())
+        raise ConfigError(f"${{paper:{name}}}: neurosmc.paper has no {name} (it has {known})")
+    value = getattr(paper, name)
+    return list(value) if isinstance(value, tuple) else value
+
+
+if not OmegaConf.has_resolver("paper"):
+    OmegaConf.register_new_resolver("paper", paper_value)
+
+
 def compose(config_name: str = "run", overrides: Sequence[str] = (), config_dir: str | Path | None = None,
             hydra: bool = False) -> DictConfig:
     """The config ``python experiments/<config_name>.py <overrides>`` runs, composed here (Hydra's

@@ -10,6 +10,7 @@ import torch
 from neurosmc.codegen.arrays import UNROLL_LIMIT
 from neurosmc.simulation.integrators import INTEGRATORS
 
+DEFAULT_SUBSTEPS = 2  # plant steps per control sample when neither substeps nor plant_dt is given
 MAX_SAMPLES = 50_000_000  # control samples of one run (14 h at 1 ms): a (T, 3n) reference of 3.6 GB at n = 3
 
 
@@ -18,7 +19,7 @@ class SimulationSettings:
     """Args:
         dt: control period in seconds (zero-order hold on τ).
         duration: simulated time T; must be a whole number of control periods.
-        substeps: plant integration steps per control period (default 2).
+        substeps: plant integration steps per control period (default :data:`DEFAULT_SUBSTEPS`, 2).
         plant_dt: the plant step instead (dt must be an integer multiple of it); give one of
             ``substeps`` and ``plant_dt``, or both when they agree.
         integrator: ``rk4`` or ``semi_implicit_euler``.
@@ -68,7 +69,7 @@ class SimulationSettings:
         if self.substeps is not None and (int(self.substeps) != self.substeps or self.substeps < 1):
             raise ValueError(f"substeps must be a positive integer, got {self.substeps}")
         if self.plant_dt is None:
-            object.__setattr__(self, "substeps", int(self.substeps or 2))
+            object.__setattr__(self, "substeps", int(self.substeps or DEFAULT_SUBSTEPS))
             object.__setattr__(self, "plant_dt", self.dt / self.substeps if self.dt > 0 else 0.0)
         if not all(math.isfinite(x) and x > 0 for x in (self.dt, self.plant_dt, self.duration)):
             raise ValueError(
