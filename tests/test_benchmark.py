@@ -7,7 +7,8 @@ import json
 import pytest
 import torch
 
-from experiments import benchmark, docs_pages, records, roofline
+from benchmarks import benchmark, records, roofline
+from experiments import docs_pages
 from neurosmc.codegen import cpu_kernel
 
 pytestmark = pytest.mark.slow  # processes end to end: left out of make test-fast
@@ -116,7 +117,7 @@ def test_the_readme_benchmark_tables_are_the_committed_records():
     assert {"throughput", "networks", "memory", "targets", "reproduce", "grid"} <= set(blocks)
     for name, content in blocks.items():
         assert content == records.block(name), f"the documentation's {name} block differs from its record: " \
-                                               "python experiments/benchmark.py --readme"
+                                               "python -m benchmarks.benchmark --readme"
         named = [p for p in records.RESULTS.glob("*.json") if f"benchmarks/results/{p.name}" in content]
         assert named, f"the {name} block names no committed record"
 
@@ -132,7 +133,7 @@ def test_mujoco_model_from_the_same_urdf_matches_ours():
     """The benchmark's MuJoCo peer simulates the same arm: its M(q) and C q̇ + G agree with ours
     (and so with Pinocchio) up to the 1e-9 kg m² MuJoCo needs for a slender rod's axial moment."""
     pytest.importorskip("mujoco")
-    from experiments import throughput
+    from benchmarks import throughput
 
     check = throughput.mujoco_matches(samples=8)
     assert check["max_mass_matrix_difference"] < 1e-7
@@ -174,7 +175,7 @@ def test_peer_loops_run_the_same_closed_loop(monkeypatch):
     import numpy as np
     import torch
 
-    from experiments import throughput
+    from benchmarks import throughput
 
     num_samples = 40
     _, reference = throughput.reference_arrays(num_samples)

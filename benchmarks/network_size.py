@@ -2,7 +2,7 @@
 with an empty kernel cache, so that the build is timed and the compiler's memory is this
 process's children's alone):
 
-    python experiments/network_size.py --network mlp --hidden 64 64 --batch 1024 --seconds 3
+    python -m benchmarks.network_size --network mlp --hidden 64 64 --batch 1024 --seconds 3
 
 Prints one JSON object: learned parameters, the flops of one sample's products (the network's
 forward pass and its VJP, counted by ``torch.utils.flop_counter``: 2 per multiply-add), the kernel's
@@ -25,20 +25,17 @@ import json
 import resource
 import statistics
 import sys
-from pathlib import Path
 
-sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
+import torch
 
-import torch  # noqa: E402
-
-from experiments import throughput as tp  # noqa: E402
-from neurosmc.control import NeuroSlidingModeController  # noqa: E402
-from neurosmc.experiment import build_plant, make_network  # noqa: E402
-from neurosmc.learning import MomentumFeedbackLearning  # noqa: E402
-from neurosmc.networks import MLPNetwork, RBFLikeNetwork, learned_parameters  # noqa: E402
-from neurosmc.robot import JointFriction  # noqa: E402
-from neurosmc.simulation import SimulationSettings, simulate  # noqa: E402
-from neurosmc.simulation.control_sample import control_sample  # noqa: E402
+from benchmarks import throughput as tp
+from neurosmc.control import NeuroSlidingModeController
+from neurosmc.experiment import build_plant, make_network
+from neurosmc.learning import MomentumFeedbackLearning
+from neurosmc.networks import MLPNetwork, RBFLikeNetwork, learned_parameters
+from neurosmc.robot import JointFriction
+from neurosmc.simulation import SimulationSettings, simulate
+from neurosmc.simulation.control_sample import control_sample
 
 PROBE_SAMPLES = 50  # the short run that sets the samples of the timed ones
 # η′ by network: the rule's default for the paper's; for the MLPs one at which their seeds stay on

@@ -1,6 +1,6 @@
 """The benchmark's records: what each run measured, on which machine, with which versions.
 
-A run of ``experiments/benchmark.py`` writes one JSON file to ``benchmarks/results/`` (committed):
+A run of ``benchmarks/benchmark.py`` writes one JSON file to ``benchmarks/results/`` (committed):
 ``{"date", "machine": {cpu, isa, doubles_per_vector, cores, logical_cpus, mhz}, "versions":
 {python, torch, numpy, mujoco, pinocchio, commit}, "results": [one dict per section]}``. The
 documentation's benchmark tables (on any page: the README, ``docs/``) sit between ``<!--
@@ -173,7 +173,7 @@ def _targets(directory: Path) -> str:
 def block(name: str, directory: Path = RESULTS) -> str:
     """The documentation's block ``name`` (``throughput``, ``networks``, ``memory``, ``targets``) as
     generated from the records."""
-    from experiments.benchmark import grid_markdown, memory_markdown, networks_markdown, reproduce_markdown
+    from benchmarks.render import grid_markdown, memory_markdown, networks_markdown, reproduce_markdown
 
     if name == "targets":
         sources = [source_line(found[0], found[1]) for section in ("networks", "throughput")
@@ -181,7 +181,7 @@ def block(name: str, directory: Path = RESULTS) -> str:
         return "\n\n".join([*sources, _targets(directory)]) + "\n"
     found = newest(name, directory)
     if found is None:
-        return f"No {name} record yet: `python experiments/benchmark.py --section {name}` writes one.\n"
+        return f"No {name} record yet: `python -m benchmarks.benchmark --section {name}` writes one.\n"
     path, record, result = found
     if name == "throughput":
         body = _pivot(result) + "\n\n" + _ratios(result)

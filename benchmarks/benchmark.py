@@ -1,8 +1,8 @@
 """Benchmarks, printed as tables (and written as markdown, JSON and a figure).
 
-    python experiments/benchmark.py                                  # all sections
-    python experiments/benchmark.py --section throughput --batch-sizes 1 64 1024
-    python experiments/benchmark.py --section logging --repeats 5 --duration 1.0
+    python -m benchmarks.benchmark                                  # all sections
+    python -m benchmarks.benchmark --section throughput --batch-sizes 1 64 1024
+    python -m benchmarks.benchmark --section logging --repeats 5 --duration 1.0
 
 Sections:
   throughput  control samples per second (seeds × samples / wall time) of the full closed loop
@@ -34,7 +34,7 @@ Sections:
   networks    the network's size against the fused kernel: for the paper's network and the MLP
               at [16], [64], [64, 64] and [256, 256] (tanh, every layer learning), neuro-SMC at
               --network-seeds seeds, each in a process of its own with an empty kernel cache
-              (experiments/network_size.py): learned weights, the kernel's build time and the
+              (benchmarks/network_size.py): learned weights, the kernel's build time and the
               compiler's peak memory, samples/s unwatched, and the share of the cores' arithmetic
               peak that the products of the network's forward pass and VJP reach (flops counted
               by torch.utils.flop_counter, 2 per multiply-add; the peak: cores x 2 FMA units x
@@ -63,7 +63,8 @@ from pathlib import Path
 
 import torch
 
-from experiments import records
+from benchmarks import records
+from benchmarks.render import _cpu_name, _row_line, to_markdown
 from neurosmc import paper
 from neurosmc.codegen import torch_api
 from neurosmc.control import NeuroSlidingModeController
@@ -77,6 +78,9 @@ from neurosmc.plots.throughput import figure_throughput
 from neurosmc.robot import JointFriction, RigidBodyRobot, asset_path
 from neurosmc.simulation import SimulationSettings
 from neurosmc.trajectories import SlantedCircle
+
+ROOT = Path(__file__).resolve().parent.parent
+EXPERIMENTS = ROOT / "experiments"  # the entry scripts the benchmark runs as a user would
 
 PAPER_Q0 = paper.Q0
 
@@ -119,7 +123,7 @@ def logging_overhead(duration: float, num_seeds: int, repeats: int, every: int, 
     """Wall time of the neuro-SMC loop as run.py runs it (metrics, the figures' recorder, default
     options: the fused kernel) without a logger and with TensorBoardLogger(every); ``eager``: the
     eager loop instead."""
-    from experiments import throughput as tp
+    from benchmarks import throughput as tp
 
     plant, reference, settings, q0, seeds = _paper_setup(duration, num_seeds, eager)
     labels = ("no logger", f"tensorboard, every {every}")
@@ -143,7 +147,7 @@ def logging_overhead(duration: float, num_seeds: int, repeats: int, every: int, 
 def monitors_overhead(duration: float, num_seeds: int, repeats: int) -> dict:
     """Wall time of the neuro-SMC loop as run.py runs it, its metrics without the stability
     monitors (``metrics.stability=false``) and with them (the default)."""
-    from experiments import throughput as tp
+    from benchmarks import throughput as tp
 
     plant, reference, settings, q0, seeds = _paper_setup(duration, num_seeds)
     labels = ("metrics.stability=false", "metrics.stability=true")
@@ -185,7 +189,7 @@ def throughput(batch_sizes: list[int], seconds: float, threads: int, max_python_
                paths: tuple[str, ...] = ("fast", "eager"), devices: tuple[str, ...] = ("cpu",),
                echo=print) -> dict:
     """Every method at every batch size; rows as dicts (see the module docstring)."""
-    from experiments import throughput as tp
+    from benchmarks import throughput as tp
 
     rows = []
     torch_dtypes = {"float64": torch.float64, "float32": torch.float32}
@@ -258,43 +262,9 @@ def throughput(batch_sizes: list[int], seconds: float, threads: int, max_python_
             "mujoco_check": check, "rows": rows}
 
 
-def _row_line(r: dict) -> str:
-    rate = "—" if r["samples_per_s"] is None else f"{r['samples_per_s']:.3g}"
-    return f"  B={r['batch']:<6} {r['method']:<40} {rate:>10} samples/s  {r['note']}"
-
-
-def _cpu_name() -> str:
-    try:
-        for line in Path("/proc/cpuinfo").read_text().splitlines():
-            if line.startswith("model name"):
-                return line.split(":", 1)[1].strip() + f" ({os.cpu_count()} logical CPUs)"
-    except OSError:
-        pass
-    return f"{os.cpu_count()} logical CPUs"
-
-
-def throughput_markdown(result: dict) -> str:
-    setup = result["setup"]
-    lines = [f"### throughput (control samples/s; {setup['cpu']}, {setup['threads']} threads, torch {setup['torch']})",
-             ""]
-    if result.get("mujoco_check"):
-        c = result["mujoco_check"]
-        lines += [f"MuJoCo's model against ours: max |ΔM| = {c['max_mass_matrix_difference']:.1e}, "
-                  f"max |Δ(C q̇ + G)| = {c['max_bias_difference']:.1e} at 16 random states.", ""]
-    lines += ["| B | method | samples/s | ratio to best neurosmc f64 | compile (s) | memory/seed | note |",
-              "|---|---|---|---|---|---|---|"]
-    for r in result["rows"]:
-        rate = "—" if r["samples_per_s"] is None else f"{r['samples_per_s']:.3g}"
-        ratio = "—" if r.get("ratio_to_best_neurosmc_f64") is None else f"{r['ratio_to_best_neurosmc_f64']:.3g}"
-        compile_s = f"{r['compile_s']:.1f}" if r["compile_s"] else ""
-        memory = f"{r['memory_per_seed_bytes'] / 1024:.1f} KiB" if r["memory_per_seed_bytes"] else ""
-        lines.append(f"| {r['batch']} | {r['method']} | {rate} | {ratio} | {compile_s} | {memory} | {r['note']} |")
-    return "\n".join(lines) + "\n"
-
-
 def constants_section(batch: int, repeats: int) -> dict:
     """What passing the components' constants as data costs, at ``batch`` seeds."""
-    from experiments import throughput as tp
+    from benchmarks import throughput as tp
 
     num_samples = 2000
     cost = tp.constants_cost(batch, num_samples, repeats)
@@ -312,11 +282,11 @@ def memory_section(durations: list[float], num_seeds: int, echo=print) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         # a short run first builds the kernel (its size does not depend on T): the compiler, a child
         # process whose memory the measured runs would otherwise count, does not run in them
-        subprocess.run([sys.executable, str(Path(__file__).resolve().parent / "run.py"), f"hydra.run.dir={tmp}/warm",
+        subprocess.run([sys.executable, str(EXPERIMENTS / "run.py"), f"hydra.run.dir={tmp}/warm",
                         f"sim.num_seeds={num_seeds}", "sim.duration=0.01"], check=True, capture_output=True)
         for duration in durations:
             out = Path(tmp) / f"T{duration:g}"
-            command = [sys.executable, str(Path(__file__).resolve().parent / "run.py"), f"hydra.run.dir={out}",
+            command = [sys.executable, str(EXPERIMENTS / "run.py"), f"hydra.run.dir={out}",
                        f"sim.num_seeds={num_seeds}", f"sim.duration={duration}"]
             start = time.perf_counter()
             with open(Path(tmp) / "stderr.txt", "w") as stderr:
@@ -340,17 +310,6 @@ def memory_section(durations: list[float], num_seeds: int, echo=print) -> dict:
     for row in rows:
         row["rss_ratio_to_first"] = row["peak_rss_mib"] / first
     return {"section": "memory", "setup": {"num_seeds": num_seeds, "durations_s": durations}, "rows": rows}
-
-
-def memory_markdown(result: dict) -> str:
-    lines = [f"### memory (run.py, default options, B = {result['setup']['num_seeds']})", "",
-             "| T (s) | control samples | peak RSS (MiB) | ratio to the first | wall (s) | loop (s) | written (MiB) |",
-             "|---|---|---|---|---|---|---|"]
-    for r in result["rows"]:
-        lines.append(f"| {r['duration_s']:g} | {r['samples']} | {r['peak_rss_mib']:.0f} "
-                     f"| {r['rss_ratio_to_first']:.2f} | {r['wall_s']:.1f} | {r['loop_s']:.1f} "
-                     f"| {r['written_mib']:.1f} |")
-    return "\n".join(lines) + "\n"
 
 
 NETWORKS = (("the paper's RBF-like network (6 hidden)", "rbf_like", ()), ("mlp [16]", "mlp", (16,)),
@@ -383,8 +342,8 @@ def network_section(batch: int, seconds: float, repeats: int, echo=print) -> dic
     and torch's), after a process that built only the probes (so the compiler's precompiled
     header exists, as on any machine that has built one kernel, and the measured process's
     compiler is the network kernel's alone). Beside each, in this process: the traffic floors of
-    its learned arrays (:mod:`experiments.roofline`), against the peak measured here."""
-    from experiments import roofline
+    its learned arrays (:mod:`benchmarks.roofline`), against the peak measured here."""
+    from benchmarks import roofline
     from neurosmc.codegen.cpu_kernel import available_cores
 
     peak = peak_flops()
@@ -398,11 +357,11 @@ def network_section(batch: int, seconds: float, repeats: int, echo=print) -> dic
             env = {**os.environ, "NEUROSMC_CACHE_DIR": f"{cache}/neurosmc", "TORCHINDUCTOR_CACHE_DIR": f"{cache}/torch"}
             subprocess.run([sys.executable, "-c", _WARM_UP], capture_output=True, check=True, env=env,
                            cwd=Path(__file__).resolve().parent.parent)
-            command = [sys.executable, str(Path(__file__).resolve().parent / "network_size.py"), "--network", network,
+            command = [sys.executable, "-m", "benchmarks.network_size", "--network", network,
                        "--batch", str(batch), "--seconds", str(seconds), "--repeats", str(repeats)]
             if hidden:
                 command += ["--hidden", *map(str, hidden)]
-            done = subprocess.run(command, capture_output=True, text=True, env=env)
+            done = subprocess.run(command, capture_output=True, text=True, env=env, cwd=ROOT)
         if done.returncode != 0:
             raise RuntimeError(f"{label}: {done.stderr.strip().splitlines()[-1:]}")
         row = {"network": label, "hidden": list(hidden), **json.loads(done.stdout.strip().splitlines()[-1])}
@@ -427,41 +386,11 @@ def network_section(batch: int, seconds: float, repeats: int, echo=print) -> dic
             "rows": rows}
 
 
-def networks_markdown(result: dict) -> str:
-    setup = result["setup"]
-    measured = setup.get("measured_flops_per_s")
-    nominal = ""
-    if setup.get("flops_per_s"):
-        nominal = (f"; nominal {setup['flops_per_s'] / 1e9:.1f} GFlop/s = {setup['cores']} cores x 2 FMA x "
-                   f"{setup['doubles_per_vector']} doubles x 2 x {setup['mhz']:.0f} MHz")
-    each = setup.get("measured_flops_per_s_each", [])
-    spread = f", the highest of {len(each)} measurements from {min(each) / 1e9:.1f}" if len(each) > 1 else ""
-    peak = (f"; peak {measured / 1e9:.1f} GFlop/s measured on {setup['threads']} threads{spread}{nominal}" if measured
-            else nominal)
-    lines = [f"### networks (neuro-SMC, B = {setup['batch']}, float64{peak})", ""]
-    floors = all("floor_fewest_passes" in r for r in result["rows"])
-    header = ("| network | learned weights | kernel build (s) | compiler peak (MiB) | samples/s | product flops "
-              "per sample | share of peak | η′ | seeds diverged |")
-    if floors:
-        header += " traffic floor, the kernel's 4 passes | the fewest passes (3) |"
-    lines += [header, "|---" * header.count(" | ") + "|---|"]
-    for r in result["rows"]:
-        share = "—" if r["peak_share"] is None else f"{100 * r['peak_share']:.1f}%"
-        line = (f"| {r['network']} | {r['learned_parameters']} | {r['build_s']:.1f} | "
-                f"{r['compiler_peak_mib']:.0f} | {r['samples_per_s']:.3g} | {r['product_flops_per_sample']} "
-                f"| {share} | {r.get('learning_rate', '—')} | {r.get('diverged', '—')} of {setup['batch']} |")
-        if floors:
-            line += "".join(f" {r[k]['samples_per_s']:.3g} ({100 * r[k]['peak_share']:.0f}%) |"
-                            for k in ("floor_kernel_passes", "floor_fewest_passes"))
-        lines.append(line)
-    return "\n".join(lines) + "\n"
-
-
 def reproduce_section(repeats: int, echo=print) -> dict:
     """experiments/reproduce.py with default options: its first run with an empty kernel cache of
     this project's (torch's compiler caches as they are), then ``repeats`` runs with it cached."""
     rows = []
-    script = Path(__file__).resolve().parent / "reproduce.py"
+    script = EXPERIMENTS / "reproduce.py"
     with tempfile.TemporaryDirectory() as tmp:
         env = {**os.environ, "NEUROSMC_CACHE_DIR": f"{tmp}/cache"}
         for run in range(1 + repeats):
@@ -485,7 +414,7 @@ def grid_section(seeds: int, repeats: int, echo=print) -> dict:
     as a Hydra multirun (one job per cell, Hydra's basic launcher), both on ``seeds`` seeds and
     otherwise default options, as processes with the kernels cached (a first run of each builds
     them); ``repeats`` alternating pairs."""
-    script = str(Path(__file__).resolve().parent / "run.py")
+    script = str(EXPERIMENTS / "run.py")
     cells = math.prod(len(v) for v in GRID.values())
     literal = "{" + ", ".join(f"{k}: [{', '.join(map(str, v))}]" for k, v in GRID.items()) + "}"
     commands = {
@@ -509,46 +438,6 @@ def grid_section(seeds: int, repeats: int, echo=print) -> dict:
                     echo(f"  {name}: {wall:.1f} s")
     return {"section": "grid", "setup": {"grid": GRID, "cells": cells, "seeds_per_cell": seeds, "repeats": repeats},
             "rows": rows}
-
-
-def grid_markdown(result: dict) -> str:
-    setup = result["setup"]
-    walls = {v: [r["wall_s"] for r in result["rows"] if r["variant"] == v] for v in ("grid", "multirun")}
-    grid, multirun = statistics.median(walls["grid"]), statistics.median(walls["multirun"])
-    keys = " x ".join(f"{k} ({len(v)})" for k, v in setup["grid"].items())
-    return (f"### grid ({setup['cells']} cells of {keys}, {setup['seeds_per_cell']} seeds each, run.py defaults)\n\n"
-            "| how | wall time (s), median of " + str(len(walls["grid"])) + " | |\n|---|---|---|\n"
-            f"| `grid=` (one batch of {setup['cells'] * setup['seeds_per_cell']} seeds) | {grid:.1f} | "
-            f"{multirun / grid:.1f}x faster |\n"
-            f"| `--multirun` (one job per cell) | {multirun:.1f} | |\n")
-
-
-def reproduce_markdown(result: dict) -> str:
-    cached = [r["wall_s"] for r in result["rows"] if r["cache"] == "cached"]
-    first = [r["wall_s"] for r in result["rows"] if r["cache"] == "empty"]
-    span = f"{min(cached):.1f}–{max(cached):.1f} s over {len(cached)} runs" if len(cached) > 1 else f"{cached[0]:.1f} s"
-    return ("### reproduce (experiments/reproduce.py, default options)\n\n"
-            f"**{span}** with its kernels cached; {first[0]:.1f} s for the first run, which builds them.\n")
-
-
-def to_markdown(result: dict) -> str:
-    if result["section"] == "reproduce":
-        return reproduce_markdown(result)
-    if result["section"] == "throughput":
-        return throughput_markdown(result)
-    if result["section"] == "memory":
-        return memory_markdown(result)
-    if result["section"] == "networks":
-        return networks_markdown(result)
-    if result["section"] == "grid":
-        return grid_markdown(result)
-    setup = ", ".join(f"{k}={v}" for k, v in result["setup"].items())
-    lines = [f"### {result['section']} ({setup})", "", "| variant | median wall time (s) | overhead |", "|---|---|---|"]
-    for row in result["rows"]:
-        spread = row.get("overhead_range")
-        within = f" ({100 * spread[0]:+.1f}% to {100 * spread[1]:+.1f}%)" if spread else ""
-        lines.append(f"| {row['variant']} | {row['median_s']:.3f} | {100 * row['overhead']:+.1f}%{within} |")
-    return "\n".join(lines) + "\n"
 
 
 def main(argv: list[str] | None = None) -> int:
