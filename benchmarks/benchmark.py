@@ -88,7 +88,7 @@ PAPER_Q0 = paper.Q0
 def _paper_setup(duration: float, num_seeds: int, eager: bool = False):
     """(plant, reference, settings, q0, seeds) of the neuro-SMC loop as run.py runs it on the paper's arm."""
     robot = RigidBodyRobot.from_urdf(asset_path("three_link_rods.urdf"))
-    settings = SimulationSettings(duration=duration, fast=False if eager else "auto")
+    settings = SimulationSettings(duration=duration, backend="eager" if eager else "auto")
     q0 = torch.tensor(PAPER_Q0)
     reference = build_reference(robot, SlantedCircle(), settings, q0)
     seeds = list(range(num_seeds))
@@ -465,7 +465,7 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--every", type=int, default=10, help="logger cadence (samples)")
     parser.add_argument("--eager", action="store_true", help="logging: run the eager loop (default: as run.py, fused)")
     parser.add_argument("--compiled-plant", action="store_true",
-                        help="throughput: also run the fast path with fuse=false (torch.compile of the plant alone)")
+                        help="throughput: also run backend=compiled (torch.compile of the plant alone)")
     parser.add_argument("--gpu", choices=["auto", "yes", "no"], default="auto",
                         help="throughput: also run neurosmc on the GPU (auto: when there is one)")
     parser.add_argument("--memory-durations", type=float, nargs="+", default=[10.0, 600.0],

@@ -91,7 +91,8 @@ def neurosmc_rate(controller: str, fast: bool, dtype: torch.dtype, batch: int, n
     if reference is None:
         reference = reference_arrays(num_samples)[1]
     robot = RigidBodyRobot.from_urdf(URDF, dtype=dtype, device=device)
-    settings = SimulationSettings(dt=DT, duration=num_samples * DT, substeps=SUBSTEPS, fast=fast, fuse=fuse)
+    backend = ("fused" if fuse else "compiled") if fast else "eager"
+    settings = SimulationSettings(dt=DT, duration=num_samples * DT, substeps=SUBSTEPS, backend=backend)
     seeds = list(range(batch))
     plant = build_plant(robot, JointFriction(K1, K2), seeds)
     q0 = torch.tensor(PAPER_Q0, dtype=dtype, device=device)
@@ -144,7 +145,7 @@ def neurosmc_fast_pair(controller: str, batch: int, num_samples: int, reference,
     from neurosmc.experiment import run_configuration
 
     robot = RigidBodyRobot.from_urdf(URDF)
-    settings = SimulationSettings(dt=DT, duration=num_samples * DT, substeps=SUBSTEPS)  # fast="auto", as run.py
+    settings = SimulationSettings(dt=DT, duration=num_samples * DT, substeps=SUBSTEPS)  # backend="auto", as run.py
     seeds = list(range(batch))
     plant = build_plant(robot, JointFriction(K1, K2), seeds)
     q0 = torch.tensor(PAPER_Q0, dtype=torch.float64)

@@ -44,7 +44,7 @@ hydra:
 
       == Top-level options ==
       seed=0               seeds seed .. seed + sim.num_seeds - 1 (sim.num_seeds=32 seeds in one batch)
-      sim.duration=10      simulated seconds (sim.dt, sim.dtype, sim.fast, sim.num_threads: see sim below)
+      sim.duration=10      simulated seconds (sim.dt, sim.dtype, sim.backend, sim.num_threads: see sim below)
       figures=true         false: no PNG figures (metrics, tables and logs only)
       animation=false      true: arm.gif, the recorded seed's arm following the path (reproduce: true)
       compare=false        true: the SMC half (learning rate 0) beside the learning half on the same seeds (reproduce: true)

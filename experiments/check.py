@@ -5,7 +5,7 @@
 It takes run.py's overrides, builds the components and the kernel the run would build (so the run
 then loads it from the cache), and prints one line: ``fused: ...`` (exit status 0) or ``not fused:
 <the reason>`` (exit status 1; the run would fall back to the eager loop, or fail under
-sim.fast=true), each with the components' per-seed state (``state: controller.integral (3,)``, or
+sim.backend=fused), each with the components' per-seed state (``state: controller.integral (3,)``, or
 ``none``). A bad override, or a component outside a protocol (one that changes itself when
 called), is one ``error:`` line and exit status 2, as for run.py.
 """

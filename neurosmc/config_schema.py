@@ -248,8 +248,7 @@ class SimConfig:
     device: str = "cpu"
     num_threads: Any = "auto"  # auto or a positive integer
     trace_plant: bool = of(SimulationSettings, "trace_plant")
-    fast: Any = of(SimulationSettings, "fast")  # auto, true or false
-    fuse: bool = of(SimulationSettings, "fuse")
+    backend: str = of(SimulationSettings, "backend")  # auto | fused | compiled | eager
     unroll_limit: int = of(SimulationSettings, "unroll_limit")
 
 

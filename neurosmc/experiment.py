@@ -126,7 +126,7 @@ def execution(result: SimulationResult) -> dict:
     """How a run executed: the path (``fused``, ``compiled`` or ``eager``), the loop's threads and
     the seconds spent building the fused kernel (capturing, generating and compiling it, or
     loading it from the cache), or tracing or compiling the plant; ``kernel``: whether the fused
-    kernel was ``built`` for this run or ``cached``; ``fallback`` says why ``fast="auto"`` ran the
+    kernel was ``built`` for this run or ``cached``; ``fallback`` says why ``backend="auto"`` ran the
     eager loop."""
     out = {"path": result.path, "threads": result.threads, "build_s": round(result.setup_time_s, 4)}
     if result.kernel is not None:
@@ -452,11 +452,12 @@ def check_fast_path(plant: Plant, reference: JointReference, controller, setting
     state = starting_state(controller, batch, n, robot.dtype, robot.device, sensor=plant.sensor,
                            friction=plant.friction)
     shown = describe(state)
-    if settings.fast is True and not settings.fuse and continuous(state):
+    if settings.backend == "compiled" and continuous(state):
         raise ValueError(compiled_plant_refusal(plant))  # as the run refuses it
-    if settings.fast is False or not settings.fuse:
-        return FastPathCheck(False, names, "sim.fast=false runs the eager loop" if settings.fast is False else
-                             "sim.fuse=false compiles the plant alone (the other components run eagerly)", state=shown)
+    if settings.backend in ("eager", "compiled"):
+        return FastPathCheck(False, names, "sim.backend=eager runs the eager loop" if settings.backend == "eager" else
+                             "sim.backend=compiled compiles the plant alone (the other components run eagerly)",
+                             state=shown)
     observers = [metrics if metrics is not None else TrackingMetrics(), TrajectoryRecorder((0,), 1)]
     for observer in observers:
         observer.start(settings.num_samples, batch, n)

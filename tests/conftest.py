@@ -17,6 +17,12 @@ torch.set_num_threads(1)
 ALLOW_MISSING_ORACLES = "NEUROSMC_ALLOW_MISSING_ORACLES"  # =1: a test whose oracle is not installed is skipped
 
 
+def backend(fast) -> str:
+    """The loop's backend for a test parametrised by "fast or not": True the fused kernel, False the
+    eager loop, "auto" as a run's default."""
+    return {True: "fused", False: "eager", "auto": "auto"}[fast]
+
+
 def oracle(module: str):
     """The independent implementation a test checks against (Pinocchio), imported. Missing, the
     test module fails to load: the suite does not pass without its oracles (the dev extra installs

@@ -84,8 +84,8 @@ def test_a_malformed_override_is_run_or_refused_in_one_line(chosen):
         _refusal(chosen, exc)
         return
     documents = []
-    for fast in (False, "auto"):  # the eager loop, then the fused kernel: the same refusal or the same numbers
-        cfg.sim.fast = fast
+    for backend in ("eager", "auto"):  # the eager loop, then the fused kernel: the same refusal or the same numbers
+        cfg.sim.backend = backend
         try:
             spec = RC.from_config(cfg)
         except RC.REFUSALS as exc:

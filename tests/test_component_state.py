@@ -12,7 +12,7 @@ import warnings
 import numpy as np
 import pytest
 import torch
-from conftest import PAPER_Q0, assert_round_off
+from conftest import PAPER_Q0, assert_round_off, backend
 from numpy_loop import closed_loop, moving_starts
 
 from experiments.docs_pages import code_blocks, section
@@ -60,7 +60,7 @@ def _qd0() -> torch.Tensor:
 
 def _simulate(paper_arm, reference, controller, fast, samples=SAMPLES, q0=None, qd0=None, initial_state=None,
               observers=()):
-    settings = SimulationSettings(dt=DT, duration=samples * DT, substeps=2, fast=fast)
+    settings = SimulationSettings(dt=DT, duration=samples * DT, substeps=2, backend=backend(fast))
     recorder = TrajectoryRecorder(tuple(range(SEEDS)), every=1)
     result = simulate(Plant(paper_arm, JointFriction(1.0, 1.0)), reference, controller, settings,
                       _q0() if q0 is None else q0, _qd0() if qd0 is None else qd0, batch=SEEDS,
@@ -232,7 +232,7 @@ def test_a_friction_model_that_declares_a_state_its_call_does_not_take_is_refuse
         def initial_state(self, batch, n, dtype, device):
             return {"z": torch.zeros(batch, n, dtype=dtype, device=device)}
 
-    settings = SimulationSettings(dt=DT, duration=0.01, fast=fast)
+    settings = SimulationSettings(dt=DT, duration=0.01, backend=backend(fast))
     with warnings.catch_warnings():
         warnings.simplefilter("error")  # refused, not run around
         with pytest.raises(ValueError, match="Bristles declares a state .initial_state. but its call takes no state="):
@@ -352,7 +352,8 @@ def test_a_sensor_with_state_runs_fused_equal_to_eager_and_to_numpy(paper_arm, r
         recorder = TrajectoryRecorder(tuple(range(SEEDS)), every=1)
         plant = Plant(paper_arm, JointFriction(1.0, 1.0), sensor=_DifferencingSensor(range(SEEDS)))
         result = simulate(plant, reference, SlidingModeController(switching="tanh", boundary_layer=PHI),
-                          dataclasses.replace(settings, fast=fast), q0, qd0, batch=SEEDS, observers=[recorder])
+                          dataclasses.replace(settings,
+                                              backend=backend(fast)), q0, qd0, batch=SEEDS, observers=[recorder])
         assert result.path == ("fused" if fast else "eager")
         runs[fast] = result, recorder.data
     (fused, fused_data), (eager, eager_data) = runs["auto"], runs[False]
@@ -408,7 +409,8 @@ def test_a_friction_model_with_continuous_state_is_integrated_with_the_arm_on_bo
     for fast in ("auto", False):
         recorder = TrajectoryRecorder(tuple(range(SEEDS)), every=1)
         result = simulate(Plant(paper_arm, _LuGre()), reference, SlidingModeController(switching="tanh",
-                          boundary_layer=PHI), dataclasses.replace(settings, fast=fast), q0, qd0, batch=SEEDS,
+                          boundary_layer=PHI), dataclasses.replace(settings,
+                                                                   backend=backend(fast)), q0, qd0, batch=SEEDS,
                           observers=[recorder])
         assert result.path == ("fused" if fast else "eager")
         results[fast] = result, recorder.data
@@ -432,8 +434,8 @@ def test_a_friction_model_with_continuous_state_is_integrated_with_the_arm_on_bo
 
 
 def test_the_compiled_plant_alone_refuses_a_friction_models_state(paper_arm, reference):
-    settings = SimulationSettings(dt=DT, duration=0.01, fast=True, fuse=False)
-    with pytest.raises(ValueError, match="sim.fuse=false compiles the plant alone, which does not carry _LuGre's"):
+    settings = SimulationSettings(dt=DT, duration=0.01, backend="compiled")
+    with pytest.raises(ValueError, match="sim.backend=compiled compiles the plant alone, which does not carry _LuGre"):
         simulate(Plant(paper_arm, _LuGre()), reference, SlidingModeController(), settings, torch.tensor(PAPER_Q0))
 
 
@@ -466,7 +468,7 @@ def test_a_network_sees_its_controllers_state_on_both_paths(paper_arm, reference
         network = RBFLikeNetwork(list(range(SEEDS)), controller.input_size(3), 3)
         recorder = TrajectoryRecorder(tuple(range(SEEDS)), every=1)
         result = simulate(Plant(paper_arm, JointFriction(1.0, 1.0)), reference, controller,
-                          SimulationSettings(dt=DT, duration=SAMPLES * DT, fast=fast), q0, qd0, batch=SEEDS,
+                          SimulationSettings(dt=DT, duration=SAMPLES * DT, backend=backend(fast)), q0, qd0, batch=SEEDS,
                           network=network, learning=MomentumFeedbackLearning(), observers=[recorder])
         assert result.path == ("fused" if fast else "eager")
         runs[fast] = result, recorder.data, network
@@ -481,7 +483,7 @@ def test_a_network_sees_its_controllers_state_on_both_paths(paper_arm, reference
     network = RBFLikeNetwork(list(range(SEEDS)), plain.input_size(3), 3)
     recorder = TrajectoryRecorder(tuple(range(SEEDS)), every=1)
     simulate(Plant(paper_arm, JointFriction(1.0, 1.0)), reference, plain,
-             SimulationSettings(dt=DT, duration=SAMPLES * DT, fast=False), q0, qd0, batch=SEEDS, network=network,
+             SimulationSettings(dt=DT, duration=SAMPLES * DT, backend="eager"), q0, qd0, batch=SEEDS, network=network,
              learning=MomentumFeedbackLearning(), observers=[recorder])
     assert float((recorder.data["q_n"] - eager_data["q_n"]).abs().max()) > 1e-9
 

@@ -112,16 +112,17 @@ def test_unknown_keys_and_wrong_types_fail_at_composition(override, error):
 
 def test_simulation_settings_follow_the_config():
     default = RC.settings_from(_compose())
-    assert (default.fast, default.trace_plant, default.substeps, default.num_threads) == ("auto", True, 2, None)
-    chosen = RC.settings_from(_compose("sim.fast=true", "sim.trace_plant=false", "sim.substeps=4",
-                                           "sim.num_threads=2"))
-    assert (chosen.fast, chosen.trace_plant, chosen.substeps, chosen.num_threads) == (True, False, 4, 2)
-    assert RC.settings_from(_compose("sim.fast=false")).fast is False
+    assert (default.backend, default.trace_plant, default.substeps, default.num_threads) == ("auto", True, 2, None)
+    chosen = RC.settings_from(_compose("sim.backend=fused", "sim.trace_plant=false", "sim.substeps=4",
+                                       "sim.num_threads=2"))
+    assert (chosen.backend, chosen.trace_plant, chosen.substeps, chosen.num_threads) == ("fused", False, 4, 2)
+    for backend in ("eager", "compiled"):
+        assert RC.settings_from(_compose(f"sim.backend={backend}")).backend == backend
     for bad in ("sim.num_threads=0", "sim.num_threads=two", "sim.num_threads=1.5"):
         with pytest.raises(RC.ConfigError, match="sim.num_threads must be auto or a positive integer"):
             RC.settings_from(_compose(bad))
-    with pytest.raises(ValueError, match="fast must be auto, true or false"):
-        RC.settings_from(_compose("sim.fast=sometimes"))
+    with pytest.raises(ValueError, match="backend must be one of auto, fused, compiled, eager"):
+        RC.settings_from(_compose("sim.backend=sometimes"))
 
 
 def test_multirun_check_expands_sweeps():

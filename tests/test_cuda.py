@@ -48,7 +48,8 @@ def test_fast_path_on_cuda_matches_cpu_eager(paper_arm):
     reference = build_reference(paper_arm, SlantedCircle(), SimulationSettings(duration=0.02), q0)
     outputs = []
     for device, fast in (("cpu", False), ("cuda", True)):
-        settings = SimulationSettings(duration=0.02, fast=fast, fuse=False)  # on a GPU: the compiled plant
+        settings = SimulationSettings(duration=0.02,
+                                      backend="compiled" if fast else "eager")  # on a GPU: the compiled plant
         robot = RigidBodyRobot.from_urdf(asset_path("three_link_rods.urdf"), device=device)
         plant = build_plant(robot, JointFriction(), [0, 1], friction_scale_std=0.2, payload_mass_max=1.0)
         outputs.append(run_configuration(plant, reference, NeuroSlidingModeController(), settings, q0, [0, 1],

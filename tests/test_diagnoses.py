@@ -9,7 +9,7 @@ import warnings
 
 import pytest
 import torch
-from conftest import PAPER_Q0
+from conftest import PAPER_Q0, backend
 from torch import nn
 
 from neurosmc.control import NeuroSlidingModeController
@@ -74,7 +74,7 @@ def _run(paper_arm, reference, factory, fast):
     controller = NeuroSlidingModeController()
     network = make_network(factory, controller, SEEDS, paper_arm, reference)
     return simulate(Plant(paper_arm, JointFriction()), reference, controller,
-                    SimulationSettings(duration=0.01, fast=fast), torch.tensor(PAPER_Q0), batch=len(SEEDS),
+                    SimulationSettings(duration=0.01, backend=backend(fast)), torch.tensor(PAPER_Q0), batch=len(SEEDS),
                     network=network, learning=MomentumFeedbackLearning())
 
 

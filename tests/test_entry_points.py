@@ -237,7 +237,8 @@ def test_every_experiment_file_runs(tmp_path, experiment):
         _check_run_metrics(run, 3)
 
 
-@pytest.mark.parametrize("overrides", [["robot=panda"], ["robot=panda", "trajectory=joint_sinusoid", "sim.fast=false"]],
+@pytest.mark.parametrize("overrides", [["robot=panda"], ["robot=panda", "trajectory=joint_sinusoid",
+                                                         "sim.backend=eager"]],
                          ids=["circle_fused", "joint_sinusoid_eager"])
 def test_the_panda_runs_from_one_override(tmp_path, overrides):
     """robot=panda: its own start configuration; the slanted circle by damped least squares (the
@@ -248,13 +249,13 @@ def test_the_panda_runs_from_one_override(tmp_path, overrides):
     assert proc.returncode == 0, proc.stderr
     doc = json.loads((out / "metrics.json").read_text())
     assert doc["diverged"] == 0 and len(doc["rms_joint_error"]["mean"]) == 7
-    assert doc["execution"]["path"] == ("eager" if "sim.fast=false" in overrides else "fused")
+    assert doc["execution"]["path"] == ("eager" if "sim.backend=eager" in overrides else "fused")
     assert doc["rms_cartesian_error"]["mean"] < 0.01
     assert doc["stability_margin"]["mean"] is not None
 
 
-@pytest.mark.parametrize("signum, fast, seeds, duration, status", [(signal.SIGTERM, "true", 4096, 60, 143),
-                                                                    (signal.SIGINT, "false", 64, 6, 130)],
+@pytest.mark.parametrize("signum, fast, seeds, duration, status", [(signal.SIGTERM, "fused", 4096, 60, 143),
+                                                                    (signal.SIGINT, "eager", 64, 6, 130)],
                          ids=["sigterm_fused", "sigint_eager"])  # the first progress line after 10%: seconds
 def test_a_signal_stops_the_run_at_a_sample_boundary_and_keeps_its_metrics(tmp_path, signum, fast, seeds, duration,
                                                                            status):
@@ -263,7 +264,7 @@ def test_a_signal_stops_the_run_at_a_sample_boundary_and_keeps_its_metrics(tmp_p
     128 + the signal's number."""
     out = tmp_path / "signal"
     cmd = [sys.executable, str(ROOT / "experiments" / "run.py"), f"hydra.run.dir={out}", f"sim.duration={duration}",
-           f"sim.num_seeds={seeds}", f"sim.fast={fast}", "figures=false", "logger=none"]  # tens of seconds
+           f"sim.num_seeds={seeds}", f"sim.backend={fast}", "figures=false", "logger=none"]  # tens of seconds
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, cwd=tmp_path)
     seen = _stderr_until(proc, "% (t=")  # the loop's first progress line: the loop runs
     time.sleep(1.0)

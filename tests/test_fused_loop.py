@@ -13,7 +13,7 @@ import warnings
 
 import pytest
 import torch
-from conftest import PAPER_Q0, ROUND_OFF, assert_round_off
+from conftest import PAPER_Q0, ROUND_OFF, assert_round_off, backend
 
 from neurosmc.codegen import arrays, cpu_kernel, torch_api
 from neurosmc.codegen.symbolic import helpers_source
@@ -76,7 +76,7 @@ def _rates(batch):
 
 def _run(plant, reference, controller, fast, duration=0.03, learning=True, observe=True, seeds=SEEDS,
          network_factory=RBFLikeNetwork, rule=None, progress=None, **settings):
-    settings = SimulationSettings(dt=1e-3, duration=duration, substeps=2, fast=fast, **settings)
+    settings = SimulationSettings(dt=1e-3, duration=duration, substeps=2, backend=backend(fast), **settings)
     robot = plant.robot
     network = None
     if controller.uses_network and network_factory is not None:
@@ -324,7 +324,8 @@ def test_how_the_run_is_cut_into_calls_changes_no_number(paper_arm, long_referen
         if mode == "capped":  # calls of 2 samples, a recorder every 3rd: some calls record nothing
             options["observers"] = [TrajectoryRecorder((0, 4), every=3)]
             monkeypatch.setattr(fused_loop.runtime.KernelRun, "_most_samples_per_call", lambda self: 2)
-        settings = SimulationSettings(dt=1e-3, duration=0.3, substeps=2, fast=mode != "eager")
+        settings = SimulationSettings(dt=1e-3, duration=0.3, substeps=2,
+                                      backend="eager" if mode == "eager" else "fused")
         result = simulate(plant, long_reference, NeuroSlidingModeController(), settings, torch.tensor(PAPER_Q0),
                           network=network, learning=rule, **options)
         monkeypatch.undo()
@@ -359,7 +360,7 @@ def test_threads_split_the_seeds_without_changing_a_number(paper_arm, reference,
     results = []
     many = 2 * cpu_kernel.available_cores() + 1
     for threads in (1, 2, many):
-        settings = SimulationSettings(dt=1e-3, duration=0.02, substeps=2, fast=True, num_threads=threads)
+        settings = SimulationSettings(dt=1e-3, duration=0.02, substeps=2, backend="fused", num_threads=threads)
         network = MLPNetwork(seeds, 9, 3, hidden=[16]) if wide else RBFLikeNetwork(seeds, 9, 3)
         results.append(simulate(plant, reference, NeuroSlidingModeController(), settings, torch.tensor(PAPER_Q0),
                                 network=network, learning=MomentumFeedbackLearning()))
@@ -371,7 +372,7 @@ def test_threads_split_the_seeds_without_changing_a_number(paper_arm, reference,
 def test_a_gain_sweep_builds_one_kernel(paper_arm, reference):
     """Gains, λ, friction coefficients and the learning rate are run-time data of the kernel: a
     new value is the same source (a cache hit), and the kernel still computes with the new value."""
-    settings = SimulationSettings(duration=0.01, fast=True)
+    settings = SimulationSettings(duration=0.01, backend="fused")
     loops = []
     for ks, lam, k1, rate in ((100.0, 10.0, 1.0, 0.002), (40.0, 6.0, 0.3, 0.01)):
         network = RBFLikeNetwork(SEEDS[:3], 9, 3)
@@ -396,7 +397,7 @@ class _Unlowerable(RBFLikeNetwork):
 
 def test_an_unsupported_operation_falls_back_with_one_line_naming_it(paper_arm, reference):
     plant = Plant(paper_arm, JointFriction())
-    settings = SimulationSettings(duration=0.005)  # fast="auto"
+    settings = SimulationSettings(duration=0.005)  # backend="auto"
     with pytest.warns(FastPathFallback) as caught:
         result = simulate(plant, reference, NeuroSlidingModeController(), settings, torch.tensor(PAPER_Q0),
                           network=_Unlowerable(SEEDS[:3], 9, 3), learning=MomentumFeedbackLearning())
@@ -404,7 +405,7 @@ def test_an_unsupported_operation_falls_back_with_one_line_naming_it(paper_arm, 
     assert result.path == "eager" and "erfcx" in message and "_Unlowerable" in message and "\n" not in message
     assert result.fallback in message
     with pytest.raises(FastPathError, match="erfcx"):
-        simulate(plant, reference, NeuroSlidingModeController(), SimulationSettings(duration=0.005, fast=True),
+        simulate(plant, reference, NeuroSlidingModeController(), SimulationSettings(duration=0.005, backend="fused"),
                  torch.tensor(PAPER_Q0), network=_Unlowerable(SEEDS[:3], 9, 3), learning=MomentumFeedbackLearning())
 
 
@@ -433,7 +434,7 @@ def test_every_unsupported_operation_of_every_component_is_named_at_once(paper_a
 
 def test_a_failure_inside_the_kernels_generation_falls_back_in_one_line(paper_arm, reference, monkeypatch):
     """Not only the expected refusals: anything going wrong while the kernel is generated is the
-    one-line fallback (sim.fast=auto) or error (sim.fast=true), never a traceback."""
+    one-line fallback (sim.backend=auto) or error (sim.backend=fused), never a traceback."""
     def broken(self, *args, **kwargs):
         raise IndexError("list index out of range")
 
@@ -443,7 +444,8 @@ def test_a_failure_inside_the_kernels_generation_falls_back_in_one_line(paper_ar
                           torch.tensor(PAPER_Q0), batch=2)
     assert result.path == "eager"
     with pytest.raises(FastPathError, match="IndexError"):
-        simulate(Plant(paper_arm), reference, SlidingModeController(), SimulationSettings(duration=0.003, fast=True),
+        simulate(Plant(paper_arm), reference, SlidingModeController(), SimulationSettings(duration=0.003,
+                                                                                          backend="fused"),
                  torch.tensor(PAPER_Q0), batch=2)
 
 
@@ -485,7 +487,8 @@ def test_an_accumulator_with_integer_and_boolean_state(paper_arm, reference):
     runs = []
     for fast in (True, False):
         observer = _Saturation()
-        result = simulate(plant, reference, NeuroSlidingModeController(), SimulationSettings(duration=0.03, fast=fast),
+        result = simulate(plant, reference, NeuroSlidingModeController(), SimulationSettings(duration=0.03,
+                                                                                             backend=backend(fast)),
                           torch.tensor(PAPER_Q0), network=RBFLikeNetwork(SEEDS, 9, 3),
                           learning=MomentumFeedbackLearning(), observers=[observer])
         runs.append((result.path, observer.state))
@@ -506,7 +509,7 @@ def test_a_per_seed_tensor_without_the_seed_dimension_is_not_fused(paper_arm, re
 
 
 def test_bad_shapes_are_clear_errors(paper_arm, reference):
-    settings = SimulationSettings(duration=0.005, fast=True)
+    settings = SimulationSettings(duration=0.005, backend="fused")
     plant = Plant(paper_arm, JointFriction())
     with pytest.raises(ValueError, match="does not take the controller's 6 inputs"):
         simulate(plant, reference, NeuroSlidingModeController(network_inputs="error"), settings,
@@ -523,7 +526,7 @@ def test_a_kernel_that_does_not_build_reports_the_compilers_first_error():
     assert "\n" not in message and "did not build" in message
     assert "error: " in message and "undefined_function" in message and "was not declared" in message
     assert "C++ compile error" not in message  # the tool chain's banner is not the error
-    assert "only sim.fast=false runs" in message
+    assert "only sim.backend=eager runs" in message
     assert "Command:" in caught.value.compiler_output
 
 
@@ -619,7 +622,8 @@ def test_a_taps_derived_quantities_are_computed_in_the_kernel_as_eager(paper_arm
     taps = []
     for fast in (True, False):
         tap = _DerivedTap(_derive, seeds)
-        result = simulate(plant, reference, NeuroSlidingModeController(), SimulationSettings(duration=0.03, fast=fast),
+        result = simulate(plant, reference, NeuroSlidingModeController(), SimulationSettings(duration=0.03,
+                                                                                             backend=backend(fast)),
                           torch.tensor(PAPER_Q0), network=RBFLikeNetwork(SEEDS, 9, 3),
                           learning=MomentumFeedbackLearning(), observers=[tap])
         assert result.path == ("fused" if fast else "eager")
@@ -644,7 +648,8 @@ def test_a_seed_subset_without_a_network_derives_as_if_there_were_none(paper_arm
     columns = []
     for fast in (True, False):
         tap = _DerivedTap(_derive)
-        simulate(plant, reference, NeuroSlidingModeController(), SimulationSettings(duration=0.03, fast=fast),
+        simulate(plant, reference, NeuroSlidingModeController(), SimulationSettings(duration=0.03,
+                                                                                    backend=backend(fast)),
                  torch.tensor(PAPER_Q0), network=RBFLikeNetwork(SEEDS, 9, 3), learning=MomentumFeedbackLearning(),
                  observers=[SeedSubset(tap, slice(0, half), network=False)])
         columns.append((tap.blocks[0]["columns"], tap.joined("derived")))
@@ -658,7 +663,7 @@ def test_a_derive_that_is_not_per_seed_is_a_clear_error(paper_arm, reference):
     tap = _DerivedTap(lambda sample: {"total": sample.e.sum()})
     with pytest.raises(ValueError, match="derive gave total of shape"):
         simulate(_perturbed_plant(paper_arm), reference, SlidingModeController(),
-                 SimulationSettings(duration=0.01, fast=False), torch.tensor(PAPER_Q0), batch=len(SEEDS),
+                 SimulationSettings(duration=0.01, backend="eager"), torch.tensor(PAPER_Q0), batch=len(SEEDS),
                  observers=[tap])
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 import torch
-from conftest import PAPER_Q0
+from conftest import PAPER_Q0, backend
 
 from neurosmc.control import NeuroSlidingModeController
 from neurosmc.experiment import build_plant, build_reference, run_configuration
@@ -22,7 +22,7 @@ METRICS = ("rms_joint_error", "rms_cartesian_error", "max_abs_torque", "chatteri
 
 
 def _settings(fast) -> SimulationSettings:
-    return SimulationSettings(dt=1e-3, duration=0.08, fast=fast)
+    return SimulationSettings(dt=1e-3, duration=0.08, backend=backend(fast))
 
 
 @pytest.fixture(scope="module")

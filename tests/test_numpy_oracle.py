@@ -8,7 +8,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
-from conftest import PAPER_Q0, assert_round_off
+from conftest import PAPER_Q0, assert_round_off, backend
 from numpy_loop import closed_loop, moving_starts
 
 from neurosmc.control import NeuroSlidingModeController
@@ -59,7 +59,8 @@ def _run(paper_arm, reference, fast, with_network):
     network = RBFLikeNetwork(list(range(SEEDS)), controller.input_size(3), 3) if with_network else None
     recorder = TrajectoryRecorder(tuple(range(SEEDS)), every=1)
     result = simulate(Plant(paper_arm, JointFriction(1.0, 1.0)), reference, controller,
-                      SimulationSettings(dt=DT, duration=SAMPLES * DT, substeps=2, fast=fast), q0, qd0, batch=SEEDS,
+                      SimulationSettings(dt=DT, duration=SAMPLES * DT, substeps=2,
+                                         backend=backend(fast)), q0, qd0, batch=SEEDS,
                       network=network, learning=MomentumFeedbackLearning(RATE, MOMENTUM) if with_network else None,
                       observers=[recorder])
     assert result.path == ("fused" if fast else "eager")

@@ -9,7 +9,7 @@ from importlib import metadata
 import numpy as np
 import pytest
 import torch
-from conftest import PAPER_Q0, assert_round_off, oracle
+from conftest import PAPER_Q0, assert_round_off, backend, oracle
 
 from neurosmc.robot import RigidBodyRobot, unrolled
 from neurosmc.trajectories import SlantedCircle, joint_reference_from_cartesian
@@ -151,7 +151,8 @@ def test_the_panda_runs_fused_as_eager(panda):
     runs = []
     for fast in (True, False):
         metrics = TrackingMetrics(settle_time=0.01)
-        result = simulate(plant, reference, NeuroSlidingModeController(), SimulationSettings(duration=0.03, fast=fast),
+        result = simulate(plant, reference, NeuroSlidingModeController(), SimulationSettings(duration=0.03,
+                                                                                             backend=backend(fast)),
                           q0, batch=len(seeds), network=RBFLikeNetwork(seeds=seeds, n_inputs=21, n_outputs=7),
                           observers=[metrics])
         runs.append((result, metrics.per_seed()))

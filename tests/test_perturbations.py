@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 import torch
-from conftest import PAPER_Q0, ROUND_OFF, assert_round_off
+from conftest import PAPER_Q0, ROUND_OFF, assert_round_off, backend
 
 from neurosmc.control import NeuroSlidingModeController, SlidingModeController
 from neurosmc.experiment import build_plant, build_reference
@@ -36,7 +36,7 @@ def reference(paper_arm):
 
 def _run(plant, reference, fast, seeds=SEEDS, duration=0.06, controller=None, observers=()):
     controller = controller or NeuroSlidingModeController()
-    settings = SimulationSettings(dt=1e-3, duration=duration, fast=fast)
+    settings = SimulationSettings(dt=1e-3, duration=duration, backend=backend(fast))
     network = RBFLikeNetwork(seeds=seeds, n_inputs=9, n_outputs=3) if controller.uses_network else None
     metrics = TrackingMetrics(settle_time=0.01)
     recorder = TrajectoryRecorder((0, len(seeds) - 1), every=1)

@@ -7,7 +7,7 @@ import json
 
 import pytest
 import torch
-from conftest import PAPER_Q0
+from conftest import PAPER_Q0, backend
 
 from neurosmc.control import NeuroSlidingModeController
 from neurosmc.experiment import build_plant, build_reference, run_configuration
@@ -22,7 +22,7 @@ TIMINGS = ("wall_time_s", "execution")
 
 
 def _metrics(paper_arm, fast: bool, threads: int) -> dict:
-    settings = SimulationSettings(duration=0.1, fast=fast, num_threads=threads)
+    settings = SimulationSettings(duration=0.1, backend=backend(fast), num_threads=threads)
     reference = build_reference(paper_arm, SlantedCircle(), settings, torch.tensor(PAPER_Q0))
     plant = build_plant(paper_arm, JointFriction(), SEEDS, friction_scale_std=0.2, payload_mass_max=1.0,
                         sensor_noise_q=1e-4)

@@ -129,7 +129,7 @@ def test_a_stopped_run_reports_it_and_saves_its_metrics_without_figures(tmp_path
         asked.append(1)
         return len(asked) > 4
 
-    report = run(spec.replace(settings=dataclasses.replace(spec.settings, fast=False)), tmp_path, stop=stop,
+    report = run(spec.replace(settings=dataclasses.replace(spec.settings, backend="eager")), tmp_path, stop=stop,
                  progress=False)
     assert report.interrupted and 0 < report.document()["samples_done"] < spec.settings.num_samples
     assert json.loads((tmp_path / "metrics.json").read_text())["interrupted"] is True

@@ -87,7 +87,7 @@ class _CountingPlant(Plant):
 
 def test_learning_once_per_sample_and_rk4_substeps(paper_arm, reference):
     # the eager loop, op by op: count live calls
-    settings = SimulationSettings(dt=1e-3, duration=0.01, plant_dt=5e-4, trace_plant=False, fast=False)
+    settings = SimulationSettings(dt=1e-3, duration=0.01, plant_dt=5e-4, trace_plant=False, backend="eager")
     controller = NeuroSlidingModeController()
     net = RBFLikeNetwork([0, 1], controller.input_size(3), 3)
     _CountingLearning.calls = _CountingPlant.calls = 0
@@ -153,13 +153,14 @@ def test_half_observers_of_the_comparison_see_their_half_only(paper_arm, referen
 
 
 def _perturbed_runs(paper_arm, reference, **variants):
-    """Neuro-SMC on 3 perturbed seeds for 30 samples, once per settings variant, e.g. fast=(False, True)."""
+    """Neuro-SMC on 3 perturbed seeds for 30 samples, once per settings variant, e.g.
+    backend=("eager", "compiled")."""
     (name, values), = variants.items()
     runs = []
     for value in values:
-        # fuse=False: the fast path here is the compiled plant (tests/test_fused_loop.py has the fused one)
-        options = {"fast": False, name: value}
-        settings = SimulationSettings(dt=1e-3, duration=0.03, substeps=2, fuse=False, **options)
+        # the fast path here is the compiled plant (tests/test_fused_loop.py has the fused one)
+        options = {"backend": "eager", name: value}
+        settings = SimulationSettings(dt=1e-3, duration=0.03, substeps=2, **options)
         plant = build_plant(paper_arm, JointFriction(1.0, 1.0), [0, 1, 2], friction_scale_std=0.3, payload_mass_max=1.0)
         runs.append(run_configuration(plant, reference, NeuroSlidingModeController(), settings,
                                       torch.tensor(PAPER_Q0), [0, 1, 2], RBFLikeNetwork, MomentumFeedbackLearning(),
@@ -178,7 +179,7 @@ def test_traced_plant_step_equals_the_eager_one(paper_arm, reference):
 def test_fast_path_equals_the_eager_one(paper_arm, reference):
     """The compiled plant on the entry-by-entry dynamics against the eager reference, with per-seed
     payloads and friction (so per-seed parameters flow through the compiled loop), to 1e-12."""
-    eager, fast = _perturbed_runs(paper_arm, reference, fast=(False, True))
+    eager, fast = _perturbed_runs(paper_arm, reference, backend=("eager", "compiled"))
     torch.testing.assert_close(fast.result.q, eager.result.q, rtol=0, atol=1e-12)
     torch.testing.assert_close(fast.result.qd, eager.result.qd, rtol=0, atol=1e-12)
     for key in ("rms_joint_error", "rms_cartesian_error", "max_abs_torque"):

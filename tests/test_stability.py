@@ -7,7 +7,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 import torch
-from conftest import PAPER_Q0, assert_round_off, oracle
+from conftest import PAPER_Q0, assert_round_off, backend, oracle
 
 from neurosmc.control import NeuroSlidingModeController, PDController, SlidingModeController
 from neurosmc.experiment import build_plant, build_reference
@@ -49,7 +49,7 @@ def _plant(paper_arm, seeds=SEEDS):
 
 
 def _run(plant, reference, controller, fast, duration=0.2, observers=(), seeds=SEEDS):
-    settings = SimulationSettings(dt=1e-3, duration=duration, fast=fast)
+    settings = SimulationSettings(dt=1e-3, duration=duration, backend=backend(fast))
     network = learning = None
     if controller.uses_network:
         network = RBFLikeNetwork(seeds=seeds, n_inputs=9, n_outputs=3)
@@ -168,7 +168,7 @@ def test_the_margin_says_whether_the_switching_gain_covers_the_rest(paper_arm, r
 
 def test_a_run_without_monitors_reports_none(paper_arm, reference):
     plant = build_plant(paper_arm, JointFriction(), [0])
-    settings = SimulationSettings(dt=1e-3, duration=0.02, fast=False)
+    settings = SimulationSettings(dt=1e-3, duration=0.02, backend="eager")
     metrics = TrackingMetrics(stability=False)
     simulate(plant, reference, SlidingModeController(), settings, torch.tensor(PAPER_Q0), observers=[metrics])
     assert "stability_margin" not in metrics.per_seed()

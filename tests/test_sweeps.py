@@ -90,7 +90,7 @@ def test_a_study_of_readings_writes_a_paired_row_per_reading_and_copies_its_find
     sweep, findings = tmp_path / "sweep", tmp_path / "docs" / "readings"
     cmd = [sys.executable, str(ROOT / "experiments" / "reproduce.py"), "--multirun", "experiment=readings",
            "variant=readings/paper_default,readings/hidden_identical", "perturbation=none", "sim.duration=0.05",
-           "sim.fast=false",  # the study's code path, not the kernel's (tested elsewhere): no kernel to build
+           "sim.backend=eager",  # the study's code path, not the kernel's (tested elsewhere): no kernel to build
            "sim.num_seeds=2", "logger=none", f"hydra.sweep.dir={sweep}", f"findings={findings}"]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
@@ -115,7 +115,7 @@ def test_optuna_tunes_through_run_pys_objective_and_tune_py_evaluates_on_held_ou
 
     out = tmp_path / "tune"
     cmd = [sys.executable, str(ROOT / "experiments" / "tune.py"), "trials=2", "architectures=[rbf_like]",
-           'overrides=["sim.duration=0.05","sim.fast=false"]', "tuning_seeds=2", "held_out.num_seeds=3",
+           'overrides=["sim.duration=0.05","sim.backend=eager"]', "tuning_seeds=2", "held_out.num_seeds=3",
            f"hydra.run.dir={out}"]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr

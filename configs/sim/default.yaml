@@ -10,9 +10,9 @@
 #   device               cpu | cuda
 #   num_threads          CPU threads of the loop: auto = what the batch can use; or a number
 #   trace_plant          eager loop: replay the plant step as a TorchScript graph (same ops, less overhead)
-#   fast                 auto: the whole loop as one generated C++ kernel when it builds, else the eager loop
-#                        (with a notice why); true: insist (an error when it cannot); false: the eager loop
-#   fuse                 with fast=true, false compiles the plant alone with torch.compile (the rest eager)
+#   backend              auto: the whole loop as one generated C++ kernel when it builds, else the eager loop
+#                        (with a notice why); fused: insist (an error when it cannot); compiled: the plant alone
+#                        compiled by torch.compile (the rest eager); eager: every component op by op
 #   unroll_limit         fused kernel: tensors of more elements per seed (a network's weights) run as loops,
 #                        smaller ones element by element (faster to run, slower to build)
 defaults:

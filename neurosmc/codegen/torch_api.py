@@ -18,7 +18,7 @@
 They are private or experimental, so they may change with any torch release. :data:`TESTED`
 is the torch release they were checked on (the floor of ``pyproject.toml``'s range, and the
 version CI pins; a test checks all three agree and that each API below is there).
-:func:`missing` says what this torch lacks, so that ``sim.fast=auto`` can fall back to the eager
+:func:`missing` says what this torch lacks, so that ``sim.backend=auto`` can fall back to the eager
 loop with a reason instead of failing.
 """
 
@@ -186,7 +186,7 @@ def _build(argument_types: Sequence[str], source: str, extra_flags: Sequence[str
     except Exception as exc:  # the tool chain's message is long: the compiler's first error, the rest kept
         output = str(exc)
         error = KernelBuildError(f"the generated kernel did not build ({first_compiler_error(output)}); without a "
-                                 "working C++ compiler only sim.fast=false runs")
+                                 "working C++ compiler only sim.backend=eager runs")
         error.compiler_output = output
         raise error from exc
     built = getattr(sys.modules.get(getattr(kernel, "__module__", "") or ""), "__file__", None)

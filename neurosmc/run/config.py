@@ -215,12 +215,11 @@ def threads(value) -> int | None:
 def settings_from(cfg: DictConfig) -> SimulationSettings:
     sim = cfg.sim
     plant_dt = sim.get("plant_dt")
-    fast = sim.fast if isinstance(sim.fast, bool) else str(sim.fast)
     return SimulationSettings(dt=float(sim.dt), duration=float(sim.duration),
                               plant_dt=None if plant_dt is None else float(plant_dt),
                               substeps=sim.get("substeps") if plant_dt is None else None,
                               integrator=str(sim.integrator), divergence_velocity=float(sim.divergence_velocity),
-                              trace_plant=bool(sim.trace_plant), fast=fast, fuse=bool(sim.fuse),
+                              trace_plant=bool(sim.trace_plant), backend=str(sim.backend),
                               num_threads=threads(sim.num_threads), unroll_limit=sim.unroll_limit)
 
 

@@ -10,7 +10,7 @@ At every control sample k (t = k dt):
   7. seeds whose state is not finite or too fast are marked diverged and frozen.
 
 Steps 1–4 and 7 are :mod:`neurosmc.simulation.control_sample`, written once. The run executes on
-one of three paths (``SimulationSettings.fast``): ``fused``, the whole loop as one generated kernel
+one of three paths (``SimulationSettings.backend``): ``fused``, the whole loop as one generated kernel
 (:mod:`neurosmc.simulation.fused_loop`); ``compiled``, the plant alone compiled by torch.compile;
 ``eager``, op by op in torch.
 """
@@ -44,11 +44,11 @@ __all__ = ["FastPathError", "FastPathFallback", "Observer", "Sample", "Simulatio
 
 
 class FastPathError(ValueError):
-    """``fast=True`` and the fused kernel cannot be built for these components (one line: why)."""
+    """``backend="fused"`` and the fused kernel cannot be built for these components (one line: why)."""
 
 
 class FastPathFallback(UserWarning):
-    """``fast="auto"`` runs the eager loop because the fused kernel cannot be built (the message says why)."""
+    """``backend="auto"`` runs the eager loop because the fused kernel cannot be built (the message says why)."""
 
 
 @dataclasses.dataclass
@@ -98,7 +98,7 @@ def _plant_integrator(plant: Plant, settings: SimulationSettings, q: torch.Tenso
     run; the plant's parameters become constants of the graph). With ``continuous`` (a friction
     model with state), (q, qd, tau, y) -> (q, qd, y), y integrated with the arm, op by op."""
     if continuous:
-        if settings.fast is True:
+        if settings.backend == "compiled":
             raise ValueError(compiled_plant_refusal(plant))
         with_state = INTEGRATORS_WITH_STATE[settings.integrator]
 
@@ -107,7 +107,7 @@ def _plant_integrator(plant: Plant, settings: SimulationSettings, q: torch.Tenso
                                         settings.plant_dt, settings.substeps)
 
         return period_with_state, "eager"
-    if settings.fast is True:
+    if settings.backend == "compiled":
         return CompiledPlantIntegrator(plant, settings, q.shape[0]), "compiled"
     step = INTEGRATORS[settings.integrator]
 
@@ -131,9 +131,9 @@ def deferring(stop):
 
 
 def compiled_plant_refusal(plant: Plant) -> str:
-    """Why the compiled plant alone (``sim.fuse=false``) cannot run a plant with continuous state."""
-    return (f"sim.fuse=false compiles the plant alone, which does not carry {type(plant.friction).__name__}'s state: "
-            "sim.fuse=true fuses it, sim.fast=false runs it")
+    """Why the compiled plant alone (``sim.backend=compiled``) cannot run a plant with continuous state."""
+    return (f"sim.backend=compiled compiles the plant alone, which does not carry {type(plant.friction).__name__}'s "
+            "state: sim.backend=fused fuses it, sim.backend=eager runs it")
 
 
 def eager_threads(batch: int) -> int:
@@ -215,14 +215,14 @@ def simulate(
 
     setup = time.perf_counter()
     fallback = None
-    if settings.fast == "auto" or (settings.fast is True and settings.fuse):
+    if settings.backend in ("auto", "fused"):
         loop, fallback = fused_loop_or_reason(plant, reference, controller, settings, q, qd, network, learning,
                                               observers, state)
         if loop is not None:
             return _run_fused(loop, settings, progress, setup, stop)
-        if settings.fast is True:
-            raise FastPathError(f"sim.fast=true: {fallback} (sim.fast=auto runs the eager loop instead)")
-        warnings.warn(f"sim.fast=auto: {fallback}; running the eager loop", FastPathFallback, stacklevel=2)
+        if settings.backend == "fused":
+            raise FastPathError(f"sim.backend=fused: {fallback} (sim.backend=auto runs the eager loop instead)")
+        warnings.warn(f"sim.backend=auto: {fallback}; running the eager loop", FastPathFallback, stacklevel=2)
     return _run_eager(plant, reference, controller, settings, q, qd, network, learning, observers, progress,
                       setup, fallback, stop, state)
 

@@ -1,7 +1,7 @@
 """The plant alone on the fast path: one control period on the entry-by-entry dynamics, compiled.
 
 Used where the fused loop (:mod:`neurosmc.simulation.fused_loop`) cannot run: on a GPU, for
-components it does not know, or with ``sim.fuse=false``; the controller, network and learning rule
+components it does not know, or with ``sim.backend=compiled``; the controller, network and learning rule
 then run eagerly around it.
 
 The plant's acceleration (its net torque, then the forward dynamics of
@@ -43,8 +43,8 @@ class CompiledPlantIntegrator:
     def __init__(self, plant: Plant, settings: SimulationSettings, batch: int):
         robot = plant.robot
         if robot.device.type == "cuda" and importlib.util.find_spec("triton") is None:
-            raise ValueError("sim.fast on a CUDA device needs Triton (torch.compile's GPU code generator); "
-                             "install a torch build with it, or run with sim.fast=false")
+            raise ValueError("sim.backend=compiled on a CUDA device needs Triton (torch.compile's GPU code "
+                             "generator); install a torch build with it, or run with sim.backend=eager")
         self.model, self.n, self.batch = robot.model, robot.n_joints, batch
         self.step = INTEGRATORS[settings.integrator]
         self.h, self.substeps = settings.plant_dt, settings.substeps

@@ -11,6 +11,7 @@ from neurosmc.codegen.arrays import UNROLL_LIMIT
 from neurosmc.simulation.integrators import INTEGRATORS
 
 DEFAULT_SUBSTEPS = 2  # plant steps per control sample when neither substeps nor plant_dt is given
+BACKENDS = ("auto", "fused", "compiled", "eager")  # how the loop executes (SimulationSettings.backend)
 MAX_SAMPLES = 50_000_000  # control samples of one run (14 h at 1 ms): a (T, 3n) reference of 3.6 GB at n = 3
 
 
@@ -28,12 +29,12 @@ class SimulationSettings:
         trace_plant: on the eager loop, record the plant's integration over one control period
             once per run as a TorchScript graph and replay it (the same ops, about 1.4x faster on
             small batches: less Python and dispatch overhead); False runs it op by op.
-        fast: ``"auto"`` (default): the whole loop as one generated kernel
-            (:mod:`neurosmc.simulation.fused_loop`) whenever it can be built, else the eager loop
-            with a notice saying why; ``True`` insists (an error when it cannot be built);
-            ``False``: the eager loop.
-        fuse: with ``fast=True``, False compiles the plant's acceleration alone by
-            ``torch.compile`` (:mod:`neurosmc.simulation.compiled_plant`) and runs the rest eagerly.
+        backend: how the loop executes (:data:`BACKENDS`): ``auto`` (default): the whole loop as one
+            generated kernel (:mod:`neurosmc.simulation.fused_loop`) whenever it can be built, else
+            the eager loop with a notice saying why; ``fused`` insists on the kernel (an error when
+            it cannot be built); ``compiled``: the plant's period alone compiled by
+            ``torch.compile`` (:mod:`neurosmc.simulation.compiled_plant`), the rest eager;
+            ``eager``: every component op by op.
         num_threads: CPU threads; None (default) picks what the batch can use (the fused kernel:
             up to the available cores, at least 8 vectors of seeds each; the eager loop: one below
             4096 seeds, where tiny tensor operations are faster on one thread).
@@ -50,17 +51,13 @@ class SimulationSettings:
     divergence_velocity: float = 1e3
     substeps: int | None = None
     trace_plant: bool = True
-    fast: bool | str = "auto"
-    fuse: bool = True
+    backend: str = "auto"
     num_threads: int | None = None
     unroll_limit: int = UNROLL_LIMIT
 
     def __post_init__(self):
-        fast = self.fast.lower() if isinstance(self.fast, str) else self.fast
-        fast = {"auto": "auto", "true": True, "false": False, True: True, False: False}.get(fast)
-        if fast is None:
-            raise ValueError(f"fast must be auto, true or false, got {self.fast!r}")
-        object.__setattr__(self, "fast", fast)
+        if self.backend not in BACKENDS:
+            raise ValueError(f"backend must be one of {', '.join(BACKENDS)}, got {self.backend!r}")
         if self.num_threads is not None and (int(self.num_threads) != self.num_threads or self.num_threads < 1):
             raise ValueError(f"num_threads must be a positive integer or auto, got {self.num_threads}")
         if isinstance(self.unroll_limit, bool) or int(self.unroll_limit) != self.unroll_limit or self.unroll_limit < 0:
@@ -105,5 +102,5 @@ class SimulationSettings:
     def __repr__(self) -> str:
         return (
             f"SimulationSettings(dt={self.dt}, duration={self.duration}, substeps={self.substeps}, "
-            f"integrator={self.integrator!r}, fast={self.fast!r})"
+            f"integrator={self.integrator!r}, backend={self.backend!r})"
         )

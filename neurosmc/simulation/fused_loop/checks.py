@@ -23,7 +23,7 @@ def unsupported(plant: Plant) -> str | None:
     the components' code lowers is known only when it is captured)."""
     robot = plant.robot
     if robot.device.type != "cpu":
-        return (f"the fused kernel runs on the CPU (the device is {robot.device}; sim.fuse=false compiles the "
+        return (f"the fused kernel runs on the CPU (the device is {robot.device}; sim.backend=compiled compiles the "
                 "plant alone there)")
     if robot.dtype not in CTYPES:
         return f"the fused kernel runs in float64 or float32 (the robot is {robot.dtype})"
