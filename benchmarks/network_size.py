@@ -49,15 +49,24 @@ def factory(network: str, hidden: list[int]):
     return functools.partial(MLPNetwork, hidden=hidden)
 
 
+def _vector_product_flops(a_shape, b_shape, *args, out_shape=None, **kwargs) -> int:
+    """2 m n for a (m, n) matrix times an (n,) vector (aten.mv), 2 n for a dot product (aten.dot):
+    the products of one seed's module, which torch's flop counter leaves out."""
+    rows = a_shape[0] if len(a_shape) == 2 else 1
+    return 2 * rows * a_shape[-1]
+
+
 def product_flops(law, network_factory, robot) -> int:
-    """Flops of one seed's sample of products (forward and VJP), by torch's flop counter."""
+    """Flops of one seed's sample of products (forward and VJP), by torch's flop counter (with the
+    matrix-vector and dot products of a single-seed module counted too)."""
     from torch.utils.flop_counter import FlopCounterMode
 
     network = make_network(network_factory, law, [0], robot)
     rule = MomentumFeedbackLearning()
     params = {k: p.detach().clone() for k, p in network.named_parameters()}
     zero = torch.zeros(1, robot.n_joints, dtype=robot.dtype)
-    with FlopCounterMode(display=False) as counter:
+    vector_products = {torch.ops.aten.mv: _vector_product_flops, torch.ops.aten.dot: _vector_product_flops}
+    with FlopCounterMode(display=False, custom_mapping=vector_products) as counter:
         control_sample(law, network, rule, zero, zero, zero + 0.1, zero, zero, params, rule.initial_memory(params),
                        torch.ones(1, dtype=torch.bool))
     return int(counter.get_total_flops())

@@ -38,7 +38,7 @@ from neurosmc.simulation.perturbations import Amount, is_on, per_seed_amount
 from neurosmc.trajectories import CartesianPath, JointReference, joint_reference_from_cartesian
 
 MAX_SEEDS = 1 << 22  # seeds in one batch (4 M): past that, split the run into jobs of a sweep over seed
-NetworkFactory = Callable[..., torch.nn.Module]  # (seeds=, n_inputs=, n_outputs=, dtype=, device=) -> module
+NetworkFactory = Callable[..., torch.nn.Module]  # (n_inputs=, n_outputs=[, input_range=]) -> one seed's module
 
 
 def seed_list(seed: int, num_seeds: int) -> list[int]:
@@ -203,8 +203,7 @@ def network_input_range(controller, reference: JointReference) -> torch.Tensor:
     return torch.stack([u.min(0).values, u.max(0).values]).to(torch.float64)
 
 
-BATCHED_ARGUMENTS = ("seeds", "n_inputs", "n_outputs", "dtype", "device")  # what a B-first factory is given
-ONE_SEED_ARGUMENTS = ("n_inputs", "n_outputs")  # what a single-seed factory is given, once per seed
+FACTORY_ARGUMENTS = ("n_inputs", "n_outputs")  # what a network factory is given, once per seed
 OPTIONAL_ARGUMENTS = ("input_range",)  # given only to a factory that names them
 
 
@@ -221,8 +220,8 @@ def _checked_call(factory, given: dict):
     for name in given:
         if not takes(factory, name):
             raise ValueError(f"the network factory {factory_name(factory)} does not take `{name}`, which the loop "
-                             f"passes (a batched factory gets {', '.join(BATCHED_ARGUMENTS)}; a single-seed one "
-                             f"{', '.join(ONE_SEED_ARGUMENTS)}; {', '.join(OPTIONAL_ARGUMENTS)} only where named)")
+                             f"passes (a factory gets {', '.join(FACTORY_ARGUMENTS)} once per seed; "
+                             f"{', '.join(OPTIONAL_ARGUMENTS)} only where named)")
     try:
         return factory(**given)
     except TypeError as exc:
@@ -232,22 +231,25 @@ def _checked_call(factory, given: dict):
 
 def make_network(factory: NetworkFactory, controller, seeds: Sequence[int], robot: RigidBodyRobot,
                  reference: JointReference | None = None) -> torch.nn.Module:
-    """The factory's network for these seeds (the network protocol, :mod:`neurosmc.networks`): a
-    factory taking ``seeds`` builds all of them at once, B first; one without is called per seed
-    for an ordinary single-seed module, and the copies are stacked (:mod:`neurosmc.networks.stacked`).
-    A factory that names ``input_range`` gets the inputs' range over ``reference``. A factory that
-    does not take what the loop passes is a one-line ``ValueError`` naming the argument."""
+    """The factory's network for these seeds (the network protocol, :mod:`neurosmc.networks`): the
+    factory is called once per seed, under that seed's random state, for an ordinary single-seed
+    module, and the copies are stacked seed first (:mod:`neurosmc.networks.stacked`). A factory
+    that names ``input_range`` gets the inputs' range over ``reference``. A factory that does not
+    take what the loop passes, or that asks for ``seeds`` (the batched form this protocol replaced),
+    is a one-line ``ValueError``."""
     n = robot.n_joints
+    if takes(factory, "seeds", by_name=True):
+        raise ValueError(f"the network factory {factory_name(factory)} takes `seeds`: a network is one seed's "
+                         f"ordinary module, built as factory({', '.join(FACTORY_ARGUMENTS)}) once per seed under "
+                         "that seed's random state and stacked by the loop (neurosmc.networks)")
     extra = {}
     if reference is not None and takes(factory, "input_range", by_name=True):
         extra["input_range"] = network_input_range(controller, reference)
-    if not takes(factory, "seeds", by_name=True):  # a factory of **kwargs alone builds one seed's module
-        def one_seed(**given):
-            return _checked_call(factory, given)
 
-        return stacked(one_seed, seeds, controller.input_size(n), n, robot.dtype, robot.device, **extra)
-    return _checked_call(factory, {"seeds": list(seeds), "n_inputs": controller.input_size(n), "n_outputs": n,
-                                   "dtype": robot.dtype, "device": robot.device, **extra})
+    def one_seed(**given):
+        return _checked_call(factory, given)
+
+    return stacked(one_seed, seeds, controller.input_size(n), n, robot.dtype, robot.device, **extra)
 
 
 def check_components(plant: Plant, reference: JointReference, controller, q0,

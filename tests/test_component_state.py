@@ -18,6 +18,7 @@ from numpy_loop import closed_loop, moving_starts
 from experiments.docs_pages import code_blocks, section
 from neurosmc.control import ControlOutput, NeuroSlidingModeController, SlidingModeController
 from neurosmc.experiment import build_reference
+from neurosmc.networks.stacked import stacked
 from neurosmc.robot import JointFriction, asset_path
 from neurosmc.simulation import (
     FastPathFallback,
@@ -465,7 +466,7 @@ def test_a_network_sees_its_controllers_state_on_both_paths(paper_arm, reference
     runs = {}
     for fast in ("auto", False):
         controller = _IntegralInputNSMC()
-        network = RBFLikeNetwork(list(range(SEEDS)), controller.input_size(3), 3)
+        network = stacked(RBFLikeNetwork, list(range(SEEDS)), controller.input_size(3), 3)
         recorder = TrajectoryRecorder(tuple(range(SEEDS)), every=1)
         result = simulate(Plant(paper_arm, JointFriction(1.0, 1.0)), reference, controller,
                           SimulationSettings(dt=DT, duration=SAMPLES * DT, backend=backend(fast)), q0, qd0, batch=SEEDS,
@@ -480,7 +481,7 @@ def test_a_network_sees_its_controllers_state_on_both_paths(paper_arm, reference
     # the network's input holds ∫e: without it (the state zero) the compensation differs
     plain = _IntegralInputNSMC()
     plain.network_input = lambda q_d, qd_d, qdd_d, e, ed, state=None: torch.cat([e, torch.zeros_like(e)], -1)
-    network = RBFLikeNetwork(list(range(SEEDS)), plain.input_size(3), 3)
+    network = stacked(RBFLikeNetwork, list(range(SEEDS)), plain.input_size(3), 3)
     recorder = TrajectoryRecorder(tuple(range(SEEDS)), every=1)
     simulate(Plant(paper_arm, JointFriction(1.0, 1.0)), reference, plain,
              SimulationSettings(dt=DT, duration=SAMPLES * DT, backend="eager"), q0, qd0, batch=SEEDS, network=network,

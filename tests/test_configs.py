@@ -21,6 +21,7 @@ from neurosmc.control import (
 )
 from neurosmc.learning import LyapunovLearning, MomentumFeedbackLearning
 from neurosmc.networks import GaussianRBFNetwork, MLPNetwork, RBFLikeNetwork
+from neurosmc.networks.stacked import stacked
 from neurosmc.robot import JointFriction, RigidBodyRobot
 from neurosmc.run import config as RC  # importing it registers the schemas with Hydra's ConfigStore
 from neurosmc.run import runner
@@ -65,17 +66,15 @@ def test_every_option_composes_and_instantiates(group, option):
         if option == "none":
             assert factory is None
         elif option == "sequential":  # an ordinary single-seed module, its sizes filled in: stacked per seed
-            from neurosmc.networks.stacked import stacked
-
             single = factory(n_inputs=9, n_outputs=3)
             assert isinstance(single, torch.nn.Sequential) and single(torch.zeros(9)).shape == (3,)
             assert single[0].in_features == 9 and single[1].normalized_shape == (16,) and single[-1].out_features == 3
             net = stacked(factory, [0, 1], 9, 3)
             assert net(torch.zeros(2, 9, dtype=torch.float64)).shape == (2, 3)
         else:
-            net = factory(seeds=[0, 1], n_inputs=9, n_outputs=3)
+            net = stacked(factory, [0, 1], 9, 3)
             expected = {"rbf_like": RBFLikeNetwork, "gaussian_rbf": GaussianRBFNetwork, "mlp": MLPNetwork}[option]
-            assert type(net) is expected and net(torch.zeros(2, 9, dtype=torch.float64)).shape == (2, 3)
+            assert net.architecture == expected.__name__ and net(torch.zeros(2, 9, dtype=torch.float64)).shape == (2, 3)
     elif group == "learning":
         rule = RC.learning_rule(cfg)
         expected = {"momentum": MomentumFeedbackLearning, "lyapunov": LyapunovLearning, "fixed": type(None)}[option]

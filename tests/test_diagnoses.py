@@ -15,6 +15,7 @@ from torch import nn
 from neurosmc.control import NeuroSlidingModeController
 from neurosmc.experiment import build_reference, make_network
 from neurosmc.learning import MomentumFeedbackLearning
+from neurosmc.networks import RBFLikeNetwork
 from neurosmc.robot import JointFriction
 from neurosmc.simulation import FastPathError, FastPathFallback, Plant, SimulationSettings, simulate
 from neurosmc.trajectories import SlantedCircle
@@ -35,17 +36,14 @@ class Branches(nn.Module):
         return -self.linear(u)
 
 
-class BatchedBranches(nn.Module):
-    """A batched network with an `if` on a value over the whole batch: the eager loop runs it."""
+class BatchedBranches(NeuroSlidingModeController):
+    """A controller (a batched component) with an `if` on a value over the whole batch: the eager
+    loop runs it."""
 
-    def __init__(self, seeds, n_inputs, n_outputs, dtype=torch.float64, device="cpu"):
-        super().__init__()
-        self.weight = nn.Parameter(torch.zeros(len(seeds), n_outputs, n_inputs, dtype=dtype, device=device))
-
-    def forward(self, u):
-        out = torch.einsum("bki,bi->bk", self.weight, u)
-        if out.abs().max() > 1e3:
-            out = out * 0
+    def __call__(self, e, ed, q_n=None):
+        out = super().__call__(e, ed, q_n)
+        if out.tau.abs().max() > 1e9:
+            return super().__call__(e * 0, ed * 0, q_n)
         return out
 
 
@@ -58,11 +56,11 @@ class NaNs(nn.Module):
         return self.linear(u) + torch.log(-torch.ones(()))
 
 
-def _line(cls, text: str) -> str:
-    """``test_diagnoses.py:<line> in forward (`<text>`)``: where ``text`` is in ``cls.forward``."""
-    lines, first = inspect.getsourcelines(cls.forward)
+def _line(cls, text: str, method: str = "forward") -> str:
+    """``test_diagnoses.py:<line> in forward (`<text>`)``: where ``text`` is in ``cls.<method>``."""
+    lines, first = inspect.getsourcelines(getattr(cls, method))
     number = first + next(i for i, line in enumerate(lines) if text in line)
-    return f"test_diagnoses.py:{number} in forward (`{text}`)"
+    return f"test_diagnoses.py:{number} in {method} (`{text}`)"
 
 
 @pytest.fixture(scope="module")
@@ -70,8 +68,8 @@ def reference(paper_arm):
     return build_reference(paper_arm, SlantedCircle(), SimulationSettings(duration=0.01), torch.tensor(PAPER_Q0))
 
 
-def _run(paper_arm, reference, factory, fast):
-    controller = NeuroSlidingModeController()
+def _run(paper_arm, reference, factory, fast, controller=None):
+    controller = controller or NeuroSlidingModeController()
     network = make_network(factory, controller, SEEDS, paper_arm, reference)
     return simulate(Plant(paper_arm, JointFriction()), reference, controller,
                     SimulationSettings(duration=0.01, backend=backend(fast)), torch.tensor(PAPER_Q0), batch=len(SEEDS),
@@ -89,15 +87,15 @@ def test_an_if_on_a_value_is_named_with_the_users_line(paper_arm, reference, fas
     assert "torch.where" in message and "inputs" not in message and "\n" not in message
 
 
-def test_an_if_on_a_value_of_a_batched_network_runs_eagerly_with_its_line(paper_arm, reference):
-    site = _line(BatchedBranches, "if out.abs().max() > 1e3:")
+def test_an_if_on_a_value_of_a_batched_component_runs_eagerly_with_its_line(paper_arm, reference):
+    site = _line(BatchedBranches, "if out.tau.abs().max() > 1e9:", "__call__")
     with pytest.warns(FastPathFallback) as notice:
-        result = _run(paper_arm, reference, BatchedBranches, "auto")
+        result = _run(paper_arm, reference, RBFLikeNetwork, "auto", BatchedBranches())
     message = str(notice[0].message)
     assert result.path == "eager" and f"branches on a tensor's value at {site}" in message, message
     assert "one graph per sample" in message
     with pytest.raises(FastPathError) as refusal:
-        _run(paper_arm, reference, BatchedBranches, True)
+        _run(paper_arm, reference, RBFLikeNetwork, True, BatchedBranches())
     assert f"branches on a tensor's value at {site}" in str(refusal.value)
 
 
@@ -111,19 +109,28 @@ def test_a_non_finite_output_at_the_probe_stops_the_run_on_every_path(paper_arm,
     assert "mixes seeds" not in str(refusal.value)
 
 
-class NaNOnOneSeed(nn.Module):
-    """A batched network whose output is NaN on seed 1 only (a per-seed buffer): not a bug of the
-    network's for every seed, but a seed that diverges at its first sample."""
+class Scaled(nn.Module):
+    """One seed's linear network times a fixed per-seed scale (a buffer)."""
 
-    def __init__(self, seeds, n_inputs, n_outputs, dtype=torch.float64, device="cpu"):
+    def __init__(self, n_inputs, n_outputs, scale: float):
         super().__init__()
-        self.weight = nn.Parameter(torch.zeros(len(seeds), n_outputs, n_inputs, dtype=dtype, device=device))
-        scale = torch.ones(len(seeds), 1, dtype=dtype, device=device)
-        scale[1] = float("nan")
-        self.register_buffer("scale", scale)
+        self.weight = nn.Parameter(torch.zeros(n_outputs, n_inputs, dtype=torch.float64))
+        self.register_buffer("scale", torch.tensor(scale, dtype=torch.float64))
 
     def forward(self, u):
-        return torch.einsum("bki,bi->bk", self.weight, u) * self.scale
+        return self.weight @ u * self.scale
+
+
+def nan_on_the_second_seed():
+    """A factory whose second seed's module is NaN (its scale): not a bug of the network's for every
+    seed, but a seed that diverges at its first sample."""
+    made = []
+
+    def factory(n_inputs, n_outputs):
+        made.append(None)
+        return Scaled(n_inputs, n_outputs, float("nan") if len(made) == 2 else 1.0)
+
+    return factory
 
 
 def test_a_network_that_fails_on_one_seed_runs_and_loses_that_seed_on_both_paths(paper_arm, reference):
@@ -131,7 +138,7 @@ def test_a_network_that_fails_on_one_seed_runs_and_loses_that_seed_on_both_paths
     with warnings.catch_warnings():
         warnings.simplefilter("error", FastPathFallback)
         for fast in ("auto", False):
-            runs[fast] = _run(paper_arm, reference, NaNOnOneSeed, fast)
+            runs[fast] = _run(paper_arm, reference, nan_on_the_second_seed(), fast)
     assert runs["auto"].path == "fused" and runs[False].path == "eager"
     for result in runs.values():
         assert result.diverged.tolist() == [False, True, False] and int(result.diverged_at[1]) == 0

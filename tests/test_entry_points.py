@@ -379,14 +379,13 @@ USER_NETWORKS = '''
 import torch
 
 
-class Unbatched(torch.nn.Module):  # takes seeds, but its LayerNorm has no seed dimension
+class Batched(torch.nn.Module):  # the batched form this protocol replaced: it takes seeds
     def __init__(self, seeds, n_inputs, n_outputs, dtype, device):
         super().__init__()
-        self.norm = torch.nn.LayerNorm(n_inputs, dtype=dtype)
         self.out = torch.nn.Parameter(torch.zeros(len(seeds), n_inputs, n_outputs, dtype=dtype))
 
     def forward(self, u):
-        return torch.einsum("bi,bio->bo", self.norm(u), self.out)
+        return torch.einsum("bi,bio->bo", u, self.out)
 
 
 class Crashing(torch.nn.Module):
@@ -417,10 +416,10 @@ def no_outputs(n_inputs):
 
 
 @pytest.mark.parametrize("target, status, words", [
-    ("user_nets.Unbatched", 2, "seed dimension"),
+    ("user_nets.Batched", 2, "takes `seeds`: a network is one seed's ordinary module"),
     ("user_nets.Crashing", 1, "AttributeError: 'Crashing' object has no attribute 'weights' (raised at "),
     ("user_nets.no_outputs", 2, "does not take `n_outputs`, which the loop passes"),
-], ids=["parameter_without_seeds", "crash_in_user_code", "missing_argument"])
+], ids=["batched_form", "crash_in_user_code", "missing_argument"])
 def test_a_refused_or_crashed_run_is_one_line_and_leaves_no_directory(tmp_path, target, status, words):
     env, overrides = _user_network(tmp_path, target)
     out = tmp_path / "refused"

@@ -29,6 +29,7 @@ from neurosmc.experiment import build_plant, build_reference, run_configuration
 from neurosmc.learning import MomentumFeedbackLearning
 from neurosmc.metrics import TrackingMetrics
 from neurosmc.networks import MLPNetwork, RBFLikeNetwork
+from neurosmc.networks.stacked import stacked
 from neurosmc.robot import JointFriction
 from neurosmc.simulation import (
     FastPathError,
@@ -80,8 +81,8 @@ def _run(plant, reference, controller, fast, duration=0.03, learning=True, obser
     robot = plant.robot
     network = None
     if controller.uses_network and network_factory is not None:
-        network = network_factory(seeds=seeds, n_inputs=controller.input_size(robot.n_joints),
-                                  n_outputs=robot.n_joints, dtype=robot.dtype, device="cpu")
+        network = stacked(network_factory, seeds, controller.input_size(robot.n_joints), robot.n_joints,
+                          robot.dtype, "cpu")
     if rule is None and learning and network is not None:
         rule = MomentumFeedbackLearning(learning_rate=_rates(len(seeds)))
     metrics = TrackingMetrics(settle_time=0.01, on_track_threshold=2e-3)  # judged over the short runs too
@@ -199,20 +200,17 @@ class GaussianRBF(torch.nn.Module):
     widths learn with the output layer, a tanh output stage and a sigmoid gate. It follows the
     documented network protocol and is not known to the fused loop by name."""
 
-    def __init__(self, seeds, n_inputs, n_outputs, dtype=torch.float64, device="cpu", hidden=5):
+    def __init__(self, n_inputs, n_outputs, hidden=5):
         super().__init__()
-        draws = torch.stack([torch.randn(hidden, n_inputs, generator=torch.Generator().manual_seed(s),
-                                         dtype=torch.float64) for s in seeds])
-        self.centres = torch.nn.Parameter(draws.to(dtype))  # (B, H, I)
-        self.log_width = torch.nn.Parameter(torch.zeros(len(seeds), hidden, dtype=dtype))  # (B, H)
-        self.weight = torch.nn.Parameter(torch.full((len(seeds), hidden, n_outputs), 0.01, dtype=dtype))
-        self.register_buffer("gate", torch.linspace(-1, 1, len(seeds), dtype=dtype)[:, None])  # (B, 1) fixed
+        self.centres = torch.nn.Parameter(torch.randn(hidden, n_inputs, dtype=torch.float64))  # (H, I), this seed's
+        self.log_width = torch.nn.Parameter(torch.zeros(hidden, dtype=torch.float64))  # (H,)
+        self.weight = torch.nn.Parameter(torch.full((hidden, n_outputs), 0.01, dtype=torch.float64))
+        self.register_buffer("gate", 2 * torch.rand(1, dtype=torch.float64) - 1)  # (1,) fixed, this seed's
 
     def forward(self, u):
-        distance = (u[:, None, :] - self.centres).pow(2).sum(-1)  # (B, H)
+        distance = (u[None, :] - self.centres).pow(2).sum(-1)  # (H,)
         phi = torch.exp(-distance / (2 * torch.exp(self.log_width) ** 2))
-        out = torch.einsum("bh,bhk->bk", phi, self.weight)
-        return torch.tanh(out) * torch.sigmoid(self.gate)
+        return torch.tanh(phi @ self.weight) * torch.sigmoid(self.gate)
 
 
 def test_an_architecture_nobody_else_uses_runs_fused(paper_arm, reference):
@@ -220,7 +218,7 @@ def test_an_architecture_nobody_else_uses_runs_fused(paper_arm, reference):
     fast = _run(plant, reference, NeuroSlidingModeController(), True, network_factory=GaussianRBF)
     eager = _run(plant, reference, NeuroSlidingModeController(), False, network_factory=GaussianRBF)
     _assert_same_run(fast, eager)
-    start = GaussianRBF(SEEDS, 9, 3)
+    start = stacked(GaussianRBF, SEEDS, 9, 3)
     assert (fast[2].centres - start.centres).abs().max() > 1e-9  # the inside weights learned too
     assert (fast[2].log_width - start.log_width).abs().max() > 1e-12
 
@@ -257,7 +255,7 @@ def test_a_seed_whose_learning_update_is_not_finite_is_caught_at_that_sample(pap
     fast = _run(plant, reference, NeuroSlidingModeController(), True, rule=rule(), network_factory=network_factory)
     eager = _run(plant, reference, NeuroSlidingModeController(), False, rule=rule(),
                  network_factory=network_factory)
-    initial = dict(network_factory(seeds=SEEDS, n_inputs=9, n_outputs=3).named_parameters())
+    initial = dict(stacked(network_factory, SEEDS, 9, 3).named_parameters())
     for result, _, network, learned in (fast, eager):
         assert result.diverged.nonzero().flatten().tolist() == [WIDTH + 1]
         assert result.diverged_at[WIDTH + 1] == 0
@@ -317,7 +315,7 @@ def test_how_the_run_is_cut_into_calls_changes_no_number(paper_arm, long_referen
     plant = _perturbed_plant(paper_arm, SEEDS[:5])
     runs, reports = {}, []
     for mode in ("progress", "one call", "every sample", "capped", "eager"):
-        network, rule = RBFLikeNetwork(SEEDS[:5], 9, 3), MomentumFeedbackLearning()
+        network, rule = stacked(RBFLikeNetwork, SEEDS[:5], 9, 3), MomentumFeedbackLearning()
         options = {"progress": lambda k, total: reports.append(k)} if mode == "progress" else {}
         if mode == "every sample":
             options["observers"] = [_Samples()]
@@ -361,7 +359,7 @@ def test_threads_split_the_seeds_without_changing_a_number(paper_arm, reference,
     many = 2 * cpu_kernel.available_cores() + 1
     for threads in (1, 2, many):
         settings = SimulationSettings(dt=1e-3, duration=0.02, substeps=2, backend="fused", num_threads=threads)
-        network = MLPNetwork(seeds, 9, 3, hidden=[16]) if wide else RBFLikeNetwork(seeds, 9, 3)
+        network = stacked(MLPNetwork, seeds, 9, 3, hidden=[16]) if wide else stacked(RBFLikeNetwork, seeds, 9, 3)
         results.append(simulate(plant, reference, NeuroSlidingModeController(), settings, torch.tensor(PAPER_Q0),
                                 network=network, learning=MomentumFeedbackLearning()))
     assert [r.threads for r in results] == [1, 2, many]
@@ -375,7 +373,7 @@ def test_a_gain_sweep_builds_one_kernel(paper_arm, reference):
     settings = SimulationSettings(duration=0.01, backend="fused")
     loops = []
     for ks, lam, k1, rate in ((100.0, 10.0, 1.0, 0.002), (40.0, 6.0, 0.3, 0.01)):
-        network = RBFLikeNetwork(SEEDS[:3], 9, 3)
+        network = stacked(RBFLikeNetwork, SEEDS[:3], 9, 3)
         controller = NeuroSlidingModeController(lam=lam, Ks=ks)
         loops.append(fused_loop.FusedClosedLoop(
             Plant(paper_arm, JointFriction(k1, 1.0)), reference, controller, settings,
@@ -400,13 +398,14 @@ def test_an_unsupported_operation_falls_back_with_one_line_naming_it(paper_arm, 
     settings = SimulationSettings(duration=0.005)  # backend="auto"
     with pytest.warns(FastPathFallback) as caught:
         result = simulate(plant, reference, NeuroSlidingModeController(), settings, torch.tensor(PAPER_Q0),
-                          network=_Unlowerable(SEEDS[:3], 9, 3), learning=MomentumFeedbackLearning())
+                          network=stacked(_Unlowerable, SEEDS[:3], 9, 3), learning=MomentumFeedbackLearning())
     message = str(caught[0].message)
     assert result.path == "eager" and "erfcx" in message and "_Unlowerable" in message and "\n" not in message
     assert result.fallback in message
     with pytest.raises(FastPathError, match="erfcx"):
         simulate(plant, reference, NeuroSlidingModeController(), SimulationSettings(duration=0.005, backend="fused"),
-                 torch.tensor(PAPER_Q0), network=_Unlowerable(SEEDS[:3], 9, 3), learning=MomentumFeedbackLearning())
+                 torch.tensor(PAPER_Q0), network=stacked(_Unlowerable, SEEDS[:3], 9, 3),
+                 learning=MomentumFeedbackLearning())
 
 
 class _TwoUnlowerable(RBFLikeNetwork):
@@ -424,7 +423,7 @@ def test_every_unsupported_operation_of_every_component_is_named_at_once(paper_a
     plant = Plant(paper_arm, _UnlowerableFriction())
     with pytest.warns(FastPathFallback) as caught:
         result = simulate(plant, reference, NeuroSlidingModeController(), SimulationSettings(duration=0.003),
-                          torch.tensor(PAPER_Q0), network=_TwoUnlowerable(SEEDS[:3], 9, 3),
+                          torch.tensor(PAPER_Q0), network=stacked(_TwoUnlowerable, SEEDS[:3], 9, 3),
                           learning=MomentumFeedbackLearning())
     message = str(caught[0].message)
     assert result.path == "eager" and "\n" not in message
@@ -449,16 +448,23 @@ def test_a_failure_inside_the_kernels_generation_falls_back_in_one_line(paper_ar
                  torch.tensor(PAPER_Q0), batch=2)
 
 
-class _MixesSeeds(RBFLikeNetwork):
+class _MixesSeeds(torch.nn.Module):
+    """A batched module handed to simulate() as the network (make_network builds per-seed modules
+    only, which cannot): its output reads the other seeds', so it is not per seed."""
+
+    def __init__(self, seeds):
+        super().__init__()
+        self.inner = stacked(RBFLikeNetwork, seeds, 9, 3)
+
     def forward(self, u):
-        return super().forward(u) + super().forward(u).mean(0)  # reads the other seeds: not per seed
+        return self.inner(u) + self.inner(u).mean(0)
 
 
 def test_a_network_that_mixes_seeds_is_not_fused(paper_arm, reference):
     with pytest.warns(FastPathFallback, match="mixes seeds"):
         result = simulate(Plant(paper_arm), reference, NeuroSlidingModeController(),
-                          SimulationSettings(duration=0.005), torch.tensor(PAPER_Q0),
-                          network=_MixesSeeds(SEEDS[:3], 9, 3))
+                          SimulationSettings(duration=0.005), torch.tensor(PAPER_Q0), batch=3,
+                          network=_MixesSeeds(SEEDS[:3]))
     assert result.path == "eager"
 
 
@@ -489,7 +495,7 @@ def test_an_accumulator_with_integer_and_boolean_state(paper_arm, reference):
         observer = _Saturation()
         result = simulate(plant, reference, NeuroSlidingModeController(), SimulationSettings(duration=0.03,
                                                                                              backend=backend(fast)),
-                          torch.tensor(PAPER_Q0), network=RBFLikeNetwork(SEEDS, 9, 3),
+                          torch.tensor(PAPER_Q0), network=stacked(RBFLikeNetwork, SEEDS, 9, 3),
                           learning=MomentumFeedbackLearning(), observers=[observer])
         runs.append((result.path, observer.state))
     (fast_path, fast), (eager_path, eager) = runs
@@ -513,10 +519,11 @@ def test_bad_shapes_are_clear_errors(paper_arm, reference):
     plant = Plant(paper_arm, JointFriction())
     with pytest.raises(ValueError, match="does not take the controller's 6 inputs"):
         simulate(plant, reference, NeuroSlidingModeController(network_inputs="error"), settings,
-                 torch.tensor(PAPER_Q0), network=RBFLikeNetwork(SEEDS[:3], 9, 3))
+                 torch.tensor(PAPER_Q0), network=stacked(RBFLikeNetwork, SEEDS[:3], 9, 3))
     with pytest.raises(ValueError, match="2 per-seed values of the rule's learning_rate for 3 seeds"):
         simulate(plant, reference, NeuroSlidingModeController(), settings, torch.tensor(PAPER_Q0),
-                 network=RBFLikeNetwork(SEEDS[:3], 9, 3), learning=MomentumFeedbackLearning(torch.tensor([0.1, 0.2])))
+                 network=stacked(RBFLikeNetwork, SEEDS[:3], 9, 3),
+                 learning=MomentumFeedbackLearning(torch.tensor([0.1, 0.2])))
 
 
 def test_a_kernel_that_does_not_build_reports_the_compilers_first_error():
@@ -624,7 +631,7 @@ def test_a_taps_derived_quantities_are_computed_in_the_kernel_as_eager(paper_arm
         tap = _DerivedTap(_derive, seeds)
         result = simulate(plant, reference, NeuroSlidingModeController(), SimulationSettings(duration=0.03,
                                                                                              backend=backend(fast)),
-                          torch.tensor(PAPER_Q0), network=RBFLikeNetwork(SEEDS, 9, 3),
+                          torch.tensor(PAPER_Q0), network=stacked(RBFLikeNetwork, SEEDS, 9, 3),
                           learning=MomentumFeedbackLearning(), observers=[tap])
         assert result.path == ("fused" if fast else "eager")
         taps.append(tap)
@@ -650,7 +657,8 @@ def test_a_seed_subset_without_a_network_derives_as_if_there_were_none(paper_arm
         tap = _DerivedTap(_derive)
         simulate(plant, reference, NeuroSlidingModeController(), SimulationSettings(duration=0.03,
                                                                                     backend=backend(fast)),
-                 torch.tensor(PAPER_Q0), network=RBFLikeNetwork(SEEDS, 9, 3), learning=MomentumFeedbackLearning(),
+                 torch.tensor(PAPER_Q0), network=stacked(RBFLikeNetwork, SEEDS, 9, 3),
+                 learning=MomentumFeedbackLearning(),
                  observers=[SeedSubset(tap, slice(0, half), network=False)])
         columns.append((tap.blocks[0]["columns"], tap.joined("derived")))
     (fast_columns, fast), (eager_columns, eager) = columns
@@ -701,7 +709,7 @@ def test_the_shipped_architectures_run_fused_as_eager(paper_arm, reference, name
     # 30 samples with the wide network's larger gain
     _assert_same_run(fast, eager, ROUND_OFF if name in ("mlp_tanh_two_layers", "mlp_relu", "gaussian_rbf",
                                                         "gaussian_rbf_learned_centres") else 100 * ROUND_OFF)
-    start = factory(seeds=SEEDS, n_inputs=9, n_outputs=3)
+    start = stacked(factory, SEEDS, 9, 3)
     moved = {k: (p - dict(start.named_parameters())[k]).abs().max() for k, p in fast[2].named_parameters()}
     assert all(m > 0 for m in moved.values()), moved  # every layer learned
 
@@ -820,9 +828,7 @@ def test_ordinary_single_seed_modules_chosen_by_config_run_fused_as_eager(paper_
     factory = RC.network_factory(cfg)
     controller = NeuroSlidingModeController()
 
-    def network_factory(seeds, **_):
-        return make_network(factory, controller, seeds, paper_arm)
-
+    network_factory = factory
     plant = _perturbed_plant(paper_arm)
     limit = {} if unroll_limit is None else {"unroll_limit": unroll_limit}
     fast = _run(plant, reference, controller, True, network_factory=network_factory, **limit)

@@ -10,6 +10,7 @@ from conftest import PAPER_Q0
 from neurosmc.control import NeuroSlidingModeController
 from neurosmc.learning import MomentumFeedbackLearning
 from neurosmc.networks import RBFLikeNetwork
+from neurosmc.networks.stacked import stacked
 from neurosmc.simulation import Plant, SimulationSettings, simulate
 from neurosmc.trajectories import JointReference
 
@@ -38,7 +39,7 @@ def params(net):
 
 def test_two_steps_match_eqs_25_26():
     rate, alpha = 0.01, 0.9
-    net = RBFLikeNetwork([3, 8], n_inputs=I, n_outputs=K, hidden_units=H, hidden_map="random")
+    net = stacked(RBFLikeNetwork, [3, 8], n_inputs=I, n_outputs=K, hidden_units=H, hidden_map="random")
     learning = MomentumFeedbackLearning(learning_rate=rate, momentum=alpha)
     rng = np.random.default_rng(0)
     u0, u1 = rng.normal(size=(2, I)), rng.normal(size=(2, I))
@@ -75,7 +76,7 @@ def test_two_steps_match_eqs_25_26():
 
 
 def test_inactive_seed_keeps_its_weights():
-    net = RBFLikeNetwork([1, 2], n_inputs=I, n_outputs=K, hidden_units=H)
+    net = stacked(RBFLikeNetwork, [1, 2], n_inputs=I, n_outputs=K, hidden_units=H)
     learning = MomentumFeedbackLearning(learning_rate=0.01, momentum=0.9)
     rng = np.random.default_rng(1)
     u, err = rng.normal(size=(2, I)), rng.normal(size=(2, K))
@@ -91,7 +92,7 @@ def test_inactive_seed_keeps_its_weights():
 
 
 def test_per_seed_learning_rate():
-    net = RBFLikeNetwork([5, 6], n_inputs=I, n_outputs=K, hidden_units=H)
+    net = stacked(RBFLikeNetwork, [5, 6], n_inputs=I, n_outputs=K, hidden_units=H)
     learning = MomentumFeedbackLearning(learning_rate=torch.tensor([0.0, 0.02], dtype=torch.float64), momentum=0.5)
     rng = np.random.default_rng(2)
     u, err = rng.normal(size=(2, I)), rng.normal(size=(2, K))
@@ -148,7 +149,7 @@ def test_learning_takes_over_the_gravity_load(paper_arm):
     runs = {}
     for name, learning in (("learning", MomentumFeedbackLearning()), ("fixed", None)):
         controller = NeuroSlidingModeController(lam=lam, Kc=kc, Ks=100.0)
-        network = RBFLikeNetwork([0, 1, 2], n_inputs=9, n_outputs=3)
+        network = stacked(RBFLikeNetwork, [0, 1, 2], n_inputs=9, n_outputs=3)
         rec = FeedbackRecorder()
         result = simulate(plant, reference, controller, settings, q0, network=network, learning=learning,
                           observers=[rec])
@@ -187,7 +188,7 @@ def test_lyapunov_step_is_eq_35_for_the_papers_network():
     from neurosmc.learning import LyapunovLearning
 
     gamma, dt, lam, kc = 3.0, 1e-3, 10.0, np.array([1.0, 2.0, 0.5])
-    net = RBFLikeNetwork([3, 8], n_inputs=9, n_outputs=3)
+    net = stacked(RBFLikeNetwork, [3, 8], n_inputs=9, n_outputs=3)
     controller = NeuroSlidingModeController(lam=lam, Kc=kc.tolist())
     rng = np.random.default_rng(2)
     u = torch.tensor(rng.normal(size=(2, 9)))
@@ -212,14 +213,14 @@ def test_lyapunov_with_gamma_zero_is_the_fixed_network(paper_arm):
     reference = build_reference(paper_arm, SlantedCircle(), settings, q0)
     runs = []
     for rule in (LyapunovLearning(0.0), None):
-        network = RBFLikeNetwork([0, 1, 2], n_inputs=9, n_outputs=3)
+        network = stacked(RBFLikeNetwork, [0, 1, 2], n_inputs=9, n_outputs=3)
         runs.append((simulate(Plant(paper_arm), reference, NeuroSlidingModeController(), settings, q0,
                               network=network, learning=rule), network))
     (zero, net_zero), (fixed, net_fixed) = runs
     assert zero.path == fixed.path == "fused"
     assert torch.equal(zero.q, fixed.q) and torch.equal(net_zero.weight, net_fixed.weight)
     moved = LyapunovLearning(50.0)  # and a positive Γ learns
-    network = RBFLikeNetwork([0, 1, 2], n_inputs=9, n_outputs=3)
+    network = stacked(RBFLikeNetwork, [0, 1, 2], n_inputs=9, n_outputs=3)
     simulate(Plant(paper_arm), reference, NeuroSlidingModeController(), settings, q0, network=network, learning=moved)
     assert network.weight.abs().max() > 0
 

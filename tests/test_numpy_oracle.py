@@ -15,6 +15,7 @@ from neurosmc.control import NeuroSlidingModeController
 from neurosmc.experiment import build_reference
 from neurosmc.learning import MomentumFeedbackLearning
 from neurosmc.networks import RBFLikeNetwork
+from neurosmc.networks.stacked import stacked
 from neurosmc.robot import JointFriction, asset_path
 from neurosmc.simulation import Plant, SimulationSettings, TrajectoryRecorder, simulate
 from neurosmc.trajectories import SlantedCircle
@@ -56,7 +57,7 @@ def _neuro_smc(hidden_weight, hidden_offset):
 def _run(paper_arm, reference, fast, with_network):
     q0, qd0 = moving_starts(SEEDS)
     controller = NeuroSlidingModeController(lam=LAM, Kc=KC, Ks=KS)
-    network = RBFLikeNetwork(list(range(SEEDS)), controller.input_size(3), 3) if with_network else None
+    network = stacked(RBFLikeNetwork, list(range(SEEDS)), controller.input_size(3), 3) if with_network else None
     recorder = TrajectoryRecorder(tuple(range(SEEDS)), every=1)
     result = simulate(Plant(paper_arm, JointFriction(1.0, 1.0)), reference, controller,
                       SimulationSettings(dt=DT, duration=SAMPLES * DT, substeps=2,

@@ -11,6 +11,7 @@ import pytest
 import torch
 from conftest import PAPER_Q0, assert_round_off, backend, oracle
 
+from neurosmc.networks.stacked import stacked
 from neurosmc.robot import RigidBodyRobot, unrolled
 from neurosmc.trajectories import SlantedCircle, joint_reference_from_cartesian
 
@@ -153,7 +154,7 @@ def test_the_panda_runs_fused_as_eager(panda):
         metrics = TrackingMetrics(settle_time=0.01)
         result = simulate(plant, reference, NeuroSlidingModeController(), SimulationSettings(duration=0.03,
                                                                                              backend=backend(fast)),
-                          q0, batch=len(seeds), network=RBFLikeNetwork(seeds=seeds, n_inputs=21, n_outputs=7),
+                          q0, batch=len(seeds), network=stacked(RBFLikeNetwork, seeds=seeds, n_inputs=21, n_outputs=7),
                           observers=[metrics])
         runs.append((result, metrics.per_seed()))
     (fused, fused_metrics), (eager, eager_metrics) = runs

@@ -12,6 +12,7 @@ from neurosmc.experiment import build_plant, build_reference
 from neurosmc.learning import MomentumFeedbackLearning
 from neurosmc.metrics import TrackingMetrics
 from neurosmc.networks import RBFLikeNetwork
+from neurosmc.networks.stacked import stacked
 from neurosmc.robot import JointFriction
 from neurosmc.simulation import (
     Plant,
@@ -37,7 +38,7 @@ def reference(paper_arm):
 def _run(plant, reference, fast, seeds=SEEDS, duration=0.06, controller=None, observers=()):
     controller = controller or NeuroSlidingModeController()
     settings = SimulationSettings(dt=1e-3, duration=duration, backend=backend(fast))
-    network = RBFLikeNetwork(seeds=seeds, n_inputs=9, n_outputs=3) if controller.uses_network else None
+    network = stacked(RBFLikeNetwork, seeds=seeds, n_inputs=9, n_outputs=3) if controller.uses_network else None
     metrics = TrackingMetrics(settle_time=0.01)
     recorder = TrajectoryRecorder((0, len(seeds) - 1), every=1)
     result = simulate(plant, reference, controller, settings, torch.tensor(PAPER_Q0), batch=len(seeds),

@@ -11,6 +11,7 @@ from neurosmc.control import NeuroSlidingModeController, SlidingModeController
 from neurosmc.experiment import build_plant, build_reference, run_comparison, run_configuration
 from neurosmc.learning import MomentumFeedbackLearning
 from neurosmc.networks import RBFLikeNetwork
+from neurosmc.networks.stacked import stacked
 from neurosmc.robot import JointFriction
 from neurosmc.simulation import Plant, SimulationSettings, simulate
 from neurosmc.simulation.mutation import PROBE_CALLS
@@ -89,7 +90,7 @@ def test_learning_once_per_sample_and_rk4_substeps(paper_arm, reference):
     # the eager loop, op by op: count live calls
     settings = SimulationSettings(dt=1e-3, duration=0.01, plant_dt=5e-4, trace_plant=False, backend="eager")
     controller = NeuroSlidingModeController()
-    net = RBFLikeNetwork([0, 1], controller.input_size(3), 3)
+    net = stacked(RBFLikeNetwork, [0, 1], controller.input_size(3), 3)
     _CountingLearning.calls = _CountingPlant.calls = 0
     simulate(_CountingPlant(paper_arm, JointFriction()), reference, controller, settings, torch.tensor(PAPER_Q0),
              network=net, learning=_CountingLearning())

@@ -14,6 +14,7 @@ from neurosmc.experiment import build_plant, build_reference
 from neurosmc.learning import MomentumFeedbackLearning
 from neurosmc.metrics import TrackingMetrics
 from neurosmc.networks import RBFLikeNetwork
+from neurosmc.networks.stacked import stacked
 from neurosmc.robot import JointFriction
 from neurosmc.simulation import SimulationSettings, Tap, fused_loop, simulate
 from neurosmc.simulation.perturbations import draw_perturbations
@@ -52,7 +53,7 @@ def _run(plant, reference, controller, fast, duration=0.2, observers=(), seeds=S
     settings = SimulationSettings(dt=1e-3, duration=duration, backend=backend(fast))
     network = learning = None
     if controller.uses_network:
-        network = RBFLikeNetwork(seeds=seeds, n_inputs=9, n_outputs=3)
+        network = stacked(RBFLikeNetwork, seeds=seeds, n_inputs=9, n_outputs=3)
         learning = MomentumFeedbackLearning()
     metrics = TrackingMetrics(settle_time=0.1)
     result = simulate(plant, reference, controller, settings, torch.tensor(PAPER_Q0), batch=len(seeds),

@@ -1,15 +1,13 @@
-"""Compensator networks with per-seed weights (leading dimension B).
+"""Compensator networks: ordinary single-seed modules, one built per seed and stacked.
 
-Two forms of the protocol (any ``nn.Module`` the loop can run, eagerly or fused):
-
-- an ordinary single-seed module, built as ``factory(n_inputs=, n_outputs=)`` once per seed under
-  that seed's random state, ``forward(u: (I,)) -> (K,)``; what has ``requires_grad`` learns
-  (:mod:`neurosmc.networks.stacked` stacks the copies);
-- the batched form, built as ``factory(seeds=, n_inputs=, n_outputs=, dtype=, device=)``: every
-  parameter and buffer has the seed dimension B first; ``forward(u: (B, I)) -> (B, K)``;
-  parameters learn, buffers are fixed per-seed constants.
-
-Either factory is also given ``input_range=`` when it takes it (:mod:`neurosmc.networks.inputs`).
+The protocol: a factory (a module class, or a function) is called as
+``factory(n_inputs=, n_outputs=)`` once per seed under that seed's random state, and returns an
+ordinary ``nn.Module`` with ``forward(u: (I,)) -> (K,)``; it is also given ``input_range=`` when it
+names it (:mod:`neurosmc.networks.inputs`). What has ``requires_grad`` learns; the rest is fixed
+per seed. :mod:`neurosmc.networks.stacked` holds the copies' tensors seed first (B, ...): the
+eager loop runs every seed at once through ``torch.func.vmap``, the fused kernel one seed's module
+as written. The shipped networks (the paper's RBF-like network, a Gaussian RBF, an MLP) are such
+modules too.
 """
 
 from neurosmc.networks.gaussian_rbf import GaussianRBFNetwork

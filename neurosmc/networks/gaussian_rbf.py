@@ -1,4 +1,4 @@
-"""A Gaussian radial-basis-function network, one independent copy per seed.
+"""A Gaussian radial-basis-function network, one seed's (the framework stacks one per seed).
 
 φ_j(u) = exp(−‖z − c_j‖² / 2σ_j²),  z the input scaled to [−1, 1] over its range (inputs.py)
 q_n,k = Σ_j φ_j w_jk + b_k
@@ -12,7 +12,6 @@ too (the "inside weights" the paper calls sensitive), the widths as log σ so th
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
 
 import torch
 from torch import nn
@@ -21,40 +20,33 @@ from neurosmc.networks.inputs import input_scaling, scaled
 
 
 class GaussianRBFNetwork(nn.Module):
-    """B independent Gaussian RBF networks stepped as one.
+    """One seed's Gaussian RBF network (built per seed and stacked by the framework:
+    :mod:`neurosmc.networks.stacked`).
 
     Args:
-        seeds: one integer seed per network; seed b draws network b's centres.
         n_inputs, n_outputs: sizes of u and q_n.
         hidden_units: the number of Gaussian units H.
         width: the initial σ in units of √I / 2 of the scaled input.
         learn_centres: also learn the centres and widths (else they are fixed buffers).
         input_range: (2, I) low and high value of each input (else [−1, 1]).
-        dtype, device: of the tensors.
 
-    Parameters: ``weight`` (B, H, K), ``bias`` (B, K), and with ``learn_centres`` ``centres``
-    (B, H, I), ``log_width`` (B, H); otherwise those two are buffers. Buffers: ``input_centre``,
-    ``input_half_width`` (B, I).
+    Parameters: ``weight`` (H, K), ``bias`` (K,), and with ``learn_centres`` ``centres`` (H, I),
+    ``log_width`` (H,); otherwise those two are buffers. Buffers: ``input_centre``,
+    ``input_half_width`` (I,).
     """
 
-    def __init__(self, seeds: Sequence[int], n_inputs: int, n_outputs: int, hidden_units: int = 32,
-                 width: float = 1.0, learn_centres: bool = False, input_range=None,
-                 dtype: torch.dtype = torch.float64, device: str | torch.device = "cpu"):
+    def __init__(self, n_inputs: int, n_outputs: int, hidden_units: int = 32, width: float = 1.0,
+                 learn_centres: bool = False, input_range=None):
         super().__init__()
         if hidden_units < 1:
             raise ValueError(f"hidden_units must be at least 1, got {hidden_units}")
         if not (math.isfinite(width) and width > 0):
             raise ValueError(f"width must be a positive number, got {width}")
-        seeds = [int(s) for s in seeds]
-        batch = len(seeds)
-        factory = {"dtype": dtype, "device": device}
-        centre, half = input_scaling(input_range, n_inputs, batch, dtype)
-        self.register_buffer("input_centre", centre.to(device))
-        self.register_buffer("input_half_width", half.to(device))
-        draws = [2.0 * torch.rand(hidden_units, n_inputs, generator=torch.Generator().manual_seed(s),
-                                  dtype=torch.float64) - 1.0 for s in seeds]  # per seed: b depends on seeds[b]
-        centres = torch.stack(draws).to(**factory)
-        log_width = torch.full((batch, hidden_units), math.log(width * math.sqrt(n_inputs) / 2.0), **factory)
+        centre, half = input_scaling(input_range, n_inputs)
+        self.register_buffer("input_centre", centre)
+        self.register_buffer("input_half_width", half)
+        centres = 2.0 * torch.rand(hidden_units, n_inputs, dtype=torch.float64) - 1.0  # this seed's draw
+        log_width = torch.full((hidden_units,), math.log(width * math.sqrt(n_inputs) / 2.0), dtype=torch.float64)
         self.learn_centres = bool(learn_centres)
         if self.learn_centres:
             self.centres = nn.Parameter(centres)
@@ -62,20 +54,19 @@ class GaussianRBFNetwork(nn.Module):
         else:
             self.register_buffer("centres", centres)
             self.register_buffer("log_width", log_width)
-        self.weight = nn.Parameter(torch.zeros(batch, hidden_units, n_outputs, **factory))
-        self.bias = nn.Parameter(torch.zeros(batch, n_outputs, **factory))
+        self.weight = nn.Parameter(torch.zeros(hidden_units, n_outputs, dtype=torch.float64))
+        self.bias = nn.Parameter(torch.zeros(n_outputs, dtype=torch.float64))
 
     def hidden(self, u: torch.Tensor) -> torch.Tensor:
-        """u: (B, I) -> the units' outputs φ: (B, H)."""
+        """u: (I,) -> the units' outputs φ: (H,)."""
         z = scaled(u, self.input_centre, self.input_half_width)
-        squared = (z[:, None, :] - self.centres).square().sum(-1)  # ‖z − c_j‖²: (B, H)
+        squared = (z[None, :] - self.centres).square().sum(-1)  # ‖z − c_j‖²: (H,)
         return torch.exp(-0.5 * squared * torch.exp(-2.0 * self.log_width))
 
     def forward(self, u: torch.Tensor) -> torch.Tensor:
-        """u: (B, I) -> q_n: (B, K)."""
-        return torch.einsum("bh,bhk->bk", self.hidden(u), self.weight) + self.bias
+        """u: (I,) -> q_n: (K,)."""
+        return self.hidden(u) @ self.weight + self.bias
 
     def extra_repr(self) -> str:
-        b, h, k = self.weight.shape
-        inputs = self.centres.shape[-1]
-        return f"seeds={b}, inputs={inputs}, hidden={h}, outputs={k}, learn_centres={self.learn_centres}"
+        h, k = self.weight.shape
+        return f"inputs={self.centres.shape[-1]}, hidden={h}, outputs={k}, learn_centres={self.learn_centres}"

@@ -11,10 +11,9 @@ from __future__ import annotations
 import torch
 
 
-def input_scaling(input_range: torch.Tensor | None, n_inputs: int, batch: int,
-                  dtype: torch.dtype = torch.float64) -> tuple[torch.Tensor, torch.Tensor]:
-    """(centre, half_width), each (B, I): z = (u − centre) / half_width lies in [−1, 1] over the
-    range. input_range: (2, I) lowest and highest values, or None for [−1, 1]."""
+def input_scaling(input_range: torch.Tensor | None, n_inputs: int) -> tuple[torch.Tensor, torch.Tensor]:
+    """(centre, half_width), each (I,) in float64: z = (u − centre) / half_width lies in [−1, 1]
+    over the range. input_range: (2, I) lowest and highest values, or None for [−1, 1]."""
     if input_range is None:
         low, high = -torch.ones(n_inputs, dtype=torch.float64), torch.ones(n_inputs, dtype=torch.float64)
     else:
@@ -28,9 +27,9 @@ def input_scaling(input_range: torch.Tensor | None, n_inputs: int, batch: int,
     centre = 0.5 * (low + high)
     half = 0.5 * (high - low)
     half = torch.where(half > 1e-12 * (1.0 + centre.abs()), half, torch.ones_like(half))  # no range: ±1
-    return centre.expand(batch, -1).to(dtype).contiguous(), half.expand(batch, -1).to(dtype).contiguous()
+    return centre.contiguous(), half.contiguous()
 
 
 def scaled(u: torch.Tensor, centre: torch.Tensor, half_width: torch.Tensor) -> torch.Tensor:
-    """u: (B, I) -> (B, I) in [−1, 1] over the input range."""
+    """u: (..., I) -> (..., I) in [−1, 1] over the input range."""
     return (u - centre) / half_width

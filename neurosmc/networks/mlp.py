@@ -1,4 +1,4 @@
-"""A multilayer perceptron, one independent copy per seed: one or two hidden layers, all trained.
+"""A multilayer perceptron, one seed's (the framework stacks one per seed): one or two hidden layers, all trained.
 
 z = the input scaled to [−1, 1] over its range (inputs.py); h_1 = act(z W_1 + b_1),
 [h_2 = act(h_1 W_2 + b_2)], q_n = h W_out + b_out. Hidden weights are drawn from each seed,
@@ -21,25 +21,22 @@ ACTIVATIONS = {"tanh": torch.tanh, "relu": torch.relu}
 
 
 class MLPNetwork(nn.Module):
-    """B independent MLPs stepped as one.
+    """One seed's MLP (built per seed and stacked by the framework: :mod:`neurosmc.networks.stacked`).
 
     Args:
-        seeds: one integer seed per network; seed b draws network b's hidden weights.
         n_inputs, n_outputs: sizes of u and q_n.
         hidden: the widths of the hidden layers, one or two of them, e.g. ``[16]`` or ``[16, 16]``.
         activation: ``tanh`` or ``relu``.
         init_scale: the hidden weights' standard deviation times √fan-in.
         input_range: (2, I) low and high value of each input (else [−1, 1]).
-        dtype, device: of the tensors.
 
-    Parameters: ``weight<l>`` (B, fan-in, fan-out) and ``bias<l>`` (B, fan-out) for l = 1.. the
-    hidden layers, ``weight_out`` (B, H, K), ``bias_out`` (B, K). Buffers: ``input_centre``,
-    ``input_half_width`` (B, I).
+    Parameters: ``weight<l>`` (fan-in, fan-out) and ``bias<l>`` (fan-out,) for l = 1.. the hidden
+    layers, ``weight_out`` (H, K), ``bias_out`` (K,). Buffers: ``input_centre``,
+    ``input_half_width`` (I,).
     """
 
-    def __init__(self, seeds: Sequence[int], n_inputs: int, n_outputs: int, hidden: Sequence[int] = (16,),
-                 activation: str = "tanh", init_scale: float = 1.0, input_range=None,
-                 dtype: torch.dtype = torch.float64, device: str | torch.device = "cpu"):
+    def __init__(self, n_inputs: int, n_outputs: int, hidden: Sequence[int] = (16,), activation: str = "tanh",
+                 init_scale: float = 1.0, input_range=None):
         super().__init__()
         widths = [int(h) for h in ([hidden] if isinstance(hidden, int) else hidden)]
         if not 1 <= len(widths) <= 2 or min(widths) < 1:
@@ -48,35 +45,28 @@ class MLPNetwork(nn.Module):
             raise ValueError(f"activation must be one of {sorted(ACTIVATIONS)}, got {activation!r}")
         if not (math.isfinite(init_scale) and init_scale >= 0):
             raise ValueError(f"init_scale must be a non-negative number, got {init_scale}")
-        seeds = [int(s) for s in seeds]
-        batch = len(seeds)
-        factory = {"dtype": dtype, "device": device}
         self.activation = activation
         self.layers = len(widths)
-        centre, half = input_scaling(input_range, n_inputs, batch, dtype)
-        self.register_buffer("input_centre", centre.to(device))
-        self.register_buffer("input_half_width", half.to(device))
-        generators = [torch.Generator().manual_seed(s) for s in seeds]  # per seed: b depends on seeds[b]
+        centre, half = input_scaling(input_range, n_inputs)
+        self.register_buffer("input_centre", centre)
+        self.register_buffer("input_half_width", half)
         fan_in = n_inputs
-        for layer, width in enumerate(widths, start=1):
-            std = init_scale / math.sqrt(fan_in)
-            weight = torch.stack([std * torch.randn(fan_in, width, generator=g, dtype=torch.float64)
-                                  for g in generators])
-            setattr(self, f"weight{layer}", nn.Parameter(weight.to(**factory)))
-            setattr(self, f"bias{layer}", nn.Parameter(torch.zeros(batch, width, **factory)))
+        for layer, width in enumerate(widths, start=1):  # this seed's draws, layer by layer
+            weight = init_scale / math.sqrt(fan_in) * torch.randn(fan_in, width, dtype=torch.float64)
+            setattr(self, f"weight{layer}", nn.Parameter(weight))
+            setattr(self, f"bias{layer}", nn.Parameter(torch.zeros(width, dtype=torch.float64)))
             fan_in = width
-        self.weight_out = nn.Parameter(torch.zeros(batch, fan_in, n_outputs, **factory))
-        self.bias_out = nn.Parameter(torch.zeros(batch, n_outputs, **factory))
+        self.weight_out = nn.Parameter(torch.zeros(fan_in, n_outputs, dtype=torch.float64))
+        self.bias_out = nn.Parameter(torch.zeros(n_outputs, dtype=torch.float64))
 
     def forward(self, u: torch.Tensor) -> torch.Tensor:
-        """u: (B, I) -> q_n: (B, K)."""
+        """u: (I,) -> q_n: (K,)."""
         act = ACTIVATIONS[self.activation]
         h = scaled(u, self.input_centre, self.input_half_width)
         for layer in range(1, self.layers + 1):
-            h = act(torch.einsum("bi,bio->bo", h, getattr(self, f"weight{layer}")) + getattr(self, f"bias{layer}"))
-        return torch.einsum("bh,bhk->bk", h, self.weight_out) + self.bias_out
+            h = act(h @ getattr(self, f"weight{layer}") + getattr(self, f"bias{layer}"))
+        return h @ self.weight_out + self.bias_out
 
     def extra_repr(self) -> str:
         widths = [getattr(self, f"weight{layer}").shape[-1] for layer in range(1, self.layers + 1)]
-        b, _, k = self.weight_out.shape
-        return f"seeds={b}, hidden={widths}, activation={self.activation}, outputs={k}"
+        return f"hidden={widths}, activation={self.activation}, outputs={self.weight_out.shape[-1]}"

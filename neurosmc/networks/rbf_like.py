@@ -11,8 +11,6 @@ spaced in [−2, 2]), ``identical`` (V = 1, c = 0: the literal reading).
 
 from __future__ import annotations
 
-from collections.abc import Sequence
-
 import torch
 from torch import nn
 
@@ -27,66 +25,48 @@ def rbf_like_activation(x: torch.Tensor) -> torch.Tensor:
 
 
 class RBFLikeNetwork(nn.Module):
-    """B independent networks stepped as one. Output weights start at zero, so q_n(0) = 0.
+    """One seed's network, an ordinary module the framework builds once per seed under that seed's
+    random state and stacks (:mod:`neurosmc.networks.stacked`). Output weights start at zero, so
+    q_n(0) = 0.
 
     Args:
-        seeds: one integer seed per network (B of them); seed b draws network b's hidden map.
         n_inputs: size of the input u.
         n_outputs: size of the output q_n (the number of joints).
         hidden_units: N_H (6 in the paper).
         hidden_map: ``random``, ``offset`` or ``identical`` (see the module docstring).
-        dtype, device: of the parameters.
 
-    Parameters: ``weight`` (B, H, K), ``bias`` (B, K). Buffers: ``input_weight`` (B, H, I),
-    ``input_offset`` (B, H).
+    Parameters: ``weight`` (H, K), ``bias`` (K,). Buffers: ``input_weight`` (H, I),
+    ``input_offset`` (H,).
     """
 
-    def __init__(
-        self,
-        seeds: Sequence[int],
-        n_inputs: int,
-        n_outputs: int,
-        hidden_units: int = paper.HIDDEN_UNITS,
-        hidden_map: str = "random",
-        dtype: torch.dtype = torch.float64,
-        device: str | torch.device = "cpu",
-    ):
+    def __init__(self, n_inputs: int, n_outputs: int, hidden_units: int = paper.HIDDEN_UNITS,
+                 hidden_map: str = "random"):
         super().__init__()
         if hidden_map not in HIDDEN_MAPS:
             raise ValueError(f"hidden_map must be one of {HIDDEN_MAPS}, got {hidden_map!r}")
         if hidden_units < 1:
             raise ValueError(f"hidden_units must be at least 1, got {hidden_units}")
-        seeds = [int(s) for s in seeds]
-        batch = len(seeds)
         self.hidden_map = hidden_map
-        if hidden_map == "random":
-            draws = []
-            for seed in seeds:  # per-seed generator: network b depends on seeds[b] only
-                gen = torch.Generator().manual_seed(seed)
-                draws.append(torch.randn(hidden_units, n_inputs + 1, generator=gen, dtype=torch.float64))
-            drawn = torch.stack(draws)  # (B, H, I + 1)
-            input_weight, input_offset = drawn[..., :n_inputs], drawn[..., n_inputs]
+        if hidden_map == "random":  # this seed's draw: V and c ~ N(0, 1)
+            drawn = torch.randn(hidden_units, n_inputs + 1, dtype=torch.float64)  # (H, I + 1)
+            input_weight, input_offset = drawn[:, :n_inputs], drawn[:, n_inputs]
         else:
-            input_weight = torch.ones(batch, hidden_units, n_inputs, dtype=torch.float64)
-            if hidden_map == "offset":
-                input_offset = torch.linspace(-2.0, 2.0, hidden_units, dtype=torch.float64).expand(batch, -1)
-            else:
-                input_offset = torch.zeros(batch, hidden_units, dtype=torch.float64)
-        factory = {"dtype": dtype, "device": device}
-        self.register_buffer("input_weight", input_weight.to(**factory).contiguous())
-        self.register_buffer("input_offset", input_offset.to(**factory).contiguous())
-        self.weight = nn.Parameter(torch.zeros(batch, hidden_units, n_outputs, **factory))
-        self.bias = nn.Parameter(torch.zeros(batch, n_outputs, **factory))
+            input_weight = torch.ones(hidden_units, n_inputs, dtype=torch.float64)
+            input_offset = (torch.linspace(-2.0, 2.0, hidden_units, dtype=torch.float64) if hidden_map == "offset"
+                            else torch.zeros(hidden_units, dtype=torch.float64))
+        self.register_buffer("input_weight", input_weight.contiguous())
+        self.register_buffer("input_offset", input_offset.contiguous())
+        self.weight = nn.Parameter(torch.zeros(hidden_units, n_outputs, dtype=torch.float64))
+        self.bias = nn.Parameter(torch.zeros(n_outputs, dtype=torch.float64))
 
     def hidden(self, u: torch.Tensor) -> torch.Tensor:
-        """u: (B, I) -> hidden outputs ψ: (B, H)."""
-        x = torch.einsum("bhi,bi->bh", self.input_weight, u) + self.input_offset
-        return rbf_like_activation(x)
+        """u: (I,) -> the hidden outputs ψ: (H,) (eq. 6)."""
+        return rbf_like_activation(self.input_weight @ u + self.input_offset)
 
     def forward(self, u: torch.Tensor) -> torch.Tensor:
-        """u: (B, I) -> q_n: (B, K)."""
-        return torch.einsum("bh,bhk->bk", self.hidden(u), self.weight) + self.bias
+        """u: (I,) -> q_n: (K,) (eq. 7)."""
+        return self.hidden(u) @ self.weight + self.bias
 
     def extra_repr(self) -> str:
-        b, h, k = self.weight.shape
-        return f"seeds={b}, inputs={self.input_weight.shape[-1]}, hidden={h}, outputs={k}, map={self.hidden_map}"
+        h, k = self.weight.shape
+        return f"inputs={self.input_weight.shape[-1]}, hidden={h}, outputs={k}, map={self.hidden_map}"

@@ -71,9 +71,28 @@ class StackedNetwork(nn.Module):
             return torch.func.functional_call(base, one, (u[0],))[None]
         return torch.func.vmap(lambda t, x: torch.func.functional_call(base, t, (x,)))(tensors, u)
 
+    def per_seed(self, method: str, u: torch.Tensor) -> torch.Tensor:
+        """u: (B, I) -> each seed's module's ``method`` on its row, stacked: (B, ...)
+        (``net.per_seed("hidden", u)``: the hidden layer of every seed)."""
+        base, tensors = self._base[0], self._tensors()
+        wrapper = _Method(base, method)
+        return torch.func.vmap(lambda t, x: torch.func.functional_call(
+            wrapper, {f"base.{k}": v for k, v in t.items()}, (x,)))(tensors, u)
+
     def extra_repr(self) -> str:
         seeds = next(iter(self._tensors().values())).shape[0] if self._names else 0
         return f"seeds={seeds}, architecture={self.architecture}"
+
+
+class _Method(nn.Module):
+    """A module's other method as a forward (for :meth:`StackedNetwork.per_seed`)."""
+
+    def __init__(self, base: nn.Module, method: str):
+        super().__init__()
+        self.base, self.method = base, method
+
+    def forward(self, x):
+        return getattr(self.base, self.method)(x)
 
 
 def takes(factory: Callable, name: str, by_name: bool = False) -> bool:

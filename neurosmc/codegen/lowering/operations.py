@@ -214,6 +214,16 @@ def _squeeze(x: np.ndarray, dims=None) -> np.ndarray:
     return x.squeeze(axis=dims) if dims else x
 
 
+def _squeeze_in_place(node, x, dims=None):
+    """``x.squeeze_(dims)`` where nothing else reads x (the pattern torch's matmul of a vector and a
+    matrix decomposes into: ``u.unsqueeze(0).mm(W).squeeze_(0)``): the squeezed value; refused where
+    another operation reads x after it changed."""
+    source = node.args[0]
+    if isinstance(source, fx.Node) and len(source.users) > 1:
+        raise UnsupportedOperation("aten.squeeze_", "", "an in-place squeeze of a tensor other operations read")
+    return _squeeze(x, dims)
+
+
 def _clamp(x, low=None, high=None):
     if low is not None:
         x = _map(_maximum, x, low)
@@ -626,6 +636,7 @@ OPERATIONS: dict[str, dict[str, Callable]] = {
         't': lambda node, x: x.T,
         'unsqueeze': lambda node, x, dim: np.expand_dims(x, dim % (x.ndim + 1)),
         'squeeze': lambda node, x, dims=None: _squeeze(x, dims),
+        'squeeze_': _squeeze_in_place,
         'expand': lambda node, x, shape, implicit=False: _expand(x, shape),
         'slice': lambda node, x, dim=0, start=None, end=None, step=1: _slice(x, dim, start, end, step),
         'select': lambda node, x, dim, index: np.take(x, index, axis=dim),
