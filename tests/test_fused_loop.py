@@ -7,6 +7,7 @@ exercised."""
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 import math
 import warnings
@@ -466,6 +467,31 @@ def test_a_network_that_mixes_seeds_is_not_fused(paper_arm, reference):
                           SimulationSettings(duration=0.005), torch.tensor(PAPER_Q0), batch=3,
                           network=_MixesSeeds(SEEDS[:3]))
     assert result.path == "eager"
+
+
+class _MixingController(NeuroSlidingModeController):
+    """A batched component whose torque reads the other seeds' (a batch-wide mean): a capture of
+    one seed cannot see it (the mean of one row is the row)."""
+
+    def __call__(self, e, ed, q_n=None):
+        out = super().__call__(e, ed, q_n)
+        return dataclasses.replace(out, tau=out.tau - 0.5 * out.tau.mean(0))
+
+
+def test_a_controller_that_mixes_seeds_is_not_fused(paper_arm, reference):
+    """Fused, it would compute every seed alone (τ/2 where the eager loop subtracts the batch's
+    mean): it runs eagerly with one line saying so, or is refused with backend=fused."""
+    plant, q0 = Plant(paper_arm, JointFriction()), torch.tensor(PAPER_Q0)
+    with pytest.warns(FastPathFallback, match="_MixingController mixes seeds") as notice:
+        result = simulate(plant, reference, _MixingController(), SimulationSettings(duration=0.005), q0, batch=3,
+                          network=stacked(RBFLikeNetwork, SEEDS[:3], 9, 3))
+    assert result.path == "eager" and "\n" not in str(notice[0].message)
+    with pytest.raises(FastPathError, match="mixes seeds"):
+        simulate(plant, reference, _MixingController(), SimulationSettings(duration=0.005, backend="fused"), q0,
+                 batch=3, network=stacked(RBFLikeNetwork, SEEDS[:3], 9, 3))
+    alone = simulate(plant, reference, _MixingController(), SimulationSettings(duration=0.005), q0, batch=1,
+                     network=stacked(RBFLikeNetwork, SEEDS[:1], 9, 3))
+    assert alone.path == "fused"  # one seed mixes with nothing
 
 
 class _Saturation:

@@ -1,6 +1,7 @@
 """Stage 1: whether a run can be fused at all, and one-line errors where the eager loop would
 raise (or the kernel would silently misread): the plant, the dtype, the network's shapes and its
-seed independence."""
+seed independence, and the seed independence of the control sample as a whole (the controller's
+code included)."""
 
 from __future__ import annotations
 
@@ -104,3 +105,32 @@ def check_seed_independence(network, inputs: int, dtype: torch.dtype) -> None:
     if not torch.allclose(together, alone, rtol=tolerance, atol=tolerance, equal_nan=True):
         raise NotFusable(f"{component_name(network)} mixes seeds (seed 0's output changes with seed 1's "
                          "tensors), and the fused kernel computes every seed alone")
+
+
+def check_sample_per_seed(controller, network, reference, q: torch.Tensor, qd: torch.Tensor,
+                          state: dict[str, torch.Tensor]) -> None:
+    """The kernel computes every seed alone: seed 0's torque (and network output) at the first
+    sample must not change when the other seeds' states do. Two eager control samples of the whole
+    batch, the second with seeds 1.. moved: :class:`NotFusable` naming the controller (a torque
+    that reads other seeds', ``tau - tau.mean(0)``) where seed 0's differ. q, qd: (B, n)."""
+    from neurosmc.simulation.control_sample import control_sample
+
+    if q.shape[0] < 2:
+        return
+    params = {} if network is None else {k: p.detach() for k, p in network.named_parameters()}
+    active = torch.ones(q.shape[0], dtype=torch.bool, device=q.device)
+    ref = [x[0].to(q.dtype) for x in (reference.q, reference.qd, reference.qdd)]
+    moved = torch.zeros_like(q)
+    moved[1:] = torch.linspace(0.01, 0.02, q[1:].numel(), dtype=q.dtype).reshape(q[1:].shape)
+
+    def seed_zero(shift):
+        with torch.no_grad():
+            out = control_sample(controller, network, None, q + shift, qd + 10 * shift, *ref, params, {}, active,
+                                 dict(state))
+        return [t[:1] for t in (out.control.tau, out.q_n) if t is not None]
+
+    tolerance = 1000 * torch.finfo(q.dtype).eps
+    if not all(torch.allclose(a, b, rtol=tolerance, atol=tolerance, equal_nan=True)
+               for a, b in zip(seed_zero(0.0), seed_zero(moved), strict=True)):
+        raise NotFusable(f"{component_name(controller)} mixes seeds (seed 0's torque changes with the other seeds' "
+                         "states), and the fused kernel computes every seed alone")

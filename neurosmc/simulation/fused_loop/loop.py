@@ -11,7 +11,7 @@ from torch import nn
 from neurosmc.codegen import arrays, cpu_kernel
 from neurosmc.simulation import observers as obs
 from neurosmc.simulation import stability
-from neurosmc.simulation.fused_loop.checks import CTYPES, NotFusable, check_network, unsupported
+from neurosmc.simulation.fused_loop.checks import CTYPES, NotFusable, check_network, check_sample_per_seed, unsupported
 from neurosmc.simulation.fused_loop.codegen import KernelCode
 from neurosmc.simulation.fused_loop.components import capture_components
 from neurosmc.simulation.fused_loop.runtime import KernelRun, plan_tap
@@ -92,6 +92,7 @@ class FusedClosedLoop:
         self.tables = KernelTables(batch, spec.unroll_limit)
         self._initial_state(q, qd, params, memory, state or {})
         components = capture_components(spec, self.tables, params, memory, taps, state)  # 2. capture
+        check_sample_per_seed(controller, network, reference, q, qd, state or {})  # what a one-seed capture hides
         for t, columns in components.derived.items():
             taps[t].derived = columns
         self.accumulator_dtypes = components.accumulator_dtypes
