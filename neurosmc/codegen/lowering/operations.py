@@ -1,6 +1,7 @@
 """The lowering's operations table: each aten operation on the object arrays (or the array
 form's views) of one seed's tensors, by its documentation group; the list the docs print is
-generated from it."""
+generated from it. (Over 600 lines on purpose: each operation's lowering sits beside
+the table entry that names it, which a split would pull apart.)"""
 
 from __future__ import annotations
 
