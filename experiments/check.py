@@ -18,7 +18,7 @@ import sys
 import torch
 
 from experiments.lifecycle import GUARDED, one_line_notices, preflight, run_and_exit
-from neurosmc.experiment import check_fast_path
+from neurosmc.experiment import check_fast_path, sliced_learning
 from neurosmc.metrics import TrackingMetrics
 from neurosmc.run import compose, from_config
 from neurosmc.run.config import threads
@@ -31,7 +31,8 @@ def check(overrides: list[str]) -> int:
     spec = from_config(cfg)
     seeds = spec.batch_seeds()
     verdict = check_fast_path(spec.plant(seeds), spec.reference, spec.controller, spec.settings, spec.q0, seeds,
-                              spec.network, spec.learning, TrackingMetrics(**spec.metrics))
+                              spec.network, sliced_learning(spec.learning, spec.slices()),
+                              TrackingMetrics(**spec.metrics))
     if verdict.fused:
         print(f"fused: {verdict.components} (kernel {verdict.kernel}, {verdict.build_s:.1f} s); state: {verdict.state}")
         return 0

@@ -20,6 +20,15 @@ from omegaconf import DictConfig
 
 from experiments.lifecycle import (Interrupts, dry_run, execute, exit_if_all_diverged, exit_if_interrupted, guarded,
                                    preflight, resumed, run_and_exit, runs_of)
+from neurosmc.run import ConfigError
+
+
+def reproduction(cfg: DictConfig, stop=None) -> dict:
+    """The comparison (its tables, Figures 4-7); ``compare=false`` is run.py's job, refused here."""
+    if not cfg.compare:
+        raise ConfigError("reproduce.py runs the comparison (compare=true); experiments/run.py runs one "
+                          "configuration (compare=false)")
+    return execute(cfg, stop)
 
 
 @hydra.main(version_base="1.3", config_path="../configs", config_name="reproduce")
@@ -27,7 +36,7 @@ def main(cfg: DictConfig) -> None:
     with Interrupts() as interrupts:  # SIGINT / SIGTERM: stop at a sample boundary, keep what was done
         if dry_run(cfg):  # debug=dry: the resolved config, nothing run
             return None
-        document = guarded(lambda: resumed(cfg) or execute(cfg, interrupts))  # resume=true: complete, skipped
+        document = guarded(lambda: resumed(cfg) or reproduction(cfg, interrupts))  # resume=true: complete, skipped
     if document is not None:
         exit_if_interrupted(interrupts, runs_of(document))
         exit_if_all_diverged(runs_of(document))

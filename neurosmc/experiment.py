@@ -332,6 +332,19 @@ class Slice:
 SHARED_RECORDS = ("time", "q_d", "position_d")  # the same for every seed of a recording
 
 
+def sliced_learning(learning, slices: Sequence[Slice]):
+    """The rule for the batch of ``slices``: ``learning`` itself, or where a slice does not learn
+    (the comparison's SMC half) its ``per_seed_scaled`` copy at a rate of 0 on that slice's seeds."""
+    if learning is None or all(part.learns for part in slices):
+        return learning
+    if not hasattr(learning, "per_seed_scaled"):
+        raise ValueError(f"{type(learning).__name__} has no per_seed_scaled(scale): the comparison needs its "
+                         "SMC half not to learn (a rate of 0 there)")
+    # float64: a float32 η' would round 0.002
+    return learning.per_seed_scaled(torch.cat([torch.full((len(part.seeds),), float(part.learns), dtype=torch.float64)
+                                               for part in slices]))
+
+
 def run_slices(
     plant_for: Callable[[Sequence[int]], Plant],
     reference: JointReference,
@@ -361,15 +374,9 @@ def run_slices(
         start += len(part.seeds)
     batch_seeds = [seed for part in slices for seed in part.seeds]
     plant = plant_for(batch_seeds)
-    if not all(part.learns for part in slices):  # some seeds at a learning rate of 0
-        if learning is not None and not hasattr(learning, "per_seed_scaled"):
-            raise ValueError(f"{type(learning).__name__} has no per_seed_scaled(scale): the comparison needs its "
-                             "SMC half not to learn (a rate of 0 there)")
-        # float64: a float32 η' would round 0.002
-        learning = None if learning is None else learning.per_seed_scaled(torch.cat(
-            [torch.full((len(part.seeds),), float(part.learns), dtype=torch.float64) for part in slices]))
-        if network_factory is None:
-            raise ValueError("the comparison needs a network for its neuro-SMC half (network=none runs SMC alone)")
+    learning = sliced_learning(learning, slices)
+    if not all(part.learns for part in slices) and network_factory is None:
+        raise ValueError("the comparison needs a network for its neuro-SMC half (network=none runs SMC alone)")
     network = None
     if controller.uses_network and network_factory is not None:  # (without one: q_n absent, network=none)
         network = make_network(network_factory, controller, batch_seeds, plant.robot, reference)

@@ -111,6 +111,7 @@ def test_a_network_option_without_a_schema_takes_only_its_factorys_parameters(tm
 @pytest.mark.parametrize(("override", "words"), [
     ("controller=pd", "PDController (controller._target_=neurosmc.control.PDController) uses no network"),
     ("+controller.foo=1", "controller.foo is read by nothing"),
+    ("compare=false", "reproduce.py runs the comparison (compare=true); experiments/run.py runs one configuration"),
 ])
 def test_reproduce_refuses_what_it_would_not_run(tmp_path, override, words):
     """reproduce.py runs the configured neuro-SMC law, or refuses the override in one line."""

@@ -482,7 +482,7 @@ def test_a_controller_that_mixes_seeds_is_not_fused(paper_arm, reference):
     """Fused, it would compute every seed alone (τ/2 where the eager loop subtracts the batch's
     mean): it runs eagerly with one line saying so, or is refused with backend=fused."""
     plant, q0 = Plant(paper_arm, JointFriction()), torch.tensor(PAPER_Q0)
-    with pytest.warns(FastPathFallback, match="_MixingController mixes seeds") as notice:
+    with pytest.warns(FastPathFallback, match="_MixingController / RBFLikeNetwork mixes seeds") as notice:
         result = simulate(plant, reference, _MixingController(), SimulationSettings(duration=0.005), q0, batch=3,
                           network=stacked(RBFLikeNetwork, SEEDS[:3], 9, 3))
     assert result.path == "eager" and "\n" not in str(notice[0].message)
@@ -492,6 +492,23 @@ def test_a_controller_that_mixes_seeds_is_not_fused(paper_arm, reference):
     alone = simulate(plant, reference, _MixingController(), SimulationSettings(duration=0.005), q0, batch=1,
                      network=stacked(RBFLikeNetwork, SEEDS[:1], 9, 3))
     assert alone.path == "fused"  # one seed mixes with nothing
+
+
+class _MixingInput(NeuroSlidingModeController):
+    """The network's input less the batch's mean: the output weights start at zero, so only the
+    learned update (through the gradient, ψ(u)) shows it at the first sample."""
+
+    def network_input(self, q_d, qd_d, qdd_d, e, ed):
+        u = super().network_input(q_d, qd_d, qdd_d, e, ed)
+        return u - u.mean(0)
+
+
+def test_a_network_input_that_mixes_seeds_is_not_fused(paper_arm, reference):
+    with pytest.warns(FastPathFallback, match="mixes seeds"):
+        result = simulate(Plant(paper_arm, JointFriction()), reference, _MixingInput(network_inputs="error"),
+                          SimulationSettings(duration=0.005), torch.tensor(PAPER_Q0), batch=3,
+                          network=stacked(RBFLikeNetwork, SEEDS[:3], 6, 3), learning=MomentumFeedbackLearning())
+    assert result.path == "eager"
 
 
 class _Saturation:

@@ -108,6 +108,10 @@ def test_from_overrides_refuses_what_the_scripts_refuse_in_one_line():
         from_overrides(["sim.num_threads=0"])
     with pytest.raises(ConfigError, match="uses no network"):  # the comparison needs a network's law
         from_overrides(["controller=smc"], config_name="reproduce")
+    for override, words in (("controller=nope", "Could not find 'controller/nope'"), ("sim.dt=abc", "sim.dt")):
+        with pytest.raises(ConfigError, match=words) as refusal:  # Hydra's own refusals, one line too
+            from_overrides([override])
+        assert "\n" not in str(refusal.value)
 
 
 def test_building_a_spec_leaves_torchs_threads_alone():
@@ -148,3 +152,13 @@ def test_a_grid_reports_a_slice_per_cell_each_a_run_of_its_own():
     assert torch.tensor(report.slices[0].metrics["rms_joint_error"]["per_seed"]).allclose(
         torch.tensor(alone.slices[0].metrics["rms_joint_error"]["per_seed"]), rtol=1e-12, atol=0)
     assert report.slices[1].recording is None and report.document()["num_cells"] == 2
+    with pytest.raises(ValueError, match="a grid's components hold a number per seed"):
+        spec.replace(seeds=range(3))
+
+
+def test_a_changed_spec_records_no_config_it_no_longer_is():
+    spec = from_overrides(["controller=smc", "sim.num_seeds=2", "sim.duration=0.01"])
+    assert spec.config["sim"]["num_seeds"] == 2
+    assert spec.replace(seeds=range(3)).config is None and spec.replace(reference=spec.reference).config is not None
+    per_seed = spec.replace(perturbation={"payload_mass_max": torch.tensor([0.5, 1.0])})  # one amount per seed
+    assert run(per_seed, progress=False).slices[0].metrics["num_seeds"] == 2

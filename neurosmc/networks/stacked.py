@@ -1,11 +1,11 @@
 """Ordinary single-seed torch modules as the loop's networks: one built per seed, stacked.
 
-A network factory that takes no ``seeds`` argument is called as ``factory(n_inputs=, n_outputs=)``
+A network factory is called as ``factory(n_inputs=, n_outputs=)``
 (and ``input_range=`` when it takes it) once per seed, under that seed's random state, so each seed
 gets its own initialisation; it returns an ordinary ``nn.Module`` with ``forward(u: (I,)) -> (K,)``
 (``nn.Linear``, ``nn.Sequential`` of any layers, a user's class). :class:`StackedNetwork` holds the
 copies' tensors stacked, seed first (the torch recipe for ensembles: ``torch.func.vmap`` of
-``functional_call``), and so follows the batched network protocol of :mod:`neurosmc.networks`: the
+``functional_call``), and so is what the loop runs as the batch's network (:mod:`neurosmc.networks`): the
 eager loop runs all seeds at once through ``vmap``, the fused kernel captures one seed's module as
 written. What has ``requires_grad`` learns (a parameter of the stack); what does not (a frozen
 random layer, ``requires_grad_(False)``) and the modules' buffers are fixed per-seed constants.
@@ -39,7 +39,7 @@ class StackedNetwork(nn.Module):
     def __init__(self, copies: Sequence[nn.Module]):
         super().__init__()
         if not copies or not all(isinstance(c, nn.Module) for c in copies):
-            raise ValueError("a network factory without a seeds argument must return an nn.Module for each seed")
+            raise ValueError("a network factory must return an nn.Module for each seed")
         first = copies[0]
         tensors = [dict([*c.named_parameters(), *c.named_buffers()]) for c in copies]
         shapes = {name: tuple(t.shape) for name, t in tensors[0].items()}

@@ -93,8 +93,16 @@ def compose(config_name: str = "run", overrides: Sequence[str] = (), config_dir:
         raise ConfigError(f"no config directory at {directory} (give config_dir=: the project's configs/)")
     if GlobalHydra.instance().is_initialized():  # (inside a Hydra app: its own composition is left alone)
         raise ConfigError("compose() runs outside a Hydra app; inside one, build the spec from its cfg (from_config)")
-    with initialize_config_dir(config_dir=str(directory.resolve()), version_base="1.3"):
-        cfg = hydra_compose(config_name=config_name, overrides=list(overrides), return_hydra_config=True)
+    from omegaconf.errors import OmegaConfBaseException
+
+    try:
+        with initialize_config_dir(config_dir=str(directory.resolve()), version_base="1.3"):
+            cfg = hydra_compose(config_name=config_name, overrides=list(overrides), return_hydra_config=True)
+    except (HydraException, OmegaConfBaseException) as exc:  # an unknown option, key or type: one line
+        cause = exc.__cause__
+        text = " ".join(str(exc).split()) or type(exc).__name__
+        raise ConfigError(text + (f" ({' '.join(str(cause).split())})" if cause is not None and str(cause).strip()
+                                  else "")) from None
     check_finite(cfg)
     check_keys(cfg, ConfigError)
     return cfg if hydra else without_hydra(cfg)
@@ -163,7 +171,8 @@ def _gridded(cfg: DictConfig, spec: RunSpec, grid: Grid) -> RunSpec:
             raise ConfigError("the grid sweeps learning.* but learning=fixed: this run has no rule")
         learning = learning_rule(cfg, **grid.arguments("learning", batch, n))
     perturbation = {**spec.perturbation, **grid.arguments("perturbation", batch, n)}
-    return spec.replace(controller=controller, learning=learning, perturbation=perturbation, grid=grid)
+    return spec.replace(controller=controller, learning=learning, perturbation=perturbation, grid=grid,
+                        config=spec.config)  # the config's own grid: it still describes the run
 
 
 def non_finite_values(cfg: DictConfig) -> list[tuple[str, float]]:
@@ -278,8 +287,8 @@ def _instantiated(node: DictConfig, per_seed: dict, **extra):
 
 
 def network_factory(cfg: DictConfig):
-    """The configured network's factory (a partial taking the seeds and sizes), or None for
-    ``network=none``."""
+    """The configured network's factory (one seed's module from ``n_inputs=, n_outputs=``: the
+    network protocol, :mod:`neurosmc.networks`), or None for ``network=none``."""
     if cfg.get("network") is None or cfg.network.get("_target_") is None:
         return None
     return instantiate(cfg.network)

@@ -131,7 +131,8 @@ class Report:
         """Write the run into ``out_dir``: ``metrics.json`` first (a run stopped while drawing keeps
         its numbers), the tables, the figures (``spec.figures``; not for an interrupted run), the
         loggers' figures and HParams (``loggers``: the ones that observed the run, by slice label,
-        closed here; a grid's cells each get a session of their own from ``spec.logger``), and
+        closed here; a grid's cells each get a session of their own from ``spec.logger``, made
+        here, so a grid saved without a run's ``out_dir`` logs them too), and
         ``run_info.json`` last (a directory without it holds an unfinished run). ``hparams``: more
         values for TensorBoard's HParams (a sweep's overrides); ``argv``: the command line recorded.
         Returns {name: path} of the figures."""

@@ -8,7 +8,9 @@ import time
 from collections.abc import Callable, Mapping, Sequence
 from pathlib import Path
 
-from neurosmc.experiment import check_components, run_slices
+import torch
+
+from neurosmc.experiment import build_plant, check_components, run_slices
 from neurosmc.metrics import TrackingMetrics
 from neurosmc.progress import Progress
 from neurosmc.run.report import Report, SliceReport
@@ -49,8 +51,9 @@ def check(spec: RunSpec) -> RunSpec:
     checks the config's own numbers instead."""
     spec = solved(spec)
     if spec.grid is None:
-        check_components(spec.plant(spec.seeds[:1]), spec.reference, spec.controller, spec.q0, spec.network,
-                         spec.seeds[0])
+        first = {k: v[:1] if isinstance(v, torch.Tensor) and v.dim() == 1 else v for k, v in spec.perturbation.items()}
+        check_components(build_plant(spec.robot, spec.friction, spec.seeds[:1], **first), spec.reference,
+                         spec.controller, spec.q0, spec.network, spec.seeds[0])
     return spec
 
 

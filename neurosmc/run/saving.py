@@ -84,7 +84,7 @@ def save_grid(report, out_dir: Path, loggers: dict, hparams: dict) -> dict[str, 
             try:
                 logger.start(0, len(spec.seeds), spec.robot.n_joints)
                 _logged(logger, figures if c == 0 else {}, {"controller": spec.label, "num_seeds": len(spec.seeds),
-                                                            **part.values}, part.metrics)
+                                                            **hparams, **part.values}, part.metrics)
             finally:
                 logger.close()
     return figures

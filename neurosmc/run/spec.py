@@ -129,9 +129,16 @@ class RunSpec:
     def replace(self, **changes) -> RunSpec:
         """A copy with ``changes`` (``spec.replace(seeds=range(8))``); a change of what the
         reference is solved from (robot, path, settings, q0, singular_tolerance) drops a reference
-        not given with it."""
+        not given with it, and any change but the reference drops the config the spec was built
+        from (it no longer describes the run). A grid's seeds are refused: its components hold a
+        number per seed of the batch."""
+        if self.grid is not None and "seeds" in changes and "grid" not in changes:
+            raise ValueError("a grid's components hold a number per seed of its batch: build the spec again for other "
+                             "seeds (from_overrides with sim.num_seeds= or seed=)")
         if "reference" not in changes and REFERENCE_INPUTS & changes.keys():
             changes["reference"] = None
+        if "config" not in changes and changes.keys() - {"reference"}:
+            changes["config"] = None  # the config no longer describes the run (run_info.json records none)
         return dataclasses.replace(self, **changes)
 
 

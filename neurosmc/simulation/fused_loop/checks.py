@@ -107,30 +107,37 @@ def check_seed_independence(network, inputs: int, dtype: torch.dtype) -> None:
                          "tensors), and the fused kernel computes every seed alone")
 
 
-def check_sample_per_seed(controller, network, reference, q: torch.Tensor, qd: torch.Tensor,
+def check_sample_per_seed(controller, network, learning, reference, q: torch.Tensor, qd: torch.Tensor,
                           state: dict[str, torch.Tensor]) -> None:
-    """The kernel computes every seed alone: seed 0's torque (and network output) at the first
-    sample must not change when the other seeds' states do. Two eager control samples of the whole
-    batch, the second with seeds 1.. moved: :class:`NotFusable` naming the controller (a torque
-    that reads other seeds', ``tau - tau.mean(0)``) where seed 0's differ. q, qd: (B, n)."""
+    """The kernel computes every seed alone: at the first sample, seed 0's torque, network output,
+    learned update (the rule's new weights and memory: a network input that reads other seeds
+    reaches them through the gradient even while the output weights are zero) and new component
+    state must not change when the other seeds' q and q̇ do. Two eager control samples of the whole
+    batch, the second with seeds 1.. moved: :class:`NotFusable` naming the components where seed
+    0's differ (``tau - tau.mean(0)``, ``u - u.mean(0)``). q, qd: (B, n). Friction, sensors and
+    observers are not probed here."""
     from neurosmc.simulation.control_sample import control_sample
 
     if q.shape[0] < 2:
         return
     params = {} if network is None else {k: p.detach() for k, p in network.named_parameters()}
+    memory = {} if learning is None or network is None else learning.initial_memory(params)
     active = torch.ones(q.shape[0], dtype=torch.bool, device=q.device)
     ref = [x[0].to(q.dtype) for x in (reference.q, reference.qd, reference.qdd)]
-    moved = torch.zeros_like(q)
-    moved[1:] = torch.linspace(0.01, 0.02, q[1:].numel(), dtype=q.dtype).reshape(q[1:].shape)
+    off = torch.full_like(q, 0.01)  # every seed off the path (at it, s = 0 and nothing learns at this sample)
+    moved = off.clone()
+    moved[1:] += torch.linspace(0.01, 0.02, q[1:].numel(), dtype=q.dtype).reshape(q[1:].shape)
 
     def seed_zero(shift):
         with torch.no_grad():
-            out = control_sample(controller, network, None, q + shift, qd + 10 * shift, *ref, params, {}, active,
-                                 dict(state))
-        return [t[:1] for t in (out.control.tau, out.q_n) if t is not None]
+            out = control_sample(controller, network, learning if network is not None else None, q + shift,
+                                 qd + 10 * shift, *ref, params, memory, active, dict(state))
+        tensors = [out.control.tau, out.q_n, *out.params.values(), *out.memory.values(), *out.state.values()]
+        return [t[:1] for t in tensors if t is not None]
 
     tolerance = 1000 * torch.finfo(q.dtype).eps
     if not all(torch.allclose(a, b, rtol=tolerance, atol=tolerance, equal_nan=True)
-               for a, b in zip(seed_zero(0.0), seed_zero(moved), strict=True)):
-        raise NotFusable(f"{component_name(controller)} mixes seeds (seed 0's torque changes with the other seeds' "
+               for a, b in zip(seed_zero(off), seed_zero(moved), strict=True)):
+        names = " / ".join(component_name(c) for c in (controller, network, learning) if c is not None)
+        raise NotFusable(f"{names} mixes seeds (seed 0's torque, network or update changes with the other seeds' "
                          "states), and the fused kernel computes every seed alone")

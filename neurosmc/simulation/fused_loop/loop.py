@@ -92,7 +92,8 @@ class FusedClosedLoop:
         self.tables = KernelTables(batch, spec.unroll_limit)
         self._initial_state(q, qd, params, memory, state or {})
         components = capture_components(spec, self.tables, params, memory, taps, state)  # 2. capture
-        check_sample_per_seed(controller, network, reference, q, qd, state or {})  # what a one-seed capture hides
+        # what a one-seed capture hides: a component that reads other seeds' values
+        check_sample_per_seed(controller, network, learning, reference, q, qd, state or {})
         for t, columns in components.derived.items():
             taps[t].derived = columns
         self.accumulator_dtypes = components.accumulator_dtypes
