@@ -359,9 +359,12 @@ def test_a_sensor_with_state_runs_fused_equal_to_eager_and_to_numpy(paper_arm, r
         runs[fast] = result, recorder.data
     (fused, fused_data), (eager, eager_data) = runs["auto"], runs[False]
     assert sorted(fused.state) == ["sensor.q_last", "sensor.qd_filtered", "sensor.started"]
+    # the filtered velocity differences positions over DT, and the torque's tanh(s/φ) has the gain
+    # Ks/φ on it: round-off grows to 2e-11 and 1e-10 of their scale at ATEN_CPU_CAPABILITY=default
+    # (the scalar kernel sums in another order); a lost or frozen state differs at the scale of the state itself
     for key in fused.state:
-        assert_round_off(fused.state[key], eager.state[key], 1e-11, key)
-    assert_round_off(fused_data["tau"], eager_data["tau"], 1e-11, "tau")
+        assert_round_off(fused.state[key], eager.state[key], 1e-9, key)
+    assert_round_off(fused_data["tau"], eager_data["tau"], 1e-9, "tau")
 
     keep = float(np.exp(-DT / 5e-3))
 
