@@ -205,8 +205,8 @@ def readme_blocks(text: str) -> dict[str, str]:
 
 def update_readme(readme: Path | None = None, directory: Path = RESULTS) -> list[str]:
     """Rewrite every benchmark block of the documentation (``readme``: one page instead; default:
-    every page, :func:`experiments.docs_pages.pages`) from the records; the names of those that changed."""
-    from experiments.docs_pages import pages
+    every page, :func:`docs_tools.pages.pages`) from the records; the names of those that changed."""
+    from docs_tools.pages import pages
 
     changed = []
     for page in [readme] if readme is not None else pages():

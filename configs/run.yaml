@@ -66,9 +66,9 @@ hydra:
       --cfg job prints the resolved config and exits; --hydra-help shows Hydra's own flags.
   callbacks:
     resume_sweep:             # resume=true: the sweep continues in the newest directory the same command made
-      _target_: experiments.sweep.ResumeSweep
+      _target_: sweep_callbacks.ResumeSweep
     sweep_summary:            # summary.csv / summary.md / sweep_<param>.png at the end of a multirun
-      _target_: experiments.sweep.SweepSummary
+      _target_: sweep_callbacks.SweepSummary
   run:
     dir: outputs/run/${now:%Y-%m-%d_%H-%M-%S}
   sweep:

@@ -10,14 +10,14 @@ sim.backend=fused), each with the components' per-seed state (``state: controlle
 called), is one ``error:`` line and exit status 2, as for run.py.
 """
 
-from __future__ import annotations  # noqa: I001 (experiments.startup first, below)
+from __future__ import annotations  # noqa: I001 (startup first, below)
 
-import experiments.startup  # noqa: F401 - first: Ctrl-C while torch and Hydra load is one line
+import startup  # noqa: F401 - first: Ctrl-C while torch and Hydra load is one line
 import sys
 
 import torch
 
-from experiments.lifecycle import GUARDED, one_line_notices, preflight, run_and_exit
+from lifecycle import GUARDED, one_line_notices, preflight, run_and_exit
 from neurosmc.experiment import check_fast_path, sliced_learning
 from neurosmc.metrics import TrackingMetrics
 from neurosmc.run import compose, from_config

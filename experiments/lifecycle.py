@@ -299,7 +299,7 @@ class Interrupts:
     def _handle(self, signum, frame):
         self.signal = signum
         signal.signal(signum, self._before.get(signum, signal.SIG_DFL))  # the next one acts as usual
-        startup = sys.modules.get("experiments.startup")
+        startup = sys.modules.get("startup")
         if startup is not None:  # (which is the start-up's handler: it says this is the second)
             startup.phase = startup.AGAIN
         if not self._deferring:
@@ -317,7 +317,7 @@ class Interrupts:
     def __exit__(self, kind, exc, traceback):
         for signum, handler in self._before.items():
             signal.signal(signum, handler)
-        startup = sys.modules.get("experiments.startup")
+        startup = sys.modules.get("startup")
         if startup is not None:  # a Ctrl-C from here on interrupts what comes after a run, not its start
             startup.phase = startup.AFTER_A_RUN
         if isinstance(exc, Interrupted):

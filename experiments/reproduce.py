@@ -11,14 +11,14 @@ skip), and prints the tables. The configured controller is any law with a networ
 default): its SMC half runs it at learning rate 0 (``compare: true`` in configs/reproduce.yaml).
 """
 
-from __future__ import annotations  # noqa: I001 (experiments.startup first, below)
+from __future__ import annotations  # noqa: I001 (startup first, below)
 
-import experiments.startup  # noqa: F401 - first: Ctrl-C while torch and Hydra load is one line
+import startup  # noqa: F401 - first: Ctrl-C while torch and Hydra load is one line
 
 import hydra
 from omegaconf import DictConfig
 
-from experiments.lifecycle import (Interrupts, dry_run, execute, exit_if_all_diverged, exit_if_interrupted, guarded,
+from lifecycle import (Interrupts, dry_run, execute, exit_if_all_diverged, exit_if_interrupted, guarded,
                                    preflight, resumed, run_and_exit, runs_of)
 from neurosmc.run import ConfigError
 

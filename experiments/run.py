@@ -4,15 +4,15 @@ directory.
     python experiments/run.py controller=smc sim.num_seeds=8 sim.duration=2
 """
 
-from __future__ import annotations  # noqa: I001 (experiments.startup first, below)
+from __future__ import annotations  # noqa: I001 (startup first, below)
 
-import experiments.startup  # noqa: F401 - first: Ctrl-C while torch and Hydra load is one line
+import startup  # noqa: F401 - first: Ctrl-C while torch and Hydra load is one line
 import math
 
 import hydra
 from omegaconf import DictConfig
 
-from experiments.lifecycle import (Interrupts, dry_run, execute, exit_if_all_diverged, exit_if_interrupted, guarded,
+from lifecycle import (Interrupts, dry_run, execute, exit_if_all_diverged, exit_if_interrupted, guarded,
                                    preflight, resumed, run_and_exit, runs_of)
 from neurosmc.metrics.sweep import objective
 

@@ -14,9 +14,9 @@ output goes to a ``.log`` beside its directory; a failed one is named in one lin
 exits non-zero after the others.
 """
 
-from __future__ import annotations  # noqa: I001 (experiments.startup first, below)
+from __future__ import annotations  # noqa: I001 (startup first, below)
 
-import experiments.startup  # noqa: F401 - first: Ctrl-C while torch and Hydra load is one line
+import startup  # noqa: F401 - first: Ctrl-C while torch and Hydra load is one line
 import json
 import math
 import subprocess
@@ -27,7 +27,7 @@ from pathlib import Path
 import hydra
 from omegaconf import DictConfig, OmegaConf
 
-from experiments.lifecycle import CONFIG_DIR, ConfigError, guarded, log, preflight, run_and_exit, run_dir
+from lifecycle import CONFIG_DIR, ConfigError, guarded, log, preflight, run_and_exit, run_dir
 from neurosmc.files import copy_results
 from neurosmc.metrics.tuning import write_tuning
 from neurosmc.plots.tuning import figure_tuning

@@ -1,14 +1,15 @@
 """Bad input to the entry scripts, in process: each refusal one ``error:`` line, exit status 2,
 nothing written (the run directory absent). ``tests/test_entry_points.py`` runs two of them as
-processes end to end; here the scripts' own ``preflight`` and ``main`` run in this process, which
-costs a fraction of a second a case instead of a process's start."""
+processes end to end; here each script file runs in this process as Python runs it (its folder
+first on the path, so its sibling modules import), and its own ``preflight`` and ``main`` are
+called: a fraction of a second a case instead of a process's start."""
 
 from __future__ import annotations
 
 import contextlib
-import importlib
 import io
 import logging
+import runpy
 import signal
 import sys
 import warnings
@@ -16,7 +17,9 @@ from pathlib import Path
 
 import pytest
 
-from experiments.lifecycle import CONFIG_DIR, preflight
+from neurosmc.run.config import CONFIG_DIR
+
+EXPERIMENTS = CONFIG_DIR.parent / "experiments"
 
 
 @contextlib.contextmanager
@@ -42,19 +45,37 @@ def _process_kept():
             lg.propagate, lg.disabled = propagate, disabled
 
 
-def run_here(script: str, out: Path, *overrides: str) -> tuple[int, str]:
-    """``experiments/<script>.py`` with ``overrides`` in this process, into ``out``: (exit status,
-    stderr). What ``python experiments/<script>.py ...`` does but exiting the process."""
+@contextlib.contextmanager
+def _scripts_folder_first():
+    """``experiments/`` first on ``sys.path``, as when Python runs a script of it: its sibling
+    modules (and the sweep callbacks Hydra instantiates by name) import."""
+    sys.path.insert(0, str(EXPERIMENTS))
+    try:
+        yield
+    finally:
+        sys.path.remove(str(EXPERIMENTS))
+
+
+def script(name: str) -> dict:
+    """The globals of ``experiments/<name>.py`` run as a module that is not ``__main__`` (so its
+    ``main`` is defined, not called)."""
+    with _scripts_folder_first():
+        return runpy.run_path(str(EXPERIMENTS / f"{name}.py"), run_name=f"{name}_script")
+
+
+def run_here(name: str, out: Path, *overrides: str) -> tuple[int, str]:
+    """``experiments/<name>.py`` with ``overrides`` in this process, into ``out``: (exit status,
+    stderr). What ``python experiments/<name>.py ...`` does but exiting the process."""
     args = [f"hydra.run.dir={out}", *overrides]
     err = io.StringIO()
     before = sys.argv
-    sys.argv = [f"{script}.py", f"--config-path={CONFIG_DIR}", *args]
+    sys.argv = [f"{name}.py", f"--config-path={CONFIG_DIR}", *args]
     try:
-        with contextlib.redirect_stderr(err), _process_kept():
-            module = importlib.import_module(f"experiments.{script}")
+        with contextlib.redirect_stderr(err), _process_kept(), _scripts_folder_first():
+            entry = script(name)
             try:
-                preflight(script, args)
-                module.main()
+                entry["preflight"](name, args)
+                entry["main"]()
                 status = 0
             except SystemExit as exc:
                 status = exc.code if isinstance(exc.code, int) else 1
@@ -129,15 +150,12 @@ def test_tune_refuses_a_key_it_does_not_read(tmp_path):
 def test_after_a_run_ctrl_c_no_longer_says_the_start_up_was_interrupted(tmp_path):
     """The start-up's handler is what a signal meets between a sweep's jobs and while its summary is
     written: once a run has been, it says that rather than 'nothing was run'."""
-    import experiments.startup as startup
-
+    startup = script("run")["startup"]
     startup.phase = startup.STARTING
     status, _ = run_here("run", tmp_path / "bad", "+nothing=1")  # refused before a run: still starting
     assert status == 2 and startup.phase == startup.STARTING
     with _process_kept():
-        from experiments.lifecycle import Interrupts
-
-        with Interrupts():
+        with script("run")["Interrupts"]():
             pass
     assert startup.phase == startup.AFTER_A_RUN and "nothing was run" not in startup.AFTER_A_RUN
     startup.phase = startup.STARTING

@@ -8,7 +8,7 @@ import pytest
 import torch
 
 from benchmarks import benchmark, records, roofline
-from experiments import docs_pages
+from docs_tools import pages as docs_pages
 from neurosmc.codegen import cpu_kernel
 
 pytestmark = pytest.mark.slow  # processes end to end: left out of make test-fast

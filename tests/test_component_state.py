@@ -15,7 +15,7 @@ import torch
 from conftest import PAPER_Q0, assert_round_off, backend
 from numpy_loop import closed_loop, moving_starts
 
-from experiments.docs_pages import code_blocks, section
+from docs_tools.pages import code_blocks, section
 from neurosmc.control import ControlOutput, NeuroSlidingModeController, SlidingModeController
 from neurosmc.experiment import build_reference
 from neurosmc.networks.stacked import stacked

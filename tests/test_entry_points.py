@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 from conftest import oracle
 
-from experiments.docs_pages import code_blocks, section
+from docs_tools.pages import code_blocks, section
 
 pytestmark = pytest.mark.slow  # processes end to end: left out of make test-fast
 

@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 import torch
 
-from experiments import docs_pages
+from docs_tools import pages as docs_pages
 from neurosmc.codegen import arrays, cpu_kernel
 from neurosmc.codegen.capture import CaptureError, capture
 from neurosmc.codegen.lowering import SUPPORTED, Lowering, UnsupportedOperation, supported_markdown

@@ -15,7 +15,7 @@ from pathlib import Path
 
 import pytest
 
-from experiments import docs_pages
+from docs_tools import pages as docs_pages
 from neurosmc.run.config_keys import check_keys
 
 pytestmark = pytest.mark.slow  # processes end to end: left out of make test-fast

@@ -170,8 +170,8 @@ def test_a_failed_job_is_run_again_on_resume(tmp_path):
 def test_the_sweep_directory_handed_to_the_jobs_survives_hydras_override_parser():
     from hydra.core.override_parser.overrides_parser import OverridesParser
 
-    from experiments.sweep import _override_value
+    from neurosmc.run.config import override_value
 
     parser = OverridesParser.create()
     for path in ["outputs/multirun/2026-12-15_19-35-04", "my sweeps/it's, a=b"]:
-        assert parser.parse_override(f"hydra.sweep.dir={_override_value(path)}").value() == path
+        assert parser.parse_override(f"hydra.sweep.dir={override_value(path)}").value() == path

@@ -14,7 +14,7 @@ from pathlib import Path
 import pytest
 import torch
 
-from experiments import docs_pages
+from docs_tools import pages as docs_pages
 from neurosmc.run import ConfigError, from_overrides, run
 
 ROOT = Path(__file__).resolve().parent.parent

@@ -13,6 +13,7 @@ from __future__ import annotations
 import inspect
 import itertools
 import math
+import re
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -323,6 +324,13 @@ def grid_of(cfg: DictConfig) -> Grid | None:
             name = "the perturbation group" if group == "perturbation" else node._target_.rsplit(".", 1)[-1]
             raise ConfigError(f"grid key {key!r}: {name} has no {parameter!r} (its parameters: {known})")
     return grid
+
+
+def override_value(text: str) -> str:
+    """``text`` as the value of a Hydra override (``key=<value>``): as it is when plain, else quoted."""
+    if re.fullmatch(r"[\w./:+-]+", text):
+        return text
+    return "'" + text.replace("\\", "\\\\").replace("'", "\\'") + "'"
 
 
 def multirun_jobs(args: list[str], limit: int = 256) -> list[list[str]]:

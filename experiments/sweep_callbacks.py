@@ -4,7 +4,6 @@ summary table and figures (at its end)."""
 from __future__ import annotations
 
 import logging
-import re
 import sys
 from pathlib import Path
 from typing import Any
@@ -18,8 +17,26 @@ from neurosmc.metrics.sweep import collect_jobs, collect_reproductions, write_su
 from neurosmc.plots.paired import figure_paired_sweep
 from neurosmc.plots.sweep import sweep_figures
 from neurosmc.resume import latest_sweep
+from neurosmc.run.config import override_value
 
 log = logging.getLogger("neurosmc")
+
+
+def _jobs_carry_the_scripts_modules() -> None:
+    """The entry scripts' modules are files beside them, not an installed package: a launcher that
+    pickles a job for another process (submitit's, locally or on a cluster's node) pickles what the
+    job calls in them by value (cloudpickle's registry), as it pickles the script's own ``main``.
+    (joblib's processes start with this process's ``sys.path`` and import them.)"""
+    try:
+        import cloudpickle
+    except ImportError:  # no launcher that needs it
+        return
+    for name in ("startup", "lifecycle", __name__):
+        if name in sys.modules:
+            cloudpickle.register_pickle_by_value(sys.modules[name])
+
+
+_jobs_carry_the_scripts_modules()  # Hydra imports this module when a run or sweep starts, before any job
 
 
 class ResumeSweep(Callback):
@@ -27,7 +44,7 @@ class ResumeSweep(Callback):
     under the default one's parent (``outputs/multirun``) that the same command (config name and
     task overrides, unresolved) started or resumed last, if there is one. It is given to the
     sweeper and, as a Hydra override, to every job's config; the jobs then skip themselves where
-    they are complete (``experiments.lifecycle.resumed``)."""
+    they are complete (``lifecycle.resumed``)."""
 
     def on_multirun_start(self, config: DictConfig, **kwargs: Any) -> None:
         if not config.get("resume"):
@@ -44,14 +61,7 @@ class ResumeSweep(Callback):
         log.info("resume: continuing the sweep in %s", earlier)
         with read_write(config.hydra):
             config.hydra.sweep.dir = str(earlier)
-            config.hydra.overrides.hydra.append(f"hydra.sweep.dir={_override_value(str(earlier))}")
-
-
-def _override_value(text: str) -> str:
-    """``text`` as the value of a Hydra override: as it is when plain, else quoted."""
-    if re.fullmatch(r"[\w./:+-]+", text):
-        return text
-    return "'" + text.replace("\\", "\\\\").replace("'", "\\'") + "'"
+            config.hydra.overrides.hydra.append(f"hydra.sweep.dir={override_value(str(earlier))}")
 
 
 class SweepSummary(Callback):
