@@ -247,7 +247,7 @@ class SimConfig:
     dtype: str = "float64"
     device: str = "cpu"
     num_threads: Any = "auto"  # auto or a positive integer
-    trace_plant: bool = of(SimulationSettings, "trace_plant")
+    plant_kernel: bool = of(SimulationSettings, "plant_kernel")
     backend: str = of(SimulationSettings, "backend")  # auto | fused | compiled | eager
     unroll_limit: int = of(SimulationSettings, "unroll_limit")
 

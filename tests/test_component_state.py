@@ -410,15 +410,18 @@ def test_a_friction_model_with_continuous_state_is_integrated_with_the_arm_on_bo
     settings = SimulationSettings(dt=DT, duration=SAMPLES * DT, substeps=2)
     q0, qd0 = moving_starts(SEEDS)
     results = {}
-    for fast in ("auto", False):
+    for fast, plant_kernel in (("auto", True), (False, True), (False, False)):
         recorder = TrajectoryRecorder(tuple(range(SEEDS)), every=1)
         result = simulate(Plant(paper_arm, _LuGre()), reference, SlidingModeController(switching="tanh",
-                          boundary_layer=PHI), dataclasses.replace(settings,
-                                                                   backend=backend(fast)), q0, qd0, batch=SEEDS,
-                          observers=[recorder])
-        assert result.path == ("fused" if fast else "eager")
-        results[fast] = result, recorder.data
-    (fused, fused_data), (eager, _) = results["auto"], results[False]
+                          boundary_layer=PHI), dataclasses.replace(settings, backend=backend(fast),
+                                                                   plant_kernel=plant_kernel),
+                          q0, qd0, batch=SEEDS, observers=[recorder])
+        assert (result.path, result.plant_path) == (("fused", "fused") if fast else
+                                                    ("eager", "kernel" if plant_kernel else "eager"))
+        results[fast, plant_kernel] = result, recorder.data
+    (fused, fused_data), (eager, _), (op_by_op, _) = results["auto", True], results[False, True], results[False, False]
+    assert_round_off(eager.q, op_by_op.q, 1e-12, "q")  # the eager loop's plant kernel, z integrated with q
+    assert_round_off(eager.state["friction.z"], op_by_op.state["friction.z"], 1e-12, "z")
     assert_round_off(fused.q, eager.q, 1e-11, "q")
     assert_round_off(fused.state["friction.z"], eager.state["friction.z"], 1e-11, "z")
     q_d, qd_d, qdd_d = (x[:SAMPLES].numpy() for x in (reference.q, reference.qd, reference.qdd))

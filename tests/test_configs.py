@@ -111,10 +111,10 @@ def test_unknown_keys_and_wrong_types_fail_at_composition(override, error):
 
 def test_simulation_settings_follow_the_config():
     default = RC.settings_from(_compose())
-    assert (default.backend, default.trace_plant, default.substeps, default.num_threads) == ("auto", True, 2, None)
-    chosen = RC.settings_from(_compose("sim.backend=fused", "sim.trace_plant=false", "sim.substeps=4",
+    assert (default.backend, default.plant_kernel, default.substeps, default.num_threads) == ("auto", True, 2, None)
+    chosen = RC.settings_from(_compose("sim.backend=fused", "sim.plant_kernel=false", "sim.substeps=4",
                                        "sim.num_threads=2"))
-    assert (chosen.backend, chosen.trace_plant, chosen.substeps, chosen.num_threads) == ("fused", False, 4, 2)
+    assert (chosen.backend, chosen.plant_kernel, chosen.substeps, chosen.num_threads) == ("fused", False, 4, 2)
     for backend in ("eager", "compiled"):
         assert RC.settings_from(_compose(f"sim.backend={backend}")).backend == backend
     for bad in ("sim.num_threads=0", "sim.num_threads=two", "sim.num_threads=1.5"):

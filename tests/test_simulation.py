@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import pytest
 import torch
-from conftest import PAPER_Q0
+from conftest import PAPER_Q0, assert_round_off
 
 from neurosmc.control import NeuroSlidingModeController, SlidingModeController
 from neurosmc.experiment import build_plant, build_reference, run_comparison, run_configuration
@@ -88,7 +88,7 @@ class _CountingPlant(Plant):
 
 def test_learning_once_per_sample_and_rk4_substeps(paper_arm, reference):
     # the eager loop, op by op: count live calls
-    settings = SimulationSettings(dt=1e-3, duration=0.01, plant_dt=5e-4, trace_plant=False, backend="eager")
+    settings = SimulationSettings(dt=1e-3, duration=0.01, plant_dt=5e-4, plant_kernel=False, backend="eager")
     controller = NeuroSlidingModeController()
     net = stacked(RBFLikeNetwork, [0, 1], controller.input_size(3), 3)
     _CountingLearning.calls = _CountingPlant.calls = 0
@@ -169,11 +169,14 @@ def _perturbed_runs(paper_arm, reference, **variants):
     return runs
 
 
-def test_traced_plant_step_equals_the_eager_one(paper_arm, reference):
-    runs = _perturbed_runs(paper_arm, reference, trace_plant=(False, True))
+def test_the_plant_kernel_equals_the_plant_op_by_op(paper_arm, reference):
+    """The eager loop's plant as one generated kernel of the period, with per-seed payloads and
+    friction (per-seed data of the kernel) on 3 seeds (a padded vector of seeds), to 1e-12."""
+    runs = _perturbed_runs(paper_arm, reference, plant_kernel=(False, True))
     torch.testing.assert_close(runs[1].result.q, runs[0].result.q, rtol=0, atol=1e-12)
     torch.testing.assert_close(runs[1].result.qd, runs[0].result.qd, rtol=0, atol=1e-12)
-    assert [r.result.plant_path for r in runs] == ["eager", "traced"]
+    assert [r.result.plant_path for r in runs] == ["eager", "kernel"]
+    assert (runs[0].result.q[0] - runs[0].result.q[1]).abs().max() > 1e-9  # the seeds differ
 
 
 @pytest.mark.slow
@@ -186,7 +189,7 @@ def test_fast_path_equals_the_eager_one(paper_arm, reference):
     for key in ("rms_joint_error", "rms_cartesian_error", "max_abs_torque"):
         torch.testing.assert_close(torch.tensor(fast.metrics[key]["per_seed"]),
                                    torch.tensor(eager.metrics[key]["per_seed"]), rtol=1e-12, atol=1e-15)
-    assert (eager.result.plant_path, fast.result.plant_path) == ("traced", "compiled")
+    assert (eager.result.plant_path, fast.result.plant_path) == ("kernel", "compiled")
     assert (eager.result.q[0] - eager.result.q[1]).abs().max() > 1e-9  # the seeds differ
 
 
@@ -211,3 +214,26 @@ def test_bad_settings_are_clear_errors(kwargs, message):
         SimulationSettings(**kwargs)
 
 
+
+
+@pytest.mark.parametrize("dtype", [torch.float64, torch.float32])
+def test_the_plant_kernel_alone_equals_the_integrator_op_by_op(paper_arm, dtype):
+    """One period of the plant kernel against the library's integrator on the batched dynamics, from
+    random states and torques of 5 seeds (a vector and a padded one), with friction, in both dtypes."""
+    from neurosmc.simulation.fused_loop.plant_period import PlantPeriodKernel
+    from neurosmc.simulation.integrators import INTEGRATORS, integrate
+
+    plant = Plant(type(paper_arm).from_urdf(paper_arm.urdf_path, dtype=dtype), JointFriction(0.5, 2.0))
+    settings = SimulationSettings(dt=1e-3, duration=0.01, substeps=3)
+    generator = torch.Generator().manual_seed(3)
+    q, qd, tau = (scale * torch.randn(5, 3, generator=generator, dtype=torch.float64).to(dtype)
+                  for scale in (1.0, 2.0, 20.0))
+    kernel = PlantPeriodKernel(plant, settings, 5)
+    expected = integrate(INTEGRATORS["rk4"], lambda qq, qqd: plant.acceleration(qq, qqd, tau), q, qd,
+                         settings.plant_dt, settings.substeps)
+    for _ in range(2):  # a second call reads the new state, not the last one's
+        got = kernel(q, qd, tau)
+        for a, b in zip(got, expected, strict=True):
+            assert a.dtype == dtype
+            assert_round_off(a, b, 1e-12 if dtype == torch.float64 else 1e-5)
+    assert (got[1] - qd).abs().min() > 0  # every seed and joint moved

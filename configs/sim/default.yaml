@@ -9,7 +9,7 @@
 #   dtype                float64 | float32
 #   device               cpu | cuda
 #   num_threads          CPU threads of the loop: auto = what the batch can use; or a number
-#   trace_plant          eager loop: replay the plant step as a TorchScript graph (same ops, less overhead)
+#   plant_kernel         eager loop: the plant's control period as one kernel generated from its code (false: op by op)
 #   backend              auto: the whole loop as one generated C++ kernel when it builds, else the eager loop
 #                        (with a notice why); fused: insist (an error when it cannot); compiled: the plant alone
 #                        compiled by torch.compile (the rest eager); eager: every component op by op

@@ -229,7 +229,7 @@ def settings_from(cfg: DictConfig) -> SimulationSettings:
                               plant_dt=None if plant_dt is None else float(plant_dt),
                               substeps=sim.get("substeps") if plant_dt is None else None,
                               integrator=str(sim.integrator), divergence_velocity=float(sim.divergence_velocity),
-                              trace_plant=bool(sim.trace_plant), backend=str(sim.backend),
+                              plant_kernel=bool(sim.plant_kernel), backend=str(sim.backend),
                               num_threads=threads(sim.num_threads), unroll_limit=sim.unroll_limit)
 
 

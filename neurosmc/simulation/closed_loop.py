@@ -33,6 +33,7 @@ from neurosmc.simulation import component_state, fused_loop, mutation, stability
 from neurosmc.simulation import observers as obs
 from neurosmc.simulation.compiled_plant import CompiledPlantIntegrator
 from neurosmc.simulation.control_sample import advance, control_sample, learned_state, network_input, prefixed
+from neurosmc.simulation.fused_loop.plant_period import PlantPeriodKernel
 from neurosmc.simulation.integrators import INTEGRATORS, INTEGRATORS_WITH_STATE, integrate, integrate_with_state
 from neurosmc.simulation.observers import Observer, Sample
 from neurosmc.simulation.plant import Plant
@@ -55,10 +56,10 @@ class FastPathFallback(UserWarning):
 class SimulationResult:
     """q, qd: (B, n) final state; diverged: (B,) bool; diverged_at: (B,) sample index or -1;
     num_samples: control samples run; wall_time_s: seconds spent in the loop; setup_time_s:
-    seconds spent before it (capturing, generating and compiling the fused kernel, or tracing or
-    compiling the plant); path: how the loop ran, ``fused``, ``compiled`` or ``eager``;
-    plant_path: how the plant ran (``fused``, ``compiled``, and on the eager loop ``traced`` or
-    ``eager``); threads: CPU threads used; fallback: why the fused kernel did not run (None when
+    seconds spent before it (capturing, generating and compiling the fused kernel, or the
+    plant's); path: how the loop ran, ``fused``, ``compiled`` or ``eager``;
+    plant_path: how the plant ran (``fused``, ``compiled``, and on the eager loop ``kernel`` or
+    ``eager``: op by op); threads: CPU threads used; fallback: why the fused kernel did not run (None when
     it did or was not asked for); kernel: the fused kernel ``built`` for this run or ``cached``
     (None on the other paths); interrupted: the run stopped early at ``stop``'s request, after
     ``num_samples`` samples; state: the components' per-seed state at the end, (B, ...) each,
@@ -92,14 +93,23 @@ def _initial_state(value: torch.Tensor, batch: int, n: int, dtype, device) -> to
 
 
 def _plant_integrator(plant: Plant, settings: SimulationSettings, q: torch.Tensor, qd: torch.Tensor,
-                      continuous: bool = False):
+                      continuous: dict[str, torch.Tensor]):
     """(q, qd, tau) -> (q, qd) after one control period with tau held: ``substeps`` steps of the
-    integrator. Traced into a TorchScript graph when ``settings.trace_plant`` (shapes fixed for the
-    run; the plant's parameters become constants of the graph). With ``continuous`` (a friction
-    model with state), (q, qd, tau, y) -> (q, qd, y), y integrated with the arm, op by op."""
-    if continuous:
-        if settings.backend == "compiled":
+    integrator; with the plant's ``continuous`` state (a friction model's, name -> (B, ...)),
+    (q, qd, tau, y) -> (q, qd, y), y integrated with the arm. On the CPU with
+    ``settings.plant_kernel``, one generated kernel of the period
+    (:class:`~neurosmc.simulation.fused_loop.plant_period.PlantPeriodKernel`) where the plant
+    can be generated, else op by op. Returns (the function, how it runs: kernel, compiled, eager)."""
+    if settings.backend == "compiled":
+        if continuous:
             raise ValueError(compiled_plant_refusal(plant))
+        return CompiledPlantIntegrator(plant, settings, q.shape[0]), "compiled"
+    if settings.plant_kernel and plant.robot.device.type == "cpu":
+        try:
+            return PlantPeriodKernel(plant, settings, q.shape[0], continuous), "kernel"
+        except (fused_loop.NotFusable, cpu_kernel.KernelBuildError):
+            pass  # op by op: the same numbers, slower
+    if continuous:
         with_state = INTEGRATORS_WITH_STATE[settings.integrator]
 
         def period_with_state(q, qd, tau, y):
@@ -107,20 +117,13 @@ def _plant_integrator(plant: Plant, settings: SimulationSettings, q: torch.Tenso
                                         settings.plant_dt, settings.substeps)
 
         return period_with_state, "eager"
-    if settings.backend == "compiled":
-        return CompiledPlantIntegrator(plant, settings, q.shape[0]), "compiled"
     step = INTEGRATORS[settings.integrator]
 
     def period(q, qd, tau):
         return integrate(step, lambda qq, qqd: plant.acceleration(qq, qqd, tau), q, qd, settings.plant_dt,
                          settings.substeps)
 
-    if not settings.trace_plant or not hasattr(torch.jit, "trace"):
-        return period, "eager"
-    plant.acceleration(q, qd, torch.zeros_like(q))  # fill the model's cached constants outside the trace
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")  # the tracer's deprecation notice
-        return torch.jit.trace(period, (q, qd, torch.zeros_like(q)), check_trace=False), "traced"
+    return period, "eager"
 
 
 def deferring(stop):
@@ -324,12 +327,12 @@ def _run_eager(plant, reference, controller, settings, q, qd, network, learning,
     held = dict(held or {})
     with torch.no_grad(), _Threads(threads):
         refuse_mutation(plant, reference, controller, network, learning, q, qd, params, memory, active, held)
-        continuous = list(component_state.continuous(held))  # integrated with the arm
-        integrate, plant_path = _plant_integrator(plant, settings, q, qd, bool(continuous))
+        continuous = component_state.continuous(held)  # integrated with the arm
+        integrate, plant_path = _plant_integrator(plant, settings, q, qd, continuous)
         done = 0
         switch, changed = plant.change_sample(settings.dt), plant.changed()
         if switch is not None:  # the arm changes at sample `switch` (a payload step)
-            integrate_changed = _plant_integrator(changed, settings, q, qd, bool(continuous))[0]
+            integrate_changed = _plant_integrator(changed, settings, q, qd, continuous)[0]
         start = time.perf_counter()
         try:
             with deferring(stop):

@@ -26,9 +26,11 @@ class SimulationSettings:
         integrator: ``rk4`` or ``semi_implicit_euler``.
         divergence_velocity: a seed whose |q̇| exceeds this (rad/s), or whose state is not
             finite, is marked diverged and frozen.
-        trace_plant: on the eager loop, record the plant's integration over one control period
-            once per run as a TorchScript graph and replay it (the same ops, about 1.4x faster on
-            small batches: less Python and dispatch overhead); False runs it op by op.
+        plant_kernel: on the eager loop on the CPU, the plant's integration over one control period
+            as one kernel generated from the plant's own code by the fused kernel's stages
+            (:mod:`neurosmc.simulation.fused_loop.plant_period`; the same numbers to round-off,
+            built once per arm and cached on disk); False, or a plant it cannot generate, runs it
+            op by op.
         backend: how the loop executes (:data:`BACKENDS`): ``auto`` (default): the whole loop as one
             generated kernel (:mod:`neurosmc.simulation.fused_loop`) whenever it can be built, else
             the eager loop with a notice saying why; ``fused`` insists on the kernel (an error when
@@ -50,7 +52,7 @@ class SimulationSettings:
     integrator: str = "rk4"
     divergence_velocity: float = 1e3
     substeps: int | None = None
-    trace_plant: bool = True
+    plant_kernel: bool = True
     backend: str = "auto"
     num_threads: int | None = None
     unroll_limit: int = UNROLL_LIMIT

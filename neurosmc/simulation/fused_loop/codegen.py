@@ -392,6 +392,21 @@ class KernelCode:
         step = INTEGRATORS[settings.integrator]
         return (*integrate(step, accel, q, qd, settings.plant_dt, settings.substeps), {})
 
+    def plant_period(self) -> Function:
+        """One control period of one seed group, the plant alone (τ held): q, q̇, τ and the plant's
+        continuous state read from S, the new q, q̇ and continuous state stored there, by the same
+        integration as a sample's."""
+        f, n = Function(self.spec.ctype), self.spec.n
+        self.body = f
+        sample = _Sample(f, _Values(f))
+        state = {name: self.tables.state_symbolic(f, name) for name in self.tables.state.blocks}
+        sample.values.set("tau", state["tau"])
+        q, qd, continuous = self._integration(sample, state)
+        shapes = dict(self.continuous)
+        self._stores(f, {"q": array_of(list(q), (1, n)), "qd": array_of(list(qd), (1, n)),
+                         **{name: array_of(list(y), (1, *shapes[name])) for name, y in continuous.items()}})
+        return f
+
     def _stability(self, sample: _Sample) -> dict[str, np.ndarray]:
         """The sample's stability quantities, :func:`~neurosmc.simulation.stability.stability_terms`
         on the lanes with the plant's unrolled constants (per-seed ones as data)."""

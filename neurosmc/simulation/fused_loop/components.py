@@ -9,6 +9,7 @@ sensor's measurement, the plant's net torque (τ minus friction), step 7
 from __future__ import annotations
 
 import dataclasses
+from collections.abc import Callable
 
 import torch
 from torch import nn
@@ -110,12 +111,9 @@ def capture_components(spec: LoopSpec, tables: KernelTables, params: dict, memor
         sensed = {k: v for k, v in held.items() if component_state.kind_of(k) == "sensor"}
         take("measured", measured, {"q": row, "qd": row, "noise": torch.zeros(1, 2 * n, dtype=dtype), **sensed},
              {"sensor": plant.sensor})
-    def net_torque(q, qd, tau, **tensors):  # τ − f(q, q̇[, y]) and ẏ, the plant's own code
-        torque, rates = plant.net_torque_and_rates(q, qd, tau, tensors)
-        return {"tau": torque, **{f"rate.{k}": v for k, v in rates.items()}}
-
     continuous = component_state.continuous(held)  # a friction model's state, integrated with the arm
-    take("net_torque", net_torque, {"q": row, "qd": row, "tau": row, **continuous}, {"friction": plant.friction})
+    take("net_torque", net_torque_of(plant), {"q": row, "qd": row, "tau": row, **continuous},
+         {"friction": plant.friction})
     limit = spec.settings.divergence_velocity
 
     def step(q, qd, q_next, qd_next, active, diverged_at, k, **tensors):  # step 7, advance's own code
@@ -156,6 +154,17 @@ def capture_components(spec: LoopSpec, tables: KernelTables, params: dict, memor
     if unknown:  # every operation of every component the kernel lacks, in one line
         raise NotFusable("; ".join(unknown) + ", which the fused kernel does not support")
     return Components(captured, names, accumulator_dtypes, derived)
+
+
+def net_torque_of(plant) -> Callable[..., dict[str, torch.Tensor]]:
+    """The function captured as ``net_torque``: (q, q̇, τ[, y]) -> τ − f(q, q̇[, y]) and ẏ under
+    ``rate.<name>``, the plant's own code."""
+
+    def net_torque(q, qd, tau, **tensors):
+        torque, rates = plant.net_torque_and_rates(q, qd, tau, tensors)
+        return {"tau": torque, **{f"rate.{k}": v for k, v in rates.items()}}
+
+    return net_torque
 
 
 def record_examples(spec: LoopSpec, reference: dict) -> dict[str, torch.Tensor]:

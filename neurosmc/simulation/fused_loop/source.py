@@ -50,14 +50,9 @@ def _block(lines, indent: int) -> str:
     return "\n".join(" " * indent + line for line in lines)
 
 
-def kernel_source(spec: LoopSpec, tables: KernelTables, taps: list, helpers: dict[str, Function],
-                  body: Function) -> str:
-    c, n = spec.ctype, spec.n
-    rows = tables.rows()
-    stride = 3 * n + (3 if spec.cartesian else 0)
-    tap_arguments = "".join(f", {c}* tap{t}, int64_t every{t}, const int64_t* slots{t}, int64_t lanes{t}"
-                            for t in range(len(taps)))
-    functions = "\n".join(f"""// q̈ = M(q)⁻¹ (τ − f − C(q, q̇) q̇ − G(q)) for one vector of seeds; x = (q, q̇, τ)
+def helper_functions(helpers: dict[str, Function]) -> str:
+    """The plant's helpers (q̈ and what comes with it) as C++ functions of one vector of seeds."""
+    return "\n".join(f"""// q̈ = M(q)⁻¹ (τ − f − C(q, q̇) q̇ − G(q)) for one vector of seeds; x = (q, q̇, τ)
 __attribute__((noinline)) static void {name}(const V* x, const V* P, V* out) {{
     V T[{max(1, function.scratch)}];  // what the array form keeps (a component's tensors above the unroll limit)
     (void)T;
@@ -65,6 +60,45 @@ __attribute__((noinline)) static void {name}(const V* x, const V* P, V* out) {{
 {_block(function.lines, 4)}
 }}
 """ for name, function in helpers.items())
+
+
+def plant_period_source(ctype: str, width: int, rows: dict[str, int], helpers: dict[str, Function],
+                        body: Function) -> str:
+    """``kernel(state, params, padded, threads)``: one control period of every seed, τ held, the
+    plant alone (:mod:`~neurosmc.simulation.fused_loop.plant_period`); an OpenMP loop over seed
+    groups, each group's state (q, q̇, τ and the plant's continuous state) in registers."""
+    return f"""
+using V = at::vec::Vectorized<{ctype}>;
+static constexpr int64_t W = V::size();
+static_assert(W == {width}, "the vector width changed since the kernel was generated");
+{helpers_source(ctype)}
+{helper_functions(helpers)}
+
+extern "C" void kernel({ctype}* state, const {ctype}* params, int64_t padded, int64_t threads) {{
+{_block(body.constant_lines(), 4)}
+    #pragma omp parallel for num_threads(threads) schedule(static)
+    for (int64_t b = 0; b < padded; b += W) {{
+        V P[{rows["P"]}];
+        for (int64_t j = 0; j < {rows["P"]}; ++j) P[j] = V::loadu(params + j * padded + b);
+        V S[{rows["S"]}];
+        for (int64_t j = 0; j < {rows["S"]}; ++j) S[j] = V::loadu(state + j * padded + b);
+        V T[{max(1, body.scratch)}];
+        (void)T;
+{_block(body.lines, 8)}
+        for (int64_t j = 0; j < {rows["S"]}; ++j) S[j].store(state + j * padded + b);
+    }}
+}}
+"""
+
+
+def kernel_source(spec: LoopSpec, tables: KernelTables, taps: list, helpers: dict[str, Function],
+                  body: Function) -> str:
+    c, n = spec.ctype, spec.n
+    rows = tables.rows()
+    stride = 3 * n + (3 if spec.cartesian else 0)
+    tap_arguments = "".join(f", {c}* tap{t}, int64_t every{t}, const int64_t* slots{t}, int64_t lanes{t}"
+                            for t in range(len(taps)))
+    functions = helper_functions(helpers)
     noise_argument = f" const {c}* noise," if spec.noisy else ""
     tap_rows = "\n".join(f"    const int64_t row0_{t} = (first + every{t} - 1) / every{t};" for t in range(len(taps)))
     return f"""
