@@ -458,8 +458,7 @@ def check_fast_path(plant: Plant, reference: JointReference, controller, setting
                                    type(learning).__name__ if network is not None and learning is not None else None)
                        if n is not None)
     batch, n = len(seeds), robot.n_joints
-    state = starting_state(controller, batch, n, robot.dtype, robot.device, sensor=plant.sensor,
-                           friction=plant.friction)
+    state = starting_state(controller, batch, n, robot.dtype, robot.device, plant=plant)
     shown = describe(state)
     if settings.backend == "compiled" and continuous(state):
         raise ValueError(compiled_plant_refusal(plant))  # as the run refuses it

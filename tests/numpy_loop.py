@@ -28,22 +28,32 @@ def friction(qd: np.ndarray, k1: float = 1.0, k2: float = 1.0) -> np.ndarray:
 
 
 def closed_loop(urdf, q0, q_d, qd_d, qdd_d, controller, state, dt=1e-3, substeps=2, k1=1.0, k2=1.0, qd0=None,
-                friction_with_state=None):
+                friction_with_state=None, lag=None):
     """One seed over len(q_d) samples from (q0, qd0 or 0): returns (errors e: (T, n), torques: (T, n),
     final q, final q̇, final state[, final friction state]). q_d, qd_d, qdd_d: (T, n) NumPy arrays;
     state: the controller's initial state. ``friction_with_state``: (f(qd, z) -> (torque, ż), z0) in
-    place of eq. (41), z integrated with the arm by the same RK4."""
+    place of eq. (41), z integrated with the arm by the same RK4. ``lag``: a motor lag's time
+    constants (n,): the torque τ acts through τ_a, T τ̇_a = τ − τ_a from τ_a = 0, integrated with the
+    arm by the same RK4 (then the final τ_a comes last)."""
     model, data = pinocchio_model(urdf)
     q = np.array(q0, dtype=np.float64)
     qd = np.zeros(len(q0)) if qd0 is None else np.array(qd0, dtype=np.float64)
     model_f, z = (None, np.zeros(0)) if friction_with_state is None else friction_with_state
+    n = len(q)
+    z = np.concatenate([z, np.zeros(n)]) if lag is not None else z  # the applied torque after the friction's state
     h = dt / substeps
 
     def rates(q, qd, z, tau):
+        if lag is not None:  # the applied torque is the lag's state
+            z, applied = z[:-n], z[-n:]
+            lag_rate = (tau - applied) / lag
+            tau = applied
         if model_f is None:
-            return pin.aba(model, data, q, qd, tau - friction(qd, k1, k2)).copy(), z * 0
-        torque, z_rate = model_f(qd, z)
-        return pin.aba(model, data, q, qd, tau - torque).copy(), z_rate
+            out = pin.aba(model, data, q, qd, tau - friction(qd, k1, k2)).copy(), z * 0
+        else:
+            torque, z_rate = model_f(qd, z)
+            out = pin.aba(model, data, q, qd, tau - torque).copy(), z_rate
+        return out if lag is None else (out[0], np.concatenate([out[1], lag_rate]))
 
     errors, torques = [], []
     for k in range(len(q_d)):
@@ -62,7 +72,10 @@ def closed_loop(urdf, q0, q_d, qd_d, qdd_d, controller, state, dt=1e-3, substeps
             q, qd, z = (q + h / 6 * (qd + 2 * v2 + 2 * v3 + v4), qd + h / 6 * (a1 + 2 * a2 + 2 * a3 + a4),
                         z + h / 6 * (g1 + 2 * g2 + 2 * g3 + g4))
     out = (np.array(errors), np.array(torques), q, qd, state)
-    return out if friction_with_state is None else (*out, z)
+    if lag is not None:
+        z, applied = z[:-n], z[-n:]
+    out = out if friction_with_state is None else (*out, z)
+    return out if lag is None else (*out, applied)
 
 
 def moving_starts(batch: int) -> tuple[torch.Tensor, torch.Tensor]:

@@ -5,6 +5,7 @@ Shapes: B batch, n joints. Every method takes q, qd, ... as (B, n) tensors.
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 from pathlib import Path
 
@@ -153,6 +154,18 @@ class RigidBodyRobot:
     @property
     def device(self) -> torch.device:
         return self.model.axis.device
+
+    def effort_limits(self) -> torch.Tensor:
+        """The URDF's ``effort`` limit of each joint (N·m), (n,) float64; a one-line ``ValueError``
+        naming the joints whose URDF gives none (or zero)."""
+        _, high = self.chain.get_joint_effort_limits()
+        limits = torch.as_tensor(high, dtype=torch.float64)
+        names = self.chain.get_joint_parameter_names()
+        missing = [name for name, value in zip(names, limits.tolist(), strict=True)
+                   if not (math.isfinite(value) and value > 0)]
+        if missing:
+            raise ValueError(f"{self.urdf_path.name} gives no effort limit for joint(s) {', '.join(missing)}")
+        return limits
 
     def with_mass_scale(self, scale: torch.Tensor) -> RigidBodyRobot:
         """A robot whose links' masses and inertias are scaled per seed. scale: (B,)."""

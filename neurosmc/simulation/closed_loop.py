@@ -135,6 +135,9 @@ def deferring(stop):
 
 def compiled_plant_refusal(plant: Plant) -> str:
     """Why the compiled plant alone (``sim.backend=compiled``) cannot run a plant with continuous state."""
+    if plant.motor is not None:
+        return ("sim.backend=compiled compiles the plant alone, which does not carry the motor lag's state: "
+                "sim.backend=eager runs it")
     return (f"sim.backend=compiled compiles the plant alone, which does not carry {type(plant.friction).__name__}'s "
             "state: sim.backend=fused fuses it, sim.backend=eager runs it")
 
@@ -212,7 +215,7 @@ def simulate(
         raise ValueError(f"{component_state.component_name(network)} (the network) declares a state "
                          f"(initial_state), which the loop carries for {', '.join(component_state.KINDS)} "
                          f"({component_state.PROTOCOL})")
-    state = starting_state(controller, batch, n, dtype, device, initial_state, plant.sensor, plant.friction)
+    state = starting_state(controller, batch, n, dtype, device, initial_state, plant)
     for observer in observers:
         observer.start(num_samples, batch, n)
 
@@ -231,13 +234,15 @@ def simulate(
 
 
 def starting_state(controller, batch: int, n: int, dtype, device, given: dict[str, torch.Tensor] | None = None,
-                   sensor=None, friction=None) -> dict[str, torch.Tensor]:
-    """The components' state a run starts from (the controller's, the sensor's and the friction
-    model's): what each declares, or ``given`` (a previous run's final state) in its place, checked
-    against the declaration: the same names and shapes."""
-    declared = {**component_state.declared_state("controller", controller, batch, n, dtype, device),
-                **component_state.declared_state("sensor", sensor, batch, n, dtype, device),
-                **component_state.declared_state("friction", friction, batch, n, dtype, device)}
+                   plant: Plant | None = None) -> dict[str, torch.Tensor]:
+    """The components' state a run starts from (the controller's, and the plant's sensor's,
+    friction model's, actuator's and motor lag's): what each declares, or ``given`` (a previous
+    run's final state) in its place, checked against the declaration: the same names and shapes."""
+    parts = {"controller": controller}
+    if plant is not None:
+        parts.update(sensor=plant.sensor, friction=plant.friction, actuator=plant.actuator, motor=plant.motor)
+    declared = {key: value for kind, component in parts.items()
+                for key, value in component_state.declared_state(kind, component, batch, n, dtype, device).items()}
     if given is None:
         return declared
     shapes = {k: tuple(v.shape) for k, v in given.items()}
@@ -262,8 +267,7 @@ def fused_loop_or_reason(plant: Plant, reference: JointReference, controller, se
         return None, reason
     try:
         if state is None:
-            state = starting_state(controller, q.shape[0], q.shape[1], q.dtype, q.device, sensor=plant.sensor,
-                                   friction=plant.friction)
+            state = starting_state(controller, q.shape[0], q.shape[1], q.dtype, q.device, plant=plant)
         return fused_loop.FusedClosedLoop(plant, reference, controller, settings, q, qd, network, learning,
                                           observers, unroll_limit=settings.unroll_limit, state=state), None
     except (fused_loop.NotFusable, torch_api.KernelBuildError) as exc:
@@ -343,6 +347,7 @@ def _run_eager(plant, reference, controller, settings, q, qd, network, learning,
                     q_seen, qd_seen, sensed = plant.measured(q, qd, k, held)  # the sensor's noise, if any
                     out = control_sample(controller, network, learning, q_seen, qd_seen, q_d, qd_d, reference.qdd[k],
                                          params, memory, active, held)
+                    tau, driven = plant.actuated(out.control.tau, held)  # the actuator's delay, rate limit, saturation
                     if observers:
                         norms = (None, None) if learning is None else learning.norms(out.params, out.memory)
                         sample = Sample(
@@ -350,9 +355,9 @@ def _run_eager(plant, reference, controller, settings, q, qd, network, learning,
                             control=out.control, q_n=out.q_n, position=plant.end_effector_position(q),
                             position_d=None if reference.position is None else reference.position[k],
                             active=active, update_norm=norms[0], weight_norm=norms[1], qdd_d=reference.qdd[k],
-                            state=held,
+                            state=held, applied=None if plant.actuator is None else tau,
                             stability=None if gains is None else functools.partial(
-                                _stability, now, q, qd, reference.qdd[k], out, gains, held),
+                                _stability, now, q, qd, reference.qdd[k], out, gains, held, tau),
                         )
                         for i, observer in enumerate(accumulators):
                             sums[i] = observer.accumulate(sums[i], sample)
@@ -363,13 +368,13 @@ def _run_eager(plant, reference, controller, settings, q, qd, network, learning,
                             observer.on_sample(sample)
                     period = integrate_changed if after else integrate
                     if continuous:
-                        q_next, qd_next, integrated = period(q, qd, out.control.tau, {k: held[k] for k in continuous})
+                        q_next, qd_next, integrated = period(q, qd, tau, {k: held[k] for k in continuous})
                     else:
-                        (q_next, qd_next), integrated = period(q, qd, out.control.tau), {}
+                        (q_next, qd_next), integrated = period(q, qd, tau), {}
                     q, qd, active, diverged_at, learned, held = advance(
                         q, qd, q_next, qd_next, active, diverged_at, k, settings.divergence_velocity,
                         learned_state(params, memory), learned_state(out.params, out.memory), held,
-                        {**sensed, **out.state, **integrated})
+                        {**sensed, **out.state, **driven, **integrated})
                     params, memory = prefixed(learned, "param."), prefixed(learned, "memory.")
                     done = k + 1
                     if progress is not None and (k % report_every == 0 or k == settings.num_samples - 1):
@@ -420,10 +425,11 @@ def refuse_mutation(plant: Plant, reference: JointReference, controller, network
         fused_loop.refuse_non_finite(network, out.q_n, u, "at the first sample")
 
 
-def _stability(plant, q, qd, qdd_d, out, gains, state=None) -> dict[str, torch.Tensor]:
+def _stability(plant, q, qd, qdd_d, out, gains, state=None, tau=None) -> dict[str, torch.Tensor]:
     """A sample's stability quantities (:mod:`neurosmc.simulation.stability`), q̈ the plant's
-    acceleration at the sample under its torque (with its friction's state, if any)."""
+    acceleration at the sample under the torque it integrates (``tau``: the actuator's, by default
+    the controller's; with its friction's and motor's state, if any)."""
     c = out.control
-    qdd = plant.rates(q, qd, c.tau, state)[0]
+    qdd = plant.rates(q, qd, c.tau if tau is None else tau, state)[0]
     return stability.stability_quantities(plant.robot.model, q, qd, qdd, qdd_d, out.ed, c.surface, c.switching,
                                           *gains)

@@ -42,8 +42,8 @@ from neurosmc.simulation import stability
 @dataclasses.dataclass(frozen=True)
 class Field:
     """A per-seed record field: ``size`` per seed (``"n"``: one per joint; 0: one number, a (B,)
-    tensor; else that many), ``needs`` (``network``, ``learning`` or ``stability``: only runs that
-    have one have the field), ``boolean`` (a (B,) bool tensor)."""
+    tensor; else that many), ``needs`` (``network``, ``learning``, ``stability`` or ``actuator``:
+    only runs that have one have the field), ``boolean`` (a (B,) bool tensor)."""
 
     size: int | str
     needs: str | None = None
@@ -61,6 +61,7 @@ FIELDS = {
     "position": Field(3), "active": Field(0, boolean=True), "q_n": Field("n", "network"),
     "update_norm": Field(0, "learning"), "weight_norm": Field(0, "learning"),
     **{name: Field("n" if name == "uncovered" else 0, "stability") for name in STABILITY_FIELDS},
+    "applied": Field("n", "actuator"),
 }
 PER_SEED_FIELDS = tuple(FIELDS)
 STATE_FIELD = "state"  # a tap field: every component's state, recorded as state.<kind>.<name> (R, S, ...)
@@ -79,7 +80,9 @@ class Sample:
     active: (B,) bool, False for diverged seeds; update_norm, weight_norm: (B,) norms of Δw and
     of the weights after this sample's update, or None without learning; state: the components'
     per-seed state at this sample (what the controller read), (B, ...) each, keyed
-    ``<kind>.<name>`` (:mod:`neurosmc.simulation.component_state`; {} without).
+    ``<kind>.<name>`` (:mod:`neurosmc.simulation.component_state`; {} without); applied: the torque
+    out of the actuator's per-sample stages (delay, rate limit, saturation: what drives the arm, or
+    its motor lag, over the period), or None with the ideal actuator (τ acts as commanded).
     """
 
     index: int
@@ -101,6 +104,7 @@ class Sample:
     state: dict[str, torch.Tensor] = dataclasses.field(default_factory=dict)
     stability: Callable[[], dict[str, torch.Tensor]] | None = dataclasses.field(default=None, repr=False,
                                                                                compare=False)
+    applied: torch.Tensor | None = None
 
     def __getattr__(self, name: str):
         """The stability quantities (:data:`STABILITY_FIELDS`: ``lyapunov``, ``sliding``,

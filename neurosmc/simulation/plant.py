@@ -33,18 +33,40 @@ class Plant:
         change: the arm from a given time on (:class:`PlantChange`), or None.
         sensor: noise on what the controller measures
             (:class:`~neurosmc.simulation.sensor_noise.SensorNoise`), or None for exact measurements.
+        actuator: the drives between the commanded and the applied torque
+            (:class:`~neurosmc.simulation.actuators.Actuator`: delay, rate limit, saturation, motor
+            lag), or None for the ideal actuator (the commanded torque acts at once).
     """
 
     def __init__(self, robot: RigidBodyRobot, friction: JointFriction | None = None,
-                 change: PlantChange | None = None, sensor=None):
+                 change: PlantChange | None = None, sensor=None, actuator=None):
         if change is not None and change.robot.n_joints != robot.n_joints:
             raise ValueError("a plant change keeps the arm's joints")
         if sensor is not None and sensor.n != robot.n_joints:
             raise ValueError(f"sensor noise for {sensor.n} joints on a {robot.n_joints}-joint arm")
+        if actuator is not None and actuator.n != robot.n_joints:
+            raise ValueError(f"an actuator of {actuator.n} joints on a {robot.n_joints}-joint arm")
         self.robot = robot
         self.friction = friction
         self.change = change
         self.sensor = sensor
+        self.actuator = None if actuator is None or actuator.ideal else actuator
+
+    @property
+    def motor(self):
+        """The actuator's motor lag (its state integrated with the arm), or None."""
+        return None if self.actuator is None else self.actuator.motor
+
+    def actuated(self, tau: torch.Tensor, state: dict | None = None):
+        """The torque out of the actuator's per-sample stages (delay, rate limit, saturation) for the
+        commanded ``tau`` (B, n), and the actuator's new state (``actuator.<name>``); (tau, {})
+        for the ideal actuator. The fused kernel captures this."""
+        if self.actuator is None:
+            return tau, {}
+        from neurosmc.simulation import component_state
+
+        out, new = self.actuator(tau, component_state.of_kind(state or {}, "actuator"))
+        return out, {f"actuator.{k}": v for k, v in new.items()}
 
     def measured(self, q: torch.Tensor, qd: torch.Tensor, k: int, state: dict | None = None):
         """What the controller sees of the state at sample k: (q, q̇) through the sensor with its
@@ -80,7 +102,7 @@ class Plant:
 
     def changed(self) -> Plant:
         """The plant after its change (itself without one)."""
-        return self if self.change is None else Plant(self.change.robot, self.friction)
+        return self if self.change is None else Plant(self.change.robot, self.friction, actuator=self.actuator)
 
     def net_torque(self, q: torch.Tensor, qd: torch.Tensor, tau: torch.Tensor) -> torch.Tensor:
         """The torque that moves the arm: τ less the joint friction. q, qd, tau: (B, n) -> (B, n)."""
@@ -98,9 +120,13 @@ class Plant:
         (:meth:`net_torque`, {}). The fused kernel captures this."""
         from neurosmc.simulation import component_state
 
+        motor_rates = {}
+        if self.motor is not None:  # the applied torque is the lag's state, its rate from the torque held
+            tau, motor_rates = self.motor(tau, component_state.of_kind(state or {}, "motor"))
+            motor_rates = {f"motor.{k}": v for k, v in motor_rates.items()}
         given = component_state.of_kind(state or {}, "friction")
         if not given:
-            return self.net_torque(q, qd, tau), {}
+            return self.net_torque(q, qd, tau), motor_rates
         name = component_state.component_name(self.friction)
         out = component_state.called_with_state(self.friction, lambda: self.friction(q, qd, state=given),
                                                 "friction(q, qd, state=) -> (f, rates)")
@@ -108,7 +134,7 @@ class Plant:
             raise component_state.StateError(f"{name} declares a state but its call returned no (f, rates) pair "
                                              f"({component_state.PROTOCOL})")
         friction, rates = out
-        return tau - friction, component_state.checked_step("friction", self.friction, given, rates)
+        return tau - friction, {**component_state.checked_step("friction", self.friction, given, rates), **motor_rates}
 
     def rates(self, q: torch.Tensor, qd: torch.Tensor, tau: torch.Tensor,
               state: dict | None = None) -> tuple[torch.Tensor, dict]:

@@ -102,6 +102,11 @@ class KernelCode:
         self.monitors_every_sample = spec.stability_gains is not None and any(
             components.derives_stability(f"acc{i}") for i in range(len(spec.accumulators)))
 
+    @property
+    def _driving(self) -> str:
+        """The value the plant integrates: the actuator's torque (``applied``), else the controller's."""
+        return "applied" if "actuated" in self.components.captured else "tau"
+
     # --- lowering ----------------------------------------------------------------------------
 
     def data(self, f: Function, tensor: torch.Tensor, per_seed: bool):
@@ -278,11 +283,15 @@ class KernelCode:
         for key in ("e", "ed", "tau", "feedback", "switching", "surface", "q_n"):
             if key in out:
                 values.set(key, out[key])
+        driven = {}  # the actuator's torque out of its per-sample stages, and its new state
+        if "actuated" in self.components.captured:
+            driven = self.lower(f, "actuated", lambda key: out["tau"] if key == "tau" else given[key])
+            values.set("applied", driven["applied"])
         for key in ("q", "qd", "active", "qdd_d", *(f"{obs.STATE_FIELD}.{name}" for name in carried)):
             values.set(key, given[key])
         # the plant's q̈ at the sample: from the integration's first stage after it, a call of its own before
         values.define(("qdd",), lambda: {"qdd": array_of(f.call(self._helper("acceleration"), [
-            *_lanes(state["q"]), *_lanes(state["qd"]), *_lanes(values.get("tau")),
+            *_lanes(state["q"]), *_lanes(state["qd"]), *_lanes(values.get(self._driving)),
             *(v for name, _ in self.continuous for v in _lanes(state[name]))], n + self._continuous_size(),
             "P")[:n], (1, n))})
         if spec.stability_gains is not None:
@@ -291,6 +300,7 @@ class KernelCode:
             unrolled.end_effector_of(self._model(f), _lanes(state["q"])), (1, 3))})
         new_state = {key: value for key, value in out.items() if kept(key)}  # after the update
         new_state.update({key: value for key, value in seen.items() if kept(key)})  # the sensor's new state
+        new_state.update({key: value for key, value in driven.items() if kept(key)})  # the actuator's
         if spec.learning is not None:
             values.define(("update_norm", "weight_norm"), lambda: self.lower(f, "norms", new_state.__getitem__))
         # records at each tap's cadence, before the plant's step: what they store is then not kept
@@ -344,7 +354,7 @@ class KernelCode:
         want the end effector every sample, the first stage's call (at the sample's state) gives it
         too, from the kinematics it computes anyway. Returns (q, q̇, the continuous state by name)."""
         f, values, n = sample.f, sample.values, self.spec.n
-        tau = _lanes(values.get("tau"))
+        tau = _lanes(values.get(self._driving))
         q, qd = _lanes(state["q"]), _lanes(state["qd"])
         y = {name: _lanes(state[name]) for name, _ in self.continuous}
         extra = self._continuous_size()

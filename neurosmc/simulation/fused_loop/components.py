@@ -111,9 +111,18 @@ def capture_components(spec: LoopSpec, tables: KernelTables, params: dict, memor
         sensed = {k: v for k, v in held.items() if component_state.kind_of(k) == "sensor"}
         take("measured", measured, {"q": row, "qd": row, "noise": torch.zeros(1, 2 * n, dtype=dtype), **sensed},
              {"sensor": plant.sensor})
-    continuous = component_state.continuous(held)  # a friction model's state, integrated with the arm
+    if plant.actuator is not None:  # the actuator's delay, rate limit and saturation: the plant's own code
+        names["actuated"] = type(plant.actuator).__name__
+
+        def actuated(tau, **tensors):
+            applied, new = plant.actuated(tau, tensors)
+            return {"applied": applied, **new}
+
+        driven = {k: v for k, v in held.items() if component_state.kind_of(k) == "actuator"}
+        take("actuated", actuated, {"tau": row, **driven}, {"actuator": plant.actuator})
+    continuous = component_state.continuous(held)  # a friction model's and a motor lag's state, integrated
     take("net_torque", net_torque_of(plant), {"q": row, "qd": row, "tau": row, **continuous},
-         {"friction": plant.friction})
+         {"friction": plant.friction, "motor": plant.motor})
     limit = spec.settings.divergence_velocity
 
     def step(q, qd, q_next, qd_next, active, diverged_at, k, **tensors):  # step 7, advance's own code

@@ -78,7 +78,8 @@ class PlantPeriodKernel:
             captured = capture(net_torque_of(plant),
                                {"q": row, "qd": row, "tau": row, **{k: one_seed(v) for k, v in continuous.items()}},
                                {"friction": friction} if isinstance(friction, nn.Module) else {}, component,
-                               {} if friction is None else {"friction": friction}, batch)
+                               {k: v for k, v in {"friction": friction, "motor": plant.motor}.items() if v is not None},
+                               batch)
         except Exception as exc:  # a capture error, or the friction's own code failing on one seed
             raise NotFusable(str(exc).splitlines()[0] if str(exc) else type(exc).__name__) from exc
         components = Components({"net_torque": captured}, {"net_torque": component}, [], {})

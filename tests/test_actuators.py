@@ -1,0 +1,183 @@
+"""The actuator between the controller and the arm (delay, rate limit, saturation, motor lag): an SMC
+run on the eager loop against a NumPy loop on Pinocchio's dynamics whose drive is written here from
+the stages' definitions (neurosmc.simulation.actuators), a per-seed delay against one-seed runs, the
+refusals of bad amounts, and the fused kernel's one-line refusal."""
+
+from __future__ import annotations
+
+import copy
+
+import numpy as np
+import pytest
+import torch
+from conftest import PAPER_Q0, assert_round_off
+from numpy_loop import closed_loop, moving_starts
+
+from neurosmc.control import SlidingModeController
+from neurosmc.experiment import build_reference
+from neurosmc.robot import JointFriction, asset_path
+from neurosmc.simulation import Plant, SimulationSettings, TrajectoryRecorder, simulate
+from neurosmc.simulation.actuators import Actuator
+from neurosmc.trajectories import SlantedCircle
+
+SAMPLES, DT, SEEDS = 80, 1e-3, 3
+LAM, KC, KS, PHI = 10.0, 1.0, 100.0, 0.5  # a wide boundary layer: round-off is not amplified by a chattering loop
+EFFORT = np.array([40.0, 40.0, 40.0])  # N·m: this SMC's torque peaks at 66, 56, 84 N·m
+RATE = np.array([2e3, 1e4, 2e4])  # N·m/s: at most 2, 10, 20 N·m a sample (it moves up to 4, 17, 50)
+LAG = np.array([0.004, 0.003, 0.002])  # s
+
+
+@pytest.fixture(scope="module")
+def reference(paper_arm):
+    return build_reference(paper_arm, SlantedCircle(), SimulationSettings(duration=SAMPLES * DT),
+                           torch.tensor(PAPER_Q0))
+
+
+class _Drive:
+    """Stages 1-3 for one seed in NumPy: the torque commanded ``delay`` samples ago (0 before any),
+    moved at most ``rate``·dt from the last one out, clipped to ±``effort``."""
+
+    def __init__(self, delay=0, rate=None, effort=None):
+        self.line = [np.zeros(3)] * delay
+        self.rate, self.effort, self.last = rate, effort, np.zeros(3)
+
+    def __call__(self, tau):
+        line = [tau, *self.line]
+        out, self.line = line[-1], line[:-1]
+        if self.rate is not None:
+            out = self.last + np.clip(out - self.last, -self.rate * DT, self.rate * DT)
+        if self.effort is not None:
+            out = np.clip(out, -self.effort, self.effort)
+        self.last = out
+        return out
+
+
+def _smc_through(drive):
+    def law(k, e, ed, q_d, qd_d, qdd_d, state):
+        s = ed + LAM * e  # eq. (17) with tanh switching, then the drive
+        return state(KC * s + KS * np.tanh(s / PHI)), state
+    return law
+
+
+def _eager(paper_arm, reference, actuator, q0=None, qd0=None, batch=SEEDS):
+    q0, qd0 = moving_starts(batch) if q0 is None else (q0, qd0)
+    recorder = TrajectoryRecorder(tuple(range(batch)), every=1)
+    settings = SimulationSettings(dt=DT, duration=SAMPLES * DT, substeps=2, backend="eager")
+    result = simulate(Plant(paper_arm, JointFriction(1.0, 1.0), actuator=actuator), reference,
+                      SlidingModeController(switching="tanh", boundary_layer=PHI), settings, q0, qd0, batch=batch,
+                      observers=[recorder])
+    return result, recorder.data
+
+
+def _numpy(reference, drive, lag=None):
+    q_d, qd_d, qdd_d = (x[:SAMPLES].numpy() for x in (reference.q, reference.qd, reference.qdd))
+    q0, qd0 = moving_starts(SEEDS)
+    return [closed_loop(asset_path("three_link_rods.urdf"), q0[b].numpy(), q_d, qd_d, qdd_d, _smc_through(drive()),
+                        copy.deepcopy(drive()), qd0=qd0[b].numpy(), lag=lag) for b in range(SEEDS)]
+
+
+@pytest.mark.parametrize(("stages", "drive"), [
+    ({"effort": EFFORT}, lambda: _Drive(effort=EFFORT)),
+    ({"delay": 2}, lambda: _Drive(delay=2)),
+    ({"rate_limit": RATE, "effort": EFFORT, "delay": 1}, lambda: _Drive(delay=1, rate=RATE, effort=EFFORT)),
+])
+def test_delay_rate_limit_and_saturation_match_a_numpy_loop(paper_arm, reference, stages, drive):
+    result, _ = _eager(paper_arm, reference, Actuator(3, DT, **{k: torch.as_tensor(v) if isinstance(v, np.ndarray)
+                                                                 else v for k, v in stages.items()}))
+    runs = _numpy(reference, drive)
+    assert result.path == "eager" and result.plant_path == "kernel"
+    assert_round_off(result.q, torch.tensor(np.stack([r[2] for r in runs])), 1e-9, "final q")
+    assert_round_off(result.qd, torch.tensor(np.stack([r[3] for r in runs])), 1e-9, "final q-dot")
+    applied = np.stack([r[1] for r in runs], 1)  # what the NumPy drive applied, (T, B, n)
+    if "effort" in stages:
+        assert np.isclose(np.abs(applied), EFFORT).any((0, 1)).all(), "every joint saturates at some sample"
+    if "rate_limit" in stages:
+        steps = np.abs(np.diff(applied, axis=0))
+        assert (steps <= RATE * DT + 1e-9).all() and np.isclose(steps, RATE * DT).any((0, 1)).all(), "it binds"
+    if "delay" in stages:
+        assert (applied[:stages["delay"]] == 0).all()  # nothing commanded before the run
+
+
+def test_a_motor_lag_is_integrated_with_the_arm_as_in_a_numpy_loop(paper_arm, reference):
+    actuator = Actuator(3, DT, effort=torch.as_tensor(EFFORT), time_constant=torch.as_tensor(LAG))
+    result, _ = _eager(paper_arm, reference, actuator)
+    runs = _numpy(reference, lambda: _Drive(effort=EFFORT), lag=LAG)
+    assert_round_off(result.q, torch.tensor(np.stack([r[2] for r in runs])), 1e-9, "final q")
+    lagged = torch.tensor(np.stack([r[5] for r in runs]))
+    assert float(lagged.abs().max()) > 1.0  # the motors moved
+    assert_round_off(result.state["motor.torque"], lagged, 1e-9, "applied torque")
+    op_by_op = simulate(Plant(paper_arm, JointFriction(1.0, 1.0), actuator=actuator), reference,
+                        SlidingModeController(switching="tanh", boundary_layer=PHI),
+                        SimulationSettings(dt=DT, duration=SAMPLES * DT, substeps=2, backend="eager",
+                                           plant_kernel=False), *moving_starts(SEEDS), batch=SEEDS)
+    assert (result.plant_path, op_by_op.plant_path) == ("kernel", "eager")
+    assert_round_off(result.state["motor.torque"], op_by_op.state["motor.torque"], 1e-12, "applied torque")
+
+
+def test_a_delay_per_seed_is_each_seeds_run_with_its_delay(paper_arm, reference):
+    delays = [0, 1, 3]
+    q0, qd0 = moving_starts(SEEDS)
+    batch, _ = _eager(paper_arm, reference, Actuator(3, DT, effort=torch.as_tensor(EFFORT), delay=torch.tensor(delays)))
+    for b, delay in enumerate(delays):
+        alone, _ = _eager(paper_arm, reference, Actuator(3, DT, effort=torch.as_tensor(EFFORT), delay=delay),
+                          q0[b:b + 1], qd0[b:b + 1], batch=1)
+        assert torch.equal(batch.q[b:b + 1], alone.q)
+
+
+@pytest.mark.parametrize(("amounts", "said"), [
+    ({"effort": -1.0}, "actuator.effort must be a positive number per joint"),
+    ({"effort": [10.0, 20.0]}, "actuator.effort has 2 entries, the arm has 3 joints"),
+    ({"rate_limit": 0.0}, "actuator.rate_limit must be a positive number per joint"),
+    ({"time_constant": -0.01}, "actuator.time_constant must be a non-negative number per joint"),
+    ({"time_constant": [0.01, 0.0, 0.01]}, "positive on every joint or zero on every joint"),
+    ({"delay": 1.5}, "actuator.delay must be a whole number of control samples"),
+    ({"delay": -1}, "actuator.delay must be a non-negative whole number of samples"),
+])
+def test_bad_amounts_are_one_line_errors_naming_the_key(amounts, said):
+    with pytest.raises(ValueError, match=said) as caught:
+        Actuator(3, DT, **amounts)
+    assert "\n" not in str(caught.value)
+
+
+def test_the_ideal_actuator_is_no_actuator(paper_arm):
+    assert Plant(paper_arm, actuator=Actuator(3, DT)).actuator is None  # every stage off: the run as before
+
+
+def _both_paths(paper_arm, reference, actuator, controller):
+    runs = {}
+    for backend in ("fused", "eager"):
+        recorder = TrajectoryRecorder(tuple(range(SEEDS)), every=1)
+        settings = SimulationSettings(dt=DT, duration=SAMPLES * DT, substeps=2, backend=backend)
+        runs[backend] = simulate(Plant(paper_arm, JointFriction(1.0, 1.0), actuator=actuator), reference, controller,
+                                 settings, *moving_starts(SEEDS), batch=SEEDS, observers=[recorder]), recorder.data
+    return runs
+
+
+def test_every_stage_runs_fused_equal_to_eager_with_amounts_per_seed(paper_arm, reference):
+    """Saturation and rate limits per seed and joint, a delay per seed and a motor lag: the fused
+    kernel against the eager loop, the state, the applied torque and the actuator's state."""
+    effort = torch.tensor(EFFORT) * torch.tensor([[1.0], [0.8], [1.2]])
+    actuator = Actuator(3, DT, effort=effort, rate_limit=torch.tensor(RATE).expand(SEEDS, 3),
+                        time_constant=torch.tensor(LAG), delay=torch.tensor([0, 2, 1]))
+    runs = _both_paths(paper_arm, reference, actuator, SlidingModeController(switching="tanh", boundary_layer=PHI))
+    (fused, fused_data), (eager, eager_data) = runs["fused"], runs["eager"]
+    assert fused.path == "fused" and eager.path == "eager"
+    assert_round_off(fused.q, eager.q, 1e-11, "q")
+    assert_round_off(fused_data["applied"], eager_data["applied"], 1e-11, "applied")
+    assert_round_off(fused_data["tau"], eager_data["tau"], 1e-11, "tau")
+    for key in ("actuator.queue", "actuator.last", "motor.torque"):
+        assert_round_off(fused.state[key], eager.state[key], 1e-11, key)
+    assert (fused_data["applied"].abs() <= effort + 1e-12).all()
+    assert not torch.equal(fused_data["applied"], fused_data["tau"])
+
+
+def test_a_change_of_amounts_builds_no_kernel(paper_arm, reference):
+    kernels = []
+    for scale in (1.0, 0.5):
+        actuator = Actuator(3, DT, effort=torch.tensor(EFFORT) * scale, rate_limit=torch.tensor(RATE) * scale,
+                            time_constant=torch.tensor(LAG) * scale, delay=1)
+        result = simulate(Plant(paper_arm, JointFriction(1.0, 1.0), actuator=actuator), reference,
+                          SlidingModeController(), SimulationSettings(dt=DT, duration=10 * DT, backend="fused"),
+                          torch.tensor(PAPER_Q0))
+        kernels.append(result.kernel)
+    assert kernels[1] == "cached"
