@@ -8,6 +8,7 @@ defaults:
   - learning: momentum
   - sim: default
   - perturbation: none      # per-seed plant and sensor perturbations: none, uncertain (perturbation.<key>=...)
+  - actuator: ideal         # the drives between commanded and applied torque: ideal (actuator.<key>=... sets one)
   - logger: tensorboard
   - _self_
   - experiment: null        # experiment=<name>: a file of configs/experiment/ that only overrides
@@ -54,7 +55,8 @@ hydra:
       logger=tensorboard   logger=none: no event files; logger.csv=true: scalars.csv beside them
       metrics.*            settle_time, on_track_threshold, stability, sliding_band
       perturbation.*       per-seed plant and sensor perturbations (the group's keys), off by default
-      grid={KEY: [..]}     controller.*, learning.* and perturbation.* numbers swept inside one batch (summary.csv per cell)
+      actuator.*           delay (samples), rate_limit (N·m/s), effort (N·m or urdf), time_constant (s): off by default
+      grid={KEY: [..]}     controller.*, learning.*, perturbation.* and actuator.* numbers swept inside one batch
       objective=rms_cartesian_error  what run.py returns to a sweeper (Optuna's): that metric's mean, inf if a seed is lost
       findings=DIR         in a --multirun: the sweep's tables and figures also copied into DIR (docs/findings/<study>)
       experiment=NAME      a file of configs/experiment/ that sets several of the above

@@ -30,6 +30,7 @@ from neurosmc.metrics import TrackingMetrics
 from neurosmc.networks import GaussianRBFNetwork, MLPNetwork, RBFLikeNetwork, sequential
 from neurosmc.robot import JointFriction
 from neurosmc.simulation import SimulationSettings
+from neurosmc.simulation.actuators import Actuator
 from neurosmc.simulation.settings import DEFAULT_SUBSTEPS
 from neurosmc.trajectories import FigureEight, JointSinusoid, SlantedCircle
 
@@ -277,6 +278,15 @@ class PerturbationConfig:
 
 
 @dataclasses.dataclass
+class ActuatorConfig:
+    # N·m per joint (a number, or a list of one per joint); urdf: the URDF's effort limits; null: none
+    effort: Any = of(Actuator, "effort")
+    rate_limit: Any = of(Actuator, "rate_limit")  # N·m/s per joint (a number or a list); null: none
+    time_constant: Any = of(Actuator, "time_constant")  # s per joint: the motor lag (a number or a list); 0: none
+    delay: int = of(Actuator, "delay")  # whole control samples from computing a torque to applying it
+
+
+@dataclasses.dataclass
 class MetricsConfig:
     settle_time: float = of(TrackingMetrics, "settle_time")  # s after which a seed's track is judged
     # rad: the largest joint error an on-track seed has after that
@@ -300,6 +310,7 @@ class RunConfig:
     logger: LoggerConfig = MISSING  # type: ignore[assignment]
     seed: int = 0
     perturbation: PerturbationConfig = dataclasses.field(default_factory=PerturbationConfig)
+    actuator: ActuatorConfig = dataclasses.field(default_factory=ActuatorConfig)
     figures: bool = True
     dry_run: bool = False  # debug=dry: print the resolved config and exit, nothing run or written
     animation: bool = False  # arm.gif: the recorded seeds' arm following the path (reproduce.py: on)
@@ -354,6 +365,7 @@ SCHEMAS = (
     ("sim", "sim_schema", SimConfig),
     ("logger", "logger_schema", LoggerConfig),
     ("perturbation", "perturbation_schema", PerturbationConfig),
+    ("actuator", "actuator_schema", ActuatorConfig),
     (None, "run_schema", RunConfig),
     (None, "tune_schema", TuneConfig),
 )

@@ -80,12 +80,14 @@ def build_plant(
     payload_step_time: float = 5.0,
     sensor_noise_q: Amount = 0.0,
     sensor_noise_qd: Amount = 0.0,
+    actuator=None,
 ) -> Plant:
     """The plant, with per-seed friction scale, per-joint friction coefficients, link mass scale,
     payload and a payload step (an extra payload from ``payload_step_time`` seconds on) when those
     are switched on (:func:`~neurosmc.simulation.draw_perturbations`), and seeded sensor noise of
     those standard deviations on the measured q and q̇ (:class:`~neurosmc.simulation.SensorNoise`).
-    Every amount but the step's time is a number or one per seed ((B,), a grid's cells)."""
+    Every amount but the step's time is a number or one per seed ((B,), a grid's cells).
+    ``actuator``: its drives (:class:`~neurosmc.simulation.actuators.Actuator`), None for ideal ones."""
     sensor = None
     for name, value in (("sensor_noise_q", sensor_noise_q), ("sensor_noise_qd", sensor_noise_qd)):
         per_seed_amount(name, value, len(seeds))  # a negative, NaN or wrongly sized one refused in one line
@@ -109,7 +111,7 @@ def build_plant(
                 friction = friction.scaled(common)
         if is_on(payload_step_mass_max):  # on top of the seed's payload (payloads compose)
             change = PlantChange(float(payload_step_time), robot.with_payload(perturb.payload_step))
-    return Plant(robot, friction, change, sensor)
+    return Plant(robot, friction, change, sensor, actuator)
 
 
 @dataclasses.dataclass
@@ -259,7 +261,7 @@ def check_components(plant: Plant, reference: JointReference, controller, q0,
     ``ValueError``s (a shape error of the components' own code too), and so does a component that
     changes its own attributes when called (:mod:`neurosmc.simulation.mutation`: the sample runs
     twice) or a state outside the protocol (:mod:`neurosmc.simulation.component_state`)."""
-    from neurosmc.simulation import component_state, mutation
+    from neurosmc.simulation import mutation
     from neurosmc.simulation.control_sample import control_sample
 
     robot = plant.robot
@@ -270,19 +272,19 @@ def check_components(plant: Plant, reference: JointReference, controller, q0,
     q = torch.as_tensor(q0, dtype=robot.dtype, device=robot.device).reshape(1, n)
     params = {} if network is None else {k: p.detach() for k, p in network.named_parameters()}
     ref = reference.to(dtype=robot.dtype, device=robot.device)
-    state = component_state.declared_state("controller", controller, 1, n, robot.dtype, robot.device)
-    friction = component_state.declared_state("friction", plant.friction, 1, n, robot.dtype, robot.device)
+    state = starting_state(controller, 1, n, robot.dtype, robot.device, plant=plant)
 
     def sample():
         out = control_sample(controller, network, None, q, torch.zeros_like(q), ref.q[0], ref.qd[0], ref.qdd[0],
                              params, {}, torch.ones(1, dtype=torch.bool, device=robot.device), state)
-        plant.net_torque_and_rates(q, torch.zeros_like(q), out.control.tau, friction)
+        tau, _, _ = plant.actuated(out.control.tau, state)
+        plant.net_torque_and_rates(q, torch.zeros_like(q), tau, state)
         return out
 
     try:
         with torch.no_grad():
             out = mutation.refuse_mutation(sample, {"controller": controller, "network": network,
-                                                    "friction": plant.friction})
+                                                    "friction": plant.friction, "actuator": plant.actuator})
     except (RuntimeError, IndexError) as exc:  # a shape that does not fit, inside a component
         site = data_dependent_site(exc)
         if site is not None:  # an `if` on a tensor's value: named as such, with the user's line
@@ -380,7 +382,7 @@ def run_slices(
     network = None
     if controller.uses_network and network_factory is not None:  # (without one: q_n absent, network=none)
         network = make_network(network_factory, controller, batch_seeds, plant.robot, reference)
-    metrics = metrics if metrics is not None else TrackingMetrics()
+    metrics = (metrics if metrics is not None else TrackingMetrics()).for_plant(plant)
     recorded = [p.start + i for part, p in zip(slices, parts, strict=True) for i in part.record]
     recorder = TrajectoryRecorder(tuple(recorded), record_every)
     whole = slice(0, len(batch_seeds))
@@ -466,7 +468,7 @@ def check_fast_path(plant: Plant, reference: JointReference, controller, setting
         return FastPathCheck(False, names, "sim.backend=eager runs the eager loop" if settings.backend == "eager" else
                              "sim.backend=compiled compiles the plant alone (the other components run eagerly)",
                              state=shown)
-    observers = [metrics if metrics is not None else TrackingMetrics(), TrajectoryRecorder((0,), 1)]
+    observers = [(metrics if metrics is not None else TrackingMetrics()).for_plant(plant), TrajectoryRecorder((0,), 1)]
     for observer in observers:
         observer.start(settings.num_samples, batch, n)
     q = torch.as_tensor(q0, dtype=robot.dtype, device=robot.device).expand(batch, n).clone()

@@ -1,7 +1,8 @@
 """A grid of configurations in one batch: every cell of the grid on the same seeds, B = cells × seeds.
 
-A grid maps parameters of the controller, the learning rule or the plant's perturbations
-(``controller.Ks``, ``learning.momentum``, ``perturbation.mass_scale_std``) to the values each
+A grid maps parameters of the controller, the learning rule, the plant's perturbations or its
+actuator (``controller.Ks``, ``learning.momentum``, ``perturbation.mass_scale_std``,
+``actuator.effort``) to the values each
 takes; its cells are their Cartesian product, first key slowest. Instead of a process, a kernel
 build and a start-up per cell (a Hydra multirun), the cells run as one simulation: the components
 hold the swept numbers per seed (a gain of shape (B, 1) or (B, n), a learning rate or momentum of
@@ -28,9 +29,9 @@ from neurosmc.metrics import TrackingMetrics
 from neurosmc.simulation import SimulationSettings
 
 # the components a grid can reach, and how each holds a number per seed: the controllers' gains
-# and λ as (B, 1) (a list of n numbers as (B, n)), the learning rules' numbers and the plant's
-# perturbation amounts as (B,)
-PER_SEED_DIMS = {"controller": 2, "learning": 1, "perturbation": 1}
+# and λ and the actuator's amounts as (B, 1) (a list of n numbers as (B, n)), the learning rules'
+# numbers and the plant's perturbation amounts as (B,)
+PER_SEED_DIMS = {"controller": 2, "learning": 1, "perturbation": 1, "actuator": 2}
 # what a grid cannot put per seed: the time of the payload step (the kernel changes the arm at one sample)
 NOT_PER_SEED = {"perturbation.payload_step_time": "the payload step's time is one sample for the whole batch"}
 
@@ -59,7 +60,7 @@ class Grid:
             if isinstance(values, str | bytes) or not isinstance(values, Sequence) or len(values) == 0:
                 raise ValueError(f"grid key {key!r} needs a non-empty list of values, got {values!r}")
             for value in values:
-                _check_number(key, value, allow_list=group == "controller")
+                _check_number(key, value, allow_list=group in ("controller", "actuator"))
                 if group == "perturbation" and value < 0:
                     raise ValueError(f"grid key {key!r}: a perturbation's amount is non-negative, got {value!r}")
             keys.append(str(key))

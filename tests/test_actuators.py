@@ -5,7 +5,7 @@ refusals of bad amounts, and the fused kernel's one-line refusal."""
 
 from __future__ import annotations
 
-import copy
+import re
 
 import numpy as np
 import pytest
@@ -15,7 +15,9 @@ from numpy_loop import closed_loop, moving_starts
 
 from neurosmc.control import SlidingModeController
 from neurosmc.experiment import build_reference
+from neurosmc.metrics import TrackingMetrics
 from neurosmc.robot import JointFriction, asset_path
+from neurosmc.run import from_overrides, run
 from neurosmc.simulation import Plant, SimulationSettings, TrajectoryRecorder, simulate
 from neurosmc.simulation.actuators import Actuator
 from neurosmc.trajectories import SlantedCircle
@@ -40,40 +42,41 @@ class _Drive:
     def __init__(self, delay=0, rate=None, effort=None):
         self.line = [np.zeros(3)] * delay
         self.rate, self.effort, self.last = rate, effort, np.zeros(3)
+        self.cut = []  # per sample, where the saturation cut the torque
 
     def __call__(self, tau):
         line = [tau, *self.line]
         out, self.line = line[-1], line[:-1]
         if self.rate is not None:
             out = self.last + np.clip(out - self.last, -self.rate * DT, self.rate * DT)
+        self.cut.append(np.zeros(3) if self.effort is None else (np.abs(out) > self.effort).astype(float))
         if self.effort is not None:
             out = np.clip(out, -self.effort, self.effort)
         self.last = out
         return out
 
 
-def _smc_through(drive):
-    def law(k, e, ed, q_d, qd_d, qdd_d, state):
-        s = ed + LAM * e  # eq. (17) with tanh switching, then the drive
-        return state(KC * s + KS * np.tanh(s / PHI)), state
-    return law
+def _smc_through_drive(k, e, ed, q_d, qd_d, qdd_d, drive):
+    """Eq. (17) with tanh switching, then the drive (the law's state)."""
+    s = ed + LAM * e
+    return drive(KC * s + KS * np.tanh(s / PHI)), drive
 
 
-def _eager(paper_arm, reference, actuator, q0=None, qd0=None, batch=SEEDS):
+def _eager(paper_arm, reference, actuator, q0=None, qd0=None, batch=SEEDS, metrics=None):
     q0, qd0 = moving_starts(batch) if q0 is None else (q0, qd0)
     recorder = TrajectoryRecorder(tuple(range(batch)), every=1)
     settings = SimulationSettings(dt=DT, duration=SAMPLES * DT, substeps=2, backend="eager")
     result = simulate(Plant(paper_arm, JointFriction(1.0, 1.0), actuator=actuator), reference,
                       SlidingModeController(switching="tanh", boundary_layer=PHI), settings, q0, qd0, batch=batch,
-                      observers=[recorder])
+                      observers=[recorder, *([] if metrics is None else [metrics])])
     return result, recorder.data
 
 
 def _numpy(reference, drive, lag=None):
     q_d, qd_d, qdd_d = (x[:SAMPLES].numpy() for x in (reference.q, reference.qd, reference.qdd))
     q0, qd0 = moving_starts(SEEDS)
-    return [closed_loop(asset_path("three_link_rods.urdf"), q0[b].numpy(), q_d, qd_d, qdd_d, _smc_through(drive()),
-                        copy.deepcopy(drive()), qd0=qd0[b].numpy(), lag=lag) for b in range(SEEDS)]
+    return [closed_loop(asset_path("three_link_rods.urdf"), q0[b].numpy(), q_d, qd_d, qdd_d, _smc_through_drive,
+                        drive(), qd0=qd0[b].numpy(), lag=lag) for b in range(SEEDS)]
 
 
 @pytest.mark.parametrize(("stages", "drive"), [
@@ -82,17 +85,28 @@ def _numpy(reference, drive, lag=None):
     ({"rate_limit": RATE, "effort": EFFORT, "delay": 1}, lambda: _Drive(delay=1, rate=RATE, effort=EFFORT)),
 ])
 def test_delay_rate_limit_and_saturation_match_a_numpy_loop(paper_arm, reference, stages, drive):
-    result, _ = _eager(paper_arm, reference, Actuator(3, DT, **{k: torch.as_tensor(v) if isinstance(v, np.ndarray)
-                                                                 else v for k, v in stages.items()}))
+    """The final state, the applied torque at every sample and the actuator's metrics (computed here
+    from the NumPy drive's torques) against the loop written in the test."""
+    metrics = TrackingMetrics(stability=False, actuation=True)
+    result, data = _eager(paper_arm, reference, Actuator(3, DT, **{k: torch.as_tensor(v) if isinstance(v, np.ndarray)
+                                                                    else v for k, v in stages.items()}),
+                          metrics=metrics)
     runs = _numpy(reference, drive)
     assert result.path == "eager" and result.plant_path == "kernel"
     assert_round_off(result.q, torch.tensor(np.stack([r[2] for r in runs])), 1e-9, "final q")
     assert_round_off(result.qd, torch.tensor(np.stack([r[3] for r in runs])), 1e-9, "final q-dot")
     applied = np.stack([r[1] for r in runs], 1)  # what the NumPy drive applied, (T, B, n)
+    assert_round_off(data["applied"], torch.tensor(applied), 1e-9, "applied")
+    steps = np.abs(np.diff(applied, axis=0))
+    per_seed = metrics.per_seed()
+    expected = {"max_abs_applied_torque": np.abs(applied).max(0), "applied_chattering": steps.mean(0),
+                "max_applied_torque_rate": steps.max(0) / DT,
+                "saturated_fraction": np.stack([np.mean(r[4].cut, 0) for r in runs])}
+    for name, value in expected.items():
+        assert_round_off(per_seed[name], torch.tensor(value), 1e-9, name)
     if "effort" in stages:
         assert np.isclose(np.abs(applied), EFFORT).any((0, 1)).all(), "every joint saturates at some sample"
     if "rate_limit" in stages:
-        steps = np.abs(np.diff(applied, axis=0))
         assert (steps <= RATE * DT + 1e-9).all() and np.isclose(steps, RATE * DT).any((0, 1)).all(), "it binds"
     if "delay" in stages:
         assert (applied[:stages["delay"]] == 0).all()  # nothing commanded before the run
@@ -139,17 +153,23 @@ def test_bad_amounts_are_one_line_errors_naming_the_key(amounts, said):
     assert "\n" not in str(caught.value)
 
 
-def test_the_ideal_actuator_is_no_actuator(paper_arm):
-    assert Plant(paper_arm, actuator=Actuator(3, DT)).actuator is None  # every stage off: the run as before
+def test_the_ideal_actuator_is_no_actuator_and_adds_no_metric(paper_arm):
+    plant = Plant(paper_arm, actuator=Actuator(3, DT))
+    assert plant.actuator is None  # every stage off: the run as before
+    metrics = TrackingMetrics().for_plant(plant)  # the loop's accumulators as before: no actuator's
+    assert metrics.actuation is None and not any(k.startswith("actuation") for k in metrics.initial_state(2, 3))
+    with_one = TrackingMetrics().for_plant(Plant(paper_arm, actuator=Actuator(3, DT, delay=1)))
+    assert {"saturated_fraction", "applied_chattering"} <= set(with_one.names(3))
 
 
 def _both_paths(paper_arm, reference, actuator, controller):
     runs = {}
     for backend in ("fused", "eager"):
-        recorder = TrajectoryRecorder(tuple(range(SEEDS)), every=1)
+        recorder, metrics = TrajectoryRecorder(tuple(range(SEEDS)), every=1), TrackingMetrics(actuation=True)
         settings = SimulationSettings(dt=DT, duration=SAMPLES * DT, substeps=2, backend=backend)
-        runs[backend] = simulate(Plant(paper_arm, JointFriction(1.0, 1.0), actuator=actuator), reference, controller,
-                                 settings, *moving_starts(SEEDS), batch=SEEDS, observers=[recorder]), recorder.data
+        result = simulate(Plant(paper_arm, JointFriction(1.0, 1.0), actuator=actuator), reference, controller,
+                          settings, *moving_starts(SEEDS), batch=SEEDS, observers=[recorder, metrics])
+        runs[backend] = result, {**recorder.data, **{f"metric.{k}": v for k, v in metrics.per_seed().items()}}
     return runs
 
 
@@ -167,6 +187,10 @@ def test_every_stage_runs_fused_equal_to_eager_with_amounts_per_seed(paper_arm, 
     assert_round_off(fused_data["tau"], eager_data["tau"], 1e-11, "tau")
     for key in ("actuator.queue", "actuator.last", "motor.torque"):
         assert_round_off(fused.state[key], eager.state[key], 1e-11, key)
+    metrics = [key for key in eager_data if key.startswith("metric.")]
+    assert {"metric.saturated_fraction", "metric.max_applied_torque_rate", "metric.stability_margin"} <= set(metrics)
+    for key in metrics:  # the actuator's metrics and the stability monitors under the applied torque too
+        assert_round_off(fused_data[key], eager_data[key], 1e-11, key)
     assert (fused_data["applied"].abs() <= effort + 1e-12).all()
     assert not torch.equal(fused_data["applied"], fused_data["tau"])
 
@@ -181,3 +205,34 @@ def test_a_change_of_amounts_builds_no_kernel(paper_arm, reference):
                           torch.tensor(PAPER_Q0))
         kernels.append(result.kernel)
     assert kernels[1] == "cached"
+
+
+def test_a_grid_of_saturation_and_delay_is_each_cells_run_in_one_batch():
+    """grid={actuator.effort, actuator.delay} from the config (3 x 2 cells x 2 seeds, one fused batch):
+    each cell's per-seed metrics are a separate run's with the cell's amounts."""
+    base = ["sim.num_seeds=2", "sim.duration=0.3", "logger=none", "figures=false"]
+    grid = run(from_overrides([*base, "grid={actuator.effort: [20, 40, 80], actuator.delay: [0, 2]}"]), progress=False)
+    assert grid.execution["path"] == "fused" and len(grid.slices) == 6
+    means = set()
+    for cell in grid.slices:
+        effort, delay = cell.values["actuator.effort"], cell.values["actuator.delay"]
+        alone = run(from_overrides([*base, f"actuator.effort={effort}", f"actuator.delay={delay}"]), progress=False)
+        for key in ("rms_joint_error", "max_abs_applied_torque", "saturated_fraction", "applied_chattering"):
+            torch.testing.assert_close(torch.tensor(cell.metrics[key]["per_seed"]),
+                                       torch.tensor(alone.slices[0].metrics[key]["per_seed"]), rtol=1e-10, atol=1e-14,
+                                       msg=f"{cell.values}: {key}")
+        means.add(str(cell.metrics["rms_joint_error"]["mean"]))
+        assert max(cell.metrics["max_abs_applied_torque"]["mean"]) <= effort + 1e-9
+    assert len(means) == 6  # every cell ran its own amounts
+
+
+def test_the_urdfs_effort_limits_saturate_the_panda():
+    spec = from_overrides(["robot=panda", "actuator.effort=urdf", "sim.num_seeds=1", "sim.duration=0.01"])
+    assert spec.actuator_for(1).effort.tolist() == [87.0] * 4 + [12.0] * 3  # the Panda URDF's own
+
+
+def test_a_urdf_without_an_effort_limit_is_refused_in_a_line(tmp_path):
+    urdf = tmp_path / "no_effort.urdf"
+    urdf.write_text(re.sub(r' effort="[^"]*"', ' effort="0"', asset_path("three_link_rods.urdf").read_text(), count=1))
+    with pytest.raises(ValueError, match="no_effort.urdf gives no effort limit for joint"):
+        from_overrides([f"robot.model.path={urdf}", "actuator.effort=urdf", "sim.num_seeds=1", "sim.duration=0.01"])

@@ -108,6 +108,14 @@ BAD = [
     ("+metrics.foo=1", "metrics.foo is read by nothing: it is not an option of the schema MetricsConfig"),
     ("++controller.zz=1", "controller.zz is read by nothing"),
     ("controller._target_=nope.Nope", "controller._target_: nope.Nope does not import (No module named 'nope')"),
+    ("actuator.effort=-1", "actuator.effort must be a positive number per joint"),
+    ("actuator.effort=abc", "actuator.effort must be a number or one per joint, got 'abc' (or urdf"),
+    ("actuator.rate_limit=[1,2]", "actuator.rate_limit has 2 entries, the arm has 3 joints"),
+    ("actuator.time_constant=[0.01,0,0.01]", "positive on every joint or zero on every joint"),
+    ("actuator.delay=-1", "actuator.delay must be a non-negative whole number of samples"),
+    ("actuator.delay=1.5", "could not be converted to Integer"),
+    ("+actuator.lag=1", "actuator.lag is read by nothing: it is not an option of the schema ActuatorConfig"),
+    ("grid={actuator.delay: [0, 1.5]}", "actuator.delay must be a whole number of control samples"),
 ]
 
 

@@ -2,16 +2,19 @@
 
 from __future__ import annotations
 
+import copy
 import math
 
 import torch
 
+from neurosmc.metrics.actuation import ActuationMetrics
 from neurosmc.metrics.stability import StabilityMonitors
 from neurosmc.metrics.statistics import summarize
 from neurosmc.simulation import Sample
 
 State = dict[str, torch.Tensor]
 _STABILITY = "stability_"  # the stability monitors' accumulators, by this prefix
+_ACTUATION = "actuation_"  # the actuator's metrics' accumulators
 
 
 def cartesian_error(position: torch.Tensor, position_d: torch.Tensor) -> torch.Tensor:
@@ -25,7 +28,10 @@ class TrackingMetrics:
 
     - RMS joint error per joint over the run (the paper's Table 2);
     - Cartesian error ‖x_d − FK(q)‖ as RMS and as max (Table 1; the paper does not say which);
-    - max |τ| per joint; chattering = mean |τ_k − τ_{k−1}| per sample, per joint;
+    - max |τ| per joint; chattering = mean |τ_k − τ_{k−1}| per sample, per joint (τ commanded);
+    - with ``actuation``, the torque the motors apply beside it
+      (:class:`~neurosmc.metrics.actuation.ActuationMetrics`: its max, chattering and largest rate,
+      and the fraction of samples saturated);
     - with a network: the compensation's size, max |q_n| per joint over the run and |q_n| at the
       seed's last sample (``max_abs_compensation``, ``final_abs_compensation``);
     - on track: whether the seed's max joint error from ``settle_time`` on stays under
@@ -37,6 +43,8 @@ class TrackingMetrics:
         on_track_threshold: the largest joint error (rad) an on-track seed has after that (0.05).
         stability: accumulate the stability monitors (default True).
         sliding_band: their band around s = 0, rad/s (0.01).
+        actuation: accumulate the actuator's metrics (the run sets it when its plant has an
+            actuator: :mod:`neurosmc.simulation.actuators`); default False.
 
     Diverged seeds stop accumulating at the sample they diverge and are reported as invalid.
     :meth:`accumulate` is the one definition of the per-sample update: the eager loop calls it,
@@ -45,7 +53,7 @@ class TrackingMetrics:
     """
 
     def __init__(self, settle_time: float = 1.0, on_track_threshold: float = 0.05, stability: bool = True,
-                 sliding_band: float = 0.01):
+                 sliding_band: float = 0.01, actuation: bool = False):
         if not (math.isfinite(settle_time) and settle_time >= 0):
             raise ValueError(f"settle_time must be a non-negative number of seconds, got {settle_time}")
         if not (math.isfinite(on_track_threshold) and on_track_threshold > 0):
@@ -54,6 +62,17 @@ class TrackingMetrics:
         if not isinstance(stability, bool):
             raise ValueError(f"stability must be true or false, got {stability!r}")
         self.stability = StabilityMonitors(sliding_band) if stability else None
+        self.actuation = ActuationMetrics() if actuation else None
+
+    def for_plant(self, plant) -> TrackingMetrics:
+        """These metrics for a run of ``plant``: a copy with the actuator's metrics on when it has
+        an actuator (off when not); itself when they already are."""
+        wanted = getattr(plant, "actuator", None) is not None
+        if wanted == (self.actuation is not None):
+            return self
+        out = copy.copy(self)
+        out.actuation = ActuationMetrics() if wanted else None
+        return out
 
     def start(self, num_samples: int, batch: int, n_joints: int) -> None:
         self.batch, self.n_joints = batch, n_joints
@@ -69,7 +88,12 @@ class TrackingMetrics:
                 "abs_dtau": zeros(n_joints), "dtau_count": zeros(), "sq_cart": zeros(), "max_cart": zeros(),
                 "max_settled": zeros(), "settled": zeros(), "left_track": zeros() - 1.0,
                 "network": zeros(), "max_qn": zeros(n_joints), "last_qn": zeros(n_joints),
-                **self._stability_state(batch, device)}
+                **self._stability_state(batch, device), **self._actuation_state(batch, n_joints, device)}
+
+    def _actuation_state(self, batch: int, n_joints: int, device) -> State:
+        if self.actuation is None:
+            return {}
+        return {_ACTUATION + k: v for k, v in self.actuation.initial_state(batch, n_joints, device=device).items()}
 
     def _stability_state(self, batch: int, device) -> State:
         if self.stability is None:
@@ -108,6 +132,9 @@ class TrackingMetrics:
             out["network"] = torch.ones_like(w)
             out["max_qn"] = torch.maximum(state["max_qn"], w[:, None] * q_n)
             out["last_qn"] = torch.where(w[:, None] > 0, q_n, state["last_qn"])
+        if self.actuation is not None:
+            mine = {k.removeprefix(_ACTUATION): v for k, v in state.items() if k.startswith(_ACTUATION)}
+            out.update({_ACTUATION + k: v for k, v in self.actuation.accumulate(mine, s, later).items()})
         if self.stability is not None:
             mine = {k.removeprefix(_STABILITY): v for k, v in state.items() if k.startswith(_STABILITY)}
             out.update({_STABILITY + k: v for k, v in self.stability.accumulate(mine, s).items()})
@@ -137,6 +164,9 @@ class TrackingMetrics:
         if bool(st["settled"].any()):  # the run lasted past settle_time
             out["max_joint_error_settled"] = st["max_settled"].clone()
             out["on_track"] = (st["max_settled"] < self.on_track_threshold).to(torch.float64)
+        if self.actuation is not None:
+            out.update(self.actuation.per_seed({k.removeprefix(_ACTUATION): v for k, v in st.items()
+                                                if k.startswith(_ACTUATION)}, st["count"], st["dtau_count"]))
         if bool(st["network"].any()):
             out["max_abs_compensation"] = st["max_qn"].clone()
             out["final_abs_compensation"] = st["last_qn"].clone()
@@ -153,7 +183,8 @@ class TrackingMetrics:
         the settle time), as :meth:`per_seed` names them: what an objective may name."""
         saved = getattr(self, "state", None)
         state = self.initial_state(1, n_joints)
-        for flag in ("samples", "count", "settled", "cartesian", "network", _STABILITY + "present"):
+        for flag in ("samples", "count", "settled", "cartesian", "network", _STABILITY + "present",
+                     _ACTUATION + "present"):
             if flag in state:
                 state[flag] = torch.ones(1, dtype=torch.float64)
         self.state = state

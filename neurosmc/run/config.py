@@ -10,6 +10,7 @@ The library's one door to Hydra (its ``instantiate`` and compose API): nothing b
 
 from __future__ import annotations
 
+import dataclasses
 import inspect
 import itertools
 import math
@@ -23,7 +24,7 @@ from hydra.errors import HydraException
 from hydra.utils import get_object, instantiate
 from omegaconf import DictConfig, OmegaConf
 
-from neurosmc.config_schema import SCHEMAS
+from neurosmc.config_schema import SCHEMAS, ActuatorConfig
 from neurosmc.experiment import check_components, seed_list
 from neurosmc.grid import Grid
 from neurosmc.metrics import TrackingMetrics
@@ -131,7 +132,9 @@ def from_config(cfg: DictConfig) -> RunSpec:
         raise ConfigError(f"trajectory.q0 has {q0.numel()} entries, the arm has {robot.n_joints} joints")
     seeds = seed_list(int(cfg.seed), int(cfg.sim.num_seeds))
     metrics = dict(cfg.get("metrics") or {})
-    names = TrackingMetrics(**metrics).names()  # a bad metrics.* value is refused before any file is written
+    actuator = actuator_amounts(cfg)
+    # a bad metrics.* value is refused before any file is written
+    names = TrackingMetrics(**metrics, actuation=bool(actuator)).names()
     if cfg.get("objective") is not None and cfg.objective not in names:  # (run.py's, for a sweeper)
         raise ConfigError(f"objective={cfg.objective!r} is not a metric a run reports; one of: {', '.join(names)}")
     grid = grid_of(cfg)
@@ -149,6 +152,7 @@ def from_config(cfg: DictConfig) -> RunSpec:
         robot=robot, path=instantiate(cfg.trajectory.path), controller=controller,
         settings=settings, q0=q0, seeds=seeds, network=network_factory(cfg), learning=learning_rule(cfg),
         friction=friction, perturbation={k: float(v) for k, v in cfg.get("perturbation", {}).items()},
+        actuator=actuator,
         metrics=metrics, compare=compare,
         record_every=record_every(cfg), figures=bool(cfg.get("figures", True)),
         animation=bool(cfg.get("animation", False)), logger=logger_factory(cfg),
@@ -162,6 +166,14 @@ def from_config(cfg: DictConfig) -> RunSpec:
     return _gridded(cfg, spec, grid)
 
 
+def actuator_amounts(cfg: DictConfig) -> dict[str, object]:
+    """``actuator.*``: the actuator's amounts as :class:`~neurosmc.run.RunSpec` holds them ({}
+    for the ideal actuator: every stage off)."""
+    amounts = OmegaConf.to_container(cfg.actuator, resolve=True) if cfg.get("actuator") is not None else {}
+    off = dataclasses.asdict(ActuatorConfig())  # every stage off: the actuator's own defaults
+    return {} if amounts == off else amounts
+
+
 def _gridded(cfg: DictConfig, spec: RunSpec, grid: Grid) -> RunSpec:
     """The spec with the grid's numbers per seed of the batch (cell c at c·S .. (c+1)·S − 1)."""
     batch, n = len(spec.seeds), spec.robot.n_joints
@@ -172,8 +184,11 @@ def _gridded(cfg: DictConfig, spec: RunSpec, grid: Grid) -> RunSpec:
             raise ConfigError("the grid sweeps learning.* but learning=fixed: this run has no rule")
         learning = learning_rule(cfg, **grid.arguments("learning", batch, n))
     perturbation = {**spec.perturbation, **grid.arguments("perturbation", batch, n)}
-    return spec.replace(controller=controller, learning=learning, perturbation=perturbation, grid=grid,
-                        config=spec.config)  # the config's own grid: it still describes the run
+    actuator = {**spec.actuator, **grid.arguments("actuator", batch, n)}
+    spec = spec.replace(controller=controller, learning=learning, perturbation=perturbation, actuator=actuator,
+                        grid=grid, config=spec.config)  # the config's own grid: it still describes the run
+    spec.actuator_for(batch)  # a bad cell's amount refused in one line before anything runs
+    return spec
 
 
 def non_finite_values(cfg: DictConfig) -> list[tuple[str, float]]:
@@ -316,12 +331,12 @@ def grid_of(cfg: DictConfig) -> Grid | None:
     for key in grid.keys:
         group, _, parameter = key.partition(".")
         node = cfg.get(group)
-        component = group == "perturbation" or (node is not None and node.get("_target_") is not None)
+        component = group in ("perturbation", "actuator") or (node is not None and node.get("_target_") is not None)
         if node is None or not component:
             raise ConfigError(f"grid key {key!r}: this run has no {group} to sweep")
         if parameter not in node:
             known = ", ".join(k for k in node if not str(k).startswith("_"))
-            name = "the perturbation group" if group == "perturbation" else node._target_.rsplit(".", 1)[-1]
+            name = f"the {group} group" if group in ("perturbation", "actuator") else node._target_.rsplit(".", 1)[-1]
             raise ConfigError(f"grid key {key!r}: {name} has no {parameter!r} (its parameters: {known})")
     return grid
 

@@ -19,6 +19,7 @@ from neurosmc.experiment import NetworkFactory, Slice, build_plant, build_refere
 from neurosmc.grid import Grid
 from neurosmc.robot import JointFriction, RigidBodyRobot
 from neurosmc.simulation import Observer, Plant, SimulationSettings
+from neurosmc.simulation.actuators import Actuator
 from neurosmc.trajectories import JointReference
 
 LoggerFactory = Callable[[Path], Observer]  # log_dir -> an observer writing there (TensorBoardLogger)
@@ -41,6 +42,9 @@ class RunSpec:
         learning: the online rule (:mod:`neurosmc.learning`), None to keep the weights.
         friction: the plant's joint friction, None for none.
         perturbation: :func:`~neurosmc.experiment.build_plant`'s amounts, each a number or (B,).
+        actuator: :class:`~neurosmc.simulation.actuators.Actuator`'s amounts (``effort``,
+            ``rate_limit``, ``time_constant``, ``delay``; each a number, one per joint, or per seed of
+            the batch; ``effort="urdf"``: the robot's URDF limits); {} for the ideal actuator.
         metrics: :class:`~neurosmc.metrics.TrackingMetrics`' options.
         compare: the paper's comparison (the controller must use a network).
         grid: the grid whose cells the batch holds (the components built with its numbers).
@@ -64,6 +68,7 @@ class RunSpec:
     learning: object | None = None
     friction: JointFriction | None = None
     perturbation: Mapping[str, object] = dataclasses.field(default_factory=dict)
+    actuator: Mapping[str, object] = dataclasses.field(default_factory=dict)
     metrics: Mapping[str, object] = dataclasses.field(default_factory=dict)
     compare: bool = False
     grid: Grid | None = None
@@ -116,8 +121,25 @@ class RunSpec:
         return [seed for part in self.slices() for seed in part.seeds]
 
     def plant(self, seeds: Sequence[int]) -> Plant:
-        """The plant of these seed values (each seed draws its own perturbations)."""
-        return build_plant(self.robot, self.friction, list(seeds), **self.perturbation)
+        """The plant of these seed values (each seed draws its own perturbations), with the actuator."""
+        return build_plant(self.robot, self.friction, list(seeds), **self.perturbation,
+                           actuator=self.actuator_for(len(seeds)))
+
+    def actuator_for(self, batch: int) -> Actuator | None:
+        """The actuator of a plant of ``batch`` seeds (None: ideal): amounts per seed of the whole
+        batch are cut to the first ``batch`` (the one-seed check's)."""
+        if not self.actuator:
+            return None
+        amounts = {}
+        for key, value in self.actuator.items():
+            if isinstance(value, str) and key == "effort" and value == "urdf":
+                value = self.robot.effort_limits()
+            elif isinstance(value, str):
+                raise ValueError(f"actuator.{key} must be a number or one per joint, got {value!r}"
+                                 + (" (or urdf: the URDF's effort limits)" if key == "effort" else ""))
+            per_seed = isinstance(value, torch.Tensor) and value.dim() >= 1 and (key == "delay" or value.dim() == 2)
+            amounts[key] = value[:batch] if per_seed else value
+        return Actuator(self.robot.n_joints, self.settings.dt, **amounts)
 
     def solved(self) -> RunSpec:
         """This spec with its reference trajectory (solved from the path when not given)."""

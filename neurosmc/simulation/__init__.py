@@ -1,5 +1,6 @@
-"""State, integrators, timing, perturbations, observers and the batched closed loop."""
+"""State, integrators, timing, perturbations, actuators, observers and the batched closed loop."""
 
+from neurosmc.simulation.actuators import Actuator, MotorLag
 from neurosmc.simulation.closed_loop import (
     FastPathError,
     FastPathFallback,
@@ -18,9 +19,11 @@ from neurosmc.simulation.settings import SimulationSettings
 
 __all__ = [
     "INTEGRATORS",
+    "Actuator",
     "FastPathError",
     "FastPathFallback",
     "Observer",
+    "MotorLag",
     "Plant",
     "PlantChange",
     "Sample",

@@ -30,13 +30,16 @@ Amount = float | torch.Tensor
 
 def _per_joint(name: str, value, n: int, positive: bool) -> torch.Tensor:
     """``value`` as float64 of shape (n,) or (B, n) (a number for every joint, one per joint, or per
-    seed and joint); a one-line ``ValueError`` naming ``actuator.<name>`` otherwise."""
+    seed and joint; (B, 1): one per seed for every joint; None: inf, no limit); a one-line
+    ``ValueError`` naming ``actuator.<name>`` otherwise."""
     try:
-        amount = torch.as_tensor(value, dtype=torch.float64).detach().cpu()
+        amount = torch.as_tensor(math.inf if value is None else value, dtype=torch.float64).detach().cpu()
     except (TypeError, ValueError, RuntimeError):
         raise ValueError(f"actuator.{name} must be a number or one per joint, got {value!r}") from None
     if amount.dim() == 0:
         amount = amount.expand(n)
+    if amount.dim() == 2 and amount.shape[1] == 1:
+        amount = amount.expand(-1, n)
     if amount.dim() > 2 or amount.shape[-1] != n:
         raise ValueError(f"actuator.{name} has {amount.shape[-1] if amount.dim() else 1} entries, the arm has "
                          f"{n} joints")
@@ -54,14 +57,14 @@ class Actuator:
     Args:
         n: joints.
         dt: the control period (s): a rate limit allows r·dt per sample.
-        effort: the torque limit per joint (N·m), ``inf`` for none.
-        rate_limit: the largest |dτ/dt| per joint (N·m/s), ``inf`` for none.
+        effort: the torque limit per joint (N·m), None for none.
+        rate_limit: the largest |dτ/dt| per joint (N·m/s), None for none.
         time_constant: the motor lag's time constant per joint (s), 0 for none (every joint or none).
         delay: whole control samples between computing a torque and applying it (0: none); one per
-            seed ((B,)) in a grid.
+            seed ((B,) or (B, 1)) in a grid.
     """
 
-    def __init__(self, n: int, dt: float, effort: Amount = math.inf, rate_limit: Amount = math.inf,
+    def __init__(self, n: int, dt: float, effort: Amount | None = None, rate_limit: Amount | None = None,
                  time_constant: Amount = 0.0, delay: int | torch.Tensor = 0):
         self.n, self.dt = int(n), float(dt)
         self.effort = _per_joint("effort", effort, self.n, positive=True)
@@ -76,6 +79,8 @@ class Actuator:
             if not bool(torch.isfinite(delays).all()) or bool((delays != delays.round()).any()):
                 raise ValueError(f"actuator.delay must be a whole number of control samples, got {delays.tolist()}")
             delays = delays.to(torch.int64)
+        if delays.dim() == 2 and delays.shape[1] == 1:  # (B, 1): a grid's number per seed
+            delays = delays.reshape(-1)
         if delays.dim() > 1 or bool((delays < 0).any()):
             raise ValueError(f"actuator.delay must be a non-negative whole number of samples, got {delays.tolist()}")
         self.delay = delays
@@ -104,7 +109,8 @@ class Actuator:
         return state
 
     def __call__(self, tau: torch.Tensor, state: dict[str, torch.Tensor] | None = None):
-        """(the torque out of stages 1-3, the new state) for the commanded ``tau``: (B, n)."""
+        """(the torque out of stages 1-3, where saturation cut it (1.0, else 0.0), the new state)
+        for the commanded ``tau``: (B, n), (B, n), dict."""
         state = state or {}
         new = {}
         out = tau
@@ -120,12 +126,14 @@ class Actuator:
             step = (self.rate_limit * self.dt).to(tau)
             last = state["last"]
             out = last + torch.minimum(torch.maximum(out - last, -step), step)
+        cut = torch.zeros_like(out)
         if self.saturated:
             limit = self.effort.to(tau)
+            cut = (out.abs() > limit).to(out.dtype)
             out = torch.minimum(torch.maximum(out, -limit), limit)
         if self.limited_rate:
             new["last"] = out
-        return out, new
+        return out, cut, new
 
 
 class MotorLag:

@@ -347,7 +347,7 @@ def _run_eager(plant, reference, controller, settings, q, qd, network, learning,
                     q_seen, qd_seen, sensed = plant.measured(q, qd, k, held)  # the sensor's noise, if any
                     out = control_sample(controller, network, learning, q_seen, qd_seen, q_d, qd_d, reference.qdd[k],
                                          params, memory, active, held)
-                    tau, driven = plant.actuated(out.control.tau, held)  # the actuator's delay, rate limit, saturation
+                    tau, saturated, driven = plant.actuated(out.control.tau, held)  # delay, rate limit, saturation
                     if observers:
                         norms = (None, None) if learning is None else learning.norms(out.params, out.memory)
                         sample = Sample(
@@ -355,7 +355,8 @@ def _run_eager(plant, reference, controller, settings, q, qd, network, learning,
                             control=out.control, q_n=out.q_n, position=plant.end_effector_position(q),
                             position_d=None if reference.position is None else reference.position[k],
                             active=active, update_norm=norms[0], weight_norm=norms[1], qdd_d=reference.qdd[k],
-                            state=held, applied=None if plant.actuator is None else tau,
+                            state=held, saturated=saturated,
+                            applied=None if plant.actuator is None else held.get("motor.torque", tau),
                             stability=None if gains is None else functools.partial(
                                 _stability, now, q, qd, reference.qdd[k], out, gains, held, tau),
                         )

@@ -61,7 +61,7 @@ FIELDS = {
     "position": Field(3), "active": Field(0, boolean=True), "q_n": Field("n", "network"),
     "update_norm": Field(0, "learning"), "weight_norm": Field(0, "learning"),
     **{name: Field("n" if name == "uncovered" else 0, "stability") for name in STABILITY_FIELDS},
-    "applied": Field("n", "actuator"),
+    "applied": Field("n", "actuator"), "saturated": Field("n", "actuator"),
 }
 PER_SEED_FIELDS = tuple(FIELDS)
 STATE_FIELD = "state"  # a tap field: every component's state, recorded as state.<kind>.<name> (R, S, ...)
@@ -81,8 +81,11 @@ class Sample:
     of the weights after this sample's update, or None without learning; state: the components'
     per-seed state at this sample (what the controller read), (B, ...) each, keyed
     ``<kind>.<name>`` (:mod:`neurosmc.simulation.component_state`; {} without); applied: the torque
-    out of the actuator's per-sample stages (delay, rate limit, saturation: what drives the arm, or
-    its motor lag, over the period), or None with the ideal actuator (τ acts as commanded).
+    the motors apply at the sample (the actuator's per-sample stages, delay, rate limit and
+    saturation, on the commanded τ; with a motor lag the lag's state), or None with the ideal
+    actuator (τ acts as commanded);
+    saturated: where the actuator's saturation cut the torque at this sample (B, n: 1.0, else 0.0),
+    or None with the ideal actuator.
     """
 
     index: int
@@ -105,6 +108,7 @@ class Sample:
     stability: Callable[[], dict[str, torch.Tensor]] | None = dataclasses.field(default=None, repr=False,
                                                                                compare=False)
     applied: torch.Tensor | None = None
+    saturated: torch.Tensor | None = None
 
     def __getattr__(self, name: str):
         """The stability quantities (:data:`STABILITY_FIELDS`: ``lyapunov``, ``sliding``,

@@ -59,14 +59,15 @@ class Plant:
 
     def actuated(self, tau: torch.Tensor, state: dict | None = None):
         """The torque out of the actuator's per-sample stages (delay, rate limit, saturation) for the
-        commanded ``tau`` (B, n), and the actuator's new state (``actuator.<name>``); (tau, {})
-        for the ideal actuator. The fused kernel captures this."""
+        commanded ``tau`` (B, n), where its saturation cut it (B, n: 1.0, else 0.0), and the
+        actuator's new state (``actuator.<name>``); (tau, None, {}) for the ideal actuator. The
+        fused kernel captures this."""
         if self.actuator is None:
-            return tau, {}
+            return tau, None, {}
         from neurosmc.simulation import component_state
 
-        out, new = self.actuator(tau, component_state.of_kind(state or {}, "actuator"))
-        return out, {f"actuator.{k}": v for k, v in new.items()}
+        out, saturated, new = self.actuator(tau, component_state.of_kind(state or {}, "actuator"))
+        return out, saturated, {f"actuator.{k}": v for k, v in new.items()}
 
     def measured(self, q: torch.Tensor, qd: torch.Tensor, k: int, state: dict | None = None):
         """What the controller sees of the state at sample k: (q, q̇) through the sensor with its

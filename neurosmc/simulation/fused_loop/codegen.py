@@ -104,8 +104,9 @@ class KernelCode:
 
     @property
     def _driving(self) -> str:
-        """The value the plant integrates: the actuator's torque (``applied``), else the controller's."""
-        return "applied" if "actuated" in self.components.captured else "tau"
+        """The value the plant integrates: the actuator's drive (out of its per-sample stages), else
+        the controller's torque."""
+        return "drive" if "actuated" in self.components.captured else "tau"
 
     # --- lowering ----------------------------------------------------------------------------
 
@@ -283,10 +284,13 @@ class KernelCode:
         for key in ("e", "ed", "tau", "feedback", "switching", "surface", "q_n"):
             if key in out:
                 values.set(key, out[key])
-        driven = {}  # the actuator's torque out of its per-sample stages, and its new state
+        driven = {}  # the actuator's torque out of its per-sample stages (the drive), and its new state
         if "actuated" in self.components.captured:
             driven = self.lower(f, "actuated", lambda key: out["tau"] if key == "tau" else given[key])
-            values.set("applied", driven["applied"])
+            values.set("drive", driven["drive"])
+            values.set("saturated", driven["saturated"])
+            # what the motors apply at the sample: the lag's state, else the drive itself
+            values.set("applied", state["motor.torque"] if "motor.torque" in state else driven["drive"])
         for key in ("q", "qd", "active", "qdd_d", *(f"{obs.STATE_FIELD}.{name}" for name in carried)):
             values.set(key, given[key])
         # the plant's q̈ at the sample: from the integration's first stage after it, a call of its own before

@@ -115,8 +115,8 @@ def capture_components(spec: LoopSpec, tables: KernelTables, params: dict, memor
         names["actuated"] = type(plant.actuator).__name__
 
         def actuated(tau, **tensors):
-            applied, new = plant.actuated(tau, tensors)
-            return {"applied": applied, **new}
+            applied, saturated, new = plant.actuated(tau, tensors)
+            return {"drive": applied, "saturated": saturated, **new}
 
         driven = {k: v for k, v in held.items() if component_state.kind_of(k) == "actuator"}
         take("actuated", actuated, {"tau": row, **driven}, {"actuator": plant.actuator})
