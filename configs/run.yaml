@@ -9,6 +9,7 @@ defaults:
   - sim: default
   - perturbation: none      # per-seed plant and sensor perturbations: none, uncertain (perturbation.<key>=...)
   - actuator: ideal         # the drives between commanded and applied torque: ideal (actuator.<key>=... sets one)
+  - sensor: ideal           # what the controller measures: ideal (sensor.<key>=... sets an encoder's stage)
   - logger: tensorboard
   - _self_
   - experiment: null        # experiment=<name>: a file of configs/experiment/ that only overrides
@@ -56,7 +57,9 @@ hydra:
       metrics.*            settle_time, on_track_threshold, stability, sliding_band
       perturbation.*       per-seed plant and sensor perturbations (the group's keys), off by default
       actuator.*           delay (samples), rate_limit (N·m/s), effort (N·m or urdf), time_constant (s): off by default
-      grid={KEY: [..]}     controller.*, learning.*, perturbation.* and actuator.* numbers swept inside one batch
+      sensor.*             bias_std (rad), counts_per_revolution, velocity (exact|differenced), velocity_cutoff (Hz),
+                           delay (samples): off by default; the noise is perturbation.sensor_noise_q/qd
+      grid={KEY: [..]}     controller.*, learning.*, perturbation.*, actuator.* and sensor.* numbers in one batch
       objective=rms_cartesian_error  what run.py returns to a sweeper (Optuna's): that metric's mean, inf if a seed is lost
       findings=DIR         in a --multirun: the sweep's tables and figures also copied into DIR (docs/findings/<study>)
       experiment=NAME      a file of configs/experiment/ that sets several of the above

@@ -31,6 +31,7 @@ from neurosmc.networks import GaussianRBFNetwork, MLPNetwork, RBFLikeNetwork, se
 from neurosmc.robot import JointFriction
 from neurosmc.simulation import SimulationSettings
 from neurosmc.simulation.actuators import Actuator
+from neurosmc.simulation.encoder import Encoder
 from neurosmc.simulation.settings import DEFAULT_SUBSTEPS
 from neurosmc.trajectories import FigureEight, JointSinusoid, SlantedCircle
 
@@ -287,6 +288,15 @@ class ActuatorConfig:
 
 
 @dataclasses.dataclass
+class SensorConfig:
+    bias_std: Any = of(Encoder, "bias_std")  # rad per joint: the std of each seed's constant bias; 0: none
+    counts_per_revolution: Any = of(Encoder, "counts_per_revolution")  # per joint; null: no quantisation
+    velocity: str = of(Encoder, "velocity")  # exact | differenced (from the measured angles)
+    velocity_cutoff: Any = of(Encoder, "velocity_cutoff")  # Hz per joint: the differenced velocity's low-pass
+    delay: int = of(Encoder, "delay")  # whole control samples from measuring to the controller seeing it
+
+
+@dataclasses.dataclass
 class MetricsConfig:
     settle_time: float = of(TrackingMetrics, "settle_time")  # s after which a seed's track is judged
     # rad: the largest joint error an on-track seed has after that
@@ -311,6 +321,7 @@ class RunConfig:
     seed: int = 0
     perturbation: PerturbationConfig = dataclasses.field(default_factory=PerturbationConfig)
     actuator: ActuatorConfig = dataclasses.field(default_factory=ActuatorConfig)
+    sensor: SensorConfig = dataclasses.field(default_factory=SensorConfig)
     figures: bool = True
     dry_run: bool = False  # debug=dry: print the resolved config and exit, nothing run or written
     animation: bool = False  # arm.gif: the recorded seeds' arm following the path (reproduce.py: on)
@@ -366,6 +377,7 @@ SCHEMAS = (
     ("logger", "logger_schema", LoggerConfig),
     ("perturbation", "perturbation_schema", PerturbationConfig),
     ("actuator", "actuator_schema", ActuatorConfig),
+    ("sensor", "sensor_schema", SensorConfig),
     (None, "run_schema", RunConfig),
     (None, "tune_schema", TuneConfig),
 )

@@ -81,17 +81,20 @@ def build_plant(
     sensor_noise_q: Amount = 0.0,
     sensor_noise_qd: Amount = 0.0,
     actuator=None,
+    encoder=None,
 ) -> Plant:
     """The plant, with per-seed friction scale, per-joint friction coefficients, link mass scale,
     payload and a payload step (an extra payload from ``payload_step_time`` seconds on) when those
     are switched on (:func:`~neurosmc.simulation.draw_perturbations`), and seeded sensor noise of
     those standard deviations on the measured q and q̇ (:class:`~neurosmc.simulation.SensorNoise`).
     Every amount but the step's time is a number or one per seed ((B,), a grid's cells).
-    ``actuator``: its drives (:class:`~neurosmc.simulation.actuators.Actuator`), None for ideal ones."""
-    sensor = None
+    ``actuator``: its drives (:class:`~neurosmc.simulation.actuators.Actuator`), None for ideal ones;
+    ``encoder``: the sensor (:class:`~neurosmc.simulation.encoder.Encoder`, with the noise of these
+    amounts), None for the noise alone."""
+    sensor = encoder
     for name, value in (("sensor_noise_q", sensor_noise_q), ("sensor_noise_qd", sensor_noise_qd)):
         per_seed_amount(name, value, len(seeds))  # a negative, NaN or wrongly sized one refused in one line
-    if is_on(sensor_noise_q) or is_on(sensor_noise_qd):
+    if encoder is None and (is_on(sensor_noise_q) or is_on(sensor_noise_qd)):
         sensor = SensorNoise(seeds, robot.n_joints, sensor_noise_q, sensor_noise_qd)
     perturb = draw_perturbations(seeds, friction_scale_std, payload_mass_max, mass_scale_std,
                                  friction_coefficient_std, payload_step_mass_max, robot.n_joints)

@@ -228,7 +228,7 @@ def test_a_grid_of_saturation_and_delay_is_each_cells_run_in_one_batch():
 
 def test_the_urdfs_effort_limits_saturate_the_panda():
     spec = from_overrides(["robot=panda", "actuator.effort=urdf", "sim.num_seeds=1", "sim.duration=0.01"])
-    assert spec.actuator_for(1).effort.tolist() == [87.0] * 4 + [12.0] * 3  # the Panda URDF's own
+    assert spec.actuator_for(1).effort.reshape(-1).tolist() == [87.0] * 4 + [12.0] * 3  # the Panda URDF's own
 
 
 def test_a_urdf_without_an_effort_limit_is_refused_in_a_line(tmp_path):

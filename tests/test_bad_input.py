@@ -116,6 +116,12 @@ BAD = [
     ("actuator.delay=1.5", "could not be converted to Integer"),
     ("+actuator.lag=1", "actuator.lag is read by nothing: it is not an option of the schema ActuatorConfig"),
     ("grid={actuator.delay: [0, 1.5]}", "actuator.delay must be a whole number of control samples"),
+    ("sensor.velocity=estimated", "sensor.velocity must be one of exact, differenced, got 'estimated'"),
+    ("sensor.counts_per_revolution=0", "sensor.counts_per_revolution must be a positive finite number per joint"),
+    ("sensor.velocity_cutoff=50", "sensor.velocity_cutoff filters the differenced velocity"),
+    ("sensor.delay=-1", "sensor.delay must be a non-negative whole number of samples"),
+    ("sensor.bias_std=-0.1", "sensor.bias_std must be a non-negative finite number per joint"),
+    ("+sensor.noise=1", "sensor.noise is read by nothing: it is not an option of the schema SensorConfig"),
 ]
 
 

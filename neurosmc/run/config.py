@@ -24,7 +24,7 @@ from hydra.errors import HydraException
 from hydra.utils import get_object, instantiate
 from omegaconf import DictConfig, OmegaConf
 
-from neurosmc.config_schema import SCHEMAS, ActuatorConfig
+from neurosmc.config_schema import SCHEMAS, ActuatorConfig, SensorConfig
 from neurosmc.experiment import check_components, seed_list
 from neurosmc.grid import Grid
 from neurosmc.metrics import TrackingMetrics
@@ -132,7 +132,7 @@ def from_config(cfg: DictConfig) -> RunSpec:
         raise ConfigError(f"trajectory.q0 has {q0.numel()} entries, the arm has {robot.n_joints} joints")
     seeds = seed_list(int(cfg.seed), int(cfg.sim.num_seeds))
     metrics = dict(cfg.get("metrics") or {})
-    actuator = actuator_amounts(cfg)
+    actuator, sensor = group_amounts(cfg, "actuator", ActuatorConfig), group_amounts(cfg, "sensor", SensorConfig)
     # a bad metrics.* value is refused before any file is written
     names = TrackingMetrics(**metrics, actuation=bool(actuator)).names()
     if cfg.get("objective") is not None and cfg.objective not in names:  # (run.py's, for a sweeper)
@@ -152,7 +152,7 @@ def from_config(cfg: DictConfig) -> RunSpec:
         robot=robot, path=instantiate(cfg.trajectory.path), controller=controller,
         settings=settings, q0=q0, seeds=seeds, network=network_factory(cfg), learning=learning_rule(cfg),
         friction=friction, perturbation={k: float(v) for k, v in cfg.get("perturbation", {}).items()},
-        actuator=actuator,
+        actuator=actuator, sensor=sensor,
         metrics=metrics, compare=compare,
         record_every=record_every(cfg), figures=bool(cfg.get("figures", True)),
         animation=bool(cfg.get("animation", False)), logger=logger_factory(cfg),
@@ -166,12 +166,11 @@ def from_config(cfg: DictConfig) -> RunSpec:
     return _gridded(cfg, spec, grid)
 
 
-def actuator_amounts(cfg: DictConfig) -> dict[str, object]:
-    """``actuator.*``: the actuator's amounts as :class:`~neurosmc.run.RunSpec` holds them ({}
-    for the ideal actuator: every stage off)."""
-    amounts = OmegaConf.to_container(cfg.actuator, resolve=True) if cfg.get("actuator") is not None else {}
-    off = dataclasses.asdict(ActuatorConfig())  # every stage off: the actuator's own defaults
-    return {} if amounts == off else amounts
+def group_amounts(cfg: DictConfig, group: str, schema) -> dict[str, object]:
+    """``<group>.*`` (``actuator``, ``sensor``): the amounts as :class:`~neurosmc.run.RunSpec` holds
+    them ({} for the ideal one: every stage off, the schema's defaults, the component's own)."""
+    amounts = OmegaConf.to_container(cfg[group], resolve=True) if cfg.get(group) is not None else {}
+    return {} if amounts == dataclasses.asdict(schema()) else amounts
 
 
 def _gridded(cfg: DictConfig, spec: RunSpec, grid: Grid) -> RunSpec:
@@ -185,9 +184,11 @@ def _gridded(cfg: DictConfig, spec: RunSpec, grid: Grid) -> RunSpec:
         learning = learning_rule(cfg, **grid.arguments("learning", batch, n))
     perturbation = {**spec.perturbation, **grid.arguments("perturbation", batch, n)}
     actuator = {**spec.actuator, **grid.arguments("actuator", batch, n)}
+    sensor = {**spec.sensor, **grid.arguments("sensor", batch, n)}
     spec = spec.replace(controller=controller, learning=learning, perturbation=perturbation, actuator=actuator,
-                        grid=grid, config=spec.config)  # the config's own grid: it still describes the run
+                        sensor=sensor, grid=grid, config=spec.config)  # the config's own grid: it still describes it
     spec.actuator_for(batch)  # a bad cell's amount refused in one line before anything runs
+    spec.encoder_for(spec.batch_seeds())
     return spec
 
 
@@ -331,12 +332,14 @@ def grid_of(cfg: DictConfig) -> Grid | None:
     for key in grid.keys:
         group, _, parameter = key.partition(".")
         node = cfg.get(group)
-        component = group in ("perturbation", "actuator") or (node is not None and node.get("_target_") is not None)
+        component = group in ("perturbation", "actuator", "sensor") or (node is not None
+                                                                          and node.get("_target_") is not None)
         if node is None or not component:
             raise ConfigError(f"grid key {key!r}: this run has no {group} to sweep")
         if parameter not in node:
             known = ", ".join(k for k in node if not str(k).startswith("_"))
-            name = f"the {group} group" if group in ("perturbation", "actuator") else node._target_.rsplit(".", 1)[-1]
+            name = f"the {group} group" if group in ("perturbation", "actuator", "sensor") else \
+                node._target_.rsplit(".", 1)[-1]
             raise ConfigError(f"grid key {key!r}: {name} has no {parameter!r} (its parameters: {known})")
     return grid
 

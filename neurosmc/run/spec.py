@@ -20,6 +20,7 @@ from neurosmc.grid import Grid
 from neurosmc.robot import JointFriction, RigidBodyRobot
 from neurosmc.simulation import Observer, Plant, SimulationSettings
 from neurosmc.simulation.actuators import Actuator
+from neurosmc.simulation.encoder import Encoder
 from neurosmc.trajectories import JointReference
 
 LoggerFactory = Callable[[Path], Observer]  # log_dir -> an observer writing there (TensorBoardLogger)
@@ -45,6 +46,9 @@ class RunSpec:
         actuator: :class:`~neurosmc.simulation.actuators.Actuator`'s amounts (``effort``,
             ``rate_limit``, ``time_constant``, ``delay``; each a number, one per joint, or per seed of
             the batch; ``effort="urdf"``: the robot's URDF limits); {} for the ideal actuator.
+        sensor: :class:`~neurosmc.simulation.encoder.Encoder`'s amounts (``bias_std``,
+            ``counts_per_revolution``, ``velocity``, ``velocity_cutoff``, ``delay``), its noise
+            ``perturbation``'s ``sensor_noise_q`` / ``sensor_noise_qd``; {} for the ideal sensor.
         metrics: :class:`~neurosmc.metrics.TrackingMetrics`' options.
         compare: the paper's comparison (the controller must use a network).
         grid: the grid whose cells the batch holds (the components built with its numbers).
@@ -69,6 +73,7 @@ class RunSpec:
     friction: JointFriction | None = None
     perturbation: Mapping[str, object] = dataclasses.field(default_factory=dict)
     actuator: Mapping[str, object] = dataclasses.field(default_factory=dict)
+    sensor: Mapping[str, object] = dataclasses.field(default_factory=dict)
     metrics: Mapping[str, object] = dataclasses.field(default_factory=dict)
     compare: bool = False
     grid: Grid | None = None
@@ -123,7 +128,23 @@ class RunSpec:
     def plant(self, seeds: Sequence[int]) -> Plant:
         """The plant of these seed values (each seed draws its own perturbations), with the actuator."""
         return build_plant(self.robot, self.friction, list(seeds), **self.perturbation,
-                           actuator=self.actuator_for(len(seeds)))
+                           actuator=self.actuator_for(len(seeds)), encoder=self.encoder_for(seeds))
+
+    def encoder_for(self, seeds: Sequence[int]) -> Encoder | None:
+        """The encoder of a plant of these seeds (None: the ideal sensor, or noise alone), its noise
+        the perturbation's; amounts per seed of the whole batch cut to the first ``len(seeds)``."""
+        if not self.sensor:
+            return None
+        batch = len(seeds)
+
+        def first(value):
+            return value[:batch] if isinstance(value, torch.Tensor) and value.dim() >= 1 and value.shape[0] > batch \
+                and value.shape[0] == len(self.batch_seeds()) else value
+
+        amounts = {key: first(value) for key, value in self.sensor.items()}
+        noise = {key: first(self.perturbation.get(f"sensor_noise_{key}", 0.0)) for key in ("q", "qd")}
+        return Encoder(list(seeds), self.robot.n_joints, self.settings.dt, q_std=noise["q"], qd_std=noise["qd"],
+                       **amounts)
 
     def actuator_for(self, batch: int) -> Actuator | None:
         """The actuator of a plant of ``batch`` seeds (None: ideal): amounts per seed of the whole

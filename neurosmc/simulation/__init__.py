@@ -1,4 +1,4 @@
-"""State, integrators, timing, perturbations, actuators, observers and the batched closed loop."""
+"""State, integrators, timing, perturbations, actuators and sensors, observers and the batched closed loop."""
 
 from neurosmc.simulation.actuators import Actuator, MotorLag
 from neurosmc.simulation.closed_loop import (
@@ -8,6 +8,7 @@ from neurosmc.simulation.closed_loop import (
     fused_loop_or_reason,
     simulate,
 )
+from neurosmc.simulation.encoder import Encoder
 from neurosmc.simulation.integrators import INTEGRATORS, rk4_step, semi_implicit_euler_step
 from neurosmc.simulation.observers import Observer, Sample, Tap
 from neurosmc.simulation.perturbations import SeedPerturbations, draw_perturbations
@@ -20,6 +21,7 @@ from neurosmc.simulation.settings import SimulationSettings
 __all__ = [
     "INTEGRATORS",
     "Actuator",
+    "Encoder",
     "FastPathError",
     "FastPathFallback",
     "Observer",

@@ -29,9 +29,9 @@ Amount = float | torch.Tensor
 
 
 def _per_joint(name: str, value, n: int, positive: bool) -> torch.Tensor:
-    """``value`` as float64 of shape (n,) or (B, n) (a number for every joint, one per joint, or per
-    seed and joint; (B, 1): one per seed for every joint; None: inf, no limit); a one-line
-    ``ValueError`` naming ``actuator.<name>`` otherwise."""
+    """``value`` as float64 of shape (1, n) (a number for every joint, or one per joint: shared by
+    the seeds) or (B, n) (per seed and joint; (B, 1): one per seed for every joint); None: inf, no
+    limit; a one-line ``ValueError`` naming ``actuator.<name>`` otherwise."""
     try:
         amount = torch.as_tensor(math.inf if value is None else value, dtype=torch.float64).detach().cpu()
     except (TypeError, ValueError, RuntimeError):
@@ -43,6 +43,8 @@ def _per_joint(name: str, value, n: int, positive: bool) -> torch.Tensor:
     if amount.dim() > 2 or amount.shape[-1] != n:
         raise ValueError(f"actuator.{name} has {amount.shape[-1] if amount.dim() else 1} entries, the arm has "
                          f"{n} joints")
+    if amount.dim() == 1:  # shared by the seeds: (1, n), never read as one per seed where n = B
+        amount = amount.reshape(1, n)
     bad = torch.isnan(amount) | (amount <= 0 if positive else amount < 0)
     if bool(bad.any()):
         must = "a positive number" if positive else "a non-negative number"
