@@ -10,6 +10,7 @@ defaults:
   - perturbation: none      # per-seed plant and sensor perturbations: none, uncertain (perturbation.<key>=...)
   - actuator: ideal         # the drives between commanded and applied torque: ideal (actuator.<key>=... sets one)
   - sensor: ideal           # what the controller measures: ideal (sensor.<key>=... sets an encoder's stage)
+  - disturbance: none       # external joint torques: none (disturbance.<key>=... sets a step, impulse, sinusoid)
   - logger: tensorboard
   - _self_
   - experiment: null        # experiment=<name>: a file of configs/experiment/ that only overrides
@@ -59,7 +60,9 @@ hydra:
       actuator.*           delay (samples), rate_limit (N·m/s), effort (N·m or urdf), time_constant (s): off by default
       sensor.*             bias_std (rad), counts_per_revolution, velocity (exact|differenced), velocity_cutoff (Hz),
                            delay (samples): off by default; the noise is perturbation.sensor_noise_q/qd
-      grid={KEY: [..]}     controller.*, learning.*, perturbation.*, actuator.* and sensor.* numbers in one batch
+      disturbance.*        step_amplitude/step_time, impulse/impulse_time, sine_amplitude/sine_frequency/
+                           sine_random_phase: external joint torques (N·m, N·m·s, s, Hz), off by default
+      grid={KEY: [..]}     controller.*, learning.*, perturbation.*, actuator.*, sensor.*, disturbance.* numbers
       objective=rms_cartesian_error  what run.py returns to a sweeper (Optuna's): that metric's mean, inf if a seed is lost
       findings=DIR         in a --multirun: the sweep's tables and figures also copied into DIR (docs/findings/<study>)
       experiment=NAME      a file of configs/experiment/ that sets several of the above

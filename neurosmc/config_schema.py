@@ -31,6 +31,7 @@ from neurosmc.networks import GaussianRBFNetwork, MLPNetwork, RBFLikeNetwork, se
 from neurosmc.robot import JointFriction
 from neurosmc.simulation import SimulationSettings
 from neurosmc.simulation.actuators import Actuator
+from neurosmc.simulation.disturbances import Disturbance
 from neurosmc.simulation.encoder import Encoder
 from neurosmc.simulation.settings import DEFAULT_SUBSTEPS
 from neurosmc.trajectories import FigureEight, JointSinusoid, SlantedCircle
@@ -297,6 +298,17 @@ class SensorConfig:
 
 
 @dataclasses.dataclass
+class DisturbanceConfig:
+    step_amplitude: Any = of(Disturbance, "step_amplitude")  # N·m per joint (a number or a list); 0: none
+    step_time: float = of(Disturbance, "step_time")  # s
+    impulse: Any = of(Disturbance, "impulse")  # N·m·s per joint, over one control sample; 0: none
+    impulse_time: float = of(Disturbance, "impulse_time")  # s
+    sine_amplitude: Any = of(Disturbance, "sine_amplitude")  # N·m per joint; 0: none
+    sine_frequency: float = of(Disturbance, "sine_frequency")  # Hz
+    sine_random_phase: bool = of(Disturbance, "sine_random_phase")  # a phase per seed, U(0, 2π), else 0
+
+
+@dataclasses.dataclass
 class MetricsConfig:
     settle_time: float = of(TrackingMetrics, "settle_time")  # s after which a seed's track is judged
     # rad: the largest joint error an on-track seed has after that
@@ -322,6 +334,7 @@ class RunConfig:
     perturbation: PerturbationConfig = dataclasses.field(default_factory=PerturbationConfig)
     actuator: ActuatorConfig = dataclasses.field(default_factory=ActuatorConfig)
     sensor: SensorConfig = dataclasses.field(default_factory=SensorConfig)
+    disturbance: DisturbanceConfig = dataclasses.field(default_factory=DisturbanceConfig)
     figures: bool = True
     dry_run: bool = False  # debug=dry: print the resolved config and exit, nothing run or written
     animation: bool = False  # arm.gif: the recorded seeds' arm following the path (reproduce.py: on)
@@ -378,6 +391,7 @@ SCHEMAS = (
     ("perturbation", "perturbation_schema", PerturbationConfig),
     ("actuator", "actuator_schema", ActuatorConfig),
     ("sensor", "sensor_schema", SensorConfig),
+    ("disturbance", "disturbance_schema", DisturbanceConfig),
     (None, "run_schema", RunConfig),
     (None, "tune_schema", TuneConfig),
 )

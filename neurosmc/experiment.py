@@ -82,6 +82,7 @@ def build_plant(
     sensor_noise_qd: Amount = 0.0,
     actuator=None,
     encoder=None,
+    disturbance=None,
 ) -> Plant:
     """The plant, with per-seed friction scale, per-joint friction coefficients, link mass scale,
     payload and a payload step (an extra payload from ``payload_step_time`` seconds on) when those
@@ -90,7 +91,8 @@ def build_plant(
     Every amount but the step's time is a number or one per seed ((B,), a grid's cells).
     ``actuator``: its drives (:class:`~neurosmc.simulation.actuators.Actuator`), None for ideal ones;
     ``encoder``: the sensor (:class:`~neurosmc.simulation.encoder.Encoder`, with the noise of these
-    amounts), None for the noise alone."""
+    amounts), None for the noise alone; ``disturbance``: external joint torques
+    (:class:`~neurosmc.simulation.disturbances.Disturbance`), None for none."""
     sensor = encoder
     for name, value in (("sensor_noise_q", sensor_noise_q), ("sensor_noise_qd", sensor_noise_qd)):
         per_seed_amount(name, value, len(seeds))  # a negative, NaN or wrongly sized one refused in one line
@@ -114,7 +116,7 @@ def build_plant(
                 friction = friction.scaled(common)
         if is_on(payload_step_mass_max):  # on top of the seed's payload (payloads compose)
             change = PlantChange(float(payload_step_time), robot.with_payload(perturb.payload_step))
-    return Plant(robot, friction, change, sensor, actuator)
+    return Plant(robot, friction, change, sensor, actuator, disturbance)
 
 
 @dataclasses.dataclass

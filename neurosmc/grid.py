@@ -31,9 +31,11 @@ from neurosmc.simulation import SimulationSettings
 # the components a grid can reach, and how each holds a number per seed: the controllers' gains
 # and λ and the actuator's and sensor's amounts as (B, 1) (a list of n numbers as (B, n)), the
 # learning rules' numbers and the plant's perturbation amounts as (B,)
-PER_SEED_DIMS = {"controller": 2, "learning": 1, "perturbation": 1, "actuator": 2, "sensor": 2}
+PER_SEED_DIMS = {"controller": 2, "learning": 1, "perturbation": 1, "actuator": 2, "sensor": 2, "disturbance": 2}
 # what a grid cannot put per seed: the time of the payload step (the kernel changes the arm at one sample)
-NOT_PER_SEED = {"perturbation.payload_step_time": "the payload step's time is one sample for the whole batch"}
+NOT_PER_SEED = {"perturbation.payload_step_time": "the payload step's time is one sample for the whole batch",
+                **{f"disturbance.{key}": f"the disturbance's {key} is one for the whole batch"
+                   for key in ("step_time", "impulse_time", "sine_frequency", "sine_random_phase")}}
 
 
 @dataclasses.dataclass(frozen=True)
@@ -60,7 +62,7 @@ class Grid:
             if isinstance(values, str | bytes) or not isinstance(values, Sequence) or len(values) == 0:
                 raise ValueError(f"grid key {key!r} needs a non-empty list of values, got {values!r}")
             for value in values:
-                _check_number(key, value, allow_list=group in ("controller", "actuator", "sensor"))
+                _check_number(key, value, allow_list=group in ("controller", "actuator", "sensor", "disturbance"))
                 if group == "perturbation" and value < 0:
                     raise ValueError(f"grid key {key!r}: a perturbation's amount is non-negative, got {value!r}")
             keys.append(str(key))

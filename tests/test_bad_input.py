@@ -122,6 +122,10 @@ BAD = [
     ("sensor.delay=-1", "sensor.delay must be a non-negative whole number of samples"),
     ("sensor.bias_std=-0.1", "sensor.bias_std must be a non-negative finite number per joint"),
     ("+sensor.noise=1", "sensor.noise is read by nothing: it is not an option of the schema SensorConfig"),
+    ("disturbance.step_time=20", "disturbance.step_time must be a time in the run, 0 <= t < 0.01 s"),
+    ("disturbance.sine_frequency=0", "disturbance.sine_frequency must be a positive number of Hz"),
+    ("disturbance.impulse=[1,2]", "disturbance.impulse has shape (2,)"),
+    ("grid={disturbance.step_time: [0, 1]}", "the disturbance's step_time is one for the whole batch"),
 ]
 
 

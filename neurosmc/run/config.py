@@ -24,7 +24,7 @@ from hydra.errors import HydraException
 from hydra.utils import get_object, instantiate
 from omegaconf import DictConfig, OmegaConf
 
-from neurosmc.config_schema import SCHEMAS, ActuatorConfig, SensorConfig
+from neurosmc.config_schema import SCHEMAS, ActuatorConfig, DisturbanceConfig, SensorConfig
 from neurosmc.experiment import check_components, seed_list
 from neurosmc.grid import Grid
 from neurosmc.metrics import TrackingMetrics
@@ -133,6 +133,7 @@ def from_config(cfg: DictConfig) -> RunSpec:
     seeds = seed_list(int(cfg.seed), int(cfg.sim.num_seeds))
     metrics = dict(cfg.get("metrics") or {})
     actuator, sensor = group_amounts(cfg, "actuator", ActuatorConfig), group_amounts(cfg, "sensor", SensorConfig)
+    disturbance = group_amounts(cfg, "disturbance", DisturbanceConfig)
     # a bad metrics.* value is refused before any file is written
     names = TrackingMetrics(**metrics, actuation=bool(actuator)).names()
     if cfg.get("objective") is not None and cfg.objective not in names:  # (run.py's, for a sweeper)
@@ -152,7 +153,7 @@ def from_config(cfg: DictConfig) -> RunSpec:
         robot=robot, path=instantiate(cfg.trajectory.path), controller=controller,
         settings=settings, q0=q0, seeds=seeds, network=network_factory(cfg), learning=learning_rule(cfg),
         friction=friction, perturbation={k: float(v) for k, v in cfg.get("perturbation", {}).items()},
-        actuator=actuator, sensor=sensor,
+        actuator=actuator, sensor=sensor, disturbance=disturbance,
         metrics=metrics, compare=compare,
         record_every=record_every(cfg), figures=bool(cfg.get("figures", True)),
         animation=bool(cfg.get("animation", False)), logger=logger_factory(cfg),
@@ -164,6 +165,9 @@ def from_config(cfg: DictConfig) -> RunSpec:
         return runner.check(spec)
     check_components(spec.plant(seeds[:1]), spec.reference, spec.controller, q0, spec.network, seeds[0])
     return _gridded(cfg, spec, grid)
+
+
+PLANT_GROUPS = ("perturbation", "actuator", "sensor", "disturbance")  # the plant's groups of amounts (no _target_)
 
 
 def group_amounts(cfg: DictConfig, group: str, schema) -> dict[str, object]:
@@ -185,10 +189,13 @@ def _gridded(cfg: DictConfig, spec: RunSpec, grid: Grid) -> RunSpec:
     perturbation = {**spec.perturbation, **grid.arguments("perturbation", batch, n)}
     actuator = {**spec.actuator, **grid.arguments("actuator", batch, n)}
     sensor = {**spec.sensor, **grid.arguments("sensor", batch, n)}
+    disturbance = {**spec.disturbance, **grid.arguments("disturbance", batch, n)}
     spec = spec.replace(controller=controller, learning=learning, perturbation=perturbation, actuator=actuator,
-                        sensor=sensor, grid=grid, config=spec.config)  # the config's own grid: it still describes it
+                        sensor=sensor, disturbance=disturbance, grid=grid,
+                        config=spec.config)  # the config's own grid: it still describes the run
     spec.actuator_for(batch)  # a bad cell's amount refused in one line before anything runs
     spec.encoder_for(spec.batch_seeds())
+    spec.disturbance_for(spec.batch_seeds())
     return spec
 
 
@@ -332,14 +339,12 @@ def grid_of(cfg: DictConfig) -> Grid | None:
     for key in grid.keys:
         group, _, parameter = key.partition(".")
         node = cfg.get(group)
-        component = group in ("perturbation", "actuator", "sensor") or (node is not None
-                                                                          and node.get("_target_") is not None)
+        component = group in PLANT_GROUPS or (node is not None and node.get("_target_") is not None)
         if node is None or not component:
             raise ConfigError(f"grid key {key!r}: this run has no {group} to sweep")
         if parameter not in node:
             known = ", ".join(k for k in node if not str(k).startswith("_"))
-            name = f"the {group} group" if group in ("perturbation", "actuator", "sensor") else \
-                node._target_.rsplit(".", 1)[-1]
+            name = f"the {group} group" if group in PLANT_GROUPS else node._target_.rsplit(".", 1)[-1]
             raise ConfigError(f"grid key {key!r}: {name} has no {parameter!r} (its parameters: {known})")
     return grid
 

@@ -53,7 +53,8 @@ def check(spec: RunSpec) -> RunSpec:
     if spec.grid is None:
         first = {k: v[:1] if isinstance(v, torch.Tensor) and v.dim() == 1 else v for k, v in spec.perturbation.items()}
         check_components(build_plant(spec.robot, spec.friction, spec.seeds[:1], **first,
-                                     actuator=spec.actuator_for(1), encoder=spec.encoder_for(spec.seeds[:1])),
+                                     actuator=spec.actuator_for(1), encoder=spec.encoder_for(spec.seeds[:1]),
+                                     disturbance=spec.disturbance_for(spec.seeds[:1])),
                          spec.reference,
                          spec.controller, spec.q0, spec.network, spec.seeds[0])
     return spec

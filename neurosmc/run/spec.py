@@ -20,6 +20,7 @@ from neurosmc.grid import Grid
 from neurosmc.robot import JointFriction, RigidBodyRobot
 from neurosmc.simulation import Observer, Plant, SimulationSettings
 from neurosmc.simulation.actuators import Actuator
+from neurosmc.simulation.disturbances import Disturbance
 from neurosmc.simulation.encoder import Encoder
 from neurosmc.trajectories import JointReference
 
@@ -49,6 +50,8 @@ class RunSpec:
         sensor: :class:`~neurosmc.simulation.encoder.Encoder`'s amounts (``bias_std``,
             ``counts_per_revolution``, ``velocity``, ``velocity_cutoff``, ``delay``), its noise
             ``perturbation``'s ``sensor_noise_q`` / ``sensor_noise_qd``; {} for the ideal sensor.
+        disturbance: :class:`~neurosmc.simulation.disturbances.Disturbance`'s amounts (its
+            amplitudes a number, one per joint, or per seed of the batch); {} for none.
         metrics: :class:`~neurosmc.metrics.TrackingMetrics`' options.
         compare: the paper's comparison (the controller must use a network).
         grid: the grid whose cells the batch holds (the components built with its numbers).
@@ -74,6 +77,7 @@ class RunSpec:
     perturbation: Mapping[str, object] = dataclasses.field(default_factory=dict)
     actuator: Mapping[str, object] = dataclasses.field(default_factory=dict)
     sensor: Mapping[str, object] = dataclasses.field(default_factory=dict)
+    disturbance: Mapping[str, object] = dataclasses.field(default_factory=dict)
     metrics: Mapping[str, object] = dataclasses.field(default_factory=dict)
     compare: bool = False
     grid: Grid | None = None
@@ -128,7 +132,18 @@ class RunSpec:
     def plant(self, seeds: Sequence[int]) -> Plant:
         """The plant of these seed values (each seed draws its own perturbations), with the actuator."""
         return build_plant(self.robot, self.friction, list(seeds), **self.perturbation,
-                           actuator=self.actuator_for(len(seeds)), encoder=self.encoder_for(seeds))
+                           actuator=self.actuator_for(len(seeds)), encoder=self.encoder_for(seeds),
+                           disturbance=self.disturbance_for(seeds))
+
+    def disturbance_for(self, seeds: Sequence[int]) -> Disturbance | None:
+        """The external torques of a plant of these seeds (None without); amplitudes per seed of the
+        whole batch cut to the first ``len(seeds)``."""
+        if not self.disturbance:
+            return None
+        whole, batch = len(self.batch_seeds()), len(seeds)
+        amounts = {key: value[:batch] if isinstance(value, torch.Tensor) and value.dim() == 2
+                   and value.shape[0] == whole else value for key, value in self.disturbance.items()}
+        return Disturbance(list(seeds), self.robot.n_joints, self.settings.dt, self.settings.duration, **amounts)
 
     def encoder_for(self, seeds: Sequence[int]) -> Encoder | None:
         """The encoder of a plant of these seeds (None: the ideal sensor, or noise alone), its noise

@@ -8,6 +8,7 @@ from neurosmc.simulation.closed_loop import (
     fused_loop_or_reason,
     simulate,
 )
+from neurosmc.simulation.disturbances import Disturbance
 from neurosmc.simulation.encoder import Encoder
 from neurosmc.simulation.integrators import INTEGRATORS, rk4_step, semi_implicit_euler_step
 from neurosmc.simulation.observers import Observer, Sample, Tap
@@ -21,6 +22,7 @@ from neurosmc.simulation.settings import SimulationSettings
 __all__ = [
     "INTEGRATORS",
     "Actuator",
+    "Disturbance",
     "Encoder",
     "FastPathError",
     "FastPathFallback",

@@ -348,6 +348,8 @@ def _run_eager(plant, reference, controller, settings, q, qd, network, learning,
                     out = control_sample(controller, network, learning, q_seen, qd_seen, q_d, qd_d, reference.qdd[k],
                                          params, memory, active, held)
                     tau, saturated, driven = plant.actuated(out.control.tau, held)  # delay, rate limit, saturation
+                    external = plant.external_torque(torch.tensor(float(k), dtype=tau.dtype), tau)
+                    acting = tau if external is None else tau + external  # what the plant integrates
                     if observers:
                         norms = (None, None) if learning is None else learning.norms(out.params, out.memory)
                         sample = Sample(
@@ -355,10 +357,10 @@ def _run_eager(plant, reference, controller, settings, q, qd, network, learning,
                             control=out.control, q_n=out.q_n, position=plant.end_effector_position(q),
                             position_d=None if reference.position is None else reference.position[k],
                             active=active, update_norm=norms[0], weight_norm=norms[1], qdd_d=reference.qdd[k],
-                            state=held, saturated=saturated,
+                            state=held, saturated=saturated, external=external,
                             applied=None if plant.actuator is None else held.get("motor.torque", tau),
                             stability=None if gains is None else functools.partial(
-                                _stability, now, q, qd, reference.qdd[k], out, gains, held, tau),
+                                _stability, now, q, qd, reference.qdd[k], out, gains, held, acting),
                         )
                         for i, observer in enumerate(accumulators):
                             sums[i] = observer.accumulate(sums[i], sample)
@@ -369,9 +371,9 @@ def _run_eager(plant, reference, controller, settings, q, qd, network, learning,
                             observer.on_sample(sample)
                     period = integrate_changed if after else integrate
                     if continuous:
-                        q_next, qd_next, integrated = period(q, qd, tau, {k: held[k] for k in continuous})
+                        q_next, qd_next, integrated = period(q, qd, acting, {k: held[k] for k in continuous})
                     else:
-                        (q_next, qd_next), integrated = period(q, qd, tau), {}
+                        (q_next, qd_next), integrated = period(q, qd, acting), {}
                     q, qd, active, diverged_at, learned, held = advance(
                         q, qd, q_next, qd_next, active, diverged_at, k, settings.divergence_velocity,
                         learned_state(params, memory), learned_state(out.params, out.memory), held,

@@ -42,8 +42,8 @@ from neurosmc.simulation import stability
 @dataclasses.dataclass(frozen=True)
 class Field:
     """A per-seed record field: ``size`` per seed (``"n"``: one per joint; 0: one number, a (B,)
-    tensor; else that many), ``needs`` (``network``, ``learning``, ``stability`` or ``actuator``:
-    only runs that have one have the field), ``boolean`` (a (B,) bool tensor)."""
+    tensor; else that many), ``needs`` (``network``, ``learning``, ``stability``, ``actuator`` or
+    ``disturbance``: only runs that have one have the field), ``boolean`` (a (B,) bool tensor)."""
 
     size: int | str
     needs: str | None = None
@@ -61,7 +61,7 @@ FIELDS = {
     "position": Field(3), "active": Field(0, boolean=True), "q_n": Field("n", "network"),
     "update_norm": Field(0, "learning"), "weight_norm": Field(0, "learning"),
     **{name: Field("n" if name == "uncovered" else 0, "stability") for name in STABILITY_FIELDS},
-    "applied": Field("n", "actuator"), "saturated": Field("n", "actuator"),
+    "applied": Field("n", "actuator"), "saturated": Field("n", "actuator"), "external": Field("n", "disturbance"),
 }
 PER_SEED_FIELDS = tuple(FIELDS)
 STATE_FIELD = "state"  # a tap field: every component's state, recorded as state.<kind>.<name> (R, S, ...)
@@ -85,7 +85,8 @@ class Sample:
     saturation, on the commanded τ; with a motor lag the lag's state), or None with the ideal
     actuator (τ acts as commanded);
     saturated: where the actuator's saturation cut the torque at this sample (B, n: 1.0, else 0.0),
-    or None with the ideal actuator.
+    or None with the ideal actuator; external: the external joint torque on the arm over the
+    sample (:mod:`neurosmc.simulation.disturbances`), or None without a disturbance.
     """
 
     index: int
@@ -109,6 +110,7 @@ class Sample:
                                                                                compare=False)
     applied: torch.Tensor | None = None
     saturated: torch.Tensor | None = None
+    external: torch.Tensor | None = None
 
     def __getattr__(self, name: str):
         """The stability quantities (:data:`STABILITY_FIELDS`: ``lyapunov``, ``sliding``,

@@ -36,10 +36,13 @@ class Plant:
         actuator: the drives between the commanded and the applied torque
             (:class:`~neurosmc.simulation.actuators.Actuator`: delay, rate limit, saturation, motor
             lag), or None for the ideal actuator (the commanded torque acts at once).
+        disturbance: external joint torques
+            (:class:`~neurosmc.simulation.disturbances.Disturbance`: a step, an impulse, a
+            sinusoid), or None for none.
     """
 
     def __init__(self, robot: RigidBodyRobot, friction: JointFriction | None = None,
-                 change: PlantChange | None = None, sensor=None, actuator=None):
+                 change: PlantChange | None = None, sensor=None, actuator=None, disturbance=None):
         if change is not None and change.robot.n_joints != robot.n_joints:
             raise ValueError("a plant change keeps the arm's joints")
         if sensor is not None and sensor.n != robot.n_joints:
@@ -51,7 +54,16 @@ class Plant:
         self.change = change
         self.sensor = sensor
         self.actuator = None if actuator is None or actuator.ideal else actuator
+        if disturbance is not None and disturbance.n != robot.n_joints:
+            raise ValueError(f"a disturbance of {disturbance.n} joints on a {robot.n_joints}-joint arm")
+        self.disturbance = None if disturbance is None or disturbance.off else disturbance
 
+    def external_torque(self, index: torch.Tensor, like: torch.Tensor) -> torch.Tensor | None:
+        """τ_ext at control sample ``index`` (a scalar tensor), (B, n) like ``like``; None without
+        a disturbance. The fused kernel captures this."""
+        if self.disturbance is None:
+            return None
+        return self.disturbance.torque(index).to(like).expand_as(like)
     @property
     def motor(self):
         """The actuator's motor lag (its state integrated with the arm), or None."""
@@ -103,7 +115,8 @@ class Plant:
 
     def changed(self) -> Plant:
         """The plant after its change (itself without one)."""
-        return self if self.change is None else Plant(self.change.robot, self.friction, actuator=self.actuator)
+        return self if self.change is None else Plant(self.change.robot, self.friction, actuator=self.actuator,
+                                                      disturbance=self.disturbance)
 
     def net_torque(self, q: torch.Tensor, qd: torch.Tensor, tau: torch.Tensor) -> torch.Tensor:
         """The torque that moves the arm: τ less the joint friction. q, qd, tau: (B, n) -> (B, n)."""

@@ -104,8 +104,10 @@ class KernelCode:
 
     @property
     def _driving(self) -> str:
-        """The value the plant integrates: the actuator's drive (out of its per-sample stages), else
-        the controller's torque."""
+        """The value the plant integrates: with an external torque the sum (``acting``), else the
+        actuator's drive (out of its per-sample stages), else the controller's torque."""
+        if "external" in self.components.captured:
+            return "acting"
         return "drive" if "actuated" in self.components.captured else "tau"
 
     # --- lowering ----------------------------------------------------------------------------
@@ -291,6 +293,12 @@ class KernelCode:
             values.set("saturated", driven["saturated"])
             # what the motors apply at the sample: the lag's state, else the drive itself
             values.set("applied", state["motor.torque"] if "motor.torque" in state else driven["drive"])
+        if "external" in self.components.captured:  # an external torque on the arm, added to what drives it
+            external = self.lower(f, "external", given.__getitem__)["external"]
+            values.set("external", external)
+            driving = values.get("drive" if driven else "tau")
+            values.set("acting", array_of([a + b for a, b in zip(driving.reshape(-1), external.reshape(-1),
+                                                                  strict=True)], (1, n)))
         for key in ("q", "qd", "active", "qdd_d", *(f"{obs.STATE_FIELD}.{name}" for name in carried)):
             values.set(key, given[key])
         # the plant's q̈ at the sample: from the integration's first stage after it, a call of its own before

@@ -120,6 +120,13 @@ def capture_components(spec: LoopSpec, tables: KernelTables, params: dict, memor
 
         driven = {k: v for k, v in held.items() if component_state.kind_of(k) == "actuator"}
         take("actuated", actuated, {"tau": row, **driven}, {"actuator": plant.actuator})
+    if plant.disturbance is not None:  # the external torque of the sample: the plant's own code
+        names["external"] = type(plant.disturbance).__name__
+
+        def external(index):
+            return {"external": plant.external_torque(index, row.expand(1, n))}
+
+        take("external", external, {"index": torch.tensor(0.0, dtype=dtype)}, {"disturbance": plant.disturbance})
     continuous = component_state.continuous(held)  # a friction model's and a motor lag's state, integrated
     take("net_torque", net_torque_of(plant), {"q": row, "qd": row, "tau": row, **continuous},
          {"friction": plant.friction, "motor": plant.motor})

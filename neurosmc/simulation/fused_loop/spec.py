@@ -65,5 +65,6 @@ class LoopSpec:
         """The record fields this run has (:data:`~neurosmc.simulation.observers.FIELDS`)."""
         has = {None: True, "network": self.network is not None,
                "learning": self.network is not None and self.learning is not None,
-               "stability": self.stability_gains is not None, "actuator": self.plant.actuator is not None}
+               "stability": self.stability_gains is not None, "actuator": self.plant.actuator is not None,
+               "disturbance": self.plant.disturbance is not None}
         return {name: field for name, field in obs.FIELDS.items() if has[field.needs]}
