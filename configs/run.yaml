@@ -61,7 +61,7 @@ hydra:
       sensor.*             bias_std (rad), counts_per_revolution, velocity (exact|differenced), velocity_cutoff (Hz),
                            delay (samples): off by default; the noise is perturbation.sensor_noise_q/qd
       disturbance.*        step_amplitude/step_time, impulse/impulse_time, sine_amplitude/sine_frequency/
-                           sine_random_phase: external joint torques (N·m, N·m·s, s, Hz), off by default
+                           sine_random_phase, noise_std/noise_bandwidth: external joint torques, off by default
       grid={KEY: [..]}     controller.*, learning.*, perturbation.*, actuator.*, sensor.*, disturbance.* numbers
       objective=rms_cartesian_error  what run.py returns to a sweeper (Optuna's): that metric's mean, inf if a seed is lost
       findings=DIR         in a --multirun: the sweep's tables and figures also copied into DIR (docs/findings/<study>)

@@ -306,6 +306,8 @@ class DisturbanceConfig:
     sine_amplitude: Any = of(Disturbance, "sine_amplitude")  # N·m per joint; 0: none
     sine_frequency: float = of(Disturbance, "sine_frequency")  # Hz
     sine_random_phase: bool = of(Disturbance, "sine_random_phase")  # a phase per seed, U(0, 2π), else 0
+    noise_std: Any = of(Disturbance, "noise_std")  # N·m per joint: band-limited noise's std; 0: none
+    noise_bandwidth: float = of(Disturbance, "noise_bandwidth")  # Hz: its first-order low-pass
 
 
 @dataclasses.dataclass

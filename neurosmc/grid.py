@@ -35,7 +35,7 @@ PER_SEED_DIMS = {"controller": 2, "learning": 1, "perturbation": 1, "actuator": 
 # what a grid cannot put per seed: the time of the payload step (the kernel changes the arm at one sample)
 NOT_PER_SEED = {"perturbation.payload_step_time": "the payload step's time is one sample for the whole batch",
                 **{f"disturbance.{key}": f"the disturbance's {key} is one for the whole batch"
-                   for key in ("step_time", "impulse_time", "sine_frequency", "sine_random_phase")}}
+                   for key in ("step_time", "impulse_time", "sine_frequency", "sine_random_phase", "noise_bandwidth")}}
 
 
 @dataclasses.dataclass(frozen=True)

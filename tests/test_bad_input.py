@@ -126,6 +126,8 @@ BAD = [
     ("disturbance.sine_frequency=0", "disturbance.sine_frequency must be a positive number of Hz"),
     ("disturbance.impulse=[1,2]", "disturbance.impulse has shape (2,)"),
     ("grid={disturbance.step_time: [0, 1]}", "the disturbance's step_time is one for the whole batch"),
+    ("disturbance.noise_std=-1", "disturbance.noise_std must be a non-negative number per joint"),
+    ("disturbance.noise_bandwidth=0", "disturbance.noise_bandwidth must be a positive number of Hz"),
 ]
 
 

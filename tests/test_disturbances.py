@@ -120,3 +120,65 @@ def test_bad_amounts_are_one_line_errors_naming_the_key(changes, said):
     with pytest.raises(ValueError, match=said.replace("(", r"\(").replace(")", r"\)")) as caught:
         _disturbance(**changes)
     assert "\n" not in str(caught.value)
+
+
+NOISE = np.array([2.0, 3.0, 1.0])  # N·m, its stationary standard deviation per joint
+
+
+def test_band_limited_noise_matches_a_numpy_loop_and_has_its_std_and_bandwidth(paper_arm, reference):
+    disturbance = _disturbance(noise_std=torch.tensor(NOISE), noise_bandwidth=20.0)
+    result, data = _run(paper_arm, reference, disturbance)
+    white = disturbance.white.block(0, SAMPLES).numpy()  # (T, n, B): the stream's standard normals
+    keep = math.exp(-2 * math.pi * 20.0 * DT)
+    x, noise = np.zeros((SEEDS, 3)), []
+    for k in range(SAMPLES):  # x_k = α x_k−1 + √(1 − α²) σ w_k, from x = 0
+        x = keep * x + math.sqrt(1 - keep**2) * NOISE * white[k].T
+        noise.append(x)
+    others = data["external"].numpy() - np.stack(noise)  # the step, impulse and sinusoid as before
+    q_d, qd_d, qdd_d = (x[:SAMPLES].numpy() for x in (reference.q, reference.qd, reference.qdd))
+    q0, qd0 = moving_starts(SEEDS)
+
+    def law(b):
+        def smc_and_disturbance(k, e, ed, q_d, qd_d, qdd_d, state):
+            s = ed + LAM * e
+            return KC * s + KS * np.tanh(s / PHI) + others[k, b] + noise[k][b], state
+        return smc_and_disturbance
+
+    runs = [closed_loop(asset_path("three_link_rods.urdf"), q0[b].numpy(), q_d, qd_d, qdd_d, law(b), None,
+                        qd0=qd0[b].numpy()) for b in range(SEEDS)]
+    assert_round_off(result.q, torch.tensor(np.stack([r[2] for r in runs])), 1e-9, "final q")
+    no_noise = _run(paper_arm, reference, _disturbance())[1]["external"].numpy()
+    assert_round_off(torch.tensor(others), torch.tensor(no_noise), 1e-12, "the other terms")
+    assert_round_off(result.state["disturbance.noise"], torch.tensor(noise[-1]), 1e-12, "x")
+    # the process alone over 20 000 samples of 64 seeds: its std and its lag-one correlation α
+    long = Disturbance(range(64), 3, DT, 20.0, noise_std=torch.tensor(NOISE), noise_bandwidth=20.0)
+    block = long.white.block(0, 20000)
+    state, xs = {"noise": torch.zeros(64, 3, dtype=torch.float64)}, []
+    for k in range(20000):
+        torque, state = long.step(torch.tensor(float(k)), block[k].t(), state)
+        xs.append(torque)
+    xs = torch.stack(xs[1000:])  # past the start from x = 0
+    assert torch.allclose(xs.std((0, 1)), torch.tensor(NOISE), rtol=0.03)
+    lag_one = (xs[1:] * xs[:-1]).mean((0, 1)) / xs.var((0, 1))
+    assert torch.allclose(lag_one, torch.full((3,), keep, dtype=torch.float64), atol=0.01)
+
+
+def test_noise_and_sensor_noise_run_fused_equal_to_eager_from_their_own_streams(paper_arm, reference):
+    from neurosmc.simulation import SensorNoise
+
+    disturbance = _disturbance(noise_std=torch.tensor(NOISE) * torch.tensor([[1.0], [0.0], [2.0]]))
+    runs = {}
+    for backend in ("fused", "eager"):
+        recorder = TrajectoryRecorder(tuple(range(SEEDS)), every=1)
+        plant = Plant(paper_arm, JointFriction(1.0, 1.0), sensor=SensorNoise(range(SEEDS), 3, 1e-4, 1e-3),
+                      disturbance=disturbance)
+        result = simulate(plant, reference, SlidingModeController(switching="tanh", boundary_layer=PHI),
+                          SimulationSettings(dt=DT, duration=SAMPLES * DT, substeps=2, backend=backend),
+                          *moving_starts(SEEDS), batch=SEEDS, observers=[recorder])
+        runs[backend] = result, recorder.data
+    (fused, fused_data), (eager, eager_data) = runs["fused"], runs["eager"]
+    assert fused.path == "fused"
+    assert_round_off(fused.q, eager.q, 1e-11, "q")
+    assert_round_off(fused_data["external"], eager_data["external"], 1e-11, "external")
+    assert_round_off(fused.state["disturbance.noise"], eager.state["disturbance.noise"], 1e-11, "x")
+    assert float(fused.state["disturbance.noise"][1].abs().max()) == 0.0  # seed 1's σ is 0

@@ -8,3 +8,5 @@ defaults:
 #   impulse, impulse_time               N·m·s per joint over the one sample at or after impulse_time (s)
 #   sine_amplitude, sine_frequency      N·m per joint, Hz: A sin(2π f t + φ)
 #   sine_random_phase                   true: φ per seed, U(0, 2π) from its own stream; false: 0
+#   noise_std, noise_bandwidth          N·m per joint, Hz: white noise of the seed's own stream through a
+#                                       first-order low-pass, noise_std its stationary standard deviation

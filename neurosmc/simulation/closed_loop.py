@@ -240,7 +240,8 @@ def starting_state(controller, batch: int, n: int, dtype, device, given: dict[st
     run's final state) in its place, checked against the declaration: the same names and shapes."""
     parts = {"controller": controller}
     if plant is not None:
-        parts.update(sensor=plant.sensor, friction=plant.friction, actuator=plant.actuator, motor=plant.motor)
+        parts.update(sensor=plant.sensor, friction=plant.friction, actuator=plant.actuator, motor=plant.motor,
+                     disturbance=plant.disturbance)
     declared = {key: value for kind, component in parts.items()
                 for key, value in component_state.declared_state(kind, component, batch, n, dtype, device).items()}
     if given is None:
@@ -348,7 +349,10 @@ def _run_eager(plant, reference, controller, settings, q, qd, network, learning,
                     out = control_sample(controller, network, learning, q_seen, qd_seen, q_d, qd_d, reference.qdd[k],
                                          params, memory, active, held)
                     tau, saturated, driven = plant.actuated(out.control.tau, held)  # delay, rate limit, saturation
-                    external = plant.external_torque(torch.tensor(float(k), dtype=tau.dtype), tau)
+                    white = None if plant.disturbance is None or plant.disturbance.white is None else \
+                        plant.disturbance.white.sample(k).to(tau)
+                    external, disturbed = plant.external_torque(torch.tensor(float(k), dtype=tau.dtype), tau, held,
+                                                                white)
                     acting = tau if external is None else tau + external  # what the plant integrates
                     if observers:
                         norms = (None, None) if learning is None else learning.norms(out.params, out.memory)
@@ -377,7 +381,7 @@ def _run_eager(plant, reference, controller, settings, q, qd, network, learning,
                     q, qd, active, diverged_at, learned, held = advance(
                         q, qd, q_next, qd_next, active, diverged_at, k, settings.divergence_velocity,
                         learned_state(params, memory), learned_state(out.params, out.memory), held,
-                        {**sensed, **out.state, **driven, **integrated})
+                        {**sensed, **out.state, **driven, **disturbed, **integrated})
                     params, memory = prefixed(learned, "param."), prefixed(learned, "memory.")
                     done = k + 1
                     if progress is not None and (k % report_every == 0 or k == settings.num_samples - 1):

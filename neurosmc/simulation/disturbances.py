@@ -8,7 +8,12 @@
   (I / dt for that sample);
 - a sinusoid: A_w sin(2π f t_k + φ), φ = 0, or with ``sine_random_phase`` one phase per seed drawn
   U(0, 2π) from the seed's own stream (seed b of a B-seed run draws what a one-seed run of that
-  seed draws).
+  seed draws);
+- band-limited noise: white Gaussian numbers w_k (a counter-based stream of the seed's own,
+  :class:`~neurosmc.simulation.sensor_noise.WhiteNoise`) through a first-order low-pass of
+  bandwidth f_b: x_k = α x_k−1 + √(1 − α²) σ w_k, α = exp(−2π f_b dt), from x = 0 (σ: its
+  stationary standard deviation per joint). Its state x follows the component-state protocol
+  (kind ``disturbance``).
 
 Each amplitude is a number for every joint, one per joint (n,), or one per seed and joint (B, n)
 or per seed (B, 1) (a grid's cells); the times are one for the batch.
@@ -23,7 +28,10 @@ from collections.abc import Sequence
 
 import torch
 
+from neurosmc.simulation.sensor_noise import WhiteNoise
+
 _PHASE_STREAM = 7_000_003  # offset of the phase draws from the other streams
+_NOISE_STREAM = 9_000_011  # offset of the band-limited noise's keys
 
 
 def _amplitude(name: str, value, n: int, batch: int) -> torch.Tensor:
@@ -57,11 +65,14 @@ class Disturbance:
         impulse: per joint (N·m·s); impulse_time: s.
         sine_amplitude: A_w per joint (N·m); sine_frequency: f (Hz, positive); sine_random_phase:
             a phase per seed (else 0).
+        noise_std: σ per joint (N·m), the band-limited noise's standard deviation; noise_bandwidth:
+            f_b (Hz, positive).
     """
 
     def __init__(self, seeds: Sequence[int], n_joints: int, dt: float, duration: float, step_amplitude=0.0,
                  step_time: float = 0.0, impulse=0.0, impulse_time: float = 0.0, sine_amplitude=0.0,
-                 sine_frequency: float = 1.0, sine_random_phase: bool = False):
+                 sine_frequency: float = 1.0, sine_random_phase: bool = False, noise_std=0.0,
+                 noise_bandwidth: float = 10.0):
         seeds, n = list(seeds), int(n_joints)
         batch = len(seeds)
         self.n, self.dt = n, float(dt)
@@ -70,9 +81,9 @@ class Disturbance:
                     or not 0 <= value < duration:
                 raise ValueError(f"disturbance.{name} must be a time in the run, 0 <= t < {duration:g} s, "
                                  f"got {value!r}")
-        if isinstance(sine_frequency, bool) or not isinstance(sine_frequency, int | float) \
-                or not math.isfinite(sine_frequency) or sine_frequency <= 0:
-            raise ValueError(f"disturbance.sine_frequency must be a positive number of Hz, got {sine_frequency!r}")
+        for name, value in (("sine_frequency", sine_frequency), ("noise_bandwidth", noise_bandwidth)):
+            if isinstance(value, bool) or not isinstance(value, int | float) or not math.isfinite(value) or value <= 0:
+                raise ValueError(f"disturbance.{name} must be a positive number of Hz, got {value!r}")
         self.step_amplitude = _amplitude("step_amplitude", step_amplitude, n, batch)
         self.impulse = _amplitude("impulse", impulse, n, batch)
         self.sine_amplitude = _amplitude("sine_amplitude", sine_amplitude, n, batch)
@@ -85,6 +96,13 @@ class Disturbance:
             self.phase = torch.stack([2.0 * math.pi * torch.rand(
                 1, generator=torch.Generator().manual_seed(int(s) + _PHASE_STREAM), dtype=torch.float64)
                 for s in seeds])  # (B, 1), whatever the amounts
+        noise = _amplitude("noise_std", noise_std, n, batch)
+        if bool((noise < 0).any()):
+            raise ValueError(f"disturbance.noise_std must be a non-negative number per joint, got {noise.tolist()}")
+        self.noisy = bool((noise > 0).any())
+        keep = math.exp(-2.0 * math.pi * float(noise_bandwidth) * self.dt)
+        self.keep, self.drive = keep, math.sqrt(1.0 - keep * keep) * noise  # α and √(1 − α²) σ
+        self.white = WhiteNoise(seeds, n, _NOISE_STREAM) if self.noisy else None
         self.stepped = bool((self.step_amplitude != 0).any())
         self.pulsed = bool((self.impulse != 0).any())
         self.periodic = bool((self.sine_amplitude != 0).any())
@@ -92,10 +110,24 @@ class Disturbance:
     @property
     def off(self) -> bool:
         """Whether every term is off (no external torque)."""
-        return not (self.stepped or self.pulsed or self.periodic)
+        return not (self.stepped or self.pulsed or self.periodic or self.noisy)
+
+    def initial_state(self, batch: int, n: int, dtype: torch.dtype, device) -> dict[str, torch.Tensor]:
+        """The band-limited noise's x = 0 (``noise``); {} without it."""
+        return {"noise": torch.zeros(batch, n, dtype=dtype, device=device)} if self.noisy else {}
+
+    def step(self, index: torch.Tensor, white: torch.Tensor | None, state: dict[str, torch.Tensor]):
+        """(τ_ext at sample ``index``, the new state) given the sample's white numbers (B, n) (None
+        without the noise)."""
+        torque = self.torque(index)
+        if not self.noisy:
+            return torque, {}
+        noise = self.keep * state["noise"] + self.drive.to(white) * white
+        return torque + noise, {"noise": noise}
 
     def torque(self, index: torch.Tensor) -> torch.Tensor:
-        """τ_ext at control sample ``index`` (a scalar tensor, the sample's number): (B, n) or (1, n)."""
+        """The step's, impulse's and sinusoid's τ_ext at control sample ``index`` (a scalar tensor,
+        the sample's number): (B, n) or (1, n)."""
         like = self.step_amplitude
         out = torch.zeros_like(like)
         if self.stepped:

@@ -58,12 +58,31 @@ class Plant:
             raise ValueError(f"a disturbance of {disturbance.n} joints on a {robot.n_joints}-joint arm")
         self.disturbance = None if disturbance is None or disturbance.off else disturbance
 
-    def external_torque(self, index: torch.Tensor, like: torch.Tensor) -> torch.Tensor | None:
-        """τ_ext at control sample ``index`` (a scalar tensor), (B, n) like ``like``; None without
-        a disturbance. The fused kernel captures this."""
+    def external_torque(self, index: torch.Tensor, like: torch.Tensor, state: dict | None = None,
+                        white: torch.Tensor | None = None):
+        """τ_ext at control sample ``index`` (a scalar tensor), (B, n) like ``like``, given the
+        sample's white numbers for its noise (B, n; :meth:`noise_block`'s channels), and the
+        disturbance's new state (``disturbance.<name>``); (None, {}) without a disturbance. The
+        fused kernel captures this."""
         if self.disturbance is None:
-            return None
-        return self.disturbance.torque(index).to(like).expand_as(like)
+            return None, {}
+        from neurosmc.simulation import component_state
+
+        torque, new = self.disturbance.step(index, white, component_state.of_kind(state or {}, "disturbance"))
+        return torque.to(like).expand_as(like), {f"disturbance.{k}": v for k, v in new.items()}
+
+    def noise_sources(self) -> list[tuple[str, object]]:
+        """The plant's seeded noise streams in channel order: the sensor's (2n channels), then the
+        disturbance's (n), those it has."""
+        sources = [("sensor", self.sensor)]
+        if self.disturbance is not None:
+            sources.append(("disturbance", self.disturbance.white))
+        return [(name, source) for name, source in sources if source is not None]
+
+    def noise_block(self, first: int, count: int) -> torch.Tensor:
+        """Every noise stream's numbers for samples first .. first + count − 1, channels stacked in
+        :meth:`noise_sources` order: (count, channels, B) float64 (what the fused kernel reads)."""
+        return torch.cat([source.block(first, count) for _, source in self.noise_sources()], 1)
     @property
     def motor(self):
         """The actuator's motor lag (its state integrated with the arm), or None."""

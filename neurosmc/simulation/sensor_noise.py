@@ -113,6 +113,7 @@ class SensorNoise:
         self.keys = _mix(torch.tensor([int(s) + _STREAM for s in seeds], dtype=torch.int64) * _GOLDEN)  # (B,)
         if not seeds:
             raise ValueError("sensor noise needs at least one seed")
+        self.channels = 2 * self.n  # q's n channels, then q̇'s
         shared = bool((q == q[0]).all() and (qd == qd[0]).all())
         self.q_std, self.qd_std = (float(q[0]), float(qd[0])) if shared else (q, qd)
         # the standard deviation of each channel: (2n,) for every seed, else (2n, B) per seed
@@ -130,15 +131,15 @@ class SensorNoise:
         kernel = _kernel()
         if kernel is None:
             return self.block_in_torch(first, count)
-        out = torch.empty(count, 2 * self.n, self.batch, dtype=torch.float64)
+        out = torch.empty(count, self.channels, self.batch, dtype=torch.float64)
         threads = max(1, min(available_cores(), count // 16))  # rows of samples split over the cores
-        shared = self.scale if self.scale.dim() == 1 else torch.ones(2 * self.n, dtype=torch.float64)
-        kernel(self.keys, shared, out, int(first), int(count), 2 * self.n, self.batch, threads)
+        shared = self.scale if self.scale.dim() == 1 else torch.ones(self.channels, dtype=torch.float64)
+        kernel(self.keys, shared, out, int(first), int(count), self.channels, self.batch, threads)
         return out if self.scale.dim() == 1 else out.mul_(self.scale)  # per seed: (2n, B) on each sample
 
     def block_in_torch(self, first: int, count: int) -> torch.Tensor:
         """:meth:`block` in torch operations."""
-        channels = 2 * self.n
+        channels = self.channels
         counter = (torch.arange(first, first + count, dtype=torch.int64)[:, None] * channels
                    + torch.arange(channels, dtype=torch.int64)[None, :])  # (count, 2n)
         u1, u2 = _uniforms(_mix(self.keys[None, None, :] + counter[..., None] * _GOLDEN))  # (count, 2n, B)
@@ -146,7 +147,7 @@ class SensorNoise:
         return normal * (self.scale[None, :, None] if self.scale.dim() == 1 else self.scale[None])
 
     def sample(self, k: int) -> torch.Tensor:
-        """The noise of sample k: (B, 2n) (q's n channels, then q̇'s)."""
+        """The noise of sample k: (B, channels) (q's n channels, then q̇'s)."""
         return self.block(k, 1)[0].t()
 
     def measured(self, q: torch.Tensor, qd: torch.Tensor, k: int) -> tuple[torch.Tensor, torch.Tensor]:
@@ -161,3 +162,21 @@ class SensorNoise:
     def __repr__(self) -> str:
         shown = [v if isinstance(v, float) else "per seed" for v in (self.q_std, self.qd_std)]
         return f"SensorNoise(q_std={shown[0]}, qd_std={shown[1]}, seeds={self.batch})"
+
+
+class WhiteNoise(SensorNoise):
+    """Standard normal numbers per seed, sample and channel from the same counter-based generator
+    as the sensor's, in a stream of their own (``stream``: an offset of the seeds' keys); ``block``
+    and ``sample`` as :class:`SensorNoise`'s with ``channels`` channels."""
+
+    def __init__(self, seeds: Sequence[int], channels: int, stream: int):
+        seeds = list(seeds)
+        if not seeds:
+            raise ValueError("noise needs at least one seed")
+        self.n, self.channels = int(channels), int(channels)
+        self.keys = _mix(torch.tensor([int(s) + stream for s in seeds], dtype=torch.int64) * _GOLDEN)  # (B,)
+        self.q_std = self.qd_std = 1.0
+        self.scale = torch.ones(self.channels, dtype=torch.float64)
+
+    def __repr__(self) -> str:
+        return f"WhiteNoise(channels={self.channels}, seeds={self.batch})"

@@ -277,8 +277,16 @@ class KernelCode:
             return values.get(key)
 
         seen = {}  # what the controller measures: the sensor's model of the state and this sample's noise
-        if spec.noisy:
-            noise = [f.emit(f"V::loadu(noise + ((k - first) * {2 * n} + {i}) * padded + b)") for i in range(2 * n)]
+        streams = spec.noise_channels()
+        width = sum(count for _, count in streams.values())
+
+        def noise_of(stream: str) -> list:
+            first, count = streams[stream]
+            return [f.emit(f"V::loadu(noise + ((k - first) * {width} + {first + i}) * padded + b)")
+                    for i in range(count)]
+
+        if "sensor" in streams:
+            noise = noise_of("sensor")
             given_noise = {"q": state["q"], "qd": state["qd"], "noise": array_of(noise, (1, 2 * n)),
                            **{key: given[key] for key in carried if component_state.kind_of(key) == "sensor"}}
             seen = self.lower(f, "measured", given_noise.__getitem__)
@@ -293,8 +301,12 @@ class KernelCode:
             values.set("saturated", driven["saturated"])
             # what the motors apply at the sample: the lag's state, else the drive itself
             values.set("applied", state["motor.torque"] if "motor.torque" in state else driven["drive"])
+        disturbed = {}
         if "external" in self.components.captured:  # an external torque on the arm, added to what drives it
-            external = self.lower(f, "external", given.__getitem__)["external"]
+            white = array_of(noise_of("disturbance"), (1, n)) if "disturbance" in streams else \
+                array_of([0.0] * n, (1, n))
+            disturbed = self.lower(f, "external", lambda key: white if key == "white" else given[key])
+            external = disturbed["external"]
             values.set("external", external)
             driving = values.get("drive" if driven else "tau")
             values.set("acting", array_of([a + b for a, b in zip(driving.reshape(-1), external.reshape(-1),
@@ -313,6 +325,7 @@ class KernelCode:
         new_state = {key: value for key, value in out.items() if kept(key)}  # after the update
         new_state.update({key: value for key, value in seen.items() if kept(key)})  # the sensor's new state
         new_state.update({key: value for key, value in driven.items() if kept(key)})  # the actuator's
+        new_state.update({key: value for key, value in disturbed.items() if kept(key)})  # the disturbance's
         if spec.learning is not None:
             values.define(("update_norm", "weight_norm"), lambda: self.lower(f, "norms", new_state.__getitem__))
         # records at each tap's cadence, before the plant's step: what they store is then not kept

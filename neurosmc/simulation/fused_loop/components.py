@@ -101,7 +101,7 @@ def capture_components(spec: LoopSpec, tables: KernelTables, params: dict, memor
             return {"update_norm": update, "weight_norm": weight}
 
         take("norms", norms, state, {"learning": learning})
-    if spec.noisy:  # what the controller measures: the sensor's own measurement model
+    if plant.sensor is not None:  # what the controller measures: the sensor's own measurement model
         names["measured"] = type(plant.sensor).__name__
 
         def measured(q, qd, noise, **tensors):  # the plant's own measurement, with the sensor's state
@@ -123,10 +123,13 @@ def capture_components(spec: LoopSpec, tables: KernelTables, params: dict, memor
     if plant.disturbance is not None:  # the external torque of the sample: the plant's own code
         names["external"] = type(plant.disturbance).__name__
 
-        def external(index):
-            return {"external": plant.external_torque(index, row.expand(1, n))}
+        def external(index, white, **tensors):
+            torque, new = plant.external_torque(index, row.expand(1, n), tensors, white)
+            return {"external": torque, **new}
 
-        take("external", external, {"index": torch.tensor(0.0, dtype=dtype)}, {"disturbance": plant.disturbance})
+        disturbed = {k: v for k, v in held.items() if component_state.kind_of(k) == "disturbance"}
+        take("external", external, {"index": torch.tensor(0.0, dtype=dtype), "white": row, **disturbed},
+             {"disturbance": plant.disturbance})
     continuous = component_state.continuous(held)  # a friction model's and a motor lag's state, integrated
     take("net_torque", net_torque_of(plant), {"q": row, "qd": row, "tau": row, **continuous},
          {"friction": plant.friction, "motor": plant.motor})

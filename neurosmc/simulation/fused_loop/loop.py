@@ -83,7 +83,7 @@ class FusedClosedLoop:
                         state_shapes=tuple((k, tuple(v.shape[1:])) for k, v in (state or {}).items()))
         self.spec, self.network, self.learning = spec, network, learning
         if spec.noisy:
-            plant.sensor.block(0, 1)  # its routine built (or loaded) now, in the set-up time
+            plant.noise_block(0, 1)  # its routine built (or loaded) now, in the set-up time
         taps = [plan_tap(spec, o, o.tap() if obs.kind(o) == "tap" else obs.every_field())
                 for o in observers if obs.kind(o) != "accumulator"]
         taps = [p for p in taps if p.groups]  # a tap of no seed records nothing

@@ -84,7 +84,8 @@ class KernelRun:
         per_sample = sum(p.rows * len(p.groups) * spec.width / p.tap.every for p in self.taps)
         most = None if not per_sample else max(1, int(RECORD_BYTES / (per_sample * size)))
         if spec.noisy:
-            noise = max(1, int(RECORD_BYTES / (2 * spec.n * spec.padded * size)))
+            channels = sum(count for _, count in spec.noise_channels().values())
+            noise = max(1, int(RECORD_BYTES / (channels * spec.padded * size)))
             most = noise if most is None else min(most, noise)
         return most
 
@@ -135,10 +136,10 @@ class KernelRun:
         return first
 
     def _noise_block(self, first: int, count: int) -> torch.Tensor:
-        """The sensor's noise of samples first .. first + count − 1: (count, 2n, padded), the
+        """The plant's noise of samples first .. first + count − 1: (count, channels, padded), the
         padding repeating the last seed."""
         spec = self.spec
-        block = spec.plant.sensor.block(first, count).to(spec.dtype)
+        block = spec.plant.noise_block(first, count).to(spec.dtype)
         if spec.padded > spec.batch:
             block = torch.cat([block, block[..., -1:].expand(-1, -1, spec.padded - spec.batch)], -1)
         return block.contiguous()

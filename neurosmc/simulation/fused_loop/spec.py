@@ -58,8 +58,17 @@ class LoopSpec:
 
     @property
     def noisy(self) -> bool:
-        """Whether the controller measures through a sensor (the kernel reads its noise per call)."""
-        return self.plant.sensor is not None
+        """Whether the plant has a noise stream (a sensor's, a disturbance's: the kernel reads their
+        numbers per call)."""
+        return bool(self.plant.noise_sources())
+
+    def noise_channels(self) -> dict[str, tuple[int, int]]:
+        """Each noise stream's channels in the kernel's noise block: name -> (first, count)."""
+        out, first = {}, 0
+        for name, source in self.plant.noise_sources():
+            out[name] = (first, source.channels)
+            first += source.channels
+        return out
 
     def fields(self) -> dict[str, obs.Field]:
         """The record fields this run has (:data:`~neurosmc.simulation.observers.FIELDS`)."""
