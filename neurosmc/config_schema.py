@@ -277,6 +277,10 @@ class PerturbationConfig:
     # rad: std of the Gaussian noise on each measured joint angle
     sensor_noise_q: float = of(build_plant, "sensor_noise_q")
     sensor_noise_qd: float = of(build_plant, "sensor_noise_qd")  # rad/s: on each measured joint velocity
+    # each link's own mass and inertia scale 1 + std * N(0, 1), on top of mass_scale_std's
+    link_mass_scale_std: float = of(build_plant, "link_mass_scale_std")
+    start_offset_std: float = of(build_plant, "start_offset_std")  # rad: each joint's start q0 + std * N(0, 1)
+    start_velocity_std: float = of(build_plant, "start_velocity_std")  # rad/s: each joint's starting velocity
 
 
 @dataclasses.dataclass

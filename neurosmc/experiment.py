@@ -80,14 +80,19 @@ def build_plant(
     payload_step_time: float = 5.0,
     sensor_noise_q: Amount = 0.0,
     sensor_noise_qd: Amount = 0.0,
+    link_mass_scale_std: Amount = 0.0,
+    start_offset_std: Amount = 0.0,
+    start_velocity_std: Amount = 0.0,
     actuator=None,
     encoder=None,
     disturbance=None,
 ) -> Plant:
-    """The plant, with per-seed friction scale, per-joint friction coefficients, link mass scale,
-    payload and a payload step (an extra payload from ``payload_step_time`` seconds on) when those
-    are switched on (:func:`~neurosmc.simulation.draw_perturbations`), and seeded sensor noise of
-    those standard deviations on the measured q and q̇ (:class:`~neurosmc.simulation.SensorNoise`).
+    """The plant, with per-seed friction scale, per-joint friction coefficients, link mass scale (one
+    for every link, and each link's own), payload and a payload step (an extra payload from
+    ``payload_step_time`` seconds on) and a starting state off q0 (an offset of the angles, a
+    starting velocity) when those are switched on (:func:`~neurosmc.simulation.draw_perturbations`),
+    and seeded sensor noise of those standard deviations on the measured q and q̇
+    (:class:`~neurosmc.simulation.SensorNoise`).
     Every amount but the step's time is a number or one per seed ((B,), a grid's cells).
     ``actuator``: its drives (:class:`~neurosmc.simulation.actuators.Actuator`), None for ideal ones;
     ``encoder``: the sensor (:class:`~neurosmc.simulation.encoder.Encoder`, with the noise of these
@@ -99,10 +104,14 @@ def build_plant(
     if encoder is None and (is_on(sensor_noise_q) or is_on(sensor_noise_qd)):
         sensor = SensorNoise(seeds, robot.n_joints, sensor_noise_q, sensor_noise_qd)
     perturb = draw_perturbations(seeds, friction_scale_std, payload_mass_max, mass_scale_std,
-                                 friction_coefficient_std, payload_step_mass_max, robot.n_joints)
-    change = None
+                                 friction_coefficient_std, payload_step_mass_max, robot.n_joints, link_mass_scale_std,
+                                 start_offset_std, start_velocity_std)
+    change, start = None, None
     if perturb is not None:
-        if is_on(mass_scale_std):
+        if is_on(link_mass_scale_std):  # each link its own, on the common scale
+            common = perturb.mass_scale[:, None] if is_on(mass_scale_std) else 1.0
+            robot = robot.with_mass_scale(common * perturb.link_scale)
+        elif is_on(mass_scale_std):
             robot = robot.with_mass_scale(perturb.mass_scale)
         if is_on(payload_mass_max):
             robot = robot.with_payload(perturb.payload_mass)
@@ -116,7 +125,9 @@ def build_plant(
                 friction = friction.scaled(common)
         if is_on(payload_step_mass_max):  # on top of the seed's payload (payloads compose)
             change = PlantChange(float(payload_step_time), robot.with_payload(perturb.payload_step))
-    return Plant(robot, friction, change, sensor, actuator, disturbance)
+        if is_on(start_offset_std) or is_on(start_velocity_std):
+            start = (perturb.start_offset.to(**like), perturb.start_velocity.to(**like))
+    return Plant(robot, friction, change, sensor, actuator, disturbance, start)
 
 
 @dataclasses.dataclass

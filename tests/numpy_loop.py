@@ -28,13 +28,14 @@ def friction(qd: np.ndarray, k1: float = 1.0, k2: float = 1.0) -> np.ndarray:
 
 
 def closed_loop(urdf, q0, q_d, qd_d, qdd_d, controller, state, dt=1e-3, substeps=2, k1=1.0, k2=1.0, qd0=None,
-                friction_with_state=None, lag=None):
+                friction_with_state=None, lag=None, external=None):
     """One seed over len(q_d) samples from (q0, qd0 or 0): returns (errors e: (T, n), torques: (T, n),
     final q, final q̇, final state[, final friction state]). q_d, qd_d, qdd_d: (T, n) NumPy arrays;
     state: the controller's initial state. ``friction_with_state``: (f(qd, z) -> (torque, ż), z0) in
     place of eq. (41), z integrated with the arm by the same RK4. ``lag``: a motor lag's time
     constants (n,): the torque τ acts through τ_a, T τ̇_a = τ − τ_a from τ_a = 0, integrated with the
-    arm by the same RK4 (then the final τ_a comes last)."""
+    arm by the same RK4 (then the final τ_a comes last). ``external``: k -> (n,) a torque on the arm
+    at sample k, held over the sample and added after the lag."""
     model, data = pinocchio_model(urdf)
     q = np.array(q0, dtype=np.float64)
     qd = np.zeros(len(q0)) if qd0 is None else np.array(qd0, dtype=np.float64)
@@ -43,11 +44,14 @@ def closed_loop(urdf, q0, q_d, qd_d, qdd_d, controller, state, dt=1e-3, substeps
     z = np.concatenate([z, np.zeros(n)]) if lag is not None else z  # the applied torque after the friction's state
     h = dt / substeps
 
+    load = np.zeros(n)
+
     def rates(q, qd, z, tau):
         if lag is not None:  # the applied torque is the lag's state
             z, applied = z[:-n], z[-n:]
             lag_rate = (tau - applied) / lag
             tau = applied
+        tau = tau + load
         if model_f is None:
             out = pin.aba(model, data, q, qd, tau - friction(qd, k1, k2)).copy(), z * 0
         else:
@@ -59,6 +63,7 @@ def closed_loop(urdf, q0, q_d, qd_d, qdd_d, controller, state, dt=1e-3, substeps
     for k in range(len(q_d)):
         e, ed = q_d[k] - q, qd_d[k] - qd
         tau, state = controller(k, e, ed, q_d[k], qd_d[k], qdd_d[k], state)
+        load[:] = 0.0 if external is None else external(k)
         errors.append(e)
         torques.append(tau)
         for _ in range(substeps):  # classical RK4 on (q, q̇, z), τ held

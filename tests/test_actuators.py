@@ -236,3 +236,18 @@ def test_a_urdf_without_an_effort_limit_is_refused_in_a_line(tmp_path):
     urdf.write_text(re.sub(r' effort="[^"]*"', ' effort="0"', asset_path("three_link_rods.urdf").read_text(), count=1))
     with pytest.raises(ValueError, match="no_effort.urdf gives no effort limit for joint"):
         from_overrides([f"robot.model.path={urdf}", "actuator.effort=urdf", "sim.num_seeds=1", "sim.duration=0.01"])
+
+
+@pytest.mark.parametrize(("experiment", "limits"), [("real_arm", [200.0, 150.0, 60.0]),
+                                                     ("panda_real", [87.0] * 4 + [12.0] * 3)])
+def test_the_real_arm_experiments_run_fused_with_every_part_of_the_plant(experiment, limits):
+    spec = from_overrides([f"experiment={experiment}", "sim.num_seeds=2", "sim.duration=0.5", "logger=none",
+                           "figures=false", "disturbance.step_time=0.2"])
+    plant = spec.plant(spec.seeds)
+    assert plant.actuator is not None and plant.motor is not None and plant.sensor is not None
+    assert plant.disturbance is not None and plant.actuator.longest_delay == 1
+    assert plant.actuator.effort.reshape(-1).tolist() == limits
+    report = run(spec, progress=False)
+    assert report.execution["path"] == "fused"
+    applied = report.slices[0].metrics["max_abs_applied_torque"]["mean"]
+    assert all(a <= limit + 1e-9 for a, limit in zip(applied, limits, strict=True))

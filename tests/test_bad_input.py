@@ -128,6 +128,8 @@ BAD = [
     ("grid={disturbance.step_time: [0, 1]}", "the disturbance's step_time is one for the whole batch"),
     ("disturbance.noise_std=-1", "disturbance.noise_std must be a non-negative number per joint"),
     ("disturbance.noise_bandwidth=0", "disturbance.noise_bandwidth must be a positive number of Hz"),
+    ("perturbation.start_offset_std=-1", "perturbation.start_offset_std must be a non-negative number"),
+    ("perturbation.link_mass_scale_std=-0.1", "perturbation.link_mass_scale_std must be a non-negative number"),
 ]
 
 

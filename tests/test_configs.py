@@ -47,7 +47,9 @@ def test_every_group_has_options():
 
 @pytest.mark.parametrize("group, option", [(g, o) for g, opts in GROUPS.items() for o in opts])
 def test_every_option_composes_and_instantiates(group, option):
-    cfg = _compose(f"{group}={option}", "sim.duration=0.01", "sim.num_seeds=2")
+    later = ["disturbance.step_time=0.005"] if (group, option) == ("experiment", "real_arm") else []  # (its 5 s
+    # load step is past a 10 ms run: refused, as it should be)
+    cfg = _compose(f"{group}={option}", "sim.duration=0.01", "sim.num_seeds=2", *later)
     assert unread_keys(cfg) == []  # each of its keys one its schema or its target reads
     if group == "robot":
         robot = instantiate(cfg.robot.model, dtype=torch.float64)

@@ -182,3 +182,32 @@ def test_noise_and_sensor_noise_run_fused_equal_to_eager_from_their_own_streams(
     assert_round_off(fused_data["external"], eager_data["external"], 1e-11, "external")
     assert_round_off(fused.state["disturbance.noise"], eager.state["disturbance.noise"], 1e-11, "x")
     assert float(fused.state["disturbance.noise"][1].abs().max()) == 0.0  # seed 1's σ is 0
+
+
+def test_an_external_torque_acts_after_the_motors_lag_as_in_a_numpy_loop(paper_arm, reference):
+    """With a saturating drive and a motor lag, the disturbance is a load on the arm, not a command
+    to the motors: the motors' torque stays within their limit, and the run equals the NumPy loop
+    whose external torque is added after the lag."""
+    from neurosmc.simulation.actuators import Actuator
+
+    effort, lag = np.array([40.0, 40.0, 40.0]), np.array([0.004, 0.003, 0.002])
+    disturbance = _disturbance(sine_random_phase=False, step_amplitude=torch.tensor([60.0, -60.0, 60.0]))
+    plant = Plant(paper_arm, JointFriction(1.0, 1.0), disturbance=disturbance,
+                  actuator=Actuator(3, DT, effort=torch.tensor(effort), time_constant=torch.tensor(lag)))
+    recorder = TrajectoryRecorder(tuple(range(SEEDS)), every=1)
+    result = simulate(plant, reference, SlidingModeController(switching="tanh", boundary_layer=PHI),
+                      SimulationSettings(dt=DT, duration=SAMPLES * DT, substeps=2, backend="eager"),
+                      *moving_starts(SEEDS), batch=SEEDS, observers=[recorder])
+    q_d, qd_d, qdd_d = (x[:SAMPLES].numpy() for x in (reference.q, reference.qd, reference.qdd))
+    q0, qd0 = moving_starts(SEEDS)
+    external = recorder.data["external"].numpy()  # (T, B, n): checked against its definition above
+
+    def smc_saturated(k, e, ed, q_d, qd_d, qdd_d, state):
+        s = ed + LAM * e
+        return np.clip(KC * s + KS * np.tanh(s / PHI), -effort, effort), state
+
+    runs = [closed_loop(asset_path("three_link_rods.urdf"), q0[b].numpy(), q_d, qd_d, qdd_d, smc_saturated, None,
+                        qd0=qd0[b].numpy(), lag=lag, external=lambda k, b=b: external[k, b]) for b in range(SEEDS)]
+    assert_round_off(result.q, torch.tensor(np.stack([r[2] for r in runs])), 1e-9, "final q")
+    assert_round_off(result.state["motor.torque"], torch.tensor(np.stack([r[5] for r in runs])), 1e-9, "motors")
+    assert float(recorder.data["applied"].abs().max()) <= 40.0 + 1e-9  # the load never went through the drives

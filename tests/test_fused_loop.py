@@ -287,7 +287,10 @@ def test_float32_with_payloads_tracks_the_eager_float32_loop(paper_arm, referenc
         # the margin k_m − ‖Δ‖∞ is a difference of numbers of about 100
         rtol = {"sliding_condition_fraction": 0.05}.get(name, 4e-3 if name.startswith("lyapunov") else 1e-3)
         atol = 1e-3 if name in ("stability_margin", "uncovered_max") else 1e-5
-        torch.testing.assert_close(fast[1][1].per_seed()[name], value, rtol=rtol, atol=atol, msg=name)
+        if name == "settling_time":  # when the error came under the bound: float32 may cross it a sample apart
+            atol = 1e-3 + 1e-9
+        torch.testing.assert_close(fast[1][1].per_seed()[name], value, rtol=rtol, atol=atol, msg=name,
+                                   equal_nan=name == "settling_time")  # NaN: not under the bound at the end
     torch.testing.assert_close(fast[2].weight, eager[2].weight, rtol=1e-3, atol=1e-6)
     assert fast[2].weight.abs().max() > 1e-4
 

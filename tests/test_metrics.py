@@ -145,9 +145,16 @@ def test_tracking_metrics_seed_that_diverges():
     np.testing.assert_allclose(out["max_abs_torque"][1].numpy(), np.abs(tau[:2, 1]).max(0), rtol=1e-12)
     np.testing.assert_allclose(out["chattering"][1].numpy(), np.abs(tau[1, 1] - tau[0, 1]), rtol=1e-12)
 
+    over = np.abs(e[:, 0]).max(1) >= 0.05  # seed 0's settling: after its last sample over the on-track bound
+    settled = 0.0 if not over.any() else (np.nonzero(over)[0][-1] + 1) * 1e-3
+    if over[-1]:
+        assert math.isnan(float(out["settling_time"][0]))
+    else:
+        assert float(out["settling_time"][0]) == pytest.approx(settled, abs=1e-15)
+
     summary = m.summary()
     assert set(summary) == {"rms_joint_error", "rms_cartesian_error", "max_cartesian_error", "max_abs_torque",
-                            "chattering"}
+                            "chattering", "settling_time"}
     for name, stat in summary.items():
         assert stat["per_seed"][1] is None, name
         assert stat["ci95"] is None, name  # one valid seed left

@@ -12,3 +12,6 @@ defaults:
 #   payload_step_mass_max     kg, U(0, max) picked up at the end effector at payload_step_time (s)
 #   sensor_noise_q            rad: std of seeded Gaussian noise on the measured q (the controller's view)
 #   sensor_noise_qd           rad/s: on the measured q̇
+#   link_mass_scale_std       each link's own mass and inertia scaled by 1 + std * N(0, 1) (on mass_scale_std's)
+#   start_offset_std          rad: each joint starts at q0 + std * N(0, 1) (a start off the path)
+#   start_velocity_std        rad/s: each joint's starting velocity std * N(0, 1)

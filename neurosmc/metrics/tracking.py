@@ -36,6 +36,11 @@ class TrackingMetrics:
       seed's last sample (``max_abs_compensation``, ``final_abs_compensation``);
     - on track: whether the seed's max joint error from ``settle_time`` on stays under
       ``on_track_threshold`` (a seed can be off track without diverging), and that max error;
+    - ``settling_time``: from when the max joint error stays under ``on_track_threshold`` to the
+      end (0 when it always did; NaN when it is over at the last sample);
+    - with ``steady_from``, the steady state: ``steady_rms_joint_error`` (and
+      ``steady_rms_cartesian_error``) over the samples from that time on (the run sets it to the
+      start of the path's last full lap);
     - the stability monitors (:class:`~neurosmc.metrics.stability.StabilityMonitors`), with ``stability``.
 
     Args:
@@ -45,6 +50,7 @@ class TrackingMetrics:
         sliding_band: their band around s = 0, rad/s (0.01).
         actuation: accumulate the actuator's metrics (the run sets it when its plant has an
             actuator: :mod:`neurosmc.simulation.actuators`); default False.
+        steady_from: the time (s) the steady-state window starts, None for no steady-state metrics.
 
     Diverged seeds stop accumulating at the sample they diverge and are reported as invalid.
     :meth:`accumulate` is the one definition of the per-sample update: the eager loop calls it,
@@ -53,7 +59,7 @@ class TrackingMetrics:
     """
 
     def __init__(self, settle_time: float = 1.0, on_track_threshold: float = 0.05, stability: bool = True,
-                 sliding_band: float = 0.01, actuation: bool = False):
+                 sliding_band: float = 0.01, actuation: bool = False, steady_from: float | None = None):
         if not (math.isfinite(settle_time) and settle_time >= 0):
             raise ValueError(f"settle_time must be a non-negative number of seconds, got {settle_time}")
         if not (math.isfinite(on_track_threshold) and on_track_threshold > 0):
@@ -63,6 +69,9 @@ class TrackingMetrics:
             raise ValueError(f"stability must be true or false, got {stability!r}")
         self.stability = StabilityMonitors(sliding_band) if stability else None
         self.actuation = ActuationMetrics() if actuation else None
+        if steady_from is not None and not (math.isfinite(steady_from) and steady_from >= 0):
+            raise ValueError(f"steady_from must be a non-negative number of seconds, got {steady_from}")
+        self.steady_from = None if steady_from is None else float(steady_from)
 
     def for_plant(self, plant) -> TrackingMetrics:
         """These metrics for a run of ``plant``: a copy with the actuator's metrics on when it has
@@ -86,7 +95,9 @@ class TrackingMetrics:
         return {"samples": zeros(), "count": zeros(), "active": zeros(), "cartesian": zeros(),
                 "sq_joint": zeros(n_joints), "max_tau": zeros(n_joints), "prev_tau": zeros(n_joints),
                 "abs_dtau": zeros(n_joints), "dtau_count": zeros(), "sq_cart": zeros(), "max_cart": zeros(),
-                "max_settled": zeros(), "settled": zeros(), "left_track": zeros() - 1.0,
+                "max_settled": zeros(), "settled": zeros(), "left_track": zeros() - 1.0, "settling": zeros() - 1.0,
+                **({"steady": zeros(), "sq_steady": zeros(n_joints), "sq_steady_cart": zeros()}
+                   if self.steady_from is not None else {}),
                 "network": zeros(), "max_qn": zeros(n_joints), "last_qn": zeros(n_joints),
                 **self._stability_state(batch, device), **self._actuation_state(batch, n_joints, device)}
 
@@ -122,11 +133,20 @@ class TrackingMetrics:
         out["settled"] = torch.maximum(state["settled"], settled)
         leaving = (settled * (worst >= self.on_track_threshold).to(torch.float64) > 0) & (state["left_track"] < 0)
         out["left_track"] = torch.where(leaving, now, state["left_track"])  # the first time off track, else -1
+        over = (worst >= self.on_track_threshold) & (w > 0)  # the start of the last stretch under the bound
+        out["settling"] = torch.where(over, -1.0, torch.where((state["settling"] < 0) & (w > 0), now,
+                                                              state["settling"]))
+        steady = (now >= self.steady_from).to(torch.float64) * w if self.steady_from is not None else None
+        if steady is not None:
+            out["steady"] = state["steady"] + steady
+            out["sq_steady"] = state["sq_steady"] + steady[:, None] * error.square()
         if s.position_d is not None:
             err = cartesian_error(s.position.to(torch.float64), s.position_d.to(torch.float64))
             out["cartesian"] = torch.ones_like(w)
             out["sq_cart"] = state["sq_cart"] + w * err.square()
             out["max_cart"] = torch.maximum(state["max_cart"], w * err)
+            if steady is not None:
+                out["sq_steady_cart"] = state["sq_steady_cart"] + steady * err.square()
         if s.q_n is not None:  # the network's correction (eq. 20's q_n, or its torque at the torque level)
             q_n = s.q_n.to(torch.float64).abs()
             out["network"] = torch.ones_like(w)
@@ -161,6 +181,13 @@ class TrackingMetrics:
             "max_abs_torque": st["max_tau"].clone(),
             "chattering": st["abs_dtau"] / st["dtau_count"].clamp_min(1.0)[:, None],
         }
+        settling = st["settling"]
+        out["settling_time"] = torch.where(settling >= 0, settling, torch.full_like(settling, math.nan))
+        if self.steady_from is not None and bool(st["steady"].any()):
+            steady = st["steady"].clamp_min(1.0)
+            out["steady_rms_joint_error"] = (st["sq_steady"] / steady[:, None]).sqrt()
+            if bool(st["cartesian"].any()):
+                out["steady_rms_cartesian_error"] = (st["sq_steady_cart"] / steady).sqrt()
         if bool(st["settled"].any()):  # the run lasted past settle_time
             out["max_joint_error_settled"] = st["max_settled"].clone()
             out["on_track"] = (st["max_settled"] < self.on_track_threshold).to(torch.float64)
@@ -183,7 +210,7 @@ class TrackingMetrics:
         the settle time), as :meth:`per_seed` names them: what an objective may name."""
         saved = getattr(self, "state", None)
         state = self.initial_state(1, n_joints)
-        for flag in ("samples", "count", "settled", "cartesian", "network", _STABILITY + "present",
+        for flag in ("samples", "count", "settled", "cartesian", "network", "steady", _STABILITY + "present",
                      _ACTUATION + "present"):
             if flag in state:
                 state[flag] = torch.ones(1, dtype=torch.float64)

@@ -127,8 +127,8 @@ class ChainModel:
         return dataclasses.replace(self, **changes)
 
     def with_mass_scale(self, scale: torch.Tensor) -> ChainModel:
-        """Every body's mass and rotational inertia times ``scale`` (B,), one value per seed (a
-        model error of the links' masses; the centres of mass stay).
+        """Every body's mass and rotational inertia times ``scale``: (B,), one value per seed, or
+        (B, L), one per seed and body (a model error of the links' masses; the centres of mass stay).
 
         Returns:
             a model whose ``mass``, ``com`` and ``inertia_com`` have a leading batch dimension B.
@@ -136,11 +136,15 @@ class ChainModel:
         if self.mass.dim() != 1:
             raise ValueError("with_mass_scale: the model already carries per-seed inertial parameters")
         scale = scale.to(self.mass)
-        if scale.dim() != 1 or not bool(torch.isfinite(scale).all()) or bool((scale <= 0).any()):
-            raise ValueError("with_mass_scale: one positive finite scale per seed")
+        bodies = self.mass.shape[0]
+        if scale.dim() not in (1, 2) or (scale.dim() == 2 and scale.shape[1] != bodies) \
+                or not bool(torch.isfinite(scale).all()) or bool((scale <= 0).any()):
+            raise ValueError(f"with_mass_scale: one positive finite scale per seed (B,), or per seed and body "
+                             f"(B, {bodies})")
         batch = scale.shape[0]
-        return dataclasses.replace(self, mass=self.mass * scale[:, None], com=self.com.expand(batch, -1, -1).clone(),
-                                   inertia_com=self.inertia_com * scale[:, None, None, None])
+        per_body = scale[:, None] if scale.dim() == 1 else scale  # (B, 1) or (B, L)
+        return dataclasses.replace(self, mass=self.mass * per_body, com=self.com.expand(batch, -1, -1).clone(),
+                                   inertia_com=self.inertia_com * per_body[:, :, None, None])
 
     def with_payload(self, payload_mass: torch.Tensor, position: torch.Tensor | None = None) -> ChainModel:
         """Add a point mass to the last body, one value per seed.

@@ -168,7 +168,8 @@ class RigidBodyRobot:
         return limits
 
     def with_mass_scale(self, scale: torch.Tensor) -> RigidBodyRobot:
-        """A robot whose links' masses and inertias are scaled per seed. scale: (B,)."""
+        """A robot whose links' masses and inertias are scaled per seed: scale (B,), or (B, L) per
+        seed and link."""
         return RigidBodyRobot(self.model.with_mass_scale(scale), self.chain, self.urdf_path, self.locked_joints)
 
     def with_payload(self, payload_mass: torch.Tensor, position: torch.Tensor | None = None) -> RigidBodyRobot:

@@ -135,7 +135,7 @@ def from_config(cfg: DictConfig) -> RunSpec:
     actuator, sensor = group_amounts(cfg, "actuator", ActuatorConfig), group_amounts(cfg, "sensor", SensorConfig)
     disturbance = group_amounts(cfg, "disturbance", DisturbanceConfig)
     # a bad metrics.* value is refused before any file is written
-    names = TrackingMetrics(**metrics, actuation=bool(actuator)).names()
+    names = TrackingMetrics(**metrics, actuation=bool(actuator), steady_from=0.0).names()
     if cfg.get("objective") is not None and cfg.objective not in names:  # (run.py's, for a sweeper)
         raise ConfigError(f"objective={cfg.objective!r} is not a metric a run reports; one of: {', '.join(names)}")
     grid = grid_of(cfg)

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import math
 import sys
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -41,6 +42,16 @@ def solved(spec: RunSpec) -> RunSpec:
         print(f"notice: the path's inverse kinematics took {time.perf_counter() - start:.1f} s", file=sys.stderr,
               flush=True)
     return spec
+
+
+def last_lap_start(spec: RunSpec) -> float | None:
+    """The time the path's last full lap of the run starts (the steady-state metrics' window):
+    the run's duration less the path's period; None for a path without one or a run shorter."""
+    period = getattr(spec.path, "period", None)
+    duration = spec.settings.duration
+    if period is None or not math.isfinite(period) or period > duration:
+        return None
+    return max(0.0, duration - period)
 
 
 def check(spec: RunSpec) -> RunSpec:
@@ -101,7 +112,7 @@ def _simulated(spec: RunSpec, loggers: dict, stop, progress: bool) -> Report:
         learning=spec.learning, record_every=record_every(spec.record_every, spec.settings.num_samples),
         observers=spec.observers,
         progress=Progress(_progress_label(spec), spec.settings.duration) if progress else None,
-        metrics=TrackingMetrics(**dict(spec.metrics)), stop=stop)
+        metrics=TrackingMetrics(**dict(spec.metrics), steady_from=last_lap_start(spec)), stop=stop)
     parts = tuple(SliceReport(part.label, dict(part.values), out.metrics, out.recording)
                   for part, out in zip(slices, outputs, strict=True))
     return Report(spec, parts, result)

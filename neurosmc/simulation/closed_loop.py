@@ -135,8 +135,9 @@ def deferring(stop):
 
 def compiled_plant_refusal(plant: Plant) -> str:
     """Why the compiled plant alone (``sim.backend=compiled``) cannot run a plant with continuous state."""
-    if plant.motor is not None:
-        return ("sim.backend=compiled compiles the plant alone, which does not carry the motor lag's state: "
+    if plant.motor is not None or plant.load is not None:
+        what = "the motor lag's" if plant.motor is not None else "an external torque's"
+        return (f"sim.backend=compiled compiles the plant alone, which does not carry {what} state: "
                 "sim.backend=eager runs it")
     return (f"sim.backend=compiled compiles the plant alone, which does not carry {type(plant.friction).__name__}'s "
             "state: sim.backend=fused fuses it, sim.backend=eager runs it")
@@ -209,6 +210,9 @@ def simulate(
     reference = reference.to(dtype=dtype, device=device)
     q = _initial_state(q0, batch, n, dtype, device)
     qd = _initial_state(torch.zeros(n) if qd0 is None else qd0, batch, n, dtype, device)
+    if plant.start is not None:  # each seed's own start off q0 (the plant's perturbation)
+        offset, velocity = (_initial_state(x, batch, n, dtype, device) for x in plant.start)
+        q, qd = q + offset, qd + velocity
     if not controller.uses_network:
         network = learning = None
     if component_state.declares_state(network):
@@ -241,7 +245,7 @@ def starting_state(controller, batch: int, n: int, dtype, device, given: dict[st
     parts = {"controller": controller}
     if plant is not None:
         parts.update(sensor=plant.sensor, friction=plant.friction, actuator=plant.actuator, motor=plant.motor,
-                     disturbance=plant.disturbance)
+                     disturbance=plant.disturbance, load=plant.load)
     declared = {key: value for kind, component in parts.items()
                 for key, value in component_state.declared_state(kind, component, batch, n, dtype, device).items()}
     if given is None:
@@ -353,7 +357,9 @@ def _run_eager(plant, reference, controller, settings, q, qd, network, learning,
                         plant.disturbance.white.sample(k).to(tau)
                     external, disturbed = plant.external_torque(torch.tensor(float(k), dtype=tau.dtype), tau, held,
                                                                 white)
-                    acting = tau if external is None else tau + external  # what the plant integrates
+                    # the external torque, held over the period with the arm after the motors (observers see
+                    # the state the sample started with, as the fused kernel shows it)
+                    loaded = held if external is None else {**held, "load.torque": external}
                     if observers:
                         norms = (None, None) if learning is None else learning.norms(out.params, out.memory)
                         sample = Sample(
@@ -364,7 +370,7 @@ def _run_eager(plant, reference, controller, settings, q, qd, network, learning,
                             state=held, saturated=saturated, external=external,
                             applied=None if plant.actuator is None else held.get("motor.torque", tau),
                             stability=None if gains is None else functools.partial(
-                                _stability, now, q, qd, reference.qdd[k], out, gains, held, acting),
+                                _stability, now, q, qd, reference.qdd[k], out, gains, loaded, tau),
                         )
                         for i, observer in enumerate(accumulators):
                             sums[i] = observer.accumulate(sums[i], sample)
@@ -375,9 +381,9 @@ def _run_eager(plant, reference, controller, settings, q, qd, network, learning,
                             observer.on_sample(sample)
                     period = integrate_changed if after else integrate
                     if continuous:
-                        q_next, qd_next, integrated = period(q, qd, acting, {k: held[k] for k in continuous})
+                        q_next, qd_next, integrated = period(q, qd, tau, {k: loaded[k] for k in continuous})
                     else:
-                        (q_next, qd_next), integrated = period(q, qd, acting), {}
+                        (q_next, qd_next), integrated = period(q, qd, tau), {}
                     q, qd, active, diverged_at, learned, held = advance(
                         q, qd, q_next, qd_next, active, diverged_at, k, settings.divergence_velocity,
                         learned_state(params, memory), learned_state(out.params, out.memory), held,

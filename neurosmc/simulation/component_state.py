@@ -39,8 +39,8 @@ from neurosmc.codegen.capture import Refusal
 Tensors = dict[str, torch.Tensor]
 
 # the components whose state the loop carries
-KINDS = ("controller", "sensor", "friction", "actuator", "motor", "disturbance")
-CONTINUOUS = ("friction", "motor")  # kinds whose state is integrated with the arm (its rates, not a new value)
+KINDS = ("controller", "sensor", "friction", "actuator", "motor", "disturbance", "load")
+CONTINUOUS = ("friction", "motor", "load")  # kinds whose state is integrated with the arm (its rates, not a new value)
 PROTOCOL = "docs/guide/components.md, 'Components with state'"  # where a refusal points
 
 

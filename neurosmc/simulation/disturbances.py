@@ -138,3 +138,13 @@ class Disturbance:
             angle = self.omega * self.dt * index + (0.0 if self.phase is None else self.phase)
             out = out + self.sine_amplitude * torch.sin(angle)
         return out
+
+
+class ExternalLoad:
+    """The sample's τ_ext as the plant integrates it: a continuous state of kind ``load`` with rate
+    zero over the control period (set at each sample), added to the motors' torque after their
+    lag, so that an external torque never passes through the drives
+    (:meth:`neurosmc.simulation.Plant.net_torque_and_rates`)."""
+
+    def initial_state(self, batch: int, n: int, dtype: torch.dtype, device) -> dict[str, torch.Tensor]:
+        return {"torque": torch.zeros(batch, n, dtype=dtype, device=device)}

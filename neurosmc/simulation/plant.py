@@ -9,6 +9,7 @@ import math
 import torch
 
 from neurosmc.robot import JointFriction, RigidBodyRobot, dynamics
+from neurosmc.simulation.disturbances import ExternalLoad
 
 
 @dataclasses.dataclass(frozen=True)
@@ -38,11 +39,13 @@ class Plant:
             lag), or None for the ideal actuator (the commanded torque acts at once).
         disturbance: external joint torques
             (:class:`~neurosmc.simulation.disturbances.Disturbance`: a step, an impulse, a
-            sinusoid), or None for none.
+            sinusoid, band-limited noise), or None for none.
+        start: (offset, velocity), (B, n) each: every seed starts at q0 + offset with q̇0 +
+            velocity (a start off the path: an initial error), or None.
     """
 
     def __init__(self, robot: RigidBodyRobot, friction: JointFriction | None = None,
-                 change: PlantChange | None = None, sensor=None, actuator=None, disturbance=None):
+                 change: PlantChange | None = None, sensor=None, actuator=None, disturbance=None, start=None):
         if change is not None and change.robot.n_joints != robot.n_joints:
             raise ValueError("a plant change keeps the arm's joints")
         if sensor is not None and sensor.n != robot.n_joints:
@@ -57,6 +60,8 @@ class Plant:
         if disturbance is not None and disturbance.n != robot.n_joints:
             raise ValueError(f"a disturbance of {disturbance.n} joints on a {robot.n_joints}-joint arm")
         self.disturbance = None if disturbance is None or disturbance.off else disturbance
+        self.load = None if self.disturbance is None else ExternalLoad()  # τ_ext as the plant integrates it
+        self.start = start
 
     def external_torque(self, index: torch.Tensor, like: torch.Tensor, state: dict | None = None,
                         white: torch.Tensor | None = None):
@@ -157,6 +162,10 @@ class Plant:
         if self.motor is not None:  # the applied torque is the lag's state, its rate from the torque held
             tau, motor_rates = self.motor(tau, component_state.of_kind(state or {}, "motor"))
             motor_rates = {f"motor.{k}": v for k, v in motor_rates.items()}
+        load = component_state.of_kind(state or {}, "load")
+        if load:  # the sample's external torque, after the motors, held over the period (rate 0)
+            tau = tau + load["torque"]
+            motor_rates["load.torque"] = torch.zeros_like(load["torque"])
         given = component_state.of_kind(state or {}, "friction")
         if not given:
             return self.net_torque(q, qd, tau), motor_rates

@@ -31,6 +31,11 @@ class FigureEight:
         self.tilt = float(tilt)
         self.angular_rate = float(angular_rate)
 
+
+    @property
+    def period(self) -> float:
+        """Seconds a lap of the path takes: 2π / ω."""
+        return 2.0 * math.pi / abs(self.angular_rate) if self.angular_rate else math.inf
     def _frame(self, t: torch.Tensor):
         u, v = tilted_plane_axes(self.tilt, t)
         return u, v, self.angular_rate * t[:, None]

@@ -36,6 +36,11 @@ class SlantedCircle:
         self.tilt = float(tilt)
         self.angular_rate = float(angular_rate)
 
+
+    @property
+    def period(self) -> float:
+        """Seconds a lap of the path takes: 2π / ω."""
+        return 2.0 * math.pi / abs(self.angular_rate) if self.angular_rate else math.inf
     def _axes(self, t: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor]:
         return tilted_plane_axes(self.tilt, t)
 

@@ -104,10 +104,8 @@ class KernelCode:
 
     @property
     def _driving(self) -> str:
-        """The value the plant integrates: with an external torque the sum (``acting``), else the
-        actuator's drive (out of its per-sample stages), else the controller's torque."""
-        if "external" in self.components.captured:
-            return "acting"
+        """The torque the plant integrates: the actuator's drive (out of its per-sample stages), else
+        the controller's (an external torque is the plant's continuous state ``load.torque``)."""
         return "drive" if "actuated" in self.components.captured else "tau"
 
     # --- lowering ----------------------------------------------------------------------------
@@ -308,9 +306,7 @@ class KernelCode:
             disturbed = self.lower(f, "external", lambda key: white if key == "white" else given[key])
             external = disturbed["external"]
             values.set("external", external)
-            driving = values.get("drive" if driven else "tau")
-            values.set("acting", array_of([a + b for a, b in zip(driving.reshape(-1), external.reshape(-1),
-                                                                  strict=True)], (1, n)))
+            state = {**state, "load.torque": external}  # held over the period with the arm, after the motors
         for key in ("q", "qd", "active", "qdd_d", *(f"{obs.STATE_FIELD}.{name}" for name in carried)):
             values.set(key, given[key])
         # the plant's q̈ at the sample: from the integration's first stage after it, a call of its own before
