@@ -440,10 +440,69 @@ def grid_section(seeds: int, repeats: int, echo=print) -> dict:
             "rows": rows}
 
 
+REAL_ARM = ["experiment=real_arm", "disturbance.step_time=0.5"]  # every option on; its load step within a 1 s run
+OTHER_AMOUNTS = ["actuator.effort=[150,100,50]", "actuator.delay=1", "actuator.time_constant=0.0008",
+                 "sensor.counts_per_revolution=32768", "disturbance.noise_std=1.0", "disturbance.step_time=0.3"]
+PLANT_GRID = {"actuator.effort": [40, 80, 120, 200], "actuator.delay": [0, 1, 2]}
+
+
+def plant_section(batch_sizes: list[int], repeats: int, grid_seeds: int, echo=print) -> dict:
+    """The paper's neuro-SMC as run.py runs it (metrics and the figures' recorder, fused) on the ideal
+    plant and with every option of ``experiment=real_arm`` on, side by side at each batch size
+    (alternating, 1 s simulated, the loop's own time); whether a change of the real arm's amounts
+    alone builds a kernel; and a saturation x delay grid (:data:`PLANT_GRID`) on the real arm in
+    one batch against each cell run on its own."""
+    from neurosmc.run import from_overrides, run
+
+    base = ["sim.duration=1", "logger=none", "figures=false"]
+    rows = []
+    for batch in batch_sizes:
+        specs = {"ideal plant": from_overrides([*base, f"sim.num_seeds={batch}"]),
+                 "real arm": from_overrides([*base, *REAL_ARM, f"sim.num_seeds={batch}"])}
+        rates: dict[str, list[float]] = {label: [] for label in specs}
+        for rep in range(repeats + 1):  # the first round builds the kernels
+            for label in specs if rep % 2 else list(specs)[::-1]:
+                report = run(specs[label], progress=False)
+                assert report.execution["path"] == "fused", (label, report.execution)
+                if rep:
+                    rates[label].append(specs[label].settings.num_samples * batch
+                                        / report.slices[0].metrics["wall_time_s"])
+        ratios = [real / ideal for ideal, real in zip(rates["ideal plant"], rates["real arm"], strict=True)]
+        for label in specs:
+            rows.append({"kind": "rate", "batch": batch, "variant": label,
+                         "samples_per_s": statistics.median(rates[label]),
+                         "ratio_to_ideal": 1.0 if label == "ideal plant" else statistics.median(ratios)})
+            echo(f"  B={batch:<6} {label:<12} {rows[-1]['samples_per_s']:.3g} samples/s "
+                 f"({100 * rows[-1]['ratio_to_ideal']:.0f}% of the ideal plant's)")
+    other = run(from_overrides([*base, *REAL_ARM, *OTHER_AMOUNTS, f"sim.num_seeds={batch_sizes[0]}"]), progress=False)
+    rows.append({"kind": "rebuild", "variant": "real arm, other amounts", "kernel": other.execution["kernel"]})
+    echo(f"  real arm with other amounts: kernel {other.execution['kernel']}")
+    literal = "{" + ", ".join(f"{k}: [{', '.join(map(str, v))}]" for k, v in PLANT_GRID.items()) + "}"
+    start = time.perf_counter()
+    grid = run(from_overrides([*base, *REAL_ARM, f"sim.num_seeds={grid_seeds}", f"grid={literal}"]), progress=False)
+    grid_wall = time.perf_counter() - start
+    worst, alone_wall = 0.0, 0.0
+    for cell in grid.slices:
+        start = time.perf_counter()
+        alone = run(from_overrides([*base, *REAL_ARM, f"sim.num_seeds={grid_seeds}",
+                                    *(f"{key}={value}" for key, value in cell.values.items())]), progress=False)
+        alone_wall += time.perf_counter() - start
+        for key in ("rms_joint_error", "saturated_fraction"):
+            a, b = (torch.tensor(x.metrics[key]["per_seed"], dtype=torch.float64) for x in (cell, alone.slices[0]))
+            worst = max(worst, float(((a - b).abs() / b.abs().clamp_min(1e-12)).max()))
+    rows.append({"kind": "grid", "variant": "grid", "cells": len(grid.slices), "seeds": grid_seeds,
+                 "wall_s": grid_wall, "separate_wall_s": alone_wall, "max_relative_difference": worst})
+    echo(f"  grid of {len(grid.slices)} cells x {grid_seeds} seeds: {grid_wall:.1f} s in one batch, "
+         f"{alone_wall:.1f} s cell by cell, cells equal to their own runs to {worst:.1e}")
+    return {"section": "plant", "setup": {"batch_sizes": batch_sizes, "repeats": repeats, "duration_s": 1.0,
+                                          "real_arm": REAL_ARM, "grid": PLANT_GRID, "grid_seeds": grid_seeds},
+            "rows": rows}
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--section", choices=["throughput", "logging", "monitors", "constants", "memory", "networks",
-                                              "reproduce", "grid", "all"], default="all")
+                                              "reproduce", "grid", "plant", "all"], default="all")
     parser.add_argument("--network-seeds", type=int, default=1024, help="networks: seeds of each run")
     parser.add_argument("--network-seconds", type=float, default=3.0,
                         help="networks: about how long each timed run takes (its samples follow)")
@@ -523,6 +582,10 @@ def main(argv: list[str] | None = None) -> int:
     if args.section in ("grid", "all"):
         print(f"grid: run.py grid= against --multirun, {args.num_seeds} seeds a cell", flush=True)
         results.append(grid_section(args.num_seeds, min(args.repeats, 3), echo=lambda line: print(line, flush=True)))
+    if args.section in ("plant", "all"):
+        print("plant: the ideal plant against the real arm's, fused, side by side", flush=True)
+        results.append(plant_section([1024, 16384], min(args.repeats, 3), args.num_seeds,
+                                     echo=lambda line: print(line, flush=True)))
     text = "\n".join(to_markdown(r) for r in results)
     print(text)
     args.out.mkdir(parents=True, exist_ok=True)

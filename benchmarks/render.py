@@ -103,6 +103,26 @@ def reproduce_markdown(result: dict) -> str:
             f"**{span}** with its kernels cached; {first[0]:.1f} s for the first run, which builds them.\n")
 
 
+def plant_markdown(result: dict) -> str:
+    setup, rows = result["setup"], result["rows"]
+    lines = [f"### plant (the paper's neuro-SMC as run.py runs it, fused, {setup['duration_s']:g} s simulated; "
+             f"the real arm: {' '.join(setup['real_arm'])})", "",
+             "| B | ideal plant (samples/s) | real arm (samples/s) | real arm / ideal |", "|---|---|---|---|"]
+    for batch in setup["batch_sizes"]:
+        ideal, real = (next(r for r in rows if r["kind"] == "rate" and r["batch"] == batch and r["variant"] == v)
+                       for v in ("ideal plant", "real arm"))
+        lines.append(f"| {batch} | {ideal['samples_per_s']:.3g} | {real['samples_per_s']:.3g} | "
+                     f"{100 * real['ratio_to_ideal']:.0f}% |")
+    rebuild = next(r for r in rows if r["kind"] == "rebuild")
+    grid = next(r for r in rows if r["kind"] == "grid")
+    keys = " x ".join(f"{k} ({len(v)})" for k, v in setup["grid"].items())
+    lines += ["", f"The real arm with other amounts of every option: its kernel {rebuild['kernel']}. A grid of "
+              f"{keys} on the real arm, {grid['cells']} cells x {grid['seeds']} seeds in one batch: "
+              f"{grid['wall_s']:.1f} s against {grid['separate_wall_s']:.1f} s cell by cell, every cell's per-seed "
+              f"errors and saturated fractions equal to its own run's to {grid['max_relative_difference']:.1e}."]
+    return "\n".join(lines) + "\n"
+
+
 def to_markdown(result: dict) -> str:
     if result["section"] == "reproduce":
         return reproduce_markdown(result)
@@ -114,6 +134,8 @@ def to_markdown(result: dict) -> str:
         return networks_markdown(result)
     if result["section"] == "grid":
         return grid_markdown(result)
+    if result["section"] == "plant":
+        return plant_markdown(result)
     setup = ", ".join(f"{k}={v}" for k, v in result["setup"].items())
     lines = [f"### {result['section']} ({setup})", "", "| variant | median wall time (s) | overhead |", "|---|---|---|"]
     for row in result["rows"]:

@@ -36,13 +36,13 @@ def _check_stat(stat: dict, num_seeds: int, width: int | None):
         assert all(len(row) == width for row in stat["per_seed"])
 
 
-def _check_run_metrics(doc: dict, num_seeds: int):
+def _check_run_metrics(doc: dict, num_seeds: int, joints: int = 3):
     assert doc["num_seeds"] == num_seeds and doc["diverged"] == 0
-    _check_stat(doc["rms_joint_error"], num_seeds, 3)
+    _check_stat(doc["rms_joint_error"], num_seeds, joints)
     _check_stat(doc["rms_cartesian_error"], num_seeds, None)
     _check_stat(doc["max_cartesian_error"], num_seeds, None)
-    _check_stat(doc["max_abs_torque"], num_seeds, 3)
-    _check_stat(doc["chattering"], num_seeds, 3)
+    _check_stat(doc["max_abs_torque"], num_seeds, joints)
+    _check_stat(doc["chattering"], num_seeds, joints)
     assert doc["wall_time_s"] > 0
     assert doc["max_cartesian_error"]["mean"] >= doc["rms_cartesian_error"]["mean"]
 
@@ -230,11 +230,13 @@ ONLY_A_SWEEP = {"architectures", "baselines", "chattering", "learning_rule", "re
                                               if p.stem not in ONLY_A_SWEEP))
 def test_every_experiment_file_runs(tmp_path, experiment):
     out = tmp_path / experiment
-    proc = _run("run.py", out, f"experiment={experiment}", *TINY, "figures=false")
+    within = ["disturbance.step_time=0.01"] if experiment == "real_arm" else []  # (its load step at 5 s: past
+    # a tiny run, and refused as such)
+    proc = _run("run.py", out, f"experiment={experiment}", *TINY, "figures=false", *within)
     assert proc.returncode == 0, proc.stderr
     doc = json.loads((out / "metrics.json").read_text())
     for run in doc.get("cells", [doc]):  # a study's grid: each cell a run's metrics
-        _check_run_metrics(run, 3)
+        _check_run_metrics(run, 3, 7 if experiment == "panda_real" else 3)
 
 
 @pytest.mark.parametrize("overrides", [["robot=panda"], ["robot=panda", "trajectory=joint_sinusoid",

@@ -896,3 +896,27 @@ def test_ordinary_single_seed_modules_chosen_by_config_run_fused_as_eager(paper_
         assert learned_parameters(start) == 9 * 8 + 8 + 2 * 8 + 8 * 8 + 8 + 8 * 3 + 3
     weights = next(iter(first.values()))
     assert (weights[0] != weights[1]).any()  # seeds initialised apart
+
+
+def test_a_shared_tensor_whose_length_is_the_batchs_stays_shared_beside_a_per_seed_one(paper_arm, reference):
+    """A controller holding per-seed gains (B, 1) and a shared per-joint offset (n,) with n = B = 3:
+    the capture makes the gains per seed and keeps the offset whole (read one entry per seed, it
+    would give each seed another torque), fused equal to eager."""
+    import dataclasses as dc
+
+    class _OffsetSMC(SlidingModeController):
+        def __init__(self, offset, **kwargs):
+            super().__init__(**kwargs)
+            self.offset = offset
+
+        def __call__(self, e, ed, **kwargs):
+            out = super().__call__(e, ed, **kwargs)
+            return dc.replace(out, tau=out.tau + self.offset)
+
+    controller = _OffsetSMC(torch.tensor([5.0, -3.0, 2.0], dtype=torch.float64),
+                            Ks=torch.tensor([[100.0], [60.0], [80.0]], dtype=torch.float64))
+    settings = SimulationSettings(dt=1e-3, duration=0.05)
+    runs = [simulate(Plant(paper_arm, JointFriction()), reference, controller, dataclasses.replace(settings, backend=b),
+                     torch.tensor(PAPER_Q0), batch=3) for b in ("fused", "eager")]
+    assert runs[0].path == "fused"
+    assert_round_off(runs[0].q, runs[1].q, 1e-11, "q")

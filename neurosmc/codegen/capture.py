@@ -11,9 +11,10 @@ one-seed slices while tracing:
   which must have the seed dimension B first;
 - any other tensor a component holds (an attribute, or inside a list, tuple, dict or dataclass it
   holds: a plain class's per-seed gains, a cache of them) whose leading size is B, when the code
-  needs them to be per seed: its outputs for one seed's inputs would otherwise have B rows (or it
-  fails on them). Such tensors with a leading size that only happens to be B (a (3, 3) matrix in a
-  3-seed run) stay constants of the graph.
+  needs it to be per seed: its outputs for one seed's inputs would otherwise have B rows (or it
+  fails on them). Each such tensor is decided on its own (a capture without it), so one with a
+  leading size that only happens to be B (a (3, 3) matrix, or a shared per-joint (3,), in a 3-seed
+  run) stays a constant of the graph beside per-seed ones.
 
 Every output is then checked to be one seed's (leading size 1), so a kernel never mixes seeds: a
 component whose outputs are not is refused with its name (:class:`CaptureError`). Any other tensor
@@ -130,9 +131,18 @@ def capture(function: Callable[..., Mapping[str, torch.Tensor | None]], argument
         if not held:
             raise
         try:
-            return _capture(function, arguments, modules, component, held, eager)
+            captured = _capture(function, arguments, modules, component, held, eager)
         except CaptureError:
             raise plain from None
+        # per seed only what the code needs per seed: a tensor whose leading size only happens to be B
+        # (a shared (n,) where n = B) stays a constant where the outputs are still one seed's without it
+        for name in list(held):
+            fewer = {key: place for key, place in held.items() if key != name}
+            try:
+                captured, held = _capture(function, arguments, modules, component, fewer, eager), fewer
+            except (CaptureError, Refusal):  # its outputs (or a state it returns) are then not one seed's
+                continue
+        return captured
 
 
 def _capture(function, arguments, modules, component, held: Mapping[str, _Place], eager=None) -> Captured:
