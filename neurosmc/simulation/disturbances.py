@@ -87,10 +87,12 @@ class Disturbance:
         self.step_amplitude = _amplitude("step_amplitude", step_amplitude, n, batch)
         self.impulse = _amplitude("impulse", impulse, n, batch)
         self.sine_amplitude = _amplitude("sine_amplitude", sine_amplitude, n, batch)
-        # the first control sample at or after each time (as a payload step's)
-        self.step_sample = float(max(0, math.ceil(step_time / self.dt - 1e-9)))
-        self.impulse_sample = float(max(0, math.ceil(impulse_time / self.dt - 1e-9)))
-        self.omega = 2.0 * math.pi * float(sine_frequency)
+        # the first control sample at or after each time (as a payload step's); numbers held as tensors
+        # are the fused kernel's data, so a change of them builds no kernel
+        self.step_sample = torch.tensor(float(max(0, math.ceil(step_time / self.dt - 1e-9))), dtype=torch.float64)
+        self.impulse_sample = torch.tensor(float(max(0, math.ceil(impulse_time / self.dt - 1e-9))),
+                                           dtype=torch.float64)
+        self.angle_per_sample = torch.tensor(2.0 * math.pi * float(sine_frequency) * self.dt, dtype=torch.float64)
         self.phase = None
         if sine_random_phase:
             self.phase = torch.stack([2.0 * math.pi * torch.rand(
@@ -101,7 +103,8 @@ class Disturbance:
             raise ValueError(f"disturbance.noise_std must be a non-negative number per joint, got {noise.tolist()}")
         self.noisy = bool((noise > 0).any())
         keep = math.exp(-2.0 * math.pi * float(noise_bandwidth) * self.dt)
-        self.keep, self.drive = keep, math.sqrt(1.0 - keep * keep) * noise  # α and √(1 − α²) σ
+        self.keep = torch.tensor(keep, dtype=torch.float64)
+        self.drive = math.sqrt(1.0 - keep * keep) * noise  # α and √(1 − α²) σ
         self.white = WhiteNoise(seeds, n, _NOISE_STREAM) if self.noisy else None
         self.stepped = bool((self.step_amplitude != 0).any())
         self.pulsed = bool((self.impulse != 0).any())
@@ -122,7 +125,7 @@ class Disturbance:
         torque = self.torque(index)
         if not self.noisy:
             return torque, {}
-        noise = self.keep * state["noise"] + self.drive.to(white) * white
+        noise = self.keep.to(white) * state["noise"] + self.drive.to(white) * white
         return torque + noise, {"noise": noise}
 
     def torque(self, index: torch.Tensor) -> torch.Tensor:
@@ -131,11 +134,11 @@ class Disturbance:
         like = self.step_amplitude
         out = torch.zeros_like(like)
         if self.stepped:
-            out = out + (index >= self.step_sample).to(like.dtype) * self.step_amplitude
+            out = out + (index >= self.step_sample.to(index)).to(like.dtype) * self.step_amplitude
         if self.pulsed:
-            out = out + (index == self.impulse_sample).to(like.dtype) * (self.impulse / self.dt)
+            out = out + (index == self.impulse_sample.to(index)).to(like.dtype) * (self.impulse / self.dt)
         if self.periodic:
-            angle = self.omega * self.dt * index + (0.0 if self.phase is None else self.phase)
+            angle = self.angle_per_sample.to(index) * index + (0.0 if self.phase is None else self.phase)
             out = out + self.sine_amplitude * torch.sin(angle)
         return out
 

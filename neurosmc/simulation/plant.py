@@ -79,10 +79,19 @@ class Plant:
     def noise_sources(self) -> list[tuple[str, object]]:
         """The plant's seeded noise streams in channel order: the sensor's (2n channels), then the
         disturbance's (n), those it has."""
-        sources = [("sensor", self.sensor)]
+        sources = [("sensor", self.sensor if self.noisy_sensor else None)]
         if self.disturbance is not None:
             sources.append(("disturbance", self.disturbance.white))
         return [(name, source) for name, source in sources if source is not None]
+
+    @property
+    def noisy_sensor(self) -> bool:
+        """Whether the sensor adds Gaussian noise (an encoder may add none: its noise is zeros, not
+        drawn)."""
+        if self.sensor is None:
+            return False
+        return not (isinstance(self.sensor.q_std, float) and isinstance(self.sensor.qd_std, float)
+                    and self.sensor.q_std == 0.0 and self.sensor.qd_std == 0.0)
 
     def noise_block(self, first: int, count: int) -> torch.Tensor:
         """Every noise stream's numbers for samples first .. first + count − 1, channels stacked in
@@ -110,7 +119,8 @@ class Plant:
         noise of sample k, and the sensor's new state (:meth:`sense`). (B, n), (B, n), dict."""
         if self.sensor is None:
             return q, qd, {}
-        return self.sense(q, qd, self.sensor.sample(k).to(q), state)
+        noise = self.sensor.sample(k).to(q) if self.noisy_sensor else q.new_zeros(q.shape[0], 2 * q.shape[1])
+        return self.sense(q, qd, noise, state)
 
     def sense(self, q: torch.Tensor, qd: torch.Tensor, noise: torch.Tensor, state: dict | None = None):
         """The sensor's measurement model given a sample's noise (B, 2n): its ``corrupted(q, qd,

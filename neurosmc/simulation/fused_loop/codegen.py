@@ -283,8 +283,8 @@ class KernelCode:
             return [f.emit(f"V::loadu(noise + ((k - first) * {width} + {first + i}) * padded + b)")
                     for i in range(count)]
 
-        if "sensor" in streams:
-            noise = noise_of("sensor")
+        if spec.plant.sensor is not None:  # its noise from the block, or zeros where it draws none
+            noise = noise_of("sensor") if "sensor" in streams else [0.0] * (2 * n)
             given_noise = {"q": state["q"], "qd": state["qd"], "noise": array_of(noise, (1, 2 * n)),
                            **{key: given[key] for key in carried if component_state.kind_of(key) == "sensor"}}
             seen = self.lower(f, "measured", given_noise.__getitem__)
