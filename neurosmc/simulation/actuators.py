@@ -25,6 +25,8 @@ import math
 
 import torch
 
+from neurosmc.simulation.delay_line import DelayLine
+
 Amount = float | torch.Tensor
 
 
@@ -76,20 +78,8 @@ class Actuator:
         if bool(lagged.any()) and not bool(lagged.all()):
             raise ValueError("actuator.time_constant must be positive on every joint or zero on every joint (no lag)")
         self.motor = MotorLag(self.time_constant) if bool(lagged.all()) else None
-        delays = torch.as_tensor(delay).detach().cpu()
-        if delays.dtype.is_floating_point:
-            if not bool(torch.isfinite(delays).all()) or bool((delays != delays.round()).any()):
-                raise ValueError(f"actuator.delay must be a whole number of control samples, got {delays.tolist()}")
-            delays = delays.to(torch.int64)
-        if delays.dim() == 2 and delays.shape[1] == 1:  # (B, 1): a grid's number per seed
-            delays = delays.reshape(-1)
-        if delays.dim() > 1 or bool((delays < 0).any()):
-            raise ValueError(f"actuator.delay must be a non-negative whole number of samples, got {delays.tolist()}")
-        self.delay = delays
-        self.longest_delay = int(delays.max()) if delays.numel() else 0
-        # a delay per seed: which entry of the line each seed takes, one-hot (B, D + 1), as numbers
-        self.pick = None if delays.dim() == 0 else (
-            torch.arange(self.longest_delay + 1)[None, :] == delays[:, None]).to(torch.float64)
+        self.line = DelayLine("actuator.delay", delay)
+        self.longest_delay = self.line.longest
         self.limited_rate = bool(torch.isfinite(self.rate_limit).any())
         self.saturated = bool(torch.isfinite(self.effort).any())
 
@@ -105,7 +95,7 @@ class Actuator:
         (``last``, for the rate limit), zero: nothing commanded before the run."""
         state = {}
         if self.longest_delay:
-            state["queue"] = torch.zeros(batch, self.longest_delay, n, dtype=dtype, device=device)
+            state["queue"] = self.line.initial(batch, n, dtype, device)
         if self.limited_rate:
             state["last"] = torch.zeros(batch, n, dtype=dtype, device=device)
         return state
@@ -117,13 +107,7 @@ class Actuator:
         new = {}
         out = tau
         if self.longest_delay:
-            queue = state["queue"]  # queue[:, j] was commanded j + 1 samples ago
-            line = torch.cat([tau.unsqueeze(1), queue], 1)  # line[:, j]: commanded j samples ago
-            if self.pick is None:
-                out = line[:, int(self.delay)]
-            else:  # per seed: a one-hot choice along the line (the same arithmetic for every seed)
-                out = (self.pick.to(tau).unsqueeze(-1) * line).sum(1)
-            new["queue"] = line[:, :-1]
+            out, new["queue"] = self.line.step(tau, state["queue"])  # queue[:, j]: commanded j + 1 samples ago
         if self.limited_rate:
             step = (self.rate_limit * self.dt).to(tau)
             last = state["last"]

@@ -355,8 +355,8 @@ def _run_eager(plant, reference, controller, settings, q, qd, network, learning,
                     tau, saturated, driven = plant.actuated(out.control.tau, held)  # delay, rate limit, saturation
                     white = None if plant.disturbance is None or plant.disturbance.white is None else \
                         plant.disturbance.white.sample(k).to(tau)
-                    external, disturbed = plant.external_torque(torch.tensor(float(k), dtype=tau.dtype), tau, held,
-                                                                white)
+                    external, disturbed = (None, {}) if plant.disturbance is None else plant.external_torque(
+                        torch.tensor(float(k), dtype=tau.dtype), tau, held, white)
                     # the external torque, held over the period with the arm after the motors (observers see
                     # the state the sample started with, as the fused kernel shows it)
                     loaded = held if external is None else {**held, "load.torque": external}

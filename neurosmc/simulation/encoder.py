@@ -30,6 +30,7 @@ from collections.abc import Sequence
 
 import torch
 
+from neurosmc.simulation.delay_line import DelayLine
 from neurosmc.simulation.sensor_noise import SensorNoise
 
 _BIAS_STREAM = 5_000_011  # offset of the bias draws from the network's, the perturbations' and the noise's
@@ -95,19 +96,8 @@ class Encoder(SensorNoise):
         if cutoff is not None and velocity != "differenced":
             raise ValueError("sensor.velocity_cutoff filters the differenced velocity: set sensor.velocity=differenced")
         self.keep = None if cutoff is None else torch.exp(-2.0 * math.pi * cutoff * self.dt)  # α
-        delays = torch.as_tensor(delay).detach().cpu()
-        if delays.dtype.is_floating_point:
-            if not bool(torch.isfinite(delays).all()) or bool((delays != delays.round()).any()):
-                raise ValueError(f"sensor.delay must be a whole number of control samples, got {delays.tolist()}")
-            delays = delays.to(torch.int64)
-        if delays.dim() == 2 and delays.shape[1] == 1:
-            delays = delays.reshape(-1)
-        if delays.dim() > 1 or bool((delays < 0).any()) or (delays.dim() == 1 and delays.shape[0] != batch):
-            raise ValueError(f"sensor.delay must be a non-negative whole number of samples (or one per seed), got "
-                             f"{delays.tolist()}")
-        self.delay, self.longest_delay = delays, int(delays.max()) if delays.numel() else 0
-        self.pick = None if delays.dim() == 0 else (
-            torch.arange(self.longest_delay + 1)[None, :] == delays[:, None]).to(torch.float64)
+        self.line = DelayLine("sensor.delay", delay, batch)
+        self.longest_delay = self.line.longest
 
     @property
     def stateful(self) -> bool:
@@ -124,7 +114,7 @@ class Encoder(SensorNoise):
             state["q_last"] = torch.zeros(batch, n, dtype=dtype, device=device)
             state["velocity"] = torch.zeros(batch, n, dtype=dtype, device=device)
         if self.longest_delay:
-            state["line"] = torch.zeros(batch, self.longest_delay, 2 * n, dtype=dtype, device=device)
+            state["line"] = self.line.initial(batch, 2 * n, dtype, device)
         return state
 
     def corrupted(self, q: torch.Tensor, qd: torch.Tensor, noise: torch.Tensor, state: dict | None = None):
@@ -149,13 +139,12 @@ class Encoder(SensorNoise):
             qd_m = qd + noise[:, self.n:]
         if self.longest_delay:
             now = torch.cat([q_m, qd_m], 1)  # (B, 2n)
+            # before a first sample, the line holds it (no earlier measurement exists)
             line = primed.unsqueeze(-1) * state["line"] + (1.0 - primed.unsqueeze(-1)) * now.unsqueeze(1)
-            full = torch.cat([now.unsqueeze(1), line], 1)  # full[:, j]: measured j samples ago
-            seen = full[:, int(self.delay)] if self.pick is None else (self.pick.to(q).unsqueeze(-1) * full).sum(1)
-            new["line"] = full[:, :-1]
+            seen, new["line"] = self.line.step(now, line)
             q_m, qd_m = seen[:, : self.n], seen[:, self.n:]
         return q_m, qd_m, new
 
     def __repr__(self) -> str:
-        return (f"Encoder(velocity={self.velocity}, delay={self.delay.tolist()}, quantised={self.count is not None}, "
-                f"biased={self.bias is not None}, seeds={self.batch})")
+        return (f"Encoder(velocity={self.velocity}, delay={self.line.delay.tolist()}, "
+                f"quantised={self.count is not None}, biased={self.bias is not None}, seeds={self.batch})")
