@@ -141,8 +141,7 @@ class RunSpec:
         if not self.disturbance:
             return None
         whole, batch = len(self.batch_seeds()), len(seeds)
-        amounts = {key: value[:batch] if isinstance(value, torch.Tensor) and value.dim() == 2
-                   and value.shape[0] == whole else value for key, value in self.disturbance.items()}
+        amounts = {key: _cut(value, batch, whole) for key, value in self.disturbance.items()}
         return Disturbance(list(seeds), self.robot.n_joints, self.settings.dt, self.settings.duration, **amounts)
 
     def encoder_for(self, seeds: Sequence[int]) -> Encoder | None:
@@ -150,14 +149,11 @@ class RunSpec:
         the perturbation's; amounts per seed of the whole batch cut to the first ``len(seeds)``."""
         if not self.sensor:
             return None
-        batch = len(seeds)
-
-        def first(value):
-            return value[:batch] if isinstance(value, torch.Tensor) and value.dim() >= 1 and value.shape[0] > batch \
-                and value.shape[0] == len(self.batch_seeds()) else value
-
-        amounts = {key: first(value) for key, value in self.sensor.items()}
-        noise = {key: first(self.perturbation.get(f"sensor_noise_{key}", 0.0)) for key in ("q", "qd")}
+        whole, batch = len(self.batch_seeds()), len(seeds)
+        amounts = {key: _cut(value, batch, whole, (1, 2) if key == "delay" else (2,))
+                   for key, value in self.sensor.items()}
+        noise = {key: _cut(self.perturbation.get(f"sensor_noise_{key}", 0.0), batch, whole, (1,))
+                 for key in ("q", "qd")}
         return Encoder(list(seeds), self.robot.n_joints, self.settings.dt, q_std=noise["q"], qd_std=noise["qd"],
                        **amounts)
 
@@ -166,15 +162,14 @@ class RunSpec:
         batch are cut to the first ``batch`` (the one-seed check's)."""
         if not self.actuator:
             return None
-        amounts = {}
+        whole, amounts = len(self.batch_seeds()), {}
         for key, value in self.actuator.items():
             if isinstance(value, str) and key == "effort" and value == "urdf":
                 value = self.robot.effort_limits()
             elif isinstance(value, str):
                 raise ValueError(f"actuator.{key} must be a number or one per joint, got {value!r}"
                                  + (" (or urdf: the URDF's effort limits)" if key == "effort" else ""))
-            per_seed = isinstance(value, torch.Tensor) and value.dim() >= 1 and (key == "delay" or value.dim() == 2)
-            amounts[key] = value[:batch] if per_seed else value
+            amounts[key] = _cut(value, batch, whole, (1, 2) if key == "delay" else (2,))
         return Actuator(self.robot.n_joints, self.settings.dt, **amounts)
 
     def solved(self) -> RunSpec:
@@ -201,3 +196,12 @@ class RunSpec:
 
 
 REFERENCE_INPUTS = {"robot", "path", "settings", "q0", "singular_tolerance"}
+
+
+def _cut(value, batch: int, whole: int, dims: tuple[int, ...] = (2,)):
+    """An amount per seed of the whole batch (a tensor of one of ``dims`` dimensions and ``whole``
+    rows: a grid's (B, 1) or (B, n), a delay's or a perturbation's (B,)) cut to its first ``batch``
+    rows; any other amount (a number, one per joint) as it is."""
+    if isinstance(value, torch.Tensor) and value.dim() in dims and value.shape[0] == whole:
+        return value[:batch]
+    return value
