@@ -58,6 +58,7 @@ hydra:
       metrics.*            settle_time, on_track_threshold, stability, sliding_band
       perturbation.*       per-seed plant and sensor perturbations (the group's keys), off by default
       actuator.*           delay (samples), rate_limit (N·m/s), effort (N·m or urdf), time_constant (s): off by default
+      learning.torque=commanded  applied: the network learns from the part of v actuator.effort lets through
       sensor.*             bias_std (rad), counts_per_revolution, velocity (exact|differenced), velocity_cutoff (Hz),
                            delay (samples): off by default; the noise is perturbation.sensor_noise_q/qd
       disturbance.*        step_amplitude/step_time, impulse/impulse_time, sine_amplitude/sine_frequency/

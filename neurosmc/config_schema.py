@@ -224,6 +224,7 @@ class MomentumLearningConfig:
     _target_: str = "neurosmc.learning.MomentumFeedbackLearning"
     learning_rate: float = of(MomentumFeedbackLearning, "learning_rate")
     momentum: float = of(MomentumFeedbackLearning, "momentum")
+    torque: str = of(MomentumFeedbackLearning, "torque")  # commanded | applied: v less the actuator's cut
 
 
 @dataclasses.dataclass

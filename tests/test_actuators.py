@@ -13,9 +13,12 @@ import torch
 from conftest import PAPER_Q0, assert_round_off
 from numpy_loop import closed_loop, moving_starts
 
-from neurosmc.control import SlidingModeController
+from neurosmc.control import NeuroSlidingModeController, SlidingModeController
 from neurosmc.experiment import build_reference
+from neurosmc.learning import MomentumFeedbackLearning
 from neurosmc.metrics import TrackingMetrics
+from neurosmc.networks import RBFLikeNetwork
+from neurosmc.networks.stacked import stacked
 from neurosmc.robot import JointFriction, asset_path
 from neurosmc.run import from_overrides, run
 from neurosmc.simulation import Plant, SimulationSettings, TrajectoryRecorder, simulate
@@ -193,6 +196,67 @@ def test_every_stage_runs_fused_equal_to_eager_with_amounts_per_seed(paper_arm, 
         assert_round_off(fused_data[key], eager_data[key], 1e-11, key)
     assert (fused_data["applied"].abs() <= effort + 1e-12).all()
     assert not torch.equal(fused_data["applied"], fused_data["tau"])
+
+
+def _neuro_smc_learning_from(torque, effort, hidden_weight, hidden_offset, rate=0.002, momentum=0.9):
+    """Eq. (20) with tanh switching, the RBF-like network of eqs. (6)-(7) and the momentum rule of
+    eqs. (25)-(26) in NumPy, the torque clipped to ±effort; the rule driven by Kc v (``commanded``)
+    or by Kc (v + clip(τ) − τ), the part of v the limit lets through (``applied``)."""
+
+    def law(k, e, ed, q_d, qd_d, qdd_d, state):
+        w, b, dw_last, db_last = state
+        psi = np.tanh(0.5 * (hidden_weight @ np.concatenate([q_d, qd_d, qdd_d]) + hidden_offset))
+        s = ed + LAM * e
+        v = KC * s + KS * np.tanh(s / PHI)
+        tau = v + KC * LAM * (psi @ w + b)
+        applied = np.clip(tau, -effort, effort)
+        signal = KC * (v if torque == "commanded" else v + applied - tau)
+        dw, db = rate * np.outer(psi, signal), rate * signal
+        return applied, (w + dw + momentum * dw_last, b + db + momentum * db_last, dw, db)
+
+    return law
+
+
+@pytest.mark.parametrize("torque", ["commanded", "applied"])
+@pytest.mark.parametrize("fast", [True, False])
+def test_the_network_learns_from_the_commanded_or_the_applied_torque_as_a_numpy_loop(paper_arm, reference, torque,
+                                                                                      fast):
+    """learning.torque: neuro-SMC through a torque limit per seed (each seed its own), its weights
+    after the run against the loop written here; the two signals learn different weights."""
+    effort = np.array([[30.0, 30.0, 40.0], [40.0, 25.0, 60.0], [50.0, 40.0, 30.0]])
+    controller = NeuroSlidingModeController(lam=LAM, Kc=KC, Ks=KS, switching="tanh", boundary_layer=PHI)
+    network = stacked(RBFLikeNetwork, list(range(SEEDS)), controller.input_size(3), 3)
+    hidden = [(network.input_weight[b].numpy(), network.input_offset[b].numpy()) for b in range(SEEDS)]
+    result = simulate(Plant(paper_arm, JointFriction(1.0, 1.0), actuator=Actuator(3, DT, effort=torch.tensor(effort))),
+                      reference, controller, SimulationSettings(dt=DT, duration=SAMPLES * DT, substeps=2,
+                                                                backend="fused" if fast else "eager"),
+                      *moving_starts(SEEDS), batch=SEEDS, network=network,
+                      learning=MomentumFeedbackLearning(0.002, 0.9, torque=torque))
+    assert result.path == ("fused" if fast else "eager")
+    q_d, qd_d, qdd_d = (x[:SAMPLES].numpy() for x in (reference.q, reference.qd, reference.qdd))
+    q0, qd0 = moving_starts(SEEDS)
+    zeros = (np.zeros((6, 3)), np.zeros(3), np.zeros((6, 3)), np.zeros(3))
+    runs = [closed_loop(asset_path("three_link_rods.urdf"), q0[b].numpy(), q_d, qd_d, qdd_d,
+                        _neuro_smc_learning_from(torque, effort[b], *hidden[b]), zeros, qd0=qd0[b].numpy())
+            for b in range(SEEDS)]
+    applied = np.stack([r[1] for r in runs], 1)
+    assert np.isclose(np.abs(applied), effort).any((0, 2)).all(), "every seed's limit binds"
+    assert_round_off(result.q, torch.tensor(np.stack([r[2] for r in runs])), 1e-9, "final q")
+    weights = torch.tensor(np.stack([r[4][0] for r in runs]))
+    assert_round_off(network.weight.detach(), weights, 1e-9, "learned weights")
+    other = "applied" if torque == "commanded" else "commanded"
+    elsewise = [closed_loop(asset_path("three_link_rods.urdf"), q0[0].numpy(), q_d, qd_d, qdd_d,
+                            _neuro_smc_learning_from(other, effort[0], *hidden[0]), zeros, qd0=qd0[0].numpy())]
+    assert float(np.abs(elsewise[0][4][0] - runs[0][4][0]).max()) > 1e-3 * float(np.abs(runs[0][4][0]).max())
+
+
+def test_learning_from_the_applied_torque_needs_a_limit(paper_arm, reference):
+    controller = NeuroSlidingModeController()
+    with pytest.raises(ValueError, match="learning.torque=applied learns from the torque the actuator's limit"):
+        simulate(Plant(paper_arm, actuator=Actuator(3, DT, delay=1)), reference, controller,
+                 SimulationSettings(dt=DT, duration=10 * DT), torch.tensor(PAPER_Q0),
+                 network=stacked(RBFLikeNetwork, [0], controller.input_size(3), 3),
+                 learning=MomentumFeedbackLearning(torque="applied"))
 
 
 def test_a_change_of_amounts_builds_no_kernel(paper_arm, reference):

@@ -116,6 +116,9 @@ BAD = [
     ("actuator.delay=1.5", "could not be converted to Integer"),
     ("+actuator.lag=1", "actuator.lag is read by nothing: it is not an option of the schema ActuatorConfig"),
     ("grid={actuator.delay: [0, 1.5]}", "actuator.delay must be a whole number of control samples"),
+    ("learning.torque=applied", "learning.torque=applied learns from the torque the actuator's limit lets through, "
+                                "and the actuator has no limit: set actuator.effort"),
+    ("learning.torque=given", "learning.torque must be one of commanded, applied, got 'given'"),
     ("sensor.velocity=estimated", "sensor.velocity must be one of exact, differenced, got 'estimated'"),
     ("sensor.counts_per_revolution=0", "sensor.counts_per_revolution must be a positive finite number per joint"),
     ("sensor.velocity_cutoff=50", "sensor.velocity_cutoff filters the differenced velocity"),

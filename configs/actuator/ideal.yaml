@@ -8,5 +8,6 @@ defaults:
 #   rate_limit     N·m/s per joint: |τ(k) − τ(k−1)| ≤ rate_limit · dt (a number, or a list per joint)
 #   effort         N·m per joint: |τ| ≤ effort (a number, a list per joint, or urdf: the URDF's effort limits)
 #   time_constant  s per joint: a first-order motor lag T dτa/dt = τ − τa, integrated with the arm
-# The learning rule learns from the controller's feedback torque v as commanded (eqs. 22-26); the
-# metrics report the commanded torque and, with an actuator, the applied one beside it.
+# The learning rule learns from the controller's feedback torque v as commanded (eqs. 22-26;
+# learning.torque=applied: from the part of v the effort limit lets through); the metrics report the
+# commanded torque and, with an actuator, the applied one beside it.

@@ -11,8 +11,9 @@ loop can run, eagerly or fused):
   without one, q_n None, when the run has no network);
 - ``__call__(e, ed[, q_n]) -> ControlOutput``: torch code on (B, n) tensors;
 - with a network: ``input_size(n)`` and ``network_input(q_d, qd_d, qdd_d, e, ed) -> (B, I)``, and
-  a ``training_signal`` (what the momentum rule's VJP is driven by) and a ``compensation_gain``
-  (how q_n enters τ, for the Lyapunov rule) in its output;
+  a ``training_signal`` (what the momentum rule's VJP is driven by), its ``training_gain`` (the
+  signal per unit of feedback torque v: what a torque the actuator cut off changes it by) and a
+  ``compensation_gain`` (how q_n enters τ, for the Lyapunov rule) in its output;
 - with per-seed state (an integral, a filter, a delay line: :mod:`neurosmc.simulation.component_state`):
   ``initial_state(batch, n, dtype, device) -> {name: (B, ...)}``; ``__call__`` is then also given
   ``state=`` (that dict, as the last sample left it) and returns the new one in
@@ -52,7 +53,10 @@ class ControlOutput:
     driven by (Kc v for reference compensation, eq. 25), and the gain through which q_n enters τ
     (Kc λ for reference compensation, eq. 20: what the Lyapunov rule of eq. 35 weighs s with);
     the last two None without a network; ``state``: a controller's new per-seed state, by name
-    (:mod:`neurosmc.simulation.component_state`), None for a controller without state."""
+    (:mod:`neurosmc.simulation.component_state`), None for a controller without state;
+    ``training_gain``: ∂ training_signal / ∂v, diagonal (Kc for reference compensation, 1 at the
+    torque level), what the momentum rule's ``torque=applied`` weighs the saturation's cut with
+    (None without a network)."""
 
     tau: torch.Tensor
     feedback: torch.Tensor
@@ -61,6 +65,7 @@ class ControlOutput:
     training_signal: torch.Tensor | None = None
     compensation_gain: torch.Tensor | None = None
     state: dict[str, torch.Tensor] | None = None
+    training_gain: torch.Tensor | None = None
 
 
 class SlidingModeController:
@@ -185,7 +190,7 @@ class NeuroSlidingModeController(SlidingModeController):
             return ControlOutput(tau=feedback, feedback=feedback, switching=switching, surface=s)
         return ControlOutput(tau=feedback + kc * lam * q_n, feedback=feedback, switching=switching, surface=s,
                              training_signal=kc * feedback,  # eq. (20); Kc v drives eq. (25)
-                             compensation_gain=(kc * lam).expand_as(s))
+                             compensation_gain=(kc * lam).expand_as(s), training_gain=kc.expand_as(s))
 
     def __repr__(self) -> str:
         return f"{super().__repr__()[:-1]}, network_inputs={self.network_inputs!r})"

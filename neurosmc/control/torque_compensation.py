@@ -24,4 +24,5 @@ class TorqueCompensationController(NeuroSlidingModeController):
         if q_n is None:
             return ControlOutput(tau=feedback, feedback=feedback, switching=switching, surface=s)
         return ControlOutput(tau=feedback + q_n, feedback=feedback, switching=switching, surface=s,
-                             training_signal=feedback, compensation_gain=torch.ones_like(s))
+                             training_signal=feedback, compensation_gain=torch.ones_like(s),
+                             training_gain=torch.ones_like(s))

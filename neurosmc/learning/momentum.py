@@ -3,6 +3,14 @@
 Δw(t) = η' (∂q_n/∂w)ᵀ Kc v       (eq. 25; v = Kc s + Ks sgn(s), eq. 22; η' = η λ)
 w(t+1) = w(t) + Δw(t) + α Δw(t−1) (eq. 26; the momentum term reuses the previous raw step)
 
+Which torque drives it (``torque``), where an actuator limits the torque: ``commanded`` (the
+paper's, and the default) learns from v as the controller computed it; ``applied`` from the part of
+v the torque limit lets through, v + (sat(τ) − τ) with sat the actuator's saturation of the torque
+τ commanded at this sample, the saturation deficit removed from the training signal as adaptive
+laws under input constraints do (Karason & Annaswamy, IEEE TAC 1994): a network is not trained to
+ask for torque the drive cannot give. The delay, rate limit and motor lag act on later samples and
+are not in it.
+
 The vector–Jacobian product (∂q_n/∂w)ᵀ Kc v is taken by torch autograd through whatever network
 produced q_n, so every architecture learns by the same rule; each seed's q_n depends only on its
 own weights, so one VJP over the batch gives every seed its own gradient. No ``torch.optim``.
@@ -41,10 +49,20 @@ class MomentumFeedbackLearning(LearningRule):
             gives every seed its own rate (configurations batched in one run; 0 keeps a seed's
             network at its initial weights).
         momentum: α (default 0.9), in [0, 1); a (B,) tensor: one per seed.
+        torque: ``commanded`` (v as computed, the paper's) or ``applied`` (v less what the
+            actuator's torque limit cuts off; the loop gives the rule the limit,
+            :meth:`seeing_limit`).
     """
 
-    def __init__(self, learning_rate: float | torch.Tensor = paper.LEARNING_RATE, momentum: float | torch.Tensor = 0.9):
+    TORQUES = ("commanded", "applied")
+
+    def __init__(self, learning_rate: float | torch.Tensor = paper.LEARNING_RATE, momentum: float | torch.Tensor = 0.9,
+                 torque: str = "commanded"):
         super().__init__()
+        if torque not in self.TORQUES:
+            raise ValueError(f"learning.torque must be one of {', '.join(self.TORQUES)}, got {torque!r}")
+        self.torque = torque
+        self.effort: torch.Tensor | None = None  # the actuator's limit (1, n) or (B, n), given by the loop
         rate = torch.as_tensor(learning_rate, dtype=torch.float64).detach().clone()
         if rate.dim() > 1 or not bool(torch.isfinite(rate).all()) or bool((rate < 0).any()):
             raise ValueError(f"learning_rate must be finite and non-negative (a number or one per seed), "
@@ -61,10 +79,32 @@ class MomentumFeedbackLearning(LearningRule):
     # --- the protocol: pure functions ------------------------------------------------------------
 
     def signal(self, control: ControlOutput) -> torch.Tensor:
-        """(B, K) Kc v of eq. (25), as the controller gives it."""
+        """(B, K) Kc v of eq. (25), as the controller gives it; with the actuator's limit
+        (``torque=applied``) Kc (v + sat(τ) − τ)."""
         if control.training_signal is None:
             raise ValueError("the controller gives no training signal for the network")
-        return control.training_signal
+        if self.effort is None:
+            return control.training_signal
+        if control.training_gain is None:
+            raise ValueError("learning.torque=applied weighs the torque the limit cuts off by the controller's "
+                             "training_gain, and the controller gives none")
+        limit = self.effort.to(control.tau)
+        cut = torch.minimum(torch.maximum(control.tau, -limit), limit) - control.tau  # sat(τ) − τ
+        return control.training_signal + control.training_gain * cut
+
+    def seeing_limit(self, effort: torch.Tensor) -> MomentumFeedbackLearning:
+        """This rule (``torque=applied``) learning from the torque the limit ``effort`` lets through:
+        (1, n) shared by the seeds, or (B, n) per seed, N·m."""
+        if self.torque != "applied":
+            raise ValueError("only learning.torque=applied learns from the actuator's limit")
+        rule = MomentumFeedbackLearning(self.learning_rate, self.momentum, self.torque)
+        limit = effort.detach().to(torch.float64).clone()
+        if limit.shape[0] > 1:
+            del rule.effort
+            rule.register_buffer("effort", limit)  # per seed: (B, n)
+        else:
+            rule.effort = limit  # shared: (1, n)
+        return rule
 
     def initial_memory(self, params: Tensors) -> Tensors:
         """Δw(t−1) = 0 for every parameter."""
@@ -85,7 +125,8 @@ class MomentumFeedbackLearning(LearningRule):
 
     def per_seed_scaled(self, scale: torch.Tensor) -> MomentumFeedbackLearning:
         """The same rule with η' times ``scale`` (B,) per seed (0: that seed does not learn)."""
-        return MomentumFeedbackLearning(self.learning_rate * scale.to(torch.float64), self.momentum)
+        rule = MomentumFeedbackLearning(self.learning_rate * scale.to(torch.float64), self.momentum, self.torque)
+        return rule if self.effort is None else rule.seeing_limit(self.effort)
 
     # --- in place on a network, for use outside the closed loop ------------------------------------
 
@@ -118,4 +159,5 @@ class MomentumFeedbackLearning(LearningRule):
         def shown(value):
             return float(value) if value.dim() == 0 else f"per seed ({value.shape[0]})"
 
-        return f"learning_rate={shown(self.learning_rate)}, momentum={shown(self.momentum)}"
+        torque = "" if self.torque == "commanded" else f", torque={self.torque!r}"
+        return f"learning_rate={shown(self.learning_rate)}, momentum={shown(self.momentum)}{torque}"

@@ -20,6 +20,7 @@ from neurosmc.grid import Grid
 from neurosmc.robot import JointFriction, RigidBodyRobot
 from neurosmc.simulation import Observer, Plant, SimulationSettings
 from neurosmc.simulation.actuators import Actuator
+from neurosmc.simulation.closed_loop import APPLIED_WITHOUT_LIMIT
 from neurosmc.simulation.disturbances import Disturbance
 from neurosmc.simulation.encoder import Encoder
 from neurosmc.trajectories import JointReference
@@ -99,6 +100,8 @@ class RunSpec:
         if q0.shape != (self.robot.n_joints,):
             raise ValueError(f"q0 has shape {tuple(q0.shape)}, the arm has {self.robot.n_joints} joints")
         object.__setattr__(self, "q0", q0)
+        if getattr(self.learning, "torque", "commanded") == "applied" and self.actuator.get("effort") is None:
+            raise ValueError(APPLIED_WITHOUT_LIMIT)
         if self.compare and self.grid is not None:
             raise ValueError("a comparison of a grid's cells is not one batch here: run the grid with compare=false, "
                              "or sweep the comparison with --multirun")

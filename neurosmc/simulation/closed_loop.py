@@ -215,6 +215,7 @@ def simulate(
         q, qd = q + offset, qd + velocity
     if not controller.uses_network:
         network = learning = None
+    learning = learning_seeing_plant(learning, plant)
     if component_state.declares_state(network):
         raise ValueError(f"{component_state.component_name(network)} (the network) declares a state "
                          f"(initial_state), which the loop carries for {', '.join(component_state.KINDS)} "
@@ -235,6 +236,20 @@ def simulate(
         warnings.warn(f"sim.backend=auto: {fallback}; running the eager loop", FastPathFallback, stacklevel=2)
     return _run_eager(plant, reference, controller, settings, q, qd, network, learning, observers, progress,
                       setup, fallback, stop, state)
+
+
+APPLIED_WITHOUT_LIMIT = ("learning.torque=applied learns from the torque the actuator's limit lets through, and the "
+                         "actuator has no limit: set actuator.effort, or learning.torque=commanded")
+
+
+def learning_seeing_plant(learning, plant):
+    """The rule as the run's actuator makes it: a rule learning from the applied torque
+    (``torque=applied``) given the actuator's torque limit; any other rule as it is."""
+    if learning is None or getattr(learning, "torque", "commanded") != "applied" or learning.effort is not None:
+        return learning
+    if plant.actuator is None or not plant.actuator.saturated:
+        raise ValueError(APPLIED_WITHOUT_LIMIT)
+    return learning.seeing_limit(plant.actuator.effort)
 
 
 def starting_state(controller, batch: int, n: int, dtype, device, given: dict[str, torch.Tensor] | None = None,
