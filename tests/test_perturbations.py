@@ -22,6 +22,7 @@ from neurosmc.simulation import (
     TrajectoryRecorder,
     draw_perturbations,
     fused_loop,
+    sensor_noise,
     simulate,
 )
 from neurosmc.trajectories import SlantedCircle
@@ -139,6 +140,31 @@ def test_sensor_noise_is_seeded_gaussian_and_independent_of_how_it_is_asked_for(
     torch.testing.assert_close(alone.block(0, 2000)[..., 0], block[..., 17], rtol=0, atol=0)
     with pytest.raises(ValueError, match="sensor_noise_qd must be a non-negative number"):
         SensorNoise([0], 3, qd_std=-1.0)
+
+
+@pytest.mark.every_isa
+@pytest.mark.parametrize("q_std", [0.01, torch.linspace(0.01, 0.1, 13, dtype=torch.float64)])
+def test_a_noise_block_in_groups_of_lanes_is_the_block_regrouped(q_std, monkeypatch):
+    """What the fused kernel reads (a group of W lanes' samples contiguous, the lanes past the batch
+    repeating its last seed, the stream's channels from an offset among others) is the block itself,
+    bit for bit; both the C++ routine's arithmetic, in torch to round-off."""
+    noise = SensorNoise(list(range(13)), 3, q_std=q_std, qd_std=0.1)
+    block = noise.block(5, 40)  # (T, 2n, B)
+    for width in (4, 8):
+        groups = -(-13 // width)
+        out = torch.full((groups, 40, 9, width), float("nan"), dtype=torch.float64)
+        noise.fill(out, 5, 40, offset=2)
+        lanes = out[:, :, 2:8].permute(1, 2, 0, 3).reshape(40, 6, groups * width)
+        assert torch.equal(lanes[..., :13], block)
+        assert torch.equal(lanes[..., 13:], block[..., 12:].expand(-1, -1, groups * width - 13))
+        assert out[:, :, :2].isnan().all() and out[:, :, 8:].isnan().all()  # the other channels untouched
+    torch.testing.assert_close(block, noise.block_in_torch(5, 40), rtol=4 * torch.finfo(torch.float64).eps,
+                               atol=1e-300)
+    with pytest.raises(ValueError, match="does not hold 13 seeds' 6 channels from channel 4"):
+        noise.fill(torch.empty(2, 40, 9, 8, dtype=torch.float64), 5, 40, offset=4)
+    monkeypatch.setattr(sensor_noise, "_kernel", lambda: None)  # where the routine does not build: torch's
+    in_torch = noise.fill(torch.empty(2, 40, 6, 8, dtype=torch.float64), 5, 40).permute(1, 2, 0, 3).reshape(40, 6, 16)
+    torch.testing.assert_close(in_torch[..., :13], block, rtol=4 * torch.finfo(torch.float64).eps, atol=1e-300)
 
 
 def test_sensor_noise_reaches_the_controller_not_the_plant_fused_as_eager(paper_arm, reference):

@@ -93,10 +93,22 @@ class Plant:
         return not (isinstance(self.sensor.q_std, float) and isinstance(self.sensor.qd_std, float)
                     and self.sensor.q_std == 0.0 and self.sensor.qd_std == 0.0)
 
-    def noise_block(self, first: int, count: int) -> torch.Tensor:
+    def noise_block(self, first: int, count: int, out: torch.Tensor | None = None) -> torch.Tensor:
         """Every noise stream's numbers for samples first .. first + count − 1, channels stacked in
-        :meth:`noise_sources` order: (count, channels, B) float64 (what the fused kernel reads)."""
-        return torch.cat([source.block(first, count) for _, source in self.noise_sources()], 1)
+        :meth:`noise_sources` order: (count, channels, B) float64; or written into ``out``, (G, count,
+        channels, W) float64, the lanes grouped as the fused kernel reads them (seed b at [b // W, r,
+        j, b % W], the lanes past the batch repeating the last seed)."""
+        sources = [source for _, source in self.noise_sources()]
+        grouped = out is not None
+        if out is None:
+            out = torch.empty(1, count, sum(source.channels for source in sources), sources[0].batch,
+                              dtype=torch.float64)
+        offset = 0
+        for source in sources:
+            source.fill(out, first, count, offset)
+            offset += source.channels
+        return out if grouped else out[0]
+
     @property
     def motor(self):
         """The actuator's motor lag (its state integrated with the arm), or None."""

@@ -53,33 +53,44 @@ _SOURCE = r"""
 static inline uint64_t mix(uint64_t x) {  // SplitMix64's finaliser
     x ^= x >> 30; x *= 0xBF58476D1CE4E5B9ULL; x ^= x >> 27; x *= 0x94D049BB133111EBULL; return x ^ (x >> 31);
 }
+static inline double exact(uint64_t h) {  // h < 2^32 as a double, in operations a vector unit has
+    return static_cast<double>(static_cast<int32_t>(static_cast<uint32_t>(h) ^ 0x80000000U)) + 2147483648.0;
+}
+// seed b's number of sample first + r on channel j, times scale[j * stride + b], at
+// out[((b / width * count + r) * out_channels + offset + j) * width + b % width] for b < padded; keys and
+// scale hold `stride` lanes (a multiple of the vector's, past the batch repeating its last seed):
+// width = padded = the batch is the (count, channels, B) layout
 extern "C" void kernel(const int64_t* keys, const double* scale, double* out, int64_t first, int64_t count,
-                       int64_t channels, int64_t batch, int64_t threads) {
+                       int64_t channels, int64_t stride, int64_t threads, int64_t padded, int64_t width,
+                       int64_t out_channels, int64_t offset) {
     const uint64_t golden = 0x9E3779B97F4A7C15ULL;
+    using V = at::vec::Vectorized<double>;
+    constexpr int64_t L = V::size();
     #pragma omp parallel for num_threads(threads) schedule(static)
     for (int64_t r = 0; r < count; ++r) {
         for (int64_t j = 0; j < channels; ++j) {
-            const uint64_t counter = static_cast<uint64_t>((first + r) * channels + j);
-            double* o = out + (r * channels + j) * batch;
-            using V = at::vec::Vectorized<double>;
-            constexpr int64_t W = V::size();
-            double u1[W], u2[W];
-            for (int64_t b0 = 0; b0 < batch; b0 += W) {  // the hashes lane by lane, Box–Muller a vector at a time
-                const int64_t lanes = std::min<int64_t>(W, batch - b0);
-                for (int64_t i = 0; i < W; ++i) {
-                    const uint64_t x = mix(static_cast<uint64_t>(keys[b0 + std::min<int64_t>(i, lanes - 1)])
-                                           + counter * golden);
-                    u1[i] = (static_cast<double>(x >> 32) + 0.5) * 0x1p-32;
-                    u2[i] = (static_cast<double>(x & 0xFFFFFFFFULL) + 0.5) * 0x1p-32;
+            const uint64_t step = static_cast<uint64_t>((first + r) * channels + j) * golden;
+            for (int64_t g = 0; g < padded; g += width) {  // a group of lanes: contiguous in out
+                double* o = out + ((g / width * count + r) * out_channels + offset + j) * width;
+                for (int64_t i0 = 0; i0 < width; i0 += L) {  // L hashes, then Box–Muller on the vector
+                    alignas(64) double u1[L], u2[L];
+                    const int64_t* key = keys + g + i0;
+                    #pragma omp simd
+                    for (int64_t i = 0; i < L; ++i) {
+                        const uint64_t x = mix(static_cast<uint64_t>(key[i]) + step);
+                        u1[i] = (exact(x >> 32) + 0.5) * 0x1p-32;
+                        u2[i] = (exact(x & 0xFFFFFFFFULL) + 0.5) * 0x1p-32;
+                    }
+                    const V normal = (V(-2.0) * V::loadu(u1).log()).sqrt() * (V(2.0 * M_PI) * V::loadu(u2)).cos();
+                    (normal * V::loadu(scale + j * stride + g + i0)).store(o + i0, std::min<int64_t>(L, width - i0));
                 }
-                const V normal = (V(-2.0) * V::loadu(u1).log()).sqrt() * (V(2.0 * M_PI) * V::loadu(u2)).cos();
-                (normal * V(scale[j])).store(o + b0, lanes);
             }
         }
     }
 }
 """
-_TYPES = ["const int64_t*", "const double*", "double*", "int64_t", "int64_t", "int64_t", "int64_t", "int64_t"]
+_TYPES = ["const int64_t*", "const double*", "double*", *["int64_t"] * 9]
+_LANES = 8  # the most doubles a vector holds (AVX-512): the keys' and scales' lanes round up to it
 
 
 @functools.cache
@@ -128,14 +139,33 @@ class SensorNoise:
         """The noise of samples first .. first + count − 1: (count, 2n, B) float64 (by a small C++
         routine when one builds, else by :meth:`block_in_torch`: the same arithmetic, equal to the
         last bit of log and cos, tested)."""
+        out = torch.empty(1, count, self.channels, self.batch, dtype=torch.float64)
+        return self.fill(out, first, count)[0]
+
+    def fill(self, out: torch.Tensor, first: int, count: int, offset: int = 0) -> torch.Tensor:
+        """:meth:`block`'s numbers written into ``out``, (G, count, C, W) float64 contiguous, lanes
+        grouped as a kernel of W lanes reads them (seed b at [b // W, r, offset + j, b % W]; G W ≥ B,
+        the lanes past the batch repeating the last seed), channels from ``offset``; returns ``out``."""
+        groups, _, out_channels, width = out.shape
+        padded = groups * width
+        if padded < self.batch or out.shape[1] != count or offset + self.channels > out_channels \
+                or out.dtype != torch.float64 or not out.is_contiguous():
+            raise ValueError(f"a noise block of shape {tuple(out.shape)} does not hold {self.batch} seeds' "
+                             f"{self.channels} channels from channel {offset}")
         kernel = _kernel()
         if kernel is None:
-            return self.block_in_torch(first, count)
-        out = torch.empty(count, self.channels, self.batch, dtype=torch.float64)
+            block = self.block_in_torch(first, count)  # (count, C, B), padded with the last seed, grouped
+            block = torch.cat([block, block[..., -1:].expand(-1, -1, padded - self.batch)], -1)
+            out[:, :, offset:offset + self.channels] = block.reshape(count, self.channels, groups, width) \
+                .permute(2, 0, 1, 3)
+            return out
         threads = max(1, min(available_cores(), count // 16))  # rows of samples split over the cores
-        shared = self.scale if self.scale.dim() == 1 else torch.ones(self.channels, dtype=torch.float64)
-        kernel(self.keys, shared, out, int(first), int(count), self.channels, self.batch, threads)
-        return out if self.scale.dim() == 1 else out.mul_(self.scale)  # per seed: (2n, B) on each sample
+        stride = -(-padded // _LANES) * _LANES
+        lane = torch.arange(stride).clamp_max(self.batch - 1)  # the lanes past the batch: its last seed
+        scale = (self.scale[:, None] if self.scale.dim() == 1 else self.scale).expand(-1, self.batch)
+        kernel(self.keys[lane].contiguous(), scale[:, lane].contiguous(), out, int(first), int(count), self.channels,
+               stride, threads, padded, width, out_channels, int(offset))
+        return out
 
     def block_in_torch(self, first: int, count: int) -> torch.Tensor:
         """:meth:`block` in torch operations."""

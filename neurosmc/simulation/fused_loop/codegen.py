@@ -280,7 +280,8 @@ class KernelCode:
 
         def noise_of(stream: str) -> list:
             first, count = streams[stream]
-            return [f.emit(f"V::loadu(noise + ((k - first) * {width} + {first + i}) * padded + b)")
+            # the block's lanes grouped: this group's samples contiguous, (G, count, channels, W)
+            return [f.emit(f"V::loadu(noise + (((b / W) * count + (k - first)) * {width} + {first + i}) * W)")
                     for i in range(count)]
 
         if spec.plant.sensor is not None:  # its noise from the block, or zeros where it draws none

@@ -110,6 +110,9 @@ class KernelRun:
         # that no call pays for fresh pages (records are views of it, valid during the hand-over)
         buffers = [aligned_empty((-(-longest // plan.tap.every) + 1, plan.rows, len(plan.groups) * spec.width),
                                  spec.dtype) for plan in self.taps]
+        # the noise of the longest call, written again each call (no fresh pages per call)
+        noise = aligned_empty((spec.padded * longest * sum(c for _, c in spec.noise_channels().values()),),
+                              torch.float64) if spec.noisy else None
         paced = progress is not None or stop is not None
         first, count = 0, 1 if paced else total
         t = self.tables
@@ -117,7 +120,7 @@ class KernelRun:
             count = min(count, total - first, longest)
             arguments = [t["S"], t["P"], t["L"], t["Q"], self.scratch, self.reference]
             if spec.noisy:
-                arguments.append(self._noise_block(first, count))
+                arguments.append(self._noise_block(first, count, noise))
             arguments += [spec.padded, first, count, threads]
             for plan, buffer in zip(self.taps, buffers, strict=True):
                 arguments += [buffer, plan.tap.every, plan.slots, len(plan.groups) * spec.width]
@@ -135,14 +138,17 @@ class KernelRun:
                 break
         return first
 
-    def _noise_block(self, first: int, count: int) -> torch.Tensor:
-        """The plant's noise of samples first .. first + count − 1: (count, channels, padded), the
-        padding repeating the last seed."""
+    def _noise_block(self, first: int, count: int, buffer: torch.Tensor) -> torch.Tensor:
+        """The plant's noise of samples first .. first + count − 1, written into (a view of) ``buffer``
+        as the kernel reads it: (G, count, channels, W), a group of W lanes' samples contiguous (so a
+        lane group's run reads one stream, not a row of every sample), the padding repeating the last
+        seed."""
         spec = self.spec
-        block = spec.plant.noise_block(first, count).to(spec.dtype)
-        if spec.padded > spec.batch:
-            block = torch.cat([block, block[..., -1:].expand(-1, -1, spec.padded - spec.batch)], -1)
-        return block.contiguous()
+        groups = spec.padded // spec.width
+        channels = sum(count for _, count in spec.noise_channels().values())
+        block = buffer[: groups * count * channels * spec.width].view(groups, count, channels, spec.width)
+        spec.plant.noise_block(first, count, out=block)
+        return block if spec.dtype == torch.float64 else block.to(spec.dtype)
 
     def _hand_over(self, plan: TapPlan, buffer: torch.Tensor, first: int, count: int) -> None:
         spec = self.spec
