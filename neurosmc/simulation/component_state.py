@@ -41,6 +41,7 @@ Tensors = dict[str, torch.Tensor]
 # the components whose state the loop carries
 KINDS = ("controller", "sensor", "friction", "actuator", "motor", "disturbance", "load")
 CONTINUOUS = ("friction", "motor", "load")  # kinds whose state is integrated with the arm (its rates, not a new value)
+HELD = ("load",)  # of those, kinds whose rate is zero (held over the control period): generated code only reads them
 PROTOCOL = "docs/guide/components.md, 'Components with state'"  # where a refusal points
 
 

@@ -153,9 +153,21 @@ class KernelCode:
 
     @property
     def continuous(self) -> list[tuple[str, tuple[int, ...]]]:
-        """The plant's continuous state (a friction model's), integrated with the arm: (name, shape)."""
+        """The plant's continuous state (a friction model's, a motor lag's), integrated with the arm:
+        (name, shape)."""
         return [(name, shape) for name, shape in self.spec.state_shapes
-                if component_state.kind_of(name) in component_state.CONTINUOUS]
+                if component_state.kind_of(name) in component_state.CONTINUOUS
+                and component_state.kind_of(name) not in component_state.HELD]
+
+    @property
+    def held(self) -> list[tuple[str, tuple[int, ...]]]:
+        """The plant's state held over the period (an external torque: its rate is zero), which the
+        helpers read after the continuous state and do not integrate: (name, shape)."""
+        return [(name, shape) for name, shape in self.spec.state_shapes
+                if component_state.kind_of(name) in component_state.HELD]
+
+    def _held_lanes(self, state: dict) -> list:
+        return [v for name, _ in self.held for v in _lanes(state[name])]
 
     def _continuous_size(self) -> int:
         return sum(int(np.prod(shape)) for _, shape in self.continuous)
@@ -171,7 +183,7 @@ class KernelCode:
         q, qd, tau = ([f.argument("x", j * n + i) for i in range(n)] for j in range(3))
         given = {"q": array_of(q, (1, n)), "qd": array_of(qd, (1, n)), "tau": array_of(tau, (1, n))}
         offset = (4 if dynamics else 3) * n
-        for name, shape in self.continuous:
+        for name, shape in [*self.continuous, *self.held]:
             size = int(np.prod(shape))
             given[name] = array_of([f.argument("x", offset + i) for i in range(size)], (1, *shape))
             offset += size
@@ -313,7 +325,8 @@ class KernelCode:
         # the plant's q̈ at the sample: from the integration's first stage after it, a call of its own before
         values.define(("qdd",), lambda: {"qdd": array_of(f.call(self._helper("acceleration"), [
             *_lanes(state["q"]), *_lanes(state["qd"]), *_lanes(values.get(self._driving)),
-            *(v for name, _ in self.continuous for v in _lanes(state[name]))], n + self._continuous_size(),
+            *(v for name, _ in self.continuous for v in _lanes(state[name])), *self._held_lanes(state)],
+            n + self._continuous_size(),
             "P")[:n], (1, n))})
         if spec.stability_gains is not None:
             values.define(stability.STABILITY_FIELDS, lambda: self._stability(sample))
@@ -379,12 +392,13 @@ class KernelCode:
         tau = _lanes(values.get(self._driving))
         q, qd = _lanes(state["q"]), _lanes(state["qd"])
         y = {name: _lanes(state[name]) for name, _ in self.continuous}
+        held = self._held_lanes(state)  # the same at every stage
         extra = self._continuous_size()
         first = [True]  # whether the next call is the first, at (q, qd): its q̈ is the sample's
 
         def call(helper: str, arguments: list, size: int, yy: dict) -> tuple[list, dict]:
             """A helper's outputs and, after them, the rates of the continuous state."""
-            out = f.call(self._helper(helper), arguments + [v for values_ in yy.values() for v in values_],
+            out = f.call(self._helper(helper), arguments + [v for values_ in yy.values() for v in values_] + held,
                          size + extra, "P")
             rates, at = {}, size
             for name, shape in self.continuous:
@@ -414,15 +428,17 @@ class KernelCode:
             return Lanes(out), g
 
         settings = self.spec.settings
+        unchanged = {name: _lanes(state[name]) for name, _ in self.held}  # rate zero: what an integrator gives
         if y:
             step = INTEGRATORS_WITH_STATE[settings.integrator]
-            return integrate_with_state(step, rates, q, qd, y, settings.plant_dt, settings.substeps)
+            q, qd, y = integrate_with_state(step, rates, q, qd, y, settings.plant_dt, settings.substeps)
+            return q, qd, {**y, **unchanged}
 
         def accel(qq, qqd):
             return rates(qq, qqd, {})[0]
 
         step = INTEGRATORS[settings.integrator]
-        return (*integrate(step, accel, q, qd, settings.plant_dt, settings.substeps), {})
+        return (*integrate(step, accel, q, qd, settings.plant_dt, settings.substeps), unchanged)
 
     def plant_period(self) -> Function:
         """One control period of one seed group, the plant alone (τ held): q, q̇, τ and the plant's
@@ -434,7 +450,7 @@ class KernelCode:
         state = {name: self.tables.state_symbolic(f, name) for name in self.tables.state.blocks}
         sample.values.set("tau", state["tau"])
         q, qd, continuous = self._integration(sample, state)
-        shapes = dict(self.continuous)
+        shapes = dict(self.spec.state_shapes)
         self._stores(f, {"q": array_of(list(q), (1, n)), "qd": array_of(list(qd), (1, n)),
                          **{name: array_of(list(y), (1, *shapes[name])) for name, y in continuous.items()}})
         return f
