@@ -17,10 +17,13 @@ from typing import Any
 
 from neurosmc.control import (
     ComputedTorqueController,
+    IntegralSlidingModeController,
     ModelSlidingModeController,
     NeuroSlidingModeController,
     PDController,
+    PDGravityController,
     SlidingModeController,
+    TimeDelayController,
 )
 from neurosmc.control.arm_model import ModelError
 from neurosmc.experiment import build_plant, build_reference
@@ -168,6 +171,30 @@ class ComputedTorqueConfig:
     Kp: Any = of(ComputedTorqueController, "Kp")
     Kd: Any = of(ComputedTorqueController, "Kd")
     model_error: ModelErrorConfig = dataclasses.field(default_factory=ModelErrorConfig)
+
+
+@dataclasses.dataclass
+class PDGravityConfig:
+    _target_: str = "neurosmc.control.PDGravityController"
+    Kp: Any = of(PDGravityController, "Kp")
+    Kd: Any = of(PDGravityController, "Kd")
+    model_error: ModelErrorConfig = dataclasses.field(default_factory=ModelErrorConfig)
+
+
+@dataclasses.dataclass
+class IntegralSMCConfig(SlidingModeConfig):
+    _target_: str = "neurosmc.control.IntegralSlidingModeController"
+    ki: Any = of(IntegralSlidingModeController, "ki")  # null: lam^2 / 4
+    dt: float = of(IntegralSlidingModeController, "dt")  # the option file sets ${sim.dt}
+
+
+@dataclasses.dataclass
+class TimeDelayConfig:
+    _target_: str = "neurosmc.control.TimeDelayController"
+    Kp: Any = of(TimeDelayController, "Kp")
+    Kd: Any = of(TimeDelayController, "Kd")
+    inertia: Any = of(TimeDelayController, "inertia")  # M-bar's diagonal, kg m^2
+    dt: float = of(TimeDelayController, "dt")  # the option file sets ${sim.dt}
 
 
 @dataclasses.dataclass
@@ -385,6 +412,9 @@ SCHEMAS = (
     ("controller", "pd_schema", PDConfig),
     ("controller", "computed_torque_schema", ComputedTorqueConfig),
     ("controller", "model_smc_schema", ModelSMCConfig),
+    ("controller", "pd_gravity_schema", PDGravityConfig),
+    ("controller", "integral_smc_schema", IntegralSMCConfig),
+    ("controller", "tde_schema", TimeDelayConfig),
     ("network", "rbf_like_schema", RBFLikeNetworkConfig),
     ("network", "gaussian_rbf_schema", GaussianRBFNetworkConfig),
     ("network", "mlp_schema", MLPNetworkConfig),

@@ -13,10 +13,13 @@ from omegaconf.errors import ConfigAttributeError, ConfigKeyError, ValidationErr
 
 from neurosmc.control import (
     ComputedTorqueController,
+    IntegralSlidingModeController,
     ModelSlidingModeController,
     NeuroSlidingModeController,
     PDController,
+    PDGravityController,
     SlidingModeController,
+    TimeDelayController,
     TorqueCompensationController,
 )
 from neurosmc.learning import LyapunovLearning, MomentumFeedbackLearning
@@ -60,7 +63,8 @@ def test_every_option_composes_and_instantiates(group, option):
         controller = RC.from_config(cfg).controller
         expected = {"smc": SlidingModeController, "nsmc": NeuroSlidingModeController, "pd": PDController,
                     "torque_nn": TorqueCompensationController, "computed_torque": ComputedTorqueController,
-                    "model_smc": ModelSlidingModeController}[option]
+                    "model_smc": ModelSlidingModeController, "pd_gravity": PDGravityController,
+                    "integral_smc": IntegralSlidingModeController, "tde": TimeDelayController}[option]
         assert type(controller) is expected
         assert controller.uses_network == (option in ("nsmc", "torque_nn"))
     elif group == "network":

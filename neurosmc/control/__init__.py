@@ -1,9 +1,12 @@
 """Controllers: the sliding surface, non-model-based SMC, neuro-SMC by reference compensation and
-at the torque level, PD, computed torque and model-based SMC (eq. 9); switching functions."""
+at the torque level, PD, computed torque and model-based SMC (eq. 9); the baselines (PD with
+gravity compensation, integral sliding mode, time-delay estimation); switching functions."""
 
 from neurosmc.control.arm_model import ArmModel, ModelError
+from neurosmc.control.integral_smc import IntegralSlidingModeController
 from neurosmc.control.model_based import ComputedTorqueController, Measurement, ModelSlidingModeController
 from neurosmc.control.pd import PDController
+from neurosmc.control.pd_gravity import PDGravityController
 from neurosmc.control.sliding_mode import (
     ControlOutput,
     NeuroSlidingModeController,
@@ -12,8 +15,10 @@ from neurosmc.control.sliding_mode import (
     tracking_errors,
 )
 from neurosmc.control.switching import SWITCHING, switching_function
+from neurosmc.control.time_delay import TimeDelayController
 from neurosmc.control.torque_compensation import TorqueCompensationController
 
-__all__ = ["SWITCHING", "ArmModel", "ComputedTorqueController", "ControlOutput", "Measurement", "ModelError",
-           "ModelSlidingModeController", "NeuroSlidingModeController", "PDController", "SlidingModeController",
-           "TorqueCompensationController", "sliding_surface", "switching_function", "tracking_errors"]
+__all__ = ["SWITCHING", "ArmModel", "ComputedTorqueController", "ControlOutput", "IntegralSlidingModeController",
+           "Measurement", "ModelError", "ModelSlidingModeController", "NeuroSlidingModeController", "PDController",
+           "PDGravityController", "SlidingModeController", "TimeDelayController", "TorqueCompensationController",
+           "sliding_surface", "switching_function", "tracking_errors"]

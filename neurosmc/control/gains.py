@@ -19,6 +19,15 @@ def checked_gain(value: float | Sequence[float], name: str) -> float | Sequence[
     return value
 
 
+def positive_gain(value: float | Sequence[float], name: str) -> float | Sequence[float]:
+    """``value`` unchanged if it is a positive finite number or a list of them; else a one-line
+    ``ValueError`` naming the gain (a law whose stability needs the gain positive definite)."""
+    checked_gain(value, name)
+    if min(torch.as_tensor(value, dtype=torch.float64).flatten().tolist()) <= 0:
+        raise ValueError(f"gain {name} must be positive, got {value}")
+    return value
+
+
 def gain_vector(value: float | Sequence[float] | torch.Tensor, n: int, name: str, dtype, device) -> torch.Tensor:
     """(n,) tensor of a diagonal gain matrix, or (B, n) for a gain per seed (a (B, 1) or (B, n)
     tensor: configurations batched in one run); a clear ``ValueError`` for a wrong length or value."""

@@ -33,14 +33,17 @@ class Measurement:
     qdd_d: torch.Tensor
 
 
-def _model(robot, model_error, friction) -> ArmModel:
+def model_of(robot, model_error, friction) -> ArmModel:
+    """The controller's model of ``robot`` with ``model_error`` (fields or a ModelError) and, when
+    the error asks for it, the plant's ``friction``."""
     if robot is None:
         raise ValueError("a model-based controller needs the arm (robot=) to build its model from")
     error = model_error if isinstance(model_error, ModelError) else ModelError(**dict(model_error or {}))
     return ArmModel(robot.model, error, friction)
 
 
-def _with_friction(model: ArmModel, tau: torch.Tensor, q: torch.Tensor, qd: torch.Tensor) -> torch.Tensor:
+def with_friction(model: ArmModel, tau: torch.Tensor, q: torch.Tensor, qd: torch.Tensor) -> torch.Tensor:
+    """τ plus the model's friction torque f̂(q, q̇) where the model has one."""
     f = model.friction_torque(q, qd)
     return tau if f is None else tau + f
 
@@ -60,7 +63,7 @@ class ComputedTorqueController(ProportionalDerivativeGains):
     def __init__(self, Kp: float | Sequence[float] = 400.0, Kd: float | Sequence[float] = 40.0,
                  model_error: Mapping | ModelError | None = None, robot=None, friction=None):
         super().__init__(Kp, Kd)
-        self.model = _model(robot, model_error, friction)
+        self.model = model_of(robot, model_error, friction)
 
     def __call__(self, e: torch.Tensor, ed: torch.Tensor, q_n: torch.Tensor | None = None,
                  measured: Measurement | None = None) -> ControlOutput:
@@ -70,7 +73,7 @@ class ComputedTorqueController(ProportionalDerivativeGains):
         feedback = self.model.mass_matrix_times(measured.q, kd * ed + kp * e)
         q, qd = measured.q, measured.qd
         tau = self.model.mass_matrix_times(q, measured.qdd_d) + feedback + self.model.bias(q, qd)
-        return ControlOutput(tau=_with_friction(self.model, tau, measured.q, measured.qd), feedback=feedback,
+        return ControlOutput(tau=with_friction(self.model, tau, measured.q, measured.qd), feedback=feedback,
                              switching=torch.zeros_like(e), surface=sliding_surface(e, ed, kp / kd))
 
     def __repr__(self) -> str:
@@ -90,7 +93,7 @@ class ModelSlidingModeController(SlidingModeController):
                  boundary_layer: float | Sequence[float] = BOUNDARY_LAYER,
                  model_error: Mapping | ModelError | None = None, robot=None, friction=None):
         super().__init__(lam, 0.0, Ks, switching, boundary_layer)
-        self.model = _model(robot, model_error, friction)
+        self.model = model_of(robot, model_error, friction)
 
     def __call__(self, e: torch.Tensor, ed: torch.Tensor, q_n: torch.Tensor | None = None,
                  measured: Measurement | None = None) -> ControlOutput:
@@ -101,7 +104,7 @@ class ModelSlidingModeController(SlidingModeController):
         q, qd = measured.q, measured.qd
         tau = (model.mass_matrix_times(q, measured.qdd_d + lam * ed)
                + model.coriolis_times(q, qd, measured.qd_d + lam * e) + model.gravity(q) + switching)
-        return ControlOutput(tau=_with_friction(model, tau, measured.q, measured.qd), feedback=switching,
+        return ControlOutput(tau=with_friction(model, tau, measured.q, measured.qd), feedback=switching,
                              switching=switching, surface=s)
 
     def __repr__(self) -> str:

@@ -1,0 +1,127 @@
+"""The baselines a reviewer asks for first (PD with gravity compensation, integral sliding mode,
+time-delay estimation control), each in closed loop on the paper's arm against a NumPy loop written
+here from the cited equations on Pinocchio's dynamics (its gravity for PD+G), one seed at a time,
+on both paths, with gains per seed; their one-line refusals of bad gains; and each run from one
+override."""
+
+from __future__ import annotations
+
+import numpy as np
+import pinocchio as pin
+import pytest
+import torch
+from conftest import PAPER_Q0, assert_round_off, backend
+from numpy_loop import closed_loop, moving_starts, pinocchio_model
+
+from neurosmc.control import IntegralSlidingModeController, PDGravityController, TimeDelayController
+from neurosmc.experiment import build_reference
+from neurosmc.robot import JointFriction, asset_path
+from neurosmc.run import from_overrides, run
+from neurosmc.simulation import Plant, SimulationSettings, TrajectoryRecorder, simulate
+from neurosmc.trajectories import SlantedCircle
+
+SAMPLES, SEEDS, DT = 60, 3, 1e-3
+URDF = asset_path("three_link_rods.urdf")
+PER_SEED = torch.tensor([[1.0], [0.7], [1.4]], dtype=torch.float64)  # each seed's gains times this
+
+
+@pytest.fixture(scope="module")
+def reference(paper_arm):
+    return build_reference(paper_arm, SlantedCircle(), SimulationSettings(duration=SAMPLES * DT),
+                           torch.tensor(PAPER_Q0))
+
+
+def _pd_gravity(kp, kd):
+    """Takegaki & Arimoto: τ = Kp e + Kd ė + G(q), G from Pinocchio at q = q_d − e."""
+    model, data = pinocchio_model(URDF)
+
+    def law(k, e, ed, q_d, qd_d, qdd_d, state):
+        return kp * e + kd * ed + pin.computeGeneralizedGravity(model, data, q_d - e), state
+
+    return law
+
+
+def _integral_smc(lam, kc, ks, ki, phi):
+    """Slotine & Li eq. 7.4: ∫e += dt e; s = ė + λ e + k_i ∫e; τ = Kc s + Ks tanh(s / φ)."""
+
+    def law(k, e, ed, q_d, qd_d, qdd_d, integral):
+        integral = integral + DT * e
+        s = ed + lam * e + ki * integral
+        return kc * s + ks * np.tanh(s / phi), integral
+
+    return law
+
+
+def _time_delay(kp, kd, inertia):
+    """Hsia & Gao: τ(k) = M̄ (q̈_d + Kd ė + Kp e) + τ(k−1) − M̄ (q̇(k) − q̇(k−1)) / dt, the estimate 0
+    at the first sample; q̇ = q̇_d − ė."""
+
+    def law(k, e, ed, q_d, qd_d, qdd_d, state):
+        last_tau, last_qd = state
+        qd = qd_d - ed
+        estimate = np.zeros(3) if k == 0 else last_tau - inertia * (qd - last_qd) / DT
+        tau = inertia * (qdd_d + kd * ed + kp * e) + estimate
+        return tau, (tau, qd)
+
+    return law
+
+
+CASES = {
+    "pd_gravity": (lambda arm, c: PDGravityController(Kp=400.0 * c, Kd=40.0 * c, robot=arm),
+                   lambda c: (_pd_gravity(400.0 * c, 40.0 * c), None)),
+    "integral_smc": (lambda arm, c: IntegralSlidingModeController(Kc=5.0 * c, Ks=30.0 * c, ki=25.0 * c,
+                                                                  switching="tanh", boundary_layer=0.5, dt=DT),
+                     lambda c: (_integral_smc(10.0, 5.0 * c, 30.0 * c, 25.0 * c, 0.5), np.zeros(3))),
+    "tde": (lambda arm, c: TimeDelayController(Kp=400.0 * c, Kd=40.0 * c, dt=DT,
+                                               inertia=torch.tensor([0.5, 0.6, 0.1], dtype=torch.float64) * c),
+            lambda c: (_time_delay(400.0 * c, 40.0 * c, np.array([0.5, 0.6, 0.1]) * c), (np.zeros(3), np.zeros(3)))),
+}
+
+
+@pytest.mark.parametrize("fast", [True, False])
+@pytest.mark.parametrize("name", list(CASES))
+def test_each_baseline_is_its_equation_in_closed_loop(paper_arm, reference, name, fast):
+    """The torque at every sample and the final state against the NumPy loop, a gain per seed (the
+    controller holds (B, 1) gains; the loop runs each seed's own numbers)."""
+    build, oracle = CASES[name]
+    controller = build(paper_arm, PER_SEED)
+    recorder = TrajectoryRecorder(tuple(range(SEEDS)), every=1)
+    q0, qd0 = moving_starts(SEEDS)
+    result = simulate(Plant(paper_arm, JointFriction(1.0, 1.0)), reference, controller,
+                      SimulationSettings(dt=DT, duration=SAMPLES * DT, substeps=2, backend=backend(fast)), q0, qd0,
+                      batch=SEEDS, observers=[recorder])
+    assert result.path == ("fused" if fast else "eager")
+    q_d, qd_d, qdd_d = (x[:SAMPLES].numpy() for x in (reference.q, reference.qd, reference.qdd))
+    runs = []
+    for b in range(SEEDS):
+        law, state = oracle(float(PER_SEED[b]))
+        runs.append(closed_loop(URDF, q0[b].numpy(), q_d, qd_d, qdd_d, law, state, dt=DT, qd0=qd0[b].numpy()))
+    torques = torch.tensor(np.stack([r[1] for r in runs], 1))  # (T, B, n)
+    assert float(torques.abs().max()) > 1.0
+    assert_round_off(recorder.data["tau"], torques, 1e-9, "tau")
+    assert_round_off(result.q, torch.tensor(np.stack([r[2] for r in runs])), 1e-9, "final q")
+    assert_round_off(result.qd, torch.tensor(np.stack([r[3] for r in runs])), 1e-9, "final q-dot")
+
+
+@pytest.mark.parametrize(("make", "said"), [
+    (lambda arm: PDGravityController(Kp=0.0, robot=arm), "gain Kp must be positive"),
+    (lambda arm: PDGravityController(Kd=[40.0, -1.0, 40.0], robot=arm), "gain Kd must be finite and non-negative"),
+    (lambda arm: PDGravityController(), "needs the arm"),
+    (lambda arm: IntegralSlidingModeController(ki=-1.0), "gain ki must be finite and non-negative"),
+    (lambda arm: IntegralSlidingModeController(dt=0.0), "controller.dt must be a positive control period"),
+    (lambda arm: TimeDelayController(inertia=0.0), "gain inertia must be positive"),
+    (lambda arm: TimeDelayController(Kp=-400.0), "gain Kp must be finite and non-negative"),
+])
+def test_bad_gains_are_one_line_errors_naming_the_gain(paper_arm, make, said):
+    with pytest.raises(ValueError, match=said) as caught:
+        make(paper_arm)
+    assert "\n" not in str(caught.value)
+
+
+@pytest.mark.parametrize("name", ["pd_gravity", "integral_smc", "tde"])
+def test_each_baseline_runs_from_one_override_fused_on_track(name):
+    report = run(from_overrides([f"controller={name}", "sim.num_seeds=2", "sim.duration=0.5", "logger=none",
+                                 "figures=false"]), progress=False)
+    assert report.execution["path"] == "fused", name
+    metrics = report.slices[0].metrics
+    assert metrics["diverged"] == 0 and max(metrics["rms_joint_error"]["mean"]) < 0.05, metrics["rms_joint_error"]
