@@ -17,6 +17,7 @@ from typing import Any
 
 from neurosmc.control import (
     ComputedTorqueController,
+    DisturbanceObserverSMC,
     IntegralSlidingModeController,
     ModelSlidingModeController,
     NeuroSlidingModeController,
@@ -205,6 +206,13 @@ class ModelSMCConfig:
     switching: str = of(ModelSlidingModeController, "switching")
     boundary_layer: Any = of(ModelSlidingModeController, "boundary_layer")
     model_error: ModelErrorConfig = dataclasses.field(default_factory=ModelErrorConfig)
+
+
+@dataclasses.dataclass
+class DisturbanceObserverSMCConfig(ModelSMCConfig):
+    _target_: str = "neurosmc.control.DisturbanceObserverSMC"
+    observer_gain: float = of(DisturbanceObserverSMC, "observer_gain")  # c of p = c dq
+    dt: float = of(DisturbanceObserverSMC, "dt")  # the option file sets ${sim.dt}
 
 
 @dataclasses.dataclass
@@ -415,6 +423,7 @@ SCHEMAS = (
     ("controller", "pd_gravity_schema", PDGravityConfig),
     ("controller", "integral_smc_schema", IntegralSMCConfig),
     ("controller", "tde_schema", TimeDelayConfig),
+    ("controller", "dob_smc_schema", DisturbanceObserverSMCConfig),
     ("network", "rbf_like_schema", RBFLikeNetworkConfig),
     ("network", "gaussian_rbf_schema", GaussianRBFNetworkConfig),
     ("network", "mlp_schema", MLPNetworkConfig),

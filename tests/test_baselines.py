@@ -13,7 +13,12 @@ import torch
 from conftest import PAPER_Q0, assert_round_off, backend
 from numpy_loop import closed_loop, moving_starts, pinocchio_model
 
-from neurosmc.control import IntegralSlidingModeController, PDGravityController, TimeDelayController
+from neurosmc.control import (
+    DisturbanceObserverSMC,
+    IntegralSlidingModeController,
+    PDGravityController,
+    TimeDelayController,
+)
 from neurosmc.experiment import build_reference
 from neurosmc.robot import JointFriction, asset_path
 from neurosmc.run import from_overrides, run
@@ -66,6 +71,29 @@ def _time_delay(kp, kd, inertia):
     return law
 
 
+def _dob_smc(lam, ks, c, phi):
+    """Chen et al.'s observer with eq. (9) on Pinocchio's exact model: b(v) = rnea(q, v, 0) = C(q, v) v + G,
+    C(q, q̇) y = [b(q̇ + y) − b(q̇ − y)] / 4; z += dt c M⁻¹ (b(q̇) − τ(k−1) − c q̇ − z) (z(0) = −c q̇(0));
+    τ = M (q̈_d + λ ė) + C (q̇_d + λ e) + G + Ks tanh(s / φ) − (z + c q̇)."""
+    model, data = pinocchio_model(URDF)
+
+    def law(k, e, ed, q_d, qd_d, qdd_d, state):
+        z, last_tau = state
+        q, qd = q_d - e, qd_d - ed
+        def bias(v):
+            return pin.rnea(model, data, q, v, np.zeros(3)).copy()
+        mass = pin.crba(model, data, q).copy()
+        mass = np.triu(mass) + np.triu(mass, 1).T
+        z = -c * qd if k == 0 else z + DT * c * np.linalg.solve(mass, bias(qd) - last_tau - c * qd - z)
+        y = qd_d + lam * e
+        s = ed + lam * e
+        tau = (mass @ (qdd_d + lam * ed) + (bias(qd + y) - bias(qd - y)) / 4 + pin.computeGeneralizedGravity(
+            model, data, q) + ks * np.tanh(s / phi) - (z + c * qd))
+        return tau, (z, tau)
+
+    return law
+
+
 CASES = {
     "pd_gravity": (lambda arm, c: PDGravityController(Kp=400.0 * c, Kd=40.0 * c, robot=arm),
                    lambda c: (_pd_gravity(400.0 * c, 40.0 * c), None)),
@@ -75,6 +103,9 @@ CASES = {
     "tde": (lambda arm, c: TimeDelayController(Kp=400.0 * c, Kd=40.0 * c, dt=DT,
                                                inertia=torch.tensor([0.5, 0.6, 0.1], dtype=torch.float64) * c),
             lambda c: (_time_delay(400.0 * c, 40.0 * c, np.array([0.5, 0.6, 0.1]) * c), (np.zeros(3), np.zeros(3)))),
+    "dob_smc": (lambda arm, c: DisturbanceObserverSMC(Ks=20.0 * c, switching="tanh", boundary_layer=0.5,
+                                                      observer_gain=30.0, dt=DT, robot=arm),
+                lambda c: (_dob_smc(10.0, 20.0 * c, 30.0, 0.5), (np.zeros(3), np.zeros(3)))),
 }
 
 
@@ -111,6 +142,7 @@ def test_each_baseline_is_its_equation_in_closed_loop(paper_arm, reference, name
     (lambda arm: IntegralSlidingModeController(dt=0.0), "controller.dt must be a positive control period"),
     (lambda arm: TimeDelayController(inertia=0.0), "gain inertia must be positive"),
     (lambda arm: TimeDelayController(Kp=-400.0), "gain Kp must be finite and non-negative"),
+    (lambda arm: DisturbanceObserverSMC(observer_gain=0.0, robot=arm), "gain observer_gain must be positive"),
 ])
 def test_bad_gains_are_one_line_errors_naming_the_gain(paper_arm, make, said):
     with pytest.raises(ValueError, match=said) as caught:
@@ -118,7 +150,7 @@ def test_bad_gains_are_one_line_errors_naming_the_gain(paper_arm, make, said):
     assert "\n" not in str(caught.value)
 
 
-@pytest.mark.parametrize("name", ["pd_gravity", "integral_smc", "tde"])
+@pytest.mark.parametrize("name", ["pd_gravity", "integral_smc", "tde", "dob_smc"])
 def test_each_baseline_runs_from_one_override_fused_on_track(name):
     report = run(from_overrides([f"controller={name}", "sim.num_seeds=2", "sim.duration=0.5", "logger=none",
                                  "figures=false"]), progress=False)

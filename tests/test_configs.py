@@ -13,6 +13,7 @@ from omegaconf.errors import ConfigAttributeError, ConfigKeyError, ValidationErr
 
 from neurosmc.control import (
     ComputedTorqueController,
+    DisturbanceObserverSMC,
     IntegralSlidingModeController,
     ModelSlidingModeController,
     NeuroSlidingModeController,
@@ -64,7 +65,8 @@ def test_every_option_composes_and_instantiates(group, option):
         expected = {"smc": SlidingModeController, "nsmc": NeuroSlidingModeController, "pd": PDController,
                     "torque_nn": TorqueCompensationController, "computed_torque": ComputedTorqueController,
                     "model_smc": ModelSlidingModeController, "pd_gravity": PDGravityController,
-                    "integral_smc": IntegralSlidingModeController, "tde": TimeDelayController}[option]
+                    "integral_smc": IntegralSlidingModeController, "tde": TimeDelayController,
+                    "dob_smc": DisturbanceObserverSMC}[option]
         assert type(controller) is expected
         assert controller.uses_network == (option in ("nsmc", "torque_nn"))
     elif group == "network":

@@ -1,8 +1,10 @@
 """Controllers: the sliding surface, non-model-based SMC, neuro-SMC by reference compensation and
 at the torque level, PD, computed torque and model-based SMC (eq. 9); the baselines (PD with
-gravity compensation, integral sliding mode, time-delay estimation); switching functions."""
+gravity compensation, integral sliding mode, time-delay estimation, model-based SMC with a
+disturbance observer); switching functions."""
 
 from neurosmc.control.arm_model import ArmModel, ModelError
+from neurosmc.control.disturbance_observer import DisturbanceObserverSMC
 from neurosmc.control.integral_smc import IntegralSlidingModeController
 from neurosmc.control.model_based import ComputedTorqueController, Measurement, ModelSlidingModeController
 from neurosmc.control.pd import PDController
@@ -18,7 +20,8 @@ from neurosmc.control.switching import SWITCHING, switching_function
 from neurosmc.control.time_delay import TimeDelayController
 from neurosmc.control.torque_compensation import TorqueCompensationController
 
-__all__ = ["SWITCHING", "ArmModel", "ComputedTorqueController", "ControlOutput", "IntegralSlidingModeController",
+__all__ = ["SWITCHING", "ArmModel", "ComputedTorqueController", "ControlOutput", "DisturbanceObserverSMC",
+           "IntegralSlidingModeController",
            "Measurement", "ModelError", "ModelSlidingModeController", "NeuroSlidingModeController", "PDController",
            "PDGravityController", "SlidingModeController", "TimeDelayController", "TorqueCompensationController",
            "sliding_surface", "switching_function", "tracking_errors"]

@@ -65,6 +65,10 @@ class ArmModel:
         """D̂(q) a."""
         return torch.einsum("bij,bj->bi", unrolled.mass_matrix(self.chain, q), a)
 
+    def inverse_mass_times(self, q: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+        """D̂(q)⁻¹ y."""
+        return unrolled.inverse_mass_times(self.chain, q, y)
+
     def gravity(self, q: torch.Tensor) -> torch.Tensor:
         """Ĝ(q)."""
         return unrolled.bias_forces(self.chain, q, torch.zeros_like(q))

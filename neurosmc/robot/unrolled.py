@@ -417,6 +417,12 @@ def forward_dynamics(model: ChainModel, q: torch.Tensor, qd: torch.Tensor, tau: 
     return _as_tensor(forward_dynamics_rows(model, _columns(q), _columns(qd), _columns(tau)), q)
 
 
+def inverse_mass_times(model: ChainModel, q: torch.Tensor, y: torch.Tensor) -> torch.Tensor:
+    """M(q)⁻¹ y by :func:`cholesky_solve`: (B, n). q, y: (B, n)."""
+    m, subspace, first, rot, _ = _terms(model, _columns(q))
+    return _as_tensor(cholesky_solve(_mass_matrix(m, subspace, first, rot), _columns(y)), q)
+
+
 def end_effector_position(model: ChainModel, q: torch.Tensor) -> torch.Tensor:
     """(B, 3)."""
     return _as_tensor(_terms(model, _columns(q))[-1], q)
