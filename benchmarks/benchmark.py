@@ -446,6 +446,35 @@ OTHER_AMOUNTS = ["actuator.effort=[150,100,50]", "actuator.delay=1", "actuator.t
 PLANT_GRID = {"actuator.effort": [40, 80, 120, 200], "actuator.delay": [0, 1, 2]}
 
 
+BASELINES = {"pd_gravity": 0.70, "integral_smc": 0.70, "tde": 0.70, "dob_smc": None}  # controller: its target
+
+
+def baselines_section(batch: int, repeats: int, echo=print) -> dict:
+    """Each baseline controller as run.py runs it (metrics and the figures' recorder, fused, 1 s
+    simulated) beside the paper's SMC (``controller=smc``), alternating, at ``batch`` seeds: its rate
+    and its ratio to SMC's, with the issue's target where it sets one (:data:`BASELINES`)."""
+    from neurosmc.run import from_overrides, run
+
+    base = ["sim.duration=1", "logger=none", "figures=false", f"sim.num_seeds={batch}"]
+    names = ["smc", *BASELINES]
+    specs = {name: from_overrides([*base, f"controller={name}"]) for name in names}
+    rates: dict[str, list[float]] = {name: [] for name in names}
+    for rep in range(repeats + 1):  # the first round builds the kernels
+        for name in names if rep % 2 else names[::-1]:
+            report = run(specs[name], progress=False)
+            assert report.execution["path"] == "fused", (name, report.execution)
+            if rep:
+                rates[name].append(specs[name].settings.num_samples * batch / report.slices[0].metrics["wall_time_s"])
+    rows = []
+    for name in names:
+        ratios = [rate / smc for rate, smc in zip(rates[name], rates["smc"], strict=True)]
+        rows.append({"controller": name, "batch": batch, "samples_per_s": statistics.median(rates[name]),
+                     "ratio_to_smc": statistics.median(ratios), "target": BASELINES.get(name)})
+        echo(f"  B={batch} {name:<13} {rows[-1]['samples_per_s']:.3g} samples/s "
+             f"({100 * rows[-1]['ratio_to_smc']:.0f}% of SMC's)")
+    return {"section": "baselines", "setup": {"batch": batch, "repeats": repeats, "duration_s": 1.0}, "rows": rows}
+
+
 def plant_section(batch_sizes: list[int], repeats: int, grid_seeds: int, echo=print) -> dict:
     """The paper's neuro-SMC as run.py runs it (metrics and the figures' recorder, fused) on the ideal
     plant and with every option of ``experiment=real_arm`` on, side by side at each batch size
@@ -502,6 +531,7 @@ def plant_section(batch_sizes: list[int], repeats: int, grid_seeds: int, echo=pr
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--section", choices=["throughput", "logging", "monitors", "constants", "memory", "networks",
+                                              "baselines",
                                               "reproduce", "grid", "plant", "all"], default="all")
     parser.add_argument("--network-seeds", type=int, default=1024, help="networks: seeds of each run")
     parser.add_argument("--network-seconds", type=float, default=3.0,
@@ -586,6 +616,9 @@ def main(argv: list[str] | None = None) -> int:
         print("plant: the ideal plant against the real arm's, fused, side by side", flush=True)
         results.append(plant_section([1024, 16384], min(args.repeats, 3), args.num_seeds,
                                      echo=lambda line: print(line, flush=True)))
+    if args.section in ("baselines", "all"):
+        print("baselines: each baseline controller beside SMC, fused, side by side", flush=True)
+        results.append(baselines_section(1024, min(args.repeats, 3), echo=lambda line: print(line, flush=True)))
     text = "\n".join(to_markdown(r) for r in results)
     print(text)
     args.out.mkdir(parents=True, exist_ok=True)

@@ -173,7 +173,14 @@ def _targets(directory: Path) -> str:
 def block(name: str, directory: Path = RESULTS) -> str:
     """The documentation's block ``name`` (``throughput``, ``networks``, ``memory``, ``targets``) as
     generated from the records."""
-    from benchmarks.render import grid_markdown, memory_markdown, networks_markdown, plant_markdown, reproduce_markdown
+    from benchmarks.render import (
+        baselines_markdown,
+        grid_markdown,
+        memory_markdown,
+        networks_markdown,
+        plant_markdown,
+        reproduce_markdown,
+    )
 
     if name == "targets":
         sources = [source_line(found[0], found[1]) for section in ("networks", "throughput")
@@ -195,6 +202,8 @@ def block(name: str, directory: Path = RESULTS) -> str:
         body = grid_markdown(result).split("\n", 2)[2].rstrip()
     elif name == "plant":
         body = plant_markdown(result).split("\n", 2)[2].rstrip()
+    elif name == "baselines":
+        body = baselines_markdown(result).split("\n", 2)[2].rstrip()
     else:
         raise ValueError(f"no benchmark block {name!r}")
     return f"{source_line(path, record)}\n\n{body}\n"

@@ -123,7 +123,20 @@ def plant_markdown(result: dict) -> str:
     return "\n".join(lines) + "\n"
 
 
+def baselines_markdown(result: dict) -> str:
+    setup = result["setup"]
+    lines = [f"### baselines (each controller as run.py runs it, fused, {setup['duration_s']:g} s simulated, "
+             f"B = {setup['batch']})", "", "| controller | samples/s | of SMC's rate | target |", "|---|---|---|---|"]
+    for row in result["rows"]:
+        target = "" if row["target"] is None else f"≥ {100 * row['target']:.0f}%"
+        lines.append(f"| {row['controller']} | {row['samples_per_s']:.3g} | {100 * row['ratio_to_smc']:.0f}% | "
+                     f"{target} |")
+    return "\n".join(lines) + "\n"
+
+
 def to_markdown(result: dict) -> str:
+    if result["section"] == "baselines":
+        return baselines_markdown(result)
     if result["section"] == "reproduce":
         return reproduce_markdown(result)
     if result["section"] == "throughput":

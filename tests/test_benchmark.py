@@ -203,3 +203,15 @@ def test_benchmark_gpu_without_a_gpu_is_one_error_line(tmp_path, capsys):
     err = capsys.readouterr().err
     assert err.startswith("error: --gpu yes") and err.count("\n") == 1
     assert not (tmp_path / "benchmark.md").exists()
+
+
+def test_the_baselines_section_runs_each_baseline_beside_smc_fused():
+    from benchmarks.benchmark import BASELINES, baselines_section
+    from benchmarks.render import baselines_markdown
+
+    result = baselines_section(2, 1, echo=lambda line: None)
+    rows = {row["controller"]: row for row in result["rows"]}
+    assert list(rows) == ["smc", *BASELINES] and rows["smc"]["ratio_to_smc"] == 1.0
+    assert all(row["samples_per_s"] > 0 for row in rows.values())
+    table = baselines_markdown(result)
+    assert "| tde |" in table and "≥ 70%" in table
