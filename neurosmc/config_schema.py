@@ -24,6 +24,7 @@ from neurosmc.control import (
     PDController,
     PDGravityController,
     SlidingModeController,
+    SlotineLiController,
     TimeDelayController,
 )
 from neurosmc.control.arm_model import ModelError
@@ -196,6 +197,16 @@ class TimeDelayConfig:
     Kd: Any = of(TimeDelayController, "Kd")
     inertia: Any = of(TimeDelayController, "inertia")  # M-bar's diagonal, kg m^2
     dt: float = of(TimeDelayController, "dt")  # the option file sets ${sim.dt}
+
+
+@dataclasses.dataclass
+class SlotineLiConfig:
+    _target_: str = "neurosmc.control.SlotineLiController"
+    lam: float = of(SlotineLiController, "lam")
+    Kd: Any = of(SlotineLiController, "Kd")
+    gamma: Any = of(SlotineLiController, "gamma")  # Gamma's diagonal: a number, or one per inertial parameter
+    dt: float = of(SlotineLiController, "dt")  # the option file sets ${sim.dt}
+    model_error: ModelErrorConfig = dataclasses.field(default_factory=ModelErrorConfig)
 
 
 @dataclasses.dataclass
@@ -424,6 +435,7 @@ SCHEMAS = (
     ("controller", "integral_smc_schema", IntegralSMCConfig),
     ("controller", "tde_schema", TimeDelayConfig),
     ("controller", "dob_smc_schema", DisturbanceObserverSMCConfig),
+    ("controller", "slotine_li_schema", SlotineLiConfig),
     ("network", "rbf_like_schema", RBFLikeNetworkConfig),
     ("network", "gaussian_rbf_schema", GaussianRBFNetworkConfig),
     ("network", "mlp_schema", MLPNetworkConfig),

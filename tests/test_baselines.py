@@ -17,6 +17,7 @@ from neurosmc.control import (
     DisturbanceObserverSMC,
     IntegralSlidingModeController,
     PDGravityController,
+    SlotineLiController,
     TimeDelayController,
 )
 from neurosmc.experiment import build_reference
@@ -94,6 +95,31 @@ def _dob_smc(lam, ks, c, phi):
     return law
 
 
+ORDER = [0, 1, 2, 3, 4, 5, 7, 6, 8, 9]  # our inertial parameters from Pinocchio's (I_yy and I_xz swapped)
+
+
+def _slotine_li(lam, kd, gamma, scale):
+    """Slotine & Li: q̇_r = q̇_d + λ e, s = ė + λ e, τ = Y(q, q̇, q̇_r, q̈_r) â + K_D s, â += dt Γ Yᵀ s, Y
+    from Pinocchio's joint-torque regressor polarised into the Christoffel C, â(0) its dynamic
+    parameters times the model's mass scale."""
+    model, data = pinocchio_model(URDF)
+    columns = [10 * body + k for body in range(3) for k in ORDER]
+
+    def newton_euler(q, w, acc):
+        return pin.computeJointTorqueRegressor(model, data, q, w, acc).copy()[:, columns]
+
+    def law(k, e, ed, q_d, qd_d, qdd_d, estimate):
+        q, qd = q_d - e, qd_d - ed
+        if estimate is None:
+            estimate = scale * np.concatenate([model.inertias[i].toDynamicParameters() for i in range(1, 4)])[columns]
+        v, a, s = qd_d + lam * e, qdd_d + lam * ed, ed + lam * e
+        y = newton_euler(q, np.zeros(3), a) + (newton_euler(q, qd + v, np.zeros(3))
+                                               - newton_euler(q, qd - v, np.zeros(3))) / 4
+        return y @ estimate + kd * s, estimate + DT * gamma * (y.T @ s)
+
+    return law
+
+
 CASES = {
     "pd_gravity": (lambda arm, c: PDGravityController(Kp=400.0 * c, Kd=40.0 * c, robot=arm),
                    lambda c: (_pd_gravity(400.0 * c, 40.0 * c), None)),
@@ -106,6 +132,9 @@ CASES = {
     "dob_smc": (lambda arm, c: DisturbanceObserverSMC(Ks=20.0 * c, switching="tanh", boundary_layer=0.5,
                                                       observer_gain=30.0, dt=DT, robot=arm),
                 lambda c: (_dob_smc(10.0, 20.0 * c, 30.0, 0.5), (np.zeros(3), np.zeros(3)))),
+    "slotine_li": (lambda arm, c: SlotineLiController(Kd=20.0 * c, gamma=0.5, dt=DT, robot=arm,
+                                                      model_error={"mass_scale": 0.8}),
+                   lambda c: (_slotine_li(10.0, 20.0 * c, 0.5, 0.8), None)),
 }
 
 
@@ -143,6 +172,9 @@ def test_each_baseline_is_its_equation_in_closed_loop(paper_arm, reference, name
     (lambda arm: TimeDelayController(inertia=0.0), "gain inertia must be positive"),
     (lambda arm: TimeDelayController(Kp=-400.0), "gain Kp must be finite and non-negative"),
     (lambda arm: DisturbanceObserverSMC(observer_gain=0.0, robot=arm), "gain observer_gain must be positive"),
+    (lambda arm: SlotineLiController(gamma=[1.0, -1.0], robot=arm), "controller.gamma must be positive definite"),
+    (lambda arm: SlotineLiController(gamma=[1.0] * 7, robot=arm), "or 30 positive numbers (one per inertial"),
+    (lambda arm: SlotineLiController(Kd=0.0, robot=arm), "gain Kd must be positive"),
 ])
 def test_bad_gains_are_one_line_errors_naming_the_gain(paper_arm, make, said):
     with pytest.raises(ValueError, match=said) as caught:
@@ -150,7 +182,7 @@ def test_bad_gains_are_one_line_errors_naming_the_gain(paper_arm, make, said):
     assert "\n" not in str(caught.value)
 
 
-@pytest.mark.parametrize("name", ["pd_gravity", "integral_smc", "tde", "dob_smc"])
+@pytest.mark.parametrize("name", ["pd_gravity", "integral_smc", "tde", "dob_smc", "slotine_li"])
 def test_each_baseline_runs_from_one_override_fused_on_track(name):
     report = run(from_overrides([f"controller={name}", "sim.num_seeds=2", "sim.duration=0.5", "logger=none",
                                  "figures=false"]), progress=False)

@@ -20,6 +20,7 @@ from neurosmc.control import (
     PDController,
     PDGravityController,
     SlidingModeController,
+    SlotineLiController,
     TimeDelayController,
     TorqueCompensationController,
 )
@@ -66,7 +67,7 @@ def test_every_option_composes_and_instantiates(group, option):
                     "torque_nn": TorqueCompensationController, "computed_torque": ComputedTorqueController,
                     "model_smc": ModelSlidingModeController, "pd_gravity": PDGravityController,
                     "integral_smc": IntegralSlidingModeController, "tde": TimeDelayController,
-                    "dob_smc": DisturbanceObserverSMC}[option]
+                    "dob_smc": DisturbanceObserverSMC, "slotine_li": SlotineLiController}[option]
         assert type(controller) is expected
         assert controller.uses_network == (option in ("nsmc", "torque_nn"))
     elif group == "network":

@@ -198,9 +198,10 @@ def _build_constants(model: ChainModel) -> UnrolledModel:
 # --- the algorithms -------------------------------------------------------------------------------
 
 
-def _kinematics(m: UnrolledModel, q: list):
+def _kinematics(m: UnrolledModel, q: list, rotations: list | None = None):
     """Joint axes z_i, origins p_i, centres of mass c_i (world), principal axes (world) and the
-    end effector. q: n × (B,)."""
+    end effector. q: n × (B,). ``rotations``: a list the bodies' rotations (world from body) are
+    appended to, when given."""
     rotation = None
     axes, origins, coms, principal = [], [], [], []
     origin = list(m.base_position)
@@ -211,6 +212,8 @@ def _kinematics(m: UnrolledModel, q: list):
         local = [[sub(add(m.placement[i][r][k], mul(s, m.linear[i][r][k])), mul(c, m.quadratic[i][r][k]))
                   for k in range(3)] for r in range(3)]
         rotation = local if rotation is None else matmul(rotation, local)
+        if rotations is not None:
+            rotations.append(rotation)
         axis_b, com_b, following_b = m.body_vectors[i]
         axes.append(matvec(rotation, axis_b))
         offset = matvec(rotation, com_b)
