@@ -446,7 +446,9 @@ OTHER_AMOUNTS = ["actuator.effort=[150,100,50]", "actuator.delay=1", "actuator.t
 PLANT_GRID = {"actuator.effort": [40, 80, 120, 200], "actuator.delay": [0, 1, 2]}
 
 
-BASELINES = {"pd_gravity": 0.70, "integral_smc": 0.70, "tde": 0.70, "dob_smc": None}  # controller: its target
+# controller: its target, a share of SMC's rate or samples a second (None: none set)
+BASELINES = {"pd_gravity": ("of SMC's", 0.70), "integral_smc": ("of SMC's", 0.70), "tde": ("of SMC's", 0.70),
+             "dob_smc": None, "slotine_li": ("samples/s", 1e6)}
 
 
 def baselines_section(batch: int, repeats: int, echo=print) -> dict:

@@ -128,7 +128,9 @@ def baselines_markdown(result: dict) -> str:
     lines = [f"### baselines (each controller as run.py runs it, fused, {setup['duration_s']:g} s simulated, "
              f"B = {setup['batch']})", "", "| controller | samples/s | of SMC's rate | target |", "|---|---|---|---|"]
     for row in result["rows"]:
-        target = "" if row["target"] is None else f"≥ {100 * row['target']:.0f}%"
+        kind, value = row["target"] or (None, None)
+        target = ("" if kind is None else f"≥ {100 * value:.0f}% of SMC's" if kind == "of SMC's"
+                  else f"≥ {value:.0e} samples/s")
         lines.append(f"| {row['controller']} | {row['samples_per_s']:.3g} | {100 * row['ratio_to_smc']:.0f}% | "
                      f"{target} |")
     return "\n".join(lines) + "\n"

@@ -214,4 +214,4 @@ def test_the_baselines_section_runs_each_baseline_beside_smc_fused():
     assert list(rows) == ["smc", *BASELINES] and rows["smc"]["ratio_to_smc"] == 1.0
     assert all(row["samples_per_s"] > 0 for row in rows.values())
     table = baselines_markdown(result)
-    assert "| tde |" in table and "≥ 70%" in table
+    assert "| tde |" in table and "≥ 70% of SMC's" in table and "≥ 1e+06 samples/s" in table
