@@ -173,7 +173,7 @@ def test_each_baseline_is_its_equation_in_closed_loop(paper_arm, reference, name
     (lambda arm: TimeDelayController(Kp=-400.0), "gain Kp must be finite and non-negative"),
     (lambda arm: DisturbanceObserverSMC(observer_gain=0.0, robot=arm), "gain observer_gain must be positive"),
     (lambda arm: SlotineLiController(gamma=[1.0, -1.0], robot=arm), "controller.gamma must be positive definite"),
-    (lambda arm: SlotineLiController(gamma=[1.0] * 7, robot=arm), "or 30 positive numbers (one per inertial"),
+    (lambda arm: SlotineLiController(gamma=[1.0] * 7, robot=arm), r"or 30 positive numbers \(one per inertial"),
     (lambda arm: SlotineLiController(Kd=0.0, robot=arm), "gain Kd must be positive"),
 ])
 def test_bad_gains_are_one_line_errors_naming_the_gain(paper_arm, make, said):
