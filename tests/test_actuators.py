@@ -315,3 +315,16 @@ def test_the_real_arm_experiments_run_fused_with_every_part_of_the_plant(experim
     assert report.execution["path"] == "fused"
     applied = report.slices[0].metrics["max_abs_applied_torque"]["mean"]
     assert all(a <= limit + 1e-9 for a, limit in zip(applied, limits, strict=True))
+
+
+def test_the_comparison_runs_with_the_applied_torque_as_the_learning_signal():
+    """compare=true with learning.torque=applied from the config: the SMC half at a rate of 0, the learning
+    half learning from what the limit lets through, one fused batch; the network then changes the run."""
+    report = run(from_overrides(["compare=true", "actuator.effort=[100,100,40]", "learning.torque=applied",
+                                 "sim.num_seeds=2", "sim.duration=0.5", "logger=none", "figures=false"]),
+                 progress=False)
+    assert report.execution["path"] == "fused" and [s.label for s in report.slices] == ["smc", "nsmc"]
+    errors = [s.metrics["rms_cartesian_error"]["per_seed"] for s in report.slices]
+    assert errors[0] != errors[1]
+    assert report.slices[0].metrics["network"]["learned_parameters"] == 0  # the SMC half has no network
+    assert report.slices[1].metrics["network"]["learned_parameters"] > 0
