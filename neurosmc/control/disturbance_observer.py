@@ -24,7 +24,7 @@ import torch
 
 from neurosmc import paper
 from neurosmc.control.arm_model import ModelError
-from neurosmc.control.gains import positive_gain, shown_gain
+from neurosmc.control.gains import control_period, positive_gain, shown_gain
 from neurosmc.control.model_based import Measurement, ModelSlidingModeController
 from neurosmc.control.sliding_mode import ControlOutput
 from neurosmc.control.switching import BOUNDARY_LAYER
@@ -47,9 +47,7 @@ class DisturbanceObserverSMC(ModelSlidingModeController):
                  observer_gain: float = 20.0, dt: float = 1e-3):
         super().__init__(lam, Ks, switching, boundary_layer, model_error, robot, friction)
         self.observer_gain = float(positive_gain(observer_gain, "observer_gain"))
-        if not (isinstance(dt, int | float) and dt > 0):
-            raise ValueError(f"controller.dt must be a positive control period in seconds, got {dt!r}")
-        self.dt = float(dt)
+        self.dt = control_period(dt)
 
     def initial_state(self, batch: int, n: int, dtype, device) -> dict[str, torch.Tensor]:
         """z, the last torque (zeros) and whether a sample has passed (0: z is set from q̇(0))."""

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import torch
@@ -26,6 +27,14 @@ def positive_gain(value: float | Sequence[float], name: str) -> float | Sequence
     if min(torch.as_tensor(value, dtype=torch.float64).flatten().tolist()) <= 0:
         raise ValueError(f"gain {name} must be positive, got {value}")
     return value
+
+
+def control_period(dt) -> float:
+    """A law's control period (``controller.dt``, what it integrates or differences over) as a
+    float; a one-line ``ValueError`` unless it is a positive finite number of seconds."""
+    if isinstance(dt, bool) or not isinstance(dt, int | float) or not math.isfinite(dt) or dt <= 0:
+        raise ValueError(f"controller.dt must be a positive control period in seconds, got {dt!r}")
+    return float(dt)
 
 
 def gain_vector(value: float | Sequence[float] | torch.Tensor, n: int, name: str, dtype, device) -> torch.Tensor:

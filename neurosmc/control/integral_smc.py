@@ -18,7 +18,7 @@ from collections.abc import Sequence
 import torch
 
 from neurosmc import paper
-from neurosmc.control.gains import checked_gain, gain_vector, shown_gain
+from neurosmc.control.gains import checked_gain, control_period, gain_vector, shown_gain
 from neurosmc.control.sliding_mode import ControlOutput, SlidingModeController
 from neurosmc.control.switching import BOUNDARY_LAYER
 
@@ -40,9 +40,7 @@ class IntegralSlidingModeController(SlidingModeController):
                  ki: float | Sequence[float] | None = None, dt: float = 1e-3):
         super().__init__(lam, Kc, Ks, switching, boundary_layer)
         self.ki = checked_gain(self.lam ** 2 / 4 if ki is None else ki, "ki")
-        if not (isinstance(dt, int | float) and dt > 0):
-            raise ValueError(f"controller.dt must be a positive control period in seconds, got {dt!r}")
-        self.dt = float(dt)
+        self.dt = control_period(dt)
         self._ki: dict = {}
 
     def integral_gain(self, n: int, dtype, device) -> torch.Tensor:

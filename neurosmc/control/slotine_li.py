@@ -13,14 +13,13 @@ parameters (the URDF's, or off by ``model_error``) and is the loop's per-seed st
 
 from __future__ import annotations
 
-import math
 from collections.abc import Mapping, Sequence
 
 import torch
 
 from neurosmc import paper
 from neurosmc.control.arm_model import ModelError
-from neurosmc.control.gains import gain_vector, positive_gain, positive_scalar, shown_gain
+from neurosmc.control.gains import control_period, gain_vector, positive_gain, positive_scalar, shown_gain
 from neurosmc.control.model_based import Measurement, model_of, with_friction
 from neurosmc.control.sliding_mode import ControlOutput, sliding_surface
 from neurosmc.robot.regressor import PER_BODY, inertial_parameters, regressor
@@ -58,9 +57,7 @@ class SlotineLiController:
             raise ValueError(f"controller.gamma must be positive definite: a positive number, or {size} positive "
                              f"numbers (one per inertial parameter, {PER_BODY} per body), got {gain.tolist()}")
         self.gamma = gain.expand(size).clone()
-        if not (isinstance(dt, int | float) and math.isfinite(dt) and dt > 0):
-            raise ValueError(f"controller.dt must be a positive control period in seconds, got {dt!r}")
-        self.dt = float(dt)
+        self.dt = control_period(dt)
         self._gains: dict = {}
 
     def gains(self, n: int, dtype, device) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor]:

@@ -19,7 +19,7 @@ from collections.abc import Sequence
 
 import torch
 
-from neurosmc.control.gains import gain_vector, positive_gain
+from neurosmc.control.gains import control_period, gain_vector, positive_gain
 from neurosmc.control.model_based import Measurement
 from neurosmc.control.pd import ProportionalDerivativeGains
 from neurosmc.control.sliding_mode import ControlOutput, sliding_surface
@@ -41,9 +41,7 @@ class TimeDelayController(ProportionalDerivativeGains):
                  inertia: float | Sequence[float] = 0.1, dt: float = 1e-3):
         super().__init__(positive_gain(Kp, "Kp"), positive_gain(Kd, "Kd"))
         self.inertia = positive_gain(inertia, "inertia")
-        if not (isinstance(dt, int | float) and dt > 0):
-            raise ValueError(f"controller.dt must be a positive control period in seconds, got {dt!r}")
-        self.dt = float(dt)
+        self.dt = control_period(dt)
         self._inertia: dict = {}
 
     def inertia_estimate(self, n: int, dtype, device) -> torch.Tensor:
