@@ -447,7 +447,8 @@ PLANT_GRID = {"actuator.effort": [40, 80, 120, 200], "actuator.delay": [0, 1, 2]
 
 
 # controller: its target, a share of SMC's rate or samples a second (None: none set)
-BASELINES = {"pd_gravity": ("of SMC's", 0.70), "integral_smc": ("of SMC's", 0.70), "tde": ("of SMC's", 0.70),
+BASELINES = {"pd_gravity": ("of SMC's", 0.70), "integral_smc": ("of SMC's", 0.70),
+             "super_twisting": ("of SMC's", 0.70), "tde": ("of SMC's", 0.70),
              "dob_smc": None, "slotine_li": ("samples/s", 1e6)}
 
 

@@ -25,6 +25,7 @@ from neurosmc.control import (
     PDGravityController,
     SlidingModeController,
     SlotineLiController,
+    SuperTwistingController,
     TimeDelayController,
 )
 from neurosmc.control.arm_model import ModelError
@@ -188,6 +189,18 @@ class IntegralSMCConfig(SlidingModeConfig):
     _target_: str = "neurosmc.control.IntegralSlidingModeController"
     ki: Any = of(IntegralSlidingModeController, "ki")  # null: lam^2 / 4
     dt: float = of(IntegralSlidingModeController, "dt")  # the option file sets ${sim.dt}
+
+
+@dataclasses.dataclass
+class SuperTwistingConfig:
+    _target_: str = "neurosmc.control.SuperTwistingController"
+    lam: float = of(SuperTwistingController, "lam")
+    Kc: Any = of(SuperTwistingController, "Kc")
+    k1: Any = of(SuperTwistingController, "k1")  # the pair: a float, or one float per joint
+    k2: Any = of(SuperTwistingController, "k2")
+    perturbation_gain: Any = of(SuperTwistingController, "perturbation_gain")  # delta1 of the gain conditions
+    perturbation_rate: Any = of(SuperTwistingController, "perturbation_rate")  # delta2, N m / s
+    dt: float = of(SuperTwistingController, "dt")  # the option file sets ${sim.dt}
 
 
 @dataclasses.dataclass
@@ -434,6 +447,7 @@ SCHEMAS = (
     ("controller", "pd_gravity_schema", PDGravityConfig),
     ("controller", "integral_smc_schema", IntegralSMCConfig),
     ("controller", "tde_schema", TimeDelayConfig),
+    ("controller", "super_twisting_schema", SuperTwistingConfig),
     ("controller", "dob_smc_schema", DisturbanceObserverSMCConfig),
     ("controller", "slotine_li_schema", SlotineLiConfig),
     ("network", "rbf_like_schema", RBFLikeNetworkConfig),

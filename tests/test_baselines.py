@@ -18,6 +18,7 @@ from neurosmc.control import (
     IntegralSlidingModeController,
     PDGravityController,
     SlotineLiController,
+    SuperTwistingController,
     TimeDelayController,
 )
 from neurosmc.experiment import build_reference
@@ -95,6 +96,16 @@ def _dob_smc(lam, ks, c, phi):
     return law
 
 
+def _super_twisting(lam, kc, k1, k2):
+    """Levant: s = ė + λ e; τ = Kc s + k1 √|s| sgn(s) + z; z += dt k2 sgn(s) (τ with the z before)."""
+
+    def law(k, e, ed, q_d, qd_d, qdd_d, z):
+        s = ed + lam * e
+        return kc * s + k1 * np.sqrt(np.abs(s)) * np.sign(s) + z, z + DT * k2 * np.sign(s)
+
+    return law
+
+
 ORDER = [0, 1, 2, 3, 4, 5, 7, 6, 8, 9]  # our inertial parameters from Pinocchio's (I_yy and I_xz swapped)
 
 
@@ -126,6 +137,8 @@ CASES = {
     "integral_smc": (lambda arm, c: IntegralSlidingModeController(Kc=5.0 * c, Ks=30.0 * c, ki=25.0 * c,
                                                                   switching="tanh", boundary_layer=0.5, dt=DT),
                      lambda c: (_integral_smc(10.0, 5.0 * c, 30.0 * c, 25.0 * c, 0.5), np.zeros(3))),
+    "super_twisting": (lambda arm, c: SuperTwistingController(Kc=2.0 * c, k1=40.0 * c, k2=800.0 * c, dt=DT),
+                       lambda c: (_super_twisting(10.0, 2.0 * c, 40.0 * c, 800.0 * c), np.zeros(3))),
     "tde": (lambda arm, c: TimeDelayController(Kp=400.0 * c, Kd=40.0 * c, dt=DT,
                                                inertia=torch.tensor([0.5, 0.6, 0.1], dtype=torch.float64) * c),
             lambda c: (_time_delay(400.0 * c, 40.0 * c, np.array([0.5, 0.6, 0.1]) * c), (np.zeros(3), np.zeros(3)))),
@@ -170,6 +183,13 @@ def test_each_baseline_is_its_equation_in_closed_loop(paper_arm, reference, name
     (lambda arm: IntegralSlidingModeController(ki=-1.0), "gain ki must be finite and non-negative"),
     (lambda arm: IntegralSlidingModeController(dt=0.0), "controller.dt must be a positive control period"),
     (lambda arm: TimeDelayController(inertia=0.0), "gain inertia must be positive"),
+    (lambda arm: SuperTwistingController(k1=0.0), "gain k1 must be positive"),
+    (lambda arm: SuperTwistingController(k1=10.0, k2=[1000.0, 300.0, 1000.0]),
+     r"controller.k2 = 300 \(entry 1\) is outside the super-twisting condition k2 > 500 for k1 = 10"),
+    (lambda arm: SuperTwistingController(k1=1.0, perturbation_gain=0.5),
+     r"controller.k1 = 1 \(entry 0\) is outside the super-twisting condition k1 > 2 perturbation_gain = 1"),
+    (lambda arm: SuperTwistingController(k2=torch.tensor([[1000.0], [200.0]])),
+     r"controller.k2 = 200 \(entry 1\) is outside"),
     (lambda arm: TimeDelayController(Kp=-400.0), "gain Kp must be finite and non-negative"),
     (lambda arm: DisturbanceObserverSMC(observer_gain=0.0, robot=arm), "gain observer_gain must be positive"),
     (lambda arm: SlotineLiController(gamma=[1.0, -1.0], robot=arm), "controller.gamma must be positive definite"),
@@ -182,10 +202,57 @@ def test_bad_gains_are_one_line_errors_naming_the_gain(paper_arm, make, said):
     assert "\n" not in str(caught.value)
 
 
-@pytest.mark.parametrize("name", ["pd_gravity", "integral_smc", "tde", "dob_smc", "slotine_li"])
+@pytest.mark.parametrize("name", ["pd_gravity", "integral_smc", "super_twisting", "tde", "dob_smc", "slotine_li"])
 def test_each_baseline_runs_from_one_override_fused_on_track(name):
     report = run(from_overrides([f"controller={name}", "sim.num_seeds=2", "sim.duration=0.5", "logger=none",
                                  "figures=false"]), progress=False)
     assert report.execution["path"] == "fused", name
     metrics = report.slices[0].metrics
     assert metrics["diverged"] == 0 and max(metrics["rms_joint_error"]["mean"]) < 0.05, metrics["rms_joint_error"]
+
+
+def test_super_twisting_conditions_give_a_strict_lyapunov_function():
+    """Every (k1, k2) the conditions admit makes V = ζᵀPζ (Moreno & Osorio's P = [[4k2 + k1², −k1],
+    [−k1, 2]]) strictly decrease for every perturbation the bounds allow: −(ÃᵀP + PÃ) positive definite
+    at the four vertices ρ̃1 = ±δ1, ρ̃2 = ±δ2 of ζ̇ = Ã ζ / |ζ1| (so on the whole polytope: the set is
+    convex); and the condition is not vacuous (some pairs are refused)."""
+    from neurosmc.control.super_twisting import check_super_twisting_pair
+
+    rng = np.random.default_rng(0)
+    admitted = refused = 0
+    for _ in range(4000):
+        d1, d2 = rng.uniform(0, 3) * rng.integers(0, 2), rng.uniform(0, 300)
+        k1, k2 = rng.uniform(0.1, 100), rng.uniform(0.1, 3000)
+        try:
+            check_super_twisting_pair(k1, k2, d1, d2)
+        except ValueError:
+            refused += 1
+            continue
+        admitted += 1
+        p = np.array([[4 * k2 + k1 ** 2, -k1], [-k1, 2.0]])
+        for r1 in (-d1, d1):
+            for r2 in (-d2, d2):
+                a = np.array([[-(k1 - r1) / 2, 0.5], [-(k2 - r2), 0.0]])
+                assert np.linalg.eigvalsh(-(a.T @ p + p @ a)).min() > 0, (k1, k2, d1, d2)
+    assert admitted > 500 and refused > 500
+
+
+def test_super_twisting_refused_pair_loses_the_scalar_loop_an_admitted_one_holds():
+    """The scalar loop ẋ1 = −k1 √|x1| sgn x1 + x2, ẋ2 = −k2 sgn x1 + ρ2, with the worst perturbation the
+    bound allows against the integral (ρ2 = δ2 sgn x1): k2 = δ2 / 2 (refused) drifts away, k2 at the
+    condition's bound times 1.1 (admitted) settles to round-off (Euler at 10 µs)."""
+    from neurosmc.control.super_twisting import check_super_twisting_pair, moreno_osorio_bound
+
+    k1, d2 = 10.0, 50.0
+    admitted = 1.1 * float(moreno_osorio_bound(torch.tensor(k1), torch.tensor(0.0), torch.tensor(d2)))
+    check_super_twisting_pair(k1, admitted, 0.0, d2)
+    with pytest.raises(ValueError, match="controller.k2"):
+        check_super_twisting_pair(k1, d2 / 2, 0.0, d2)
+    finals = {}
+    for k2 in (d2 / 2, admitted):
+        x1, x2, h = 1.0, 0.0, 1e-5
+        for _ in range(300000):
+            sign = np.sign(x1)
+            x1, x2 = x1 + h * (-k1 * np.sqrt(abs(x1)) * sign + x2), x2 + h * (-k2 * sign + d2 * sign)
+        finals[k2] = abs(x1)
+    assert finals[d2 / 2] > 10.0 and finals[admitted] < 1e-4, finals

@@ -21,6 +21,7 @@ from neurosmc.control import (
     PDGravityController,
     SlidingModeController,
     SlotineLiController,
+    SuperTwistingController,
     TimeDelayController,
     TorqueCompensationController,
 )
@@ -67,7 +68,8 @@ def test_every_option_composes_and_instantiates(group, option):
                     "torque_nn": TorqueCompensationController, "computed_torque": ComputedTorqueController,
                     "model_smc": ModelSlidingModeController, "pd_gravity": PDGravityController,
                     "integral_smc": IntegralSlidingModeController, "tde": TimeDelayController,
-                    "dob_smc": DisturbanceObserverSMC, "slotine_li": SlotineLiController}[option]
+                    "dob_smc": DisturbanceObserverSMC, "slotine_li": SlotineLiController,
+                    "super_twisting": SuperTwistingController}[option]
         assert type(controller) is expected
         assert controller.uses_network == (option in ("nsmc", "torque_nn"))
     elif group == "network":

@@ -1,7 +1,7 @@
 """Controllers: the sliding surface, non-model-based SMC, neuro-SMC by reference compensation and
 at the torque level, PD, computed torque and model-based SMC (eq. 9); the baselines (PD with
 gravity compensation, integral sliding mode, time-delay estimation, model-based SMC with a
-disturbance observer, Slotine–Li adaptive control); switching functions."""
+disturbance observer, Slotine–Li adaptive control, super-twisting); switching functions."""
 
 from neurosmc.control.arm_model import ArmModel, ModelError
 from neurosmc.control.disturbance_observer import DisturbanceObserverSMC
@@ -17,6 +17,7 @@ from neurosmc.control.sliding_mode import (
     tracking_errors,
 )
 from neurosmc.control.slotine_li import SlotineLiController
+from neurosmc.control.super_twisting import SuperTwistingController
 from neurosmc.control.switching import SWITCHING, switching_function
 from neurosmc.control.time_delay import TimeDelayController
 from neurosmc.control.torque_compensation import TorqueCompensationController
@@ -24,5 +25,5 @@ from neurosmc.control.torque_compensation import TorqueCompensationController
 __all__ = ["ArmModel", "ComputedTorqueController", "ControlOutput", "DisturbanceObserverSMC",
            "IntegralSlidingModeController", "Measurement", "ModelError", "ModelSlidingModeController",
            "NeuroSlidingModeController", "PDController", "PDGravityController", "SWITCHING", "SlidingModeController",
-           "SlotineLiController", "TimeDelayController", "TorqueCompensationController", "sliding_surface",
+           "SlotineLiController", "SuperTwistingController", "TimeDelayController", "TorqueCompensationController", "sliding_surface",
            "switching_function", "tracking_errors"]
