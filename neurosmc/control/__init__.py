@@ -25,5 +25,5 @@ from neurosmc.control.torque_compensation import TorqueCompensationController
 __all__ = ["ArmModel", "ComputedTorqueController", "ControlOutput", "DisturbanceObserverSMC",
            "IntegralSlidingModeController", "Measurement", "ModelError", "ModelSlidingModeController",
            "NeuroSlidingModeController", "PDController", "PDGravityController", "SWITCHING", "SlidingModeController",
-           "SlotineLiController", "SuperTwistingController", "TimeDelayController", "TorqueCompensationController", "sliding_surface",
-           "switching_function", "tracking_errors"]
+           "SlotineLiController", "SuperTwistingController", "TimeDelayController", "TorqueCompensationController",
+           "sliding_surface", "switching_function", "tracking_errors"]
