@@ -19,6 +19,7 @@ from neurosmc.control import (
     ComputedTorqueController,
     DisturbanceObserverSMC,
     IntegralSlidingModeController,
+    LewisController,
     ModelSlidingModeController,
     NeuroSlidingModeController,
     PDController,
@@ -30,7 +31,7 @@ from neurosmc.control import (
 )
 from neurosmc.control.arm_model import ModelError
 from neurosmc.experiment import build_plant, build_reference
-from neurosmc.learning import LyapunovLearning, MomentumFeedbackLearning
+from neurosmc.learning import LewisLearning, LyapunovLearning, MomentumFeedbackLearning
 from neurosmc.loggers import TensorBoardLogger
 from neurosmc.metrics import TrackingMetrics
 from neurosmc.networks import GaussianRBFNetwork, MLPNetwork, RBFLikeNetwork, sequential
@@ -204,6 +205,16 @@ class SuperTwistingConfig:
 
 
 @dataclasses.dataclass
+class LewisConfig:
+    _target_: str = "neurosmc.control.LewisController"
+    lam: float = of(LewisController, "lam")
+    Kv: Any = of(LewisController, "Kv")  # a float, or one float per joint
+    Kz: Any = of(LewisController, "Kz")  # the robustifying term's gain
+    Z_B: float = of(LewisController, "Z_B")  # the bound on the ideal weights' norm
+    network_inputs: str = of(LewisController, "network_inputs")  # lewis | trajectory | error
+
+
+@dataclasses.dataclass
 class TimeDelayConfig:
     _target_: str = "neurosmc.control.TimeDelayController"
     Kp: Any = of(TimeDelayController, "Kp")
@@ -284,6 +295,15 @@ class MomentumLearningConfig:
     learning_rate: float = of(MomentumFeedbackLearning, "learning_rate")
     momentum: float = of(MomentumFeedbackLearning, "momentum")
     torque: str = of(MomentumFeedbackLearning, "torque")  # commanded | applied: v less the actuator's cut
+
+
+@dataclasses.dataclass
+class LewisLearningConfig:
+    _target_: str = "neurosmc.learning.LewisLearning"
+    output_rate: float = of(LewisLearning, "output_rate")  # F
+    hidden_rate: float = of(LewisLearning, "hidden_rate")  # G
+    kappa: float = of(LewisLearning, "kappa")  # the e-modification
+    dt: float = of(LewisLearning, "dt")  # the option file sets ${sim.dt}
 
 
 @dataclasses.dataclass
@@ -448,6 +468,7 @@ SCHEMAS = (
     ("controller", "integral_smc_schema", IntegralSMCConfig),
     ("controller", "tde_schema", TimeDelayConfig),
     ("controller", "super_twisting_schema", SuperTwistingConfig),
+    ("controller", "lewis_schema", LewisConfig),
     ("controller", "dob_smc_schema", DisturbanceObserverSMCConfig),
     ("controller", "slotine_li_schema", SlotineLiConfig),
     ("network", "rbf_like_schema", RBFLikeNetworkConfig),
@@ -457,6 +478,7 @@ SCHEMAS = (
     ("network", "none_schema", NoNetworkConfig),
     ("learning", "momentum_schema", MomentumLearningConfig),
     ("learning", "lyapunov_schema", LyapunovLearningConfig),
+    ("learning", "lewis_schema", LewisLearningConfig),
     ("learning", "fixed_schema", FixedLearningConfig),
     ("sim", "sim_schema", SimConfig),
     ("logger", "logger_schema", LoggerConfig),

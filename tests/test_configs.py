@@ -15,6 +15,7 @@ from neurosmc.control import (
     ComputedTorqueController,
     DisturbanceObserverSMC,
     IntegralSlidingModeController,
+    LewisController,
     ModelSlidingModeController,
     NeuroSlidingModeController,
     PDController,
@@ -25,7 +26,7 @@ from neurosmc.control import (
     TimeDelayController,
     TorqueCompensationController,
 )
-from neurosmc.learning import LyapunovLearning, MomentumFeedbackLearning
+from neurosmc.learning import LewisLearning, LyapunovLearning, MomentumFeedbackLearning
 from neurosmc.networks import GaussianRBFNetwork, MLPNetwork, RBFLikeNetwork
 from neurosmc.networks.stacked import stacked
 from neurosmc.robot import JointFriction, RigidBodyRobot
@@ -69,9 +70,9 @@ def test_every_option_composes_and_instantiates(group, option):
                     "model_smc": ModelSlidingModeController, "pd_gravity": PDGravityController,
                     "integral_smc": IntegralSlidingModeController, "tde": TimeDelayController,
                     "dob_smc": DisturbanceObserverSMC, "slotine_li": SlotineLiController,
-                    "super_twisting": SuperTwistingController}[option]
+                    "super_twisting": SuperTwistingController, "lewis": LewisController}[option]
         assert type(controller) is expected
-        assert controller.uses_network == (option in ("nsmc", "torque_nn"))
+        assert controller.uses_network == (option in ("nsmc", "torque_nn", "lewis"))
     elif group == "network":
         factory = RC.network_factory(cfg)
         if option == "none":
@@ -88,9 +89,10 @@ def test_every_option_composes_and_instantiates(group, option):
             assert net.architecture == expected.__name__ and net(torch.zeros(2, 9, dtype=torch.float64)).shape == (2, 3)
     elif group == "learning":
         rule = RC.learning_rule(cfg)
-        expected = {"momentum": MomentumFeedbackLearning, "lyapunov": LyapunovLearning, "fixed": type(None)}[option]
+        expected = {"momentum": MomentumFeedbackLearning, "lyapunov": LyapunovLearning, "fixed": type(None),
+                    "lewis": LewisLearning}[option]
         assert type(rule) is expected
-        if option == "lyapunov":
+        if option in ("lyapunov", "lewis"):
             assert rule.dt == cfg.sim.dt
     # whatever the group, the whole run wires up
     spec = RC.from_config(cfg)

@@ -35,6 +35,8 @@ class GaussianRBFNetwork(nn.Module):
     ``input_half_width`` (I,).
     """
 
+    OUTPUT_LAYER = ("weight", "bias")  # q_n is linear in these (learning=lewis tunes them with F)
+
     def __init__(self, n_inputs: int, n_outputs: int, hidden_units: int = 32, width: float = 1.0,
                  learn_centres: bool = False, input_range=None):
         super().__init__()

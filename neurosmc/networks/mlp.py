@@ -35,6 +35,8 @@ class MLPNetwork(nn.Module):
     ``input_half_width`` (I,).
     """
 
+    OUTPUT_LAYER = ("weight_out", "bias_out")  # q_n is linear in these (learning=lewis tunes them with F)
+
     def __init__(self, n_inputs: int, n_outputs: int, hidden: Sequence[int] = (16,), activation: str = "tanh",
                  init_scale: float = 1.0, input_range=None):
         super().__init__()

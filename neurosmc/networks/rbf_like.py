@@ -39,6 +39,8 @@ class RBFLikeNetwork(nn.Module):
     ``input_offset`` (H,).
     """
 
+    OUTPUT_LAYER = ("weight", "bias")  # q_n is linear in these (learning=lewis tunes them with F)
+
     def __init__(self, n_inputs: int, n_outputs: int, hidden_units: int = paper.HIDDEN_UNITS,
                  hidden_map: str = "random"):
         super().__init__()

@@ -71,6 +71,24 @@ class StackedNetwork(nn.Module):
             return torch.func.functional_call(base, one, (u[0],))[None]
         return torch.func.vmap(lambda t, x: torch.func.functional_call(base, t, (x,)))(tensors, u)
 
+    def output_layer(self) -> tuple[str, ...]:
+        """The learned parameters of the architecture's output layer, by this stack's names: those
+        its class lists in ``OUTPUT_LAYER`` (module names), or an ``nn.Sequential``'s last
+        ``nn.Linear``; a one-line ``ValueError`` otherwise (what learning=lewis needs)."""
+        base = self._base[0]
+        declared = getattr(base, "OUTPUT_LAYER", None)
+        if declared is None and isinstance(base, nn.Sequential) and isinstance(base[-1], nn.Linear):
+            declared = tuple(f"{len(base) - 1}.{name}" for name, _ in base[-1].named_parameters())
+        if declared is None:
+            raise ValueError(f"{self.architecture} does not say which parameters are its output layer: give its class "
+                             "OUTPUT_LAYER = (names of the parameters q_n is linear in), or end an nn.Sequential "
+                             "with an nn.Linear")
+        learned = {self._names[a]: a for a, _ in self.named_parameters()}
+        missing = [name for name in declared if name not in learned]
+        if missing:
+            raise ValueError(f"{self.architecture}'s OUTPUT_LAYER names {missing}, which are not learned parameters")
+        return tuple(learned[name] for name in declared)
+
     def per_seed(self, method: str, u: torch.Tensor) -> torch.Tensor:
         """u: (B, I) -> each seed's module's ``method`` on its row, stacked: (B, ...)
         (``net.per_seed("hidden", u)``: the hidden layer of every seed)."""

@@ -215,7 +215,7 @@ def simulate(
         q, qd = q + offset, qd + velocity
     if not controller.uses_network:
         network = learning = None
-    learning = learning_seeing_plant(learning, plant)
+    learning = learning_seeing_network(learning_seeing_plant(learning, plant), network)
     if component_state.declares_state(network):
         raise ValueError(f"{component_state.component_name(network)} (the network) declares a state "
                          f"(initial_state), which the loop carries for {', '.join(component_state.KINDS)} "
@@ -250,6 +250,18 @@ def learning_seeing_plant(learning, plant):
     if plant.actuator is None or not plant.actuator.saturated:
         raise ValueError(APPLIED_WITHOUT_LIMIT)
     return learning.seeing_limit(plant.actuator.effort)
+
+
+def learning_seeing_network(learning, network):
+    """The rule bound to the run's network where it tunes the output layer apart
+    (``seeing_network``: learning=lewis); any other rule as it is."""
+    if learning is None or not hasattr(learning, "seeing_network") or learning.output is not None:
+        return learning
+    output = getattr(network, "output_layer", None)
+    if output is None:
+        raise ValueError(f"{type(learning).__name__} tunes the network's output layer apart, and "
+                         f"{type(network).__name__} does not say which it is (a stacked network's output_layer)")
+    return learning.seeing_network(output())
 
 
 def starting_state(controller, batch: int, n: int, dtype, device, given: dict[str, torch.Tensor] | None = None,

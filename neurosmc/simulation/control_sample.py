@@ -20,6 +20,7 @@ import torch
 from torch import nn
 
 from neurosmc.control import ControlOutput, Measurement, tracking_errors
+from neurosmc.learning.rule import squared_norm
 from neurosmc.simulation import component_state
 
 Tensors = dict[str, torch.Tensor]
@@ -77,6 +78,8 @@ def control_sample(controller, network: nn.Module | None, learning, q: torch.Ten
         kwargs = {}
         if getattr(controller, "uses_measurement", False):  # a model-based law: it sees the state too
             kwargs["measured"] = Measurement(q, qd, q_d.expand_as(q), qd_d.expand_as(q), qdd_d.expand_as(q))
+        if getattr(controller, "uses_weight_norm", False) and params:  # ‖Ẑ‖_F of this sample's weights: (B, 1)
+            kwargs["weight_norm"] = squared_norm(params.values()).sqrt()[:, None]
         if not given:
             return controller(e, ed, **kwargs) if q_n is None else controller(e, ed, q_n, **kwargs)
         return component_state.called_with_state(
@@ -93,9 +96,15 @@ def control_sample(controller, network: nn.Module | None, learning, q: torch.Ten
     if learning is None:
         q_n = network_forward(network, params, u)
         return output(control(q_n), q_n, params, memory)
-    q_n, pullback = torch.func.vjp(lambda p: network_forward(network, p, u), params)
+    def forward(p):
+        return network_forward(network, p, u)
+
+    q_n, pullback = torch.func.vjp(forward, params)
     out = control(q_n)
-    (grads,) = pullback(learning.signal(out))  # (∂q_n/∂w)ᵀ signal for every parameter
+    signal = learning.signal(out)
+    (grads,) = pullback(signal)  # (∂q_n/∂w)ᵀ signal for every parameter
+    if hasattr(learning, "tuning_terms"):  # a rule whose law has terms besides the VJP (learning=lewis)
+        grads = learning.tuning_terms(forward, params, signal, grads)
     params, memory = learning.update(params, grads, memory, active)
     return output(out, q_n, params, memory)
 
