@@ -475,8 +475,8 @@ def test_help_lists_what_a_user_can_choose(tmp_path):
                           text=True, timeout=120, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
     assert "_schema" not in proc.stdout
-    assert ("controller: computed_torque, dob_smc, integral_smc, lewis, model_smc, nsmc, pd, pd_gravity, slotine_li, smc, "
-            "super_twisting, tde, torque_nn") in proc.stdout
+    assert ("controller: computed_torque, dob_smc, integral_smc, lewis, model_smc, nsmc, pd, pd_gravity, slotine_li, "
+            "smc, super_twisting, tde, torque_nn") in proc.stdout
     assert "\nvariant/learning_rule: lyapunov, momentum\n" in proc.stdout  # a group's folders, each on its line
     from neurosmc.config_schema import RunConfig
 

@@ -36,12 +36,13 @@ def reference(paper_arm):
                            torch.tensor(PAPER_Q0))
 
 
-def _lewis(kv, weights):
+def _lewis(kv, weights, final):
     """Their controller and laws, written from the paper: x̃ the scaled (e, ė, q_d, q̇_d, q̈_d) (the
     network's own input scaling), z = x̃V + b_V, σ = tanh z, σ' = 1 − σ², f̂ = Wᵀσ + b_W, r = ė + λe,
     τ = f̂ + K_v r + K_z(‖Z‖_F + Z_B) r (‖Z‖ of this sample's weights), then
     Ẇ = F σ rᵀ − F (σ' ⊙ z) rᵀ − κF‖r‖W, ḃ_W = F r − κF‖r‖b_W,
-    V̇ = G x̃ (σ' ⊙ W r)ᵀ − κG‖r‖V, ḃ_V = G (σ' ⊙ W r) − κG‖r‖b_V, each times dt."""
+    V̇ = G x̃ (σ' ⊙ W r)ᵀ − κG‖r‖V, ḃ_V = G (σ' ⊙ W r) − κG‖r‖b_V, each times dt; the last weights
+    into ``final``."""
     centre, half = weights["input_centre"], weights["input_half_width"]
 
     def law(k, e, ed, q_d, qd_d, qdd_d, state):
@@ -59,6 +60,7 @@ def _lewis(kv, weights):
                bv + DT * G * (back - KAPPA * size * bv),
                w + DT * F * (np.outer(sigma, r) - np.outer(slope * z, r) - KAPPA * size * w),
                bw + DT * F * (r - KAPPA * size * bw))
+        final["weights"] = new
         return tau, new
 
     return law
@@ -84,15 +86,8 @@ def test_lewis_controller_and_laws_are_their_equations_in_closed_loop(paper_arm,
     q_d, qd_d, qdd_d = (x[:SAMPLES].numpy() for x in (reference.q, reference.qd, reference.qdd))
     runs, finals = [], []
     for b in range(SEEDS):
-        w = start[b]
-        final = {}
-
-        def law(k, *args, _law=_lewis(float(KV[b]), w), _final=final):
-            tau, new = _law(k, *args)
-            _final["weights"] = new
-            return tau, new
-
-        runs.append(closed_loop(URDF, q0[b].numpy(), q_d, qd_d, qdd_d, law,
+        w, final = start[b], {}
+        runs.append(closed_loop(URDF, q0[b].numpy(), q_d, qd_d, qdd_d, _lewis(float(KV[b]), w, final),
                                 (w["weight1"], w["bias1"], w["weight_out"], w["bias_out"]), dt=DT, qd0=qd0[b].numpy()))
         finals.append(final["weights"])
     torques = torch.tensor(np.stack([r[1] for r in runs], 1))  # (T, B, n)

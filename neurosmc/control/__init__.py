@@ -24,7 +24,8 @@ from neurosmc.control.time_delay import TimeDelayController
 from neurosmc.control.torque_compensation import TorqueCompensationController
 
 __all__ = ["ArmModel", "ComputedTorqueController", "ControlOutput", "DisturbanceObserverSMC",
-           "IntegralSlidingModeController", "LewisController", "Measurement", "ModelError", "ModelSlidingModeController",
+           "IntegralSlidingModeController", "LewisController", "Measurement", "ModelError",
+           "ModelSlidingModeController",
            "NeuroSlidingModeController", "PDController", "PDGravityController", "SWITCHING", "SlidingModeController",
            "SlotineLiController", "SuperTwistingController", "TimeDelayController", "TorqueCompensationController",
            "sliding_surface", "switching_function", "tracking_errors"]
