@@ -449,7 +449,8 @@ PLANT_GRID = {"actuator.effort": [40, 80, 120, 200], "actuator.delay": [0, 1, 2]
 # controller: its target, a share of SMC's rate or samples a second (None: none set)
 BASELINES = {"pd_gravity": ("of SMC's", 0.70), "integral_smc": ("of SMC's", 0.70),
              "super_twisting": ("of SMC's", 0.70), "tde": ("of SMC's", 0.70),
-             "dob_smc": None, "slotine_li": ("samples/s", 1e6)}
+             "dob_smc": None, "slotine_li": ("samples/s", 1e6), "lewis": ("samples/s", 1e6)}
+BASELINE_OVERRIDES = {"lewis": ["variant=baselines/lewis"]}  # a baseline whose set-up is more than controller=
 
 
 def baselines_section(batch: int, repeats: int, echo=print) -> dict:
@@ -460,7 +461,7 @@ def baselines_section(batch: int, repeats: int, echo=print) -> dict:
 
     base = ["sim.duration=1", "logger=none", "figures=false", f"sim.num_seeds={batch}"]
     names = ["smc", *BASELINES]
-    specs = {name: from_overrides([*base, f"controller={name}"]) for name in names}
+    specs = {name: from_overrides([*base, *BASELINE_OVERRIDES.get(name, [f"controller={name}"])]) for name in names}
     rates: dict[str, list[float]] = {name: [] for name in names}
     for rep in range(repeats + 1):  # the first round builds the kernels
         for name in names if rep % 2 else names[::-1]:

@@ -11,6 +11,7 @@ defaults:
   - actuator: ideal         # the drives between commanded and applied torque: ideal (actuator.<key>=... sets one)
   - sensor: ideal           # what the controller measures: ideal (sensor.<key>=... sets an encoder's stage)
   - disturbance: none       # external joint torques: none (disturbance.<key>=... sets a step, impulse, sinusoid)
+  - plant: null             # plant=nominal|model_error|real_arm: the plant as a whole (sets the four above)
   - logger: tensorboard
   - _self_
   - experiment: null        # experiment=<name>: a file of configs/experiment/ that only overrides

@@ -1,13 +1,14 @@
-# Study 8, tuning: for each architecture, Hydra's Optuna sweeper tunes eta', alpha and the hidden width on
-# the tuning seeds (configs/experiment/tuning/<architecture>.yaml, run.py's objective), then the default and
-# the tuned setting run on held-out seeds and are compared seed by seed:
+# Tuning: for each study, Hydra's Optuna sweeper tunes its search space on the tuning seeds
+# (configs/experiment/tuning/<study>.yaml: an architecture's eta', alpha and width, or a controller's gains;
+# run.py's objective), then the default and the tuned setting run on held-out seeds, compared seed by seed:
 #   python experiments/tune.py
-#   python experiments/tune.py trials=5 'architectures=[rbf_like]' 'overrides=["sim.duration=2"]'
+#   python experiments/tune.py trials=5 'studies=[rbf_like]' 'overrides=["sim.duration=2"]'
+#   python experiments/tune.py 'studies=[smc,super_twisting]' tuned_variants=baselines   (the baselines study)
 defaults:
   - tune_schema
   - _self_
 
-architectures: [rbf_like, gaussian_rbf, mlp]   # each a file configs/experiment/tuning/<name>.yaml
+studies: [rbf_like, gaussian_rbf, mlp]   # each a file configs/experiment/tuning/<name>.yaml
 trials: 20             # Optuna trials per architecture (hydra.sweeper.n_trials)
 tuning_seeds: 8        # the search's seeds: 0 .. tuning_seeds - 1
 held_out:              # the evaluation seeds, disjoint from the tuning seeds
@@ -15,6 +16,7 @@ held_out:              # the evaluation seeds, disjoint from the tuning seeds
   num_seeds: 32
 overrides: []          # given to every run, search and evaluation alike (e.g. ["sim.duration=2"]; not the seeds)
 findings: null         # a directory tuning.md / .csv / .png are also copied into (docs/findings/tuning)
+tuned_variants: null   # a directory of configs/variant/ holding <study>.yaml: <study>_tuned.yaml written there
 
 hydra:
   run:

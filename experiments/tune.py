@@ -1,15 +1,18 @@
-"""Study 8, tuning: Hydra's Optuna sweeper tunes each architecture on tuning seeds; the default and
-the tuned setting then run on held-out seeds, paired.
+"""Tuning: Hydra's Optuna sweeper tunes each study (an architecture, or a controller's gains) on
+tuning seeds; the default and the tuned setting then run on held-out seeds, paired.
 
     python experiments/tune.py                  # rbf_like, gaussian_rbf, mlp: 20 trials each
-    python experiments/tune.py trials=5 'architectures=[rbf_like]' 'overrides=["sim.duration=2"]'
+    python experiments/tune.py trials=5 'studies=[rbf_like]' 'overrides=["sim.duration=2"]'
+    python experiments/tune.py 'studies=[smc,super_twisting]' tuned_variants=baselines
 
 A sweep cannot say "tune, then evaluate the winner elsewhere", so this script runs three commands
-per architecture, each an ordinary ``run.py`` one: the search (``--multirun
-experiment=tuning/<architecture>``, its trials and summary.csv under ``<out>/<architecture>/search``,
-Optuna's ``optimization_results.yaml`` there), then the default and the best setting on the
-held-out seeds (``<out>/<architecture>/default``, ``.../tuned``). Writes tuning.md, tuning.csv and
-tuning.png to its run directory (``outputs/tune/<time>``) and prints the table. Each command's
+per study, each an ordinary ``run.py`` one: the search (``--multirun experiment=tuning/<study>``,
+its trials and summary.csv under ``<out>/<study>/search``, Optuna's ``optimization_results.yaml``
+there), then the default and the best setting on the held-out seeds (``<out>/<study>/default``,
+``.../tuned``). Writes tuning.md, tuning.csv and tuning.png to its run directory
+(``outputs/tune/<time>``) and prints the table; each study's best setting also as a variant file,
+``<out>/<study>/tuned.yaml``, and with ``tuned_variants=<dir>`` as ``configs/variant/<dir>/<study>_tuned.yaml``
+(on the study's own ``<dir>/<study>.yaml``: ``variant=<dir>/<study>_tuned`` runs it). Each command's
 output goes to a ``.log`` beside its directory; a failed one is named in one line and the script
 exits non-zero after the others.
 """
@@ -28,7 +31,7 @@ import hydra
 from omegaconf import DictConfig, OmegaConf
 
 from lifecycle import CONFIG_DIR, ConfigError, guarded, log, preflight, run_and_exit, run_dir
-from neurosmc.files import copy_results
+from neurosmc.files import copy_results, write_text
 from neurosmc.metrics.tuning import write_tuning
 from neurosmc.plots.tuning import figure_tuning
 
@@ -36,12 +39,19 @@ RUN = Path(__file__).resolve().parent / "run.py"
 
 
 def check(cfg: DictConfig) -> None:
-    """One-line errors for a study that cannot run: an unknown architecture, trials or seeds below one."""
-    known = sorted(p.stem for p in (CONFIG_DIR / "experiment" / "tuning").glob("*.yaml") if p.stem != "search")
-    unknown = [a for a in cfg.architectures if a not in known]
-    if not cfg.architectures or unknown:
-        raise ConfigError(f"architectures: {unknown or 'none given'}; known: {', '.join(known)} "
+    """One-line errors for a study that cannot run: an unknown study, trials or seeds below one, a
+    variant directory without the studies' own variant files."""
+    known = sorted(p.stem for p in (CONFIG_DIR / "experiment" / "tuning").glob("*.yaml")
+                   if not p.stem.startswith("search"))
+    unknown = [a for a in cfg.studies if a not in known]
+    if not cfg.studies or unknown:
+        raise ConfigError(f"studies: {unknown or 'none given'}; known: {', '.join(known)} "
                           "(configs/experiment/tuning/<name>.yaml)")
+    if cfg.tuned_variants is not None:
+        missing = [s for s in cfg.studies if not (CONFIG_DIR / "variant" / cfg.tuned_variants / f"{s}.yaml").is_file()]
+        if missing:
+            raise ConfigError(f"tuned_variants={cfg.tuned_variants}: no configs/variant/{cfg.tuned_variants}/"
+                              f"<study>.yaml for {', '.join(missing)} (the tuned file is written on it)")
     if int(cfg.trials) < 1 or int(cfg.tuning_seeds) < 1 or int(cfg.held_out.num_seeds) < 2:
         raise ConfigError(f"trials and tuning_seeds must be at least 1 and held_out.num_seeds at least 2, got "
                           f"{cfg.trials}, {cfg.tuning_seeds} and {cfg.held_out.num_seeds}")
@@ -65,17 +75,34 @@ def run_py(args: list[str], log_path: Path) -> bool:
         return process.wait() == 0
 
 
-def setting(run_directory: Path) -> dict:
-    """η′, α and the hidden width a run used, from its resolved config."""
+def setting(run_directory: Path, keys) -> dict:
+    """The values a run used for the searched config ``keys``, from its resolved config."""
     cfg = OmegaConf.load(run_directory / ".hydra" / "config.yaml")
-    network = cfg.network
-    width = network.get("hidden_units") if "hidden_units" in network else network.get("hidden")
-    return {"learning_rate": cfg.learning.learning_rate, "momentum": cfg.learning.momentum,
-            "width": width if not OmegaConf.is_list(width) else "x".join(str(w) for w in width)}
+    return {key: OmegaConf.select(cfg, key) for key in keys}
+
+
+def variant_text(study: str, best: dict, found, cfg: DictConfig, on: str | None) -> str:
+    """A variant file of the best setting: ``# @package _global_``, the study's own variant file as
+    its default (``on``: ``<dir>/<study>``, or none), and each searched key at its value."""
+    nested: dict = {}
+    for key, value in best.items():
+        *path, last = key.split(".")
+        node = nested
+        for part in path:
+            node = node.setdefault(part, {})
+        node[last] = value
+    head = ["# @package _global_",
+            f"# {study} at the setting experiments/tune.py found: the best of {int(cfg.trials)} Optuna trials on the "
+            f"tuning seeds 0-{int(cfg.tuning_seeds) - 1}",
+            f"# (objective {float(found.best_value):.4g} m; overrides {list(cfg.overrides) or 'none'}). Written by "
+            f"tune.py; rerun it to regenerate."]
+    if on is not None:
+        head += ["defaults:", f"  - {on}"]
+    return "\n".join(head) + "\n" + OmegaConf.to_yaml(OmegaConf.create(nested))
 
 
 def tune_one(cfg: DictConfig, architecture: str, out: Path) -> dict | None:
-    """The search and the two held-out runs of one architecture (None where a command failed)."""
+    """The search and the two held-out runs of one study (None where a command failed)."""
     here = out / architecture
     here.mkdir(parents=True, exist_ok=True)
     extra = list(cfg.overrides)
@@ -104,17 +131,22 @@ def tune_one(cfg: DictConfig, architecture: str, out: Path) -> dict | None:
             print(f"error: {architecture}: the {which} held-out run failed; see {here / f'{which}.log'}",
                   file=sys.stderr)
             return None
-        runs[which] = {"setting": setting(directory), "metrics": json.loads((directory / "metrics.json").read_text())}
-    return {"architecture": architecture, **runs, "search": {"trials": int(cfg.trials),
-                                                             "best_value": float(found.best_value)}}
+        runs[which] = {"setting": setting(directory, best),
+                       "metrics": json.loads((directory / "metrics.json").read_text())}
+    on = None if cfg.tuned_variants is None else f"{cfg.tuned_variants}/{architecture}"
+    text = variant_text(architecture, best, found, cfg, on)
+    write_text(here / "tuned.yaml", text)
+    if on is not None:
+        write_text(CONFIG_DIR / "variant" / cfg.tuned_variants / f"{architecture}_tuned.yaml", text)
+    return {"study": architecture, **runs, "search": {"trials": int(cfg.trials), "best_value": float(found.best_value)}}
 
 
 def tune(cfg: DictConfig) -> list[dict]:
     check(cfg)
     out = run_dir()
-    log.info("tuning %s, %d trials each, output %s", ", ".join(cfg.architectures), cfg.trials, out)
+    log.info("tuning %s, %d trials each, output %s", ", ".join(cfg.studies), cfg.trials, out)
     studies, failed = [], []
-    for architecture in cfg.architectures:
+    for architecture in cfg.studies:
         study = tune_one(cfg, architecture, out)
         (studies if study is not None else failed).append(study or architecture)
     if studies:
@@ -124,7 +156,7 @@ def tune(cfg: DictConfig) -> list[dict]:
         if cfg.findings:  # the docs' Findings page: its table and figure regenerated
             copy_results(out, cfg.findings)
     if failed:
-        print(f"error: {len(failed)} of {len(cfg.architectures)} architectures failed: {', '.join(failed)}",
+        print(f"error: {len(failed)} of {len(cfg.studies)} studies failed: {', '.join(failed)}",
               file=sys.stderr)
         sys.exit(1)
     return studies

@@ -444,12 +444,13 @@ class HeldOutConfig:
 class TuneConfig:
     """experiments/tune.py's top level (configs/tune.yaml)."""
 
-    architectures: list[str] = dataclasses.field(default_factory=lambda: ["rbf_like", "gaussian_rbf", "mlp"])
+    studies: list[str] = dataclasses.field(default_factory=lambda: ["rbf_like", "gaussian_rbf", "mlp"])
     trials: int = 20  # Optuna trials per architecture
     tuning_seeds: int = 8  # the search's seeds 0 .. tuning_seeds - 1
     held_out: HeldOutConfig = dataclasses.field(default_factory=HeldOutConfig)
     overrides: list[str] = dataclasses.field(default_factory=list)  # given to every run
     findings: str | None = None  # a directory the study's tables and figure are also copied into
+    tuned_variants: str | None = None  # a directory of configs/variant/: each best setting written there too
 
 
 # (group, schema name, dataclass): the option files of each group extend these

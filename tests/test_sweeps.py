@@ -114,7 +114,7 @@ def test_optuna_tunes_through_run_pys_objective_and_tune_py_evaluates_on_held_ou
     from omegaconf import OmegaConf
 
     out = tmp_path / "tune"
-    cmd = [sys.executable, str(ROOT / "experiments" / "tune.py"), "trials=2", "architectures=[rbf_like]",
+    cmd = [sys.executable, str(ROOT / "experiments" / "tune.py"), "trials=2", "studies=[rbf_like]",
            'overrides=["sim.duration=0.05","sim.backend=eager"]', "tuning_seeds=2", "held_out.num_seeds=3",
            f"hydra.run.dir={out}"]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600, cwd=tmp_path)
@@ -126,9 +126,52 @@ def test_optuna_tunes_through_run_pys_objective_and_tune_py_evaluates_on_held_ou
     assert float(found.best_value) == min(trials)
     with open(out / "tuning.csv") as f:
         rows = list(csv.DictReader(f))
-    assert [(r["architecture"], r["setting"]) for r in rows] == [("rbf_like", "default"), ("rbf_like", "tuned")]
+    assert [(r["study"], r["setting"]) for r in rows] == [("rbf_like", "default"), ("rbf_like", "tuned")]
     tuned = json.loads((out / "rbf_like" / "tuned" / "metrics.json").read_text())
     assert float(rows[1]["held_out_rms_cartesian_mean"]) == tuned["rms_cartesian_error"]["mean"]
-    assert float(rows[1]["learning_rate"]) == found.best_params["learning.learning_rate"]
-    assert rows[0]["learning_rate"] == "0.002" and rows[1]["num_seeds"] == "3" and rows[1]["ratio"]
+    assert float(rows[1]["learning.learning_rate"]) == found.best_params["learning.learning_rate"]
+    assert rows[0]["learning.learning_rate"] == "0.002" and rows[1]["num_seeds"] == "3" and rows[1]["ratio"]
     assert (out / "tuning.png").is_file() and "| rbf_like | tuned |" in (out / "tuning.md").read_text()
+
+
+def test_a_controllers_gains_are_tuned_on_plants_that_differ_per_seed_and_the_best_is_a_variant(tmp_path):
+    """The baselines' tuning at tiny size: experiment=tuning/smc searches SMC's gains on tuning seeds
+    each with its own arm (plant=model_error), and the tuned.yaml tune.py writes is a variant file
+    that, on the study's own variant, runs the best gains: composed from a config directory of its
+    own, it gives the controller exactly the best parameters (and keeps the study's controller)."""
+    import shutil
+
+    from omegaconf import OmegaConf
+
+    out = tmp_path / "tune"
+    cmd = [sys.executable, str(ROOT / "experiments" / "tune.py"), "trials=2", "studies=[smc]",
+           'overrides=["sim.duration=0.05"]', "tuning_seeds=2", "held_out.num_seeds=2", f"hydra.run.dir={out}"]
+    proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr
+    search = out / "smc" / "search"
+    trial = OmegaConf.load(search / "0" / ".hydra" / "config.yaml")
+    assert trial.perturbation.mass_scale_std > 0 and trial.controller._target_.endswith("SlidingModeController")
+    found = OmegaConf.load(search / "optimization_results.yaml")
+    assert set(found.best_params) == {"controller.lam", "controller.Kc", "controller.Ks"}
+    extra = tmp_path / "configs" / "variant" / "baselines"
+    extra.mkdir(parents=True)
+    text = (out / "smc" / "tuned.yaml").read_text()
+    assert text.startswith("# @package _global_\n") and "defaults:" not in text  # (no tuned_variants: standalone)
+    shutil.copy(out / "smc" / "tuned.yaml", extra / "smc_best.yaml")
+    composed = subprocess.run([sys.executable, str(ROOT / "experiments" / "run.py"), "controller=smc",
+                               "variant=baselines/smc_best", f"hydra.searchpath=[file://{tmp_path / 'configs'}]",
+                               "--cfg", "job"], capture_output=True, text=True, timeout=300, cwd=tmp_path)
+    assert composed.returncode == 0, composed.stderr
+    controller = OmegaConf.create(composed.stdout).controller
+    assert {f"controller.{k}": controller[k] for k in ("lam", "Kc", "Ks")} == dict(found.best_params)
+    with open(out / "tuning.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert float(rows[1]["controller.Ks"]) == found.best_params["controller.Ks"] and rows[0]["controller.Ks"] == "100.0"
+
+
+def test_tune_py_refuses_a_variant_directory_without_the_studies_files(tmp_path):
+    proc = subprocess.run([sys.executable, str(ROOT / "experiments" / "tune.py"), "studies=[smc]",
+                           "tuned_variants=nowhere", f"hydra.run.dir={tmp_path / 'tune'}"], capture_output=True,
+                          text=True, timeout=300, cwd=tmp_path)
+    assert proc.returncode == 2 and proc.stderr.strip().startswith("error: tuned_variants=nowhere: no configs/variant/")
+    assert "\n" not in proc.stderr.strip() and not (tmp_path / "tune" / "smc").exists()

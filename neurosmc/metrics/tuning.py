@@ -1,9 +1,10 @@
-"""The tuning study's table: each architecture at its default and at its tuned setting, on held-out
-seeds, and the two compared seed by seed (:func:`~neurosmc.metrics.paired.paired_comparison`).
+"""The tuning study's table: each study (an architecture, a controller) at its default and at its
+tuned setting, on held-out seeds, and the two compared seed by seed
+(:func:`~neurosmc.metrics.paired.paired_comparison`).
 
-Plain data in, files out: a row per architecture of ``{"architecture", "default", "tuned",
-"search"}``, where ``default`` and ``tuned`` are ``{"setting": {name: value}, "metrics": the
-held-out run's metrics.json}`` and ``search`` is ``{"trials", "best_value"}`` (the tuning seeds'
+Plain data in, files out: a row per study of ``{"study", "default", "tuned", "search"}``, where
+``default`` and ``tuned`` are ``{"setting": {searched config key: value}, "metrics": the held-out
+run's metrics.json}`` and ``search`` is ``{"trials", "best_value"}`` (the tuning seeds'
 objective of the tuned setting).
 """
 
@@ -22,14 +23,33 @@ def _mean(metrics: dict) -> tuple[float | None, float | None]:
     return stat.get("mean"), stat.get("ci95")
 
 
+def searched_keys(studies: list[dict]) -> list[str]:
+    """The config keys the studies searched, in the order they first appear."""
+    keys: list[str] = []
+    for study in studies:
+        keys += [k for k in study["default"]["setting"] if k not in keys]
+    return keys
+
+
+def shown_setting(setting: dict) -> str:
+    """``lam=11.7, Ks=80.3``: each searched key by its last part, its value to 3 digits."""
+    def value(v):
+        return f"{v:.3g}" if isinstance(v, float) else str(v)
+
+    return ", ".join(f"{key.rsplit('.', 1)[-1] if not key.split('.')[-1].isdigit() else key.split('.')[-2]}="
+                     f"{value(v)}" for key, v in setting.items())
+
+
 def tuning_rows(studies: list[dict]) -> tuple[list[str], list[list]]:
-    """Header and rows: a row per (architecture, default or tuned): its η′, α, width and learned
-    parameters, the held-out Cartesian RMS error (mean, CI half-width), diverged seeds, and for
-    the tuned row the tuning seeds' best objective and the paired tuned / default ratio (geometric
-    mean with a bootstrap CI) and the fraction of held-out seeds where tuned is better."""
-    header = ["architecture", "setting", "learning_rate", "momentum", "width", "learned_parameters",
-              "held_out_rms_cartesian_mean", "held_out_rms_cartesian_ci95", "diverged", "num_seeds",
-              "tuning_objective", "trials", "ratio", "ratio_low", "ratio_high", "better_fraction"]
+    """Header and rows: a row per (study, default or tuned): the values of its searched keys (one
+    column per key searched by any study, and all of them in one text column), its learned
+    parameters, the held-out Cartesian RMS error (mean, CI half-width), diverged seeds, and for the
+    tuned row the tuning seeds' best objective and the paired tuned / default ratio (geometric mean
+    with a bootstrap CI) and the fraction of held-out seeds where tuned is better."""
+    keys = searched_keys(studies)
+    header = ["study", "setting", "values", *keys, "learned_parameters", "held_out_rms_cartesian_mean",
+              "held_out_rms_cartesian_ci95", "diverged", "num_seeds", "tuning_objective", "trials", "ratio",
+              "ratio_low", "ratio_high", "better_fraction"]
     table = []
     for study in studies:
         default, tuned = study["default"]["metrics"], study["tuned"]["metrics"]
@@ -37,9 +57,9 @@ def tuning_rows(studies: list[dict]) -> tuple[list[str], list[list]]:
         for which, run in (("default", study["default"]), ("tuned", study["tuned"])):
             setting, metrics = run["setting"], run["metrics"]
             mean, ci = _mean(metrics)
-            line = [study["architecture"], which, setting.get("learning_rate"), setting.get("momentum"),
-                    setting.get("width"), (metrics.get("network") or {}).get("learned_parameters"), mean, ci,
-                    metrics["diverged"], metrics["num_seeds"]]
+            line = [study["study"], which, shown_setting(setting), *[setting.get(k) for k in keys],
+                    (metrics.get("network") or {}).get("learned_parameters"), mean, ci, metrics["diverged"],
+                    metrics["num_seeds"]]
             if which == "tuned":
                 low, high = paired["ratio_ci95"] or (None, None)
                 line += [study["search"]["best_value"], study["search"]["trials"], paired["ratio"], low, high,
@@ -65,8 +85,8 @@ def write_tuning(directory: str | Path, studies: list[dict]) -> str:
              "objective: the same error over the tuning seeds (Optuna's best trial); ratio: tuned / default, the "
              "geometric mean over the held-out seeds both kept, with a BCa bootstrap 95% CI; better: the "
              "fraction of those seeds where tuned is lower.", "",
-             "| architecture | setting | η′ | α | width | learned | held-out RMS (m) | diverged | tuning objective "
-             "(trials) | tuned / default | better |", "|---|---|---|---|---|---|---|---|---|---|---|"]
+             "| study | setting | values | learned | held-out RMS (m) | diverged | tuning objective "
+             "(trials) | tuned / default | better |", "|---|---|---|---|---|---|---|---|---|"]
     for line in table:
         mean, ci = line[at["held_out_rms_cartesian_mean"]], line[at["held_out_rms_cartesian_ci95"]]
         held = "—" if mean is None else f"{mean:.3e}" + ("" if ci is None else f" ± {ci:.1e}")
@@ -76,8 +96,7 @@ def write_tuning(directory: str | Path, studies: list[dict]) -> str:
         better = line[at["better_fraction"]]
         objective = line[at["tuning_objective"]]
         lines.append("| " + " | ".join([
-            line[0], line[1], number(line[at["learning_rate"]]), number(line[at["momentum"]]),
-            number(line[at["width"]]), number(line[at["learned_parameters"]]), held,
+            line[0], line[1], line[at["values"]], number(line[at["learned_parameters"]]), held,
             f"{line[at['diverged']]} of {line[at['num_seeds']]}",
             "" if objective is None else f"{objective:.3e} ({line[at['trials']]})", shown_ratio,
             "" if better is None else f"{100 * better:.0f}%"]) + " |")
