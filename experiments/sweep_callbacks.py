@@ -13,7 +13,7 @@ from omegaconf import DictConfig, OmegaConf, read_write
 
 from neurosmc.files import copy_results
 from neurosmc.metrics.paired import paired_sweep_rows, write_paired_sweep
-from neurosmc.metrics.sweep import collect_jobs, collect_reproductions, write_summary
+from neurosmc.metrics.sweep import collect_jobs, collect_reproductions, write_pivot, write_summary
 from neurosmc.plots.paired import figure_paired_sweep
 from neurosmc.plots.sweep import sweep_figures
 from neurosmc.resume import latest_sweep
@@ -65,14 +65,15 @@ class ResumeSweep(Callback):
 
 
 class SweepSummary(Callback):
-    """Writes summary.csv, summary.md, sweep_<param>.png and sweep_<param>_on_track.png (the metric
-    and the fraction of seeds on track, one of each per swept numeric parameter; the second where
-    the runs are long enough to judge the track) and tradeoff_chattering.png (the Cartesian RMS
-    error against chattering, a point per job or cell), network_size.png (the error against the
-    learned parameters, where networks come in sizes) to the sweep directory, and for a sweep of
-    reproductions paired_summary.csv / .md / .png (neuro-SMC / SMC per job); with ``findings`` set, those
-    tables and figures are copied there too when no job failed (a docs page's, regenerated); a failed job is a
-    row that says so. Exits non-zero when a job failed."""
+    """Writes summary.csv, summary.md (and pivot.md for a sweep of two keys), sweep_<param>.png and
+    sweep_<param>_on_track.png (the metric and the fraction of seeds on track, one of each per
+    swept numeric parameter; the second where the runs are long enough to judge the track) and
+    tradeoff_chattering.png (the Cartesian RMS error against chattering, a point per job or cell),
+    network_size.png (the error against the learned parameters, where networks come in sizes) to
+    the sweep directory, and for a sweep of reproductions paired_summary.csv / .md / .png
+    (neuro-SMC / SMC per job); with ``findings`` set, those tables and figures are copied there too
+    when no job failed (a docs page's, regenerated); a failed job is a row that says so. Exits
+    non-zero when a job failed."""
 
     def __init__(self, metric: str = "rms_cartesian_error"):
         self.metric = metric
@@ -83,6 +84,7 @@ class SweepSummary(Callback):
         if not rows:
             return
         _, md = write_summary(sweep_dir, rows)
+        write_pivot(sweep_dir, rows)
         sweep_figures(rows, sweep_dir, self.metric)
         reproductions = collect_reproductions(sweep_dir)
         if reproductions:  # a sweep of reproduce.py: the paired neuro-SMC / SMC ratios, a row per job

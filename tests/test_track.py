@@ -279,3 +279,21 @@ def test_the_objective_a_sweeper_minimises_is_infinite_where_a_seed_was_lost():
     with pytest.raises(ValueError, match="'rms_error' is not a metric of this run; one of: rms_cartesian_error, "
                                          "rms_joint_error"):
         objective(document, "rms_error")
+
+
+def test_a_sweep_of_two_keys_is_also_a_pivot_of_its_headlines_saying_what_was_lost(tmp_path):
+    from neurosmc.metrics.sweep import write_pivot
+
+    def metrics(error, chattering, diverged=0):
+        return {"rms_cartesian_error": {"mean": error}, "chattering": {"mean": chattering}, "diverged": diverged,
+                "num_seeds": 4}
+
+    rows = [{"job": "0", "overrides": {"variant": "a", "plant": "p"}, "metrics": metrics(0.002, [1.0, 3.0])},
+            {"job": "1", "overrides": {"variant": "a", "plant": "q"}, "metrics": metrics(0.004, [2.0, 2.0], 1)},
+            {"job": "2", "overrides": {"variant": "b", "plant": "p"}, "metrics": metrics(None, None, 4)},
+            {"job": "3", "overrides": {"variant": "b", "plant": "q"}, "metrics": None}]
+    text = write_pivot(tmp_path, rows).read_text()
+    assert "| variant | p | q |" in text
+    assert "| a | 2 | 4 (1 of 4 lost) |" in text and "| b | all lost | failed |" in text  # mm
+    assert "| a | 2 | 2 (1 of 4 lost) |" in text  # the chattering's mean over the joints
+    assert write_pivot(tmp_path / "x", rows[:2]) is None  # one key swept: no pivot

@@ -1,7 +1,8 @@
 """The summary of a sweep: one row per job of a Hydra multirun directory.
 
 Reads what each job left in its directory (``.hydra/overrides.yaml``, ``metrics.json`` or
-``error.txt``); writes ``summary.csv`` and ``summary.md``. No Hydra import: plain files in, files out.
+``error.txt``); writes ``summary.csv`` and ``summary.md`` (and ``pivot.md`` for a sweep of two keys).
+No Hydra import: plain files in, files out.
 """
 
 from __future__ import annotations
@@ -173,6 +174,50 @@ def write_summary(sweep_dir: str | Path, rows: list[dict], rows_are: str = "jobs
     lines += ["| " + " | ".join(cell(v) for v in line) + " |" for line in table]
     write_text(sweep_dir / "summary.md", "\n".join(lines) + "\n")
     return sweep_dir / "summary.csv", sweep_dir / "summary.md"
+
+
+def _pivot_cell(metrics: dict | None, key: str, scale: float) -> str:
+    """A pivot cell: ``key``'s mean (over the joints for a joint metric) times ``scale``, 3 digits,
+    and the seeds lost where any were; ``failed`` or ``all lost`` where there is no number."""
+    if metrics is None:
+        return "failed"
+    value = (metrics.get(key) or {}).get("mean")
+    if value is None:
+        return "all lost" if metrics.get("diverged") == metrics.get("num_seeds") else "—"
+    if isinstance(value, list):
+        value = sum(value) / len(value)
+    lost = metrics.get("diverged") or 0
+    return f"{scale * value:.3g}" + (f" ({lost} of {metrics['num_seeds']} lost)" if lost else "")
+
+
+PIVOTS = (("rms_cartesian_error", 1e3, "Cartesian RMS error (mm)"),
+          ("chattering", 1.0, "chattering: the mean |τ(k) − τ(k−1)| (N·m), averaged over the joints"))
+
+
+def write_pivot(sweep_dir: str | Path, rows: list[dict]) -> Path | None:
+    """pivot.md in the sweep directory for a sweep of exactly two keys, every job one value of each:
+    the first key's values down, the second's across, a table per headline (:data:`PIVOTS`: the
+    Cartesian RMS error and the chattering, each the mean over the seeds kept, the seeds lost
+    said); None (nothing written) for any other sweep."""
+    keys = swept_keys(rows)
+    if len(keys) != 2 or any(k not in r["overrides"] for r in rows for k in keys):
+        return None
+    down, across = ([r["overrides"][k] for r in rows] for k in keys)
+    down, across = list(dict.fromkeys(down)), list(dict.fromkeys(across))
+    cells = {(r["overrides"][keys[0]], r["overrides"][keys[1]]): r["metrics"] for r in rows}
+    lines = [f"# {keys[0]} against {keys[1]}", ""]
+    for key, scale, title in PIVOTS:
+        if not any(r["metrics"] and key in r["metrics"] for r in rows):
+            continue
+        lines += [f"{title}, the mean over the seeds that did not diverge:", "",
+                  "| " + " | ".join([keys[0], *across]) + " |", "|" + "---|" * (len(across) + 1)]
+        lines += ["| " + " | ".join([value, *(_pivot_cell(cells[(value, other)], key, scale)
+                                            if (value, other) in cells else "—" for other in across)]) + " |"
+                  for value in down]
+        lines.append("")
+    path = Path(sweep_dir) / "pivot.md"
+    write_text(path, "\n".join(lines))
+    return path
 
 
 def objective(document: dict | None, metric: str = "rms_cartesian_error") -> float:

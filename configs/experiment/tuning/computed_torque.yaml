@@ -8,5 +8,5 @@ hydra:
   sweeper:
     study_name: computed_torque
     params:
-      controller.Kp: tag(log, interval(50, 5000))
-      controller.Kd: tag(log, interval(5, 500))
+      controller.Kp: tag(log, interval(10, 50000))
+      controller.Kd: tag(log, interval(1, 2000))

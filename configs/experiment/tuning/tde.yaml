@@ -8,6 +8,6 @@ hydra:
   sweeper:
     study_name: tde
     params:
-      controller.Kp: tag(log, interval(50, 5000))
-      controller.Kd: tag(log, interval(5, 500))
+      controller.Kp: tag(log, interval(10, 50000))
+      controller.Kd: tag(log, interval(1, 2000))
       controller.inertia: tag(log, interval(0.01, 2))
