@@ -295,5 +295,38 @@ def test_a_sweep_of_two_keys_is_also_a_pivot_of_its_headlines_saying_what_was_lo
     text = write_pivot(tmp_path, rows).read_text()
     assert "| variant | p | q |" in text
     assert "| a | 2 | 4 (1 of 4 lost) |" in text and "| b | all lost | failed |" in text  # mm
+    rows[0]["metrics"]["track"] = {"on_track_fraction": 0.5}
+    assert "| a | 2 (2 of 4 on track) | 4 (1 of 4 lost) |" in write_pivot(tmp_path, rows).read_text()
     assert "| a | 2 | 2 (1 of 4 lost) |" in text  # the chattering's mean over the joints
     assert write_pivot(tmp_path / "x", rows[:2]) is None  # one key swept: no pivot
+
+
+def test_a_two_key_sweep_is_drawn_as_bars_a_panel_per_plant_the_lost_hatched_and_named(monkeypatch, tmp_path):
+    """pivot.png: a panel per value of the key with fewer values, a bar per value of the other (their
+    shared prefix left off), each bar the error in mm; a run that lost seeds or the track hatched
+    with what it lost, a failed one named; a one-key sweep draws nothing. Many points of a two-key
+    sweep put its trade-off in the same panels."""
+    from neurosmc.plots import sweep as sweep_plots
+
+    figures = _captured(monkeypatch, sweep_plots)
+
+    def metrics(error, on=1.0):
+        return {"rms_cartesian_error": {"mean": error}, "chattering": {"mean": [1.0, 3.0]}, "diverged": 0,
+                "num_seeds": 4, "track": {"on_track_fraction": on}}
+
+    variants = [f"baselines/c{i}" for i in range(9)]
+    rows = [{"job": f"{v}{p}", "status": "ok", "overrides": {"variant": v, "plant": p},
+             "metrics": None if (v, p) == ("baselines/c8", "q") else metrics(1e-3 * (i + 1), 0.5 if i == 0 else 1.0)}
+            for i, v in enumerate(variants) for p in ("p", "q")]
+    assert sweep_plots.figure_pivot(rows, tmp_path / "pivot.png") == tmp_path / "pivot.png"
+    left, right = figures[0].axes
+    assert left.get_title() == "plant=p" and right.get_title() == "plant=q"
+    assert [t.get_text() for t in left.get_yticklabels()] == [f"c{i}" for i in range(9)]
+    widths = [patch.get_width() for patch in left.patches]
+    assert widths == pytest.approx([float(i + 1) for i in range(9)])  # mm
+    assert left.patches[0].get_hatch() == "//" and left.patches[1].get_hatch() is None
+    assert " 2 of 4 on track" in [t.get_text() for t in left.texts] and " failed" in [t.get_text() for t in right.texts]
+    assert sweep_plots.figure_pivot([r for r in rows if r["overrides"]["plant"] == "p"], tmp_path / "x.png") is None
+    sweep_plots.figure_tradeoff(rows, tmp_path / "tradeoff.png")  # 17 points: a panel per plant
+    assert [ax.get_title() for ax in figures[1].axes] == ["plant=p", "plant=q"]
+    assert "c3" in [t.get_text() for t in figures[1].axes[0].texts]

@@ -176,18 +176,28 @@ def write_summary(sweep_dir: str | Path, rows: list[dict], rows_are: str = "jobs
     return sweep_dir / "summary.csv", sweep_dir / "summary.md"
 
 
+def pivot_note(metrics: dict) -> str:
+    """What a pivot cell adds to its number: the seeds lost (diverged) where any were, else the
+    seeds on track where not all were (``""`` where every seed tracked)."""
+    lost, seeds = metrics.get("diverged") or 0, metrics["num_seeds"]
+    if lost:
+        return f"{lost} of {seeds} lost"
+    fraction = ((metrics.get("track") or {}).get("on_track_fraction"))
+    if fraction is not None and fraction < 1:
+        return f"{round(fraction * seeds)} of {seeds} on track"
+    return ""
+
+
 def _pivot_cell(metrics: dict | None, key: str, scale: float) -> str:
     """A pivot cell: ``key``'s mean (over the joints for a joint metric) times ``scale``, 3 digits,
-    and the seeds lost where any were; ``failed`` or ``all lost`` where there is no number."""
+    and :func:`pivot_note`; ``failed`` or ``all lost`` where there is no number."""
     if metrics is None:
         return "failed"
-    value = (metrics.get(key) or {}).get("mean")
+    value = mean_over_joints(metrics, key)
     if value is None:
         return "all lost" if metrics.get("diverged") == metrics.get("num_seeds") else "—"
-    if isinstance(value, list):
-        value = sum(value) / len(value)
-    lost = metrics.get("diverged") or 0
-    return f"{scale * value:.3g}" + (f" ({lost} of {metrics['num_seeds']} lost)" if lost else "")
+    note = pivot_note(metrics)
+    return f"{scale * value:.3g}" + (f" ({note})" if note else "")
 
 
 PIVOTS = (("rms_cartesian_error", 1e3, "Cartesian RMS error (mm)"),
@@ -209,7 +219,8 @@ def write_pivot(sweep_dir: str | Path, rows: list[dict]) -> Path | None:
     for key, scale, title in PIVOTS:
         if not any(r["metrics"] and key in r["metrics"] for r in rows):
             continue
-        lines += [f"{title}, the mean over the seeds that did not diverge:", "",
+        lines += [f"{title}, the mean over the seeds that did not diverge (a seed is on track when its joint error "
+                  "stays under metrics.on_track_threshold from metrics.settle_time on):", "",
                   "| " + " | ".join([keys[0], *across]) + " |", "|" + "---|" * (len(across) + 1)]
         lines += ["| " + " | ".join([value, *(_pivot_cell(cells[(value, other)], key, scale)
                                             if (value, other) in cells else "—" for other in across)]) + " |"

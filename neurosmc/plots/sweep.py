@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
-from neurosmc.metrics.sweep import mean_over_joints, swept_keys
+from neurosmc.metrics.sweep import mean_over_joints, pivot_note, swept_keys
 from neurosmc.plots.style import JOINT_COLORS, plt, save
 
 
@@ -107,6 +107,8 @@ def figure_tradeoff(rows: list[dict], path: Path, x_metric: str = "chattering",
             points.append((x, y, ", ".join(f"{k.split('.')[-1]}={row['overrides'].get(k)}" for k in keys)))
     if len(points) < 2:
         return None
+    if len(points) > 16 and _two_keys(rows) is not None:  # many points of a two-key sweep: a colour per panel value
+        return _faceted_tradeoff(rows, path, x_metric, y_metric)
     fig, ax = plt.subplots(figsize=(6.5, 4.5))
     for i, (x, y, label) in enumerate(points):
         ax.scatter([x], [y], color=JOINT_COLORS[i % len(JOINT_COLORS)], s=24)
@@ -118,6 +120,96 @@ def figure_tradeoff(rows: list[dict], path: Path, x_metric: str = "chattering",
     ax.set_ylabel(f"{y_metric} (mean over seeds)")
     ax.set_title(f"{y_metric} against {x_metric}, a point per run")
     ax.grid(True, which="major", alpha=0.3)
+    return save(fig, path)
+
+
+def _faceted_tradeoff(rows: list[dict], path: Path, x_metric: str, y_metric: str) -> Path:
+    """The trade-off of a two-key sweep of many runs: a panel per value of the key with fewer
+    values, each point labelled with the other key's value (their shared prefix left off)."""
+    down, across = _two_keys(rows)
+    panels = list(dict.fromkeys(r["overrides"][across] for r in rows))
+    short = _short(list(dict.fromkeys(r["overrides"][down] for r in rows)))
+    fig, axes = plt.subplots(1, len(panels), figsize=(4.6 * len(panels), 4.6), sharex=True, sharey=True,
+                             squeeze=False)
+    xs, ys = [], []
+    for ax, panel in zip(axes[0], panels, strict=True):
+        for i, row in enumerate(r for r in rows if r["overrides"][across] == panel):
+            x, y = mean_over_joints(row["metrics"], x_metric), mean_over_joints(row["metrics"], y_metric)
+            if x is None or y is None:
+                continue
+            xs.append(x)
+            ys.append(y)
+            ax.scatter([x], [y], color=JOINT_COLORS[i % len(JOINT_COLORS)], s=16)
+            ax.annotate(short[row["overrides"][down]], (x, y), fontsize=5, xytext=(2, 2), textcoords="offset points")
+        ax.set_title(f"{across.split('.')[-1]}={panel}", fontsize=9)
+        ax.set_xlabel(f"{x_metric} (mean over seeds and joints)", fontsize=8)
+        ax.grid(True, which="major", alpha=0.3)
+    for axis, values in (("x", xs), ("y", ys)):
+        if _spans_decades(values):
+            getattr(axes[0][0], f"set_{axis}scale")("log")
+    axes[0][0].set_ylabel(f"{y_metric} (mean over seeds)", fontsize=8)
+    fig.suptitle(f"{y_metric} against {x_metric}, a point per run", fontsize=9)
+    return save(fig, path)
+
+
+def _two_keys(rows: list[dict]) -> tuple[str, str] | None:
+    """(down, across) for a sweep of exactly two keys that every row sets, the one with fewer values
+    across (a panel per value); else None."""
+    keys = swept_keys(rows)
+    if len(keys) != 2 or any(k not in r["overrides"] for r in rows for k in keys):
+        return None
+    counts = [len({r["overrides"][k] for r in rows}) for k in keys]
+    return (keys[0], keys[1]) if counts[1] <= counts[0] else (keys[1], keys[0])
+
+
+def _short(values: list[str]) -> dict[str, str]:
+    """Each value without the prefix they all share up to a ``/`` (``baselines/pd`` -> ``pd``)."""
+    heads = {v.rsplit("/", 1)[0] for v in values if "/" in v}
+    strip = len(heads) == 1 and all("/" in v for v in values)
+    return {v: v.rsplit("/", 1)[1] if strip else v for v in values}
+
+
+def figure_pivot(rows: list[dict], path: Path, metric: str = "rms_cartesian_error", scale: float = 1e3,
+                 unit: str = "mm") -> Path | None:
+    """A sweep of two keys as horizontal bars: a panel per value of the key with fewer values, a bar
+    per value of the other, ``metric``'s mean (times ``scale``, in ``unit``) on a shared axis (log
+    where the values span decades); a bar whose run lost seeds or left the track is hatched and
+    says so, a failed or all-lost run is named where its bar would be. None (no file) for any
+    other sweep."""
+    keys = _two_keys(rows)
+    if keys is None:
+        return None
+    down, across = keys
+    labels = list(dict.fromkeys(r["overrides"][down] for r in rows))
+    panels = list(dict.fromkeys(r["overrides"][across] for r in rows))
+    short = _short(labels)
+    cells = {(r["overrides"][down], r["overrides"][across]): r["metrics"] for r in rows}
+    values = [scale * v for m in cells.values() if (v := mean_over_joints(m, metric)) is not None]
+    if not values:
+        return None
+    fig, axes = plt.subplots(1, len(panels), figsize=(3.2 * len(panels) + 1.2, 0.26 * len(labels) + 1.4),
+                             sharey=True, sharex=True, squeeze=False)
+    for ax, panel in zip(axes[0], panels, strict=True):
+        for i, label in enumerate(labels):
+            metrics = cells.get((label, panel))
+            value = mean_over_joints(metrics, metric)
+            if value is None:
+                ax.text(min(values), i, " failed" if metrics is None else " all lost", va="center", fontsize=6,
+                        color="tab:red")
+                continue
+            note = pivot_note(metrics)
+            ax.barh(i, scale * value, color="tab:blue" if not note else "0.75", hatch="//" if note else None,
+                    edgecolor="0.3", linewidth=0.3)
+            if note:
+                ax.text(scale * value, i, f" {note}", va="center", fontsize=5, color="tab:red")
+        ax.set_title(f"{across.split('.')[-1]}={panel}", fontsize=9)
+        ax.grid(True, axis="x", which="major", alpha=0.3)
+        if _spans_decades(values):
+            ax.set_xscale("log")
+        ax.set_xlabel(f"{metric} ({unit})", fontsize=8)
+    axes[0][0].set_yticks(range(len(labels)), [short[label] for label in labels], fontsize=7)
+    axes[0][0].invert_yaxis()
+    fig.suptitle(f"{metric}: the mean over the seeds kept; hatched: seeds lost or off the track", fontsize=9)
     return save(fig, path)
 
 
@@ -157,13 +249,15 @@ def figure_network_size(rows: list[dict], path: Path, metric: str = "rms_cartesi
 
 def sweep_figures(rows: list[dict], directory: Path, metric: str = "rms_cartesian_error") -> list[Path]:
     """The figures of a sweep's rows (a multirun's jobs or a grid's cells) in ``directory``:
-    sweep_<key>.png and sweep_<key>_on_track.png per swept number, tradeoff_chattering.png, and
-    network_size.png where networks come in sizes; the paths of those drawn."""
+    sweep_<key>.png and sweep_<key>_on_track.png per swept number, tradeoff_chattering.png,
+    network_size.png where networks come in sizes, and pivot.png for a sweep of two keys; the paths
+    of those drawn."""
     drawn = []
     for key in numeric_swept_keys(rows):
         name = key.replace("/", "_")
         drawn += [figure_sweep(rows, key, directory / f"sweep_{name}.png", metric),
                   figure_sweep(rows, key, directory / f"sweep_{name}_on_track.png", "on_track_fraction")]
     drawn += [figure_tradeoff(rows, directory / "tradeoff_chattering.png"),
-              figure_network_size(rows, directory / "network_size.png", metric)]
+              figure_network_size(rows, directory / "network_size.png", metric),
+              figure_pivot(rows, directory / "pivot.png", metric)]
     return [p for p in drawn if p is not None]
