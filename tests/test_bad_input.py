@@ -147,6 +147,26 @@ def test_bad_input_is_one_line_exit_2_and_nothing_written(tmp_path, override, wo
     assert not out.exists()
 
 
+@pytest.mark.parametrize(("overrides", "words"), [
+    (["controller=super_twisting", "controller.k2=100"], "controller.k2 = 100 (entry 0) is outside the super-twisting "
+                                                         "condition k2 > 308 for k1 = 50"),
+    (["controller=super_twisting", "controller.perturbation_gain=30"], "controller.k1 = 50 (entry 0) is outside"),
+    (["controller=slotine_li", "controller.gamma=[1,-1]"], "controller.gamma must be positive definite"),
+    (["variant=baselines/lewis", "learning.output_rate=0"], "learning.output_rate must be a positive number"),
+    (["variant=baselines/lewis", "controller.Kv=-1"], "gain Kv must be finite and non-negative"),
+    (["controller=lewis", "learning=lewis", "network=sequential", "network.zero_last=false",
+      "network.layers=[{_target_: torch.nn.Linear, _partial_: true, out_features: 3}, {_target_: torch.nn.Tanh}]"],
+     "does not say which parameters are its output layer"),
+])
+def test_a_baselines_bad_gain_is_one_line_exit_2_and_nothing_written(tmp_path, overrides, words):
+    out = tmp_path / "bad"
+    status, stderr = run_here("run", out, "sim.duration=0.01", "sim.num_seeds=1", *overrides)
+    assert status == 2 and "Traceback" not in stderr, stderr
+    errors = [line for line in stderr.splitlines() if line.startswith("error:")]
+    assert len(errors) == 1 and words in errors[0], stderr
+    assert not out.exists()
+
+
 def test_a_network_option_without_a_schema_takes_only_its_factorys_parameters(tmp_path):
     """A group option with a _target_ and no schema (a user's, here the shipped sequential builder
     through +): its keys are the target's parameters."""
