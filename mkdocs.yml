@@ -35,6 +35,7 @@ nav:
       - Chattering: findings/chattering.md
       - The learning rule: findings/learning_rule.md
       - Tuning: findings/tuning.md
+      - Sample time: findings/sample_time.md
   - Performance: performance.md
   - API reference:
       - reference/index.md

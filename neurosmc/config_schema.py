@@ -295,6 +295,8 @@ class MomentumLearningConfig:
     learning_rate: float = of(MomentumFeedbackLearning, "learning_rate")
     momentum: float = of(MomentumFeedbackLearning, "momentum")
     torque: str = of(MomentumFeedbackLearning, "torque")  # commanded | applied: v less the actuator's cut
+    rate_per: str = of(MomentumFeedbackLearning, "rate_per")  # sample (the paper's eta) | second (eta' dt a sample)
+    dt: float = of(MomentumFeedbackLearning, "dt")  # the option file sets ${sim.dt}
 
 
 @dataclasses.dataclass

@@ -231,3 +231,23 @@ def test_lyapunov_invalid_arguments(kwargs):
 
     with pytest.raises(ValueError):
         LyapunovLearning(**kwargs)
+
+
+def test_a_rate_per_second_is_the_step_per_sample_times_dt_and_the_paper_s_at_1_ms():
+    """learning.rate_per=second: each sample's step is learning_rate · dt (so 2.0 per second is the
+    paper's 0.002 per sample at 1 ms, and halving dt halves the step); per sample it is the rate
+    itself whatever dt; a run with 2.0 per second at 1 ms is the default run, number for number."""
+    from neurosmc.run import from_overrides, run
+
+    per_second = MomentumFeedbackLearning(learning_rate=2.0, rate_per="second", dt=5e-4)
+    assert float(per_second.learning_rate) == 2.0 * 5e-4
+    assert float(MomentumFeedbackLearning(learning_rate=0.002, dt=5e-4).learning_rate) == 0.002
+    scaled = per_second.per_seed_scaled(torch.tensor([0.0, 1.0], dtype=torch.float64))
+    assert scaled.learning_rate.tolist() == [0.0, 2.0 * 5e-4] and scaled.rate_per == "second"
+    base = ["sim.num_seeds=2", "sim.duration=0.3", "logger=none", "figures=false"]
+    paper = run(from_overrides(base), progress=False).slices[0].metrics
+    seconds = run(from_overrides([*base, "learning.rate_per=second", "learning.learning_rate=2.0"]),
+                  progress=False).slices[0].metrics
+    assert seconds["rms_joint_error"]["per_seed"] == paper["rms_joint_error"]["per_seed"]
+    with pytest.raises(ValueError, match="learning.rate_per must be one of sample, second, got 'minute'"):
+        MomentumFeedbackLearning(rate_per="minute")

@@ -8,4 +8,7 @@ _target_: neurosmc.learning.MomentumFeedbackLearning
 # momentum: alpha of eq. (26).
 # torque: commanded (v as computed, the paper's) | applied (v + sat(tau) - tau: the part of v the
 #   actuator's effort limit lets through; needs actuator.effort).
+# rate_per: sample (the paper's: a step per control sample whatever sim.dt) | second (learning_rate per
+#   second: each sample's step is learning_rate * sim.dt; 2.0 equals the default 0.002 at 1 ms).
+dt: ${sim.dt}     # the control period a rate per second is taken over
 # Every number not set here is the class's own default (the paper's: neurosmc.paper); --cfg job prints them.

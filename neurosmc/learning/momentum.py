@@ -32,6 +32,8 @@ the shared rate and momentum (0-d tensors), so a sweep over them reuses one kern
 
 from __future__ import annotations
 
+import math
+
 import torch
 from torch import nn
 
@@ -52,21 +54,35 @@ class MomentumFeedbackLearning(LearningRule):
         torque: ``commanded`` (v as computed, the paper's) or ``applied`` (v less what the
             actuator's torque limit cuts off; the loop gives the rule the limit,
             :meth:`seeing_limit`).
+        rate_per: what ``learning_rate`` is a rate per: ``sample`` (the paper's η, a step per
+            control sample whatever the sample time: halving dt doubles the updates a second) or
+            ``second`` (η' per second: each sample's step is ``learning_rate`` · dt, so the
+            learning a second does not change with dt; 2.0 per second is the default's 0.002 per
+            sample at 1 ms). α stays a factor per sample either way.
+        dt: the control period (s) a rate per second is taken over (the config passes ``sim.dt``).
     """
 
     TORQUES = ("commanded", "applied")
+    RATES = ("sample", "second")
 
     def __init__(self, learning_rate: float | torch.Tensor = paper.LEARNING_RATE, momentum: float | torch.Tensor = 0.9,
-                 torque: str = "commanded"):
+                 torque: str = "commanded", rate_per: str = "sample", dt: float = 1e-3):
         super().__init__()
         if torque not in self.TORQUES:
             raise ValueError(f"learning.torque must be one of {', '.join(self.TORQUES)}, got {torque!r}")
+        if rate_per not in self.RATES:
+            raise ValueError(f"learning.rate_per must be one of {', '.join(self.RATES)}, got {rate_per!r}")
+        if isinstance(dt, bool) or not isinstance(dt, int | float) or not (math.isfinite(dt) and dt > 0):
+            raise ValueError(f"learning.dt must be a positive number of seconds, got {dt!r}")
         self.torque = torque
+        self.rate_per, self.dt = rate_per, float(dt)
         self.effort: torch.Tensor | None = None  # the actuator's limit (1, n) or (B, n), given by the loop
         rate = torch.as_tensor(learning_rate, dtype=torch.float64).detach().clone()
         if rate.dim() > 1 or not bool(torch.isfinite(rate).all()) or bool((rate < 0).any()):
             raise ValueError(f"learning_rate must be finite and non-negative (a number or one per seed), "
                              f"got {learning_rate}")
+        if rate_per == "second":
+            rate = rate * self.dt  # the step per sample: η' dt
         alpha = torch.as_tensor(momentum, dtype=torch.float64).detach().clone()
         if alpha.dim() > 1 or not bool(((alpha >= 0) & (alpha < 1)).all()):
             raise ValueError(f"momentum must be in [0, 1) (a number or one per seed), got {momentum}")
@@ -97,7 +113,8 @@ class MomentumFeedbackLearning(LearningRule):
         (1, n) shared by the seeds, or (B, n) per seed, N·m."""
         if self.torque != "applied":
             raise ValueError("only learning.torque=applied learns from the actuator's limit")
-        rule = MomentumFeedbackLearning(self.learning_rate, self.momentum, self.torque)
+        rule = MomentumFeedbackLearning(self.learning_rate, self.momentum, self.torque, dt=self.dt)
+        rule.rate_per = self.rate_per
         limit = effort.detach().to(torch.float64).clone()
         if limit.shape[0] > 1:
             del rule.effort
@@ -125,7 +142,9 @@ class MomentumFeedbackLearning(LearningRule):
 
     def per_seed_scaled(self, scale: torch.Tensor) -> MomentumFeedbackLearning:
         """The same rule with η' times ``scale`` (B,) per seed (0: that seed does not learn)."""
-        rule = MomentumFeedbackLearning(self.learning_rate * scale.to(torch.float64), self.momentum, self.torque)
+        rule = MomentumFeedbackLearning(self.learning_rate * scale.to(torch.float64), self.momentum, self.torque,
+                                        dt=self.dt)
+        rule.rate_per = self.rate_per  # (the rate as held: per sample already)
         return rule if self.effort is None else rule.seeing_limit(self.effort)
 
     # --- in place on a network, for use outside the closed loop ------------------------------------
@@ -160,4 +179,5 @@ class MomentumFeedbackLearning(LearningRule):
             return float(value) if value.dim() == 0 else f"per seed ({value.shape[0]})"
 
         torque = "" if self.torque == "commanded" else f", torque={self.torque!r}"
-        return f"learning_rate={shown(self.learning_rate)}, momentum={shown(self.momentum)}{torque}"
+        per = "" if self.rate_per == "sample" else f" (per sample: {self.dt:g} s times the rate per second)"
+        return f"learning_rate={shown(self.learning_rate)}{per}, momentum={shown(self.momentum)}{torque}"
