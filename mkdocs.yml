@@ -36,6 +36,7 @@ nav:
       - The learning rule: findings/learning_rule.md
       - Tuning: findings/tuning.md
       - Sample time: findings/sample_time.md
+      - The real arm: findings/real_arm.md
   - Performance: performance.md
   - API reference:
       - reference/index.md

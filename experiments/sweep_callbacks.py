@@ -12,8 +12,15 @@ from hydra.experimental.callback import Callback
 from omegaconf import DictConfig, OmegaConf, read_write
 
 from neurosmc.files import copy_results
+from neurosmc.metrics.compare import write_comparisons
 from neurosmc.metrics.paired import paired_sweep_rows, write_paired_sweep
-from neurosmc.metrics.sweep import collect_jobs, collect_reproductions, write_pivot, write_summary
+from neurosmc.metrics.sweep import (
+    collect_jobs,
+    collect_reproductions,
+    short_summary,
+    write_pivot,
+    write_summary,
+)
 from neurosmc.plots.paired import figure_paired_sweep
 from neurosmc.plots.sweep import sweep_figures
 from neurosmc.resume import latest_sweep
@@ -91,6 +98,10 @@ class SweepSummary(Callback):
             write_paired_sweep(sweep_dir, reproductions)
             figure_paired_sweep(*paired_sweep_rows(reproductions), sweep_dir / "paired_summary.png")
         failed = [r["job"] for r in rows if r["status"].startswith("failed")]
+        for problem in write_comparisons(sweep_dir, rows, config.get("comparisons")):  # the study's paired tables
+            print(f"error: {problem}", file=sys.stderr)
+            failed.append(problem.split(":", 1)[0])
+        print(short_summary(rows), flush=True)  # the columns that vary and the headlines; summary.csv has all
         log.info("sweep summary: %s", md)
         if config.get("findings") and not failed:  # a Findings page's tables and figures, regenerated
             try:
@@ -103,6 +114,6 @@ class SweepSummary(Callback):
         elif config.get("findings"):
             log.info("findings=%s: not copied, %d jobs failed", config.findings, len(failed))
         if failed:
-            print(f"error: {len(failed)} of {len(rows)} jobs failed (jobs {', '.join(failed)}); see {md}",
-                  file=sys.stderr)
+            print(f"error: {len(failed)} of {len(rows)} jobs failed or could not be compared "
+                  f"({', '.join(failed)}); see {md}", file=sys.stderr)
             sys.exit(1)

@@ -408,6 +408,17 @@ class MetricsConfig:
 
 
 @dataclasses.dataclass
+class ComparisonConfig:
+    """One of a sweep's paired comparisons (experiments/compare.py's, at the sweep's end):
+    compare_<name>.md / .csv of ``b`` against ``a``, each a job label or key=value,... of its overrides."""
+
+    name: str = MISSING
+    a: str = MISSING
+    b: str = MISSING
+    names: list[str] | None = None  # what the table calls a and b (default: the selectors)
+
+
+@dataclasses.dataclass
 class RunConfig:
     """The top level; the groups are filled in by the defaults list."""
 
@@ -434,6 +445,7 @@ class RunConfig:
     grid: Any = None  # {controller.Ks: [...], ...}: cells in one batch (None, not {}: a struct dict takes no new key)
     objective: str = "rms_cartesian_error"  # what run.py returns to a sweeper (inf where a seed was lost)
     findings: str | None = None  # a directory a sweep's tables and figures are also copied into (docs/findings/..)
+    comparisons: list[ComparisonConfig] = dataclasses.field(default_factory=list)  # a sweep's paired comparisons
 
 
 @dataclasses.dataclass

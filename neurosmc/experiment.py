@@ -15,6 +15,8 @@ import torch
 from neurosmc.codegen.capture import branches_message, data_dependent_site
 from neurosmc.control import NeuroSlidingModeController, SlidingModeController
 from neurosmc.metrics import TrackingMetrics
+from neurosmc.metrics.band import switching_band
+from neurosmc.metrics.statistics import summarize
 from neurosmc.metrics.track import track_summary
 from neurosmc.networks import learned_parameters
 from neurosmc.networks.stacked import stacked, takes
@@ -407,10 +409,13 @@ def run_slices(
     result = simulate(plant, reference, controller, settings, q0, batch=len(batch_seeds), network=network,
                       learning=learning if network is not None else None,
                       observers=[metrics, recorder, *observers, *own], progress=progress, stop=stop)
+    band = switching_band(controller, plant.robot, reference.q, settings.dt, len(batch_seeds))
     outputs, column = [], 0
     for part, p in zip(slices, parts, strict=True):
         doc = metrics_document(metrics.summary(p), result.diverged[p], result, result.diverged_at[p],
                                seeds_track(metrics, result, settings.dt, p))
+        every_seed = torch.ones(len(part.seeds), dtype=torch.bool)  # the setup's numbers, diverged or not
+        doc.update({key: summarize(value[p], every_seed) for key, value in band.items()})
         doc["network"] = network_summary(network if part.learns else None)
         columns = slice(column, column + len(part.record))
         column += len(part.record)

@@ -54,7 +54,7 @@ def test_every_group_has_options():
 
 @pytest.mark.parametrize("group, option", [(g, o) for g, opts in GROUPS.items() for o in opts])
 def test_every_option_composes_and_instantiates(group, option):
-    real_arm = (group, option) in (("experiment", "real_arm"), ("plant", "real_arm"))
+    real_arm = (group, option) in (("experiment", "real_arm"), ("plant", "real_arm"), ("experiment", "real_arm_windup"))
     later = ["disturbance.step_time=0.005"] if real_arm else []  # (its 5 s
     # load step is past a 10 ms run: refused, as it should be)
     cfg = _compose(f"{group}={option}", "sim.duration=0.01", "sim.num_seeds=2", *later)

@@ -91,9 +91,13 @@ def test_a_study_of_readings_writes_a_paired_row_per_reading_and_copies_its_find
     cmd = [sys.executable, str(ROOT / "experiments" / "reproduce.py"), "--multirun", "experiment=readings",
            "variant=readings/paper_default,readings/hidden_identical", "perturbation=none", "sim.duration=0.05",
            "sim.backend=eager",  # the study's code path, not the kernel's (tested elsewhere): no kernel to build
-           "sim.num_seeds=2", "logger=none", f"hydra.sweep.dir={sweep}", f"findings={findings}"]
+           "sim.num_seeds=2", "logger=none", f"hydra.sweep.dir={sweep}", f"findings={findings}",
+           "comparisons=[{name: readings, a: 0.nsmc, b: 1.nsmc}]"]  # a study's paired table at its end
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=600, cwd=tmp_path)
     assert proc.returncode == 0, proc.stderr
+    assert "Sweep summary (4 rows" in proc.stdout  # the short table, a row per half
+    compared = (findings / "compare_readings.md").read_text()
+    assert "0.nsmc: job 0.nsmc (variant=readings/paper_default, half=nsmc)" in compared
     with open(sweep / "paired_summary.csv") as f:
         rows = list(csv.DictReader(f))
     assert [r["variant"] for r in rows] == ["readings/paper_default", "readings/hidden_identical"]

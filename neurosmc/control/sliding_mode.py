@@ -126,6 +126,12 @@ class SlidingModeController:
         """k_m of eqs. (16), (19), (39): the smallest switching gain, a 0-d tensor ((B,) per seed)."""
         return self.gains(n, dtype, device)[1].amin(-1)
 
+    def switching_band_gains(self, n: int, dtype, device) -> tuple[torch.Tensor, torch.Tensor | None]:
+        """(Ks, φ) of the switching term Ks f(s) as (n,) tensors ((B, n) per seed), φ None for sgn (no
+        boundary layer): what :mod:`neurosmc.metrics.band` weighs against the arm's inertia."""
+        ks = self.gains(n, dtype, device)[1]
+        return ks, (None if self.switching == "sign" else self._gains[(n, dtype, str(device))][3])
+
     def switching_term(self, s: torch.Tensor, ks: torch.Tensor) -> torch.Tensor:
         """Ks f(s): (B, n)."""
         self.gains(s.shape[-1], s.dtype, s.device)  # (cached)

@@ -61,16 +61,18 @@ def _per_seed(metrics: dict, key: str, joint: int | None) -> list[float | None]:
     return [None if r is None else (r if joint is None else r[joint]) for r in rows]
 
 
-def paired_tables(baseline: dict, other: dict, names: tuple[str, str] = ("SMC", "neuro-SMC")) -> list[dict]:
-    """A row per metric of :data:`PAIRED_METRICS`: each run's mean and 95% CI over its kept seeds,
-    and :func:`paired_comparison` of the two on the seeds both kept."""
+def paired_tables(baseline: dict, other: dict, names: tuple[str, str] = ("SMC", "neuro-SMC"),
+                  metrics: Sequence[tuple[str, int | None, str]] = PAIRED_METRICS) -> list[dict]:
+    """A row per metric of ``metrics`` ((key, joint index or None, label); the paper's tables by
+    default): each run's mean and 95% CI over its kept seeds, and :func:`paired_comparison` of the
+    two on the seeds both kept."""
     rows = []
-    for key, joint, label in PAIRED_METRICS:
+    for key, joint, label in metrics:
         if key not in baseline or key not in other:
             continue
         row = {"metric": label}
-        for name, metrics in zip(names, (baseline, other), strict=True):
-            mean, ci = metrics[key]["mean"], metrics[key]["ci95"]
+        for name, document in zip(names, (baseline, other), strict=True):
+            mean, ci = document[key]["mean"], document[key]["ci95"]
             if joint is not None:
                 mean, ci = (None if mean is None else mean[joint]), (None if ci is None else ci[joint])
             row[f"{name} mean"], row[f"{name} ci95"] = mean, ci
@@ -100,15 +102,18 @@ def write_paired(directory, rows: list[dict], names: tuple[str, str] = ("SMC", "
     return text
 
 
-def paired_markdown(rows: list[dict], names: tuple[str, str] = ("SMC", "neuro-SMC")) -> str:
-    """The paired rows (:func:`paired_tables`) as a markdown table with its legend."""
+def paired_markdown(rows: list[dict], names: tuple[str, str] = ("SMC", "neuro-SMC"), holm: bool = False) -> str:
+    """The paired rows (:func:`paired_tables`) as a markdown table with its legend; ``holm``: a
+    column of the rows' ``holm_p`` too."""
     first, second = names
     lines = [f"Paired: {second} against {first} on the same seeds (seed b of each saw the same plant). Ratio: "
              f"the geometric mean over the seeds both kept of {second} / {first} (below 1: {second} is better), "
-             "with a BCa bootstrap 95% CI; better on: the fraction of those seeds where its error is lower; "
-             "p: the two-sided Wilcoxon signed-rank test.", "",
+             "with a BCa bootstrap 95% CI; better on: the fraction of those seeds where its value is lower; "
+             "p: the two-sided Wilcoxon signed-rank test"
+             + ("; Holm p: p adjusted by Holm's method over the table's rows." if holm else "."), "",
              f"| metric | {first} (mean ± 95% CI) | {second} (mean ± 95% CI) | seeds | ratio | ratio 95% CI | "
-             f"{second} better on | p |", "|---|---|---|---|---|---|---|---|"]
+             f"{second} better on | p |" + (" Holm p |" if holm else ""),
+             "|---|---|---|---|---|---|---|---|" + ("---|" if holm else "")]
 
     def pm(row, name):
         mean, ci = row[f"{name} mean"], row[f"{name} ci95"]
@@ -118,7 +123,8 @@ def paired_markdown(rows: list[dict], names: tuple[str, str] = ("SMC", "neuro-SM
         better = "—" if row["better_fraction"] is None else f"{100 * row['better_fraction']:.0f}%"
         lines.append(f"| {row['metric']} | {pm(row, first)} | {pm(row, second)} | {row['seeds']} | "
                      f"{_shown(row['ratio'])} | "
-                     f"{_shown(row['ratio_ci95'])} | {better} | {_shown(row['signed_rank_p'])} |")
+                     f"{_shown(row['ratio_ci95'])} | {better} | {_shown(row['signed_rank_p'])} |"
+                     + (f" {_shown(row.get('holm_p'))} |" if holm else ""))
     return "\n".join(lines) + "\n"
 
 

@@ -31,6 +31,19 @@ def _overrides(job_dir: Path) -> dict[str, str]:
     return out
 
 
+def _seeds(job_dir: Path) -> list[int] | None:
+    """The seed values the job ran (``seed`` .. ``seed + sim.num_seeds - 1``, from its resolved
+    ``.hydra/config.yaml``), None where they cannot be read."""
+    from omegaconf import OmegaConf
+
+    try:
+        cfg = OmegaConf.load(job_dir / ".hydra" / "config.yaml")
+        return list(range(int(OmegaConf.select(cfg, "seed")), int(OmegaConf.select(cfg, "seed"))
+                          + int(OmegaConf.select(cfg, "sim.num_seeds"))))
+    except Exception:  # no config, or one whose seeds are not plain numbers
+        return None
+
+
 def _job_dirs(sweep_dir: str | Path) -> list[Path]:
     """The job directories of a sweep (those with Hydra's overrides.yaml), by job number."""
     dirs = [p for p in Path(sweep_dir).iterdir() if p.is_dir() and (p / ".hydra" / "overrides.yaml").is_file()]
@@ -54,10 +67,12 @@ def collect_reproductions(sweep_dir: str | Path) -> list[dict]:
 def collect_jobs(sweep_dir: str | Path) -> list[dict]:
     """One dict per job directory (sorted by job number): job, status, overrides, metrics; a job
     that ran a grid gives one per cell (job ``<job>.<cell>``, the cell's values among its overrides),
-    a reproduction one per half (``<job>.smc``, ``<job>.nsmc``: override ``half``)."""
+    a reproduction one per half (``<job>.smc``, ``<job>.nsmc``: override ``half``); each with the
+    seed values it ran (``seeds``, None where unknown)."""
     rows = []
     for job_dir in _job_dirs(sweep_dir):
         metrics = job_dir / "metrics.json"
+        first = len(rows)
         if metrics.is_file():
             document = json.loads(metrics.read_text())
             overrides = _overrides(job_dir)
@@ -76,6 +91,9 @@ def collect_jobs(sweep_dir: str | Path) -> list[dict]:
             reason = error.read_text().strip() if error.is_file() else "no metrics.json (crashed or still running)"
             rows.append({"job": job_dir.name, "overrides": _overrides(job_dir), "status": f"failed: {reason}",
                          "metrics": None})
+        seeds = _seeds(job_dir)
+        for row in rows[first:]:
+            row["seeds"] = seeds
     return rows
 
 
@@ -103,11 +121,15 @@ def _headline_columns(rows: list[dict]) -> list[tuple[str, str, int | None]]:
     cols += [(f"rms_joint_error_{j + 1}", "rms_joint_error", j) for j in range(joints)]
     if any(r["metrics"] and "chattering" in r["metrics"] for r in rows):  # the mean |τ_k − τ_{k−1}|, per joint
         cols += [(f"chattering_{j + 1}", "chattering", j) for j in range(joints)]
+    if any(r["metrics"] and "applied_chattering" in r["metrics"] for r in rows):  # the motors' |τ_a,k − τ_a,k−1|
+        cols += [(f"applied_chattering_{j + 1}", "applied_chattering", j) for j in range(joints)]
     if any(r["metrics"] and "max_abs_torque" in r["metrics"] for r in rows):  # the peak |τ|, per joint
         cols += [(f"max_abs_torque_{j + 1}", "max_abs_torque", j) for j in range(joints)]
     if any(r["metrics"] and "final_abs_compensation" in r["metrics"] for r in rows):  # |q_n| at the end, per joint
         cols += [(f"final_abs_compensation_{j + 1}", "final_abs_compensation", j) for j in range(joints)]
     cols += [(key, key, None) for key in STABILITY_COLUMNS if any(r["metrics"] and key in r["metrics"] for r in rows)]
+    if any(r["metrics"] and "band_number" in r["metrics"] for r in rows):  # Ks·dt/(φ·M_ii) against 2, per joint
+        cols += [(f"band_number_{j + 1}", "band_number", j) for j in range(joints)]
     return cols
 
 
@@ -174,6 +196,49 @@ def write_summary(sweep_dir: str | Path, rows: list[dict], rows_are: str = "jobs
     lines += ["| " + " | ".join(cell(v) for v in line) + " |" for line in table]
     write_text(sweep_dir / "summary.md", "\n".join(lines) + "\n")
     return sweep_dir / "summary.csv", sweep_dir / "summary.md"
+
+
+def short_summary(rows: list[dict], width: int = 28) -> str:
+    """The sweep's summary as a short plain-text table for the terminal: a row per job or cell with
+    the overrides that vary (each value cut to ``width`` characters), seeds on track, the Cartesian
+    RMS error (mm, ± its 95% CI half-width), the max error (mm), the chattering (N·m a sample,
+    mean over the joints) and a status only where the row is not fully on track; summary.csv has
+    every column."""
+    keys = swept_keys(rows)
+
+    def cut(value) -> str:
+        text = "—" if value is None else str(value)
+        return text if len(text) <= width else text[: width - 1] + "…"
+
+    def mm(m, key, field="mean"):
+        value = _value(m, key, None, field)
+        return None if value is None else 1e3 * value
+
+    header = ["job", *keys, "on track", "RMS (mm)", "max (mm)", "chattering"]
+    table = []
+    for row in rows:
+        m = row["metrics"]
+        if m is None:
+            table.append([row["job"], *(cut(row["overrides"].get(k)) for k in keys), "—", "—", "—", "—", row["status"]])
+            continue
+        on_track = _fraction(m, "on_track_fraction")
+        seeds = m["num_seeds"]
+        rms, ci, peak = mm(m, "rms_cartesian_error"), mm(m, "rms_cartesian_error", "ci95"), mm(m, "max_cartesian_error")
+        chatter = (m.get("chattering") or {}).get("mean")
+        chatter = None if not chatter or None in chatter else sum(chatter) / len(chatter)
+        status = "" if row["status"] == "ok" else row["status"]
+        table.append([row["job"], *(cut(row["overrides"].get(k)) for k in keys),
+                      "—" if on_track is None else f"{round(on_track * seeds)}/{seeds}",
+                      "—" if rms is None else f"{rms:.3g}" + ("" if not ci else f" ± {ci:.2g}"),
+                      "—" if peak is None else f"{peak:.3g}", "—" if chatter is None else f"{chatter:.3g}", status])
+    if any(line[-1] for line in table):
+        header.append("status")
+    else:
+        table = [line[:-1] for line in table]
+    widths = [max(len(str(x)) for x in column) for column in zip(header, *table, strict=False)]
+    lines = ["  ".join(str(x).ljust(w) for x, w in zip(line, widths, strict=False)).rstrip()
+             for line in [header, *table]]
+    return f"Sweep summary ({len(rows)} rows; every column in summary.csv):\n" + "\n".join(lines)
 
 
 def pivot_note(metrics: dict) -> str:

@@ -201,20 +201,24 @@ def _gridded(cfg: DictConfig, spec: RunSpec, grid: Grid) -> RunSpec:
 
 def non_finite_values(cfg: DictConfig) -> list[tuple[str, float]]:
     """(dotted key, value) of every number in the resolved config that is inf or NaN (Hydra's own
-    node left out)."""
+    node left out); a key that only interpolates another (``learning.dt: ${sim.dt}``) is left out,
+    the one the user set named instead."""
     found = []
 
-    def walk(node, prefix: str):
+    def walk(node, given, prefix: str):
+        if isinstance(given, str) and "${" in given:
+            return  # an interpolation: its source is reported where it is set
         if isinstance(node, dict):
             for key, value in node.items():
-                walk(value, f"{prefix}{key}.")
+                walk(value, given.get(key) if isinstance(given, dict) else None, f"{prefix}{key}.")
         elif isinstance(node, list):
             for i, value in enumerate(node):
-                walk(value, f"{prefix}{i}.")
+                walk(value, given[i] if isinstance(given, list) and i < len(given) else None, f"{prefix}{i}.")
         elif isinstance(node, float) and not math.isfinite(node):
             found.append((prefix[:-1], node))
 
-    walk(OmegaConf.to_container(without_hydra(cfg), resolve=True), "")
+    plain = without_hydra(cfg)
+    walk(OmegaConf.to_container(plain, resolve=True), OmegaConf.to_container(plain, resolve=False), "")
     return found
 
 
