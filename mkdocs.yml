@@ -37,6 +37,7 @@ nav:
       - Tuning: findings/tuning.md
       - Sample time: findings/sample_time.md
       - The real arm: findings/real_arm.md
+      - Steady state and long runs: findings/long_run.md
   - Performance: performance.md
   - API reference:
       - reference/index.md

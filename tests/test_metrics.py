@@ -201,3 +201,21 @@ def test_the_compensations_size_is_its_max_and_its_value_at_each_seeds_last_samp
     np.testing.assert_allclose(out["final_abs_compensation"][0].numpy(), np.abs(q_n[-1, 0]), rtol=1e-12)
     np.testing.assert_allclose(out["final_abs_compensation"][1].numpy(), np.abs(q_n[1, 1]), rtol=1e-12)
     assert "max_abs_compensation" not in run_metrics(samples).per_seed()
+
+
+def test_the_weight_norm_is_kept_at_the_last_sample_at_its_max_and_where_the_steady_window_starts():
+    """‖w‖ after each sample's update: its value at a seed's last active sample, its max over the run
+    and its value at the steady window's first sample; absent without learning."""
+    samples, *_ = make_samples(True, 2)  # seed 1 inactive from sample 2 on
+    norm = np.random.default_rng(6).uniform(1.0, 3.0, size=(T, B))
+    learning = [dataclasses.replace(s, weight_norm=torch.tensor(norm[k])) for k, s in enumerate(samples)]
+    m = TrackingMetrics(steady_from=samples[1].time)
+    m.start(T, B, N)
+    for s in learning:
+        m.on_sample(s)
+    out = m.per_seed()
+    np.testing.assert_allclose(out["final_weight_norm"].numpy(), [norm[-1, 0], norm[1, 1]], rtol=1e-15)
+    np.testing.assert_allclose(out["max_weight_norm"].numpy(), [norm[:, 0].max(), norm[:2, 1].max()], rtol=1e-15)
+    np.testing.assert_allclose(out["steady_start_weight_norm"].numpy(), norm[1], rtol=1e-15)
+    assert "final_weight_norm" not in run_metrics(samples).per_seed()
+    assert {"final_weight_norm", "max_weight_norm", "steady_start_weight_norm"} <= set(m.names(N))

@@ -90,6 +90,11 @@ def test_the_sweep_summary_shows_the_fractions_beside_the_errors_and_does_not_ca
     assert column["diverged_fraction"] < column["rms_cartesian_error_mean"]  # beside the errors, before them
     assert [row[column["on_track_fraction"]] for row in rows] == [0.0, 1.0]
     assert [row[column["status"]] for row in rows] == ["lost track: 10 of 10 seeds (0 diverged)", "ok"]
+    # the on-track fraction's 95% interval is Clopper-Pearson's: beta quantiles at k and n - k + 1
+    from scipy.stats import beta
+
+    assert [row[column["on_track_low"]] for row in rows] == pytest.approx([0.0, beta.ppf(0.025, 10, 1)])
+    assert [row[column["on_track_high"]] for row in rows] == pytest.approx([beta.ppf(0.975, 1, 10), 1.0])
 
 
 def _captured(monkeypatch, module) -> list:

@@ -18,6 +18,8 @@ HEADLINES = ("rms_cartesian_error", "max_cartesian_error")
 # the stability monitors' run-level numbers a summary shows: min k_m − ‖Δ‖∞ (negative where eq. 16, 19
 # or 39 failed) and the fraction of samples with sᵀṡ < 0
 STABILITY_COLUMNS = ("stability_margin", "sliding_condition_fraction")
+# the learned weights' norm ‖w‖ (does it drift?): where the last lap starts, at the end, its max
+WEIGHT_COLUMNS = ("steady_start_weight_norm", "final_weight_norm", "max_weight_norm")
 
 
 def _overrides(job_dir: Path) -> dict[str, str]:
@@ -116,7 +118,8 @@ def swept_keys(rows: list[dict]) -> list[str]:
 
 def _headline_columns(rows: list[dict]) -> list[tuple[str, str, int | None]]:
     """(column name, metric key, joint index or None) for the metrics present."""
-    cols = [(key, key, None) for key in HEADLINES if any(r["metrics"] and key in r["metrics"] for r in rows)]
+    cols = [(key, key, None) for key in (*HEADLINES, "steady_rms_cartesian_error")  # the last lap's beside the run's
+            if any(r["metrics"] and key in r["metrics"] for r in rows)]
     joints = max((len(r["metrics"]["rms_joint_error"]["mean"] or []) for r in rows if r["metrics"]), default=0)
     cols += [(f"rms_joint_error_{j + 1}", "rms_joint_error", j) for j in range(joints)]
     if any(r["metrics"] and "chattering" in r["metrics"] for r in rows):  # the mean |τ_k − τ_{k−1}|, per joint
@@ -127,7 +130,10 @@ def _headline_columns(rows: list[dict]) -> list[tuple[str, str, int | None]]:
         cols += [(f"max_abs_torque_{j + 1}", "max_abs_torque", j) for j in range(joints)]
     if any(r["metrics"] and "final_abs_compensation" in r["metrics"] for r in rows):  # |q_n| at the end, per joint
         cols += [(f"final_abs_compensation_{j + 1}", "final_abs_compensation", j) for j in range(joints)]
+    cols += [(key, key, None) for key in WEIGHT_COLUMNS if any(r["metrics"] and key in r["metrics"] for r in rows)]
     cols += [(key, key, None) for key in STABILITY_COLUMNS if any(r["metrics"] and key in r["metrics"] for r in rows)]
+    if any(r["metrics"] and "switching_band" in r["metrics"] for r in rows):  # Ks·dt/min M_ii (rad/s), per joint
+        cols += [(f"switching_band_{j + 1}", "switching_band", j) for j in range(joints)]
     if any(r["metrics"] and "band_number" in r["metrics"] for r in rows):  # Ks·dt/(φ·M_ii) against 2, per joint
         cols += [(f"band_number_{j + 1}", "band_number", j) for j in range(joints)]
     return cols
@@ -151,14 +157,29 @@ def _fraction(metrics: dict | None, key: str) -> float | None:
     return track.get(key)
 
 
+def on_track_interval(metrics: dict | None) -> tuple[float | None, float | None]:
+    """The 95% Clopper–Pearson interval of the fraction of seeds on track (``scipy.stats.binomtest``),
+    (None, None) where the run did not judge the track."""
+    from scipy import stats
+
+    fraction = _fraction(metrics, "on_track_fraction")
+    if fraction is None or not metrics.get("num_seeds"):
+        return None, None
+    seeds = int(metrics["num_seeds"])
+    interval = stats.binomtest(round(fraction * seeds), seeds).proportion_ci(confidence_level=0.95)
+    return float(interval.low), float(interval.high)
+
+
 def summary_table(rows: list[dict]) -> tuple[list[str], list[list]]:
     """Header and rows: job, the swept overrides, the fractions of seeds diverged and on track
-    (of all seeds; the errors are over those that did not diverge), each headline metric's mean
+    (of all seeds; the errors are over those that did not diverge) with the on-track fraction's
+    binomial 95% interval (:func:`on_track_interval`), each headline metric's mean
     and ci95, diverged, status; the parameters one seed's network learns where a row has a network."""
     keys = swept_keys(rows)
     cols = _headline_columns(rows)
     networks = any(_learned_parameters(r["metrics"]) for r in rows)
-    header = ["job", *keys, *(["learned_parameters"] if networks else []), "diverged_fraction", "on_track_fraction"]
+    header = ["job", *keys, *(["learned_parameters"] if networks else []), "diverged_fraction", "on_track_fraction",
+              "on_track_low", "on_track_high"]
     for name, _, _ in cols:
         header += [f"{name}_mean", f"{name}_ci95"]
     header += ["diverged", "num_seeds", "status"]
@@ -167,7 +188,7 @@ def summary_table(rows: list[dict]) -> tuple[list[str], list[list]]:
         m = row["metrics"]
         line = [row["job"], *(row["overrides"].get(k) for k in keys),
                 *([_learned_parameters(m)] if networks else []), _fraction(m, "diverged_fraction"),
-                _fraction(m, "on_track_fraction")]
+                _fraction(m, "on_track_fraction"), *on_track_interval(m)]
         for _, key, index in cols:
             line += [_value(m, key, index, "mean"), _value(m, key, index, "ci95")]
         line += [m["diverged"] if m else None, m["num_seeds"] if m else None, row["status"]]
@@ -191,7 +212,8 @@ def write_summary(sweep_dir: str | Path, rows: list[dict], rows_are: str = "jobs
     lines = [f"# Sweep summary: {len(rows)} {rows_are}, {failed} failed", "",
              "Metrics: mean over the seeds that did not diverge and the 95% CI half-width; errors in m "
              "(Cartesian) and rad (joints). diverged_fraction and on_track_fraction are of all seeds (on track: "
-             "the joint error stayed under metrics.on_track_threshold from metrics.settle_time on).", "",
+             "the joint error stayed under metrics.on_track_threshold from metrics.settle_time on); on_track_low "
+             "and on_track_high: the fraction's 95% Clopper-Pearson interval.", "",
              "| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
     lines += ["| " + " | ".join(cell(v) for v in line) + " |" for line in table]
     write_text(sweep_dir / "summary.md", "\n".join(lines) + "\n")

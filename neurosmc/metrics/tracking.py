@@ -34,6 +34,9 @@ class TrackingMetrics:
       and the fraction of samples saturated);
     - with a network: the compensation's size, max |q_n| per joint over the run and |q_n| at the
       seed's last sample (``max_abs_compensation``, ``final_abs_compensation``);
+    - with learning, the norm ‖w‖ of the weights the rule learns, at the seed's last sample, its max
+      over the run and (with ``steady_from``) at the steady window's start (``final_weight_norm``,
+      ``max_weight_norm``, ``steady_start_weight_norm``): whether the weights drift;
     - on track: whether the seed's max joint error from ``settle_time`` on stays under
       ``on_track_threshold`` (a seed can be off track without diverging), and that max error;
     - ``settling_time``: from when the max joint error stays under ``on_track_threshold`` to the
@@ -99,6 +102,8 @@ class TrackingMetrics:
                 **({"steady": zeros(), "sq_steady": zeros(n_joints), "sq_steady_cart": zeros()}
                    if self.steady_from is not None else {}),
                 "network": zeros(), "max_qn": zeros(n_joints), "last_qn": zeros(n_joints),
+                "weights": zeros(), "last_weight_norm": zeros(), "max_weight_norm": zeros(),
+                **({"steady_weight_norm": zeros()} if self.steady_from is not None else {}),
                 **self._stability_state(batch, device), **self._actuation_state(batch, n_joints, device)}
 
     def _actuation_state(self, batch: int, n_joints: int, device) -> State:
@@ -152,6 +157,14 @@ class TrackingMetrics:
             out["network"] = torch.ones_like(w)
             out["max_qn"] = torch.maximum(state["max_qn"], w[:, None] * q_n)
             out["last_qn"] = torch.where(w[:, None] > 0, q_n, state["last_qn"])
+        if s.weight_norm is not None:  # ‖w‖ of the learned weights after this sample's update: does it drift?
+            norm = s.weight_norm.to(torch.float64).reshape(w.shape)
+            out["weights"] = torch.ones_like(w)
+            out["last_weight_norm"] = torch.where(w > 0, norm, state["last_weight_norm"])
+            out["max_weight_norm"] = torch.maximum(state["max_weight_norm"], w * norm)
+            if steady is not None:  # at the steady window's first sample
+                first = (steady > 0) & (state["steady"] == 0)
+                out["steady_weight_norm"] = torch.where(first, norm, state["steady_weight_norm"])
         if self.actuation is not None:
             mine = {k.removeprefix(_ACTUATION): v for k, v in state.items() if k.startswith(_ACTUATION)}
             out.update({_ACTUATION + k: v for k, v in self.actuation.accumulate(mine, s, later).items()})
@@ -197,6 +210,11 @@ class TrackingMetrics:
         if bool(st["network"].any()):
             out["max_abs_compensation"] = st["max_qn"].clone()
             out["final_abs_compensation"] = st["last_qn"].clone()
+        if bool(st["weights"].any()):
+            out["final_weight_norm"] = st["last_weight_norm"].clone()
+            out["max_weight_norm"] = st["max_weight_norm"].clone()
+            if self.steady_from is not None and bool(st["steady"].any()):
+                out["steady_start_weight_norm"] = st["steady_weight_norm"].clone()
         if bool(st["cartesian"].any()):
             out["rms_cartesian_error"] = (st["sq_cart"] / count).sqrt()
             out["max_cartesian_error"] = st["max_cart"].clone()
@@ -210,7 +228,7 @@ class TrackingMetrics:
         the settle time), as :meth:`per_seed` names them: what an objective may name."""
         saved = getattr(self, "state", None)
         state = self.initial_state(1, n_joints)
-        for flag in ("samples", "count", "settled", "cartesian", "network", "steady", _STABILITY + "present",
+        for flag in ("samples", "count", "settled", "cartesian", "network", "weights", "steady", _STABILITY + "present",
                      _ACTUATION + "present"):
             if flag in state:
                 state[flag] = torch.ones(1, dtype=torch.float64)
