@@ -231,8 +231,8 @@ ONLY_A_SWEEP = {"architectures", "baselines", "chattering", "learning_rule", "re
                                               if p.stem not in ONLY_A_SWEEP))
 def test_every_experiment_file_runs(tmp_path, experiment):
     out = tmp_path / experiment
-    within = ["disturbance.step_time=0.01"] if experiment == "real_arm" else []  # (its load step at 5 s: past
-    # a tiny run, and refused as such)
+    real_arm = experiment in ("real_arm", "real_arm_windup")  # (its load step at 5 s: past a tiny run, and
+    within = ["disturbance.step_time=0.01"] if real_arm else []  # refused as such)
     proc = _run("run.py", out, f"experiment={experiment}", *TINY, "figures=false", *within)
     assert proc.returncode == 0, proc.stderr
     doc = json.loads((out / "metrics.json").read_text())
