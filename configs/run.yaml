@@ -67,6 +67,7 @@ hydra:
       grid={KEY: [..]}     controller.*, learning.*, perturbation.*, actuator.*, sensor.*, disturbance.* numbers
       objective=rms_cartesian_error  what run.py returns to a sweeper (Optuna's): that metric's mean, inf if a seed is lost
       findings=DIR         in a --multirun: the sweep's tables and figures also copied into DIR (docs/findings/<study>)
+      comparisons=[{name: N, a: A, b: B}]  in a --multirun: paired tables compare_N.md of B against A at its end (experiments/compare.py)
       experiment=NAME      a file of configs/experiment/ that sets several of the above
       variant=STUDY/NAME   a file of configs/variant/: one job of a study's sweep, after experiment
       debug=fast           a 1 s run of 2 seeds; debug=dry prints the resolved config and exits
