@@ -13,7 +13,8 @@ import numpy as np
 import pytest
 from omegaconf import OmegaConf
 
-from neurosmc.metrics.compare import SelectionError, compare, holm, select, write_comparisons
+from neurosmc.metrics.compare import SelectionError, compare, select, write_comparisons
+from neurosmc.metrics.paired import holm
 from neurosmc.metrics.sweep import collect_jobs, short_summary
 
 ROOT = Path(__file__).resolve().parents[1]

@@ -55,8 +55,22 @@ def test_the_paired_table_has_a_row_per_metric_of_the_papers_tables(tmp_path):
                                            "joint 3 RMS error (rad)"]
     assert rows[0]["better_fraction"] == pytest.approx(2 / 3) and rows[0]["SMC mean"] == 2.0
     assert rows[2]["ratio"] == pytest.approx(0.5) and rows[4]["ratio"] == pytest.approx(2.0)
+    p = [r["signed_rank_p"] for r in rows]
+    assert [r["holm_p"] for r in rows] == [None if v is None else pytest.approx(h) for v, h in zip(p, _holm(p), strict=True)]
     text = write_paired(tmp_path, rows)
     assert "| joint 3 RMS error (rad) |" in text and (tmp_path / "paired.csv").read_text().count("\n") == 6
+    assert (tmp_path / "paired.csv").read_text().splitlines()[0].endswith("signed_rank_p,holm_p")
+
+
+def _holm(p: list) -> list:
+    """Holm's step-down adjustment written out (the i-th smallest of m times m − i, running max,
+    capped at 1), None left out of the family and kept in its place."""
+    present = sorted((v, i) for i, v in enumerate(p) if v is not None)
+    out, running = [None] * len(p), 0.0
+    for rank, (v, i) in enumerate(present):
+        running = max(running, min(1.0, (len(present) - rank) * v))
+        out[i] = running
+    return out
 
 
 def test_a_sweep_of_reproductions_has_a_paired_row_per_job(tmp_path, monkeypatch):
@@ -79,11 +93,16 @@ def test_a_sweep_of_reproductions_has_a_paired_row_per_job(tmp_path, monkeypatch
     assert [line[at["cartesian_ratio"]] for line in table] == [pytest.approx(0.5), pytest.approx(2.0)]
     assert table[0][at["joint_3_ratio"]] == pytest.approx(2.0) and table[0][at["cartesian_better_fraction"]] == 1.0
     assert [line[at["nsmc_diverged"]] for line in table] == [0, 1]
+    names = ("cartesian", "joint_1", "joint_2", "joint_3")  # Holm over every ratio of the table: one family
+    p = [line[at[f"{n}_p"]] for line in table for n in names]
+    assert p[0] == jobs[0]["document"]["paired"][0]["signed_rank_p"]
+    assert [line[at[f"{n}_holm_p"]] for line in table for n in names] == [
+        None if v is None else pytest.approx(h) for v, h in zip(p, _holm(p), strict=True)]
     text = write_paired_sweep(tmp_path, jobs)
     assert "| 1 | readings/b | 2 [" in text and "0 / 1 of 3" in text
     assert (tmp_path / "paired_summary.csv").read_text().count("\n") == 3
     one = write_paired_sweep(tmp_path, jobs[:1]).splitlines()  # one job: no swept key, the columns still agree
-    assert [line.count("|") for line in one[4:]] == [9, 9, 9]
+    assert [line.count("|") for line in one[4:]] == [10, 10, 10]
     # the figure: a row per job, labelled by its swept value, each ratio with its interval
     import matplotlib
 

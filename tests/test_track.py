@@ -122,7 +122,8 @@ def test_a_sweep_whose_errors_span_decades_is_drawn_on_log_axes(monkeypatch, tmp
     sweep_plots.figure_sweep(rows, "controller.Ks", tmp_path / "sweep.png")
     (ax,) = figures[0].axes
     assert ax.get_yscale() == "log" and ax.get_xscale() == "log"
-    assert min(ax.get_ylim()) < 4e-4  # the smallest error is inside the axes, not flattened at zero
+    assert min(ax.get_ylim()) < 0.4  # the smallest error (0.4 mm) is inside the axes, not flattened at zero
+    assert ax.get_ylabel() == "Cartesian RMS error (mm), mean and 95% CI" and ax.get_xlabel() == "controller.Ks (N·m)"
     rows_narrow = [dict(r, metrics={"rms_cartesian_error": {"mean": 1.0 + i, "ci95": 0.1}}) for i, r in enumerate(rows)]
     sweep_plots.figure_sweep(rows_narrow, "controller.Ks", tmp_path / "narrow.png")
     assert figures[1].axes[0].get_yscale() == "linear"
@@ -146,12 +147,16 @@ def test_the_chattering_trade_off_is_a_point_per_run_and_the_track_fraction_a_li
     assert sweep_plots.figure_tradeoff(rows, tmp_path / "tradeoff.png") == tmp_path / "tradeoff.png"
     (ax,) = figures[0].axes
     xs, ys = zip(*[c.get_offsets()[0] for c in ax.collections], strict=True)
-    assert list(xs) == [200.0, 20.0, 2.0] and list(ys) == [2e-3, 3e-3, 9e-3] and ax.get_xscale() == "log"
+    assert list(xs) == [200.0, 20.0, 2.0] and list(ys) == pytest.approx([2.0, 3.0, 9.0]) and ax.get_xscale() == "log"
+    assert ax.get_xlabel().endswith("(N·m), mean over seeds and joints")  # stored in m, shown in mm
+    assert ax.get_ylabel() == "Cartesian RMS error (mm), mean over seeds"
     assert [t.get_text() for t in ax.texts][1] == "switching=tanh, boundary_layer=0.01"
     assert sweep_plots.figure_tradeoff(rows[:1], tmp_path / "one.png") is None
     sweep_plots.figure_sweep(rows, "controller.boundary_layer", tmp_path / "on_track.png", "on_track_fraction")
     (line,) = [line for line in figures[1].axes[0].lines if line.get_label() == "controller.switching=tanh"]
     assert list(line.get_ydata()) == [0.5, 0.0]
+    assert figures[1].axes[0].get_ylabel() == "fraction of seeds on track (dimensionless)"
+    assert figures[1].axes[0].get_xlabel() == "controller.boundary_layer (rad/s)"
 
 
 def test_the_size_figure_is_a_line_per_architecture_and_the_rest_of_the_sweep(monkeypatch, tmp_path):
@@ -173,7 +178,7 @@ def test_the_size_figure_is_a_line_per_architecture_and_the_rest_of_the_sweep(mo
     lines = {c.get_label(): c for c in figures[0].axes[0].containers}
     assert set(lines) == {"RBF, controller=nsmc", "RBF, controller=torque_nn", "MLP, controller=nsmc"}
     x, y = lines["RBF, controller=nsmc"].lines[0].get_data()
-    assert list(x) == [21, 75] and list(y) == [2e-3, 1e-3] and figures[0].axes[0].get_xscale() == "log"
+    assert list(x) == [21, 75] and list(y) == pytest.approx([2.0, 1.0]) and figures[0].axes[0].get_xscale() == "log"
     assert sweep_plots.figure_network_size(rows[1:], tmp_path / "none.png") is None  # one size of each
 
 
@@ -195,7 +200,8 @@ def test_a_number_swept_in_some_rows_only_is_drawn_over_those_rows(monkeypatch, 
     assert sweep_plots.numeric_swept_keys(rows) == ["learning.learning_rate", "learning.gamma"]
     sweep_plots.figure_sweep(rows, "learning.gamma", tmp_path / "gamma.png")
     (line,) = [c for c in figures[0].axes[0].lines if c.get_label() == "variant=lyapunov"]
-    assert list(line.get_xdata()) == [1.0, 10.0] and list(line.get_ydata()) == [4.0, 5.0]
+    assert list(line.get_xdata()) == [1.0, 10.0] and list(line.get_ydata()) == pytest.approx([4000.0, 5000.0])
+    assert figures[0].axes[0].get_xlabel() == "learning.gamma"  # no unit this library can vouch for: none shown
 
 
 def _recording(steps: int = 50) -> dict:

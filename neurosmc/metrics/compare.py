@@ -102,19 +102,6 @@ def common_seeds(a: dict, b: dict) -> list[int] | None:
     return [s for s in a["seeds"] if s in shared]
 
 
-def holm(p_values: list[float | None]) -> list[float | None]:
-    """Holm-adjusted p-values of the family of those given (None stays None), by statsmodels."""
-    from statsmodels.stats.multitest import multipletests
-
-    present = [i for i, p in enumerate(p_values) if p is not None]
-    out: list[float | None] = [None] * len(p_values)
-    if present:
-        adjusted = multipletests([p_values[i] for i in present], method="holm")[1]
-        for i, value in zip(present, adjusted, strict=True):
-            out[i] = float(value)
-    return out
-
-
 def compare(a: dict, b: dict, names: tuple[str, str]) -> tuple[list[dict], int]:
     """The paired rows of ``b`` against ``a`` (two rows of a sweep, each with ``metrics`` and
     ``seeds``) on their common seeds, each with ``holm_p`` beside ``signed_rank_p``; and the
@@ -128,9 +115,7 @@ def compare(a: dict, b: dict, names: tuple[str, str]) -> tuple[list[dict], int]:
                              f"{b['seeds'][:1]}...)")
     ma = _on_seeds(a["metrics"], a.get("seeds"), common or [])
     mb = _on_seeds(b["metrics"], b.get("seeds"), common or [])
-    rows = paired_tables(ma, mb, names, metrics=comparison_metrics(ma))
-    for row, adjusted in zip(rows, holm([r["signed_rank_p"] for r in rows]), strict=True):
-        row["holm_p"] = adjusted
+    rows = paired_tables(ma, mb, names, metrics=comparison_metrics(ma))  # with holm_p over its rows
     return rows, len(common) if common is not None else len(ma["rms_cartesian_error"]["per_seed"])
 
 
@@ -140,11 +125,11 @@ def write_comparison(directory: str | Path, name: str, a: dict, b: dict, names: 
     what each is (its job and its values of ``keys``, the sweep's varying overrides; all where None)
     and how many seeds they share; returns the markdown."""
     rows, seeds = compare(a, b, names)
-    header = [h.format(*names) for h in PAIRED_HEADER] + ["holm_p"]
+    header = [h.format(*names) for h in PAIRED_HEADER]
     write_csv(Path(directory) / f"compare_{name}.csv", header, [[row[h] for h in header] for row in rows])
     text = (f"# {names[1]} against {names[0]}\n\n{names[0]}: job {_described(a, keys)}. {names[1]}: job "
             f"{_described(b, keys)}. "
-            f"{seeds} seeds in common.\n\n" + paired_markdown(rows, names, holm=True))
+            f"{seeds} seeds in common.\n\n" + paired_markdown(rows, names))
     write_text(Path(directory) / f"compare_{name}.md", text)
     return text
 

@@ -56,6 +56,19 @@ def paired_comparison(baseline: Sequence[float | None], other: Sequence[float | 
     return out
 
 
+def holm(p_values: Sequence[float | None]) -> list[float | None]:
+    """Holm-adjusted p-values of the family of those given (None stays None), by statsmodels."""
+    from statsmodels.stats.multitest import multipletests
+
+    present = [i for i, p in enumerate(p_values) if p is not None]
+    out: list[float | None] = [None] * len(p_values)
+    if present:
+        adjusted = multipletests([p_values[i] for i in present], method="holm")[1]
+        for i, value in zip(present, adjusted, strict=True):
+            out[i] = float(value)
+    return out
+
+
 def _per_seed(metrics: dict, key: str, joint: int | None) -> list[float | None]:
     rows = metrics[key]["per_seed"]
     return [None if r is None else (r if joint is None else r[joint]) for r in rows]
@@ -64,8 +77,9 @@ def _per_seed(metrics: dict, key: str, joint: int | None) -> list[float | None]:
 def paired_tables(baseline: dict, other: dict, names: tuple[str, str] = ("SMC", "neuro-SMC"),
                   metrics: Sequence[tuple[str, int | None, str]] = PAIRED_METRICS) -> list[dict]:
     """A row per metric of ``metrics`` ((key, joint index or None, label); the paper's tables by
-    default): each run's mean and 95% CI over its kept seeds, and :func:`paired_comparison` of the
-    two on the seeds both kept."""
+    default): each run's mean and 95% CI over its kept seeds, :func:`paired_comparison` of the
+    two on the seeds both kept, and ``holm_p``: the signed-rank p adjusted by :func:`holm` over
+    the table's rows (one family: a table tests each of its metrics)."""
     rows = []
     for key, joint, label in metrics:
         if key not in baseline or key not in other:
@@ -78,6 +92,8 @@ def paired_tables(baseline: dict, other: dict, names: tuple[str, str] = ("SMC", 
             row[f"{name} mean"], row[f"{name} ci95"] = mean, ci
         row.update(paired_comparison(_per_seed(baseline, key, joint), _per_seed(other, key, joint)))
         rows.append(row)
+    for row, adjusted in zip(rows, holm([r["signed_rank_p"] for r in rows]), strict=True):
+        row["holm_p"] = adjusted
     return rows
 
 
@@ -90,7 +106,7 @@ def _shown(value) -> str:
 
 
 PAIRED_HEADER = ("metric", "{0} mean", "{0} ci95", "{1} mean", "{1} ci95", "seeds", "ratio", "ratio_ci95",
-                 "better_fraction", "signed_rank_p")
+                 "better_fraction", "signed_rank_p", "holm_p")
 
 
 def write_paired(directory, rows: list[dict], names: tuple[str, str] = ("SMC", "neuro-SMC")) -> str:
@@ -102,18 +118,17 @@ def write_paired(directory, rows: list[dict], names: tuple[str, str] = ("SMC", "
     return text
 
 
-def paired_markdown(rows: list[dict], names: tuple[str, str] = ("SMC", "neuro-SMC"), holm: bool = False) -> str:
-    """The paired rows (:func:`paired_tables`) as a markdown table with its legend; ``holm``: a
-    column of the rows' ``holm_p`` too."""
+def paired_markdown(rows: list[dict], names: tuple[str, str] = ("SMC", "neuro-SMC")) -> str:
+    """The paired rows (:func:`paired_tables`) as a markdown table with its legend."""
     first, second = names
     lines = [f"Paired: {second} against {first} on the same seeds (seed b of each saw the same plant). Ratio: "
              f"the geometric mean over the seeds both kept of {second} / {first} (below 1: {second} is better), "
              "with a BCa bootstrap 95% CI; better on: the fraction of those seeds where its value is lower; "
-             "p: the two-sided Wilcoxon signed-rank test"
-             + ("; Holm p: p adjusted by Holm's method over the table's rows." if holm else "."), "",
+             "p: the two-sided Wilcoxon signed-rank test; Holm p: p adjusted by Holm's method over the table's "
+             "rows (the one to read: the table tests each of its metrics).", "",
              f"| metric | {first} (mean ± 95% CI) | {second} (mean ± 95% CI) | seeds | ratio | ratio 95% CI | "
-             f"{second} better on | p |" + (" Holm p |" if holm else ""),
-             "|---|---|---|---|---|---|---|---|" + ("---|" if holm else "")]
+             f"{second} better on | p | Holm p |",
+             "|---|---|---|---|---|---|---|---|---|"]
 
     def pm(row, name):
         mean, ci = row[f"{name} mean"], row[f"{name} ci95"]
@@ -123,8 +138,8 @@ def paired_markdown(rows: list[dict], names: tuple[str, str] = ("SMC", "neuro-SM
         better = "—" if row["better_fraction"] is None else f"{100 * row['better_fraction']:.0f}%"
         lines.append(f"| {row['metric']} | {pm(row, first)} | {pm(row, second)} | {row['seeds']} | "
                      f"{_shown(row['ratio'])} | "
-                     f"{_shown(row['ratio_ci95'])} | {better} | {_shown(row['signed_rank_p'])} |"
-                     + (f" {_shown(row.get('holm_p'))} |" if holm else ""))
+                     f"{_shown(row['ratio_ci95'])} | {better} | {_shown(row['signed_rank_p'])} | "
+                     f"{_shown(row.get('holm_p'))} |")
     return "\n".join(lines) + "\n"
 
 
@@ -137,14 +152,16 @@ def paired_sweep_rows(jobs: list[dict]) -> tuple[list[str], list[list]]:
     """The paired comparisons of a sweep of reproductions, a row per job: ``jobs`` as
     ``{"job", "overrides", "document"}`` (the job's metrics.json: ``smc``, ``nsmc``, ``paired``),
     the overrides the swept keys. Returns a header and rows: job, swept keys, per metric of
-    :data:`SWEEP_RATIOS` the ratio, its CI bounds and the fraction of seeds where neuro-SMC is
-    better, then each half's diverged and on-track fraction."""
+    :data:`SWEEP_RATIOS` the ratio, its CI bounds, the fraction of seeds where neuro-SMC is
+    better, the signed-rank p and that p adjusted by :func:`holm` over the whole table (every job's
+    every metric: one family), then each half's diverged and on-track fraction."""
     from neurosmc.metrics.sweep import swept_keys
 
     keys = swept_keys(jobs)
     header = ["job", *keys]
     for _, name in SWEEP_RATIOS:
-        header += [f"{name}_ratio", f"{name}_ratio_low", f"{name}_ratio_high", f"{name}_better_fraction"]
+        header += [f"{name}_ratio", f"{name}_ratio_low", f"{name}_ratio_high", f"{name}_better_fraction",
+                   f"{name}_p", f"{name}_holm_p"]
     header += ["smc_diverged", "nsmc_diverged", "smc_on_track_fraction", "nsmc_on_track_fraction", "num_seeds"]
     table = []
     for job in jobs:
@@ -154,11 +171,16 @@ def paired_sweep_rows(jobs: list[dict]) -> tuple[list[str], list[list]]:
         for label, _ in SWEEP_RATIOS:
             row = by_label.get(label, {})
             ci = row.get("ratio_ci95") or [None, None]
-            line += [row.get("ratio"), ci[0], ci[1], row.get("better_fraction")]
+            line += [row.get("ratio"), ci[0], ci[1], row.get("better_fraction"), row.get("signed_rank_p"), None]
         line += [doc["smc"]["diverged"], doc["nsmc"]["diverged"],
                  (doc["smc"].get("track") or {}).get("on_track_fraction"),
                  (doc["nsmc"].get("track") or {}).get("on_track_fraction"), doc["nsmc"]["num_seeds"]]
         table.append(line)
+    at = [header.index(f"{name}_p") for _, name in SWEEP_RATIOS]
+    adjusted = iter(holm([line[i] for line in table for i in at]))
+    for line in table:
+        for i in at:
+            line[i + 1] = next(adjusted)
     return header, table
 
 
@@ -171,10 +193,13 @@ def write_paired_sweep(directory, jobs: list[dict]) -> str:
     lines = ["# Paired neuro-SMC / SMC per job", "",
              "Ratio: the geometric mean over the seeds both kept of neuro-SMC / SMC (below 1: neuro-SMC is "
              "better) with its BCa bootstrap 95% CI; better: the fraction of those seeds where neuro-SMC's "
-             "error is lower; diverged: seeds lost by each half, of num_seeds.", "",
+             "error is lower; Holm p: the two-sided Wilcoxon signed-rank p of each ratio adjusted by Holm's method "
+             "over every ratio of the table (Cartesian / joint 1 / joint 2 / joint 3); diverged: seeds lost by "
+             "each half, of num_seeds.", "",
              "| " + " | ".join(["job", *keys, *(f"{label.split(' (')[0]} ratio" for label, _ in SWEEP_RATIOS),
-                                 "Cartesian better", "diverged SMC / neuro-SMC", "on track SMC / neuro-SMC"]) + " |",
-             "|" + "---|" * (1 + len(keys) + len(SWEEP_RATIOS) + 3)]
+                                 "Holm p", "Cartesian better", "diverged SMC / neuro-SMC",
+                                 "on track SMC / neuro-SMC"]) + " |",
+             "|" + "---|" * (1 + len(keys) + len(SWEEP_RATIOS) + 4)]
 
     def ratio(line, name):
         i = header.index(f"{name}_ratio")
@@ -190,6 +215,7 @@ def write_paired_sweep(directory, jobs: list[dict]) -> str:
     for line in table:
         lines.append("| " + " | ".join([str(line[0]), *(str(line[at[k]]) for k in keys),
                                         *(ratio(line, name) for _, name in SWEEP_RATIOS),
+                                        " / ".join(_shown(line[at[f"{name}_holm_p"]]) for _, name in SWEEP_RATIOS),
                                         fraction(line[at["cartesian_better_fraction"]]),
                                         f"{line[at['smc_diverged']]} / {line[at['nsmc_diverged']]} of "
                                         f"{line[at['num_seeds']]}",

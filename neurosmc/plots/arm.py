@@ -40,11 +40,34 @@ def _frame_axes(ax, points: torch.Tensor) -> None:
     ax.set_zlabel("z (m)")
 
 
+def face_on(ax, path_points: torch.Tensor) -> None:
+    """Look at the 3D axes ``ax`` along the normal of the plane the path ``path_points``: (T, 3)
+    lies in (its least principal direction), from the side above it, with an orthographic
+    projection: a circle is drawn as a circle, not the ellipse of the default view. A path too short
+    to have a plane leaves the view alone."""
+    import math
+
+    points = torch.as_tensor(path_points).detach().cpu().double().reshape(-1, 3)
+    if points.shape[0] < 3:
+        return
+    centred = points - points.mean(0)
+    singular = torch.linalg.svdvals(centred)
+    if float(singular[1]) <= 1e-9 * max(float(singular[0]), 1e-300):  # a line or a point: no plane
+        return
+    normal = torch.linalg.svd(centred, full_matrices=False).Vh[-1]
+    normal = -normal if normal[2] < 0 else normal  # seen from above
+    ax.view_init(elev=math.degrees(math.asin(max(-1.0, min(1.0, float(normal[2]))))),
+                 azim=math.degrees(math.atan2(float(normal[1]), float(normal[0]))))
+    ax.set_proj_type("ortho")
+    for axis in (ax.xaxis, ax.yaxis, ax.zaxis):  # a pane seen edge-on would cut across the picture
+        axis.pane.fill = False
+
+
 def plot_configuration(robot, q: torch.Tensor, path: str | Path | None = None, desired: torch.Tensor | None = None,
                        title: str | None = None):
     """The arm at one configuration q: (n,) in 3D (links, joints, end effector), with the desired
-    end-effector path (T, 3) when given. Written to ``path`` (PNG) and its path returned, or the
-    matplotlib figure returned when ``path`` is None."""
+    end-effector path (T, 3) when given, seen face-on to it (:func:`face_on`). Written to ``path``
+    (PNG) and its path returned, or the matplotlib figure returned when ``path`` is None."""
     points = arm_polylines(robot, q)[0]
     fig = plt.figure(figsize=(5.5, 5))
     ax = fig.add_subplot(projection="3d")
@@ -53,6 +76,7 @@ def plot_configuration(robot, q: torch.Tensor, path: str | Path | None = None, d
         xd = torch.as_tensor(desired).detach().cpu().double()
         ax.plot(xd[:, 0], xd[:, 1], xd[:, 2], color="k", ls=DESIRED_DASHES, lw=1.0, label="desired path")
         shown.append(xd)
+        face_on(ax, xd)
     ax.plot(points[:, 0], points[:, 1], points[:, 2], "-o", color=JOINT_COLORS[0], lw=3, ms=5, label="arm")
     ax.plot(points[-1:, 0], points[-1:, 1], points[-1:, 2], "o", color=JOINT_COLORS[3], ms=7, label="end effector")
     _frame_axes(ax, torch.cat([s.reshape(-1, 3) for s in shown]))
@@ -63,6 +87,20 @@ def plot_configuration(robot, q: torch.Tensor, path: str | Path | None = None, d
     return save(fig, Path(path))
 
 
+def _lost_frames(data: dict[str, torch.Tensor], pick: torch.Tensor, time: torch.Tensor) -> dict[int, tuple[int, float]]:
+    """{seed column: (the first frame at or after its loss, the time it was lost)} of the columns
+    whose ``active`` record turns False."""
+    if "active" not in data:
+        return {}
+    out = {}
+    for r in range(data["active"].shape[1]):
+        lost = ~data["active"][:, r].bool()
+        if bool(lost.any()):
+            k = int(lost.nonzero()[0])
+            out[r] = (int((pick >= k).nonzero()[0]) if bool((pick >= k).any()) else len(pick), float(time[k]))
+    return out
+
+
 ANIMATION_FPS = 10  # frames per second of simulated time (the GIF plays in real time)
 
 
@@ -70,7 +108,9 @@ def animate_arm(robot, recordings: Sequence[tuple[str, dict[str, torch.Tensor]]]
                 fps: float = ANIMATION_FPS, max_frames: int = 200, dpi: int = 80) -> Path:
     """A GIF of recorded runs: one panel per (title, recording) (``TrajectoryRecorder.data``), the
     arm of each recorded seed column following its path, the desired path dashed, the end
-    effector's trail drawn. ``fps`` frames per simulated second (at most ``max_frames`` frames),
+    effector's trail drawn, seen face-on to the desired path (:func:`face_on`: the circle a circle); a
+    seed column that was lost (its ``active`` record False) is drawn grey from then on and its panel
+    says when. ``fps`` frames per simulated second (at most ``max_frames`` frames),
     played in real time. The axes and the desired path are drawn once and each frame draws only
     the arms over them (a full 3D redraw per frame costs tens of times more). Written whole or not
     at all; returns its path."""
@@ -95,14 +135,17 @@ def animate_arm(robot, recordings: Sequence[tuple[str, dict[str, torch.Tensor]]]
             xd = data["position_d"].double()
             ax.plot(xd[:, 0], xd[:, 1], xd[:, 2], color="k", ls=DESIRED_DASHES, lw=1.0, label="desired")
             shown.append(xd)
+            face_on(ax, xd)
         _frame_axes(ax, torch.cat([s.reshape(-1, 3) for s in shown]))
-        ax.set_title(title, fontsize=10)
+        lost = _lost_frames(data, pick, time)
+        ax.set_title(title + "".join(f"\nseed column {r} lost at t = {at:.3g} s" for r, (_, at) in lost.items()),
+                     fontsize=10, color="black" if not lost else "tab:red")
         trails = [ax.plot([], [], [], "-", color=JOINT_COLORS[(r + 3) % len(JOINT_COLORS)], lw=1.6, animated=True,
                           label="end effector" if r == 0 else None)[0] for r in range(q.shape[1])]
         arms = [ax.plot([], [], [], "-o", color=JOINT_COLORS[r % len(JOINT_COLORS)], lw=2.5, ms=4, animated=True)[0]
                 for r in range(q.shape[1])]
         ax.legend(loc="upper left", fontsize=8)
-        panels.append((ax, lines, arms, trails))
+        panels.append((ax, lines, arms, trails, lost))
     clock = fig.text(0.5, 0.03, "", ha="center", animated=True)
     canvas = fig.canvas
     try:
@@ -111,9 +154,11 @@ def animate_arm(robot, recordings: Sequence[tuple[str, dict[str, torch.Tensor]]]
         images = []
         for f in range(frames):
             canvas.restore_region(background)
-            for ax, lines, arms, trails in panels:
+            for ax, lines, arms, trails, lost in panels:
                 for r, (arm, trail) in enumerate(zip(arms, trails, strict=True)):
                     pts, tip = lines[f, r], lines[: f + 1, r, -1]
+                    if r in lost and f >= lost[r][0]:
+                        arm.set_color("0.6")
                     trail.set_data_3d(tip[:, 0], tip[:, 1], tip[:, 2])
                     arm.set_data_3d(pts[:, 0], pts[:, 1], pts[:, 2])
                     ax.draw_artist(trail)

@@ -5,28 +5,67 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
+from neurosmc.metrics.units import display
 from neurosmc.plots.style import plt, save
 
 
+def _plain_log_ticks(axis, low: float, high: float) -> None:
+    """Ticks on a log axis from ``low`` to ``high`` written as plain numbers (``0.002``, not 2×10⁻³),
+    none on the minor ticks (the default labels every minor tick of a short log axis, and they
+    overlap): evenly spaced ones on an axis shorter than 0.6 decades, at 1, 2, 3, 5 and 7 of each
+    decade up to 1.5 decades, 1, 2 and 5 up to 3, at the powers of ten beyond."""
+    import math
+
+    from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullFormatter
+
+    decades = math.log10(high / low)
+    if decades < 0.6:
+        axis.set_major_locator(MaxNLocator(nbins=5, steps=[1, 2, 2.5, 5, 10]))
+    else:
+        subs = (1.0, 2.0, 3.0, 5.0, 7.0) if decades < 1.5 else (1.0, 2.0, 5.0) if decades <= 3 else (1.0,)
+        axis.set_major_locator(LogLocator(base=10, subs=subs))
+    axis.set_major_formatter(FuncFormatter(lambda value, _: f"{value:g}"))
+    axis.set_minor_formatter(NullFormatter())
+
+
 def figure_paired(baseline: Sequence[float | None], other: Sequence[float | None], path: Path,
-                  names: tuple[str, str] = ("SMC", "neuro-SMC"), metric: str = "Cartesian RMS error (m)") -> Path:
-    """One point per seed both runs kept, ``names[1]``'s error against ``names[0]``'s on log axes,
-    with the diagonal: a point below it is a seed where the second is better."""
-    points = [(a, b) for a, b in zip(baseline, other, strict=True) if a is not None and b is not None and a > 0 < b]
+                  names: tuple[str, str] = ("SMC", "neuro-SMC"), metric: str = "rms_cartesian_error") -> Path:
+    """One point per seed both runs kept, ``names[1]``'s ``metric`` against ``names[0]``'s on log
+    axes (in the unit :func:`~neurosmc.metrics.units.display` shows it in), with the diagonal: a
+    point below it is a seed where the second is better. A seed one run lost (None) is a red cross
+    on the edge of the axis of the run that lost it, and the title counts them."""
+    label, factor = display(metric)
+    pairs = [(None if a is None else factor * a, None if b is None else factor * b)
+             for a, b in zip(baseline, other, strict=True)]
+    points = [(a, b) for a, b in pairs if a is not None and b is not None and a > 0 < b]
+    lost_a = [b for a, b in pairs if a is None and b is not None]  # lost by the first only: its value is off the axis
+    lost_b = [a for a, b in pairs if b is None and a is not None]
+    lost_both = sum(a is None and b is None for a, b in pairs)
     fig, ax = plt.subplots(figsize=(4.8, 4.5))
-    if points:
-        x, y = zip(*points, strict=True)
-        ax.scatter(x, y, s=14, alpha=0.7, color="tab:blue")
-        low, high = min(min(x), min(y)) / 1.5, max(max(x), max(y)) * 1.5
+    shown = [v for pair in points for v in pair] + [v for v in lost_a + lost_b if v > 0]
+    if shown:
+        low, high = min(shown) / 1.5, max(shown) * 1.5
+        if points:
+            x, y = zip(*points, strict=True)
+            ax.scatter(x, y, s=14, alpha=0.7, color="tab:blue")
         ax.plot([low, high], [low, high], "--", color="0.4", lw=1, label="equal")
+        edge = dict(color="tab:red", s=30, clip_on=False, zorder=3)
+        if lost_a:  # on the right edge, where the first run's value would be off the axis
+            ax.scatter([high] * len(lost_a), lost_a, marker=">", label=f"lost by {names[0]}", **edge)
+        if lost_b:  # on the top edge
+            ax.scatter(lost_b, [high] * len(lost_b), marker="^", label=f"lost by {names[1]}", **edge)
         ax.set_xlim(low, high)
         ax.set_ylim(low, high)
         ax.set_xscale("log")
         ax.set_yscale("log")
+        _plain_log_ticks(ax.xaxis, low, high)
+        _plain_log_ticks(ax.yaxis, low, high)
         ax.legend(fontsize=8, loc="upper left")
-    ax.set_xlabel(f"{names[0]}: {metric}")
-    ax.set_ylabel(f"{names[1]}: {metric}")
-    ax.set_title(f"{len(points)} seeds, paired")
+    ax.set_xlabel(f"{names[0]}: {label}")
+    ax.set_ylabel(f"{names[1]}: {label}")
+    lost = [f"{len(lost_a)} lost by {names[0]}" if lost_a else "", f"{len(lost_b)} lost by {names[1]}" if lost_b else "",
+            f"{lost_both} by both" if lost_both else ""]
+    ax.set_title(", ".join([f"{len(points)} seeds, paired", *filter(None, lost)]), fontsize=10)
     ax.grid(True, which="major", alpha=0.3)
     return save(fig, path)
 
@@ -58,7 +97,10 @@ def figure_paired_sweep(header: list[str], table: list[list], path: Path,
                         color="tab:blue" if ratio < 1 else "tab:orange")
         ax.axvline(1.0, color="0.4", ls="--", lw=1)
         ax.set_xscale("log")
-        ax.set_xlabel(f"{title}: neuro-SMC / SMC")
+        low, high = ax.get_xlim()
+        if 0 < low < high:
+            _plain_log_ticks(ax.xaxis, low, high)
+        ax.set_xlabel(f"{title}: neuro-SMC / SMC (ratio)")
         ax.grid(True, axis="x", which="major", alpha=0.3)
     axes[0][0].set_yticks(rows, labels, fontsize=7)
     fig.suptitle("paired ratio per job (below 1: neuro-SMC better), 95% CI", fontsize=9)

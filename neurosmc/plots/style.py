@@ -30,7 +30,11 @@ def save(fig, path: Path) -> Path:
     return path
 
 
+LEGEND_COLUMNS = 4  # the most entries side by side under one panel (a 7-joint arm's 8 take two rows)
+
+
 def legend_below(ax, columns: int) -> None:
     """The legend under the axes, where it covers no curve (an explicit place: "best" searches every
-    point of every line)."""
-    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=columns, frameon=False)
+    point of every line), in rows of at most :data:`LEGEND_COLUMNS` entries so that it stays within
+    its panel's width."""
+    ax.legend(loc="upper center", bbox_to_anchor=(0.5, -0.14), ncol=min(columns, LEGEND_COLUMNS), frameon=False)

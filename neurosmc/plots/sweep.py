@@ -5,6 +5,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from neurosmc.metrics.sweep import mean_over_joints, pivot_note, swept_keys
+from neurosmc.metrics.units import display, option_label
 from neurosmc.plots.style import JOINT_COLORS, plt, save
 
 
@@ -62,6 +63,8 @@ def figure_sweep(rows: list[dict], param: str, path: Path, metric: str = "rms_ca
         lines.setdefault(label, []).append((float(row["overrides"][param]), *value))
     if not lines:
         return None
+    label_y, factor = display(metric)
+    lines = {label: [(x, factor * m, factor * ci) for x, m, ci in points] for label, points in lines.items()}
     fig, ax = plt.subplots(figsize=(6.5, 4))
     means = [p[1] for points in lines.values() for p in points]
     log_y = _spans_decades(means)
@@ -86,8 +89,8 @@ def figure_sweep(rows: list[dict], param: str, path: Path, metric: str = "rms_ca
         ax.set_xticks(sorted(set(xs)), [f"{v:g}" for v in sorted(set(xs))])
         ax.xaxis.set_minor_formatter(NullFormatter())
     ax.grid(True, which="major", alpha=0.3)
-    ax.set_xlabel(param)
-    ax.set_ylabel(metric if metric.endswith("_fraction") else f"{metric} (mean, 95% CI)")
+    ax.set_xlabel(option_label(param))
+    ax.set_ylabel(label_y if metric.endswith("_fraction") else f"{label_y}, mean and 95% CI")
     ax.set_title(f"{metric} against {param}")
     ax.legend(fontsize=8, loc="best", framealpha=0.8)
     return save(fig, path)
@@ -100,11 +103,12 @@ def figure_tradeoff(rows: list[dict], path: Path, x_metric: str = "chattering",
     the swept parameters, so the trade-off between the two reads off the figure. Logarithmic axes
     where the values span :data:`LOG_SPAN`. None (no file) when fewer than two rows have both."""
     keys = swept_keys(rows)
+    (label_x, factor_x), (label_y, factor_y) = display(x_metric), display(y_metric)
     points = []
     for row in rows:
         x, y = mean_over_joints(row["metrics"], x_metric), mean_over_joints(row["metrics"], y_metric)
         if x is not None and y is not None:
-            points.append((x, y, ", ".join(f"{k.split('.')[-1]}={row['overrides'].get(k)}" for k in keys)))
+            points.append((factor_x * x, factor_y * y, ", ".join(f"{k.split('.')[-1]}={row['overrides'].get(k)}" for k in keys)))
     if len(points) < 2:
         return None
     if len(points) > 16 and _two_keys(rows) is not None:  # many points of a two-key sweep: a colour per panel value
@@ -116,8 +120,8 @@ def figure_tradeoff(rows: list[dict], path: Path, x_metric: str = "chattering",
     for axis, values in (("x", [p[0] for p in points]), ("y", [p[1] for p in points])):
         if _spans_decades(values):
             getattr(ax, f"set_{axis}scale")("log")
-    ax.set_xlabel(f"{x_metric} (mean over seeds and joints)")
-    ax.set_ylabel(f"{y_metric} (mean over seeds)")
+    ax.set_xlabel(f"{label_x}, mean over seeds and joints")
+    ax.set_ylabel(f"{label_y}, mean over seeds")
     ax.set_title(f"{y_metric} against {x_metric}, a point per run")
     ax.grid(True, which="major", alpha=0.3)
     return save(fig, path)
@@ -131,23 +135,25 @@ def _faceted_tradeoff(rows: list[dict], path: Path, x_metric: str, y_metric: str
     short = _short(list(dict.fromkeys(r["overrides"][down] for r in rows)))
     fig, axes = plt.subplots(1, len(panels), figsize=(4.6 * len(panels), 4.6), sharex=True, sharey=True,
                              squeeze=False)
+    (label_x, factor_x), (label_y, factor_y) = display(x_metric), display(y_metric)
     xs, ys = [], []
     for ax, panel in zip(axes[0], panels, strict=True):
         for i, row in enumerate(r for r in rows if r["overrides"][across] == panel):
             x, y = mean_over_joints(row["metrics"], x_metric), mean_over_joints(row["metrics"], y_metric)
             if x is None or y is None:
                 continue
+            x, y = factor_x * x, factor_y * y
             xs.append(x)
             ys.append(y)
             ax.scatter([x], [y], color=JOINT_COLORS[i % len(JOINT_COLORS)], s=16)
             ax.annotate(short[row["overrides"][down]], (x, y), fontsize=5, xytext=(2, 2), textcoords="offset points")
         ax.set_title(f"{across.split('.')[-1]}={panel}", fontsize=9)
-        ax.set_xlabel(f"{x_metric} (mean over seeds and joints)", fontsize=8)
+        ax.set_xlabel(f"{label_x}, mean over seeds and joints", fontsize=8)
         ax.grid(True, which="major", alpha=0.3)
     for axis, values in (("x", xs), ("y", ys)):
         if _spans_decades(values):
             getattr(axes[0][0], f"set_{axis}scale")("log")
-    axes[0][0].set_ylabel(f"{y_metric} (mean over seeds)", fontsize=8)
+    axes[0][0].set_ylabel(f"{label_y}, mean over seeds", fontsize=8)
     fig.suptitle(f"{y_metric} against {x_metric}, a point per run", fontsize=9)
     return save(fig, path)
 
@@ -169,10 +175,10 @@ def _short(values: list[str]) -> dict[str, str]:
     return {v: v.rsplit("/", 1)[1] if strip else v for v in values}
 
 
-def figure_pivot(rows: list[dict], path: Path, metric: str = "rms_cartesian_error", scale: float = 1e3,
-                 unit: str = "mm") -> Path | None:
+def figure_pivot(rows: list[dict], path: Path, metric: str = "rms_cartesian_error") -> Path | None:
     """A sweep of two keys as horizontal bars: a panel per value of the key with fewer values, a bar
-    per value of the other, ``metric``'s mean (times ``scale``, in ``unit``) on a shared axis (log
+    per value of the other, ``metric``'s mean (in the unit :func:`~neurosmc.metrics.units.display`
+    shows it in) on a shared axis (log
     where the values span decades); a bar whose run lost seeds or left the track is hatched and
     says so, a failed or all-lost run is named where its bar would be. None (no file) for any
     other sweep."""
@@ -184,6 +190,7 @@ def figure_pivot(rows: list[dict], path: Path, metric: str = "rms_cartesian_erro
     panels = list(dict.fromkeys(r["overrides"][across] for r in rows))
     short = _short(labels)
     cells = {(r["overrides"][down], r["overrides"][across]): r["metrics"] for r in rows}
+    label_x, scale = display(metric)
     values = [scale * v for m in cells.values() if (v := mean_over_joints(m, metric)) is not None]
     if not values:
         return None
@@ -206,7 +213,7 @@ def figure_pivot(rows: list[dict], path: Path, metric: str = "rms_cartesian_erro
         ax.grid(True, axis="x", which="major", alpha=0.3)
         if _spans_decades(values):
             ax.set_xscale("log")
-        ax.set_xlabel(f"{metric} ({unit})", fontsize=8)
+        ax.set_xlabel(label_x, fontsize=8)
     axes[0][0].set_yticks(range(len(labels)), [short[label] for label in labels], fontsize=7)
     axes[0][0].invert_yaxis()
     fig.suptitle(f"{metric}: the mean over the seeds kept; hatched: seeds lost or off the track", fontsize=9)
@@ -230,17 +237,18 @@ def figure_network_size(rows: list[dict], path: Path, metric: str = "rms_cartesi
         lines.setdefault((str(network.get("architecture")), rest), []).append((network["learned_parameters"], *stat))
     if not any(len({p[0] for p in points}) > 1 for points in lines.values()):
         return None
+    label_y, factor = display(metric)
     colours = {a: JOINT_COLORS[i % len(JOINT_COLORS)] for i, a in enumerate(sorted({a for a, _ in lines}))}
     styles = {r: ("-", "--", ":", "-.")[i % 4] for i, r in enumerate(sorted({r for _, r in lines}))}
     fig, ax = plt.subplots(figsize=(7.5, 4.8))
     for (architecture, rest), points in sorted(lines.items()):
         points.sort()
         x, y, ci = zip(*points, strict=True)
-        ax.errorbar(x, y, yerr=ci, marker="o", ms=4, capsize=2, lw=1.2, color=colours[architecture],
+        ax.errorbar(x, [factor * v for v in y], yerr=[factor * v for v in ci], marker="o", ms=4, capsize=2, lw=1.2, color=colours[architecture],
                     ls=styles[rest], label=", ".join(filter(None, [architecture, rest])))
     ax.set_xscale("log")
-    ax.set_xlabel("learned parameters per seed")
-    ax.set_ylabel(f"{metric} (mean over seeds, 95% CI)")
+    ax.set_xlabel("learned parameters per seed (count)")
+    ax.set_ylabel(f"{label_y}, mean over seeds and 95% CI")
     ax.set_title(f"{metric} against the network's size")
     ax.legend(fontsize=6, loc="center left", bbox_to_anchor=(1.01, 0.5))
     ax.grid(True, which="both", alpha=0.3)

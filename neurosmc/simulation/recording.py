@@ -9,7 +9,7 @@ import torch
 
 from neurosmc.simulation.observers import Tap
 
-_FIELDS = ("q", "e", "tau", "applied", "external", "position", "q_n", "q_d", "position_d", "state")
+_FIELDS = ("q", "e", "tau", "applied", "external", "position", "active", "q_n", "q_d", "position_d", "state")
 
 
 class TrajectoryRecorder:
@@ -17,7 +17,8 @@ class TrajectoryRecorder:
     ``every`` samples into buffers preallocated on the CPU, as the fused kernel hands them over.
 
     After a run, ``data`` maps names to CPU tensors: time (T',), q, e, tau, applied (with an
-    actuator), external (with a disturbance), position, q_n (if any): (T', R, ...) with R = len(seeds); q_d (T', n) and
+    actuator), external (with a disturbance), position, q_n (if any): (T', R, ...) with R = len(seeds);
+    active (T', R) bool (False from the sample a seed diverged at); q_d (T', n) and
     position_d (T', 3) (if any), shared by all seeds; the components' state (if any) as
     ``state.<kind>.<name>``: (T', R, ...).
     """
