@@ -56,7 +56,8 @@ def test_the_paired_table_has_a_row_per_metric_of_the_papers_tables(tmp_path):
     assert rows[0]["better_fraction"] == pytest.approx(2 / 3) and rows[0]["SMC mean"] == 2.0
     assert rows[2]["ratio"] == pytest.approx(0.5) and rows[4]["ratio"] == pytest.approx(2.0)
     p = [r["signed_rank_p"] for r in rows]
-    assert [r["holm_p"] for r in rows] == [None if v is None else pytest.approx(h) for v, h in zip(p, _holm(p), strict=True)]
+    assert [r["holm_p"] for r in rows] == [None if v is None else pytest.approx(h)
+                                           for v, h in zip(p, _holm(p), strict=True)]
     text = write_paired(tmp_path, rows)
     assert "| joint 3 RMS error (rad) |" in text and (tmp_path / "paired.csv").read_text().count("\n") == 6
     assert (tmp_path / "paired.csv").read_text().splitlines()[0].endswith("signed_rank_p,holm_p")

@@ -63,7 +63,8 @@ def figure_paired(baseline: Sequence[float | None], other: Sequence[float | None
         ax.legend(fontsize=8, loc="upper left")
     ax.set_xlabel(f"{names[0]}: {label}")
     ax.set_ylabel(f"{names[1]}: {label}")
-    lost = [f"{len(lost_a)} lost by {names[0]}" if lost_a else "", f"{len(lost_b)} lost by {names[1]}" if lost_b else "",
+    lost = [f"{len(lost_a)} lost by {names[0]}" if lost_a else "",
+            f"{len(lost_b)} lost by {names[1]}" if lost_b else "",
             f"{lost_both} by both" if lost_both else ""]
     ax.set_title(", ".join([f"{len(points)} seeds, paired", *filter(None, lost)]), fontsize=10)
     ax.grid(True, which="major", alpha=0.3)

@@ -108,7 +108,8 @@ def figure_compensation(data: dict[str, torch.Tensor], path: Path) -> Path:
     _mark_lost(ax, lost_at)
     ax.set_xlabel("time (s)")
     ax.set_ylabel("$q_n$ (rad)")
-    ax.set_title("Fig. 7: NN compensating signals" + ("" if lost_at is None else f" (seed lost at t = {lost_at:.3g} s)"))
+    lost = "" if lost_at is None else f" (seed lost at t = {lost_at:.3g} s)"
+    ax.set_title("Fig. 7: NN compensating signals" + lost)
     fig.subplots_adjust(bottom=0.26)
     legend_below(ax, columns=qn.shape[1])
     return save(fig, path)

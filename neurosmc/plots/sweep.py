@@ -108,7 +108,8 @@ def figure_tradeoff(rows: list[dict], path: Path, x_metric: str = "chattering",
     for row in rows:
         x, y = mean_over_joints(row["metrics"], x_metric), mean_over_joints(row["metrics"], y_metric)
         if x is not None and y is not None:
-            points.append((factor_x * x, factor_y * y, ", ".join(f"{k.split('.')[-1]}={row['overrides'].get(k)}" for k in keys)))
+            label = ", ".join(f"{k.split('.')[-1]}={row['overrides'].get(k)}" for k in keys)
+            points.append((factor_x * x, factor_y * y, label))
     if len(points) < 2:
         return None
     if len(points) > 16 and _two_keys(rows) is not None:  # many points of a two-key sweep: a colour per panel value
@@ -244,7 +245,8 @@ def figure_network_size(rows: list[dict], path: Path, metric: str = "rms_cartesi
     for (architecture, rest), points in sorted(lines.items()):
         points.sort()
         x, y, ci = zip(*points, strict=True)
-        ax.errorbar(x, [factor * v for v in y], yerr=[factor * v for v in ci], marker="o", ms=4, capsize=2, lw=1.2, color=colours[architecture],
+        ax.errorbar(x, [factor * v for v in y], yerr=[factor * v for v in ci], marker="o", ms=4, capsize=2, lw=1.2,
+                    color=colours[architecture],
                     ls=styles[rest], label=", ".join(filter(None, [architecture, rest])))
     ax.set_xscale("log")
     ax.set_xlabel("learned parameters per seed (count)")
