@@ -66,12 +66,15 @@ def select(rows: list[dict], selector: str) -> dict:
 
 def comparison_metrics(metrics: dict) -> tuple[tuple[str, int | None, str], ...]:
     """(metric, joint index or None, label) of a comparison for a run of ``metrics``'s joints: the
-    Cartesian RMS and max errors, each joint's RMS error and chattering, and the applied torque's
-    chattering where the run had actuators."""
+    Cartesian RMS and max errors, the last lap's Cartesian RMS error (where the run had one), each
+    joint's RMS error and chattering, and the applied torque's chattering where the run had
+    actuators."""
     joints = len(metrics["rms_joint_error"]["per_seed"][0] or []) if metrics["rms_joint_error"]["per_seed"] else 0
     joints = joints or len(metrics["rms_joint_error"]["mean"] or [])
     out = [("rms_cartesian_error", None, "Cartesian RMS error (m)"),
            ("max_cartesian_error", None, "Cartesian max error (m)")]
+    if "steady_rms_cartesian_error" in metrics:
+        out.append(("steady_rms_cartesian_error", None, "last lap's Cartesian RMS error (m)"))
     out += [("rms_joint_error", j, f"joint {j + 1} RMS error (rad)") for j in range(joints)]
     out += [("chattering", j, f"joint {j + 1} chattering (N·m a sample)") for j in range(joints)]
     if "applied_chattering" in metrics:
