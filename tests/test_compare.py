@@ -130,3 +130,16 @@ def test_a_studys_comparisons_are_written_and_a_bad_one_is_named(sweep):
     assert "SMC (mean ± 95% CI) | NSMC (mean ± 95% CI)" in (sweep / "compare_claim.md").read_text()
     assert len(problems) == 1 and problems[0].startswith("comparisons bad: 'controller.Ks=100' picks 2 jobs")
     assert not (sweep / "compare_bad.md").exists()
+
+
+def test_a_comparison_has_the_last_laps_error_where_the_runs_judged_one():
+    """The rows of a comparison: the last lap's Cartesian error after the whole run's, where the
+    metrics have it (a run long enough for a lap), not otherwise; then each joint's."""
+    from neurosmc.metrics.compare import comparison_metrics
+
+    base = {"rms_cartesian_error": _stat([1.0]), "rms_joint_error": _stat([[1.0, 2.0]]),
+            "chattering": _stat([[1.0, 1.0]])}
+    labels = [label for _, _, label in comparison_metrics(base)]
+    assert "last lap's Cartesian RMS error (m)" not in labels and labels[2] == "joint 1 RMS error (rad)"
+    long = {**base, "steady_rms_cartesian_error": _stat([0.5])}
+    assert comparison_metrics(long)[2] == ("steady_rms_cartesian_error", None, "last lap's Cartesian RMS error (m)")
