@@ -147,3 +147,24 @@ def test_the_animation_says_when_a_seed_was_lost(monkeypatch, tmp_path, paper_ar
     data["q"] = torch.zeros_like(data["q"]) + torch.tensor([0.3, 0.8, -1.1], dtype=torch.float64)
     animate_arm(paper_arm, [("neuro-SMC", data)], tmp_path / "arm.gif", fps=10)
     assert titles == [f"neuro-SMC\nseed column 0 lost at t = {float(data['time'][20]):.3g} s"]
+
+
+def test_a_paired_summary_axis_over_many_decades_keeps_its_labels_apart(monkeypatch, tmp_path):
+    """A ratio of 9e4 beside 0.6 (a reading whose network diverges): at most seven powers of ten,
+    written short (1e4), none overlapping."""
+    from neurosmc.plots import paired as paired_plots
+
+    figures = _keep(monkeypatch, paired_plots)
+    names = ("cartesian", "joint_1")
+    header = ["job", "variant"] + [f"{n}_{s}" for n in names for s in ("ratio", "ratio_low", "ratio_high")]
+    table = [["0", "a", 0.3, 0.29, 0.31, 0.6, 0.5, 0.7], ["1", "b", 146.0, None, None, 9e4, None, None]]
+    paired_plots.figure_paired_sweep(header, table, tmp_path / "p.png")
+    fig = figures[0]
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    for ax in fig.axes:
+        low, high = ax.get_xlim()
+        shown = [t for t in ax.get_xticklabels() if t.get_text() and low <= t.get_position()[0] <= high]
+        assert 2 <= len(shown) <= 9
+        assert not _overlapping([t.get_window_extent(renderer) for t in shown]), [t.get_text() for t in shown]
+    assert "1e4" in [t.get_text() for t in fig.axes[1].get_xticklabels()]
