@@ -1,6 +1,5 @@
 """The discrete switching band (neurosmc.metrics.band): Ks·dt / min M_ii along the path, against
-Pinocchio's mass matrix, per seed for a grid of gains and for per-seed arms, and in a run's metrics;
-and the weights' norm metrics on the fused kernel against the eager loop."""
+Pinocchio's mass matrix, per seed for a grid of gains and for per-seed arms, and in a run's metrics."""
 
 from __future__ import annotations
 
@@ -80,15 +79,3 @@ def test_a_run_reports_the_band_number_of_each_cell():
     first, second = (np.array(c["band_number"]["mean"]) for c in cells)
     np.testing.assert_allclose(first, 10 * second, rtol=1e-12)  # φ ten times larger, the number ten times smaller
     np.testing.assert_allclose(np.array(cells[0]["switching_band"]["mean"]), 0.01 * first, rtol=1e-12)
-
-
-def test_the_weight_norm_metrics_agree_fused_and_eager():
-    from neurosmc.run import from_overrides, run
-
-    common = ["sim.duration=0.2", "sim.num_seeds=2", "figures=false", "logger=none"]
-    fused = run(from_overrides([*common, "sim.backend=fused"])).document()
-    eager = run(from_overrides([*common, "sim.backend=eager"])).document()
-    for key in ("final_weight_norm", "max_weight_norm"):
-        np.testing.assert_allclose(fused[key]["per_seed"], eager[key]["per_seed"], rtol=1e-9)
-    assert all(m >= f > 0 for m, f in zip(eager["max_weight_norm"]["per_seed"], eager["final_weight_norm"]["per_seed"],
-                                           strict=True))

@@ -219,3 +219,15 @@ def test_the_weight_norm_is_kept_at_the_last_sample_at_its_max_and_where_the_ste
     np.testing.assert_allclose(out["steady_start_weight_norm"].numpy(), norm[1], rtol=1e-15)
     assert "final_weight_norm" not in run_metrics(samples).per_seed()
     assert {"final_weight_norm", "max_weight_norm", "steady_start_weight_norm"} <= set(m.names(N))
+
+
+def test_the_weight_norm_metrics_agree_fused_and_eager():
+    from neurosmc.run import from_overrides, run
+
+    common = ["sim.duration=0.2", "sim.num_seeds=2", "figures=false", "logger=none"]
+    fused = run(from_overrides([*common, "sim.backend=fused"])).document()
+    eager = run(from_overrides([*common, "sim.backend=eager"])).document()
+    for key in ("final_weight_norm", "max_weight_norm"):
+        np.testing.assert_allclose(fused[key]["per_seed"], eager[key]["per_seed"], rtol=1e-9)
+    assert all(m >= f > 0 for m, f in zip(eager["max_weight_norm"]["per_seed"], eager["final_weight_norm"]["per_seed"],
+                                           strict=True))
