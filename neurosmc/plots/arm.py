@@ -87,16 +87,22 @@ def plot_configuration(robot, q: torch.Tensor, path: str | Path | None = None, d
     return save(fig, Path(path))
 
 
+def lost_sample(data: dict[str, torch.Tensor], column: int = 0) -> int | None:
+    """The recorded row at which seed column ``column`` was first marked diverged (its ``active``
+    record False), or None where it never was (or the recording has no ``active``)."""
+    if "active" not in data:
+        return None
+    lost = ~data["active"][:, column].bool()
+    return int(lost.nonzero()[0]) if bool(lost.any()) else None
+
+
 def _lost_frames(data: dict[str, torch.Tensor], pick: torch.Tensor, time: torch.Tensor) -> dict[int, tuple[int, float]]:
     """{seed column: (the first frame at or after its loss, the time it was lost)} of the columns
     whose ``active`` record turns False."""
-    if "active" not in data:
-        return {}
     out = {}
-    for r in range(data["active"].shape[1]):
-        lost = ~data["active"][:, r].bool()
-        if bool(lost.any()):
-            k = int(lost.nonzero()[0])
+    for r in range(data["active"].shape[1] if "active" in data else 0):
+        k = lost_sample(data, r)
+        if k is not None:
             out[r] = (int((pick >= k).nonzero()[0]) if bool((pick >= k).any()) else len(pick), float(time[k]))
     return out
 

@@ -10,7 +10,7 @@ from pathlib import Path
 
 import torch
 
-from neurosmc.plots.arm import arm_polylines
+from neurosmc.plots.arm import arm_polylines, lost_sample
 from neurosmc.plots.style import DESIRED_DASHES, JOINT_COLORS, legend_below, plt, save
 
 
@@ -31,12 +31,10 @@ def figure_desired_trajectory(robot, q0: torch.Tensor, position_d: torch.Tensor,
 
 
 def lost_time(data: dict[str, torch.Tensor], column: int = 0) -> float | None:
-    """The recorded time at which seed column ``column`` was first marked diverged (its ``active``
-    record False), or None where it never was (or the recording has no ``active``)."""
-    if "active" not in data:
-        return None
-    lost = ~data["active"][:, column].bool()
-    return float(data["time"][int(lost.nonzero()[0])]) if bool(lost.any()) else None
+    """The recorded time at which seed column ``column`` was first marked diverged, or None where
+    it never was (:func:`~neurosmc.plots.arm.lost_sample`)."""
+    k = lost_sample(data, column)
+    return None if k is None else float(data["time"][k])
 
 
 def _until(values: torch.Tensor, time: torch.Tensor, lost_at: float | None):
