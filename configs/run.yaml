@@ -26,6 +26,9 @@ resume: false               # true: a multirun re-run with the same command cont
                             # complete jobs are skipped, the missing, failed and interrupted ones run again
 compare: false              # true: the paper's comparison (what reproduce.py runs): the law's SMC half (learning
                             # rate 0) beside its learning half on the same seeds, in one batch
+gain_scaling: none          # effective_inertia | inertia: the controller's torque gains (its INERTIA_GAINS: Kc, Ks,
+                            # ...) shaped per joint by 1/(M(q0)^-1)_ii (the joint's inertia, others free) or M_ii(q0),
+                            # over the largest: the heaviest joint keeps the gain given (for robot=panda)
 record_every: auto          # samples between the figures' recorded points; auto: at most 5000 points a run
 grid: null                  # numbers swept inside one batch, every cell on the same seeds (B = cells x num_seeds):
                             # grid='{controller.Ks: [10, 100], learning.momentum: [0, 0.9]}'; per cell: summary.csv
@@ -52,6 +55,7 @@ hydra:
       figures=true         false: no PNG figures (metrics, tables and logs only)
       animation=false      true: arm.gif, the recorded seed's arm following the path (reproduce: true)
       compare=false        true: the SMC half (learning rate 0) beside the learning half on the same seeds (reproduce: true)
+      gain_scaling=none    effective_inertia|inertia: torque gains scaled per joint by 1/(M(q0)^-1)_ii or M_ii(q0)
       record_every=auto    samples between the figures' recorded points (auto: at most 5000 a run)
       resume=false         true, in a --multirun: continue the newest sweep of the same command
       dry_run=false        true: print the resolved config and exit (what debug=dry sets)

@@ -446,6 +446,7 @@ class RunConfig:
     objective: str = "rms_cartesian_error"  # what run.py returns to a sweeper (inf where a seed was lost)
     findings: str | None = None  # a directory a sweep's tables and figures are also copied into (docs/findings/..)
     comparisons: list[ComparisonConfig] = dataclasses.field(default_factory=list)  # a sweep's paired comparisons
+    gain_scaling: str = "none"  # effective_inertia | inertia: torque gains shaped per joint
 
 
 @dataclasses.dataclass

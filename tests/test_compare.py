@@ -120,6 +120,14 @@ def test_the_end_summary_is_short_and_shows_what_varies(sweep):
     assert len(lines) == 2 + 4
 
 
+def test_the_end_summary_shows_a_drawn_number_to_four_digits(tmp_path):
+    """An Optuna trial's value (11.701414134690253) as 11.7; a word or a short number as given."""
+    _job(tmp_path, 0, ["controller.lam=11.701414134690253", "gain_scaling=effective_inertia"], 0, [0.01])
+    _job(tmp_path, 1, ["controller.lam=7.5", "gain_scaling=inertia"], 0, [0.02])
+    table = [line.split() for line in short_summary(collect_jobs(tmp_path)).splitlines()[2:]]
+    assert [line[:3] for line in table] == [["0", "11.7", "effective_inertia"], ["1", "7.5", "inertia"]]
+
+
 def test_a_studys_comparisons_are_written_and_a_bad_one_is_named(sweep):
     rows = collect_jobs(sweep)
     specs = OmegaConf.create([{"name": "claim", "a": "controller=smc,controller.Ks=100",

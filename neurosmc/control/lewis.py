@@ -34,6 +34,8 @@ class LewisController:
             ``error`` (e, ė).
     """
 
+    INERTIA_GAINS = ("Kv", "Kz")  # torques per unit of error: gain_scaling shapes them per joint
+
     uses_network = True
     uses_weight_norm = True
     INPUTS = ("lewis", "trajectory", "error")

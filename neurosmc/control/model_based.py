@@ -57,6 +57,10 @@ class ComputedTorqueController(ProportionalDerivativeGains):
         robot: the arm the model is built from; friction: the plant's friction module.
     """
 
+    INERTIA_GAINS: tuple[str, ...] = ()  # gain scaling: none (neurosmc.control.gain_scaling)
+    INERTIA_GAINS_WHY = ("its gains are accelerations that multiply the model's mass matrix, so every "
+                         "joint already has the same bandwidth")
+
     uses_network = False
     uses_measurement = True
 
@@ -86,6 +90,8 @@ class ModelSlidingModeController(SlidingModeController):
     Args: ``lam``, ``Ks``, ``switching``, ``boundary_layer`` as :class:`SlidingModeController`
     (eq. 9 has no Kc term); ``model_error``, ``robot``, ``friction`` as :class:`ComputedTorqueController`.
     """
+
+    INERTIA_GAINS = ("Ks",)  # torques per unit of error: gain_scaling shapes them per joint
 
     uses_measurement = True
 

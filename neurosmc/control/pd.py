@@ -51,6 +51,8 @@ class PDController(ProportionalDerivativeGains):
         Kd: diagonal of the derivative gain (scalar or per joint), positive.
     """
 
+    INERTIA_GAINS = ("Kp", "Kd")  # torques per unit of error: gain_scaling shapes them per joint
+
     uses_network = False
 
     def __call__(self, e: torch.Tensor, ed: torch.Tensor, q_n: torch.Tensor | None = None) -> ControlOutput:

@@ -33,6 +33,8 @@ class PDGravityController(ProportionalDerivativeGains):
             ``model_error.friction`` only).
     """
 
+    INERTIA_GAINS = ("Kp", "Kd")  # torques per unit of error: gain_scaling shapes them per joint
+
     uses_network = False
     uses_measurement = True
 

@@ -80,6 +80,8 @@ class SlidingModeController:
         boundary_layer: φ of ``saturation`` and ``tanh``, positive (scalar or per joint).
     """
 
+    INERTIA_GAINS = ("Kc", "Ks")  # torques per unit of error: gain_scaling shapes them per joint
+
     uses_network = False
 
     def __init__(self, lam: float = paper.LAM, Kc: float | Sequence[float] = paper.KC,

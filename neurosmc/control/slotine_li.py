@@ -37,6 +37,8 @@ class SlotineLiController:
             :class:`~neurosmc.control.ComputedTorqueController`'s.
     """
 
+    INERTIA_GAINS = ("Kd",)  # torques per unit of error: gain_scaling shapes them per joint
+
     uses_network = False
     uses_measurement = True
     surface_gain = None  # the law has no switching term for the monitors' sliding condition to hold

@@ -75,6 +75,8 @@ class SuperTwistingController:
         dt: the control period z is integrated over (s), positive.
     """
 
+    INERTIA_GAINS = ("Kc", "k1", "k2")  # torques per unit of error: gain_scaling shapes them per joint
+
     uses_network = False
     surface_gain = None  # no constant switching gain: the monitors' k_m − ‖Δ‖∞ does not apply
 

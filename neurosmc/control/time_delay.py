@@ -34,6 +34,8 @@ class TimeDelayController(ProportionalDerivativeGains):
         dt: the control period (s) the velocity is differenced over, positive.
     """
 
+    INERTIA_GAINS = ("inertia",)  # M̄ (kg·m²): gain_scaling shapes it per joint
+
     uses_network = False
     uses_measurement = True
 

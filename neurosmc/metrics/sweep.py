@@ -230,6 +230,11 @@ def short_summary(rows: list[dict], width: int = 28) -> str:
 
     def cut(value) -> str:
         text = "—" if value is None else str(value)
+        if len(text) > 7:  # a number a sampler drew (11.701414134690253): four significant digits
+            try:
+                text = f"{float(text):.4g}"
+            except ValueError:
+                pass
         return text if len(text) <= width else text[: width - 1] + "…"
 
     def mm(m, key, field="mean"):

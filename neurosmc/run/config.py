@@ -25,6 +25,7 @@ from hydra.utils import get_object, instantiate
 from omegaconf import DictConfig, OmegaConf
 
 from neurosmc.config_schema import SCHEMAS, ActuatorConfig, DisturbanceConfig, SensorConfig
+from neurosmc.control import gain_scaling
 from neurosmc.experiment import check_components, seed_list
 from neurosmc.grid import Grid
 from neurosmc.metrics import TrackingMetrics
@@ -284,11 +285,25 @@ def record_every(cfg: DictConfig) -> int | None:
 def build_controller(cfg: DictConfig, robot, friction=None, **per_seed):
     """The configured controller; a model-based one (a class that takes ``robot``) gets the arm
     and the plant's friction module to build its model from. ``per_seed``: constructor arguments
-    that replace the config's (a grid's per-seed numbers)."""
+    that replace the config's (a grid's per-seed numbers). With ``gain_scaling=inertia`` the class's
+    ``INERTIA_GAINS`` are shaped per joint by the arm's inertia at ``trajectory.q0``
+    (:mod:`neurosmc.control.gain_scaling`)."""
     target = hydra_target(cfg.controller)
     extra = {}
     if target is not None and "robot" in inspect.signature(target).parameters:
         extra = {"robot": robot, "friction": friction}
+    scaling = str(cfg.get("gain_scaling", "none"))
+    if scaling not in gain_scaling.SCALINGS:
+        raise ConfigError(f"gain_scaling must be one of {', '.join(gain_scaling.SCALINGS)}, got {scaling!r}")
+    if scaling != "none" and target is not None:
+        q0 = torch.tensor(list(cfg.trajectory.q0), dtype=robot.dtype, device=robot.device)
+        given = {**OmegaConf.to_container(cfg.controller, resolve=True), **per_seed}
+        try:
+            scaled = gain_scaling.scaled_gains(target, given, gain_scaling.inertia_weights(robot, q0, scaling))
+        except ValueError as exc:
+            raise ConfigError(str(exc)) from None
+        per_seed = {**per_seed, **{k: v for k, v in scaled.items() if isinstance(v, torch.Tensor)}}
+        extra = {**extra, **{k: v for k, v in scaled.items() if not isinstance(v, torch.Tensor)}}
     return _instantiated(cfg.controller, per_seed, **extra)
 
 
