@@ -168,3 +168,21 @@ def test_a_paired_summary_axis_over_many_decades_keeps_its_labels_apart(monkeypa
         assert 2 <= len(shown) <= 9
         assert not _overlapping([t.get_window_extent(renderer) for t in shown]), [t.get_text() for t in shown]
     assert "1e4" in [t.get_text() for t in fig.axes[1].get_xticklabels()]
+
+
+def test_a_tradeoffs_point_labels_do_not_overlap_in_a_cluster(monkeypatch, tmp_path):
+    """Ten runs within a few per cent of each other (the baselines' cluster): every label drawn,
+    none over another."""
+    from neurosmc.plots import sweep as sweep_plots
+
+    figures = _keep(monkeypatch, sweep_plots)
+    rows = [{"job": str(i), "status": "ok", "overrides": {"variant": f"baselines/controller_{i}"},
+             "metrics": {"rms_cartesian_error": {"mean": 6e-3 * (1 + 0.01 * i)},
+                         "chattering": {"mean": [2.0 * (1 + 0.01 * (i % 3))] * 3}}} for i in range(10)]
+    sweep_plots.figure_tradeoff(rows, tmp_path / "tradeoff.png")
+    (ax,) = figures[0].axes
+    figures[0].canvas.draw()
+    renderer = figures[0].canvas.get_renderer()
+    texts = [t for t in ax.texts if t.get_text()]
+    assert sorted(t.get_text() for t in texts) == sorted(f"variant=baselines/controller_{i}" for i in range(10))
+    assert not _overlapping([t.get_window_extent(renderer) for t in texts]), [t.get_text() for t in texts]

@@ -6,38 +6,7 @@ from collections.abc import Sequence
 from pathlib import Path
 
 from neurosmc.metrics.units import display
-from neurosmc.plots.style import plt, save
-
-
-def _plain(value: float, _position=None) -> str:
-    """A tick label: ``0.002``, ``50``; a power of ten from 10⁴ up or below 10⁻³ as ``1e4``, ``1e-5``
-    (so that a long axis's labels stay short)."""
-    import math
-
-    if value > 0 and (value >= 1e4 or value < 1e-3):
-        exponent = math.floor(math.log10(value) + 1e-9)
-        mantissa = value / 10 ** exponent
-        return f"{mantissa:g}e{exponent}" if abs(mantissa - 1) > 1e-9 else f"1e{exponent}"
-    return f"{value:g}"
-
-
-def _plain_log_ticks(axis, low: float, high: float) -> None:
-    """Ticks on a log axis from ``low`` to ``high`` written as plain numbers (``0.002``, not 2×10⁻³),
-    none on the minor ticks (the default labels every minor tick of a short log axis, and they
-    overlap): evenly spaced ones on an axis shorter than 0.6 decades, at 1, 2, 3, 5 and 7 of each
-    decade up to 1.5 decades, 1, 2 and 5 up to 3, at (at most seven) powers of ten beyond."""
-    import math
-
-    from matplotlib.ticker import FuncFormatter, LogLocator, MaxNLocator, NullFormatter
-
-    decades = math.log10(high / low)
-    if decades < 0.6:
-        axis.set_major_locator(MaxNLocator(nbins=5, steps=[1, 2, 2.5, 5, 10]))
-    else:
-        subs = (1.0, 2.0, 3.0, 5.0, 7.0) if decades < 1.5 else (1.0, 2.0, 5.0) if decades <= 3 else (1.0,)
-        axis.set_major_locator(LogLocator(base=10, subs=subs, numticks=7))
-    axis.set_major_formatter(FuncFormatter(_plain))
-    axis.set_minor_formatter(NullFormatter())
+from neurosmc.plots.style import plain_log_ticks, plt, save
 
 
 def figure_paired(baseline: Sequence[float | None], other: Sequence[float | None], path: Path,
@@ -70,8 +39,8 @@ def figure_paired(baseline: Sequence[float | None], other: Sequence[float | None
         ax.set_ylim(low, high)
         ax.set_xscale("log")
         ax.set_yscale("log")
-        _plain_log_ticks(ax.xaxis, low, high)
-        _plain_log_ticks(ax.yaxis, low, high)
+        plain_log_ticks(ax.xaxis, low, high)
+        plain_log_ticks(ax.yaxis, low, high)
         ax.legend(fontsize=8, loc="upper left")
     ax.set_xlabel(f"{names[0]}: {label}")
     ax.set_ylabel(f"{names[1]}: {label}")
@@ -112,7 +81,7 @@ def figure_paired_sweep(header: list[str], table: list[list], path: Path,
         ax.set_xscale("log")
         low, high = ax.get_xlim()
         if 0 < low < high:
-            _plain_log_ticks(ax.xaxis, low, high)
+            plain_log_ticks(ax.xaxis, low, high)
         ax.set_xlabel(f"{title}: neuro-SMC / SMC (ratio)")
         ax.grid(True, axis="x", which="major", alpha=0.3)
     axes[0][0].set_yticks(rows, labels, fontsize=7)

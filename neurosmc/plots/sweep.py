@@ -6,7 +6,8 @@ from pathlib import Path
 
 from neurosmc.metrics.sweep import mean_over_joints, pivot_note, swept_keys
 from neurosmc.metrics.units import display, option_label
-from neurosmc.plots.style import JOINT_COLORS, plt, save
+from neurosmc.plots.labels import place_labels
+from neurosmc.plots.style import JOINT_COLORS, log_scale, plt, save
 
 
 def _number(value: str | None) -> float | None:
@@ -81,7 +82,7 @@ def figure_sweep(rows: list[dict], param: str, path: Path, metric: str = "rms_ca
         ax.plot(x, y, style, marker="o", color=color, label=label)
         ax.fill_between(x, lo, hi, color=color, alpha=0.2)
     if log_y:  # errors spanning decades: a linear axis flattens the smaller ones at zero
-        ax.set_yscale("log")
+        log_scale(ax, "y")
     if log_x:  # gains swept by factors: ticked at the values swept
         from matplotlib.ticker import NullFormatter
 
@@ -115,12 +116,12 @@ def figure_tradeoff(rows: list[dict], path: Path, x_metric: str = "chattering",
     if len(points) > 16 and _two_keys(rows) is not None:  # many points of a two-key sweep: a colour per panel value
         return _faceted_tradeoff(rows, path, x_metric, y_metric)
     fig, ax = plt.subplots(figsize=(6.5, 4.5))
-    for i, (x, y, label) in enumerate(points):
+    for i, (x, y, _) in enumerate(points):
         ax.scatter([x], [y], color=JOINT_COLORS[i % len(JOINT_COLORS)], s=24)
-        ax.annotate(label, (x, y), fontsize=6, xytext=(3, 3), textcoords="offset points")
     for axis, values in (("x", [p[0] for p in points]), ("y", [p[1] for p in points])):
         if _spans_decades(values):
-            getattr(ax, f"set_{axis}scale")("log")
+            log_scale(ax, axis)
+    place_labels(ax, [(x, y) for x, y, _ in points], [label for _, _, label in points])
     ax.set_xlabel(f"{label_x}, mean over seeds and joints")
     ax.set_ylabel(f"{label_y}, mean over seeds")
     ax.set_title(f"{y_metric} against {x_metric}, a point per run")
@@ -137,8 +138,9 @@ def _faceted_tradeoff(rows: list[dict], path: Path, x_metric: str, y_metric: str
     fig, axes = plt.subplots(1, len(panels), figsize=(4.6 * len(panels), 4.6), sharex=True, sharey=True,
                              squeeze=False)
     (label_x, factor_x), (label_y, factor_y) = display(x_metric), display(y_metric)
-    xs, ys = [], []
+    xs, ys, labelled = [], [], []
     for ax, panel in zip(axes[0], panels, strict=True):
+        here = []
         for i, row in enumerate(r for r in rows if r["overrides"][across] == panel):
             x, y = mean_over_joints(row["metrics"], x_metric), mean_over_joints(row["metrics"], y_metric)
             if x is None or y is None:
@@ -147,13 +149,16 @@ def _faceted_tradeoff(rows: list[dict], path: Path, x_metric: str, y_metric: str
             xs.append(x)
             ys.append(y)
             ax.scatter([x], [y], color=JOINT_COLORS[i % len(JOINT_COLORS)], s=16)
-            ax.annotate(short[row["overrides"][down]], (x, y), fontsize=5, xytext=(2, 2), textcoords="offset points")
+            here.append((x, y, short[row["overrides"][down]]))
+        labelled.append((ax, here))
         ax.set_title(f"{across.split('.')[-1]}={panel}", fontsize=9)
         ax.set_xlabel(f"{label_x}, mean over seeds and joints", fontsize=8)
         ax.grid(True, which="major", alpha=0.3)
     for axis, values in (("x", xs), ("y", ys)):
         if _spans_decades(values):
-            getattr(axes[0][0], f"set_{axis}scale")("log")
+            log_scale(axes[0][0], axis)
+    for ax, here in labelled:  # once the shared scales are set: placed in rendered pixels
+        place_labels(ax, [(x, y) for x, y, _ in here], [label for _, _, label in here], fontsize=5)
     axes[0][0].set_ylabel(f"{label_y}, mean over seeds", fontsize=8)
     fig.suptitle(f"{y_metric} against {x_metric}, a point per run", fontsize=9)
     return save(fig, path)
