@@ -224,7 +224,7 @@ def test_every_seed_diverging_still_writes_metrics(tmp_path):
 # tests/test_readme.py composes every job of each, grid included, and tests/test_sweeps.py runs
 # the readings and tuning studies at tiny size
 ONLY_A_SWEEP = {"architectures", "baselines", "chattering", "learning_rule", "readings", "sample_time",
-                "sample_time_baselines", "stability_map", "panda_baselines"}
+                "sample_time_baselines", "stability_map", "panda_baselines", "panda_tuned"}
 
 
 @pytest.mark.parametrize("experiment", sorted(p.stem for p in (ROOT / "configs" / "experiment").glob("*.yaml")

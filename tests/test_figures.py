@@ -186,3 +186,29 @@ def test_a_tradeoffs_point_labels_do_not_overlap_in_a_cluster(monkeypatch, tmp_p
     texts = [t for t in ax.texts if t.get_text()]
     assert sorted(t.get_text() for t in texts) == sorted(f"variant=baselines/controller_{i}" for i in range(10))
     assert not _overlapping([t.get_window_extent(renderer) for t in texts]), [t.get_text() for t in texts]
+
+
+def test_a_three_key_tradeoff_has_a_panel_per_plant_a_colour_per_controller_and_labels_apart(monkeypatch, tmp_path):
+    """The stability map's 60 runs (controller x plant x Ks): a panel per plant, a legend entry
+    per controller, each point labelled with its Ks alone, no two labels of a panel overlapping."""
+    from neurosmc.plots import sweep as sweep_plots
+
+    figures = _keep(monkeypatch, sweep_plots)
+    rows = [{"job": f"{c}{p}{k}", "status": "ok",
+             "overrides": {"controller": controller, "plant": plant, "controller.Ks": str(ks)},
+             "metrics": {"rms_cartesian_error": {"mean": 1e-3 * (1 + c) * (1 + 0.1 * k)},
+                         "chattering": {"mean": [ks * (1 + 0.05 * c)] * 3}}}
+            for c, controller in enumerate(["smc", "nsmc", "torque_nn", "model_smc"])
+            for p, plant in enumerate(["nominal", "model_error", "varied"])
+            for k, ks in enumerate([2, 5, 10, 20, 50])]
+    sweep_plots.figure_tradeoff(rows, tmp_path / "tradeoff.png")
+    fig = figures[0]
+    assert [ax.get_title() for ax in fig.axes] == ["plant=nominal", "plant=model_error", "plant=varied"]
+    (legend,) = fig.legends
+    assert [t.get_text() for t in legend.get_texts()] == ["smc", "nsmc", "torque_nn", "model_smc"]
+    fig.canvas.draw()
+    renderer = fig.canvas.get_renderer()
+    for ax in fig.axes:
+        texts = [t for t in ax.texts if t.get_text()]
+        assert sorted(t.get_text() for t in texts) == sorted(["2", "5", "10", "20", "50"] * 4)
+        assert not _overlapping([t.get_window_extent(renderer) for t in texts]), [t.get_text() for t in texts]

@@ -117,3 +117,31 @@ def test_a_sweep_of_reproductions_has_a_paired_row_per_job(tmp_path, monkeypatch
     assert [t.get_text() for t in cartesian.get_yticklabels()] == ["a", "b"]
     assert sorted(c.lines[0].get_xdata()[0] for c in cartesian.containers) == [pytest.approx(0.5), pytest.approx(2.0)]
     assert paired_plots.figure_paired_sweep(header, [], tmp_path / "none.png") is None
+
+
+def test_a_seven_joint_arm_has_every_joint_in_its_paired_tables(tmp_path):
+    """The Panda's reproduction: a row per joint of its seven, not the paper's three, in the
+    reproduction's table and the sweep's, Holm over all of them."""
+    rng = np.random.default_rng(7)
+
+    def run(scale):
+        joints = [list(scale * rng.uniform(1, 2, 7)) for _ in range(6)]
+        cartesian = [scale * float(rng.uniform(1, 2)) for _ in range(6)]
+        return {"rms_cartesian_error": {"mean": float(np.mean(cartesian)), "ci95": 0.1, "per_seed": cartesian},
+                "rms_joint_error": {"mean": list(np.mean(joints, axis=0)), "ci95": None, "per_seed": joints},
+                "diverged": 0, "num_seeds": 6, "track": {"on_track_fraction": 1.0}}
+
+    smc, nsmc = run(1.0), run(0.5)
+    rows = paired_tables(smc, nsmc)
+    assert [r["metric"] for r in rows][1:] == [f"joint {j} RMS error (rad)" for j in range(1, 8)]
+    assert rows[-1]["ratio"] == pytest.approx(math.exp(np.mean(np.log(
+        np.array(nsmc["rms_joint_error"]["per_seed"])[:, 6] / np.array(smc["rms_joint_error"]["per_seed"])[:, 6]))))
+    jobs = [{"job": "0", "overrides": {"plant": "nominal"}, "document": {"smc": smc, "nsmc": nsmc, "paired": rows}},
+            {"job": "1", "overrides": {"plant": "panda_real"}, "document": {"smc": smc, "nsmc": nsmc, "paired": rows}}]
+    header, table = paired_sweep_rows(jobs)
+    assert "joint_7_ratio" in header and "joint_8_ratio" not in header
+    text = write_paired_sweep(tmp_path, jobs)
+    assert "joint 7 RMS error ratio" in text and "(Cartesian / joint 1 / joint 2 / joint 3 / joint 4" in text
+    p = [line[header.index(f"{n}_p")] for line in table for n in ["cartesian", *(f"joint_{j}" for j in range(1, 8))]]
+    assert [line[header.index(f"{n}_holm_p")] for line in table
+            for n in ["cartesian", *(f"joint_{j}" for j in range(1, 8))]] == [pytest.approx(h) for h in _holm(p)]

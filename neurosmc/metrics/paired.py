@@ -16,12 +16,23 @@ import numpy as np
 from neurosmc.files import write_csv, write_text
 
 BOOTSTRAP_RESAMPLES = 9999
-# (metric, joint index or None, label) of the paired table: the paper's Tables 1 and 2
-PAIRED_METRICS = (("rms_cartesian_error", None, "Cartesian RMS error (m)"),
-                  ("max_cartesian_error", None, "Cartesian max error (m)"),
-                  ("rms_joint_error", 0, "joint 1 RMS error (rad)"),
-                  ("rms_joint_error", 1, "joint 2 RMS error (rad)"),
-                  ("rms_joint_error", 2, "joint 3 RMS error (rad)"))
+
+
+def paired_metrics(n_joints: int) -> tuple[tuple[str, int | None, str], ...]:
+    """(metric, joint index or None, label) of the paired table: the paper's Tables 1 and 2, the
+    Cartesian errors and every joint's RMS error (``n_joints`` of them)."""
+    return (("rms_cartesian_error", None, "Cartesian RMS error (m)"),
+            ("max_cartesian_error", None, "Cartesian max error (m)"),
+            *(("rms_joint_error", j, f"joint {j + 1} RMS error (rad)") for j in range(n_joints)))
+
+
+PAIRED_METRICS = paired_metrics(3)  # the paper's three-link arm
+
+
+def joint_count(metrics: dict) -> int:
+    """The joints a run's metrics.json has (its ``rms_joint_error`` per joint); 3 without one."""
+    mean = (metrics.get("rms_joint_error") or {}).get("mean")
+    return len(mean) if isinstance(mean, list) else 3
 
 
 def paired_comparison(baseline: Sequence[float | None], other: Sequence[float | None], seed: int = 0) -> dict:
@@ -75,11 +86,14 @@ def _per_seed(metrics: dict, key: str, joint: int | None) -> list[float | None]:
 
 
 def paired_tables(baseline: dict, other: dict, names: tuple[str, str] = ("SMC", "neuro-SMC"),
-                  metrics: Sequence[tuple[str, int | None, str]] = PAIRED_METRICS) -> list[dict]:
-    """A row per metric of ``metrics`` ((key, joint index or None, label); the paper's tables by
-    default): each run's mean and 95% CI over its kept seeds, :func:`paired_comparison` of the
-    two on the seeds both kept, and ``holm_p``: the signed-rank p adjusted by :func:`holm` over
-    the table's rows (one family: a table tests each of its metrics)."""
+                  metrics: Sequence[tuple[str, int | None, str]] | None = None) -> list[dict]:
+    """A row per metric of ``metrics`` ((key, joint index or None, label); by default the paper's
+    tables over every joint the runs have, :func:`paired_metrics`): each run's mean and 95% CI over
+    its kept seeds, :func:`paired_comparison` of the two on the seeds both kept, and ``holm_p``:
+    the signed-rank p adjusted by :func:`holm` over the table's rows (one family: a table tests
+    each of its metrics)."""
+    if metrics is None:
+        metrics = paired_metrics(joint_count(baseline))
     rows = []
     for key, joint, label in metrics:
         if key not in baseline or key not in other:
@@ -143,23 +157,27 @@ def paired_markdown(rows: list[dict], names: tuple[str, str] = ("SMC", "neuro-SM
     return "\n".join(lines) + "\n"
 
 
-# (paired-table metric label, short column name) of the sweep-level table
-SWEEP_RATIOS = (("Cartesian RMS error (m)", "cartesian"), ("joint 1 RMS error (rad)", "joint_1"),
-                ("joint 2 RMS error (rad)", "joint_2"), ("joint 3 RMS error (rad)", "joint_3"))
+def sweep_ratios(jobs: list[dict]) -> tuple[tuple[str, str], ...]:
+    """(paired-table metric label, short column name) of the sweep-level table: the Cartesian RMS
+    error and every joint's, as many joints as the jobs' arms have."""
+    n = max((joint_count(job["document"]["smc"]) for job in jobs), default=3)
+    return (("Cartesian RMS error (m)", "cartesian"),
+            *((f"joint {j} RMS error (rad)", f"joint_{j}") for j in range(1, n + 1)))
 
 
 def paired_sweep_rows(jobs: list[dict]) -> tuple[list[str], list[list]]:
     """The paired comparisons of a sweep of reproductions, a row per job: ``jobs`` as
     ``{"job", "overrides", "document"}`` (the job's metrics.json: ``smc``, ``nsmc``, ``paired``),
     the overrides the swept keys. Returns a header and rows: job, swept keys, per metric of
-    :data:`SWEEP_RATIOS` the ratio, its CI bounds, the fraction of seeds where neuro-SMC is
+    :func:`sweep_ratios` the ratio, its CI bounds, the fraction of seeds where neuro-SMC is
     better, the signed-rank p and that p adjusted by :func:`holm` over the whole table (every job's
     every metric: one family), then each half's diverged and on-track fraction."""
     from neurosmc.metrics.sweep import swept_keys
 
     keys = swept_keys(jobs)
+    ratios = sweep_ratios(jobs)
     header = ["job", *keys]
-    for _, name in SWEEP_RATIOS:
+    for _, name in ratios:
         header += [f"{name}_ratio", f"{name}_ratio_low", f"{name}_ratio_high", f"{name}_better_fraction",
                    f"{name}_p", f"{name}_holm_p"]
     header += ["smc_diverged", "nsmc_diverged", "smc_on_track_fraction", "nsmc_on_track_fraction", "num_seeds"]
@@ -168,7 +186,7 @@ def paired_sweep_rows(jobs: list[dict]) -> tuple[list[str], list[list]]:
         doc = job["document"]
         by_label = {row["metric"]: row for row in doc["paired"]}
         line = [job["job"], *(job["overrides"].get(k) for k in keys)]
-        for label, _ in SWEEP_RATIOS:
+        for label, _ in ratios:
             row = by_label.get(label, {})
             ci = row.get("ratio_ci95") or [None, None]
             line += [row.get("ratio"), ci[0], ci[1], row.get("better_fraction"), row.get("signed_rank_p"), None]
@@ -176,7 +194,7 @@ def paired_sweep_rows(jobs: list[dict]) -> tuple[list[str], list[list]]:
                  (doc["smc"].get("track") or {}).get("on_track_fraction"),
                  (doc["nsmc"].get("track") or {}).get("on_track_fraction"), doc["nsmc"]["num_seeds"]]
         table.append(line)
-    at = [header.index(f"{name}_p") for _, name in SWEEP_RATIOS]
+    at = [header.index(f"{name}_p") for _, name in ratios]
     adjusted = iter(holm([line[i] for line in table for i in at]))
     for line in table:
         for i in at:
@@ -189,17 +207,19 @@ def write_paired_sweep(directory, jobs: list[dict]) -> str:
     :func:`paired_sweep_rows`); returns the markdown."""
     header, table = paired_sweep_rows(jobs)
     write_csv(directory / "paired_summary.csv", header, table)
-    keys = header[1:header.index(f"{SWEEP_RATIOS[0][1]}_ratio")]
+    ratios = sweep_ratios(jobs)
+    keys = header[1:header.index(f"{ratios[0][1]}_ratio")]
+    family = " / ".join(label.split(" RMS")[0] for label, _ in ratios)
     lines = ["# Paired neuro-SMC / SMC per job", "",
              "Ratio: the geometric mean over the seeds both kept of neuro-SMC / SMC (below 1: neuro-SMC is "
              "better) with its BCa bootstrap 95% CI; better: the fraction of those seeds where neuro-SMC's "
              "error is lower; Holm p: the two-sided Wilcoxon signed-rank p of each ratio adjusted by Holm's method "
-             "over every ratio of the table (Cartesian / joint 1 / joint 2 / joint 3); diverged: seeds lost by "
+             f"over every ratio of the table ({family}); diverged: seeds lost by "
              "each half, of num_seeds.", "",
-             "| " + " | ".join(["job", *keys, *(f"{label.split(' (')[0]} ratio" for label, _ in SWEEP_RATIOS),
+             "| " + " | ".join(["job", *keys, *(f"{label.split(' (')[0]} ratio" for label, _ in ratios),
                                  "Holm p", "Cartesian better", "diverged SMC / neuro-SMC",
                                  "on track SMC / neuro-SMC"]) + " |",
-             "|" + "---|" * (1 + len(keys) + len(SWEEP_RATIOS) + 4)]
+             "|" + "---|" * (1 + len(keys) + len(ratios) + 4)]
 
     def ratio(line, name):
         i = header.index(f"{name}_ratio")
@@ -214,8 +234,8 @@ def write_paired_sweep(directory, jobs: list[dict]) -> str:
     at = {name: header.index(name) for name in header}
     for line in table:
         lines.append("| " + " | ".join([str(line[0]), *(str(line[at[k]]) for k in keys),
-                                        *(ratio(line, name) for _, name in SWEEP_RATIOS),
-                                        " / ".join(_shown(line[at[f"{name}_holm_p"]]) for _, name in SWEEP_RATIOS),
+                                        *(ratio(line, name) for _, name in ratios),
+                                        " / ".join(_shown(line[at[f"{name}_holm_p"]]) for _, name in ratios),
                                         fraction(line[at["cartesian_better_fraction"]]),
                                         f"{line[at['smc_diverged']]} / {line[at['nsmc_diverged']]} of "
                                         f"{line[at['num_seeds']]}",

@@ -7,7 +7,7 @@ from pathlib import Path
 from neurosmc.metrics.sweep import mean_over_joints, pivot_note, swept_keys
 from neurosmc.metrics.units import display, option_label
 from neurosmc.plots.labels import place_labels
-from neurosmc.plots.style import JOINT_COLORS, log_scale, plt, save
+from neurosmc.plots.style import JOINT_COLORS, LEGEND_COLUMNS, log_scale, plt, save
 
 
 def _number(value: str | None) -> float | None:
@@ -113,7 +113,7 @@ def figure_tradeoff(rows: list[dict], path: Path, x_metric: str = "chattering",
             points.append((factor_x * x, factor_y * y, label))
     if len(points) < 2:
         return None
-    if len(points) > 16 and _two_keys(rows) is not None:  # many points of a two-key sweep: a colour per panel value
+    if len(points) > 16 and len(keys) >= 2:  # many points: a panel per value of one key (and a colour per another's)
         return _faceted_tradeoff(rows, path, x_metric, y_metric)
     fig, ax = plt.subplots(figsize=(6.5, 4.5))
     for i, (x, y, _) in enumerate(points):
@@ -130,26 +130,34 @@ def figure_tradeoff(rows: list[dict], path: Path, x_metric: str = "chattering",
 
 
 def _faceted_tradeoff(rows: list[dict], path: Path, x_metric: str, y_metric: str) -> Path:
-    """The trade-off of a two-key sweep of many runs: a panel per value of the key with fewer
-    values, each point labelled with the other key's value (their shared prefix left off)."""
-    down, across = _two_keys(rows)
-    panels = list(dict.fromkeys(r["overrides"][across] for r in rows))
-    short = _short(list(dict.fromkeys(r["overrides"][down] for r in rows)))
+    """The trade-off of many runs over two keys or more: a panel per value of the key with fewest
+    values; with three keys or more a colour (and a legend entry) per value of the next fewest;
+    each point labelled with the remaining keys' values (a shared prefix up to ``/`` left off)."""
+    keys = sorted(swept_keys(rows), key=lambda k: len({r["overrides"].get(k) for r in rows}))
+    across, colour = keys[0], (keys[1] if len(keys) > 2 else None)
+    rest = [k for k in keys[1:] if k != colour]
+    panels = list(dict.fromkeys(r["overrides"].get(across) for r in rows))
+    colours = list(dict.fromkeys(r["overrides"].get(colour) for r in rows)) if colour else []
+    short = {k: _short([str(v) for v in dict.fromkeys(r["overrides"].get(k) for r in rows)]) for k in rest}
     fig, axes = plt.subplots(1, len(panels), figsize=(4.6 * len(panels), 4.6), sharex=True, sharey=True,
                              squeeze=False)
     (label_x, factor_x), (label_y, factor_y) = display(x_metric), display(y_metric)
     xs, ys, labelled = [], [], []
     for ax, panel in zip(axes[0], panels, strict=True):
         here = []
-        for i, row in enumerate(r for r in rows if r["overrides"][across] == panel):
+        for i, row in enumerate(r for r in rows if r["overrides"].get(across) == panel):
             x, y = mean_over_joints(row["metrics"], x_metric), mean_over_joints(row["metrics"], y_metric)
             if x is None or y is None:
                 continue
             x, y = factor_x * x, factor_y * y
             xs.append(x)
             ys.append(y)
-            ax.scatter([x], [y], color=JOINT_COLORS[i % len(JOINT_COLORS)], s=16)
-            here.append((x, y, short[row["overrides"][down]]))
+            index = colours.index(row["overrides"].get(colour)) if colour else i
+            ax.scatter([x], [y], color=JOINT_COLORS[index % len(JOINT_COLORS)], s=16,
+                       marker="os^Dv<>"[(index // len(JOINT_COLORS)) % 7])
+            label = ", ".join(short[k][str(row["overrides"].get(k))] if len(rest) == 1
+                              else f"{k.split('.')[-1]}={short[k][str(row['overrides'].get(k))]}" for k in rest)
+            here.append((x, y, label))
         labelled.append((ax, here))
         ax.set_title(f"{across.split('.')[-1]}={panel}", fontsize=9)
         ax.set_xlabel(f"{label_x}, mean over seeds and joints", fontsize=8)
@@ -159,8 +167,16 @@ def _faceted_tradeoff(rows: list[dict], path: Path, x_metric: str, y_metric: str
             log_scale(axes[0][0], axis)
     for ax, here in labelled:  # once the shared scales are set: placed in rendered pixels
         place_labels(ax, [(x, y) for x, y, _ in here], [label for _, _, label in here], fontsize=5)
+    if colour:
+        handles = [plt.Line2D([], [], linestyle="", marker="os^Dv<>"[(i // len(JOINT_COLORS)) % 7],
+                              color=JOINT_COLORS[i % len(JOINT_COLORS)], label=str(value))
+                   for i, value in enumerate(colours)]
+        fig.legend(handles=handles, loc="lower center", ncol=min(len(handles), LEGEND_COLUMNS), frameon=False,
+                   fontsize=8, title=colour, title_fontsize=8, bbox_to_anchor=(0.5, -0.08 * (1 + len(handles) // 5)))
     axes[0][0].set_ylabel(f"{label_y}, mean over seeds", fontsize=8)
-    fig.suptitle(f"{y_metric} against {x_metric}, a point per run", fontsize=9)
+    title = f"{y_metric} against {x_metric}, a point per run"
+    fig.suptitle(title + (f"; labels: {', '.join(k.split('.')[-1] for k in rest)}" if len(rest) == 1 else ""),
+                 fontsize=9)
     return save(fig, path)
 
 

@@ -15,7 +15,7 @@ hydra:
     study_name: panda_nsmc
     params:
       gain_scaling: choice(effective_inertia, inertia)
-      controller.lam: tag(log, interval(2, 50))
+      controller.lam: tag(log, interval(2, 200))
       controller.Kc: tag(log, interval(0.1, 1000))
       controller.Ks: tag(log, interval(5, 5000))
-      learning.learning_rate: tag(log, interval(0.0001, 0.02))
+      learning.learning_rate: tag(log, interval(0.00001, 0.02))

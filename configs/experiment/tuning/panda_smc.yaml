@@ -14,6 +14,6 @@ hydra:
     study_name: panda_smc
     params:
       gain_scaling: choice(effective_inertia, inertia)
-      controller.lam: tag(log, interval(2, 50))
+      controller.lam: tag(log, interval(2, 200))
       controller.Kc: tag(log, interval(0.1, 1000))
       controller.Ks: tag(log, interval(5, 5000))
