@@ -212,3 +212,26 @@ def test_a_three_key_tradeoff_has_a_panel_per_plant_a_colour_per_controller_and_
         texts = [t for t in ax.texts if t.get_text()]
         assert sorted(t.get_text() for t in texts) == sorted(["2", "5", "10", "20", "50"] * 4)
         assert not _overlapping([t.get_window_extent(renderer) for t in texts]), [t.get_text() for t in texts]
+
+
+def test_a_tradeoff_of_long_labels_numbers_its_points_and_keys_them_below(monkeypatch, tmp_path):
+    """The model-error mix's 16 runs of four keys: each point a number, the key (number, colour,
+    the run's values) under the axes, the numbers apart."""
+    from neurosmc.plots import sweep as sweep_plots
+
+    figures = _keep(monkeypatch, sweep_plots)
+    rows = [{"job": str(i), "status": "ok",
+             "overrides": {"controller": c, "perturbation.mass_scale_std": m, "perturbation.payload_mass_max": p},
+             "metrics": {"rms_cartesian_error": {"mean": (6e-3 if c == "smc" else 2e-3) * (1 + 0.01 * i)},
+                         "chattering": {"mean": [150.0 + i / 4] * 3}}}
+            for i, (c, m, p) in enumerate((c, m, p) for c in ("smc", "nsmc") for m in ("0.0", "0.1")
+                                          for p in ("0.0", "0.5"))]
+    sweep_plots.figure_tradeoff(rows, tmp_path / "tradeoff.png")
+    (ax,) = figures[0].axes
+    figures[0].canvas.draw()
+    renderer = figures[0].canvas.get_renderer()
+    texts = [t for t in ax.texts if t.get_text()]
+    assert sorted(int(t.get_text()) for t in texts) == list(range(1, 9))
+    assert not _overlapping([t.get_window_extent(renderer) for t in texts])
+    key = [t.get_text() for t in ax.get_legend().get_texts()]
+    assert key[0] == "1: controller=smc, mass_scale_std=0.0, payload_mass_max=0.0" and len(key) == 8

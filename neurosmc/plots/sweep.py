@@ -29,6 +29,7 @@ def numeric_swept_keys(rows: list[dict]) -> list[str]:
 
 
 LOG_SPAN = 10.0  # largest over smallest value from which an axis is logarithmic
+KEYED_LABEL = 32  # a trade-off's points labelled with a number and a key below once a label is longer
 
 
 def _spans_decades(values: list[float]) -> bool:
@@ -116,12 +117,19 @@ def figure_tradeoff(rows: list[dict], path: Path, x_metric: str = "chattering",
     if len(points) > 16 and len(keys) >= 2:  # many points: a panel per value of one key (and a colour per another's)
         return _faceted_tradeoff(rows, path, x_metric, y_metric)
     fig, ax = plt.subplots(figsize=(6.5, 4.5))
-    for i, (x, y, _) in enumerate(points):
-        ax.scatter([x], [y], color=JOINT_COLORS[i % len(JOINT_COLORS)], s=24)
+    keyed = max(len(label) for _, _, label in points) > KEYED_LABEL  # long labels: numbers, and a key below
+    handles = []
+    for i, (x, y, label) in enumerate(points):
+        marker = "os^Dv<>"[(i // len(JOINT_COLORS)) % 7]
+        handles.append(ax.scatter([x], [y], color=JOINT_COLORS[i % len(JOINT_COLORS)], s=24, marker=marker,
+                                  label=f"{i + 1}: {label}"))
     for axis, values in (("x", [p[0] for p in points]), ("y", [p[1] for p in points])):
         if _spans_decades(values):
             log_scale(ax, axis)
-    place_labels(ax, [(x, y) for x, y, _ in points], [label for _, _, label in points])
+    place_labels(ax, [(x, y) for x, y, _ in points],
+                 [str(i + 1) if keyed else label for i, (_, _, label) in enumerate(points)], fontsize=7 if keyed else 6)
+    if keyed:
+        ax.legend(handles=handles, loc="upper left", bbox_to_anchor=(0.0, -0.14), ncol=1, frameon=False, fontsize=7)
     ax.set_xlabel(f"{label_x}, mean over seeds and joints")
     ax.set_ylabel(f"{label_y}, mean over seeds")
     ax.set_title(f"{y_metric} against {x_metric}, a point per run")
