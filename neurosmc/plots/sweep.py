@@ -29,7 +29,7 @@ def numeric_swept_keys(rows: list[dict]) -> list[str]:
 
 
 LOG_SPAN = 10.0  # largest over smallest value from which an axis is logarithmic
-KEYED_LABEL = 32  # a trade-off's points labelled with a number and a key below once a label is longer
+KEYED_LABEL = 32  # a trade-off's 8 points or more numbered, with a key below, once a label is longer
 
 
 def _spans_decades(values: list[float]) -> bool:
@@ -117,7 +117,8 @@ def figure_tradeoff(rows: list[dict], path: Path, x_metric: str = "chattering",
     if len(points) > 16 and len(keys) >= 2:  # many points: a panel per value of one key (and a colour per another's)
         return _faceted_tradeoff(rows, path, x_metric, y_metric)
     fig, ax = plt.subplots(figsize=(6.5, 4.5))
-    keyed = max(len(label) for _, _, label in points) > KEYED_LABEL  # long labels: numbers, and a key below
+    longest = max(len(label) for _, _, label in points)  # many long labels: numbers, and a key below
+    keyed = longest > KEYED_LABEL and len(points) >= 8 or longest > 2 * KEYED_LABEL
     handles = []
     for i, (x, y, label) in enumerate(points):
         marker = "os^Dv<>"[(i // len(JOINT_COLORS)) % 7]
