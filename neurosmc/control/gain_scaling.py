@@ -72,8 +72,7 @@ def scaled_gains(target, given: Mapping, weights: torch.Tensor) -> dict:
         if isinstance(value, torch.Tensor):
             scaled[name] = value.to(torch.float64) * weights.to(value.device)
             continue
-        vector = torch.as_tensor(list(value) if not isinstance(value, int | float) else value,
-                                 dtype=torch.float64).flatten()
+        vector = torch.as_tensor(value, dtype=torch.float64).flatten()
         if vector.numel() not in (1, weights.numel()):
             raise ValueError(f"gain {name} has {vector.numel()} entries, the arm has {weights.numel()} joints")
         scaled[name] = (vector * weights).tolist()

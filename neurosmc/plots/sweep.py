@@ -121,8 +121,7 @@ def figure_tradeoff(rows: list[dict], path: Path, x_metric: str = "chattering",
     keyed = longest > KEYED_LABEL and len(points) >= 8 or longest > 2 * KEYED_LABEL
     handles = []
     for i, (x, y, label) in enumerate(points):
-        marker = "os^Dv<>"[(i // len(JOINT_COLORS)) % 7]
-        handles.append(ax.scatter([x], [y], color=JOINT_COLORS[i % len(JOINT_COLORS)], s=24, marker=marker,
+        handles.append(ax.scatter([x], [y], s=24, **_point_style(i),
                                   label=f"{i + 1}: {label}"))
     for axis, values in (("x", [p[0] for p in points]), ("y", [p[1] for p in points])):
         if _spans_decades(values):
@@ -136,6 +135,11 @@ def figure_tradeoff(rows: list[dict], path: Path, x_metric: str = "chattering",
     ax.set_title(f"{y_metric} against {x_metric}, a point per run")
     ax.grid(True, which="major", alpha=0.3)
     return save(fig, path)
+
+
+def _point_style(i: int) -> dict:
+    """The i-th point's colour and marker: a colour each, then the colours again with the next marker."""
+    return {"color": JOINT_COLORS[i % len(JOINT_COLORS)], "marker": "os^Dv<>"[(i // len(JOINT_COLORS)) % 7]}
 
 
 def _faceted_tradeoff(rows: list[dict], path: Path, x_metric: str, y_metric: str) -> Path:
@@ -162,8 +166,7 @@ def _faceted_tradeoff(rows: list[dict], path: Path, x_metric: str, y_metric: str
             xs.append(x)
             ys.append(y)
             index = colours.index(row["overrides"].get(colour)) if colour else i
-            ax.scatter([x], [y], color=JOINT_COLORS[index % len(JOINT_COLORS)], s=16,
-                       marker="os^Dv<>"[(index // len(JOINT_COLORS)) % 7])
+            ax.scatter([x], [y], s=16, **_point_style(index))
             label = ", ".join(short[k][str(row["overrides"].get(k))] if len(rest) == 1
                               else f"{k.split('.')[-1]}={short[k][str(row['overrides'].get(k))]}" for k in rest)
             here.append((x, y, label))
@@ -177,8 +180,7 @@ def _faceted_tradeoff(rows: list[dict], path: Path, x_metric: str, y_metric: str
     for ax, here in labelled:  # once the shared scales are set: placed in rendered pixels
         place_labels(ax, [(x, y) for x, y, _ in here], [label for _, _, label in here], fontsize=5)
     if colour:
-        handles = [plt.Line2D([], [], linestyle="", marker="os^Dv<>"[(i // len(JOINT_COLORS)) % 7],
-                              color=JOINT_COLORS[i % len(JOINT_COLORS)], label=str(value))
+        handles = [plt.Line2D([], [], linestyle="", **_point_style(i), label=str(value))
                    for i, value in enumerate(colours)]
         fig.legend(handles=handles, loc="lower center", ncol=min(len(handles), LEGEND_COLUMNS), frameon=False,
                    fontsize=8, title=colour, title_fontsize=8, bbox_to_anchor=(0.5, -0.08 * (1 + len(handles) // 5)))

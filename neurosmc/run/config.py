@@ -285,20 +285,18 @@ def record_every(cfg: DictConfig) -> int | None:
 def build_controller(cfg: DictConfig, robot, friction=None, **per_seed):
     """The configured controller; a model-based one (a class that takes ``robot``) gets the arm
     and the plant's friction module to build its model from. ``per_seed``: constructor arguments
-    that replace the config's (a grid's per-seed numbers). With ``gain_scaling=inertia`` the class's
-    ``INERTIA_GAINS`` are shaped per joint by the arm's inertia at ``trajectory.q0``
+    that replace the config's (a grid's per-seed numbers). With ``gain_scaling=effective_inertia`` or
+    ``inertia`` the class's ``INERTIA_GAINS`` are shaped per joint by the arm's inertia at ``trajectory.q0``
     (:mod:`neurosmc.control.gain_scaling`)."""
     target = hydra_target(cfg.controller)
     extra = {}
     if target is not None and "robot" in inspect.signature(target).parameters:
         extra = {"robot": robot, "friction": friction}
     scaling = str(cfg.get("gain_scaling", "none"))
-    if scaling not in gain_scaling.SCALINGS:
-        raise ConfigError(f"gain_scaling must be one of {', '.join(gain_scaling.SCALINGS)}, got {scaling!r}")
     if scaling != "none" and target is not None:
         q0 = torch.tensor(list(cfg.trajectory.q0), dtype=robot.dtype, device=robot.device)
         given = {**OmegaConf.to_container(cfg.controller, resolve=True), **per_seed}
-        try:
+        try:  # an unknown scaling, or a controller with no torque gains: one line
             scaled = gain_scaling.scaled_gains(target, given, gain_scaling.inertia_weights(robot, q0, scaling))
         except ValueError as exc:
             raise ConfigError(str(exc)) from None
