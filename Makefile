@@ -31,7 +31,7 @@ JOBS ?= auto
 OTHER_ISAS = $(shell $(PY) -c "from neurosmc.codegen.torch_api import instruction_sets; print(*instruction_sets()[1:])")
 
 test: $(VENV)/.installed
-	$(PY) -m ruff check neurosmc experiments benchmarks docs_tools tests
+	$(PY) -m ruff check neurosmc experiments benchmarks docs_tools tests hydra_plugins
 	NO_MKDOCS_2_WARNING=1 $(PY) -m mkdocs build --strict --quiet --site-dir "$${TMPDIR:-/tmp}/neurosmc-site-$$(id -u)"
 	$(PY) -m pytest -n $(JOBS) $(ARGS)
 	@if [ -z "$(ARGS)" ]; then for isa in $(OTHER_ISAS); do \

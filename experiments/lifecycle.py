@@ -156,9 +156,10 @@ def preflight(config_name: str, argv: list[str] | None = None) -> None:
     overrides = [a for a in args if a not in ("-m", "--multirun")]
     if any(a.startswith("-") for a in overrides):
         return
-    if multirun and "hydra/launcher=submitit_slurm" in overrides and shutil.which("srun") is None:
-        print("error: hydra/launcher=submitit_slurm submits to a SLURM cluster, and no srun command was found "
-              "on this machine (hydra/launcher=submitit_local runs the same jobs as local processes)", file=sys.stderr)
+    slurm = next((o for o in overrides if o in ("hydra/launcher=submitit_slurm", "hydra/launcher=slurm")), None)
+    if multirun and slurm and shutil.which("srun") is None:
+        print(f"error: {slurm} submits to a SLURM cluster, and no srun command was found on this machine "
+              "(hydra/launcher=submitit_local runs the same jobs as local processes)", file=sys.stderr)
         sys.exit(2)
     try:
         jobs = multirun_jobs(overrides) if multirun else [overrides]

@@ -98,9 +98,13 @@ PREVIOUS_ATTEMPT = "previous_attempt"
 
 def set_aside(run_dir: str | Path) -> list[str]:
     """Move what an earlier attempt of a run wrote in ``run_dir`` (the names of ``RUN_OUTPUTS``)
-    into ``run_dir/previous_attempt/``, replacing an older one there; anything else (Hydra's
+    into ``run_dir/previous_attempt/``, replacing an older one there, and remove the temporary
+    file a killed attempt was writing (``.<name>.<pid>.tmp<suffix>``); anything else (Hydra's
     ``.hydra``, the job's log, a user's own file) stays. Returns the names moved."""
     run_dir = Path(run_dir)
+    for stale in run_dir.glob(".*.tmp*"):  # a file a killed attempt was writing (files.replacing), never whole
+        if stale.is_file():
+            stale.unlink()
     found = sorted({p for pattern in RUN_OUTPUTS for p in run_dir.glob(pattern)})
     if not found:
         return []

@@ -1,8 +1,10 @@
 """A one-node SLURM cluster on localhost for the tests (and for a user trying a sweep before the
 real cluster: docs/guide/experiments.md): Debian's slurmctld, slurmd and munge, root as SlurmUser,
-``proctrack/linuxproc``, ``select/cons_tres``, no accounting, its configuration, state and logs in
-one directory and its daemons on free ports, so that it never touches a cluster the machine
-already has. Clients find it by ``SLURM_CONF`` (:attr:`Cluster.env`). From a shell, as root:
+``proctrack/linuxproc``, ``select/cons_tres``, and accounting as a real cluster keeps it (slurmdbd
+on a MariaDB server of its own: ``sacct`` knows every job's end, so a sweep learns that a job was
+cancelled, rather than polling for its result for ever), its configuration, state, database and
+logs in one directory and its daemons on free ports, so that it never touches a cluster or a
+database the machine already has. Clients find it by ``SLURM_CONF`` (:attr:`Cluster.env`). From a shell, as root:
 
     NEUROSMC_SLURM=1 python tests/slurm_cluster.py start /tmp/slurm   # prints the SLURM_CONF to export
     NEUROSMC_SLURM=1 python tests/slurm_cluster.py stop /tmp/slurm
@@ -22,8 +24,11 @@ import subprocess
 import time
 from pathlib import Path
 
-PACKAGES = ("slurmctld", "slurmd", "slurm-client", "munge")
-DAEMONS = ("slurmctld", "slurmd", "munged", "sinfo", "sbatch", "scontrol")
+PACKAGES = ("slurmctld", "slurmd", "slurm-client", "munge", "slurmdbd", "mariadb-server")
+DAEMONS = ("slurmctld", "slurmd", "munged", "sinfo", "sbatch", "scontrol", "slurmdbd", "mariadbd",
+           "mariadb-install-db")
+GRACE_S = 10  # a preempted job's time between SIGTERM and SIGKILL
+DATABASE = ("slurm_acct_db", "slurm", "neurosmc-test")  # name, user, password: the cluster's own server
 
 
 def _binary(name: str) -> str | None:
@@ -66,6 +71,7 @@ class Cluster:
     directory: Path
     conf: Path
     partition: str = "debug"
+    urgent_partition: str = "urgent"  # its jobs preempt (requeue) those of ``partition``
     started_munge: bool = False
 
     @property
@@ -80,16 +86,84 @@ class Cluster:
 
     def stop(self) -> None:
         self.run("scontrol", "shutdown", check=False)
-        for name in ("slurmctld", "slurmd"):
-            pid = self.directory / f"{name}.pid"
-            deadline = time.monotonic() + 10
-            while pid.exists() and time.monotonic() < deadline:
-                time.sleep(0.2)
+        _wait_gone(self.directory / "slurmctld.pid", self.directory / "slurmd.pid")
+        for name in ("slurmdbd", "mariadb"):  # accounting, after the controller that writes to it
+            _kill(self.directory / f"{name}.pid")
         if self.started_munge:
             subprocess.run(["pkill", "-x", "munged"], check=False)
 
 
-def _configuration(directory: Path, node: str) -> str:
+def _wait_gone(*pids: Path, timeout: float = 10.0) -> None:
+    deadline = time.monotonic() + timeout
+    while any(p.exists() for p in pids) and time.monotonic() < deadline:
+        time.sleep(0.2)
+
+
+def _kill(pid_file: Path) -> None:
+    """Stops the daemon whose pid ``pid_file`` holds (SIGTERM, then waits for it to go)."""
+    try:
+        pid = int(pid_file.read_text().split()[0])
+        os.kill(pid, 15)
+    except (OSError, ValueError, IndexError):
+        return
+    deadline = time.monotonic() + 20
+    while time.monotonic() < deadline:
+        try:
+            os.kill(pid, 0)
+        except OSError:
+            return
+        time.sleep(0.2)
+
+
+def _start_accounting(directory: Path, env: dict) -> int:
+    """A MariaDB server with its data in ``directory/db`` on a free local port, and slurmdbd over it;
+    the port slurmdbd listens on."""
+    db, sock, db_port, dbd_port = directory / "db", directory / "mariadb.sock", _free_port(), _free_port()
+    name, user, password = DATABASE
+    if not db.is_dir():
+        subprocess.run([_binary("mariadb-install-db"), "--no-defaults", f"--datadir={db}", "--user=root",
+                        "--auth-root-authentication-method=normal", "--skip-test-db"],
+                       check=True, capture_output=True, timeout=120)
+    subprocess.Popen([_binary("mariadbd"), "--no-defaults", f"--datadir={db}", f"--socket={sock}", f"--port={db_port}",
+                      "--bind-address=127.0.0.1", "--skip-name-resolve", "--user=root",
+                      f"--pid-file={directory / 'mariadb.pid'}", f"--log-error={directory / 'mariadb.log'}"],
+                     stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, start_new_session=True)
+    grant = (f"CREATE USER IF NOT EXISTS '{user}'@'127.0.0.1' IDENTIFIED BY '{password}'; "
+             f"GRANT ALL ON {name}.* TO '{user}'@'127.0.0.1';")
+    client = _binary("mariadb") or _binary("mysql")
+    deadline = time.monotonic() + 60
+    while subprocess.run([client, "--no-defaults", f"--socket={sock}", "-u", "root", "-e", grant],
+                         capture_output=True, timeout=30).returncode != 0:
+        if time.monotonic() > deadline:
+            raise RuntimeError(f"the cluster's MariaDB server did not come up in 60 s; see {directory / 'mariadb.log'}")
+        time.sleep(0.5)
+    conf = directory / "slurmdbd.conf"  # beside slurm.conf, where slurmdbd looks; its password: root's only
+    conf.write_text("\n".join([
+        "AuthType=auth/munge", "DbdHost=localhost", f"DbdPort={dbd_port}", "SlurmUser=root",
+        f"PidFile={directory / 'slurmdbd.pid'}", f"LogFile={directory / 'slurmdbd.log'}",
+        "StorageType=accounting_storage/mysql", "StorageHost=127.0.0.1", f"StoragePort={db_port}",
+        f"StorageUser={user}", f"StoragePass={password}", f"StorageLoc={name}", ""]))
+    conf.chmod(0o600)
+    subprocess.run([_binary("slurmdbd")], check=True, timeout=30, env=env)
+    return dbd_port
+
+
+def _register(cluster: Cluster, timeout: float = 60.0) -> None:
+    """The cluster in its accounting database (sacctmgr, once slurmdbd answers)."""
+    deadline = time.monotonic() + timeout
+    while True:
+        listed = cluster.run("sacctmgr", "-n", "-P", "list", "cluster", "format=cluster", check=False)
+        if listed.returncode == 0:
+            if "neurosmc-test" not in listed.stdout.split():
+                cluster.run("sacctmgr", "-i", "add", "cluster", "neurosmc-test")
+            return
+        if time.monotonic() > deadline:
+            raise RuntimeError(f"slurmdbd did not answer in {timeout:.0f} s; see "
+                               f"{cluster.directory / 'slurmdbd.log'}")
+        time.sleep(0.5)
+
+
+def _configuration(directory: Path, node: str, dbd_port: int) -> str:
     cpus = os.cpu_count() or 1
     return "\n".join([
         "ClusterName=neurosmc-test", f"SlurmctldHost={node}", "SlurmUser=root", "SlurmdUser=root",
@@ -100,9 +174,14 @@ def _configuration(directory: Path, node: str) -> str:
         f"SlurmctldPidFile={directory / 'slurmctld.pid'}", f"SlurmdPidFile={directory / 'slurmd.pid'}",
         f"SlurmctldLogFile={directory / 'slurmctld.log'}", f"SlurmdLogFile={directory / 'slurmd.log'}",
         "ReturnToService=2", "MpiDefault=none", "JobAcctGatherType=jobacct_gather/none",
-        "AccountingStorageType=accounting_storage/none", "KillWait=5", "MinJobAge=300",
+        "AccountingStorageType=accounting_storage/slurmdbd", "AccountingStorageHost=localhost",
+        f"AccountingStoragePort={dbd_port}", "KillWait=5", "MinJobAge=300",
         f"NodeName={node} CPUs={cpus} RealMemory={max(512, _memory_mb() - 1024)} State=UNKNOWN",
-        "PartitionName=debug Nodes=ALL Default=YES MaxTime=INFINITE State=UP", ""])
+        # preemption as a shared cluster has it: a job of "urgent" requeues the jobs of "debug" it needs
+        # the CPUs of, after SIGTERM and a grace time (then SIGKILL)
+        "PreemptType=preempt/partition_prio", "PreemptMode=REQUEUE",
+        f"PartitionName=debug Nodes=ALL Default=YES MaxTime=INFINITE State=UP PriorityTier=1 GraceTime={GRACE_S}",
+        "PartitionName=urgent Nodes=ALL MaxTime=INFINITE State=UP PriorityTier=2 PreemptMode=OFF", ""])
 
 
 def start(directory: Path, timeout: float = 60.0) -> Cluster:
@@ -113,13 +192,14 @@ def start(directory: Path, timeout: float = 60.0) -> Cluster:
         (directory / sub).mkdir(exist_ok=True)
     node = socket.gethostname().split(".")[0]
     conf = directory / "slurm.conf"
-    conf.write_text(_configuration(directory, node))
     started_munge = subprocess.run(["pgrep", "-x", "munged"], capture_output=True).returncode != 0
     if started_munge:
         Path("/run/munge").mkdir(parents=True, exist_ok=True)
         shutil.chown("/run/munge", "munge", "munge")
         subprocess.run(["su", "-s", "/bin/sh", "munge", "-c", _binary("munged")], check=True, timeout=30)
     cluster = Cluster(directory, conf, started_munge=started_munge)
+    conf.write_text(_configuration(directory, node, _start_accounting(directory, cluster.env)))
+    _register(cluster)
     for daemon in ("slurmctld", "slurmd"):
         subprocess.run([_binary(daemon), "-f", str(conf)], check=True, timeout=30, env=cluster.env)
     deadline = time.monotonic() + timeout

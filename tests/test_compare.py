@@ -151,3 +151,19 @@ def test_a_comparison_has_the_last_laps_error_where_the_runs_judged_one():
     assert "last lap's Cartesian RMS error (m)" not in labels and labels[2] == "joint 1 RMS error (rad)"
     long = {**base, "steady_rms_cartesian_error": _stat([0.5])}
     assert comparison_metrics(long)[2] == ("steady_rms_cartesian_error", None, "last lap's Cartesian RMS error (m)")
+
+
+def test_a_job_that_left_an_error_beside_its_metrics_or_was_interrupted_is_a_failed_row(tmp_path):
+    """A job cancelled by the scheduler after its loop wrote the samples done (the launcher's
+    error.txt beside them), and one whose metrics are of an interrupted run, are failed rows with
+    the reason; a whole one is not."""
+    for number in range(3):
+        _job(tmp_path, number, [f"controller.Ks={number}"], 0, [1e-3, 2e-3])
+    (tmp_path / "1" / "error.txt").write_text("the scheduler ended SLURM job 7_1 (CANCELLED by 0)\n")
+    cut = json.loads((tmp_path / "2" / "metrics.json").read_text())
+    (tmp_path / "2" / "metrics.json").write_text(json.dumps({**cut, "interrupted": True, "samples_done": 40}))
+    rows = collect_jobs(tmp_path)
+    assert [r["status"] for r in rows] == [
+        "ok", "failed: the scheduler ended SLURM job 7_1 (CANCELLED by 0)",
+        "failed: interrupted after 40 samples; resume=true runs it again"]
+    assert rows[1]["metrics"] is None

@@ -9,6 +9,7 @@ import torch
 from hydra import compose, initialize_config_dir
 from hydra.errors import ConfigCompositionException
 from hydra.utils import instantiate
+from omegaconf import OmegaConf
 from omegaconf.errors import ConfigAttributeError, ConfigKeyError, ValidationError
 
 from neurosmc.control import (
@@ -39,12 +40,27 @@ CONFIGS = ROOT / "configs"
 
 # every option of every group, those in a group's folders as Hydra names them (variant=readings/euler)
 GROUPS = {g.name: sorted(str(p.relative_to(g).with_suffix("")) for p in g.rglob("*.yaml"))
-          for g in CONFIGS.iterdir() if g.is_dir()}
+          for g in CONFIGS.iterdir() if g.is_dir() and g.name != "hydra"}  # (hydra/: Hydra's own groups)
 
 
 def _compose(*overrides: str, name: str = "run"):
     with initialize_config_dir(config_dir=str(CONFIGS), version_base="1.3"):
         return compose(config_name=name, overrides=list(overrides))
+
+
+def test_the_slurm_launcher_is_submitits_with_every_option_and_ours_as_its_target():
+    """hydra/launcher=slurm: the submitit_slurm launcher's options (a user's overrides of them
+    read), its class ours, which Hydra takes only from the hydra_plugins package."""
+    from hydra_plugins.hydra_submitit_launcher.config import SlurmQueueConf
+
+    from hydra_plugins.neurosmc_launcher.slurm_launcher import SlurmLauncher
+
+    with initialize_config_dir(config_dir=str(CONFIGS), version_base="1.3"):
+        cfg = compose(config_name="run", overrides=["hydra/launcher=slurm", "hydra.launcher.partition=gpu"],
+                      return_hydra_config=True)
+    launcher = cfg.hydra.launcher
+    assert launcher._target_ == f"{SlurmLauncher.__module__}.{SlurmLauncher.__name__}"
+    assert set(launcher) == set(OmegaConf.structured(SlurmQueueConf)) and launcher.partition == "gpu"
 
 
 def test_every_group_has_options():

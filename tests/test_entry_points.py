@@ -187,9 +187,10 @@ def test_bad_sweep_is_one_line_before_any_job_starts(tmp_path, sweep, words):
     assert not sweep_dir.exists()
 
 
-def test_slurm_launcher_without_slurm_is_one_line(tmp_path):
+@pytest.mark.parametrize("launcher", ["submitit_slurm", "slurm"])
+def test_slurm_launcher_without_slurm_is_one_line(tmp_path, launcher):
     env = {**os.environ, "PATH": str(Path(sys.executable).parent)}  # no srun on this PATH
-    cmd = [sys.executable, str(ROOT / "experiments" / "run.py"), "--multirun", "hydra/launcher=submitit_slurm",
+    cmd = [sys.executable, str(ROOT / "experiments" / "run.py"), "--multirun", f"hydra/launcher={launcher}",
            f"hydra.sweep.dir={tmp_path / 'sweep'}", "controller=smc,nsmc"]
     proc = subprocess.run(cmd, capture_output=True, text=True, timeout=300, cwd=tmp_path, env=env)
     assert proc.returncode == 2 and "Traceback" not in proc.stderr

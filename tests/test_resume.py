@@ -97,6 +97,23 @@ def test_an_earlier_attempt_is_set_aside_and_nothing_else_is_touched(tmp_path):
     assert set_aside(job) == []  # nothing left to move: the previous attempt stays
 
 
+def test_the_file_a_killed_attempt_was_writing_is_removed_when_it_is_run_again(tmp_path):
+    """SIGKILL inside files.replacing leaves its hidden temporary file (never a torn metrics.json):
+    the next attempt removes it; a user's hidden file of another name stays."""
+    from neurosmc.files import replacing
+
+    job = _complete_run(tmp_path / "job")
+    with pytest.raises(KeyboardInterrupt), replacing(job / "metrics.json") as tmp:  # (removed when it raises)
+        tmp.write_text('{"num_')
+        stale = tmp.with_name(tmp.name.replace(".tmp", "1.tmp"))  # another process's, killed: left behind
+        stale.write_text('{"num_')
+        raise KeyboardInterrupt
+    (job / ".notes").write_text("mine\n")
+    assert stale.is_file() and json.loads((job / "metrics.json").read_text())["num_seeds"]
+    set_aside(job)
+    assert not stale.exists() and (job / ".notes").is_file()
+
+
 def _sweep_command(*overrides: str) -> list[str]:
     return [sys.executable, str(ROOT / "experiments" / "run.py"), "--multirun", "figures=false", "logger=none",
             *overrides]

@@ -73,9 +73,12 @@ def collect_jobs(sweep_dir: str | Path) -> list[dict]:
     seed values it ran (``seeds``, None where unknown)."""
     rows = []
     for job_dir in _job_dirs(sweep_dir):
-        metrics = job_dir / "metrics.json"
+        metrics, error = job_dir / "metrics.json", job_dir / "error.txt"
         first = len(rows)
-        if metrics.is_file():
+        if error.is_file():  # failed, even where it wrote metrics first (a crash after them, a cancelled job's)
+            rows.append({"job": job_dir.name, "overrides": _overrides(job_dir),
+                         "status": f"failed: {error.read_text().strip()}", "metrics": None})
+        elif metrics.is_file():
             document = json.loads(metrics.read_text())
             overrides = _overrides(job_dir)
             if "cells" in document:  # a job that ran a grid: a row per cell, its values as overrides
@@ -89,10 +92,8 @@ def collect_jobs(sweep_dir: str | Path) -> list[dict]:
             else:
                 rows.append(job_row(job_dir.name, overrides, document))
         else:
-            error = job_dir / "error.txt"
-            reason = error.read_text().strip() if error.is_file() else "no metrics.json (crashed or still running)"
-            rows.append({"job": job_dir.name, "overrides": _overrides(job_dir), "status": f"failed: {reason}",
-                         "metrics": None})
+            rows.append({"job": job_dir.name, "overrides": _overrides(job_dir),
+                         "status": "failed: no metrics.json (crashed or still running)", "metrics": None})
         seeds = _seeds(job_dir)
         for row in rows[first:]:
             row["seeds"] = seeds
@@ -105,6 +106,8 @@ def job_row(job: str, overrides: dict[str, str], metrics: dict) -> dict:
     status = track_status(metrics.get("track"))
     if metrics.get("diverged") == metrics.get("num_seeds"):
         status = "all seeds diverged"
+    if metrics.get("interrupted"):  # a signal stopped it: the numbers are of the samples done only
+        status = (f"failed: interrupted after {metrics.get('samples_done')} samples; resume=true runs it again")
     return {"job": job, "overrides": overrides, "status": status, "metrics": metrics}
 
 
