@@ -141,7 +141,8 @@ def test_a_preempted_job_leaves_its_samples_whole_and_is_requeued_to_finish(clus
     log = sweep / ".submitit" / job / f"{job}_0_log.err"
     _wait_for("the loop running", lambda: "% (t=" in _text(log))
     cpus = str(os.cpu_count() or 1)
-    cluster.run("sbatch", "-p", cluster.urgent_partition, "-c", cpus, "--wrap", "sleep 1")
+    cluster.run("sbatch", "-p", cluster.urgent_partition, "-c", cpus, "-o", str(tmp_path / "urgent.out"), "--wrap",
+                "sleep 1")
     _wait_for("the job requeued", lambda: "requeued, it runs again from its start" in _text(log.with_suffix(".out")))
     _start_now(cluster, job)  # (pending: what the preempted attempt left is as it stays)
     metrics = json.loads((sweep / "0" / "metrics.json").read_text())
