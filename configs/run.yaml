@@ -32,6 +32,8 @@ gain_scaling: none          # effective_inertia | inertia: the controller's torq
 record_every: auto          # samples between the figures' recorded points; auto: at most 5000 points a run
 grid: null                  # numbers swept inside one batch, every cell on the same seeds (B = cells x num_seeds):
                             # grid='{controller.Ks: [10, 100], learning.momentum: [0, 0.9]}'; per cell: summary.csv
+grid_shards: null           # N: the grid cut into N contiguous blocks of cells, one job each; grid_shard (0..N-1):
+grid_shard: null            # this job's block; --multirun grid_shards=8 'grid_shard=range(8)': one summary of all
 objective: rms_cartesian_error  # what run.py returns to a sweeper (Optuna's): this metric's mean over the seeds
                             # (joint metrics: over the joints too); inf where a seed diverged or the job failed
 findings: null              # a directory a multirun's summary tables and figures are also copied into at its end
@@ -69,6 +71,7 @@ hydra:
       disturbance.*        step_amplitude/step_time, impulse/impulse_time, sine_amplitude/sine_frequency/
                            sine_random_phase, noise_std/noise_bandwidth: external joint torques, off by default
       grid={KEY: [..]}     controller.*, learning.*, perturbation.*, actuator.*, sensor.*, disturbance.* numbers
+      grid_shards=N grid_shard=I  shard I of the grid's N blocks of cells (--multirun 'grid_shard=range(N)')
       objective=rms_cartesian_error  what run.py returns to a sweeper (Optuna's): that metric's mean, inf if a seed is lost
       findings=DIR         in a --multirun: the sweep's tables and figures also copied into DIR (docs/findings/<study>)
       comparisons=[{name: N, a: A, b: B}]  in a --multirun: paired tables compare_N.md of B against A at its end (experiments/compare.py)

@@ -443,6 +443,8 @@ class RunConfig:
     compare: bool = False  # the paper's comparison (reproduce.py): the law's SMC half (learning rate 0) and its
     # learning half on the same seeds, one batch
     grid: Any = None  # {controller.Ks: [...], ...}: cells in one batch (None, not {}: a struct dict takes no new key)
+    grid_shards: int | None = None  # the grid cut into this many contiguous blocks of cells, one job each
+    grid_shard: int | None = None  # the block this job runs, 0 .. grid_shards - 1
     objective: str = "rms_cartesian_error"  # what run.py returns to a sweeper (inf where a seed was lost)
     findings: str | None = None  # a directory a sweep's tables and figures are also copied into (docs/findings/..)
     comparisons: list[ComparisonConfig] = dataclasses.field(default_factory=list)  # a sweep's paired comparisons

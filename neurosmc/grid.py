@@ -13,6 +13,11 @@ only by a swept amount). What changes structure (the controller's type, the netw
 hidden width) is not a number per seed: that stays a multirun, which a grid composes with.
 
 Batch layout: cell c holds the seeds at ``c * num_seeds .. (c + 1) * num_seeds - 1``.
+
+A grid too large for one job is cut into shards (:meth:`Grid.shard`: contiguous blocks of cells,
+one job each); a cell's numbers do not depend on the cells beside it in the batch (each seed's
+simulation is its own), so the shards' cells are the whole grid's, cell for cell, and the sweep's
+summary merges them by their cell number in the whole grid.
 """
 
 from __future__ import annotations
@@ -41,10 +46,13 @@ NOT_PER_SEED = {"perturbation.payload_step_time": "the payload step's time is on
 @dataclasses.dataclass(frozen=True)
 class Grid:
     """``keys`` (``group.parameter``) and ``cells``: one value per key each (a number, or for a
-    controller gain a list of one per joint)."""
+    controller gain a list of one per joint); a shard's ``first`` is the number of its first cell in
+    the whole grid (``shard``: its index and the shard count; 0 and 1 for a whole grid)."""
 
     keys: tuple[str, ...]
     cells: tuple[tuple, ...]
+    first: int = 0
+    shard_of: tuple[int, int] = (0, 1)
 
     @staticmethod
     def of(spec: Mapping[str, Sequence]) -> Grid:
@@ -74,13 +82,30 @@ class Grid:
     def __len__(self) -> int:
         return len(self.cells)
 
+    def shard(self, index: int, count: int) -> Grid:
+        """Shard ``index`` of ``count``: a contiguous block of cells, the blocks as even as they can be
+        (the first ``len % count`` one cell longer); a clear ``ValueError`` for a count outside
+        1 .. len(self) or an index outside 0 .. count - 1."""
+        if self.shard_of != (0, 1):
+            raise ValueError("this grid is a shard already")
+        if isinstance(count, bool) or not isinstance(count, int) or not 1 <= count <= len(self):
+            raise ValueError(f"grid_shards={count!r}: the grid's {len(self)} cells are cut into 1 to {len(self)} "
+                             "shards")
+        if isinstance(index, bool) or not isinstance(index, int) or not 0 <= index < count:
+            raise ValueError(f"grid_shard={index!r}: the shard this job runs, 0 to {count - 1} "
+                             f"(--multirun grid_shard='range({count})')")
+        size, extra = divmod(len(self), count)
+        start = index * size + min(index, extra)
+        stop = start + size + (index < extra)
+        return Grid(self.keys, self.cells[start:stop], first=start, shard_of=(index, count))
+
     def label(self, cell: int) -> dict[str, object]:
-        """Cell ``cell``'s values by key."""
+        """Cell ``cell``'s values by key (``cell``: its place in this grid or shard)."""
         return dict(zip(self.keys, self.cells[cell], strict=True))
 
     def cell_of_seeds(self, num_seeds: int) -> list[int]:
-        """The cell of each seed of the batch: (B,) as a list."""
-        return [c for c in range(len(self)) for _ in range(num_seeds)]
+        """The cell of each seed of the batch, numbered as in the whole grid: (B,) as a list."""
+        return [self.first + c for c in range(len(self)) for _ in range(num_seeds)]
 
     def arguments(self, group: str, num_seeds: int, n_joints: int) -> dict[str, torch.Tensor]:
         """The constructor arguments of ``group``'s component that the grid sets, each a float64

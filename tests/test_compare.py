@@ -167,3 +167,27 @@ def test_a_job_that_left_an_error_beside_its_metrics_or_was_interrupted_is_a_fai
         "ok", "failed: the scheduler ended SLURM job 7_1 (CANCELLED by 0)",
         "failed: interrupted after 40 samples; resume=true runs it again"]
     assert rows[1]["metrics"] is None
+
+
+def test_the_shards_of_a_grid_merge_by_cell_and_a_failed_shard_keeps_its_own_row(tmp_path):
+    """Jobs (controller x grid_shard) in the order Hydra made them, shard-slowest: the rows of each
+    controller's shards come together, by cell, at its first job's place; a failed shard is its own
+    row with its grid_shard."""
+    jobs = [("0", "smc", [0, 1]), ("0", "nsmc", [0, 1]), ("1", "smc", [2]), ("1", "nsmc", None)]
+    for number, (shard, controller, cells) in enumerate(jobs):
+        overrides = [f"grid_shard={shard}", "grid_shards=2", f"controller={controller}"]
+        _job(tmp_path, number, overrides, 0, [1e-3],
+             cells=[({"controller.Ks": 10.0 * c}, [1e-3 * (c + 1)]) for c in cells or []])
+        if cells is None:
+            (tmp_path / str(number) / "error.txt").write_text("gain Ks must be finite\n")
+    for number, (_, _, cells) in enumerate(jobs):  # each cell numbered as in the whole grid
+        if cells:
+            document = json.loads((tmp_path / str(number) / "metrics.json").read_text())
+            for cell, c in zip(document["cells"], cells, strict=True):
+                cell["cell"] = c
+            (tmp_path / str(number) / "metrics.json").write_text(json.dumps(document))
+    rows = collect_jobs(tmp_path)
+    assert [r["job"] for r in rows] == ["0.0", "0.1", "0.2", "1.0", "1.1", "3"]
+    assert [r["overrides"].get("controller") for r in rows] == ["smc"] * 3 + ["nsmc"] * 3
+    assert "grid_shard" not in rows[0]["overrides"] and rows[-1]["overrides"]["grid_shard"] == "1"
+    assert rows[-1]["status"] == "failed: gain Ks must be finite"

@@ -137,6 +137,27 @@ def test_a_grid_takes_only_numbers_a_component_holds_per_seed():
     assert rates.shape == (12,) and rates[:6].eq(0.001).all() and rates[6:].eq(0.002).all()
 
 
+@pytest.mark.parametrize("cells, count", [(10, 3), (7, 7), (5, 1), (1000, 8)])
+def test_the_shards_of_a_grid_are_contiguous_even_blocks_that_cover_it_once(cells, count):
+    grid = Grid.of({"controller.Ks": list(range(cells))})
+    shards = [grid.shard(i, count) for i in range(count)]
+    assert [cell for shard in shards for cell in shard.cells] == list(grid.cells)  # each once, in order
+    assert [s.first for s in shards] == [sum(len(t) for t in shards[:i]) for i in range(count)]
+    assert max(len(s) for s in shards) - min(len(s) for s in shards) <= 1
+    assert shards[-1].cell_of_seeds(2)[-1] == cells - 1  # numbered as in the whole grid
+    assert [s.shard_of for s in shards] == [(i, count) for i in range(count)]
+
+
+def test_a_shard_outside_the_grid_is_refused_in_words():
+    grid = Grid.of({"controller.Ks": [1.0, 2.0, 3.0]})
+    with pytest.raises(ValueError, match=r"grid_shards=4: the grid's 3 cells are cut into 1 to 3 shards"):
+        grid.shard(0, 4)
+    with pytest.raises(ValueError, match=r"grid_shard=3: the shard this job runs, 0 to 2 .*range\(3\)"):
+        grid.shard(3, 3)
+    with pytest.raises(ValueError, match="a shard already"):
+        grid.shard(0, 2).shard(0, 1)
+
+
 def test_per_seed_gains_are_checked_like_shared_ones():
     with pytest.raises(ValueError, match="gain Ks must be finite and non-negative"):
         NeuroSlidingModeController(Ks=torch.tensor([[10.0], [-1.0]]))

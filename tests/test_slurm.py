@@ -157,6 +157,23 @@ def test_a_preempted_job_leaves_its_samples_whole_and_is_requeued_to_finish(clus
     assert f"Requeuing JobId={job}" in (cluster.directory / "slurmctld.log").read_text()
 
 
+def test_a_grid_sharded_over_slurm_jobs_gives_the_summary_of_one_process(cluster, tmp_path):
+    """Eight cells cut into three SLURM jobs (one array of three tasks): the merged summary is the
+    bytes of the same grid run in one local process."""
+    grid = "grid={controller.Ks: [10, 20, 50, 100], learning.momentum: [0, 0.9]}"
+    common = [grid, "controller=nsmc", "sim.duration=0.05", "sim.num_seeds=2"]
+    sharded, whole = tmp_path / "sharded", tmp_path / "whole"
+    proc = subprocess.run(_sweep(cluster, sharded, *common, "grid_shards=3", "grid_shard=range(3)"),
+                          capture_output=True, text=True, timeout=600, cwd=tmp_path, env=cluster.env)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    local = [a for a in _sweep(cluster, whole, *common) if not a.startswith(("hydra/launcher", "hydra.launcher"))]
+    proc = subprocess.run(local, capture_output=True, text=True, timeout=600, cwd=tmp_path)
+    assert proc.returncode == 0, proc.stderr[-3000:]
+    assert (sharded / "summary.csv").read_bytes() == (whole / "summary.csv").read_bytes()
+    (script,) = (sharded / ".submitit").glob("*/*_submission.sh")
+    assert "#SBATCH --array=0-2" in script.read_text()
+
+
 def _text(path: Path) -> str:
     try:
         return path.read_text()

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import json
 import subprocess
 import sys
 from pathlib import Path
@@ -79,6 +80,41 @@ def test_a_multirun_of_grids_summarises_every_cell_of_every_job(tmp_path):
     assert "grid" not in rows[0] and all(r["status"] == "ok" and r["num_seeds"] == "2" for r in rows)
     assert len({r["rms_cartesian_error_mean"] for r in rows}) == 4
     assert (sweep / "sweep_controller.Ks.png").is_file()
+
+
+def test_a_grid_cut_into_shards_gives_the_summary_of_one_job_that_ran_it_all(tmp_path):
+    """Ten cells (Ks x momentum) as one job, and as three jobs of 4, 3 and 3 cells
+    (grid_shards=3, grid_shard=range(3)): the two sweeps' summary.csv and summary.md are the same
+    bytes, cell for cell; each shard job ran its own block."""
+    grid = "grid={controller.Ks: [10, 20, 50, 100, 200], learning.momentum: [0, 0.9]}"
+    common = [sys.executable, str(ROOT / "experiments" / "run.py"), "--multirun", grid, "controller=nsmc",
+              "sim.duration=0.05", "sim.num_seeds=2", "figures=false", "logger=none"]
+    whole, sharded = tmp_path / "whole", tmp_path / "sharded"
+    for sweep, extra in ((whole, []), (sharded, ["grid_shards=3", "grid_shard=range(3)"])):
+        proc = subprocess.run([*common, *extra, f"hydra.sweep.dir={sweep}"], capture_output=True, text=True,
+                              timeout=600, cwd=tmp_path)
+        assert proc.returncode == 0, proc.stderr
+    for name in ("summary.csv", "summary.md"):
+        assert (sharded / name).read_bytes() == (whole / name).read_bytes(), name
+    documents = [json.loads((sharded / str(j) / "metrics.json").read_text()) for j in range(3)]
+    assert [[c["cell"] for c in d["cells"]] for d in documents] == [[0, 1, 2, 3], [4, 5, 6], [7, 8, 9]]
+    assert [d["shard"] for d in documents] == [{"index": i, "count": 3, "first_cell": f}
+                                               for i, f in enumerate((0, 4, 7))]
+    with open(sharded / "summary.csv") as f:
+        rows = list(csv.DictReader(f))
+    assert [r["job"] for r in rows] == [f"0.{c}" for c in range(10)] and "grid_shard" not in rows[0]
+
+
+def test_a_shard_without_its_count_or_grid_is_refused_in_one_line(tmp_path):
+    for overrides, words in ((["grid_shards=2", "grid_shard=0"], "this run has no grid"),
+                             (["grid={controller.Ks: [1, 2]}", "grid_shards=2"], "go together"),
+                             (["grid={controller.Ks: [1, 2]}", "grid_shards=3", "grid_shard=0"], "1 to 2 shards")):
+        proc = subprocess.run([sys.executable, str(ROOT / "experiments" / "run.py"), *overrides, "sim.duration=0.01",
+                               "sim.num_seeds=2", f"hydra.run.dir={tmp_path / 'run'}"], capture_output=True, text=True,
+                              timeout=300, cwd=tmp_path)
+        assert proc.returncode == 2 and "Traceback" not in proc.stderr, proc.stderr
+        assert proc.stderr.count("error:") == 1 and words in proc.stderr, proc.stderr
+        assert not (tmp_path / "run").exists()
 
 
 def test_a_study_of_readings_writes_a_paired_row_per_reading_and_copies_its_findings(tmp_path):

@@ -66,13 +66,33 @@ def collect_reproductions(sweep_dir: str | Path) -> list[dict]:
     return out
 
 
+SHARD_KEYS = ("grid_shard", "grid_shards")  # a grid's shards: jobs of one grid, merged by their cells
+
+
+def _shard_groups(job_dirs: list[Path]) -> dict[str, str]:
+    """The first job of the shards of each grid: by job, the job whose number labels its grid's
+    cells (the jobs that differ only by ``grid_shard`` are one grid)."""
+    first: dict[tuple, str] = {}
+    out = {}
+    for job_dir in job_dirs:
+        overrides = _overrides(job_dir)
+        if "grid_shard" in overrides:
+            key = tuple(sorted((k, v) for k, v in overrides.items() if k != "grid_shard"))
+            out[job_dir.name] = first.setdefault(key, job_dir.name)
+    return out
+
+
 def collect_jobs(sweep_dir: str | Path) -> list[dict]:
     """One dict per job directory (sorted by job number): job, status, overrides, metrics; a job
     that ran a grid gives one per cell (job ``<job>.<cell>``, the cell's values among its overrides),
     a reproduction one per half (``<job>.smc``, ``<job>.nsmc``: override ``half``); each with the
-    seed values it ran (``seeds``, None where unknown)."""
-    rows = []
-    for job_dir in _job_dirs(sweep_dir):
+    seed values it ran (``seeds``, None where unknown). The shards of one grid (``grid_shard``) are
+    merged: their cells are rows ``<first shard's job>.<cell>`` in the order of the whole grid, as
+    one job that ran it all would give them."""
+    rows, order = [], {}
+    job_dirs = _job_dirs(sweep_dir)
+    groups = _shard_groups(job_dirs)
+    for job_dir in job_dirs:
         metrics, error = job_dir / "metrics.json", job_dir / "error.txt"
         first = len(rows)
         if error.is_file():  # failed, even where it wrote metrics first (a crash after them, a cancelled job's)
@@ -83,7 +103,10 @@ def collect_jobs(sweep_dir: str | Path) -> list[dict]:
             overrides = _overrides(job_dir)
             if "cells" in document:  # a job that ran a grid: a row per cell, its values as overrides
                 overrides.pop("grid", None)
-                rows.extend(job_row(f"{job_dir.name}.{cell['cell']}",
+                label = groups.get(job_dir.name, job_dir.name)
+                for key in SHARD_KEYS if job_dir.name in groups else ():
+                    overrides.pop(key, None)
+                rows.extend(job_row(f"{label}.{cell['cell']}",
                                     {**overrides, **{k: str(v) for k, v in cell["values"].items()}}, cell)
                             for cell in document["cells"])
             elif "smc" in document and "nsmc" in document:  # a reproduction: a row per half
@@ -95,9 +118,18 @@ def collect_jobs(sweep_dir: str | Path) -> list[dict]:
             rows.append({"job": job_dir.name, "overrides": _overrides(job_dir),
                          "status": "failed: no metrics.json (crashed or still running)", "metrics": None})
         seeds = _seeds(job_dir)
-        for row in rows[first:]:
+        merged = job_dir.name in groups and rows[first:] and rows[first]["metrics"] is not None
+        for i, row in enumerate(rows[first:]):
             row["seeds"] = seeds
-    return rows
+            order[id(row)] = (groups[job_dir.name], _cell(row)) if merged else (job_dir.name, i)
+    place: dict[str, int] = {}  # the merged shards' rows together at their first job's place, by cell
+    for i, row in enumerate(rows):
+        place.setdefault(order[id(row)][0], i)
+    return sorted(rows, key=lambda r: (place[order[id(r)][0]], order[id(r)][1]))
+
+
+def _cell(row: dict) -> int:
+    return int(row["job"].rpartition(".")[2])
 
 
 def job_row(job: str, overrides: dict[str, str], metrics: dict) -> dict:

@@ -346,11 +346,18 @@ def logger_factory(cfg: DictConfig):
 def grid_of(cfg: DictConfig) -> Grid | None:
     """The run's :class:`~neurosmc.grid.Grid` (None without ``grid``): every key a number the
     configured controller, learning rule or perturbation group has, checked before anything is built."""
-    spec = cfg.get("grid")
+    spec, shards, shard = cfg.get("grid"), cfg.get("grid_shards"), cfg.get("grid_shard")
     if not spec:
+        if shards is not None or shard is not None:
+            raise ConfigError("grid_shards / grid_shard cut a grid into jobs, and this run has no grid")
         return None
+    if (shards is None) != (shard is None):
+        raise ConfigError("grid_shards=N and grid_shard=I go together: the grid cut into N blocks of cells, this "
+                          "job's the I-th (--multirun grid_shards=N 'grid_shard=range(N)')")
     try:
         grid = Grid.of(OmegaConf.to_container(spec, resolve=True))
+        if shards is not None:
+            grid = grid.shard(shard, shards)
     except ValueError as exc:
         raise ConfigError(str(exc)) from None
     for key in grid.keys:

@@ -69,9 +69,12 @@ class Report:
             return {"smc": smc, "nsmc": nsmc, "paired": self.paired, "paper": paper_values()}
         if spec.layout == "grid":
             grid = spec.grid
-            cells = [{"cell": c, "values": dict(part.values), **part.metrics} for c, part in enumerate(self.slices)]
+            cells = [{"cell": grid.first + c, "values": dict(part.values), **part.metrics}
+                     for c, part in enumerate(self.slices)]  # numbered as in the whole grid (a shard's too)
+            shard = {"shard": {"index": grid.shard_of[0], "count": grid.shard_of[1], "first_cell": grid.first}}
             return {"controller": spec.label,
                     "grid": {k: [cell[i] for cell in grid.cells] for i, k in enumerate(grid.keys)},
+                    **(shard if grid.shard_of[1] > 1 else {}),
                     "num_cells": len(grid), "seeds_per_cell": len(spec.seeds),
                     "cell_of_seed": grid.cell_of_seeds(len(spec.seeds)), "wall_time_s": self.result.wall_time_s,
                     "execution": self.execution, "cells": cells}

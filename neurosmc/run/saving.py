@@ -74,13 +74,14 @@ def save_grid(report, out_dir: Path, loggers: dict, hparams: dict) -> dict[str, 
     from neurosmc.plots.sweep import sweep_figures
 
     spec = report.spec
-    rows = [job_row(str(c), {k: str(v) for k, v in part.values.items()}, part.metrics)
+    first = spec.grid.first  # (a shard's cells numbered as in the whole grid)
+    rows = [job_row(str(first + c), {k: str(v) for k, v in part.values.items()}, part.metrics)
             for c, part in enumerate(report.slices)]
     write_summary(out_dir, rows, rows_are="cells of one batch")
     figures = {p.stem: p for p in sweep_figures(rows, out_dir)} if spec.figures else {}
     if spec.logger is not None:
         for c, part in enumerate(report.slices):
-            logger = spec.logger(out_dir / "tensorboard" / f"cell{c}")
+            logger = spec.logger(out_dir / "tensorboard" / f"cell{first + c}")
             try:
                 logger.start(0, len(spec.seeds), spec.robot.n_joints)
                 _logged(logger, figures if c == 0 else {}, {"controller": spec.label, "num_seeds": len(spec.seeds),
