@@ -20,6 +20,7 @@ nav:
       - A single configuration: guide/single-run.md
       - From Python: guide/python.md
       - Running experiments: guide/experiments.md
+      - Running on a cluster: guide/cluster.md
       - Config groups: guide/config-groups.md
       - TensorBoard: guide/tensorboard.md
       - When things go wrong: guide/troubleshooting.md

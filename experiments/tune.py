@@ -4,6 +4,7 @@ tuning seeds; the default and the tuned setting then run on held-out seeds, pair
     python experiments/tune.py                  # rbf_like, gaussian_rbf, mlp: 20 trials each
     python experiments/tune.py trials=5 'studies=[rbf_like]' 'overrides=["sim.duration=2"]'
     python experiments/tune.py 'studies=[smc,super_twisting]' tuned_variants=baselines
+    python experiments/tune.py 'studies=[smc]' trials=24 workers=4   # 4 searches at once, one study
 
 A sweep cannot say "tune, then evaluate the winner elsewhere", so this script runs three commands
 per study, each an ordinary ``run.py`` one: the search (``--multirun experiment=tuning/<study>``,
@@ -15,6 +16,14 @@ there), then the default and the best setting on the held-out seeds (``<out>/<st
 (on the study's own ``<dir>/<study>.yaml``: ``variant=<dir>/<study>_tuned`` runs it). Each command's
 output goes to a ``.log`` beside its directory; a failed one is named in one line and the script
 exits non-zero after the others.
+
+With ``workers=N`` the search is N ``run.py --multirun`` searches at once, each its share of the
+trials (``<out>/<study>/search/worker<i>``), on one Optuna study in a SQLite file
+(``search/study.db``, Optuna's RDB storage: each search asks it for its next trial with every
+other search's trials told, rather than Hydra's sweeper waiting on a whole batch of ``n_jobs``).
+Worker i's sampler is seeded i (worker 0 as a single search), so their first, random trials
+differ; the best over all of them is written to ``search/optimization_results.yaml``, as one search
+writes it.
 """
 
 from __future__ import annotations  # noqa: I001 (startup first, below)
@@ -34,6 +43,7 @@ from lifecycle import CONFIG_DIR, ConfigError, guarded, log, preflight, run_and_
 from neurosmc.files import copy_results, write_text
 from neurosmc.metrics.tuning import write_tuning
 from neurosmc.plots.tuning import figure_tuning
+from neurosmc.run.config import override_value
 
 RUN = Path(__file__).resolve().parent / "run.py"
 
@@ -52,6 +62,8 @@ def check(cfg: DictConfig) -> None:
         if missing:
             raise ConfigError(f"tuned_variants={cfg.tuned_variants}: no configs/variant/{cfg.tuned_variants}/"
                               f"<study>.yaml for {', '.join(missing)} (the tuned file is written on it)")
+    if not 1 <= int(cfg.workers) <= int(cfg.trials):
+        raise ConfigError(f"workers={cfg.workers}: from 1 to trials ({cfg.trials}) searches at once")
     if int(cfg.trials) < 1 or int(cfg.tuning_seeds) < 1 or int(cfg.held_out.num_seeds) < 2:
         raise ConfigError(f"trials and tuning_seeds must be at least 1 and held_out.num_seeds at least 2, got "
                           f"{cfg.trials}, {cfg.tuning_seeds} and {cfg.held_out.num_seeds}")
@@ -73,6 +85,42 @@ def run_py(args: list[str], log_path: Path) -> bool:
             if "[HYDRA] \t#" in line:  # a trial starting
                 print("   ", line.split("\t", 1)[1].strip()[:140], flush=True)
         return process.wait() == 0
+
+
+def search_in_parallel(cfg: DictConfig, study: str, args: list[str], search: Path) -> bool:
+    """``cfg.workers`` searches of ``args`` at once on one study stored in ``search/study.db``, the
+    trials split between them; the best of all their trials in ``search/optimization_results.yaml``."""
+    import optuna
+
+    search.mkdir(parents=True, exist_ok=True)
+    storage = f"sqlite:///{(search / 'study.db').resolve()}"
+    workers = int(cfg.workers)
+    shares = [int(cfg.trials) // workers + (i < int(cfg.trials) % workers) for i in range(workers)]
+    # the storage's tables and the study made here, once: searches that each made them would race
+    optuna.create_study(study_name=study, storage=storage, direction="minimize", load_if_exists=True)  # (search.yaml's)
+    processes = []
+    for i, share in enumerate(shares):
+        log_path = search.parent / f"search_worker{i}.log"
+        with open(log_path, "w") as out:
+            processes.append((log_path, subprocess.Popen(
+                [sys.executable, str(RUN), *args, f"hydra.sweep.dir={search / f'worker{i}'}",
+                 f"hydra.sweeper.n_trials={share}", f"hydra.sweeper.storage={override_value(storage)}",
+                 f"hydra.sweeper.study_name={study}", f"hydra.sweeper.sampler.seed={i}"],
+                stdout=out, stderr=subprocess.STDOUT, text=True)))
+    print(f"    {workers} searches at once ({', '.join(map(str, shares))} trials) on {storage}", flush=True)
+    failed = [str(path) for path, process in processes if process.wait() != 0]
+    if failed:
+        print(f"error: {study}: {len(failed)} of {workers} searches failed; see {', '.join(failed)}",
+              file=sys.stderr)
+        return False
+    found = optuna.load_study(study_name=study, storage=storage)
+    done = [t for t in found.trials if t.state == optuna.trial.TrialState.COMPLETE]
+    print(f"    {len(done)} of {len(found.trials)} trials complete", flush=True)
+    best = found.best_trial
+    OmegaConf.save(OmegaConf.create({"name": "optuna", "best_params": best.params, "best_value": best.value,
+                                     "trials": len(found.trials), "workers": workers}),
+                   search / "optimization_results.yaml")
+    return True
 
 
 def setting(run_directory: Path, keys) -> dict:
@@ -109,9 +157,13 @@ def tune_one(cfg: DictConfig, architecture: str, out: Path) -> dict | None:
     started = time.perf_counter()
     print(f"{architecture}: searching, {cfg.trials} trials on {cfg.tuning_seeds} tuning seeds", flush=True)
     search = here / "search"
-    if not run_py(["--multirun", f"experiment=tuning/{architecture}", f"hydra.sweep.dir={search}",
-                   f"hydra.sweeper.n_trials={int(cfg.trials)}", "seed=0", f"sim.num_seeds={int(cfg.tuning_seeds)}",
-                   *extra], here / "search.log"):
+    args = ["--multirun", f"experiment=tuning/{architecture}", "seed=0", f"sim.num_seeds={int(cfg.tuning_seeds)}",
+            *extra]
+    if int(cfg.workers) > 1:
+        if not search_in_parallel(cfg, architecture, args, search):
+            return None
+    elif not run_py([*args, f"hydra.sweep.dir={search}", f"hydra.sweeper.n_trials={int(cfg.trials)}"],
+                    here / "search.log"):
         print(f"error: {architecture}: the search failed; see {here / 'search.log'}", file=sys.stderr)
         return None
     found = OmegaConf.load(search / "optimization_results.yaml")

@@ -463,6 +463,7 @@ class TuneConfig:
 
     studies: list[str] = dataclasses.field(default_factory=lambda: ["rbf_like", "gaussian_rbf", "mlp"])
     trials: int = 20  # Optuna trials per architecture
+    workers: int = 1  # searches run at once on one shared study (SQLite storage), the trials split between them
     tuning_seeds: int = 8  # the search's seeds 0 .. tuning_seeds - 1
     held_out: HeldOutConfig = dataclasses.field(default_factory=HeldOutConfig)
     overrides: list[str] = dataclasses.field(default_factory=list)  # given to every run

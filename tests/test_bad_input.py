@@ -192,6 +192,13 @@ def test_tune_refuses_a_key_it_does_not_read(tmp_path):
     assert status == 2 and "trails is read by nothing: it is not an option of the schema TuneConfig" in stderr
 
 
+@pytest.mark.parametrize("workers", ["0", "3"])
+def test_tune_refuses_more_searches_than_trials_or_none(tmp_path, workers):
+    status, stderr = run_here("tune", tmp_path / "bad", "trials=2", f"workers={workers}", "studies=[smc]")
+    assert status == 2 and f"workers={workers}: from 1 to trials (2) searches at once" in stderr
+    assert not (tmp_path / "bad" / "smc").exists()
+
+
 def test_after_a_run_ctrl_c_no_longer_says_the_start_up_was_interrupted(tmp_path):
     """The start-up's handler is what a signal meets between a sweep's jobs and while its summary is
     written: once a run has been, it says that rather than 'nothing was run'."""

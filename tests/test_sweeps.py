@@ -209,6 +209,39 @@ def test_a_controllers_gains_are_tuned_on_plants_that_differ_per_seed_and_the_be
     assert float(rows[1]["controller.Ks"]) == found.best_params["controller.Ks"] and rows[0]["controller.Ks"] == "100.0"
 
 
+@pytest.mark.slow  # two searches of 12 trials and their held-out runs: minutes
+def test_three_searches_on_one_shared_study_find_what_one_search_finds(tmp_path):
+    """SMC's Ks alone (lam and Kc fixed by the overrides; its error has a narrow valley near 60),
+    12 trials: one search, and three at once on one SQLite study (workers=3, 4 trials each, seeds
+    0, 1, 2). Every trial is in the shared study and each worker ran its share of different
+    settings; the best the workers found is the best of all their trials, and within 5% of the
+    single search's best (the tuning tolerance: the valley's floor)."""
+    import optuna
+    from omegaconf import OmegaConf
+
+    common = [sys.executable, str(ROOT / "experiments" / "tune.py"), "trials=12", "studies=[smc]",
+              'overrides=["sim.duration=0.3","controller.lam=10","controller.Kc=1"]', "tuning_seeds=2",
+              "held_out.num_seeds=2"]
+    best = {}
+    for workers in (1, 3):
+        out = tmp_path / f"workers{workers}"
+        proc = subprocess.run([*common, f"workers={workers}", f"hydra.run.dir={out}"], capture_output=True, text=True,
+                              timeout=900, cwd=tmp_path)
+        assert proc.returncode == 0, proc.stderr[-3000:]
+        best[workers] = OmegaConf.load(out / "smc" / "search" / "optimization_results.yaml")
+    search = tmp_path / "workers3" / "smc" / "search"
+    study = optuna.load_study(study_name="smc", storage=f"sqlite:///{search / 'study.db'}")
+    assert len(study.trials) == 12 and all(t.state == optuna.trial.TrialState.COMPLETE for t in study.trials)
+    tried = []
+    for i in range(3):
+        with open(search / f"worker{i}" / "summary.csv") as f:
+            tried += [(float(r["controller.Ks"]), float(r["rms_cartesian_error_mean"])) for r in csv.DictReader(f)]
+    assert len(tried) == 12 and len({ks for ks, _ in tried}) == 12  # each worker its own settings
+    assert float(best[3].best_value) == min(error for _, error in tried) and best[3].workers == 3
+    assert abs(float(best[3].best_value) / float(best[1].best_value) - 1) < 0.05
+    assert set(best[3].best_params) == {"controller.Ks"}
+
+
 def test_tune_py_refuses_a_variant_directory_without_the_studies_files(tmp_path):
     proc = subprocess.run([sys.executable, str(ROOT / "experiments" / "tune.py"), "studies=[smc]",
                            "tuned_variants=nowhere", f"hydra.run.dir={tmp_path / 'tune'}"], capture_output=True,
