@@ -25,6 +25,7 @@ launcher and requeued up to ``max_num_timeout`` times.
 from __future__ import annotations
 
 import logging
+import math
 import signal
 import subprocess
 import time
@@ -101,8 +102,9 @@ class SlurmLauncher(HydraSlurmLauncher):
                 time.sleep(POLL_S)
 
     def _outcome(self, job, overrides: list[str], idx: int) -> JobReturn:
-        """The job's own return, or, where it left none, a completed return whose directory's
-        ``error.txt`` says why (the summary's failed row)."""
+        """The job's own return, or, where it left none, a completed return of ``inf`` (what run.py
+        returns for a failed job: Optuna's worst trial) whose directory's ``error.txt`` says why
+        (the summary's failed row)."""
         problem = job.exception()
         if problem is None:
             return job.results()[0]
@@ -121,7 +123,7 @@ class SlurmLauncher(HydraSlurmLauncher):
             write_text(hydra_dir / "overrides.yaml", OmegaConf.to_yaml(OmegaConf.create(overrides)))
         write_text(job_dir / "error.txt", reason + "\n")
         ret = JobReturn(overrides=overrides, working_dir=str(job_dir), task_name=self.config.hydra.job.name)
-        ret.status, ret.return_value = JobStatus.COMPLETED, None
+        ret.status, ret.return_value = JobStatus.COMPLETED, math.inf  # as run.py's failed job: a sweeper's worst
         return ret
 
     def _job_dir(self, overrides: list[str], idx: int) -> Path:
