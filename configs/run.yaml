@@ -71,7 +71,8 @@ hydra:
       disturbance.*        step_amplitude/step_time, impulse/impulse_time, sine_amplitude/sine_frequency/
                            sine_random_phase, noise_std/noise_bandwidth: external joint torques, off by default
       grid={KEY: [..]}     controller.*, learning.*, perturbation.*, actuator.*, sensor.*, disturbance.* numbers
-      grid_shards=N grid_shard=I  shard I of the grid's N blocks of cells (--multirun 'grid_shard=range(N)')
+      grid_shards=N        the grid cut into N blocks of cells, a job each (with grid_shard)
+      grid_shard=I         this job's block, 0 .. N-1 (--multirun grid_shards=N 'grid_shard=range(N)')
       objective=rms_cartesian_error  what run.py returns to a sweeper (Optuna's): that metric's mean, inf if a seed is lost
       findings=DIR         in a --multirun: the sweep's tables and figures also copied into DIR (docs/findings/<study>)
       comparisons=[{name: N, a: A, b: B}]  in a --multirun: paired tables compare_N.md of B against A at its end (experiments/compare.py)
