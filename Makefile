@@ -21,7 +21,8 @@ $(VENV)/.installed: pyproject.toml constraints.txt
 reproduce: $(VENV)/.installed
 	$(PY) experiments/reproduce.py $(ARGS)
 
-# the tests run in parallel (pytest-xdist, JOBS workers: one per core); the fused-against-eager and
+# the tests run in parallel (pytest-xdist, JOBS workers: one per core; the tests of one xdist_group, the
+# SLURM tests with their one cluster, on one worker); the fused-against-eager and
 # lowering tests marked `every_isa` (the paper's loop with learning and per-seed perturbations,
 # the generated sin/cos in float64 and float32, every lowered operation and torch.nn layer, forward and VJP) then run
 # again at every narrower SIMD instruction set this CPU has (an AVX-512 machine also proves the AVX2
@@ -33,7 +34,7 @@ OTHER_ISAS = $(shell $(PY) -c "from neurosmc.codegen.torch_api import instructio
 test: $(VENV)/.installed
 	$(PY) -m ruff check neurosmc experiments benchmarks docs_tools tests hydra_plugins
 	NO_MKDOCS_2_WARNING=1 $(PY) -m mkdocs build --strict --quiet --site-dir "$${TMPDIR:-/tmp}/neurosmc-site-$$(id -u)"
-	$(PY) -m pytest -n $(JOBS) $(ARGS)
+	$(PY) -m pytest -n $(JOBS) --dist loadgroup $(ARGS)
 	@if [ -z "$(ARGS)" ]; then for isa in $(OTHER_ISAS); do \
 		echo "fused-against-eager tests at ATEN_CPU_CAPABILITY=$$isa"; \
 		ATEN_CPU_CAPABILITY=$$isa NEUROSMC_CACHE_DIR="$${TMPDIR:-/tmp}/neurosmc-test-$$isa-$$(id -u)" \

@@ -15,7 +15,8 @@ from pathlib import Path
 import pytest
 import slurm_cluster
 
-pytestmark = pytest.mark.slow  # a scheduler and processes end to end: left out of make test-fast
+pytestmark = [pytest.mark.slow,  # a scheduler and processes end to end: left out of make test-fast
+              pytest.mark.xdist_group("slurm")]  # one worker, one cluster (make test: --dist loadgroup)
 
 ROOT = Path(__file__).resolve().parent.parent
 
